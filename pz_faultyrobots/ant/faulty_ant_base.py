@@ -1,0 +1,212 @@
+"""Ant physics and reward, numerically identical to Gymnasium's ``Ant-v5``. No PettingZoo here.
+
+The asset is Gymnasium's own ``ant.xml`` (loaded from the installed package, so the physics is
+the one Gymnasium ships); the reward terms, health check, reset noise and observation follow
+``gymnasium/envs/mujoco/ant_v5.py`` term by term, written as a small hot loop over one
+``MjModel``/``MjData`` pair that is never recompiled.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+
+import gymnasium.envs.mujoco
+import mujoco
+import numpy as np
+
+GYMNASIUM_ASSETS = os.path.join(os.path.dirname(gymnasium.envs.mujoco.__file__), "assets")
+
+
+def resolve_xml(xml_file: str) -> str:
+    """Gymnasium's rule: a bare file name is looked up among Gymnasium's MuJoCo assets."""
+    if xml_file.startswith(("/", "~", ".")) or os.sep in xml_file:
+        path = os.path.expanduser(xml_file)
+    else:
+        path = os.path.join(GYMNASIUM_ASSETS, xml_file)
+    if not os.path.exists(path):
+        raise ValueError(f"xml_file {xml_file!r} not found (looked for {path})")
+    return path
+
+
+class AntPhysics:
+    """One Ant simulation: reset, step with an applied control, observation and reward terms."""
+
+    def __init__(
+        self,
+        xml_file: str = "ant.xml",
+        frame_skip: int = 5,
+        forward_reward_weight: float = 1.0,
+        ctrl_cost_weight: float = 0.5,
+        contact_cost_weight: float = 5e-4,
+        healthy_reward: float = 1.0,
+        main_body: int | str = 1,
+        terminate_when_unhealthy: bool = True,
+        healthy_z_range: tuple[float, float] = (0.2, 1.0),
+        contact_force_range: tuple[float, float] = (-1.0, 1.0),
+        reset_noise_scale: float = 0.1,
+        exclude_current_positions_from_observation: bool = True,
+        include_cfrc_ext_in_observation: bool = True,
+        width: int = 480,
+        height: int = 480,
+    ):
+        if not isinstance(frame_skip, (int, np.integer)) or isinstance(frame_skip, bool) or frame_skip < 1:
+            raise ValueError(f"frame_skip must be an int >= 1, got {frame_skip!r}")
+        for name, pair in (("healthy_z_range", healthy_z_range), ("contact_force_range", contact_force_range)):
+            if len(pair) != 2 or not pair[0] <= pair[1]:
+                raise ValueError(f"{name} must be (low, high) with low <= high, got {pair!r}")
+        for name, value in (
+            ("forward_reward_weight", forward_reward_weight),
+            ("ctrl_cost_weight", ctrl_cost_weight),
+            ("contact_cost_weight", contact_cost_weight),
+            ("healthy_reward", healthy_reward),
+            ("reset_noise_scale", reset_noise_scale),
+        ):
+            if not np.isfinite(value):
+                raise ValueError(f"{name} must be finite, got {value!r}")
+        self.model = mujoco.MjModel.from_xml_path(resolve_xml(xml_file))
+        # Let the offscreen buffer hold the requested frame size (as Gymnasium's MujocoEnv).
+        self.model.vis.global_.offwidth = max(self.model.vis.global_.offwidth, width)
+        self.model.vis.global_.offheight = max(self.model.vis.global_.offheight, height)
+        self.data = mujoco.MjData(self.model)
+        self.init_qpos = self.data.qpos.ravel().copy()
+        self.init_qvel = self.data.qvel.ravel().copy()
+        self.frame_skip = int(frame_skip)
+        self.dt = self.model.opt.timestep * self.frame_skip
+
+        self.forward_reward_weight = forward_reward_weight
+        self.ctrl_cost_weight = ctrl_cost_weight
+        self.contact_cost_weight = contact_cost_weight
+        self.healthy_reward_weight = healthy_reward
+        self.terminate_when_unhealthy = terminate_when_unhealthy
+        self.healthy_z_range = tuple(healthy_z_range)
+        self.contact_force_range = tuple(contact_force_range)
+        self.reset_noise_scale = reset_noise_scale
+        self.exclude_current_positions = exclude_current_positions_from_observation
+        self.include_cfrc_ext = include_cfrc_ext_in_observation
+        if isinstance(main_body, str):
+            body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, main_body)
+            if body < 0:
+                names = [self.model.body(i).name for i in range(self.model.nbody)]
+                raise ValueError(f"Unknown main_body {main_body!r}; bodies: {names}")
+            main_body = body
+        if not 0 <= int(main_body) < self.model.nbody:
+            raise ValueError(f"main_body index must be in [0, {self.model.nbody}), got {main_body}")
+        self.main_body = int(main_body)
+        self._qpos_start = 2 if self.exclude_current_positions else 0
+        self.ctrl_low = self.model.actuator_ctrlrange[:, 0].copy()
+        self.ctrl_high = self.model.actuator_ctrlrange[:, 1].copy()
+        # MuJoCo resets the state itself when qpos, qvel or qacc diverge, and counts a warning.
+        self._instability_warnings = [
+            int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
+                             mujoco.mjtWarning.mjWARN_BADQACC)
+        ]
+        self._warnings_seen = 0
+        self._clipped = np.zeros_like(self.data.cfrc_ext)  # scratch for the clipped forces
+
+    # -- state -------------------------------------------------------------------------------
+    def reset(self, np_random: np.random.Generator) -> None:
+        """Ant-v5's reset: uniform qpos noise, Gaussian qvel noise, from ``np_random``."""
+        mujoco.mj_resetData(self.model, self.data)
+        scale = self.reset_noise_scale
+        qpos = self.init_qpos + np_random.uniform(low=-scale, high=scale, size=self.model.nq)
+        qvel = self.init_qvel + scale * np_random.standard_normal(self.model.nv)
+        self.data.qpos[:] = qpos
+        self.data.qvel[:] = qvel
+        mujoco.mj_forward(self.model, self.data)
+        self._warnings_seen = self._warning_count()
+
+    def contact_forces(self) -> np.ndarray:
+        """``cfrc_ext`` of every body, clipped to ``contact_force_range`` (Ant-v5)."""
+        low, high = self.contact_force_range
+        return np.clip(self.data.cfrc_ext, low, high)
+
+    def observation(self, contact_forces: np.ndarray | None = None) -> np.ndarray:
+        """Ant-v5's observation: qpos (without x, y by default), qvel, clipped cfrc_ext[1:]."""
+        data = self.data
+        position = data.qpos[self._qpos_start:]
+        if self.include_cfrc_ext:
+            if contact_forces is None:
+                contact_forces = self.contact_forces()
+            return np.concatenate((position, data.qvel, contact_forces[1:].ravel()))
+        return np.concatenate((position, data.qvel))
+
+    def is_healthy(self) -> bool:
+        """Finite state and torso height inside ``healthy_z_range`` (Ant-v5)."""
+        data = self.data
+        low, high = self.healthy_z_range
+        finite = np.isfinite(data.qpos).all() and np.isfinite(data.qvel).all()
+        return bool(finite and low <= data.qpos[2] <= high)
+
+    # -- dynamics ----------------------------------------------------------------------------
+    def step(self, applied: np.ndarray):
+        """Apply ``applied`` (already clipped, faults applied) for ``frame_skip`` substeps.
+
+        Returns ``(observation, reward, terms, unhealthy, unstable)`` where ``terms`` holds the
+        Ant-v5 info entries and ``unstable`` says MuJoCo hit a numerical blow-up (it resets the
+        state itself when positions, velocities or accelerations diverge) or the state is no longer finite. This is the
+        hot path: every expression below reproduces Ant-v5's arithmetic (same operations, same
+        order, so the same bits) with fewer temporaries.
+        """
+        model, data = self.model, self.data
+        xpos = data.xpos
+        x_before, y_before = xpos[self.main_body, 0], xpos[self.main_body, 1]
+        data.ctrl[:] = applied
+        mujoco.mj_step(model, data, nstep=self.frame_skip)
+        mujoco.mj_rnePostConstraint(model, data)
+        dt = self.dt
+        x_velocity = (xpos[self.main_body, 0] - x_before) / dt
+        y_velocity = (xpos[self.main_body, 1] - y_before) / dt
+
+        qpos, qvel = data.qpos, data.qvel
+        contact_forces = self._clipped
+        np.maximum(data.cfrc_ext, self.contact_force_range[0], out=contact_forces)
+        np.minimum(contact_forces, self.contact_force_range[1], out=contact_forces)
+        if self.include_cfrc_ext:
+            observation = np.concatenate((qpos[self._qpos_start:], qvel, contact_forces[1:].ravel()))
+        else:
+            observation = np.concatenate((qpos[self._qpos_start:], qvel))
+        planar = qpos[0:2]
+        finite = bool(np.isfinite(observation).all()) and math.isfinite(planar[0]) and math.isfinite(planar[1])
+        low, high = self.healthy_z_range
+        healthy = finite and low <= qpos[2] <= high
+        forward_reward = x_velocity * self.forward_reward_weight
+        healthy_reward = healthy * self.healthy_reward_weight
+        ctrl_cost = self.ctrl_cost_weight * np.square(applied).sum()
+        contact_cost = self.contact_cost_weight * np.square(contact_forces).sum()
+        # Same association as Ant-v5, so the sum is bit-for-bit its reward.
+        reward = float((forward_reward + healthy_reward) - (ctrl_cost + contact_cost))
+        terms = {
+            "x_position": float(planar[0]),
+            "y_position": float(planar[1]),
+            "distance_from_origin": math.sqrt(planar.dot(planar)),  # = np.linalg.norm(ord=2)
+            "x_velocity": float(x_velocity),
+            "y_velocity": float(y_velocity),
+            "reward_forward": float(forward_reward),
+            "reward_ctrl": float(-ctrl_cost),
+            "reward_contact": float(-contact_cost),
+            "reward_survive": float(healthy_reward),
+        }
+        warnings = self._warning_count()
+        unstable = warnings != self._warnings_seen or not finite or not math.isfinite(reward)
+        self._warnings_seen = warnings
+        return observation, reward, terms, not healthy, unstable
+
+    def _warning_count(self) -> int:
+        warning = self.data.warning
+        return sum(warning[w].number for w in self._instability_warnings)
+
+    def reset_terms(self) -> dict[str, float]:
+        """The info entries at reset: positions as Ant-v5, velocities and rewards 0."""
+        qpos = self.data.qpos
+        return {
+            "x_position": float(qpos[0]),
+            "y_position": float(qpos[1]),
+            "distance_from_origin": float(np.linalg.norm(qpos[0:2], ord=2)),
+            "x_velocity": 0.0,
+            "y_velocity": 0.0,
+            "reward_forward": 0.0,
+            "reward_ctrl": 0.0,
+            "reward_contact": 0.0,
+            "reward_survive": 0.0,
+        }

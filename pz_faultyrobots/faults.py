@@ -1,0 +1,451 @@
+"""Env-agnostic fault model: what breaks, how, and when.
+
+A :class:`Fault` is a frozen, validated specification of one malfunction:
+
+* **what** — ``target``: one name (a leg, an actuator, an agent id; the env decides which
+  names exist) or a tuple of candidate names, one of which is drawn per episode;
+* **how** — ``kind`` and ``magnitude``:
+
+  ==================  =========================================================  ==============
+  kind                effect on each targeted actuator / reading                 magnitude
+  ==================  =========================================================  ==============
+  ``dead``            applied control 0                                          none
+  ``stuck``           applied control frozen at its value when the fault began   none
+  ``weak``            applied control × magnitude                                in [0, 1], 0.5
+  ``noisy``           applied control + N(0, magnitude²), clipped to its range   > 0, 0.1
+  ``delay``           applied control is the command from ``magnitude`` steps    int ≥ 1, 5
+                      earlier (0 before the episode had that many steps)
+  ``inverted``        applied control × −1 (a wiring fault)                      none
+  ``sensor_noise``    readings + N(0, magnitude²)                                > 0, 0.1
+  ``sensor_dropout``  readings read 0                                            none
+  ``sensor_stuck``    readings frozen at their value when the fault began        none
+  ==================  =========================================================  ==============
+
+* **when** — ``start_episode``/``end_episode`` (episodes are numbered from 0 by each
+  ``reset()`` of an env instance, across its whole life), ``start_step``/``end_step`` (time
+  inside the episode: the number of env steps taken so far; an actuator fault active at time
+  ``t`` changes the control of the step taken from ``t``, a sensor fault active at time ``t``
+  changes the observation returned once ``t`` steps are taken, ``t = 0`` being the reset
+  observation), and ``probability`` (drawn once per episode from the env's seeded RNG). All
+  windows are half-open: ``start <= x < end``; ``None`` means no end.
+
+A fault prints as one line that parses back to the same fault::
+
+    >>> f = Fault.parse("weak(leg_1|leg_4, magnitude=0.3, start_episode=30000)")
+    >>> str(f)
+    'weak(leg_1|leg_4, magnitude=0.3, start_episode=30000)'
+    >>> Fault.parse(str(f)) == f
+    True
+
+Envs apply faults through :class:`FaultInjector`, which knows only index tables (which
+actuators and which entries of the sensor-reading vector each target name covers); the
+physics of each env stays its own.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import re
+from collections.abc import Iterable, Mapping, Sequence
+
+import numpy as np
+
+__all__ = [
+    "ACTUATOR_KINDS",
+    "FAULT_KINDS",
+    "SENSOR_KINDS",
+    "Fault",
+    "FaultInjector",
+    "FaultTarget",
+    "parse_faults",
+]
+
+ACTUATOR_KINDS = ("dead", "stuck", "weak", "noisy", "delay", "inverted")
+SENSOR_KINDS = ("sensor_noise", "sensor_dropout", "sensor_stuck")
+FAULT_KINDS = ACTUATOR_KINDS + SENSOR_KINDS
+
+#: Default magnitude of the kinds that take one; the other kinds take none.
+DEFAULT_MAGNITUDE = {"weak": 0.5, "noisy": 0.1, "delay": 5, "sensor_noise": 0.1}
+
+_WINDOW_FIELDS = ("start_episode", "end_episode", "start_step", "end_step")
+_NAME = re.compile(r"^[A-Za-z_][\w.\-]*$")
+
+
+@dataclasses.dataclass(frozen=True)
+class Fault:
+    """One malfunction: what, how, when. See the module docstring for the semantics.
+
+    :param target: a target name, or a tuple of candidate names (one drawn per episode).
+    :param kind: one of :data:`FAULT_KINDS`.
+    :param magnitude: the kind's parameter (see the table); ``None`` takes its default.
+    :param start_episode: first episode (0-based) in which the fault can be active.
+    :param end_episode: first episode in which it no longer is (``None``: never ends).
+    :param start_step: first time step inside an episode at which it is active.
+    :param end_step: first time step at which it no longer is (``None``: end of episode).
+    :param probability: chance that the fault happens in an episode of its window.
+    """
+
+    target: str | tuple[str, ...]
+    kind: str = "dead"
+    magnitude: float | int | None = None
+    start_episode: int = 0
+    end_episode: int | None = None
+    start_step: int = 0
+    end_step: int | None = None
+    probability: float = 1.0
+
+    def __post_init__(self):
+        target = self.target
+        if isinstance(target, str):
+            names = (target,)
+        elif isinstance(target, Sequence) and not isinstance(target, bytes):
+            names = tuple(target)
+            if len(names) == 1:
+                target = names[0]
+            else:
+                target = names
+        else:
+            raise TypeError(f"Fault target must be a str or a tuple of str, got {target!r}")
+        if not names:
+            raise ValueError("Fault target: at least one target name is needed")
+        for name in names:
+            if not isinstance(name, str) or not _NAME.match(name):
+                raise ValueError(f"Fault target names must be identifiers, got {name!r}")
+        if len(set(names)) != len(names):
+            raise ValueError(f"Fault target candidates repeat a name: {names}")
+        object.__setattr__(self, "target", target)
+
+        if self.kind not in FAULT_KINDS:
+            raise ValueError(
+                f"Unknown fault kind {self.kind!r}; valid kinds: {', '.join(FAULT_KINDS)}"
+            )
+        object.__setattr__(self, "magnitude", _check_magnitude(self.kind, self.magnitude))
+
+        for name in _WINDOW_FIELDS:
+            value = getattr(self, name)
+            if value is None and name.startswith("end"):
+                continue
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+                raise TypeError(f"Fault {name} must be an int, got {value!r}")
+            if value < 0:
+                raise ValueError(f"Fault {name} must be >= 0, got {value}")
+            object.__setattr__(self, name, int(value))
+        for start, end in (("start_episode", "end_episode"), ("start_step", "end_step")):
+            if getattr(self, end) is not None and getattr(self, end) <= getattr(self, start):
+                raise ValueError(
+                    f"Fault {end} ({getattr(self, end)}) must be > {start} ({getattr(self, start)})"
+                )
+        p = self.probability
+        if isinstance(p, bool) or not isinstance(p, (int, float, np.floating, np.integer)):
+            raise TypeError(f"Fault probability must be a number, got {p!r}")
+        if not 0.0 <= float(p) <= 1.0:
+            raise ValueError(f"Fault probability must be in [0, 1], got {p}")
+        object.__setattr__(self, "probability", float(p))
+
+    # -- views ---------------------------------------------------------------------------
+    @property
+    def candidates(self) -> tuple[str, ...]:
+        """The target names as a tuple (one name when the target is fixed)."""
+        return (self.target,) if isinstance(self.target, str) else self.target
+
+    @property
+    def is_sensor(self) -> bool:
+        """Whether the fault corrupts readings (observations) rather than controls."""
+        return self.kind in SENSOR_KINDS
+
+    def in_episode_window(self, episode: int) -> bool:
+        """Whether episode number ``episode`` lies in ``[start_episode, end_episode)``."""
+        return self.start_episode <= episode and (
+            self.end_episode is None or episode < self.end_episode
+        )
+
+    def in_step_window(self, t: int) -> bool:
+        """Whether time step ``t`` lies in ``[start_step, end_step)``."""
+        return self.start_step <= t and (self.end_step is None or t < self.end_step)
+
+    # -- one-line string form ------------------------------------------------------------
+    def __str__(self) -> str:
+        parts = ["|".join(self.candidates)]
+        if self.magnitude is not None:
+            parts.append(f"magnitude={self.magnitude!r}")
+        defaults = {"start_episode": 0, "end_episode": None, "start_step": 0, "end_step": None}
+        for name in _WINDOW_FIELDS:
+            if getattr(self, name) != defaults[name]:
+                parts.append(f"{name}={getattr(self, name)}")
+        if self.probability != 1.0:
+            parts.append(f"probability={self.probability!r}")
+        return f"{self.kind}({', '.join(parts)})"
+
+    @classmethod
+    def parse(cls, text: str) -> Fault:
+        """Parse the one-line form ``kind(target[|target...][, key=value]...)``.
+
+        Keys are the field names (``magnitude``, ``start_episode``, ``end_episode``,
+        ``start_step``, ``end_step``, ``probability``); spaces are free.
+        """
+        if not isinstance(text, str):
+            raise TypeError(f"Fault.parse takes a str, got {type(text).__name__}")
+        match = re.fullmatch(r"\s*([A-Za-z_]+)\s*\((.*)\)\s*", text)
+        if not match:
+            raise ValueError(
+                f"Cannot parse fault {text!r}; expected 'kind(target[|target...][, key=value]...)',"
+                f" e.g. 'dead(leg_1, start_episode=100)'"
+            )
+        kind, body = match.group(1), match.group(2)
+        items = [item.strip() for item in body.split(",")]
+        if not items[0] or "=" in items[0]:
+            raise ValueError(f"Fault {text!r} names no target")
+        targets = tuple(name.strip() for name in items[0].split("|"))
+        kwargs: dict[str, object] = {}
+        for item in items[1:]:
+            key, sep, value = (s.strip() for s in item.partition("="))
+            if not sep or not key or not value:
+                raise ValueError(f"Fault {text!r}: expected key=value, got {item!r}")
+            if key not in ("magnitude", "probability", *_WINDOW_FIELDS):
+                raise ValueError(
+                    f"Fault {text!r}: unknown key {key!r}; valid keys: magnitude, probability, "
+                    + ", ".join(_WINDOW_FIELDS)
+                )
+            if key in kwargs:
+                raise ValueError(f"Fault {text!r}: {key} given twice")
+            kwargs[key] = _parse_number(value, integer=key in _WINDOW_FIELDS, text=text)
+        return cls(target=targets, kind=kind, **kwargs)
+
+
+def _parse_number(value: str, integer: bool, text: str):
+    try:
+        return int(value) if integer else float(value)
+    except ValueError:
+        raise ValueError(f"Fault {text!r}: {value!r} is not a number") from None
+
+
+def _check_magnitude(kind: str, magnitude):
+    if kind not in DEFAULT_MAGNITUDE:
+        if magnitude is not None:
+            raise ValueError(f"Fault kind {kind!r} takes no magnitude, got {magnitude!r}")
+        return None
+    if magnitude is None:
+        return DEFAULT_MAGNITUDE[kind]
+    if isinstance(magnitude, bool) or not isinstance(
+        magnitude, (int, float, np.integer, np.floating)
+    ):
+        raise TypeError(f"Fault magnitude must be a number, got {magnitude!r}")
+    if not math.isfinite(magnitude):
+        raise ValueError(f"Fault magnitude must be finite, got {magnitude}")
+    if kind == "delay":
+        if int(magnitude) != magnitude or magnitude < 1:
+            raise ValueError(f"'delay' magnitude is a whole number of steps >= 1, got {magnitude}")
+        return int(magnitude)
+    if kind == "weak":
+        if not 0.0 <= magnitude <= 1.0:
+            raise ValueError(f"'weak' magnitude is a gain in [0, 1], got {magnitude}")
+    elif magnitude <= 0:
+        raise ValueError(f"{kind!r} magnitude is a standard deviation > 0, got {magnitude}")
+    return float(magnitude)
+
+
+def parse_faults(faults) -> tuple[Fault, ...]:
+    """Normalise a fault schedule: ``None``, a :class:`Fault`, a string, or an iterable of those."""
+    if faults is None:
+        return ()
+    if isinstance(faults, (Fault, str)):
+        faults = [faults]
+    if not isinstance(faults, Iterable):
+        raise TypeError(f"faults must be a Fault, a str or a list of them, got {faults!r}")
+    out = []
+    for fault in faults:
+        if isinstance(fault, str):
+            fault = Fault.parse(fault)
+        elif not isinstance(fault, Fault):
+            raise TypeError(f"faults must hold Fault objects or strings, got {fault!r}")
+        out.append(fault)
+    return tuple(out)
+
+
+@dataclasses.dataclass(frozen=True)
+class FaultTarget:
+    """What one target name covers in an env: actuator indices and sensor-reading indices."""
+
+    actuators: np.ndarray
+    readings: np.ndarray
+
+
+class _EpisodeFault:
+    """A fault drawn for the current episode, with its target resolved to index arrays."""
+
+    __slots__ = ("fault", "name", "actuators", "readings", "frozen", "started")
+
+    def __init__(self, fault: Fault, name: str, target: FaultTarget):
+        self.fault = fault
+        self.name = name
+        self.actuators = target.actuators
+        self.readings = target.readings
+        self.frozen: np.ndarray | None = None
+        self.started = False
+
+
+class FaultInjector:
+    """Applies a fault schedule to an env's control vector and sensor-reading vector.
+
+    The env gives a table from each valid target name to a :class:`FaultTarget`, the control
+    range, and calls, in this order: :meth:`begin_episode` at every reset (after it has drawn
+    its own initial state), :meth:`apply_controls` on the clipped command of every step,
+    :meth:`apply_readings` on every observation's reading vector. Randomness (which episodes a
+    probabilistic fault hits, which candidate is drawn, the noise) comes from the generator the
+    env passes to :meth:`seed`, so one seed reproduces everything.
+    """
+
+    def __init__(
+        self,
+        targets: Mapping[str, FaultTarget],
+        ctrl_low: np.ndarray,
+        ctrl_high: np.ndarray,
+        n_readings: int,
+        faults=None,
+    ):
+        self.targets = dict(targets)
+        self.ctrl_low = np.asarray(ctrl_low, dtype=np.float64)
+        self.ctrl_high = np.asarray(ctrl_high, dtype=np.float64)
+        self.n_actuators = len(self.ctrl_low)
+        self.n_readings = n_readings
+        self.rng = np.random.default_rng()
+        self.episode = -1
+        self._history = np.zeros((1, self.n_actuators))
+        self._last_ctrl = np.zeros(self.n_actuators)
+        self._drawn: list[_EpisodeFault] = []
+        self.schedule: tuple[Fault, ...] = ()
+        self.set_schedule(faults)
+
+    # -- schedule ------------------------------------------------------------------------
+    def set_schedule(self, faults) -> None:
+        """Validate and install a new schedule; if an episode is running, redraw it now."""
+        schedule = parse_faults(faults)
+        for fault in schedule:
+            for name in fault.candidates:
+                if name not in self.targets:
+                    raise ValueError(
+                        f"Unknown fault target {name!r} in {fault}; valid targets: "
+                        + ", ".join(self.targets)
+                    )
+        self.schedule = schedule
+        depth = max((f.magnitude for f in schedule if f.kind == "delay"), default=0)
+        if self._history.shape[0] != depth + 1:
+            self._history = np.zeros((depth + 1, self.n_actuators))
+        if self.episode >= 0:
+            self._draw()
+
+    def seed(self, rng: np.random.Generator) -> None:
+        """Use ``rng`` for every fault draw and every noise sample from now on."""
+        self.rng = rng
+
+    def begin_episode(self) -> None:
+        """Start the next episode: count it, clear histories, draw its faults."""
+        self.episode += 1
+        self._history[:] = 0.0
+        self._last_ctrl[:] = 0.0
+        self._draw()
+
+    def _draw(self) -> None:
+        drawn = []
+        for fault in self.schedule:
+            # Draw for every fault in every episode so that the random stream, and with it
+            # every later episode, does not depend on which windows are open.
+            happens = self.rng.random() < fault.probability
+            pick = int(self.rng.integers(len(fault.candidates))) if len(fault.candidates) > 1 else 0
+            if happens and fault.in_episode_window(self.episode):
+                name = fault.candidates[pick]
+                drawn.append(_EpisodeFault(fault, name, self.targets[name]))
+        self._drawn = drawn
+        self._actuator_drawn = [d for d in drawn if not d.fault.is_sensor]
+        self._sensor_drawn = [d for d in drawn if d.fault.is_sensor]
+
+    # -- queries -------------------------------------------------------------------------
+    @property
+    def has_episode_faults(self) -> bool:
+        """Whether any fault was drawn for this episode (active now or later in it)."""
+        return bool(self._drawn)
+
+    def episode_faults(self) -> list[Fault]:
+        """The faults drawn for this episode, each with its drawn target."""
+        return [dataclasses.replace(d.fault, target=d.name) for d in self._drawn]
+
+    def active(self, t: int) -> list[Fault]:
+        """The faults active at time step ``t`` of this episode, each with its drawn target."""
+        return [
+            dataclasses.replace(d.fault, target=d.name)
+            for d in self._drawn
+            if d.fault.in_step_window(t)
+        ]
+
+    def mask_and_health(self, t: int) -> tuple[np.ndarray, np.ndarray]:
+        """Per actuator: 1 where a fault acts on it or its readings at ``t``; health in [0, 1].
+
+        Health is the product over active faults of ``magnitude`` for ``weak`` and 0 for
+        every other kind (a sensor fault makes the actuator's readings untrustworthy).
+        """
+        mask = np.zeros(self.n_actuators)
+        health = np.ones(self.n_actuators)
+        for d in self._drawn:
+            if d.fault.in_step_window(t):
+                idx = d.actuators
+                mask[idx] = 1.0
+                health[idx] *= d.fault.magnitude if d.fault.kind == "weak" else 0.0
+        return mask, health
+
+    # -- injection -----------------------------------------------------------------------
+    def apply_controls(self, command: np.ndarray, t: int) -> np.ndarray:
+        """Return the applied control for the clipped ``command`` of the step taken at ``t``."""
+        history = self._history
+        if history.shape[0] > 1:
+            history[1:] = history[:-1]
+            history[0] = command
+        applied = command
+        if self._actuator_drawn:
+            applied = command.copy()
+            for d in self._actuator_drawn:
+                fault = d.fault
+                if not fault.in_step_window(t):
+                    continue
+                idx = d.actuators
+                kind = fault.kind
+                if kind == "dead":
+                    applied[idx] = 0.0
+                elif kind == "stuck":
+                    if d.frozen is None:
+                        d.frozen = self._last_ctrl[idx].copy()
+                    applied[idx] = d.frozen
+                elif kind == "weak":
+                    applied[idx] *= fault.magnitude
+                elif kind == "noisy":
+                    noisy = applied[idx] + self.rng.normal(0.0, fault.magnitude, len(idx))
+                    applied[idx] = np.clip(noisy, self.ctrl_low[idx], self.ctrl_high[idx])
+                elif kind == "delay":
+                    applied[idx] = history[fault.magnitude, idx]
+                else:  # inverted
+                    applied[idx] *= -1.0
+        self._last_ctrl[:] = applied
+        return applied
+
+    def apply_readings(self, readings: np.ndarray, t: int) -> np.ndarray:
+        """Return the readings the agents see at ``t`` (a corrupted copy, or ``readings``)."""
+        if not self._sensor_drawn:
+            return readings
+        seen = None
+        for d in self._sensor_drawn:
+            fault = d.fault
+            if not fault.in_step_window(t):
+                continue
+            if seen is None:
+                seen = readings.copy()
+            idx = d.readings
+            kind = fault.kind
+            if kind == "sensor_noise":
+                seen[idx] += self.rng.normal(0.0, fault.magnitude, len(idx))
+            elif kind == "sensor_dropout":
+                seen[idx] = 0.0
+            else:  # sensor_stuck
+                if d.frozen is None:
+                    d.frozen = readings[idx].copy()
+                seen[idx] = d.frozen
+        return readings if seen is None else seen

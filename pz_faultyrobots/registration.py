@@ -1,0 +1,52 @@
+"""Registration of every env in PettingZoo's registry, and the Gymnasium-style ``make``."""
+
+from __future__ import annotations
+
+import pettingzoo
+
+NAMESPACE = "faultyrobots"
+
+#: name -> (module with ``env``/``parallel_env``, one-line description)
+ENVS = {
+    "faulty_ant-v0": ("pz_faultyrobots.faulty_ant_v0", "MuJoCo Ant split into 2/4/8 agents, with faults"),
+}
+
+
+def full_id(env_id: str) -> str:
+    """``faulty_ant-v0``, ``faulty_ant_v0`` or ``faultyrobots/faulty_ant-v0`` -> the full id."""
+    if not isinstance(env_id, str):
+        raise TypeError(f"env id must be a str, got {type(env_id).__name__}")
+    name = env_id.strip()
+    if name.startswith(NAMESPACE + "/"):
+        name = name[len(NAMESPACE) + 1:]
+    if "-v" not in name and "_v" in name:
+        head, _, version = name.rpartition("_v")
+        if version.isdigit():
+            name = f"{head}-v{version}"
+    if name not in ENVS:
+        raise ValueError(
+            f"Unknown env id {env_id!r}; registered: "
+            + ", ".join(f"{NAMESPACE}/{n}" for n in ENVS)
+        )
+    return f"{NAMESPACE}/{name}"
+
+
+def register_envs() -> None:
+    """Register every env under ``faultyrobots/`` in PettingZoo's AEC and parallel registries."""
+    for name, (module, _doc) in ENVS.items():
+        env_id = f"{NAMESPACE}/{name}"
+        if env_id not in pettingzoo.parallel_registry:
+            pettingzoo.register("parallel", env_id, entry_point=f"{module}:parallel_env")
+        if env_id not in pettingzoo.aec_registry:
+            pettingzoo.register("aec", env_id, entry_point=f"{module}:env")
+
+
+def make(env_id: str, **kwargs):
+    """Create the ``ParallelEnv`` registered as ``env_id`` with keyword arguments ``kwargs``."""
+    return pettingzoo.make("parallel", full_id(env_id), **kwargs)
+
+
+def pprint_registry() -> None:
+    """Print the ids of this package's envs with a line on each."""
+    for name, (_module, doc) in ENVS.items():
+        print(f"{NAMESPACE}/{name:<20} {doc}")

@@ -1,0 +1,1 @@
+"""Adapters from the package's envs to other libraries."""

@@ -1,0 +1,144 @@
+"""PettingZoo's own test battery over every partition and a few fault configurations."""
+
+import functools
+import os
+import pickle
+import warnings
+
+import numpy as np
+import pytest
+from pettingzoo.test import (
+    api_test,
+    max_cycles_test,
+    parallel_api_test,
+    parallel_seed_test,
+    render_test,
+    seed_test,
+    state_test,
+)
+
+from pz_faultyrobots import faulty_ant_v0
+
+CONFIGS = {
+    "4x2": dict(partition="4x2"),
+    "2x4": dict(partition="2x4"),
+    "2x4d": dict(partition="2x4d", obsk=2),
+    "8x1": dict(partition="8x1", obsk=0),
+    "custom": dict(partition=[["hip_1", "ankle_1", "hip_2"], ["ankle_2"], ["hip_3", "ankle_3", "hip_4", "ankle_4"]]),
+    "4x2-r2-dead": dict(partition="4x2", faults=["dead(leg_1, start_step=5)"], **faulty_ant_v0.PAPER_R2),
+    "4x2-noisy-sensors": dict(partition="4x2", faults=["noisy(leg_2)", "sensor_noise(leg_3, magnitude=0.2)"]),
+    "8x1-health": dict(
+        partition="8x1",
+        fault_observation=True,
+        faults=["weak(hip_1|hip_2, magnitude=0.3, probability=0.5)", "delay(agent_5, magnitude=2)",
+                "sensor_stuck(leg_4, start_step=3)", "sensor_dropout(ankle_1)", "stuck(hip_3)", "inverted(leg_2)"],
+    ),
+}
+
+
+def quiet(fn, *args, **kwargs):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return fn(*args, **kwargs)
+
+
+@pytest.fixture(params=list(CONFIGS))
+def kwargs(request):
+    return dict(CONFIGS[request.param])
+
+
+def test_parallel_api(kwargs):
+    quiet(parallel_api_test, faulty_ant_v0.parallel_env(**kwargs), num_cycles=300)
+
+
+def test_aec_api(kwargs):
+    quiet(api_test, faulty_ant_v0.env(**kwargs), num_cycles=100)
+
+
+def test_seed(kwargs):
+    quiet(parallel_seed_test, functools.partial(faulty_ant_v0.parallel_env, **kwargs), num_cycles=100)
+    quiet(seed_test, functools.partial(faulty_ant_v0.env, **kwargs), num_cycles=50)
+
+
+def test_state(kwargs):
+    quiet(state_test, faulty_ant_v0.env(**kwargs), faulty_ant_v0.parallel_env(**kwargs), num_cycles=20)
+
+
+def test_max_cycles(kwargs):
+    class Module:
+        @staticmethod
+        def parallel_env(**extra):
+            return faulty_ant_v0.parallel_env(**{**kwargs, **extra})
+
+        @staticmethod
+        def env(**extra):
+            return faulty_ant_v0.env(**{**kwargs, **extra})
+
+    kwargs["terminate_when_unhealthy"] = False
+    quiet(max_cycles_test, Module)
+
+
+def test_render_rgb_array(kwargs):
+    """PettingZoo's render_test; 'human' needs a display, so headless it runs rgb_array only."""
+    headless = not os.environ.get("DISPLAY")
+
+    def env_fn(render_mode=None):
+        env = faulty_ant_v0.env(render_mode=None if (headless and render_mode == "human") else render_mode,
+                                width=64, height=48, **kwargs)
+        if headless:
+            env.unwrapped.metadata = {**env.unwrapped.metadata, "render_modes": ["rgb_array"]}
+        return env
+
+    quiet(render_test, env_fn)
+    env = faulty_ant_v0.parallel_env(render_mode="rgb_array", width=64, height=48, **kwargs)
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.shape == (48, 64, 3) and frame.dtype == np.uint8 and frame.std() > 0
+    env.close()
+
+
+def test_human_render_without_display_says_why(monkeypatch):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    env = faulty_ant_v0.parallel_env(render_mode="human")
+    with pytest.raises(RuntimeError, match="needs a display"):
+        env.reset(seed=0)
+
+
+def test_pickle_round_trip(kwargs):
+    env = faulty_ant_v0.parallel_env(**kwargs)
+    clone = pickle.loads(pickle.dumps(env))
+    first, _ = env.reset(seed=3)
+    second, _ = clone.reset(seed=3)
+    for agent in env.possible_agents:
+        np.testing.assert_array_equal(first[agent], second[agent])
+    actions = {agent: env.action_space(agent).sample() for agent in env.possible_agents}
+    a = env.step(actions)
+    b = clone.step(actions)
+    for agent in env.possible_agents:
+        np.testing.assert_array_equal(a[0][agent], b[0][agent])
+        assert a[1][agent] == b[1][agent]
+
+
+def test_info_keys_same_at_reset_and_every_step(kwargs):
+    env = faulty_ant_v0.parallel_env(**{**kwargs, "max_cycles": 60})
+    _, infos = env.reset(seed=0)
+    keys = {agent: set(info) for agent, info in infos.items()}
+    assert set(keys) == set(env.possible_agents)
+
+    def numeric(value):
+        return isinstance(value, (int, float, np.number)) or (
+            isinstance(value, np.ndarray) and np.issubdtype(value.dtype, np.number)
+        )
+
+    for _ in range(3):
+        while env.agents:
+            for agent, info in infos.items():
+                assert set(info) == keys[agent]
+                assert all(numeric(v) for v in info.values()), info
+                assert info["fault_mask"].shape == env.action_space(agent).shape
+            actions = {agent: env.action_space(agent).sample() for agent in env.agents}
+            _, _, _, _, infos = env.step(actions)
+        for agent, info in infos.items():
+            assert set(info) == keys[agent]
+        _, infos = env.reset()
