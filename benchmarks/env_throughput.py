@@ -145,8 +145,7 @@ def main(argv=None):
         ("faulty_ant 4x2 + noisy(leg_2) + sensor_noise(leg_3)", "faulty_ant 4x2"),
         ("faulty_ant 8x1 + dead(leg_1)", "faulty_ant 8x1"),
     ):
-        print(f"cost of the fault(s) in {name[len(base) + 3:]:<38} = {100 * (1 - best[name] / best[base]):5.1f}%"
-              f"  (target <= 10%)")
+        print(f"fault cost, {name:<52} = {100 * (1 - best[name] / best[base]):5.1f}%  (target <= 10%)")
     return best
 
 

@@ -25,7 +25,7 @@ def walk(faults=None, steps=400, partition="4x2", seed=0):
 
 @pytest.mark.parametrize("partition", ["4x2", "2x4", "8x1"])
 def test_gait_walks_forward_on_any_partition(partition):
-    assert walk(partition=partition) > 3.0  # metres in 20 s
+    assert walk(partition=partition) > 10.0  # metres in 20 s (it does about 18)
 
 
 def test_a_dead_leg_slows_the_gait():
