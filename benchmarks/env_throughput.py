@@ -43,6 +43,18 @@ def per_agent(env, actions: np.ndarray) -> list[dict]:
     return [{agent: row[idx] for agent, idx in index.items()} for row in actions]
 
 
+def replay(env, step_inputs):
+    """A closure stepping ``env`` through ``step_inputs``, resetting every ``EPISODE`` steps."""
+
+    def run():
+        for i, step_input in enumerate(step_inputs):
+            if i % EPISODE == 0:
+                env.reset()
+            env.step(step_input)
+
+    return run
+
+
 def bench_raw(actions):
     env = pz_faultyrobots.make("faulty_ant-v0", **KWARGS)  # for the same model and initial states
     env.reset(seed=0)
@@ -61,14 +73,7 @@ def bench_raw(actions):
 def bench_gymnasium(actions):
     env = gymnasium.make("Ant-v5", max_episode_steps=EPISODE, **KWARGS)
     env.reset(seed=0)
-
-    def run():
-        for i, row in enumerate(actions):
-            if i % EPISODE == 0:
-                env.reset()
-            env.step(row)
-
-    return run
+    return replay(env, actions)
 
 
 def bench_mamujoco(actions):
@@ -81,29 +86,13 @@ def bench_mamujoco(actions):
     env.reset(seed=0)
     parts, _, _ = get_parts_and_edges("Ant", "4x2")
     index = {f"agent_{i}": [node.act_ids for node in group] for i, group in enumerate(parts)}
-    dicts = [{agent: row[idx] for agent, idx in index.items()} for row in actions]
-
-    def run():
-        for i, step_actions in enumerate(dicts):
-            if i % EPISODE == 0:
-                env.reset()
-            env.step(step_actions)
-
-    return run
+    return replay(env, [{agent: row[idx] for agent, idx in index.items()} for row in actions])
 
 
 def bench_faulty(actions, partition, faults=None):
     env = pz_faultyrobots.make("faulty_ant-v0", partition=partition, faults=faults, max_cycles=EPISODE, **KWARGS)
     env.reset(seed=0)
-    dicts = per_agent(env, actions)
-
-    def run():
-        for i, step_actions in enumerate(dicts):
-            if i % EPISODE == 0:
-                env.reset()
-            env.step(step_actions)
-
-    return run
+    return replay(env, per_agent(env, actions))
 
 
 def main(argv=None):

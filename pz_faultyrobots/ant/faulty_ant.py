@@ -227,6 +227,21 @@ class FaultyAntEnv(ParallelEnv, EzPickle):
         camera_name: str | None = None,
         default_camera_config: dict | None = None,
     ):
+        ant_kwargs = dict(
+            xml_file=xml_file,
+            frame_skip=frame_skip,
+            forward_reward_weight=forward_reward_weight,
+            ctrl_cost_weight=ctrl_cost_weight,
+            contact_cost_weight=contact_cost_weight,
+            healthy_reward=healthy_reward,
+            main_body=main_body,
+            terminate_when_unhealthy=terminate_when_unhealthy,
+            healthy_z_range=healthy_z_range,
+            contact_force_range=contact_force_range,
+            reset_noise_scale=reset_noise_scale,
+            exclude_current_positions_from_observation=exclude_current_positions_from_observation,
+            include_cfrc_ext_in_observation=include_cfrc_ext_in_observation,
+        )
         EzPickle.__init__(
             self,
             partition=partition,
@@ -237,24 +252,12 @@ class FaultyAntEnv(ParallelEnv, EzPickle):
             fault_observation=fault_observation,
             max_cycles=max_cycles,
             render_mode=render_mode,
-            xml_file=xml_file,
-            frame_skip=frame_skip,
-            forward_reward_weight=forward_reward_weight,
-            ctrl_cost_weight=ctrl_cost_weight,
-            contact_cost_weight=contact_cost_weight,
-            healthy_reward=healthy_reward,
-            main_body=main_body,
-            terminate_when_unhealthy=terminate_when_unhealthy,
-            healthy_z_range=healthy_z_range,
-            contact_force_range=contact_force_range,
-            reset_noise_scale=reset_noise_scale,
-            exclude_current_positions_from_observation=exclude_current_positions_from_observation,
-            include_cfrc_ext_in_observation=include_cfrc_ext_in_observation,
             width=width,
             height=height,
             camera_id=camera_id,
             camera_name=camera_name,
             default_camera_config=default_camera_config,
+            **ant_kwargs,
         )
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
@@ -265,23 +268,7 @@ class FaultyAntEnv(ParallelEnv, EzPickle):
             raise ValueError(f"obsk must be an int >= 0, got {obsk!r}")
         self.max_cycles = max_cycles  # validated by the property setter
         self.render_mode = render_mode
-        self.physics = AntPhysics(
-            xml_file=xml_file,
-            frame_skip=frame_skip,
-            forward_reward_weight=forward_reward_weight,
-            ctrl_cost_weight=ctrl_cost_weight,
-            contact_cost_weight=contact_cost_weight,
-            healthy_reward=healthy_reward,
-            main_body=main_body,
-            terminate_when_unhealthy=terminate_when_unhealthy,
-            healthy_z_range=healthy_z_range,
-            contact_force_range=contact_force_range,
-            reset_noise_scale=reset_noise_scale,
-            exclude_current_positions_from_observation=exclude_current_positions_from_observation,
-            include_cfrc_ext_in_observation=include_cfrc_ext_in_observation,
-            width=width,
-            height=height,
-        )
+        self.physics = AntPhysics(**ant_kwargs, width=width, height=height)
         physics = self.physics
         fps = int(np.round(1.0 / physics.dt))
         if fps != self.metadata["render_fps"]:
