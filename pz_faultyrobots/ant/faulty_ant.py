@@ -153,15 +153,12 @@ faulty_ant_v0.parallel_env(
 
 from __future__ import annotations
 
-import os
-import sys
 import types
 
 import gymnasium
 import mujoco
 import numpy as np
-from gymnasium.utils import EzPickle, seeding
-from pettingzoo import ParallelEnv
+from gymnasium.utils import EzPickle
 
 from pz_faultyrobots.ant.faulty_ant_base import AntPhysics
 from pz_faultyrobots.ant.layout import (
@@ -171,7 +168,8 @@ from pz_faultyrobots.ant.layout import (
     resolve_partition,
     validate_categories,
 )
-from pz_faultyrobots.faults import FaultInjector, FaultTarget, parse_faults
+from pz_faultyrobots.env_common import FaultyParallelEnv
+from pz_faultyrobots.faults import FaultInjector, FaultTarget
 
 __all__ = ["FaultyAntEnv", "PAPER_R1", "PAPER_R2"]
 
@@ -188,7 +186,7 @@ PAPER_R2 = types.MappingProxyType(
 _DEFAULT_CAMERA = {"distance": 4.0, "elevation": -20.0, "azimuth": 90.0}
 
 
-class FaultyAntEnv(ParallelEnv, EzPickle):
+class FaultyAntEnv(FaultyParallelEnv):
     """The faulty ant as a PettingZoo ``ParallelEnv``; the module docstring is its documentation."""
 
     metadata = {
@@ -259,15 +257,9 @@ class FaultyAntEnv(ParallelEnv, EzPickle):
             default_camera_config=default_camera_config,
             **ant_kwargs,
         )
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(
-                f"Unknown render_mode {render_mode!r}; valid: None, "
-                + ", ".join(repr(m) for m in self.metadata["render_modes"])
-            )
+        self._init_common(max_cycles, render_mode, width, height)
         if isinstance(obsk, bool) or not isinstance(obsk, (int, np.integer)) or obsk < 0:
             raise ValueError(f"obsk must be an int >= 0, got {obsk!r}")
-        self.max_cycles = max_cycles  # validated by the property setter
-        self.render_mode = render_mode
         self.physics = AntPhysics(**ant_kwargs, width=width, height=height)
         physics = self.physics
         fps = int(np.round(1.0 / physics.dt))
@@ -288,7 +280,6 @@ class FaultyAntEnv(ParallelEnv, EzPickle):
         # -- agents, action and observation index tables (computed once) ------------------
         self.partition = resolve_partition(partition)
         self.possible_agents = [f"agent_{i}" for i in range(len(self.partition))]
-        self.agents = []
         self.agent_actuators = dict(zip(self.possible_agents, self.partition))
         act_index = [
             np.array([layout.actuator_of_joint[j] for j in group], dtype=np.intp)
@@ -296,7 +287,6 @@ class FaultyAntEnv(ParallelEnv, EzPickle):
         ]
         self._act_index = np.concatenate(act_index)  # agent-major action order -> ctrl index
         self._act_sizes = [len(group) for group in self.partition]
-        nu = physics.model.nu
         n_readings = layout.obs_size
         self.agent_obs_index = {}
         tables = []
@@ -333,12 +323,7 @@ class FaultyAntEnv(ParallelEnv, EzPickle):
             self._fault_targets(act_index), physics.ctrl_low, physics.ctrl_high, n_readings, faults
         )
 
-        # -- run-time state -----------------------------------------------------------------
-        self._np_random: np.random.Generator | None = None
-        self._np_random_seed: int | None = None
-        self._t = 0
         self._state = np.zeros(n_readings)
-        self.end_reason: str | None = None
         model = physics.model
         if camera_id is not None and camera_name is not None:
             raise ValueError("give camera_id or camera_name, not both")
@@ -355,9 +340,6 @@ class FaultyAntEnv(ParallelEnv, EzPickle):
         if unknown:
             raise ValueError(f"Unknown default_camera_config keys {sorted(unknown)}; valid: {sorted(valid)}")
         self._camera_config = {**_DEFAULT_CAMERA, **(default_camera_config or {})}
-        self._width, self._height = int(width), int(height)
-        self._renderer = None
-        self._viewer = None
 
     # -- fault targets ---------------------------------------------------------------------
     def _fault_targets(self, act_index) -> dict[str, FaultTarget]:
@@ -379,46 +361,10 @@ class FaultyAntEnv(ParallelEnv, EzPickle):
         return targets
 
     # -- PettingZoo API --------------------------------------------------------------------
-    def observation_space(self, agent):
-        """The observation space of ``agent`` (the same object on every call)."""
-        return self.observation_spaces[agent]
-
-    def action_space(self, agent):
-        """The action space of ``agent`` (the same object on every call)."""
-        return self.action_spaces[agent]
-
-    @property
-    def max_cycles(self) -> int:
-        """Steps per episode before truncation."""
-        return self._max_cycles
-
-    @max_cycles.setter
-    def max_cycles(self, value: int) -> None:
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-            raise ValueError(f"max_cycles must be an int >= 1, got {value!r}")
-        self._max_cycles = int(value)
-
-    @property
-    def np_random(self) -> np.random.Generator:
-        """The generator of the physics' reset noise (Gymnasium's ``np_random``)."""
-        if self._np_random is None:
-            self._seed(None)
-        return self._np_random
-
-    def _seed(self, seed: int | None) -> None:
-        self._np_random, self._np_random_seed = seeding.np_random(seed)
-        # Faults draw from a stream of their own: adding a fault leaves the initial states alone.
-        self.injector.seed(np.random.default_rng([self._np_random_seed, 0xFA]))
-
     def reset(self, seed: int | None = None, options: dict | None = None):
         """Start an episode. ``seed`` seeds physics noise and faults; ``options`` is unused."""
-        if seed is not None or self._np_random is None:
-            self._seed(seed)
+        self._begin_episode(seed)
         self.physics.reset(self._np_random)
-        self.injector.begin_episode()
-        self._t = 0
-        self.agents = self.possible_agents[:]
-        self.end_reason = None
         self._state = self.physics.observation()
         observations = self._observe(self._state)
         infos = self._infos(self.physics.reset_terms(), 0.0)
@@ -428,11 +374,7 @@ class FaultyAntEnv(ParallelEnv, EzPickle):
 
     def step(self, actions: dict):
         """Apply every agent's action for one control step (``frame_skip`` physics steps)."""
-        if not self.agents:
-            raise RuntimeError(
-                "step() needs a running episode: call reset() first (the last one has ended)"
-                if self.end_reason else "step() called before reset()"
-            )
+        self._check_running()
         command = self._command(actions)
         t = self._t
         applied = self.injector.apply_controls(command, t)
@@ -463,16 +405,7 @@ class FaultyAntEnv(ParallelEnv, EzPickle):
 
     def _command(self, actions) -> np.ndarray:
         """Validate the actions dict and lay it out in ``data.ctrl`` order, clipped."""
-        if not isinstance(actions, dict):
-            raise TypeError(f"actions must be a dict agent -> array, got {type(actions).__name__}")
-        try:
-            parts = [actions[agent] for agent in self.possible_agents]
-        except KeyError:
-            missing = [a for a in self.possible_agents if a not in actions]
-            raise ValueError(f"actions is missing agents {missing}; every agent acts each step") from None
-        if len(actions) != len(parts):
-            extra = [a for a in actions if a not in self.agent_actuators]
-            raise ValueError(f"actions has unknown agents {extra}; agents: {self.possible_agents}")
+        parts = self._check_actions(actions)
         flat = []
         for agent, part, size in zip(self.possible_agents, parts, self._act_sizes):
             part = np.asarray(part, dtype=np.float64)
@@ -501,10 +434,7 @@ class FaultyAntEnv(ParallelEnv, EzPickle):
         return {a: gathered[s] for a, s in zip(self.possible_agents, self._obs_slices)}
 
     def _infos(self, terms: dict, unstable: float) -> dict:
-        if self.injector.has_episode_faults:
-            mask, _ = self.injector.mask_and_health(self._t)
-        else:
-            mask = np.zeros(self.physics.model.nu)
+        mask = self._fault_mask()
         terms["physics_unstable"] = unstable
         return {
             agent: {**terms, "fault_mask": mask[index]}
@@ -515,66 +445,9 @@ class FaultyAntEnv(ParallelEnv, EzPickle):
         """The true global state: the Ant-v5 observation, never touched by sensor faults."""
         return self._state.copy()
 
-    # -- faults ----------------------------------------------------------------------------
-    def set_faults(self, faults) -> None:
-        """Replace the fault schedule; it applies from the next step (redrawn for this episode)."""
-        self.injector.set_schedule(faults)
-
-    @property
-    def faults(self):
-        """The fault schedule (a tuple of ``Fault``)."""
-        return self.injector.schedule
-
-    @property
-    def active_faults(self):
-        """The faults acting now (at the current step), each with its drawn target."""
-        return self.injector.active(self._t)
-
-    @property
-    def episode_faults(self):
-        """The faults drawn for the current episode, active now or later in it."""
-        return self.injector.episode_faults()
-
-    @property
-    def episode(self) -> int:
-        """Number of the current episode (0 for the first ``reset()``; -1 before it)."""
-        return self.injector.episode
-
-    @property
-    def step_count(self) -> int:
-        """Steps taken in the current episode."""
-        return self._t
-
-    # -- simulator access (as Gymnasium's MujocoEnv) ---------------------------------------
-    @property
-    def model(self) -> mujoco.MjModel:
-        """The ``MjModel``."""
-        return self.physics.model
-
-    @property
-    def data(self) -> mujoco.MjData:
-        """The ``MjData`` (``data.ctrl`` holds the applied control)."""
-        return self.physics.data
-
-    @property
-    def dt(self) -> float:
-        """Simulated seconds per env step."""
-        return self.physics.dt
-
     # -- rendering -------------------------------------------------------------------------
-    def render(self):
-        """``rgb_array``: an ``(height, width, 3)`` uint8 frame; ``human``: update the viewer."""
-        if self.render_mode is None:
-            gymnasium.logger.warn("render() called with render_mode=None; pass render_mode='rgb_array'")
-            return None
-        if self.render_mode == "human":
-            self._render_human()
-            return None
-        if self._renderer is None:
-            self._renderer = mujoco.Renderer(self.model, height=self._height, width=self._width)
-        camera = self._camera_id if self._camera_id is not None else self._tracking_camera()
-        self._renderer.update_scene(self.data, camera=camera)
-        return self._renderer.render()
+    def _render_camera(self):
+        return self._camera_id if self._camera_id is not None else self._tracking_camera()
 
     def _tracking_camera(self) -> mujoco.MjvCamera:
         camera = mujoco.MjvCamera()
@@ -586,34 +459,3 @@ class FaultyAntEnv(ParallelEnv, EzPickle):
             else:
                 setattr(camera, key, value)
         return camera
-
-    def _render_human(self):
-        if self._viewer is None:
-            if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-                raise RuntimeError(
-                    "render_mode='human' needs a display (DISPLAY is not set); on a headless machine "
-                    "use render_mode='rgb_array' (with MUJOCO_GL=egl or osmesa)"
-                )
-            import mujoco.viewer
-
-            self._viewer = mujoco.viewer.launch_passive(self.model, self.data)
-        self._viewer.sync()
-
-    def close(self):
-        """Free the renderer and close the viewer."""
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
-        if self._viewer is not None:
-            self._viewer.close()
-            self._viewer = None
-
-    def __getstate__(self):
-        # Pickle the current schedule and max_cycles, which may have changed since __init__.
-        state = EzPickle.__getstate__(self)
-        state["_ezpickle_kwargs"] = {
-            **state["_ezpickle_kwargs"],
-            "faults": self.injector.schedule,
-            "max_cycles": self._max_cycles,
-        }
-        return state

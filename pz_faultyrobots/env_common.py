@@ -1,0 +1,203 @@
+"""What every env of the package shares: seeding, the fault API, episode guards, rendering.
+
+Subclasses set ``self.injector`` (a :class:`~pz_faultyrobots.faults.FaultInjector`),
+``self.physics`` (with ``model`` and ``data``), ``observation_spaces``/``action_spaces`` dicts,
+``possible_agents`` and ``self._t`` (steps taken in the episode), and call
+:meth:`_init_common` from ``__init__``.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+
+import gymnasium
+import mujoco
+import numpy as np
+from gymnasium.utils import EzPickle, seeding
+from pettingzoo import ParallelEnv
+
+
+class FaultyParallelEnv(ParallelEnv, EzPickle):
+    """Base of the package's ``ParallelEnv``s (the subclass's docstring documents the env)."""
+
+    def _init_common(self, max_cycles: int, render_mode: str | None, width: int, height: int) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"Unknown render_mode {render_mode!r}; valid: None, "
+                + ", ".join(repr(m) for m in self.metadata["render_modes"])
+            )
+        self.render_mode = render_mode
+        self.max_cycles = max_cycles  # validated by the property setter
+        self.agents = []
+        self.end_reason: str | None = None
+        self._t = 0
+        self._np_random: np.random.Generator | None = None
+        self._np_random_seed: int | None = None
+        self._width, self._height = int(width), int(height)
+        self._renderer = None
+        self._viewer = None
+
+    # -- spaces ----------------------------------------------------------------------------
+    def observation_space(self, agent):
+        """The observation space of ``agent`` (the same object on every call)."""
+        return self.observation_spaces[agent]
+
+    def action_space(self, agent):
+        """The action space of ``agent`` (the same object on every call)."""
+        return self.action_spaces[agent]
+
+    @property
+    def max_cycles(self) -> int:
+        """Steps per episode before truncation."""
+        return self._max_cycles
+
+    @max_cycles.setter
+    def max_cycles(self, value: int) -> None:
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+            raise ValueError(f"max_cycles must be an int >= 1, got {value!r}")
+        self._max_cycles = int(value)
+
+    # -- seeding ---------------------------------------------------------------------------
+    @property
+    def np_random(self) -> np.random.Generator:
+        """The generator of the env's own randomness (initial states), as Gymnasium's."""
+        if self._np_random is None:
+            self._seed(None)
+        return self._np_random
+
+    def _seed(self, seed: int | None) -> None:
+        self._np_random, self._np_random_seed = seeding.np_random(seed)
+        # Faults draw from a stream of their own: adding a fault leaves the initial states alone.
+        self.injector.seed(np.random.default_rng([self._np_random_seed, 0xFA]))
+
+    def _begin_episode(self, seed: int | None) -> None:
+        """Seed if asked (or on first use), start the fault schedule's next episode."""
+        if seed is not None or self._np_random is None:
+            self._seed(seed)
+        self.injector.begin_episode()
+        self._t = 0
+        self.agents = self.possible_agents[:]
+        self.end_reason = None
+
+    def _check_running(self) -> None:
+        if not self.agents:
+            raise RuntimeError(
+                "step() needs a running episode: call reset() first (the last one has ended)"
+                if self.end_reason else "step() called before reset()"
+            )
+
+    def _check_actions(self, actions) -> list:
+        """The actions of every agent, in ``possible_agents`` order, or a clear error."""
+        if not isinstance(actions, dict):
+            raise TypeError(f"actions must be a dict agent -> action, got {type(actions).__name__}")
+        try:
+            parts = [actions[agent] for agent in self.possible_agents]
+        except KeyError:
+            missing = [a for a in self.possible_agents if a not in actions]
+            raise ValueError(f"actions is missing agents {missing}; every agent acts each step") from None
+        if len(actions) != len(parts):
+            extra = [a for a in actions if a not in self.possible_agents]
+            raise ValueError(f"actions has unknown agents {extra}; agents: {self.possible_agents}")
+        return parts
+
+    # -- faults ----------------------------------------------------------------------------
+    def set_faults(self, faults) -> None:
+        """Replace the fault schedule; it applies from the next step (redrawn for this episode)."""
+        self.injector.set_schedule(faults)
+
+    @property
+    def faults(self):
+        """The fault schedule (a tuple of ``Fault``)."""
+        return self.injector.schedule
+
+    @property
+    def active_faults(self):
+        """The faults acting now (at the current step), each with its drawn target."""
+        return self.injector.active(self._t)
+
+    @property
+    def episode_faults(self):
+        """The faults drawn for the current episode, active now or later in it."""
+        return self.injector.episode_faults()
+
+    @property
+    def episode(self) -> int:
+        """Number of the current episode (0 for the first ``reset()``; -1 before it)."""
+        return self.injector.episode
+
+    @property
+    def step_count(self) -> int:
+        """Steps taken in the current episode."""
+        return self._t
+
+    def _fault_mask(self) -> np.ndarray:
+        """Per actuator, 1 where a fault acts on it or its readings now."""
+        if self.injector.has_episode_faults:
+            return self.injector.mask_and_health(self._t)[0]
+        return np.zeros(self.physics.model.nu)
+
+    # -- simulator access (as Gymnasium's MujocoEnv) ---------------------------------------
+    @property
+    def model(self) -> mujoco.MjModel:
+        """The ``MjModel``."""
+        return self.physics.model
+
+    @property
+    def data(self) -> mujoco.MjData:
+        """The ``MjData`` (``data.ctrl`` holds the applied control)."""
+        return self.physics.data
+
+    @property
+    def dt(self) -> float:
+        """Simulated seconds per env step."""
+        return self.physics.dt
+
+    # -- rendering -------------------------------------------------------------------------
+    def _render_camera(self):
+        """The camera id or ``MjvCamera`` that ``rgb_array`` frames are taken from."""
+        raise NotImplementedError
+
+    def render(self):
+        """``rgb_array``: an ``(height, width, 3)`` uint8 frame; ``human``: update the viewer."""
+        if self.render_mode is None:
+            gymnasium.logger.warn("render() called with render_mode=None; pass render_mode='rgb_array'")
+            return None
+        if self.render_mode == "human":
+            self._render_human()
+            return None
+        if self._renderer is None:
+            self._renderer = mujoco.Renderer(self.model, height=self._height, width=self._width)
+        self._renderer.update_scene(self.data, camera=self._render_camera())
+        return self._renderer.render()
+
+    def _render_human(self) -> None:
+        if self._viewer is None:
+            if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+                raise RuntimeError(
+                    "render_mode='human' needs a display (DISPLAY is not set); on a headless machine "
+                    "use render_mode='rgb_array' (with MUJOCO_GL=egl or osmesa)"
+                )
+            import mujoco.viewer
+
+            self._viewer = mujoco.viewer.launch_passive(self.model, self.data)
+        self._viewer.sync()
+
+    def close(self):
+        """Free the renderer and close the viewer."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None
+
+    def __getstate__(self):
+        # Pickle the current schedule and max_cycles, which may have changed since __init__.
+        state = EzPickle.__getstate__(self)
+        state["_ezpickle_kwargs"] = {
+            **state["_ezpickle_kwargs"],
+            "faults": self.injector.schedule,
+            "max_cycles": self._max_cycles,
+        }
+        return state
