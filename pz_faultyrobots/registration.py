@@ -9,6 +9,7 @@ NAMESPACE = "faultyrobots"
 #: name -> (module with ``env``/``parallel_env``, one-line description)
 ENVS = {
     "faulty_ant-v0": ("pz_faultyrobots.faulty_ant_v0", "MuJoCo Ant split into 2/4/8 agents, with faults"),
+    "soccer_twos-v0": ("pz_faultyrobots.soccer_twos_v0", "2v2 MuJoCo soccer (striker + goalie), ray perception"),
 }
 
 

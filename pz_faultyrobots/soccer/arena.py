@@ -10,7 +10,7 @@ forward force, lateral (leftward) force and a yaw torque. Joint damping turns th
 top speeds (``gear / damping``), reached with a time constant of ``mass / damping``.
 
 Collision bits: the floor touches only the ball; players and walls touch players and the ball.
-Geom groups: 0 = what rays see (ball, players, walls, goals), 2 = decoration, 3 = floor.
+Geom groups: 0 = what rays see (ball, players, walls, goals), 1 = floor, 2 = decoration.
 """
 
 from __future__ import annotations
@@ -34,7 +34,7 @@ class ArenaSpec:
     wall_thickness: float = 0.25
     ball_radius: float = 0.25
     ball_mass: float = 0.45
-    ball_damping: float = 0.15  # slows a rolling ball (time constant mass / damping = 3 s)
+    ball_rolling_friction: float = 0.04  # m: a rolling ball decelerates by about 1.1 m/s^2
     player_radius: float = 0.4
     player_half_height: float = 0.3
     player_mass: float = 8.0
@@ -155,14 +155,14 @@ def arena_xml(spec: ArenaSpec = ArenaSpec()) -> str:
   <worldbody>
     <light pos="0 0 25" dir="0 0 -1" directional="true" diffuse="0.8 0.8 0.8"/>
     <camera name="top" pos="0 0 {1.2 * s.length:g}" xyaxes="1 0 0 0 1 0" fovy="45"/>
-    <camera name="broadcast" pos="0 {-1.45 * s.width:g} {1.1 * s.width:g}" xyaxes="1 0 0 0 0.6 0.8" fovy="45"/>
+    <camera name="broadcast" pos="0 {-2.0 * s.width:g} {1.5 * s.width:g}" xyaxes="1 0 0 0 0.6 0.8" fovy="45"/>
     <geom name="floor" type="plane" size="{hl + s.goal_depth + 2:g} {hw + 2:g} 0.1" material="grass"
-          contype="1" conaffinity="1" group="3"/>
+          contype="1" conaffinity="1" group="1"/>
     {chr(10).join('    ' + w for w in walls + goals + lines).strip()}
     <body name="ball" pos="0 0 {s.ball_radius:g}">
-      <joint name="ball" type="free" damping="{s.ball_damping:g}"/>
+      <freejoint name="ball"/>
       <geom name="ball" type="sphere" size="{s.ball_radius:g}" mass="{s.ball_mass:g}" rgba="0.95 0.95 0.95 1"
-            contype="3" conaffinity="3" group="0" friction="0.7 0.005 0.0001" condim="3"/>
+            contype="3" conaffinity="3" group="0" friction="0.7 0.005 {s.ball_rolling_friction:g}" condim="6"/>
     </body>
     {''.join(players).strip()}
   </worldbody>

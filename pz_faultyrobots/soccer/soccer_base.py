@@ -174,12 +174,23 @@ class SoccerPhysics:
         heading = np.stack((np.cos(pose[:, 2]), np.sin(pose[:, 2])), axis=1)
         direction = offset / np.maximum(distance, 1e-9)[:, None]
         kicking = pushing & (distance < self._contact_reach) & ((direction * heading).sum(axis=1) > self._kick_cone)
+        kicked = False
         for i in np.flatnonzero(kicking):
             along = v[bv] * direction[i, 0] + v[bv + 1] * direction[i, 1]
             boost = self.kick_speed * forward[i] - along
             if boost > 0:
                 v[bv] += boost * direction[i, 0]
                 v[bv + 1] += boost * direction[i, 1]
+                kicked = True
+        if kicked:
+            # Start it rolling (not sliding, which would turn 2/7 of the speed into spin): world
+            # angular velocity (-vy, vx, 0) / r, given to the free joint in the ball's own frame.
+            spin = np.array([-v[bv + 1], v[bv], 0.0]) / self.spec.ball_radius
+            inverse = np.empty(4)
+            mujoco.mju_negQuat(inverse, q[b + 3:b + 7])
+            local = np.empty(3)
+            mujoco.mju_rotVecQuat(local, spin, inverse)
+            v[bv + 3:bv + 6] = local
 
     def goal(self) -> int:
         """+1 when the ball is wholly past the +x goal line inside the mouth, -1 at -x, else 0."""

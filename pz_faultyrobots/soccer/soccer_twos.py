@@ -1,0 +1,459 @@
+# noqa: D212, D415
+"""
+# Soccer Twos
+
+| Creation             | `pz_faultyrobots.make("soccer_twos-v0")`                                  |
+|----------------------|----------------------------------------------------------------------------|
+| Also                 | `pettingzoo.make("parallel", "faultyrobots/soccer_twos-v0")`, `soccer_twos_v0.parallel_env()` / `.env()` |
+| Actions              | Discrete (`MultiDiscrete([3, 3, 3])`) or continuous (`Box(-1, 1, (3,))`)   |
+| Parallel API         | Yes (AEC through `soccer_twos_v0.env()`)                                   |
+| Agents               | `blue_striker`, `blue_goalie`, `purple_striker`, `purple_goalie`           |
+| Observation Shape    | `rays`: (336,) = 3 frames × 14 rays × 8; `vector`: (81,) = 3 frames × 27   |
+| Observation Values   | `rays`: [0, 1] float32; `vector`: (-inf, inf) float32                      |
+| State Shape          | (37,): every joint position and velocity                                   |
+
+A fast 2v2 soccer game on MuJoCo in the spirit of Unity ML-Agents' **SoccerTwos** (and report
+002, which trained PPO, A2C, MADDPG and MAAC on it): each team has a striker and a goalie; the
+ball is a free sphere; players are round bodies that slide and turn in the plane, driven in
+their own frame. The arena (a 32 m × 16 m pitch with walls and an 8 m goal mouth at each end) is
+an MJCF generated in code (`pz_faultyrobots.soccer.arena`); one decision is 0.1 s of simulated
+time (5 physics steps of 0.02 s, as Unity's 50 Hz physics with a decision period of 5). Blue
+defends the goal at −x, purple the one at +x; observations are **team-relative**, so one policy
+can play either side (the pitch seen by purple is blue's turned by half a turn).
+
+### Actions
+
+`action_type="discrete"` (default): three branches of three choices, as Unity:
+`[forward/back, left/right, rotate]` with `0` = none, `1` = forward / left / counter-clockwise,
+`2` = back / right / clockwise. `action_type="continuous"`: `[forward, left, ccw]` in [-1, 1]
+(finite values outside are clipped). Full forward drives 3 m/s, full sideways 2 m/s, full turn
+3 rad/s (top speeds, reached with a 0.25 s time constant).
+
+**Kicking** follows from contact; in addition, as in Unity's SoccerTwos, a player that drives
+forward while touching the ball with its front (within 60° of its heading) kicks it: the ball's
+speed away from the player is raised to at least `kick_speed × forward` (default 6 m/s;
+`kick_speed=0` turns kicks off).
+
+### Observations
+
+`obs_type="rays"` (default), Unity-style ray perception, cast once per decision with one
+`mj_multiRay` per player at the height of the ball's centre: 11 rays over the front 120° (from
+left, +60°, to right, −60°; index 5 looks straight ahead) and 3 over the rear 90° (rear-left,
+back, rear-right), each `ray_length` = 20 m long. Per ray 8 values:
+
+| Index | Meaning |
+|-------|---------|
+| 0–5   | one-hot of what the ray hit: ball, own goal, opponent goal, wall, teammate, opponent |
+| 6     | 1 if the ray hit nothing within its length |
+| 7     | distance to the hit / `ray_length` (1 when nothing was hit) |
+
+A frame is 14 × 8 = 112 values (rays in the order above); the observation stacks the last
+`frame_stack` frames, oldest first (at reset every slot holds the first frame).
+
+`obs_type="vector"`: per frame 27 ego-centric values (metres, m/s, in the player's frame: x
+forward, y left): ball position and velocity (0–3), teammate position and velocity (4–7), the
+opponents' striker (8–11) and goalie (12–15), own goal centre (16, 17), opponent goal centre (18,
+19), own velocity (20, 21), own yaw rate (22), own position on the pitch in the team's frame
+(23, 24: x towards the opponent goal), cos and sin of the heading in that frame (25, 26).
+
+With `fault_observation=True` each observation ends with 3 health values (forward, lateral,
+rotate drive: 1 healthy, 0 faulty, `magnitude` for `weak`). `state()` is `qpos` then `qvel` of
+the whole scene (ball free joint, then each player's x, y, yaw) in the world frame.
+
+### Rewards
+
+`reward_mode="roles"` (report 002):
+
+| event | striker | goalie |
+|-------|---------|--------|
+| own team scores | +1 | +0.1 |
+| own team concedes | −0.1 | −1 |
+| every step | −0.001 | +0.001 |
+
+`reward_mode="team"` (Unity SoccerTwos): the scoring team's players get `1 − t / max_cycles`
+(`t` the steps taken), the conceding team's −1; nothing per step.
+
+Optional shaping, `shaping=("ball_seen", "face_ball")`, for the roles in `shaping_roles`
+(strikers by default, as in the report): `ball_seen` +0.0002 when any of the player's rays sees
+the ball, −0.0002 when none does; `face_ball` ±0.0002 when the centre ray does / does not.
+`info[agent]` itemises `reward_goal`, `reward_existential`, `reward_ball_seen`,
+`reward_face_ball` (they sum to the reward) and holds `score_own`, `score_opponent`, `goal` (+1
+when the player's team scored this step, −1 when it conceded), `winner` (at the end of the game:
++1 the player's team won, −1 lost, 0 drawn; 0 before) and `fault_mask` (3 drives). The same
+numeric keys are present at reset and at every step.
+
+### Episodes
+
+A goal is the ball wholly past the goal line inside the mouth (checked from its position, not
+from contacts). With `terminate_on_goal=True` (default) a goal ends the episode for everyone;
+with `False` play restarts from a fresh kickoff and goes on to `max_cycles` (truncation). Kickoff
+places the ball at the centre and the players at their positions with uniform jitter scaled by
+`kickoff_jitter` (ball ±2.5 m, players ±1 m along and ±2.5 m across the pitch, ±10° heading),
+drawn from `reset(seed=...)`. `reset(options={...})` places bodies exactly (tests, curricula):
+`{"ball": (x, y[, vx, vy]), "players": {name: (x, y, yaw[, vx, vy, yaw_rate])}}` in world
+coordinates; bodies not named keep the jittered kickoff. `env.score` and `env.end_reason` describe
+the game.
+
+### Faults
+
+The package's fault model (`pz_faultyrobots.faults`). Targets: a player (`blue_striker`, ...:
+its three drives, and its observation for sensor kinds), one drive (`blue_striker.forward`,
+`.lateral`, `.rotate`), or a team (`blue`, `purple`). Actuator kinds act on the applied drive
+commands (`env.data.ctrl`), sensor kinds on the player's perceived frames (ray readings stay
+within [0, 1]: noise saturates).
+
+### Arguments
+
+```python
+soccer_twos_v0.parallel_env(
+    action_type="discrete", obs_type="rays", frame_stack=3, reward_mode="roles", shaping=(),
+    shaping_roles=("striker",), terminate_on_goal=True, max_cycles=1000, kickoff_jitter=1.0,
+    kick_speed=6.0, ray_length=20.0, faults=None, fault_observation=False, render_mode=None,
+    width=640, height=480, camera="broadcast",
+)
+```
+
+| Parameter | Type | Default | Description |
+|-----------|------|---------|-------------|
+| `action_type` | str | `"discrete"` | `"discrete"` or `"continuous"` |
+| `obs_type` | str | `"rays"` | `"rays"` or `"vector"` |
+| `frame_stack` | int ≥ 1 | `3` | frames per observation |
+| `reward_mode` | str | `"roles"` | `"roles"` or `"team"` |
+| `shaping` | tuple of str | `()` | any of `"ball_seen"`, `"face_ball"` |
+| `shaping_roles` | tuple of str | `("striker",)` | roles that get the shaping terms |
+| `terminate_on_goal` | bool | `True` | end on a goal, or kick off again |
+| `max_cycles` | int ≥ 1 | `1000` | decisions (of 0.1 s) before truncation |
+| `kickoff_jitter` | float ≥ 0 | `1.0` | scale of the random kickoff placement |
+| `kick_speed` | float ≥ 0 | `6.0` | m/s of a kick (0: contact only) |
+| `ray_length` | float > 0 | `20.0` | metres |
+| `faults`, `fault_observation` | | | as the faulty ant |
+| `render_mode` | str | `None` | `"rgb_array"` or `"human"` (needs a display) |
+| `width`, `height`, `camera` | | `640`, `480`, `"broadcast"` | frame size; camera `"broadcast"` or `"top"` |
+
+### Version History
+
+* v0: first release (pz_faultyrobots 0.1.0).
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import gymnasium
+import mujoco
+import numpy as np
+from gymnasium.utils import EzPickle
+
+from pz_faultyrobots.env_common import FaultyParallelEnv
+from pz_faultyrobots.faults import FaultInjector, FaultTarget
+from pz_faultyrobots.soccer.arena import DRIVES, PLAYERS, TEAMS
+from pz_faultyrobots.soccer.soccer_base import (
+    CENTRE_RAY,
+    RAY_TAGS,
+    ROLE_REWARDS,
+    SHAPING_REWARD,
+    VALUES_PER_RAY,
+    VECTOR_SIZE,
+    SoccerPhysics,
+)
+
+__all__ = ["SoccerTwosEnv"]
+
+_CHOICES = {
+    "action_type": ("discrete", "continuous"),
+    "obs_type": ("rays", "vector"),
+    "reward_mode": ("roles", "team"),
+}
+_SHAPING = ("ball_seen", "face_ball")
+_ROLES = ("striker", "goalie")
+#: Discrete choice -> drive command, per branch: 0 none, 1 positive, 2 negative.
+_LEVELS = np.array([0.0, 1.0, -1.0])
+
+
+class SoccerTwosEnv(FaultyParallelEnv):
+    """Soccer twos as a PettingZoo ``ParallelEnv``; the module docstring is its documentation."""
+
+    metadata = {
+        "name": "soccer_twos_v0",
+        "render_modes": ["human", "rgb_array"],
+        "render_fps": 10,
+        "is_parallelizable": True,
+    }
+
+    def __init__(
+        self,
+        action_type: str = "discrete",
+        obs_type: str = "rays",
+        frame_stack: int = 3,
+        reward_mode: str = "roles",
+        shaping: tuple[str, ...] = (),
+        shaping_roles: tuple[str, ...] = ("striker",),
+        terminate_on_goal: bool = True,
+        max_cycles: int = 1000,
+        kickoff_jitter: float = 1.0,
+        kick_speed: float = 6.0,
+        ray_length: float = 20.0,
+        faults=None,
+        fault_observation: bool = False,
+        render_mode: str | None = None,
+        width: int = 640,
+        height: int = 480,
+        camera: str = "broadcast",
+    ):
+        EzPickle.__init__(
+            self,
+            action_type=action_type,
+            obs_type=obs_type,
+            frame_stack=frame_stack,
+            reward_mode=reward_mode,
+            shaping=shaping,
+            shaping_roles=shaping_roles,
+            terminate_on_goal=terminate_on_goal,
+            max_cycles=max_cycles,
+            kickoff_jitter=kickoff_jitter,
+            kick_speed=kick_speed,
+            ray_length=ray_length,
+            faults=faults,
+            fault_observation=fault_observation,
+            render_mode=render_mode,
+            width=width,
+            height=height,
+            camera=camera,
+        )
+        self._init_common(max_cycles, render_mode, width, height)
+        for name, value in (("action_type", action_type), ("obs_type", obs_type), ("reward_mode", reward_mode)):
+            if value not in _CHOICES[name]:
+                raise ValueError(f"Unknown {name} {value!r}; valid: {', '.join(_CHOICES[name])}")
+        if isinstance(shaping, str):
+            shaping = (shaping,)
+        for term in shaping:
+            if term not in _SHAPING:
+                raise ValueError(f"Unknown shaping term {term!r}; valid: {', '.join(_SHAPING)}")
+        if isinstance(shaping_roles, str):
+            shaping_roles = (shaping_roles,)
+        for role in shaping_roles:
+            if role not in _ROLES:
+                raise ValueError(f"Unknown role {role!r} in shaping_roles; valid: {', '.join(_ROLES)}")
+        if isinstance(frame_stack, bool) or not isinstance(frame_stack, (int, np.integer)) or frame_stack < 1:
+            raise ValueError(f"frame_stack must be an int >= 1, got {frame_stack!r}")
+        for name, value in (("kickoff_jitter", kickoff_jitter), ("kick_speed", kick_speed)):
+            if not (np.isfinite(value) and value >= 0):
+                raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
+        if not (np.isfinite(ray_length) and ray_length > 0):
+            raise ValueError(f"ray_length must be > 0, got {ray_length!r}")
+        self.action_type, self.obs_type, self.reward_mode = action_type, obs_type, reward_mode
+        self.frame_stack = int(frame_stack)
+        self.shaping = tuple(shaping)
+        self.terminate_on_goal = bool(terminate_on_goal)
+        self.kickoff_jitter = float(kickoff_jitter)
+        self.fault_observation = bool(fault_observation)
+        self.physics = SoccerPhysics(ray_length=ray_length, kick_speed=kick_speed)
+        physics = self.physics
+        camera_id = mujoco.mj_name2id(physics.model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
+        if camera_id < 0:
+            raise ValueError(f"Unknown camera {camera!r}; valid: broadcast, top")
+        self._camera_id = camera_id
+
+        self.possible_agents = list(PLAYERS)
+        roles = np.array([p.split("_")[1] for p in PLAYERS])
+        self._role_table = np.array([ROLE_REWARDS[r] for r in roles])  # (4, 3): scored, conceded, step
+        self._shaped = np.isin(roles, shaping_roles).astype(np.float64)
+        self._frame_size = physics.n_rays * VALUES_PER_RAY if obs_type == "rays" else VECTOR_SIZE
+        size = self._frame_size * self.frame_stack + 3 * self.fault_observation
+        high = 1.0 if obs_type == "rays" else np.inf
+        self.observation_spaces = {
+            p: gymnasium.spaces.Box(-high if obs_type == "vector" else 0.0, high, (size,), dtype=np.float32)
+            for p in PLAYERS
+        }
+        if action_type == "discrete":
+            self.action_spaces = {p: gymnasium.spaces.MultiDiscrete([3, 3, 3]) for p in PLAYERS}
+        else:
+            self.action_spaces = {p: gymnasium.spaces.Box(-1.0, 1.0, (3,), dtype=np.float32) for p in PLAYERS}
+        n_state = physics.model.nq + physics.model.nv
+        self.state_space = gymnasium.spaces.Box(-np.inf, np.inf, (n_state,), dtype=np.float64)
+
+        n_readings = 4 * self._frame_size
+        self.injector = FaultInjector(self._fault_targets(), -np.ones(12), np.ones(12), n_readings, faults)
+        self._stack = np.zeros((4, self.frame_stack, self._frame_size), dtype=np.float32)
+        self.score = {"blue": 0, "purple": 0}
+
+    def _fault_targets(self) -> dict[str, FaultTarget]:
+        frame = self._frame_size
+        targets = {}
+        for i, player in enumerate(PLAYERS):
+            readings = np.arange(i * frame, (i + 1) * frame)
+            targets[player] = FaultTarget(np.arange(3 * i, 3 * i + 3), readings)
+            for k, drive in enumerate(DRIVES):
+                targets[f"{player}.{drive}"] = FaultTarget(np.array([3 * i + k]), np.array([], dtype=np.intp))
+        for t, team in enumerate(TEAMS):
+            members = [targets[p] for p in PLAYERS[2 * t:2 * t + 2]]
+            targets[team] = FaultTarget(
+                np.concatenate([m.actuators for m in members]), np.concatenate([m.readings for m in members])
+            )
+        return targets
+
+    # -- PettingZoo API --------------------------------------------------------------------
+    def reset(self, seed: int | None = None, options: dict | None = None):
+        """Kick off a new game. ``options`` may place the ball and players (see the docs)."""
+        ball, players = self._placement(options)
+        self._begin_episode(seed)
+        self.physics.reset(self._np_random, self.kickoff_jitter, ball, players)
+        self.score = {"blue": 0, "purple": 0}
+        frames, _ = self._perceive()
+        self._stack[:] = frames[:, None, :]
+        observations = self._observe()
+        zeros = np.zeros(4)
+        infos = self._infos(zeros, zeros, zeros, zeros, goal=0, over=False)
+        if self.render_mode == "human":
+            self.render()
+        return observations, infos
+
+    @staticmethod
+    def _placement(options):
+        if options is None:
+            return None, None
+        if not isinstance(options, dict):
+            raise TypeError(f"reset options must be a dict, got {type(options).__name__}")
+        unknown = set(options) - {"ball", "players"}
+        if unknown:  # a warning, not an error: generic callers (PettingZoo's API test) pass others
+            warnings.warn(f"Ignoring unknown reset options {sorted(unknown)}; valid: ball, players", stacklevel=3)
+        ball = options.get("ball")
+        if ball is not None:
+            ball = np.asarray(ball, dtype=np.float64)
+            if ball.shape not in ((2,), (4,)) or not np.isfinite(ball).all():
+                raise ValueError(f"options['ball'] must be finite (x, y) or (x, y, vx, vy), got {ball!r}")
+        players = options.get("players") or {}
+        checked = {}
+        for name, pose in players.items():
+            if name not in PLAYERS:
+                raise ValueError(f"Unknown player {name!r} in options['players']; valid: {', '.join(PLAYERS)}")
+            pose = np.asarray(pose, dtype=np.float64)
+            if pose.shape not in ((3,), (6,)) or not np.isfinite(pose).all():
+                raise ValueError(f"options['players'][{name!r}] must be (x, y, yaw) or with 3 velocities")
+            checked[name] = pose
+        return ball, checked
+
+    def step(self, actions: dict):
+        """Apply every player's action for one decision (0.1 s)."""
+        self._check_running()
+        command = self._command(actions)
+        t = self._t
+        applied = self.injector.apply_controls(command, t)
+        goal = self.physics.step(applied)
+        self._t = t = t + 1
+        frames, seen = self._perceive()
+
+        # Goals, from each player's team's view: +1 scored, -1 conceded.
+        team_goal = goal * self.physics.attack_sign
+        scored, conceded = (team_goal > 0).astype(np.float64), (team_goal < 0).astype(np.float64)
+        if self.reward_mode == "roles":
+            reward_goal = scored * self._role_table[:, 0] + conceded * self._role_table[:, 1]
+            existential = self._role_table[:, 2].copy()
+        else:
+            reward_goal = scored * (1.0 - t / self._max_cycles) - conceded
+            existential = np.zeros(4)
+        ball_seen = face_ball = np.zeros(4)
+        if "ball_seen" in self.shaping:
+            ball_seen = self._shaped * np.where(seen.any(axis=1), SHAPING_REWARD, -SHAPING_REWARD)
+        if "face_ball" in self.shaping:
+            face_ball = self._shaped * np.where(seen[:, CENTRE_RAY], SHAPING_REWARD, -SHAPING_REWARD)
+        rewards_array = reward_goal + existential + ball_seen + face_ball
+
+        terminated = False
+        if goal:
+            self.score["blue" if goal > 0 else "purple"] += 1
+            if self.terminate_on_goal:
+                terminated = True
+            else:  # kick off again; the perceived frames show the new kickoff
+                self.physics.reset(self._np_random, self.kickoff_jitter)
+                frames, _ = self._perceive()
+        truncated = t >= self._max_cycles
+        over = terminated or truncated
+        self._stack[:, :-1] = self._stack[:, 1:]
+        self._stack[:, -1] = frames
+        observations = self._observe()
+        infos = self._infos(reward_goal, existential, ball_seen, face_ball, goal=goal, over=over)
+        rewards = dict(zip(PLAYERS, rewards_array.tolist()))
+        terminations = dict.fromkeys(PLAYERS, terminated)
+        truncations = dict.fromkeys(PLAYERS, truncated)
+        if over:
+            self.end_reason = "goal" if terminated else "max_cycles"
+            self.agents = []
+        if self.render_mode == "human":
+            self.render()
+        return observations, rewards, terminations, truncations, infos
+
+    def _command(self, actions) -> np.ndarray:
+        """Validate the actions and lay them out as the 12 drive commands, in [-1, 1]."""
+        parts = self._check_actions(actions)
+        if self.action_type == "discrete":
+            choices = []
+            for agent, part in zip(PLAYERS, parts):
+                part = np.asarray(part)
+                if part.shape != (3,) or not np.issubdtype(part.dtype, np.integer) or (part < 0).any() or (part > 2).any():
+                    raise ValueError(
+                        f"action of {agent} must be 3 integers in {{0, 1, 2}} (MultiDiscrete([3, 3, 3])), got {part!r}"
+                    )
+                choices.append(part)
+            return _LEVELS[np.concatenate(choices)]
+        flat = []
+        for agent, part in zip(PLAYERS, parts):
+            part = np.asarray(part, dtype=np.float64)
+            if part.shape != (3,):
+                raise ValueError(f"action of {agent} must have shape (3,), got {part.shape}")
+            flat.append(part)
+        command = np.concatenate(flat)
+        if not np.isfinite(command).all():
+            bad = [a for a, p in zip(PLAYERS, flat) if not np.isfinite(p).all()]
+            raise ValueError(f"actions of {bad} contain NaN or inf")
+        return np.clip(command, -1.0, 1.0)
+
+    def _perceive(self) -> tuple[np.ndarray, np.ndarray]:
+        """This step's frames as the players perceive them (faults applied), and ball sightings."""
+        physics = self.physics
+        if self.obs_type == "rays" or self.shaping:
+            rays = physics.rays()
+            seen = rays[..., RAY_TAGS.index("ball")] > 0  # (4, n_rays), true sightings
+        else:
+            rays, seen = None, np.zeros((4, physics.n_rays), dtype=bool)
+        frames = (rays if self.obs_type == "rays" else physics.vector_observations()).reshape(-1)
+        perceived = self.injector.apply_readings(frames, self._t)
+        if perceived is not frames and self.obs_type == "rays":
+            np.clip(perceived, 0.0, 1.0, out=perceived)  # a ray reads within [0, 1], noisy or not
+        return perceived.reshape(4, -1), seen
+
+    def _observe(self) -> dict:
+        stacked = self._stack.reshape(4, -1)
+        if self.fault_observation:
+            _, health = self.injector.mask_and_health(self._t)
+            stacked = np.concatenate((stacked, health.reshape(4, 3).astype(np.float32)), axis=1)
+        else:
+            stacked = stacked.copy()
+        return dict(zip(PLAYERS, stacked))
+
+    def _infos(self, reward_goal, existential, ball_seen, face_ball, goal: int, over: bool) -> dict:
+        mask = self._fault_mask().reshape(4, 3)
+        blue, purple = self.score["blue"], self.score["purple"]
+        infos = {}
+        for i, player in enumerate(PLAYERS):
+            own, other = (blue, purple) if i < 2 else (purple, blue)
+            sign = self.physics.attack_sign[i]
+            infos[player] = {
+                "reward_goal": float(reward_goal[i]),
+                "reward_existential": float(existential[i]),
+                "reward_ball_seen": float(ball_seen[i]),
+                "reward_face_ball": float(face_ball[i]),
+                "score_own": float(own),
+                "score_opponent": float(other),
+                "goal": float(goal * sign),
+                "winner": float(np.sign(own - other)) if over else 0.0,
+                "fault_mask": mask[i],
+            }
+        return infos
+
+    def state(self) -> np.ndarray:
+        """Positions and velocities of the ball and every player (world frame)."""
+        return self.physics.state()
+
+    def _render_camera(self):
+        return self._camera_id

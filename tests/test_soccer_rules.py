@@ -1,0 +1,264 @@
+"""Soccer twos in constructed scenes: ray perception, goals and rewards, kicks, faults, scripts.
+
+Scenes are placed with ``reset(options=...)``; expected values come from the geometry of the
+arena (documented sizes), not from the env's own tables.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from pz_faultyrobots import soccer_twos_v0
+from pz_faultyrobots.soccer.scripted import GoalkeeperHeuristic, RandomPlayer, StrikerHeuristic, play_game
+
+TAGS = ["ball", "own_goal", "opponent_goal", "wall", "teammate", "opponent"]
+CENTRE = 5
+PITCH_HALF_LENGTH, PITCH_HALF_WIDTH, BALL_RADIUS, PLAYER_RADIUS = 16.0, 8.0, 0.25, 0.4
+# Bodies parked far from the action, in the corners: they see and are seen, but off the rays below.
+PARKED = {
+    "blue_striker": (-14.0, 6.5, 0.0),
+    "blue_goalie": (-14.0, -6.5, 0.0),
+    "purple_striker": (14.0, 6.5, math.pi),
+    "purple_goalie": (14.0, -6.5, math.pi),
+}
+
+
+def scene(env, ball=(0.0, 7.0), **players):
+    poses = {**PARKED, **players}
+    obs, _ = env.reset(seed=0, options={"ball": ball, "players": poses})
+    return obs
+
+
+def last_frame(obs, agent):
+    return obs[agent][-112:].reshape(14, 8)
+
+
+def centre_ray(obs, agent):
+    ray = last_frame(obs, agent)[CENTRE]
+    hit = [TAGS[i] for i in np.flatnonzero(ray[:6])]
+    return (hit[0] if hit else None), ray[6], ray[7] * 20.0
+
+
+@pytest.fixture
+def env():
+    return soccer_twos_v0.parallel_env(kickoff_jitter=0.0)
+
+
+def test_ball_straight_ahead_at_known_distance(env):
+    obs = scene(env, ball=(5.0, 0.0), blue_striker=(0.0, 0.0, 0.0))
+    tag, no_hit, distance = centre_ray(obs, "blue_striker")
+    assert tag == "ball" and no_hit == 0.0
+    assert abs(distance - 5.0) <= BALL_RADIUS + 1e-6
+    # The neighbouring rays (12 degrees off) miss a ball 5 m away.
+    frame = last_frame(obs, "blue_striker")
+    assert frame[CENTRE - 1, 0] == 0.0 and frame[CENTRE + 1, 0] == 0.0
+
+
+@pytest.mark.parametrize(
+    "observer, pose, players, expected, distance",
+    [
+        # facing a teammate 3 m ahead
+        ("blue_striker", (0.0, 0.0, 0.0), {"blue_goalie": (3.0, 0.0, 0.0)}, "teammate", 3.0 - PLAYER_RADIUS),
+        # facing an opponent 4 m ahead
+        ("blue_striker", (0.0, 0.0, 0.0), {"purple_goalie": (4.0, 0.0, 0.0)}, "opponent", 4.0 - PLAYER_RADIUS),
+        # the same opponent seen from purple's side is a teammate
+        ("purple_striker", (0.0, 0.0, 0.0), {"purple_goalie": (4.0, 0.0, 0.0)}, "teammate", 4.0 - PLAYER_RADIUS),
+        # blue facing -x through its own goal mouth sees its own goal's back net
+        ("blue_striker", (-5.0, 0.0, math.pi), {}, "own_goal", 13.0),
+        # blue facing +x sees the opponent goal
+        ("blue_striker", (5.0, 0.0, 0.0), {}, "opponent_goal", 13.0),
+        # purple facing +x sees its own goal, facing -x the opponent's
+        ("purple_striker", (5.0, 0.0, 0.0), {}, "own_goal", 13.0),
+        ("purple_striker", (-5.0, 0.0, math.pi), {}, "opponent_goal", 13.0),
+        # facing the side wall (+y) from the middle
+        ("blue_goalie", (0.0, 0.0, math.pi / 2), {}, "wall", PITCH_HALF_WIDTH),
+    ],
+)
+def test_ray_tags_are_team_relative(env, observer, pose, players, expected, distance):
+    obs = scene(env, ball=(0.0, -7.0), **{observer: pose, **players})
+    tag, no_hit, measured = centre_ray(obs, observer)
+    assert tag == expected and no_hit == 0.0
+    # goal back nets sit goal_depth = 2 m behind the line: 16 + 2 - 5 = 13 m away
+    assert measured == pytest.approx(distance, abs=1e-4)
+
+
+def test_nothing_within_range_reads_no_hit(env):
+    env = soccer_twos_v0.parallel_env(kickoff_jitter=0.0, ray_length=3.0)
+    obs = scene(env, ball=(0.0, -7.0), blue_striker=(0.0, 0.0, 0.0))
+    tag, no_hit, _ = centre_ray(obs, "blue_striker")
+    frame = last_frame(obs, "blue_striker")
+    assert tag is None and no_hit == 1.0 and frame[CENTRE, 7] == 1.0
+
+
+def rotated(pose):
+    x, y, yaw = pose[:3]
+    return (-x, -y, yaw + math.pi)
+
+
+MIRROR = {"blue_striker": "purple_striker", "blue_goalie": "purple_goalie",
+          "purple_striker": "blue_striker", "purple_goalie": "blue_goalie"}
+
+
+@pytest.mark.parametrize("obs_type", ["rays", "vector"])
+def test_mirrored_scene_gives_the_same_observation_to_the_mirrored_player(obs_type):
+    """Half a turn of the pitch with the teams swapped: each player sees what its mirror saw."""
+    env = soccer_twos_v0.parallel_env(kickoff_jitter=0.0, obs_type=obs_type, frame_stack=1)
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        poses = {p: (rng.uniform(-12, 12), rng.uniform(-6, 6), rng.uniform(-math.pi, math.pi)) for p in MIRROR}
+        ball = (rng.uniform(-10, 10), rng.uniform(-6, 6))
+        first, _ = env.reset(seed=0, options={"ball": ball, "players": poses})
+        mirrored = {MIRROR[p]: rotated(pose) for p, pose in poses.items()}
+        second, _ = env.reset(seed=0, options={"ball": (-ball[0], -ball[1]), "players": mirrored})
+        for player in MIRROR:
+            np.testing.assert_allclose(first[player], second[MIRROR[player]], atol=1e-4)
+
+
+def goal_scene(env, scorer="blue"):
+    """The ball rolling into the goal ``scorer`` attacks; players far from it."""
+    sign = 1.0 if scorer == "blue" else -1.0
+    return env.reset(seed=0, options={"ball": (sign * 15.8, 0.5, sign * 8.0, 0.0), "players": PARKED})
+
+
+EXPECTED_ROLES = {  # blue scores: goal term + existential term
+    "blue_striker": 1.0 - 0.001,
+    "blue_goalie": 0.1 + 0.001,
+    "purple_striker": -0.1 - 0.001,
+    "purple_goalie": -1.0 + 0.001,
+}
+
+
+@pytest.mark.parametrize("scorer", ["blue", "purple"])
+def test_goal_rewards_roles(scorer):
+    env = soccer_twos_v0.parallel_env(kickoff_jitter=0.0)
+    goal_scene(env, scorer)
+    _, rewards, terms, truncs, infos = env.step({a: np.zeros(3, dtype=int) for a in env.agents})
+    for player, value in EXPECTED_ROLES.items():
+        viewed = player if scorer == "blue" else MIRROR[player]
+        assert rewards[viewed] == pytest.approx(value, abs=1e-12)
+        assert infos[viewed]["goal"] == (1.0 if viewed.startswith(scorer) else -1.0)
+        assert infos[viewed]["winner"] == (1.0 if viewed.startswith(scorer) else -1.0)
+    assert all(terms.values()) and not any(truncs.values())
+    assert env.score == {"blue": int(scorer == "blue"), "purple": int(scorer == "purple")}
+    assert env.end_reason == "goal" and env.agents == []
+
+
+def test_goal_rewards_team_mode():
+    env = soccer_twos_v0.parallel_env(kickoff_jitter=0.0, reward_mode="team", max_cycles=50)
+    goal_scene(env, "purple")
+    _, rewards, _, _, infos = env.step({a: np.zeros(3, dtype=int) for a in env.agents})
+    assert rewards["purple_striker"] == rewards["purple_goalie"] == pytest.approx(1.0 - 1 / 50)
+    assert rewards["blue_striker"] == rewards["blue_goalie"] == -1.0
+    assert infos["blue_goalie"]["reward_existential"] == 0.0
+
+
+def test_goal_without_termination_kicks_off_again():
+    env = soccer_twos_v0.parallel_env(kickoff_jitter=0.0, terminate_on_goal=False, max_cycles=5)
+    goal_scene(env, "blue")
+    _, _, terms, truncs, infos = env.step({a: np.zeros(3, dtype=int) for a in env.agents})
+    assert not any(terms.values()) and env.score == {"blue": 1, "purple": 0}
+    np.testing.assert_allclose(env.physics.ball()[:2], [0.0, 0.0], atol=1e-6)  # back at the centre
+    assert infos["blue_striker"]["score_own"] == 1.0 and infos["purple_goalie"]["score_opponent"] == 1.0
+    assert infos["blue_striker"]["winner"] == 0.0  # the game is not over yet
+    while env.agents:
+        _, rewards, terms, truncs, infos = env.step({a: np.zeros(3, dtype=int) for a in env.agents})
+    assert all(truncs.values()) and env.end_reason == "max_cycles"
+    assert infos["blue_striker"]["winner"] == 1.0 and infos["purple_striker"]["winner"] == -1.0
+    assert rewards["blue_striker"] == pytest.approx(-0.001)
+
+
+def test_no_goal_when_the_ball_hits_the_wall_beside_the_goal():
+    env = soccer_twos_v0.parallel_env(kickoff_jitter=0.0)
+    env.reset(seed=0, options={"ball": (15.0, 5.5, 8.0, 0.0), "players": PARKED})
+    for _ in range(10):
+        _, _, terms, _, _ = env.step({a: np.zeros(3, dtype=int) for a in env.agents})
+        assert not any(terms.values())
+    assert env.physics.ball()[0] < PITCH_HALF_LENGTH
+
+
+def test_existential_and_shaping_terms():
+    env = soccer_twos_v0.parallel_env(kickoff_jitter=0.0, shaping=("ball_seen", "face_ball"))
+    still = {a: np.zeros(3, dtype=int) for a in env.possible_agents}
+    # blue striker faces the ball; purple striker has it at 90 degrees to its left (no ray there)
+    scene(env, ball=(0.0, 0.0), blue_striker=(-3.0, 0.0, 0.0), purple_striker=(0.0, -3.0, math.pi))
+    _, rewards, _, _, infos = env.step(still)
+    assert infos["blue_striker"]["reward_ball_seen"] == pytest.approx(0.0002)
+    assert infos["blue_striker"]["reward_face_ball"] == pytest.approx(0.0002)
+    assert infos["purple_striker"]["reward_ball_seen"] == pytest.approx(-0.0002)
+    assert infos["purple_striker"]["reward_face_ball"] == pytest.approx(-0.0002)
+    assert rewards["blue_striker"] == pytest.approx(-0.001 + 0.0004)
+    assert rewards["purple_striker"] == pytest.approx(-0.001 - 0.0004)
+    # goalies are not shaped by default
+    assert infos["blue_goalie"]["reward_ball_seen"] == 0.0 and rewards["blue_goalie"] == pytest.approx(0.001)
+
+
+def test_forward_contact_kicks_the_ball():
+    speeds = {}
+    for kick in (6.0, 0.0):
+        env = soccer_twos_v0.parallel_env(kickoff_jitter=0.0, kick_speed=kick)
+        env.reset(seed=0, options={"ball": (0.7, 0.0), "players": {**PARKED, "blue_striker": (0.0, 0.0, 0.0)}})
+        actions = {a: np.zeros(3, dtype=int) for a in env.possible_agents}
+        actions["blue_striker"] = np.array([1, 0, 0])
+        env.step(actions)
+        speeds[kick] = np.hypot(*env.physics.ball()[2:])
+    assert 5.5 < speeds[6.0] <= 6.0 and speeds[6.0] > 2 * speeds[0.0]
+
+
+def test_dead_drive_applies_no_force():
+    env = soccer_twos_v0.parallel_env(kickoff_jitter=0.0, action_type="continuous",
+                                      faults=["dead(blue_striker)", "weak(purple_striker.forward, magnitude=0.5)"])
+    env.reset(seed=0, options={"players": {**PARKED, "blue_striker": (0.0, 3.0, 0.0), "purple_striker": (0.0, -3.0, 0.0)}})
+    full = {a: np.ones(3, dtype=np.float32) for a in env.possible_agents}
+    for _ in range(5):
+        _, _, _, _, infos = env.step(full)
+    np.testing.assert_array_equal(env.data.ctrl[0:3], 0.0)
+    np.testing.assert_array_equal(env.data.ctrl[6:9], [0.5, 1.0, 1.0])
+    np.testing.assert_array_equal(env.data.actuator_force[0:3], 0.0)
+    pose = env.physics.players()
+    np.testing.assert_allclose(pose[0], [0.0, 3.0, 0.0], atol=1e-9)  # never moved
+    assert np.hypot(*(pose[2, :2] - [0.0, -3.0])) > 0.5  # the weakened striker did
+    np.testing.assert_array_equal(infos["blue_striker"]["fault_mask"], [1.0, 1.0, 1.0])
+    np.testing.assert_array_equal(infos["purple_striker"]["fault_mask"], [1.0, 0.0, 0.0])
+
+
+def test_sensor_fault_blinds_the_player_but_not_state():
+    clean = soccer_twos_v0.parallel_env(kickoff_jitter=0.0)
+    blind = soccer_twos_v0.parallel_env(kickoff_jitter=0.0, faults=["sensor_dropout(blue_goalie)"])
+    a = scene(clean, ball=(5.0, 0.0), blue_goalie=(0.0, 0.0, 0.0))
+    b = scene(blind, ball=(5.0, 0.0), blue_goalie=(0.0, 0.0, 0.0))
+    assert (b["blue_goalie"] == 0).all() and (a["blue_goalie"] != 0).any()
+    for player in ("blue_striker", "purple_striker", "purple_goalie"):
+        np.testing.assert_array_equal(a[player], b[player])
+    np.testing.assert_array_equal(clean.state(), blind.state())
+
+
+def test_seeded_games_reproduce():
+    def run(seed):
+        env = soccer_twos_v0.parallel_env(faults=["noisy(blue, magnitude=0.5)"], max_cycles=60)
+        players = {a: RandomPlayer(env, a, seed=i) for i, a in enumerate(env.possible_agents)}
+        play_game(env, players, seed=seed)
+        return env.state()
+
+    np.testing.assert_array_equal(run(5), run(5))
+    assert not np.array_equal(run(5), run(6))
+
+
+@pytest.mark.parametrize("action_type", ["discrete", "continuous"])
+def test_scripted_team_beats_random_team(action_type):
+    env = soccer_twos_v0.parallel_env(action_type=action_type, max_cycles=400)
+    decided, won = 0, 0
+    for game in range(50):
+        scripted = "blue" if game % 2 == 0 else "purple"
+        players = {}
+        for agent in env.possible_agents:
+            if agent.startswith(scripted):
+                players[agent] = (StrikerHeuristic if "striker" in agent else GoalkeeperHeuristic)(env, agent)
+            else:
+                players[agent] = RandomPlayer(env, agent, seed=game)
+        result = play_game(env, players, seed=game)
+        if result["winner"] is not None:
+            decided += 1
+            won += result["winner"] == scripted
+    assert decided >= 25
+    assert won >= 0.8 * decided
