@@ -262,3 +262,22 @@ def test_scripted_team_beats_random_team(action_type):
             won += result["winner"] == scripted
     assert decided >= 25
     assert won >= 0.8 * decided
+
+
+def test_vector_observation_by_hand():
+    env = soccer_twos_v0.parallel_env(kickoff_jitter=0.0, obs_type="vector", frame_stack=1)
+    obs, _ = env.reset(seed=0, options={
+        "ball": (0.0, 5.0, 1.0, 0.0),
+        "players": {**PARKED, "blue_striker": (0.0, 0.0, math.pi / 2), "purple_striker": (2.0, -3.0, math.pi)},
+    })
+    me = obs["blue_striker"]
+    np.testing.assert_allclose(me[0:2], [5.0, 0.0], atol=1e-5)  # ball 5 m straight ahead
+    np.testing.assert_allclose(me[2:4], [0.0, -1.0], atol=1e-5)  # rolling +x = to my right
+    np.testing.assert_allclose(me[4:6], [-6.5, 14.0], atol=1e-5)  # teammate (goalie) at (-14, -6.5): behind, left
+    np.testing.assert_allclose(me[8:10], [-3.0, -2.0], atol=1e-5)  # purple striker at (2, -3)
+    np.testing.assert_allclose(me[16:18], [0.0, 16.0], atol=1e-5)  # own goal (-16, 0): to my left
+    np.testing.assert_allclose(me[18:20], [0.0, -16.0], atol=1e-5)  # opponent goal: to my right
+    np.testing.assert_allclose(me[23:27], [0.0, 0.0, 0.0, 1.0], atol=1e-5)
+    theirs = obs["purple_striker"]  # at (2, -3) facing -x, i.e. facing its attack direction
+    np.testing.assert_allclose(theirs[0:2], [2.0, -8.0], atol=1e-5)  # ball: 2 m ahead, 8 m to the right
+    np.testing.assert_allclose(theirs[23:27], [-2.0, 3.0, 1.0, 0.0], atol=1e-5)

@@ -67,30 +67,59 @@ class SoccerPhysics:
         # Team-relative frame: blue attacks +x, purple attacks -x (a half-turn of the pitch).
         self.attack_sign = np.where(self.team == 0, 1.0, -1.0)
 
-        # Geom -> tag index, per observing team (-1: rays never report it).
-        tags = np.full((2, model.ngeom), -1, dtype=np.intp)
+        # Geom -> tag index, per observing team; column 0 stands for "no geom" (id -1).
+        tags = np.full((2, model.ngeom + 1), len(RAY_TAGS), dtype=np.intp)
         for g in range(model.ngeom):
             name = model.geom(g).name
             for t, team in enumerate(TEAMS):
                 if name == "ball":
-                    tags[t, g] = RAY_TAGS.index("ball")
+                    tags[t, g + 1] = RAY_TAGS.index("ball")
                 elif name.startswith("wall_"):
-                    tags[t, g] = RAY_TAGS.index("wall")
+                    tags[t, g + 1] = RAY_TAGS.index("wall")
                 elif name.startswith("goal_"):
-                    tags[t, g] = RAY_TAGS.index("own_goal" if name.startswith(f"goal_{team}") else "opponent_goal")
+                    tags[t, g + 1] = RAY_TAGS.index("own_goal" if name.startswith(f"goal_{team}") else "opponent_goal")
                 elif name.endswith("_body"):
-                    tags[t, g] = RAY_TAGS.index("teammate" if name.startswith(team) else "opponent")
-        self._tags = tags
+                    tags[t, g + 1] = RAY_TAGS.index("teammate" if name.startswith(team) else "opponent")
+        self._tags_by_player = tags[self.team]  # (4, ngeom + 1)
         self._ray_angles = np.deg2rad(np.array(RAY_ANGLES_DEG))
         self.n_rays = len(self._ray_angles)
+        # One row per tag plus one for "nothing hit": the first 7 of a ray's 8 values.
+        self._ray_codes = np.eye(len(RAY_TAGS) + 1, VALUES_PER_RAY, dtype=np.float32)
         self._geomgroup = np.array([1, 0, 0, 0, 0, 0], dtype=np.uint8)  # rays see group 0 only
-        self._geomid = np.zeros(self.n_rays, dtype=np.int32)
-        self._dist = np.zeros(self.n_rays)
-        self._ray_vec = np.zeros((self.n_rays, 3))
-        self._ray_origin = np.zeros(3)
+        # Preallocated, C-contiguous buffers: each player's rows are passed to mj_multiRay as views.
+        self._geomid = np.zeros((4, self.n_rays), dtype=np.int32)
+        self._dist = np.zeros((4, self.n_rays))
+        self._ray_vec = np.zeros((4, self.n_rays, 3))
+        self._ray_origin = np.zeros((4, 3))
+        self._ray_origin[:, 2] = spec.ball_radius  # rays run at the height of the ball's centre
+        self._exclude = [int(b) for b in self.player_body]
+        # Per player: (origin, directions, geom ids out, distances out), views made once.
+        self._ray_calls = [
+            (self._ray_origin[i], self._ray_vec[i].reshape(-1), self._geomid[i], self._dist[i], self._exclude[i])
+            for i in range(4)
+        ]
+        self._player_qpos_list = [tuple(int(i) for i in row) for row in self.player_qpos]
+        # Flat tag table: entry offset[k] + geom id + 1 is ray k's tag ("no geom" at id -1).
+        self._tags_flat = self._tags_by_player.ravel()
+        self._tag_offsets = np.repeat(np.arange(4) * (model.ngeom + 1) + 1, self.n_rays)
+        # Ray codes with the distance column preset to 1 for "nothing hit" (added to below).
+        self._ray_codes[len(RAY_TAGS), VALUES_PER_RAY - 1] = 1.0
         self._contact_reach = spec.player_radius + spec.ball_radius + 0.1
         self._kick_cone = math.cos(math.radians(60.0))
         self._kickoff = np.array([KICKOFF[p] for p in PLAYERS])
+        # Vector observations: ball, teammate, opponents' striker and goalie, own and opponent
+        # goal centres (positions); ball, teammate, opponents, self (velocities).
+        self._others = np.concatenate((self.teammate[:, None], self.opponents), axis=1)  # (4, 3)
+        own_goal_x = -self.attack_sign * spec.half_length
+        self._goal_points = np.stack(
+            (np.stack((own_goal_x, np.zeros(4)), axis=1), np.stack((-own_goal_x, np.zeros(4)), axis=1)), axis=1
+        )  # (4, 2, 2)
+        self._vec_points = np.zeros((4, 6, 2))
+        self._vec_moves = np.zeros((4, 5, 2))
+        self._vec_out = np.zeros((4, VECTOR_SIZE))
+        self._pos_cols = (np.array([0, 4, 8, 12, 16, 18]), np.array([1, 5, 9, 13, 17, 19]))
+        self._vel_cols = (np.array([2, 6, 10, 14, 20]), np.array([3, 7, 11, 15, 21]))
+        self._yaw_offset = np.where(self.attack_sign > 0, 0.0, math.pi)
 
     # -- reading the state -----------------------------------------------------------------
     def players(self) -> np.ndarray:
@@ -163,31 +192,39 @@ class SoccerPhysics:
 
     def _kick(self, forward: np.ndarray) -> None:
         """A player driving forward into the ball kicks it (Unity SoccerTwos' kick on contact)."""
-        pushing = forward > 0
-        if not pushing.any():
+        forward = forward.tolist()
+        if max(forward) <= 0.0:
             return
-        q, v = self.data.qpos, self.data.qvel
-        b, bv = self.ball_qpos, self.ball_qvel
-        pose = q[self.player_qpos]
-        offset = np.array([q[b], q[b + 1]]) - pose[:, :2]
-        distance = np.sqrt((offset**2).sum(axis=1))
-        heading = np.stack((np.cos(pose[:, 2]), np.sin(pose[:, 2])), axis=1)
-        direction = offset / np.maximum(distance, 1e-9)[:, None]
-        kicking = pushing & (distance < self._contact_reach) & ((direction * heading).sum(axis=1) > self._kick_cone)
+        q = self.data.qpos.tolist()  # plain floats: 4 players are cheaper in Python than NumPy
+        b = self.ball_qpos
+        bx, by = q[b], q[b + 1]
+        reach_sq = self._contact_reach**2
+        v = self.data.qvel
+        bv = self.ball_qvel
         kicked = False
-        for i in np.flatnonzero(kicking):
-            along = v[bv] * direction[i, 0] + v[bv + 1] * direction[i, 1]
-            boost = self.kick_speed * forward[i] - along
-            if boost > 0:
-                v[bv] += boost * direction[i, 0]
-                v[bv + 1] += boost * direction[i, 1]
+        for i, (ix, iy, iyaw) in enumerate(self._player_qpos_list):
+            push = forward[i]
+            if push <= 0.0:
+                continue
+            dx, dy = bx - q[ix], by - q[iy]
+            distance_sq = dx * dx + dy * dy
+            if distance_sq >= reach_sq or distance_sq < 1e-18:
+                continue
+            distance = math.sqrt(distance_sq)
+            ux, uy = dx / distance, dy / distance
+            if ux * math.cos(q[iyaw]) + uy * math.sin(q[iyaw]) <= self._kick_cone:
+                continue  # touching the ball, but not with its front
+            boost = self.kick_speed * push - (v[bv] * ux + v[bv + 1] * uy)
+            if boost > 0.0:
+                v[bv] += boost * ux
+                v[bv + 1] += boost * uy
                 kicked = True
         if kicked:
             # Start it rolling (not sliding, which would turn 2/7 of the speed into spin): world
             # angular velocity (-vy, vx, 0) / r, given to the free joint in the ball's own frame.
             spin = np.array([-v[bv + 1], v[bv], 0.0]) / self.spec.ball_radius
             inverse = np.empty(4)
-            mujoco.mju_negQuat(inverse, q[b + 3:b + 7])
+            mujoco.mju_negQuat(inverse, self.data.qpos[b + 3:b + 7])
             local = np.empty(3)
             mujoco.mju_rotVecQuat(local, spin, inverse)
             v[bv + 3:bv + 6] = local
@@ -210,60 +247,48 @@ class SoccerPhysics:
         model, data = self.model, self.data
         pose = data.qpos[self.player_qpos]
         angles = pose[:, 2:3] + self._ray_angles  # (4, n_rays)
-        cos, sin = np.cos(angles), np.sin(angles)
-        geomid = np.empty((4, self.n_rays), dtype=np.intp)
-        dist = np.empty((4, self.n_rays))
-        vec, origin = self._ray_vec, self._ray_origin
-        origin[2] = self.spec.ball_radius  # rays run at the height of the ball's centre
-        for i in range(4):
-            origin[0], origin[1] = pose[i, 0], pose[i, 1]
-            vec[:, 0], vec[:, 1] = cos[i], sin[i]
-            mujoco.mj_multiRay(
-                model, data, origin, vec.reshape(-1), self._geomgroup, 1, int(self.player_body[i]),
-                self._geomid, self._dist, None, self.n_rays, self.ray_length,
-            )
-            geomid[i] = self._geomid
-            dist[i] = self._dist
-        tag = self._tags[self.team[:, None], np.maximum(geomid, 0)]
-        hit = (geomid >= 0) & (tag >= 0) & (dist >= 0) & (dist <= self.ray_length)
-        frames = np.zeros((4, self.n_rays, VALUES_PER_RAY), dtype=np.float32)
-        rows, cols = np.nonzero(hit)
-        frames[rows, cols, tag[rows, cols]] = 1.0
-        frames[..., len(RAY_TAGS)] = ~hit
-        frames[..., len(RAY_TAGS) + 1] = np.where(hit, dist / self.ray_length, 1.0)
+        vec, origin, geomid, dist = self._ray_vec, self._ray_origin, self._geomid, self._dist
+        vec[..., 0] = np.cos(angles)
+        vec[..., 1] = np.sin(angles)
+        origin[:, :2] = pose[:, :2]
+        group, n, length = self._geomgroup, self.n_rays, self.ray_length
+        for point, directions, hit_geom, hit_dist, exclude in self._ray_calls:
+            mujoco.mj_multiRay(model, data, point, directions, group, 1, exclude, hit_geom, hit_dist, None, n, length)
+        # mj_multiRay's cutoff only culls by bounding sphere: hits past the length are no hits.
+        far = dist > self.ray_length
+        if far.any():
+            geomid[far] = -1
+            dist[far] = -1.0
+        code = self._tags_flat.take(geomid.ravel() + self._tag_offsets)
+        frames = self._ray_codes.take(code, axis=0)  # (4 * n_rays, 8)
+        frames[:, VALUES_PER_RAY - 1] += np.maximum(dist.ravel(), 0.0) * (1.0 / self.ray_length)
+        frames = frames.reshape(4, self.n_rays, VALUES_PER_RAY)
         return frames
 
     def vector_observations(self) -> np.ndarray:
         """(4, 27) float32 ego-centric, team-relative observations (see the env docs)."""
-        pose = self.players()
-        vel = self.player_velocities()
-        ball = self.ball()
-        yaw = pose[:, 2]
-        c, s = np.cos(yaw), np.sin(yaw)
-
-        def local(vectors):  # (4, k, 2) world vectors -> each player's frame
-            x, y = vectors[..., 0], vectors[..., 1]
-            return np.stack((c[:, None] * x + s[:, None] * y, -s[:, None] * x + c[:, None] * y), axis=-1)
-
-        me = pose[:, None, :2]
-        goals_x = self.spec.half_length * np.stack((-self.attack_sign, self.attack_sign), axis=1)  # own, opponent
-        goal_points = np.stack((goals_x, np.zeros_like(goals_x)), axis=-1)
-        others = np.concatenate((self.teammate[:, None], self.opponents), axis=1)  # (4, 3)
-        positions = np.concatenate((ball[None, None, :2].repeat(4, 0), pose[others, :2], goal_points), axis=1)
-        velocities = np.concatenate((ball[None, None, 2:].repeat(4, 0), vel[others, :2]), axis=1)
-        rel_pos = local(positions - me)  # ball, teammate, 2 opponents, own goal, opponent goal
-        rel_vel = local(velocities)  # ball, teammate, 2 opponents
-        own_vel = local(vel[:, None, :2])[:, 0]
-        sign = self.attack_sign
-        field = np.stack((sign * pose[:, 0], sign * pose[:, 1]), axis=1)
-        team_yaw = yaw + np.where(sign > 0, 0.0, math.pi)
-        out = np.concatenate(
-            (
-                rel_pos[:, 0], rel_vel[:, 0], rel_pos[:, 1], rel_vel[:, 1],
-                rel_pos[:, 2], rel_vel[:, 2], rel_pos[:, 3], rel_vel[:, 3],
-                rel_pos[:, 4], rel_pos[:, 5], own_vel, vel[:, 2:3], field,
-                np.cos(team_yaw)[:, None], np.sin(team_yaw)[:, None],
-            ),
-            axis=1,
-        )
+        q, v = self.data.qpos, self.data.qvel
+        pose, vel = q[self.player_qpos], v[self.player_qvel]
+        b, bv = self.ball_qpos, self.ball_qvel
+        points, moves = self._vec_points, self._vec_moves
+        points[:, 0] = (q[b], q[b + 1])
+        points[:, 1:4] = pose[self._others, :2]
+        points -= pose[:, None, :2]
+        points[:, 4:6] += self._goal_points  # the goals' rows held zeros before the subtraction
+        moves[:, 0] = (v[bv], v[bv + 1])
+        moves[:, 1:4] = vel[self._others, :2]
+        moves[:, 4] = vel[:, :2]
+        c, s = np.cos(pose[:, 2])[:, None], np.sin(pose[:, 2])[:, None]
+        out = self._vec_out
+        out[:, self._pos_cols[0]] = c * points[..., 0] + s * points[..., 1]
+        out[:, self._pos_cols[1]] = c * points[..., 1] - s * points[..., 0]
+        out[:, self._vel_cols[0]] = c * moves[..., 0] + s * moves[..., 1]
+        out[:, self._vel_cols[1]] = c * moves[..., 1] - s * moves[..., 0]
+        out[:, 22] = vel[:, 2]
+        out[:, 23] = self.attack_sign * pose[:, 0]
+        out[:, 24] = self.attack_sign * pose[:, 1]
+        team_yaw = pose[:, 2] + self._yaw_offset
+        out[:, 25] = np.cos(team_yaw)
+        out[:, 26] = np.sin(team_yaw)
+        points[:, 4:6] = 0.0
         return out.astype(np.float32)

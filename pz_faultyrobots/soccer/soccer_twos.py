@@ -168,6 +168,8 @@ _SHAPING = ("ball_seen", "face_ball")
 _ROLES = ("striker", "goalie")
 #: Discrete choice -> drive command, per branch: 0 none, 1 positive, 2 negative.
 _LEVELS = np.array([0.0, 1.0, -1.0])
+_ZEROS = [0.0, 0.0, 0.0, 0.0]
+_BALL = RAY_TAGS.index("ball")
 
 
 class SoccerTwosEnv(FaultyParallelEnv):
@@ -256,8 +258,15 @@ class SoccerTwosEnv(FaultyParallelEnv):
 
         self.possible_agents = list(PLAYERS)
         roles = np.array([p.split("_")[1] for p in PLAYERS])
-        self._role_table = np.array([ROLE_REWARDS[r] for r in roles])  # (4, 3): scored, conceded, step
-        self._shaped = np.isin(roles, shaping_roles).astype(np.float64)
+        table = np.array([ROLE_REWARDS[r] for r in roles])  # (4, 3): scored, conceded, per step
+        blue = np.array([1.0, 1.0, 0.0, 0.0])
+        # Per-player goal rewards when blue (+1) or purple (-1) scores, and the per-step term.
+        self._role_goal = {
+            1: (blue * table[:, 0] + (1 - blue) * table[:, 1]).tolist(),
+            -1: ((1 - blue) * table[:, 0] + blue * table[:, 1]).tolist(),
+        }
+        self._existential = table[:, 2].tolist() if reward_mode == "roles" else [0.0] * 4
+        self._shaped = np.isin(roles, shaping_roles)
         self._frame_size = physics.n_rays * VALUES_PER_RAY if obs_type == "rays" else VECTOR_SIZE
         size = self._frame_size * self.frame_stack + 3 * self.fault_observation
         high = 1.0 if obs_type == "rays" else np.inf
@@ -302,8 +311,7 @@ class SoccerTwosEnv(FaultyParallelEnv):
         frames, _ = self._perceive()
         self._stack[:] = frames[:, None, :]
         observations = self._observe()
-        zeros = np.zeros(4)
-        infos = self._infos(zeros, zeros, zeros, zeros, goal=0, over=False)
+        infos = self._infos(_ZEROS, _ZEROS, _ZEROS, _ZEROS, goal=0, over=False)
         if self.render_mode == "human":
             self.render()
         return observations, infos
@@ -343,21 +351,16 @@ class SoccerTwosEnv(FaultyParallelEnv):
         self._t = t = t + 1
         frames, seen = self._perceive()
 
-        # Goals, from each player's team's view: +1 scored, -1 conceded.
-        team_goal = goal * self.physics.attack_sign
-        scored, conceded = (team_goal > 0).astype(np.float64), (team_goal < 0).astype(np.float64)
-        if self.reward_mode == "roles":
-            reward_goal = scored * self._role_table[:, 0] + conceded * self._role_table[:, 1]
-            existential = self._role_table[:, 2].copy()
-        else:
-            reward_goal = scored * (1.0 - t / self._max_cycles) - conceded
-            existential = np.zeros(4)
-        ball_seen = face_ball = np.zeros(4)
+        reward_goal = self._goal_rewards(goal, t)
+        existential = self._existential
+        ball_seen = face_ball = _ZEROS
         if "ball_seen" in self.shaping:
-            ball_seen = self._shaped * np.where(seen.any(axis=1), SHAPING_REWARD, -SHAPING_REWARD)
+            ball_seen = np.where(self._shaped, np.where(seen.any(axis=1), SHAPING_REWARD, -SHAPING_REWARD), 0.0).tolist()
         if "face_ball" in self.shaping:
-            face_ball = self._shaped * np.where(seen[:, CENTRE_RAY], SHAPING_REWARD, -SHAPING_REWARD)
-        rewards_array = reward_goal + existential + ball_seen + face_ball
+            face_ball = np.where(self._shaped, np.where(seen[:, CENTRE_RAY], SHAPING_REWARD, -SHAPING_REWARD), 0.0).tolist()
+        rewards = {
+            player: reward_goal[i] + existential[i] + ball_seen[i] + face_ball[i] for i, player in enumerate(PLAYERS)
+        }
 
         terminated = False
         if goal:
@@ -373,7 +376,6 @@ class SoccerTwosEnv(FaultyParallelEnv):
         self._stack[:, -1] = frames
         observations = self._observe()
         infos = self._infos(reward_goal, existential, ball_seen, face_ball, goal=goal, over=over)
-        rewards = dict(zip(PLAYERS, rewards_array.tolist()))
         terminations = dict.fromkeys(PLAYERS, terminated)
         truncations = dict.fromkeys(PLAYERS, truncated)
         if over:
@@ -383,39 +385,51 @@ class SoccerTwosEnv(FaultyParallelEnv):
             self.render()
         return observations, rewards, terminations, truncations, infos
 
+    def _goal_rewards(self, goal: int, t: int) -> list:
+        """Each player's goal term when ``goal`` (+1 blue scored, -1 purple, 0 none) at step ``t``."""
+        if goal == 0:
+            return _ZEROS
+        if self.reward_mode == "roles":
+            return self._role_goal[goal]
+        win = 1.0 - t / self._max_cycles  # Unity SoccerTwos: 1 - time penalty for the scorers
+        return [win, win, -1.0, -1.0] if goal > 0 else [-1.0, -1.0, win, win]
+
     def _command(self, actions) -> np.ndarray:
         """Validate the actions and lay them out as the 12 drive commands, in [-1, 1]."""
         parts = self._check_actions(actions)
+        try:
+            joint = np.asarray(parts)
+        except ValueError:  # ragged: some action has the wrong shape
+            joint = np.empty(0)
         if self.action_type == "discrete":
-            choices = []
+            if not (joint.shape == (4, 3) and joint.dtype.kind in "iu" and joint.min() >= 0 and joint.max() <= 2):
+                for agent, part in zip(PLAYERS, parts):
+                    part = np.asarray(part)
+                    if part.shape != (3,) or part.dtype.kind not in "iu" or (part < 0).any() or (part > 2).any():
+                        raise ValueError(
+                            f"action of {agent} must be 3 integers in {{0, 1, 2}} (MultiDiscrete([3, 3, 3])), "
+                            f"got {part!r}"
+                        )
+            return _LEVELS[joint.reshape(-1)]
+        if joint.shape != (4, 3) or joint.dtype.kind not in "iuf":
             for agent, part in zip(PLAYERS, parts):
-                part = np.asarray(part)
-                if part.shape != (3,) or not np.issubdtype(part.dtype, np.integer) or (part < 0).any() or (part > 2).any():
-                    raise ValueError(
-                        f"action of {agent} must be 3 integers in {{0, 1, 2}} (MultiDiscrete([3, 3, 3])), got {part!r}"
-                    )
-                choices.append(part)
-            return _LEVELS[np.concatenate(choices)]
-        flat = []
-        for agent, part in zip(PLAYERS, parts):
-            part = np.asarray(part, dtype=np.float64)
-            if part.shape != (3,):
-                raise ValueError(f"action of {agent} must have shape (3,), got {part.shape}")
-            flat.append(part)
-        command = np.concatenate(flat)
+                if np.shape(part) != (3,):
+                    raise ValueError(f"action of {agent} must have shape (3,), got {np.shape(part)}")
+            raise ValueError(f"actions must be numbers, got {parts!r}")
+        command = joint.astype(np.float64).reshape(-1)
         if not np.isfinite(command).all():
-            bad = [a for a, p in zip(PLAYERS, flat) if not np.isfinite(p).all()]
+            bad = [a for a, p in zip(PLAYERS, joint) if not np.isfinite(p).all()]
             raise ValueError(f"actions of {bad} contain NaN or inf")
         return np.clip(command, -1.0, 1.0)
 
     def _perceive(self) -> tuple[np.ndarray, np.ndarray]:
         """This step's frames as the players perceive them (faults applied), and ball sightings."""
         physics = self.physics
+        rays = seen = None
         if self.obs_type == "rays" or self.shaping:
             rays = physics.rays()
-            seen = rays[..., RAY_TAGS.index("ball")] > 0  # (4, n_rays), true sightings
-        else:
-            rays, seen = None, np.zeros((4, physics.n_rays), dtype=bool)
+            if self.shaping:
+                seen = rays[..., _BALL] > 0  # (4, n_rays): true sightings, whatever the sensor faults
         frames = (rays if self.obs_type == "rays" else physics.vector_observations()).reshape(-1)
         perceived = self.injector.apply_readings(frames, self._t)
         if perceived is not frames and self.obs_type == "rays":
@@ -433,20 +447,20 @@ class SoccerTwosEnv(FaultyParallelEnv):
 
     def _infos(self, reward_goal, existential, ball_seen, face_ball, goal: int, over: bool) -> dict:
         mask = self._fault_mask().reshape(4, 3)
-        blue, purple = self.score["blue"], self.score["purple"]
+        blue, purple = float(self.score["blue"]), float(self.score["purple"])
+        winner = float(np.sign(blue - purple)) if over else 0.0
         infos = {}
         for i, player in enumerate(PLAYERS):
-            own, other = (blue, purple) if i < 2 else (purple, blue)
-            sign = self.physics.attack_sign[i]
+            side = 1.0 if i < 2 else -1.0  # blue's view, or purple's
             infos[player] = {
-                "reward_goal": float(reward_goal[i]),
-                "reward_existential": float(existential[i]),
-                "reward_ball_seen": float(ball_seen[i]),
-                "reward_face_ball": float(face_ball[i]),
-                "score_own": float(own),
-                "score_opponent": float(other),
-                "goal": float(goal * sign),
-                "winner": float(np.sign(own - other)) if over else 0.0,
+                "reward_goal": reward_goal[i],
+                "reward_existential": existential[i],
+                "reward_ball_seen": ball_seen[i],
+                "reward_face_ball": face_ball[i],
+                "score_own": blue if i < 2 else purple,
+                "score_opponent": purple if i < 2 else blue,
+                "goal": float(goal) * side,
+                "winner": winner * side,
                 "fault_mask": mask[i],
             }
         return infos

@@ -1,0 +1,116 @@
+"""Soccer throughput, side by side in one process: raw MuJoCo, soccer twos, dm_control soccer.
+
+* ``raw mj_step x5``: the physical limit — the soccer-twos model stepped 5 × 0.02 s per decision
+  with the same drive commands as the env gets, nothing else (no rays, no rules).
+* ``soccer_twos rays`` / ``vector``: ours, random discrete actions (pre-drawn), 1000-step games.
+* ``dm_control soccer 2v2 BOXHEAD``: ``dm_control.locomotion.soccer.load(team_size=2,
+  walker_type=BOXHEAD)``, random actions; the peer (its control step is 0.025 s).
+
+All count env steps per second; each contender's best of ``--rounds`` interleaved rounds.
+Targets (issue 3): soccer twos (rays) >= 10x dm_control soccer and >= 40% of its physical limit.
+
+Usage: ``python benchmarks/soccer_throughput.py [--steps 2000] [--rounds 3]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import mujoco
+import numpy as np
+
+import pz_faultyrobots
+
+EPISODE = 1000
+LEVELS = np.array([0.0, 1.0, -1.0])
+
+
+def random_choices(n_steps: int, seed: int = 0) -> np.ndarray:
+    return np.random.default_rng(seed).integers(0, 3, size=(n_steps, 4, 3))
+
+
+def bench_raw(choices):
+    env = pz_faultyrobots.make("soccer_twos-v0")
+    env.reset(seed=0)
+    model, data, physics = env.model, env.data, env.physics
+    commands = LEVELS[choices].reshape(len(choices), 12)
+
+    def run():
+        for i, command in enumerate(commands):
+            if i % EPISODE == 0:
+                physics.reset(env.np_random, 1.0)
+            data.ctrl[:] = command
+            mujoco.mj_step(model, data, nstep=physics.substeps)
+
+    return run
+
+
+def bench_ours(choices, **kwargs):
+    env = pz_faultyrobots.make("soccer_twos-v0", max_cycles=EPISODE, terminate_on_goal=False, **kwargs)
+    env.reset(seed=0)
+    dicts = [dict(zip(env.possible_agents, step)) for step in choices]
+
+    def run():
+        for i, actions in enumerate(dicts):
+            if i % EPISODE == 0:
+                env.reset()
+            env.step(actions)
+
+    return run
+
+
+def bench_dm_control(n_steps):
+    from dm_control.locomotion import soccer as dm_soccer
+
+    env = dm_soccer.load(team_size=2, time_limit=EPISODE * 0.025, walker_type=dm_soccer.WalkerType.BOXHEAD)
+    specs = env.action_spec()
+    rng = np.random.default_rng(0)
+    actions = [[rng.uniform(s.minimum, s.maximum, s.shape) for s in specs] for _ in range(n_steps)]
+    env.reset()
+
+    def run():
+        for step_actions in actions:
+            if env.step(step_actions).last():
+                env.reset()
+
+    return run
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description="Soccer env-step throughput, ours vs peers.")
+    parser.add_argument("--steps", type=int, default=2000, help="env steps per round (ours)")
+    parser.add_argument("--peer-steps", type=int, default=300, help="env steps per round (dm_control)")
+    parser.add_argument("--rounds", type=int, default=3)
+    args = parser.parse_args(argv)
+    choices = random_choices(args.steps)
+    contenders = {
+        "raw mj_step x5 (physical limit)": (bench_raw(choices), args.steps),
+        "soccer_twos rays": (bench_ours(choices), args.steps),
+        "soccer_twos vector": (bench_ours(choices, obs_type="vector"), args.steps),
+        "soccer_twos rays + shaping": (bench_ours(choices, shaping=("ball_seen", "face_ball")), args.steps),
+        "soccer_twos rays + faults": (
+            bench_ours(choices, faults=["dead(blue_striker)", "sensor_noise(purple_goalie)"]), args.steps
+        ),
+        "dm_control soccer 2v2 BOXHEAD": (bench_dm_control(args.peer_steps), args.peer_steps),
+    }
+    best = {name: 0.0 for name in contenders}
+    for _ in range(args.rounds):
+        for name, (run, n) in contenders.items():
+            start = time.perf_counter()
+            run()
+            best[name] = max(best[name], n / (time.perf_counter() - start))
+
+    limit, peer = best["raw mj_step x5 (physical limit)"], best["dm_control soccer 2v2 BOXHEAD"]
+    print(f"{'contender':<36} {'steps/s':>9} {'x dm_control':>13} {'% of limit':>11}")
+    for name, rate in best.items():
+        print(f"{name:<36} {rate:9.0f} {rate / peer:12.1f}x {100 * rate / limit:10.1f}%")
+    ours = best["soccer_twos rays"]
+    print()
+    print(f"soccer_twos rays / dm_control soccer = {ours / peer:.1f}x  (target >= 10x)")
+    print(f"soccer_twos rays / physical limit    = {100 * ours / limit:.1f}%  (target >= 40%)")
+    return best
+
+
+if __name__ == "__main__":
+    main()
