@@ -85,7 +85,7 @@ class SoccerPhysics:
         self.n_rays = len(self._ray_angles)
         # One row per tag plus one for "nothing hit": the first 7 of a ray's 8 values.
         self._ray_codes = np.eye(len(RAY_TAGS) + 1, VALUES_PER_RAY, dtype=np.float32)
-        self._geomgroup = np.array([1, 0, 0, 0, 0, 0], dtype=np.uint8)  # rays see group 0 only
+        self._geomgroup = np.array([1, 0, 0, 1, 0, 0], dtype=np.uint8)  # bodies and wall faces
         # Preallocated, C-contiguous buffers: each player's rows are passed to mj_multiRay as views.
         self._geomid = np.zeros((4, self.n_rays), dtype=np.int32)
         self._dist = np.zeros((4, self.n_rays))
@@ -248,8 +248,8 @@ class SoccerPhysics:
         pose = data.qpos[self.player_qpos]
         angles = pose[:, 2:3] + self._ray_angles  # (4, n_rays)
         vec, origin, geomid, dist = self._ray_vec, self._ray_origin, self._geomid, self._dist
-        vec[..., 0] = np.cos(angles)
-        vec[..., 1] = np.sin(angles)
+        np.cos(angles, out=vec[..., 0])
+        np.sin(angles, out=vec[..., 1])
         origin[:, :2] = pose[:, :2]
         group, n, length = self._geomgroup, self.n_rays, self.ray_length
         for point, directions, hit_geom, hit_dist, exclude in self._ray_calls:

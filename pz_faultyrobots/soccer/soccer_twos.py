@@ -358,9 +358,12 @@ class SoccerTwosEnv(FaultyParallelEnv):
             ball_seen = np.where(self._shaped, np.where(seen.any(axis=1), SHAPING_REWARD, -SHAPING_REWARD), 0.0).tolist()
         if "face_ball" in self.shaping:
             face_ball = np.where(self._shaped, np.where(seen[:, CENTRE_RAY], SHAPING_REWARD, -SHAPING_REWARD), 0.0).tolist()
-        rewards = {
-            player: reward_goal[i] + existential[i] + ball_seen[i] + face_ball[i] for i, player in enumerate(PLAYERS)
-        }
+        if reward_goal is _ZEROS and ball_seen is _ZEROS and face_ball is _ZEROS:
+            rewards = dict(zip(PLAYERS, existential))  # the usual step: only the per-step term
+        else:
+            rewards = {
+                player: reward_goal[i] + existential[i] + ball_seen[i] + face_ball[i] for i, player in enumerate(PLAYERS)
+            }
 
         terminated = False
         if goal:
@@ -402,7 +405,8 @@ class SoccerTwosEnv(FaultyParallelEnv):
         except ValueError:  # ragged: some action has the wrong shape
             joint = np.empty(0)
         if self.action_type == "discrete":
-            if not (joint.shape == (4, 3) and joint.dtype.kind in "iu" and joint.min() >= 0 and joint.max() <= 2):
+            # As unsigned, negative choices become huge: one comparison checks 0 <= choice <= 2.
+            if not (joint.shape == (4, 3) and joint.dtype.kind in "iu" and not (joint.astype(np.uint64) > 2).any()):
                 for agent, part in zip(PLAYERS, parts):
                     part = np.asarray(part)
                     if part.shape != (3,) or part.dtype.kind not in "iu" or (part < 0).any() or (part > 2).any():
@@ -410,7 +414,7 @@ class SoccerTwosEnv(FaultyParallelEnv):
                             f"action of {agent} must be 3 integers in {{0, 1, 2}} (MultiDiscrete([3, 3, 3])), "
                             f"got {part!r}"
                         )
-            return _LEVELS[joint.reshape(-1)]
+            return _LEVELS[joint.ravel()]
         if joint.shape != (4, 3) or joint.dtype.kind not in "iuf":
             for agent, part in zip(PLAYERS, parts):
                 if np.shape(part) != (3,):
