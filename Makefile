@@ -8,7 +8,7 @@ PIP := $(PY) -m pip
 TORCH ?= torch==2.13.0
 export MUJOCO_GL ?= egl
 
-.PHONY: venv install install-test install-all demo test bench clean
+.PHONY: venv install install-test install-bench install-all demo soccer-demo test bench clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -22,6 +22,9 @@ install: $(PY)
 install-test: $(PY)
 	$(PIP) install -e ".[test]"
 
+install-bench: $(PY)
+	$(PIP) install -e ".[bench]"
+
 install-all: $(PY)
 	$(PIP) install "$(TORCH)"
 	$(PIP) install -e ".[all]"
@@ -29,11 +32,16 @@ install-all: $(PY)
 demo: install
 	$(PY) examples/faulty_ant_demo.py
 
+soccer-demo: $(PY)
+	$(PIP) install -e ".[soccer]"
+	$(PY) examples/soccer_match.py --purple scripted-dead
+
 test: install-test
 	$(PY) -m pytest -n 2 -q tests
 
-bench: install-test
+bench: install-bench
 	$(PY) benchmarks/env_throughput.py
+	$(PY) benchmarks/soccer_throughput.py
 
 clean:
 	rm -rf $(VENV) build dist *.egg-info

@@ -42,7 +42,8 @@ def test_make_unknown_id_lists_registered():
 
 def test_pprint_registry(capsys):
     pz_faultyrobots.pprint_registry()
-    assert "faultyrobots/faulty_ant-v0" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "faultyrobots/faulty_ant-v0" in out and "faultyrobots/soccer_twos-v0" in out
 
 
 def test_metadata_and_simulator_access():

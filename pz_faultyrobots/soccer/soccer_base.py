@@ -85,7 +85,7 @@ class SoccerPhysics:
         self.n_rays = len(self._ray_angles)
         # One row per tag plus one for "nothing hit": the first 7 of a ray's 8 values.
         self._ray_codes = np.eye(len(RAY_TAGS) + 1, VALUES_PER_RAY, dtype=np.float32)
-        self._geomgroup = np.array([1, 0, 0, 1, 0, 0], dtype=np.uint8)  # bodies and wall faces
+        self._geomgroup = np.array([1, 0, 0, 0, 0, 0], dtype=np.uint8)  # rays see group 0 only
         # Preallocated, C-contiguous buffers: each player's rows are passed to mj_multiRay as views.
         self._geomid = np.zeros((4, self.n_rays), dtype=np.int32)
         self._dist = np.zeros((4, self.n_rays))
