@@ -72,7 +72,7 @@ _WINDOW_FIELDS = ("start_episode", "end_episode", "start_step", "end_step")
 _NAME = re.compile(r"^[A-Za-z_][\w.\-]*$")
 
 
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True, repr=False)
 class Fault:
     """One malfunction: what, how, when. See the module docstring for the semantics.
 
@@ -176,6 +176,9 @@ class Fault:
         if self.probability != 1.0:
             parts.append(f"probability={self.probability!r}")
         return f"{self.kind}({', '.join(parts)})"
+
+    def __repr__(self) -> str:
+        return f"Fault.parse({str(self)!r})"
 
     @classmethod
     def parse(cls, text: str) -> Fault:

@@ -27,6 +27,12 @@ def test_string_form_round_trips(text):
     assert Fault.parse(str(fault)) == fault
 
 
+def test_repr_evaluates_back():
+    fault = Fault("hip_2", "noisy", 0.2, start_step=3)
+    assert repr(fault) == "Fault.parse('noisy(hip_2, magnitude=0.2, start_step=3)')"
+    assert eval(repr(fault)) == fault
+
+
 def test_parse_reads_fields_and_spaces():
     fault = Fault.parse("  weak( leg_1 | leg_2 ,probability = 0.5, magnitude=0.3 , start_step=4)")
     assert fault == Fault(target=("leg_1", "leg_2"), kind="weak", magnitude=0.3, start_step=4, probability=0.5)
