@@ -20,6 +20,7 @@ install: $(PY)
 	$(PIP) install -e ".[plot]"
 
 install-test: $(PY)
+	$(PIP) install "$(TORCH)"
 	$(PIP) install -e ".[test]"
 
 install-bench: $(PY)
