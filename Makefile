@@ -17,7 +17,8 @@ $(PY):
 venv: $(PY)
 
 install: $(PY)
-	$(PIP) install -e ".[plot]"
+	$(PIP) install "$(TORCH)"
+	$(PIP) install -e ".[baselines]"
 
 install-test: $(PY)
 	$(PIP) install "$(TORCH)"
@@ -30,8 +31,15 @@ install-all: $(PY)
 	$(PIP) install "$(TORCH)"
 	$(PIP) install -e ".[all]"
 
+# The demo: a scripted gait losing a leg (seconds), then a short real PPO training on faulty ant
+# 4x2 (PAPER_R2) whose front-left leg dies halfway (about two minutes on 2 cores).
+DEMO_STEPS ?= 160000
 demo: install
 	$(PY) examples/faulty_ant_demo.py
+	$(PY) -m baselines train --algo ppo --preset PAPER_R2 --env-kwargs '{"partition": "4x2"}' \
+		--n-envs 2 --total-timesteps $(DEMO_STEPS) --algo-n-steps 256 --algo-batch-size 256 \
+		--algo-n-epochs 5 --trainer-faults "step=$$(( $(DEMO_STEPS) / 2 )):dead(leg_1)" \
+		--eval-faults none --eval-faults "dead(leg_1)" --run-name "" --runs-dir runs
 
 soccer-demo: $(PY)
 	$(PIP) install -e ".[soccer]"

@@ -1,0 +1,34 @@
+"""A2C (Mnih et al. 2016, synchronous) from Stable-Baselines3, one policy shared by all agents.
+
+Defaults are SB3's ``A2C`` defaults (RMSprop, 5-step rollouts, as OpenAI Baselines' ``a2c``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from baselines.common.config import EnvConfig, RunConfig, option
+from baselines.common.sb3_runner import net_arch, train_sb3
+
+
+@dataclasses.dataclass
+class A2CConfig:
+    """A2C hyperparameters (SB3 names and defaults)."""
+
+    learning_rate: float = option(7e-4, "RMSprop step size")
+    n_steps: int = option(5, "env steps per slot between updates")
+    gamma: float = option(0.99, "discount factor")
+    gae_lambda: float = option(1.0, "GAE lambda (1: plain n-step returns)")
+    ent_coef: float = option(0.0, "entropy bonus weight")
+    vf_coef: float = option(0.5, "value loss weight")
+    max_grad_norm: float = option(0.5, "gradient clipping norm")
+    use_rms_prop: bool = option(True, "RMSprop (as the paper) instead of Adam")
+    normalize_advantage: bool = option(False, "normalise advantages per update")
+    net_arch: str = option("64,64", "hidden layer sizes of the policy and value networks")
+
+
+def train(config: A2CConfig, env: EnvConfig, run: RunConfig) -> str:
+    """Train A2C; returns the run directory."""
+    from stable_baselines3 import A2C
+
+    return train_sb3(A2C, "a2c", config, env, run, {"net_arch": net_arch(config.net_arch)})

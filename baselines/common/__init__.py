@@ -1,0 +1,1 @@
+"""Machinery shared by every baseline: configs, run directories, training monitor, plots."""

@@ -1,0 +1,114 @@
+"""Training runs of the SB3 baselines: run directory, CSV, checkpoints, resume, trainer faults, CLI."""
+
+import json
+import os
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+from baselines import a2c, ppo  # noqa: E402
+from baselines.__main__ import main as cli  # noqa: E402
+from baselines.common.config import EnvConfig, RunConfig  # noqa: E402
+from baselines.common.run import EPISODE_COLUMNS, read_csv  # noqa: E402
+from baselines.common.training import TrainerFault  # noqa: E402
+
+ANT = dict(env_id="faulty_ant-v0", preset="PAPER_R2", env_kwargs={"partition": "4x2", "max_cycles": 50}, n_envs=2)
+
+
+def run(tmp_path, algo=ppo, algo_cfg=None, steps=2400, **run_kwargs):
+    algo_cfg = algo_cfg or (ppo.PPOConfig(n_steps=64, batch_size=128, n_epochs=2) if algo is ppo else a2c.A2CConfig())
+    run_cfg = RunConfig(total_timesteps=steps, runs_dir=str(tmp_path), progress=False, eval_episodes=2, **run_kwargs)
+    return algo.train(algo_cfg, EnvConfig(**ANT), run_cfg)
+
+
+@pytest.mark.parametrize("algo", [ppo, a2c])
+def test_run_directory_contents(tmp_path, algo):
+    run_dir = run(tmp_path, algo)
+    name = os.path.basename(run_dir)
+    assert name.startswith(f"faulty_ant-v0__{algo.__name__.split('.')[-1]}__0__")
+    files = set(os.listdir(run_dir))
+    assert {"config.json", "episodes.csv", "evaluations.csv", "learning_curve.png", "summary.txt"} <= files
+    assert any(f.startswith("events.out.tfevents") for f in files)
+    assert set(os.listdir(os.path.join(run_dir, "checkpoints"))) == {"final.zip", "final.json"}
+    rows = read_csv(os.path.join(run_dir, "episodes.csv"))
+    assert tuple(rows[0]) == EPISODE_COLUMNS
+    # 2 copies x 50 steps per episode, 8 slots per env step: an episode of each copy every 400 steps.
+    assert len(rows) == 2 * (2400 // 400)
+    assert [int(r["episode"]) for r in rows] == list(range(1, len(rows) + 1))
+    assert all(int(r["length"]) == 50 for r in rows)
+    config = json.load(open(os.path.join(run_dir, "config.json")))
+    assert config["RunConfig"]["total_timesteps"] == 2400 and config["EnvConfig"]["preset"] == "PAPER_R2"
+    evals = read_csv(os.path.join(run_dir, "evaluations.csv"))
+    assert [e["condition"] for e in evals] == ["current"]
+
+
+def test_runs_are_never_overwritten(tmp_path):
+    first = run(tmp_path, steps=400, run_name="same")
+    second = run(tmp_path, steps=400, run_name="same")
+    assert first != second and os.path.basename(second) == "same_1"
+
+
+def test_checkpoint_reloads_with_the_same_actions(tmp_path):
+    from stable_baselines3 import PPO
+
+    run_dir = run(tmp_path)
+    model = PPO.load(os.path.join(run_dir, "checkpoints", "final.zip"), device="cpu")
+    again = PPO.load(os.path.join(run_dir, "checkpoints", "final.zip"), device="cpu")
+    obs = np.random.default_rng(0).normal(size=(16, model.observation_space.shape[0]))
+    np.testing.assert_array_equal(model.predict(obs, deterministic=True)[0], again.predict(obs, deterministic=True)[0])
+
+
+def test_trainer_fault_fires_at_the_global_episode(tmp_path):
+    run_dir = run(tmp_path, steps=4000, trainer_faults=["episode=4:dead(leg_1)"], eval_faults=["none"])
+    rows = read_csv(os.path.join(run_dir, "episodes.csv"))
+    before = [r for r in rows if int(r["episode"]) <= 4]
+    after = [r for r in rows if int(r["episode"]) > 4]
+    assert before and after
+    assert all(r["fault_active"] == "0" and r["trainer_faults"] == "" for r in before)
+    assert all(r["fault_active"] == "1" and r["trainer_faults"] == "episode=4:dead(leg_1)" for r in after)
+    evals = {e["condition"]: e for e in read_csv(os.path.join(run_dir, "evaluations.csv"))}
+    assert set(evals) == {"current", "none"}
+    assert "trainer faults fired: episode=4:dead(leg_1)" in open(os.path.join(run_dir, "summary.txt")).read()
+
+
+def test_resume_continues_the_counters_and_keeps_fired_faults(tmp_path):
+    first = run(tmp_path, steps=2400, trainer_faults=["step=800:weak(leg_2, magnitude=0.5)"])
+    counters = json.load(open(os.path.join(first, "checkpoints", "final.json")))
+    assert counters["global_step"] >= 2400 and counters["episode"] == 12
+    second = run(tmp_path, steps=1600, resume=os.path.join(first, "checkpoints", "final.zip"),
+                 trainer_faults=["step=800:weak(leg_2, magnitude=0.5)", "episode=14:dead(leg_3)"])
+    rows = read_csv(os.path.join(second, "episodes.csv"))
+    assert int(rows[0]["episode"]) == 13 and int(rows[0]["global_step"]) > counters["global_step"]
+    assert rows[0]["trainer_faults"] == "step=800:weak(leg_2, magnitude=0.5)"
+    assert rows[-1]["trainer_faults"] == "step=800:weak(leg_2, magnitude=0.5)|episode=14:dead(leg_3)"
+    assert json.load(open(os.path.join(second, "checkpoints", "final.json")))["global_step"] >= 2400 + 1600
+
+
+def test_trainer_fault_text_round_trips_and_validates():
+    fault = TrainerFault.parse("episode=30000:dead(leg_1);weak(leg_2, magnitude=0.3)")
+    assert fault.trigger == "episode" and fault.at == 30000 and len(fault.faults) == 2
+    assert TrainerFault.parse(str(fault)) == fault
+    for bad, message in [("dead(leg_1)", "expected"), ("hour=3:dead(leg_1)", "valid: episode, step"),
+                         ("step=x:dead(leg_1)", "whole number"), ("step=5:", "at least one")]:
+        with pytest.raises(ValueError, match=message):
+            TrainerFault.parse(bad)
+
+
+def test_cli_train_evaluate_plot(tmp_path, capsys):
+    code = cli(["train", "--algo", "a2c", "--env-id", "soccer_twos-v0", "--env-kwargs", '{"max_cycles": 40}',
+                "--n-envs", "1", "--total-timesteps", "400", "--runs-dir", str(tmp_path), "--no-progress",
+                "--eval-episodes", "1", "--algo-n-steps", "8"])
+    assert code == 0
+    out = capsys.readouterr().out
+    run_dir = out.split("run: ")[1].split("\n")[0]
+    assert os.path.isdir(run_dir) and "soccer_twos-v0" in run_dir
+    checkpoint = os.path.join(run_dir, "checkpoints", "final.zip")
+    assert cli(["evaluate", checkpoint, "--episodes", "1", "--faults", "none",
+                "--faults", "dead(blue_striker);dead(purple_striker)"]) == 0
+    out = capsys.readouterr().out
+    assert "[none] mean return" in out and "[dead(blue_striker);dead(purple_striker)] mean return" in out
+    png = str(tmp_path / "curve.png")
+    assert cli(["plot", run_dir, run_dir, "--out", png]) == 0
+    assert os.path.getsize(png) > 5000
