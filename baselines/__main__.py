@@ -79,14 +79,18 @@ def _evaluate(args) -> int:
     run_dir = os.path.dirname(os.path.dirname(os.path.abspath(args.checkpoint)))
     with open(os.path.join(run_dir, "config.json")) as f:
         config = json.load(f)
-    module, _ = _algo(config["algo"])
     env_cfg = from_dict(EnvConfig, config["EnvConfig"])
-    algo_cls = {"ppo": "PPO", "a2c": "A2C"}[config["algo"]]
     import stable_baselines3
 
-    model = getattr(stable_baselines3, algo_cls).load(args.checkpoint, device="cpu")
+    from baselines.common.independent import Team, is_team_checkpoint
+
+    algo_cls = getattr(stable_baselines3, {"ppo": "PPO", "a2c": "A2C"}[config["algo"]])
+    if is_team_checkpoint(args.checkpoint):
+        model = Team.load(algo_cls, args.checkpoint, device="cpu")
+    else:
+        model = algo_cls.load(args.checkpoint, device="cpu")
     conditions = parse_conditions(args.faults or ["none"])
-    results = evaluate(model, lambda f: make_venv(env_cfg, f, n_envs=1, processes=False).venv,
+    results = evaluate(model, lambda f: make_venv(env_cfg, f, n_envs=1, processes=False, monitor=False),
                        conditions, args.episodes, args.seed)
     for r in results:
         print(f"[{r['condition']}] mean return {r['mean_return']:.3f} ± {r['std_return']:.3f} over {r['episodes']} episodes")

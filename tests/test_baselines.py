@@ -112,3 +112,37 @@ def test_cli_train_evaluate_plot(tmp_path, capsys):
     png = str(tmp_path / "curve.png")
     assert cli(["plot", run_dir, run_dir, "--out", png]) == 0
     assert os.path.getsize(png) > 5000
+
+
+@pytest.mark.parametrize("algo", [ppo, a2c])
+def test_independent_learners(tmp_path, algo):
+    from stable_baselines3 import A2C, PPO
+
+    from baselines.common.independent import Team
+
+    run_dir = run(tmp_path, algo, steps=3200, mode="independent", trainer_faults=["episode=4:dead(leg_2)"])
+    rows = read_csv(os.path.join(run_dir, "episodes.csv"))
+    assert len(rows) == 2 * (3200 // 400) and int(rows[-1]["global_step"]) >= 3200
+    assert all(r["fault_active"] == "1" for r in rows if int(r["episode"]) > 4)
+    assert sorted(os.listdir(run_dir)).count("agent_0") == 1  # each agent logs to its own folder
+    algo_cls = PPO if algo is ppo else A2C
+    team = Team.load(algo_cls, os.path.join(run_dir, "checkpoints", "final.zip"))
+    assert len(team.models) == 4
+    weights = [next(m.policy.parameters()).detach().numpy().copy() for m in team.models]
+    for i in range(4):
+        for j in range(i + 1, 4):
+            assert not np.allclose(weights[i], weights[j])  # four different learners
+    # The team acts for every slot; each model for its own agent.
+    obs = np.random.default_rng(1).normal(size=(8, team.models[0].observation_space.shape[0]))
+    joint, _ = team.predict(obs, deterministic=True)
+    own, _ = team.models[2].predict(obs[2::4], deterministic=True)
+    np.testing.assert_array_equal(joint[2::4], own)
+    # Resume continues every learner's counters.
+    again = run(tmp_path, algo, steps=800, mode="independent", resume=os.path.join(run_dir, "checkpoints", "final.zip"))
+    assert json.load(open(os.path.join(again, "checkpoints", "final.json")))["global_step"] >= 3200 + 800
+    assert cli(["evaluate", os.path.join(again, "checkpoints", "final.zip"), "--episodes", "1"]) == 0
+
+
+def test_unknown_mode_is_rejected(tmp_path):
+    with pytest.raises(ValueError, match="valid: shared, independent"):
+        run(tmp_path, steps=400, mode="centralised")

@@ -56,6 +56,7 @@ class RunConfig:
     """What every training run has, whatever the algorithm."""
 
     total_timesteps: int = option(100_000, "env steps to train for, counted per slot (SB3's convention)")
+    mode: str = option("shared", "'shared': one policy for every agent; 'independent': one model per agent")
     seed: int = option(0, "seed of the networks, the env copies and the fault draws")
     runs_dir: str = option("runs", "parent folder of the run directory")
     run_name: str = option("", "run directory name (default: <env>__<algo>__<seed>__<time>)")

@@ -1,9 +1,10 @@
-"""One training run of an SB3 algorithm on one of the package's envs, shared-policy mode.
+"""One training run of an SB3 algorithm on one of the package's envs.
 
 The env copies become one :class:`~pz_faultyrobots.wrappers.sb3.PettingZooVecEnv` (a slot per
-(copy, agent)), monitored by SB3's ``VecMonitor``; one SB3 model is the policy of every agent.
-The run directory, counters, trainer faults, evaluation and checkpoints come from
-:mod:`baselines.common`.
+(copy, agent)). In ``shared`` mode one SB3 model, on the whole VecEnv (with SB3's
+``VecMonitor``), is the policy of every agent; in ``independent`` mode each agent has its own
+model, trained side by side on its own slots (:mod:`baselines.common.independent`). The run
+directory, counters, trainer faults, evaluation and checkpoints come from :mod:`baselines.common`.
 """
 
 from __future__ import annotations
@@ -22,8 +23,12 @@ from baselines.common.training import TrainerFault, TrainingMonitor, evaluate, p
 from pz_faultyrobots.faults import parse_faults
 
 
-def make_venv(env_cfg: EnvConfig, faults=None, n_envs: int | None = None, processes: bool | None = None):
-    """The monitored slot VecEnv of ``env_cfg`` (optionally with other faults or copy count)."""
+MODES = ("shared", "independent")
+
+
+def make_venv(env_cfg: EnvConfig, faults=None, n_envs: int | None = None, processes: bool | None = None,
+              monitor: bool = True):
+    """The (monitored) slot VecEnv of ``env_cfg``, optionally with other faults or copy count."""
     from stable_baselines3.common.vec_env import VecMonitor
 
     from pz_faultyrobots.wrappers.sb3 import PettingZooVecEnv
@@ -42,7 +47,7 @@ def make_venv(env_cfg: EnvConfig, faults=None, n_envs: int | None = None, proces
         agent_indicator=env_cfg.agent_indicator,
         processes=env_cfg.processes if processes is None else processes,
     )
-    return VecMonitor(venv)
+    return VecMonitor(venv) if monitor else venv
 
 
 def train_sb3(algo_cls, algo_name: str, algo_cfg, env_cfg: EnvConfig, run_cfg: RunConfig, policy_kwargs: dict) -> str:
@@ -50,6 +55,8 @@ def train_sb3(algo_cls, algo_name: str, algo_cfg, env_cfg: EnvConfig, run_cfg: R
     from stable_baselines3.common.logger import configure
     from stable_baselines3.common.utils import set_random_seed
 
+    if run_cfg.mode not in MODES:
+        raise ValueError(f"Unknown mode {run_cfg.mode!r}; valid: {', '.join(MODES)}")
     trainer_faults = [TrainerFault.parse(t) for t in run_cfg.trainer_faults]
     conditions = [("current", None)] + parse_conditions(run_cfg.eval_faults)
     counters = load_counters(run_cfg.resume) if run_cfg.resume else {}
@@ -61,44 +68,73 @@ def train_sb3(algo_cls, algo_name: str, algo_cfg, env_cfg: EnvConfig, run_cfg: R
     })
 
     set_random_seed(run_cfg.seed)
-    venv = make_venv(env_cfg)
-    venv.seed(run_cfg.seed)
-    n_agents = venv.venv.n_agents
-    if run_cfg.resume:
-        model = algo_cls.load(run_cfg.resume, env=venv, device=run_cfg.device)
-    else:
-        model = algo_cls("MlpPolicy", venv, seed=run_cfg.seed, device=run_cfg.device, verbose=0,
-                         policy_kwargs=policy_kwargs, **_algo_kwargs(algo_cfg))
     formats = ["tensorboard"] if _has_tensorboard() else []
-    model.set_logger(configure(run_dir, formats + ([] if run_cfg.progress else ["stdout"])))
-
+    formats += [] if run_cfg.progress else ["stdout"]
+    kwargs = dict(device=run_cfg.device, verbose=0, policy_kwargs=policy_kwargs, **_algo_kwargs(algo_cfg))
     base_faults = parse_faults(env_cfg.make_kwargs().get("faults"))
-    already = set(counters.get("trainer_faults", []))
+    already = {str(t) for t in trainer_faults} & set(counters.get("trainer_faults", []))
 
-    def evaluator(policy_model, current_faults):
+    def evaluator(policy, current_faults):
         named = [(name, current_faults if faults is None else faults) for name, faults in conditions]
-        return evaluate(policy_model, lambda f: make_venv(env_cfg, f, n_envs=1, processes=False).venv,
+        return evaluate(policy, lambda f: make_venv(env_cfg, f, n_envs=1, processes=False, monitor=False),
                         named, run_cfg.eval_episodes, run_cfg.seed + 10_000)
 
-    monitor = TrainingMonitor(
-        run_dir, n_agents, base_faults, [t for t in trainer_faults if str(t) not in already],
-        evaluator=evaluator, eval_every=run_cfg.eval_every, checkpoint_every=run_cfg.checkpoint_every,
-        progress=run_cfg.progress, start_episode=int(counters.get("episode", 0)),
-    )
-    monitor.fired = [t for t in trainer_faults if str(t) in already]
+    def monitor_for(n_agents, step_scale=1, team=None, joint_infos=None):
+        monitor = TrainingMonitor(
+            run_dir, n_agents, base_faults, [t for t in trainer_faults if str(t) not in already],
+            evaluator=evaluator, eval_every=run_cfg.eval_every, checkpoint_every=run_cfg.checkpoint_every,
+            progress=run_cfg.progress, start_episode=int(counters.get("episode", 0)), step_scale=step_scale, team=team,
+            joint_infos=joint_infos,
+        )
+        monitor.fired = [t for t in trainer_faults if str(t) in already]
+        return monitor
+
     start = time.time()
-    model.learn(total_timesteps=run_cfg.total_timesteps, callback=monitor, reset_num_timesteps=not run_cfg.resume)
+    if run_cfg.mode == "shared":
+        venv = make_venv(env_cfg)
+        venv.seed(run_cfg.seed)
+        if run_cfg.resume:
+            model = algo_cls.load(run_cfg.resume, env=venv, device=run_cfg.device)
+        else:
+            model = algo_cls("MlpPolicy", venv, seed=run_cfg.seed, **kwargs)
+        model.set_logger(configure(run_dir, formats))
+        monitor = monitor_for(venv.venv.n_agents)
+        model.learn(total_timesteps=run_cfg.total_timesteps, callback=monitor,
+                    reset_num_timesteps=not run_cfg.resume)
+        trained, steps = model, model.num_timesteps
+    else:
+        from stable_baselines3.common.vec_env import VecMonitor
+
+        from baselines.common.independent import AgentView, Lockstep, Team, learn_side_by_side
+
+        venv = make_venv(env_cfg, monitor=False)
+        venv.seed(run_cfg.seed)
+        lockstep = Lockstep(venv)
+        n = venv.n_agents
+        views = [VecMonitor(AgentView(lockstep, i)) for i in range(n)]
+        if run_cfg.resume:
+            team = Team.load(algo_cls, run_cfg.resume, envs=views, device=run_cfg.device)
+        else:
+            team = Team([algo_cls("MlpPolicy", views[i], seed=run_cfg.seed + 1000 * i, **kwargs) for i in range(n)])
+        for i, model in enumerate(team.models):
+            model.set_logger(configure(os.path.join(run_dir, f"agent_{i}"), formats))
+        # The episode return logged is agent 0's (its model's monitor); faults are read from all.
+        monitor = monitor_for(1, step_scale=n, team=team, joint_infos=lambda: (lockstep.result[3], n))
+        callbacks = [monitor] + [None] * (n - 1)
+        learn_side_by_side(team.models, lockstep, -(-run_cfg.total_timesteps // n), callbacks,
+                           reset_num_timesteps=not run_cfg.resume)
+        trained, steps = team, team.num_timesteps
     elapsed = time.time() - start
-    final = save_checkpoint(model, run_dir, monitor.counters, "final")
+    final = save_checkpoint(trained, run_dir, monitor.counters, "final")
     results = monitor.run_evaluation()
     venv.close()
     plot = learning_curve([run_dir], os.path.join(run_dir, "learning_curve.png"),
                           title=f"{env_cfg.env_id} {algo_name} seed {run_cfg.seed}")
     lines = [
         f"run: {run_dir}",
-        f"algo: {algo_name}, env: {env_cfg.env_id} {env_cfg.make_kwargs()}",
-        f"env steps: {model.num_timesteps}, episodes: {monitor.episode}, wall time: {elapsed:.1f} s, "
-        f"steps/s: {(model.num_timesteps - counters.get('global_step', 0)) / max(elapsed, 1e-9):.0f}",
+        f"algo: {algo_name} ({run_cfg.mode}), env: {env_cfg.env_id} {env_cfg.make_kwargs()}",
+        f"env steps: {steps}, episodes: {monitor.episode}, wall time: {elapsed:.1f} s, "
+        f"steps/s: {(steps - counters.get('global_step', 0)) / max(elapsed, 1e-9):.0f}",
         f"trainer faults fired: {', '.join(str(f) for f in monitor.fired) or 'none'}",
     ] + [f"eval [{r['condition']}]: {r['mean_return']:.3f} ± {r['std_return']:.3f} over {r['episodes']} episodes"
          for r in results] + [f"checkpoint: {final}", f"learning curve: {plot}"]

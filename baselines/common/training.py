@@ -112,8 +112,15 @@ class TrainingMonitor(BaseCallback):
         checkpoint_every: int = 0,
         progress: bool = True,
         start_episode: int = 0,
+        step_scale: int = 1,
+        team=None,
+        joint_infos=None,
     ):
         super().__init__()
+        self.step_scale = step_scale  # slots per slot of this model (independent learners)
+        self.team = team  # what is evaluated and checkpointed, if not the model itself
+        # Independent learners: this model sees one agent's slots; faults are read from all of them.
+        self.joint_infos = joint_infos
         self.run_dir = run_dir
         self.n_agents = n_agents
         self.base_faults = tuple(base_faults)
@@ -129,8 +136,17 @@ class TrainingMonitor(BaseCallback):
 
     # -- counters --------------------------------------------------------------------------
     @property
+    def global_step(self) -> int:
+        """Env steps of every slot so far (SB3's ``num_timesteps`` of all models together)."""
+        return int(self.num_timesteps) * self.step_scale
+
+    @property
+    def policy(self):
+        return self.team if self.team is not None else self.model
+
+    @property
     def counters(self) -> dict:
-        return {"global_step": int(self.num_timesteps), "episode": int(self.episode),
+        return {"global_step": self.global_step, "episode": int(self.episode),
                 "trainer_faults": [str(f) for f in self.fired]}
 
     def current_faults(self) -> tuple[Fault, ...]:
@@ -144,20 +160,20 @@ class TrainingMonitor(BaseCallback):
         self.episodes_csv = CsvLog(os.path.join(self.run_dir, "episodes.csv"), EPISODE_COLUMNS)
         self.eval_csv = CsvLog(os.path.join(self.run_dir, "evaluations.csv"), EVAL_COLUMNS)
         self.n_copies = self.training_env.num_envs // self.n_agents
-        self._start_time, self._start_step = time.time(), self.num_timesteps
+        self._start_time, self._start_step = time.time(), self.global_step
         self._next_eval = self._next_after(self.eval_every)
         self._next_checkpoint = self._next_after(self.checkpoint_every)
         self._fire_due()
         if self.progress:
             from tqdm.auto import tqdm
 
-            total = self.locals.get("total_timesteps", self.model._total_timesteps)
+            total = self.locals.get("total_timesteps", self.model._total_timesteps) * self.step_scale
             # mininterval: a terminal, not a log, is refreshed often; disable=None: off when not a TTY
-            self._bar = tqdm(total=total, initial=self.num_timesteps, unit="step", dynamic_ncols=True,
+            self._bar = tqdm(total=total, initial=self.global_step, unit="step", dynamic_ncols=True,
                              mininterval=0.5, disable=None)
 
     def _next_after(self, every: int) -> int | None:
-        return None if not every else (self.num_timesteps // every + 1) * every
+        return None if not every else (self.global_step // every + 1) * every
 
     def _on_step(self) -> bool:
         dones, infos = self.locals["dones"], self.locals["infos"]
@@ -171,10 +187,13 @@ class TrainingMonitor(BaseCallback):
             returns = [i["episode"]["r"] for i in slots if "episode" in i]
             lengths = [i["episode"]["l"] for i in slots if "episode" in i]
             ep_return = float(np.mean(returns)) if returns else float("nan")
+            if self.joint_infos is not None:
+                infos_all, n_all = self.joint_infos()
+                slots = infos_all[copy * n_all:(copy + 1) * n_all]
             fault_active = any(np.any(i.get("fault_mask", 0)) for i in slots)
             self.recent.append(ep_return)
             self.episodes_csv.write(
-                global_step=int(self.num_timesteps), episode=self.episode, copy=copy, **{"return": ep_return},
+                global_step=self.global_step, episode=self.episode, copy=copy, **{"return": ep_return},
                 length=int(max(lengths)) if lengths else 0, fault_active=int(fault_active),
                 trainer_faults="|".join(str(f) for f in self.fired), time=round(time.time() - self._start_time, 3),
             )
@@ -182,18 +201,18 @@ class TrainingMonitor(BaseCallback):
             self.logger.record("charts/episodes", self.episode)
             self.logger.record("charts/fault_active", int(fault_active))
         self._fire_due()
-        if self._next_eval is not None and self.num_timesteps >= self._next_eval:
+        if self._next_eval is not None and self.global_step >= self._next_eval:
             self.run_evaluation()
             self._next_eval = self._next_after(self.eval_every)
-        if self._next_checkpoint is not None and self.num_timesteps >= self._next_checkpoint:
-            save_checkpoint(self.model, self.run_dir, self.counters, f"step_{self.num_timesteps}")
+        if self._next_checkpoint is not None and self.global_step >= self._next_checkpoint:
+            save_checkpoint(self.policy, self.run_dir, self.counters, f"step_{self.global_step}")
             self._next_checkpoint = self._next_after(self.checkpoint_every)
         if self._bar is not None:
-            self._bar.n = self.num_timesteps
+            self._bar.n = self.global_step
             elapsed = max(time.time() - self._start_time, 1e-9)
             recent = np.nanmean(self.recent) if self.recent else float("nan")
             self._bar.set_postfix_str(
-                f"steps/s {(self.num_timesteps - self._start_step) / elapsed:,.0f}  return {recent:.2f}  ep {self.episode}",
+                f"steps/s {(self.global_step - self._start_step) / elapsed:,.0f}  return {recent:.2f}  ep {self.episode}",
                 refresh=False,
             )
             self._bar.update(0)
@@ -205,7 +224,7 @@ class TrainingMonitor(BaseCallback):
 
     # -- actions -----------------------------------------------------------------------------
     def _fire_due(self) -> None:
-        due = [f for f in self.pending if f.due(self.num_timesteps, self.episode)]
+        due = [f for f in self.pending if f.due(self.global_step, self.episode)]
         if not due:
             return
         for fault in due:
@@ -219,8 +238,8 @@ class TrainingMonitor(BaseCallback):
         """Evaluate now under the current faults and every listed condition; log and return."""
         if self.evaluator is None:
             return []
-        results = self.evaluator(self.model, self.current_faults())
+        results = self.evaluator(self.policy, self.current_faults())
         for result in results:
-            self.eval_csv.write(global_step=int(self.num_timesteps), episode=self.episode, **result)
+            self.eval_csv.write(global_step=self.global_step, episode=self.episode, **result)
             self.logger.record(f"eval/{result['condition']}", result["mean_return"])
         return results
