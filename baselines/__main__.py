@@ -7,6 +7,7 @@ Examples::
         --trainer-faults "episode=300:dead(leg_1)" --eval-faults "dead(leg_1)" --eval-faults none
     python -m baselines evaluate runs/<run>/checkpoints/final.zip --episodes 10 --faults "dead(leg_1)"
     python -m baselines plot runs/<run seed 0> runs/<run seed 1> --out curve.png
+    python -m baselines train --algo ppo --env-id soccer_twos-v0 --self-play --save-steps 20000
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import os
 import sys
 
 from baselines.common.config import EnvConfig, RunConfig, add_arguments, from_dict, from_namespace
+from baselines.common.selfplay import SelfPlayConfig
 
 ALGOS = {"ppo": ("baselines.ppo", "PPOConfig"), "a2c": ("baselines.a2c", "A2CConfig")}
 
@@ -45,6 +47,7 @@ def main(argv=None) -> int:
     add_arguments(train.add_argument_group(f"{algo_name} hyperparameters"), config_cls, prefix="algo_")
     add_arguments(train.add_argument_group("env"), EnvConfig, prefix="")
     add_arguments(train.add_argument_group("run"), RunConfig, prefix="")
+    add_arguments(train.add_argument_group("self-play (soccer)"), SelfPlayConfig, prefix="")
 
     evaluate = commands.add_parser("evaluate", help="evaluate a checkpoint under fault conditions")
     evaluate.add_argument("checkpoint", help="a checkpoint .zip from a run's checkpoints/")
@@ -61,7 +64,8 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     if args.command == "train":
         algo_cfg = from_namespace(config_cls, args, prefix="algo_")
-        run_dir = module.train(algo_cfg, from_namespace(EnvConfig, args), from_namespace(RunConfig, args))
+        run_dir = module.train(algo_cfg, from_namespace(EnvConfig, args), from_namespace(RunConfig, args),
+                               from_namespace(SelfPlayConfig, args))
         print(open(os.path.join(run_dir, "summary.txt")).read(), end="")
         return 0
     if args.command == "evaluate":

@@ -9,6 +9,7 @@ import dataclasses
 
 from baselines.common.config import EnvConfig, RunConfig, option
 from baselines.common.sb3_runner import net_arch, train_sb3
+from baselines.common.selfplay import SelfPlayConfig
 
 
 @dataclasses.dataclass
@@ -27,8 +28,8 @@ class A2CConfig:
     net_arch: str = option("64,64", "hidden layer sizes of the policy and value networks")
 
 
-def train(config: A2CConfig, env: EnvConfig, run: RunConfig) -> str:
+def train(config: A2CConfig, env: EnvConfig, run: RunConfig, selfplay: SelfPlayConfig | None = None) -> str:
     """Train A2C; returns the run directory."""
     from stable_baselines3 import A2C
 
-    return train_sb3(A2C, "a2c", config, env, run, {"net_arch": net_arch(config.net_arch)})
+    return train_sb3(A2C, "a2c", config, env, run, {"net_arch": net_arch(config.net_arch)}, selfplay)

@@ -11,6 +11,7 @@ import dataclasses
 
 from baselines.common.config import EnvConfig, RunConfig, option
 from baselines.common.sb3_runner import net_arch, train_sb3
+from baselines.common.selfplay import SelfPlayConfig
 
 
 @dataclasses.dataclass
@@ -30,8 +31,8 @@ class PPOConfig:
     net_arch: str = option("64,64", "hidden layer sizes of the policy and value networks")
 
 
-def train(config: PPOConfig, env: EnvConfig, run: RunConfig) -> str:
+def train(config: PPOConfig, env: EnvConfig, run: RunConfig, selfplay: SelfPlayConfig | None = None) -> str:
     """Train PPO; returns the run directory."""
     from stable_baselines3 import PPO
 
-    return train_sb3(PPO, "ppo", config, env, run, {"net_arch": net_arch(config.net_arch)})
+    return train_sb3(PPO, "ppo", config, env, run, {"net_arch": net_arch(config.net_arch)}, selfplay)

@@ -146,3 +146,49 @@ def test_independent_learners(tmp_path, algo):
 def test_unknown_mode_is_rejected(tmp_path):
     with pytest.raises(ValueError, match="valid: shared, independent"):
         run(tmp_path, steps=400, mode="centralised")
+
+
+def test_opponent_pool_draws_and_window():
+    from stable_baselines3 import PPO
+
+    from baselines.common.selfplay import OpponentPool, SelfPlayConfig
+    from pz_faultyrobots.wrappers.sb3 import PettingZooVecEnv
+
+    venv = PettingZooVecEnv([lambda: __import__("pz_faultyrobots").make("soccer_twos-v0", obs_type="vector")])
+    model = PPO("MlpPolicy", venv, n_steps=8, batch_size=8, device="cpu", seed=0)
+    pool = OpponentPool(SelfPlayConfig(window=3, play_latest_ratio=0.0), seed=0)
+    pool.attach(model)
+    for _ in range(5):
+        pool.snapshot()
+    assert len(pool.snapshots) == 3  # only the latest `window` snapshots stay
+    pool.draw()
+    assert pool.current in (0, 1, 2)
+    # A drawn snapshot acts with its own (frozen) weights, not the learner's.
+    with __import__("torch").no_grad():
+        for p in model.policy.parameters():
+            p.add_(1.0)
+    frozen = next(pool.frozen.parameters()).detach().numpy()
+    assert not np.allclose(frozen, next(model.policy.parameters()).detach().numpy())
+    always_latest = OpponentPool(SelfPlayConfig(play_latest_ratio=1.0), seed=0)
+    always_latest.attach(model)
+    always_latest.draw()
+    assert always_latest.current is None
+    with pytest.raises(ValueError, match="play_latest_ratio"):
+        SelfPlayConfig(play_latest_ratio=1.5)
+
+
+def test_soccer_self_play_run(tmp_path):
+    from baselines.common.selfplay import SelfPlayConfig
+
+    env = EnvConfig(env_id="soccer_twos-v0", env_kwargs={"max_cycles": 30, "obs_type": "vector"}, n_envs=2)
+    run_cfg = RunConfig(total_timesteps=1200, runs_dir=str(tmp_path), progress=False, eval_episodes=1)
+    selfplay = SelfPlayConfig(self_play=True, save_steps=300, swap_steps=200, window=2)
+    run_dir = ppo.train(ppo.PPOConfig(n_steps=32, batch_size=64, n_epochs=1), env, run_cfg, selfplay)
+    summary = open(os.path.join(run_dir, "summary.txt")).read()
+    assert "self-play: pool of 2 snapshot(s) (window 2)" in summary
+    draws = int(summary.split("snapshot(s) (window 2), ")[1].split(" ")[0])
+    assert draws >= 5
+    rows = read_csv(os.path.join(run_dir, "episodes.csv"))
+    assert rows and all(1 <= int(r["length"]) <= 30 for r in rows)  # a goal or the 30-step limit
+    with pytest.raises(ValueError, match="self-play runs in mode 'shared'"):
+        ppo.train(ppo.PPOConfig(), env, RunConfig(mode="independent", runs_dir=str(tmp_path)), selfplay)

@@ -27,7 +27,7 @@ MODES = ("shared", "independent")
 
 
 def make_venv(env_cfg: EnvConfig, faults=None, n_envs: int | None = None, processes: bool | None = None,
-              monitor: bool = True):
+              monitor: bool = True, agents=None, others=None):
     """The (monitored) slot VecEnv of ``env_cfg``, optionally with other faults or copy count."""
     from stable_baselines3.common.vec_env import VecMonitor
 
@@ -44,19 +44,29 @@ def make_venv(env_cfg: EnvConfig, faults=None, n_envs: int | None = None, proces
     copies = env_cfg.n_envs if n_envs is None else n_envs
     venv = PettingZooVecEnv(
         [make] * copies,
+        agents=agents,
+        others=others,
         agent_indicator=env_cfg.agent_indicator,
         processes=env_cfg.processes if processes is None else processes,
     )
     return VecMonitor(venv) if monitor else venv
 
 
-def train_sb3(algo_cls, algo_name: str, algo_cfg, env_cfg: EnvConfig, run_cfg: RunConfig, policy_kwargs: dict) -> str:
+def train_sb3(algo_cls, algo_name: str, algo_cfg, env_cfg: EnvConfig, run_cfg: RunConfig, policy_kwargs: dict,
+              selfplay=None) -> str:
     """Train, evaluate, checkpoint and plot; return the run directory."""
+    from stable_baselines3.common.callbacks import CallbackList
     from stable_baselines3.common.logger import configure
+
+    from baselines.common.selfplay import OpponentPlayer, OpponentPool, SelfPlayCallback, SelfPlayConfig, split_teams
+
+    selfplay = selfplay or SelfPlayConfig()
     from stable_baselines3.common.utils import set_random_seed
 
     if run_cfg.mode not in MODES:
         raise ValueError(f"Unknown mode {run_cfg.mode!r}; valid: {', '.join(MODES)}")
+    if selfplay.self_play and (run_cfg.mode != "shared" or env_cfg.processes):
+        raise ValueError("self-play runs in mode 'shared' with processes=False (opponents act in this process)")
     trainer_faults = [TrainerFault.parse(t) for t in run_cfg.trainer_faults]
     conditions = [("current", None)] + parse_conditions(run_cfg.eval_faults)
     counters = load_counters(run_cfg.resume) if run_cfg.resume else {}
@@ -64,7 +74,7 @@ def train_sb3(algo_cls, algo_name: str, algo_cfg, env_cfg: EnvConfig, run_cfg: R
         raise ValueError(f"checkpoint {run_cfg.resume!r} does not exist")
     run_dir = make_run_dir(run_cfg.runs_dir, env_cfg.env_id, algo_name, run_cfg.seed, run_cfg.run_name)
     write_json(os.path.join(run_dir, "config.json"), {
-        "algo": algo_name, **to_dict(algo_cfg, env_cfg, run_cfg), "resumed_counters": counters,
+        "algo": algo_name, **to_dict(algo_cfg, env_cfg, run_cfg, selfplay), "resumed_counters": counters,
     })
 
     set_random_seed(run_cfg.seed)
@@ -90,8 +100,15 @@ def train_sb3(algo_cls, algo_name: str, algo_cfg, env_cfg: EnvConfig, run_cfg: R
         return monitor
 
     start = time.time()
+    pool = None
     if run_cfg.mode == "shared":
-        venv = make_venv(env_cfg)
+        if selfplay.self_play:
+            agents = pz_faultyrobots.make(env_cfg.env_id, **env_cfg.make_kwargs()).possible_agents
+            learners, opponents = split_teams(agents)
+            pool = OpponentPool(selfplay, run_cfg.seed)
+            venv = make_venv(env_cfg, agents=learners, others={a: OpponentPlayer(pool) for a in opponents})
+        else:
+            venv = make_venv(env_cfg)
         venv.seed(run_cfg.seed)
         if run_cfg.resume:
             model = algo_cls.load(run_cfg.resume, env=venv, device=run_cfg.device)
@@ -99,7 +116,11 @@ def train_sb3(algo_cls, algo_name: str, algo_cfg, env_cfg: EnvConfig, run_cfg: R
             model = algo_cls("MlpPolicy", venv, seed=run_cfg.seed, **kwargs)
         model.set_logger(configure(run_dir, formats))
         monitor = monitor_for(venv.venv.n_agents)
-        model.learn(total_timesteps=run_cfg.total_timesteps, callback=monitor,
+        callback = monitor
+        if pool is not None:
+            pool.attach(model)
+            callback = CallbackList([monitor, SelfPlayCallback(pool)])
+        model.learn(total_timesteps=run_cfg.total_timesteps, callback=callback,
                     reset_num_timesteps=not run_cfg.resume)
         trained, steps = model, model.num_timesteps
     else:
@@ -136,7 +157,8 @@ def train_sb3(algo_cls, algo_name: str, algo_cfg, env_cfg: EnvConfig, run_cfg: R
         f"env steps: {steps}, episodes: {monitor.episode}, wall time: {elapsed:.1f} s, "
         f"steps/s: {(steps - counters.get('global_step', 0)) / max(elapsed, 1e-9):.0f}",
         f"trainer faults fired: {', '.join(str(f) for f in monitor.fired) or 'none'}",
-    ] + [f"eval [{r['condition']}]: {r['mean_return']:.3f} ± {r['std_return']:.3f} over {r['episodes']} episodes"
+    ] + ([f"self-play: pool of {len(pool.snapshots)} snapshot(s) (window {selfplay.window}), "
+          f"{pool.draws} opponent draw(s)"] if pool is not None else []) + [f"eval [{r['condition']}]: {r['mean_return']:.3f} ± {r['std_return']:.3f} over {r['episodes']} episodes"
          for r in results] + [f"checkpoint: {final}", f"learning curve: {plot}"]
     with open(os.path.join(run_dir, "summary.txt"), "w") as f:
         f.write("\n".join(lines) + "\n")
