@@ -1,4 +1,6 @@
-"""PettingZoo's own test battery over every partition and a few fault configurations."""
+"""PettingZoo's own test battery over both envs: every ant partition, both soccer action and
+observation types, and a few fault configurations of each (one parametrised file, as PettingZoo's
+own env tests)."""
 
 import functools
 import os
@@ -17,9 +19,9 @@ from pettingzoo.test import (
     state_test,
 )
 
-from pz_faultyrobots import faulty_ant_v0
+from pz_faultyrobots import faulty_ant_v0, soccer_twos_v0
 
-CONFIGS = {
+ANT = {
     "4x2": dict(partition="4x2"),
     "2x4": dict(partition="2x4"),
     "2x4d": dict(partition="2x4d", obsk=2),
@@ -34,6 +36,21 @@ CONFIGS = {
                 "sensor_stuck(leg_4, start_step=3)", "sensor_dropout(ankle_1)", "stuck(hip_3)", "inverted(leg_2)"],
     ),
 }
+SOCCER = {
+    "discrete-rays": dict(),
+    "continuous-rays": dict(action_type="continuous"),
+    "discrete-vector": dict(obs_type="vector", frame_stack=1),
+    "continuous-vector-team": dict(action_type="continuous", obs_type="vector", reward_mode="team"),
+    "shaping-no-terminate": dict(shaping=("ball_seen", "face_ball"), terminate_on_goal=False),
+    "faults": dict(
+        fault_observation=True,
+        faults=["dead(blue_striker, start_step=3)", "noisy(purple, magnitude=0.3)",
+                "sensor_noise(blue_goalie, magnitude=0.1)", "sensor_dropout(purple_striker, probability=0.5)",
+                "delay(blue_goalie.rotate, magnitude=2)"],
+    ),
+}
+CONFIGS = {f"ant-{k}": (faulty_ant_v0, v) for k, v in ANT.items()}
+CONFIGS.update({f"soccer-{k}": (soccer_twos_v0, v) for k, v in SOCCER.items()})
 
 
 def quiet(fn, *args, **kwargs):
@@ -43,70 +60,81 @@ def quiet(fn, *args, **kwargs):
 
 
 @pytest.fixture(params=list(CONFIGS))
-def kwargs(request):
-    return dict(CONFIGS[request.param])
+def config(request):
+    module, kwargs = CONFIGS[request.param]
+    return module, dict(kwargs)
 
 
-def test_parallel_api(kwargs):
-    quiet(parallel_api_test, faulty_ant_v0.parallel_env(**kwargs), num_cycles=300)
+def test_parallel_api(config):
+    module, kwargs = config
+    quiet(parallel_api_test, module.parallel_env(**kwargs), num_cycles=300)
 
 
-def test_aec_api(kwargs):
-    quiet(api_test, faulty_ant_v0.env(**kwargs), num_cycles=100)
+def test_aec_api(config):
+    module, kwargs = config
+    quiet(api_test, module.env(**kwargs), num_cycles=100)
 
 
-def test_seed(kwargs):
-    quiet(parallel_seed_test, functools.partial(faulty_ant_v0.parallel_env, **kwargs), num_cycles=100)
-    quiet(seed_test, functools.partial(faulty_ant_v0.env, **kwargs), num_cycles=50)
+def test_seed(config):
+    module, kwargs = config
+    quiet(parallel_seed_test, functools.partial(module.parallel_env, **kwargs), num_cycles=100)
+    quiet(seed_test, functools.partial(module.env, **kwargs), num_cycles=50)
 
 
-def test_state(kwargs):
-    quiet(state_test, faulty_ant_v0.env(**kwargs), faulty_ant_v0.parallel_env(**kwargs), num_cycles=20)
+def test_state(config):
+    module, kwargs = config
+    quiet(state_test, module.env(**kwargs), module.parallel_env(**kwargs), num_cycles=20)
 
 
-def test_max_cycles(kwargs):
+def test_max_cycles(config):
+    module, kwargs = config
+    if module is faulty_ant_v0:
+        kwargs["terminate_when_unhealthy"] = False
+
     class Module:
         @staticmethod
         def parallel_env(**extra):
-            return faulty_ant_v0.parallel_env(**{**kwargs, **extra})
+            return module.parallel_env(**{**kwargs, **extra})
 
         @staticmethod
         def env(**extra):
-            return faulty_ant_v0.env(**{**kwargs, **extra})
+            return module.env(**{**kwargs, **extra})
 
-    kwargs["terminate_when_unhealthy"] = False
     quiet(max_cycles_test, Module)
 
 
-def test_render_rgb_array(kwargs):
+def test_render_rgb_array(config):
     """PettingZoo's render_test; 'human' needs a display, so headless it runs rgb_array only."""
+    module, kwargs = config
     headless = not os.environ.get("DISPLAY")
 
     def env_fn(render_mode=None):
-        env = faulty_ant_v0.env(render_mode=None if (headless and render_mode == "human") else render_mode,
-                                width=64, height=48, **kwargs)
+        env = module.env(render_mode=None if (headless and render_mode == "human") else render_mode,
+                         width=64, height=48, **kwargs)
         if headless:
             env.unwrapped.metadata = {**env.unwrapped.metadata, "render_modes": ["rgb_array"]}
         return env
 
     quiet(render_test, env_fn)
-    env = faulty_ant_v0.parallel_env(render_mode="rgb_array", width=64, height=48, **kwargs)
+    env = module.parallel_env(render_mode="rgb_array", width=64, height=48, **kwargs)
     env.reset(seed=0)
     frame = env.render()
     assert frame.shape == (48, 64, 3) and frame.dtype == np.uint8 and frame.std() > 0
     env.close()
 
 
-def test_human_render_without_display_says_why(monkeypatch):
+@pytest.mark.parametrize("module", [faulty_ant_v0, soccer_twos_v0])
+def test_human_render_without_display_says_why(monkeypatch, module):
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
-    env = faulty_ant_v0.parallel_env(render_mode="human")
+    env = module.parallel_env(render_mode="human")
     with pytest.raises(RuntimeError, match="needs a display"):
         env.reset(seed=0)
 
 
-def test_pickle_round_trip(kwargs):
-    env = faulty_ant_v0.parallel_env(**kwargs)
+def test_pickle_round_trip(config):
+    module, kwargs = config
+    env = module.parallel_env(**kwargs)
     clone = pickle.loads(pickle.dumps(env))
     first, _ = env.reset(seed=3)
     second, _ = clone.reset(seed=3)
@@ -120,8 +148,9 @@ def test_pickle_round_trip(kwargs):
         assert a[1][agent] == b[1][agent]
 
 
-def test_info_keys_same_at_reset_and_every_step(kwargs):
-    env = faulty_ant_v0.parallel_env(**{**kwargs, "max_cycles": 60})
+def test_info_keys_same_at_reset_and_every_step(config):
+    module, kwargs = config
+    env = module.parallel_env(**{**kwargs, "max_cycles": 60})
     _, infos = env.reset(seed=0)
     keys = {agent: set(info) for agent, info in infos.items()}
     assert set(keys) == set(env.possible_agents)

@@ -1,94 +1,11 @@
-"""PettingZoo's battery and the env contract for soccer twos."""
-
-import functools
-import os
-import pickle
-import warnings
+"""The env contract of soccer twos beyond PettingZoo's battery (which runs in test_pettingzoo_api)."""
 
 import numpy as np
 import pytest
-from pettingzoo.test import (
-    api_test,
-    max_cycles_test,
-    parallel_api_test,
-    parallel_seed_test,
-    render_test,
-    seed_test,
-    state_test,
-)
 
 import pz_faultyrobots
 from pz_faultyrobots import soccer_twos_v0
 from pz_faultyrobots.soccer import SoccerTwosEnv
-
-CONFIGS = {
-    "discrete-rays": dict(),
-    "continuous-rays": dict(action_type="continuous"),
-    "discrete-vector": dict(obs_type="vector", frame_stack=1),
-    "continuous-vector-team": dict(action_type="continuous", obs_type="vector", reward_mode="team"),
-    "shaping-no-terminate": dict(shaping=("ball_seen", "face_ball"), terminate_on_goal=False),
-    "faults": dict(
-        fault_observation=True,
-        faults=["dead(blue_striker, start_step=3)", "noisy(purple, magnitude=0.3)",
-                "sensor_noise(blue_goalie, magnitude=0.1)", "sensor_dropout(purple_striker, probability=0.5)",
-                "delay(blue_goalie.rotate, magnitude=2)"],
-    ),
-}
-
-
-def quiet(fn, *args, **kwargs):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        return fn(*args, **kwargs)
-
-
-@pytest.fixture(params=list(CONFIGS))
-def kwargs(request):
-    return dict(CONFIGS[request.param])
-
-
-def test_parallel_api(kwargs):
-    quiet(parallel_api_test, soccer_twos_v0.parallel_env(**kwargs), num_cycles=300)
-
-
-def test_aec_api(kwargs):
-    quiet(api_test, soccer_twos_v0.env(**kwargs), num_cycles=100)
-
-
-def test_seed(kwargs):
-    quiet(parallel_seed_test, functools.partial(soccer_twos_v0.parallel_env, **kwargs), num_cycles=100)
-    quiet(seed_test, functools.partial(soccer_twos_v0.env, **kwargs), num_cycles=50)
-
-
-def test_state(kwargs):
-    quiet(state_test, soccer_twos_v0.env(**kwargs), soccer_twos_v0.parallel_env(**kwargs), num_cycles=20)
-
-
-def test_max_cycles(kwargs):
-    class Module:
-        @staticmethod
-        def parallel_env(**extra):
-            return soccer_twos_v0.parallel_env(**{**kwargs, "kickoff_jitter": 0.0, **extra})
-
-        @staticmethod
-        def env(**extra):
-            return soccer_twos_v0.env(**{**kwargs, "kickoff_jitter": 0.0, **extra})
-
-    quiet(max_cycles_test, Module)
-
-
-def test_render(kwargs):
-    headless = not os.environ.get("DISPLAY")
-
-    def env_fn(render_mode=None):
-        env = soccer_twos_v0.env(render_mode=None if (headless and render_mode == "human") else render_mode,
-                                 width=80, height=60, **kwargs)
-        if headless:
-            env.unwrapped.metadata = {**env.unwrapped.metadata, "render_modes": ["rgb_array"]}
-        return env
-
-    quiet(render_test, env_fn)
-
 
 @pytest.mark.parametrize("camera", ["broadcast", "top"])
 def test_rgb_frames(camera):
@@ -99,34 +16,15 @@ def test_rgb_frames(camera):
     env.close()
 
 
-def test_pickle_round_trip(kwargs):
-    env = soccer_twos_v0.parallel_env(**kwargs)
-    clone = pickle.loads(pickle.dumps(env))
-    a, _ = env.reset(seed=4)
-    b, _ = clone.reset(seed=4)
-    for agent in env.possible_agents:
-        np.testing.assert_array_equal(a[agent], b[agent])
-
-
-def test_info_keys_same_at_reset_and_every_step(kwargs):
-    env = soccer_twos_v0.parallel_env(**{**kwargs, "max_cycles": 40})
-    _, infos = env.reset(seed=0)
-    keys = {agent: set(info) for agent, info in infos.items()}
-    assert set(keys) == set(env.possible_agents)
-    for _ in range(2):
-        while env.agents:
-            for agent, info in infos.items():
-                assert set(info) == keys[agent]
-                for value in info.values():
-                    assert isinstance(value, (int, float, np.number)) or (
-                        isinstance(value, np.ndarray) and np.issubdtype(value.dtype, np.number)
-                    )
-                assert info["fault_mask"].shape == (3,)
-            _, rewards, _, _, infos = env.step({a: env.action_space(a).sample() for a in env.agents})
-            for agent, info in infos.items():
-                terms = info["reward_goal"] + info["reward_existential"] + info["reward_ball_seen"] + info["reward_face_ball"]
-                assert rewards[agent] == pytest.approx(terms, abs=1e-12)
-        _, infos = env.reset()
+@pytest.mark.parametrize("kwargs", [dict(), dict(shaping=("ball_seen", "face_ball"), reward_mode="team")])
+def test_reward_terms_sum_to_the_reward(kwargs):
+    env = soccer_twos_v0.parallel_env(max_cycles=200, **kwargs)
+    env.reset(seed=0)
+    while env.agents:
+        _, rewards, _, _, infos = env.step({a: env.action_space(a).sample() for a in env.agents})
+        for agent, info in infos.items():
+            terms = info["reward_goal"] + info["reward_existential"] + info["reward_ball_seen"] + info["reward_face_ball"]
+            assert rewards[agent] == pytest.approx(terms, abs=1e-12)
 
 
 def test_registry_and_metadata():
