@@ -1,0 +1,127 @@
+"""Shared off-policy machinery: joint buffer, batched networks, Polyak, Gumbel, action bases.
+
+References are independent: ``numpy.polynomial`` for the Legendre and power bases, the closed
+form for Fourier, plain ``torch.nn.Linear`` stacks for the batched MLP, a brute-force argmax.
+"""
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+
+from baselines.common.basis import ActionBasis, greedy_from_samples, multi_indices  # noqa: E402
+from baselines.common.buffers import JointReplayBuffer  # noqa: E402
+from baselines.common.nets import BatchedMLP, gumbel_softmax_st, polyak_update  # noqa: E402
+
+
+def test_joint_buffer_keeps_transitions_aligned():
+    buffer = JointReplayBuffer(capacity=50, n_agents=3, obs_dim=2, act_dim=1, state_dim=4)
+    for t in range(30):  # two env copies per add; every field encodes (t, copy, agent)
+        tag = np.array([t * 10 + c for c in range(2)], dtype=np.float32)
+        per_agent = tag[:, None] * 100 + np.arange(3)
+        buffer.add(
+            obs=np.repeat(per_agent[..., None], 2, axis=2), actions=per_agent[..., None] + 0.5,
+            rewards=per_agent + 0.25, next_obs=np.repeat(per_agent[..., None] + 1, 2, axis=2),
+            terminated=tag % 2, state=np.repeat(tag[:, None], 4, axis=1), next_state=np.repeat(tag[:, None] + 1, 4, axis=1),
+        )
+    assert len(buffer) == 50  # 60 added, ring of 50
+    batch = buffer.sample(256, np.random.default_rng(0))
+    tag = batch.state[:, 0]
+    expected = tag[:, None] * 100 + np.arange(3)
+    np.testing.assert_array_equal(batch.obs[..., 0], expected)
+    np.testing.assert_array_equal(batch.actions[..., 0], expected + 0.5)
+    np.testing.assert_array_equal(batch.rewards, expected + 0.25)
+    np.testing.assert_array_equal(batch.next_obs[..., 1], expected + 1)
+    np.testing.assert_array_equal(batch.terminated, tag % 2)
+    np.testing.assert_array_equal(batch.next_state[:, 0], tag + 1)
+    assert tag.min() >= 50  # the 10 oldest transitions (t < 5) were overwritten
+    with pytest.raises(ValueError, match="state"):
+        buffer.add(obs=np.zeros((1, 3, 2)), actions=np.zeros((1, 3, 1)), rewards=np.zeros((1, 3)),
+                   next_obs=np.zeros((1, 3, 2)), terminated=np.zeros(1))
+
+
+def test_batched_mlp_equals_separate_mlps():
+    torch.manual_seed(0)
+    net = BatchedMLP(4, 5, 3, hidden=(8, 6), activation="tanh", output_activation="tanh")
+    x = torch.randn(4, 7, 5)
+    out = net(x)
+    for member in range(4):
+        layers = []
+        for layer in net.layers:
+            linear = torch.nn.Linear(layer.weight.shape[1], layer.weight.shape[2])
+            with torch.no_grad():
+                linear.weight.copy_(layer.weight[member].T)
+                linear.bias.copy_(layer.bias[member, 0])
+            layers.append(linear)
+        h = x[member]
+        for linear in layers:
+            h = torch.tanh(linear(h))
+        torch.testing.assert_close(out[member], h)
+    # Members are independent: a gradient on one member's output touches only its weights.
+    out[2].sum().backward()
+    grads = net.layers[0].weight.grad
+    assert grads[2].abs().sum() > 0 and grads[[0, 1, 3]].abs().sum() == 0
+
+
+def test_polyak_update():
+    torch.manual_seed(0)
+    source, target = torch.nn.Linear(3, 2), torch.nn.Linear(3, 2)
+    before = [p.detach().clone() for p in target.parameters()]
+    polyak_update(target, source, tau=0.1)
+    for old, new, src in zip(before, target.parameters(), source.parameters()):
+        torch.testing.assert_close(new, 0.9 * old + 0.1 * src)
+    polyak_update(target, source, tau=1.0)
+    for new, src in zip(target.parameters(), source.parameters()):
+        torch.testing.assert_close(new, src)
+    with pytest.raises(ValueError):
+        polyak_update(target, source, tau=1.5)
+
+
+def test_gumbel_straight_through_is_one_hot_with_gradients():
+    logits = torch.tensor([[2.0, 0.5, -1.0], [0.0, 0.0, 3.0]], requires_grad=True)
+    sample = gumbel_softmax_st(logits, temperature=0.5, generator=torch.Generator().manual_seed(0))
+    assert torch.equal(sample.detach().sum(dim=-1), torch.ones(2))
+    assert set(sample.detach().flatten().tolist()) <= {0.0, 1.0}
+    (sample * torch.tensor([1.0, 2.0, 3.0])).sum().backward()
+    assert logits.grad is not None and logits.grad.abs().sum() > 0
+    # Over many draws the frequencies follow softmax(logits).
+    draws = torch.stack([gumbel_softmax_st(logits.detach()[0], generator=torch.Generator().manual_seed(s))
+                         for s in range(4000)])
+    np.testing.assert_allclose(draws.mean(0).numpy(), torch.softmax(logits.detach()[0], 0).numpy(), atol=0.03)
+
+
+def test_multi_indices_total_degree():
+    alpha = multi_indices(2, 3)
+    assert len(alpha) == 10 and (alpha.sum(axis=1) <= 3).all() and len({tuple(a) for a in alpha}) == 10
+    assert len(multi_indices(4, 2)) == 15  # C(4 + 2, 2)
+
+
+@pytest.mark.parametrize("kind", ["legendre", "polynomial", "fourier"])
+def test_basis_values_against_references(kind):
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-1, 1, size=(20, 3))
+    basis = ActionBasis(kind, action_dim=3, rank=4)
+    values = basis(torch.as_tensor(actions)).numpy()
+    assert values.shape == (20, basis.n_features)
+    for k, alpha in enumerate(basis.alpha):
+        if kind == "legendre":
+            ref = np.prod([np.polynomial.legendre.legval(actions[:, j], np.eye(5)[alpha[j]]) for j in range(3)], axis=0)
+        elif kind == "polynomial":
+            ref = np.prod([np.polynomial.polynomial.polyval(actions[:, j], np.eye(5)[alpha[j]]) for j in range(3)], axis=0)
+        else:
+            ref = np.cos(np.pi * ((actions + 1) / 2) @ alpha)
+        np.testing.assert_allclose(values[:, k], ref, atol=1e-12)
+
+
+def test_greedy_action_from_samples_is_the_brute_force_argmax():
+    torch.manual_seed(0)
+    basis = ActionBasis("legendre", action_dim=2, rank=3)
+    samples = torch.rand(1000, 2, dtype=torch.float64) * 2 - 1
+    table = basis(samples)
+    coefficients = torch.randn(6, basis.n_features, dtype=torch.float64)
+    actions, values = greedy_from_samples(coefficients, table, samples)
+    for row in range(6):
+        q = [float(coefficients[row] @ basis(samples[i])) for i in range(len(samples))]
+        best = int(np.argmax(q))
+        torch.testing.assert_close(actions[row], samples[best])
+        assert float(values[row]) == pytest.approx(max(q))
