@@ -1,0 +1,185 @@
+"""MADDPG (Lowe et al. 2017) for continuous actions: deterministic tanh actors, one centralized
+critic per agent on all observations and the joint action, Gaussian exploration.
+
+Reads top to bottom: config, networks (every agent's actor and critic evaluated as one batched
+network, :class:`~baselines.common.nets.BatchedMLP`), the update, the training loop. Defaults
+follow FACMAC's MaMuJoCo configuration (Peng et al. 2021): Adam 1e-3 for actors and critics,
+gamma 0.99, batch 100, Gaussian noise annealed from 0.2 to 0.05, gradient clipping 0.5, soft
+target updates.
+
+Transitions are stored jointly (:class:`~baselines.common.buffers.JointReplayBuffer`): a sampled
+row holds every agent's part of the same env step. The env copies come from
+:class:`~pz_faultyrobots.wrappers.sb3.PettingZooVecEnv` (a slot per copy and agent), whose slot
+arrays are reshaped to ``(copies, agents, ...)``.
+
+Not yet here (issue 5): the discrete (Gumbel-softmax) variant, MQF, the CLI and run directory.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+
+import numpy as np
+import torch
+
+from baselines.common.buffers import JointReplayBuffer
+from baselines.common.config import option
+from baselines.common.nets import BatchedMLP, polyak_update
+
+
+@dataclasses.dataclass
+class MADDPGConfig:
+    """MADDPG hyperparameters."""
+
+    total_steps: int = option(100_000, "env steps (of each copy) to train for")
+    learning_starts: int = option(1_000, "env steps of uniformly random actions before learning")
+    actor_lr: float = option(1e-3, "Adam step size of the actors")
+    critic_lr: float = option(1e-3, "Adam step size of the critics")
+    gamma: float = option(0.99, "discount factor")
+    tau: float = option(0.001, "soft target update rate")
+    batch_size: int = option(100, "joint transitions per update")
+    buffer_size: int = option(1_000_000, "joint transitions kept")
+    hidden: str = option("64,64", "hidden layer sizes of actors and critics")
+    noise_start: float = option(0.2, "exploration noise std at the start (actions in [-1, 1])")
+    noise_end: float = option(0.05, "exploration noise std after annealing")
+    noise_anneal_steps: int = option(100_000, "env steps over which the noise std is annealed linearly")
+    grad_clip: float = option(0.5, "gradient norm clipping")
+    updates_per_step: int = option(1, "gradient updates per env step (of all copies together)")
+    seed: int = option(0, "seed of networks, noise and env copies")
+
+
+class MADDPG:
+    """The learner: actors, critics, targets, optimisers and the joint buffer."""
+
+    def __init__(self, config: MADDPGConfig, n_agents: int, obs_dim: int, act_dim: int):
+        self.config = config
+        self.n_agents, self.obs_dim, self.act_dim = n_agents, obs_dim, act_dim
+        torch.manual_seed(config.seed)
+        hidden = tuple(int(h) for h in config.hidden.split(","))
+        critic_in = n_agents * (obs_dim + act_dim)
+        self.actor = BatchedMLP(n_agents, obs_dim, act_dim, hidden, "relu", "tanh")
+        self.critic = BatchedMLP(n_agents, critic_in, 1, hidden, "relu")
+        self.actor_target = copy.deepcopy(self.actor)
+        self.critic_target = copy.deepcopy(self.critic)
+        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=config.actor_lr)
+        self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=config.critic_lr)
+        self.buffer = JointReplayBuffer(config.buffer_size, n_agents, obs_dim, act_dim)
+        self.rng = np.random.default_rng([config.seed, 0x4D])  # its own stream, not the envs'
+        self.updates = 0
+
+    # -- acting ----------------------------------------------------------------------------
+    @torch.no_grad()
+    def act(self, obs: np.ndarray, noise: float = 0.0) -> np.ndarray:
+        """Actions for ``obs`` of shape ``(copies, agents, obs_dim)``, with Gaussian noise."""
+        x = torch.as_tensor(obs, dtype=torch.float32).transpose(0, 1)  # (agents, copies, obs)
+        actions = self.actor(x).transpose(0, 1).numpy()
+        if noise > 0:
+            actions = actions + self.rng.normal(0.0, noise, actions.shape)
+        return np.clip(actions, -1.0, 1.0)
+
+    # -- learning --------------------------------------------------------------------------
+    def _critic_input(self, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        """Joint observation and action, flattened, given to every agent's critic: (agents, B, in)."""
+        batch = obs.shape[0]
+        joint = torch.cat((obs.reshape(batch, -1), actions.reshape(batch, -1)), dim=1)
+        return joint.unsqueeze(0).expand(self.n_agents, -1, -1)
+
+    def update(self) -> dict:
+        """One gradient step of every critic and every actor; then the soft target update."""
+        c = self.config
+        b = self.buffer.sample(c.batch_size, self.rng)
+        obs = torch.as_tensor(b.obs)
+        actions = torch.as_tensor(b.actions)
+        rewards = torch.as_tensor(b.rewards).T.unsqueeze(-1)  # (agents, B, 1)
+        next_obs = torch.as_tensor(b.next_obs)
+        not_done = 1.0 - torch.as_tensor(b.terminated).view(1, -1, 1)
+
+        # Critics: y_i = r_i + gamma * Q'_i(x', mu'_1(o'_1), ..., mu'_N(o'_N)).
+        with torch.no_grad():
+            next_actions = self.actor_target(next_obs.transpose(0, 1)).transpose(0, 1)  # (B, agents, act)
+            target_q = self.critic_target(self._critic_input(next_obs, next_actions))
+            y = rewards + c.gamma * not_done * target_q
+        q = self.critic(self._critic_input(obs, actions))
+        critic_loss = torch.nn.functional.mse_loss(q, y)
+        self.critic_opt.zero_grad()
+        critic_loss.backward()
+        torch.nn.utils.clip_grad_norm_(self.critic.parameters(), c.grad_clip)
+        self.critic_opt.step()
+
+        # Actors: each agent i ascends Q_i with its own action from its actor and the others'
+        # actions as stored (only mu_i's parameters get agent i's gradient).
+        mine = self.actor(obs.transpose(0, 1))  # (agents, B, act)
+        eye = torch.eye(self.n_agents).view(self.n_agents, 1, self.n_agents, 1)
+        stored = actions.unsqueeze(0).expand(self.n_agents, -1, -1, -1)  # (agents, B, agents, act)
+        own = mine.unsqueeze(2).expand(-1, -1, self.n_agents, -1)
+        joint = eye * own + (1.0 - eye) * stored  # member i: agent i's action replaced by mu_i(o_i)
+        batch = obs.shape[0]
+        critic_in = torch.cat((obs.reshape(1, batch, -1).expand(self.n_agents, -1, -1),
+                               joint.reshape(self.n_agents, batch, -1)), dim=2)
+        actor_loss = -self.critic(critic_in).mean()
+        self.actor_opt.zero_grad()
+        actor_loss.backward()
+        torch.nn.utils.clip_grad_norm_(self.actor.parameters(), c.grad_clip)
+        self.actor_opt.step()
+        self.critic.zero_grad(set_to_none=True)  # the actor step left gradients on the critics
+
+        polyak_update(self.critic_target, self.critic, c.tau)
+        polyak_update(self.actor_target, self.actor, c.tau)
+        self.updates += 1
+        return {"losses/critic": critic_loss.item(), "losses/actor": actor_loss.item()}
+
+    def noise(self, step: int) -> float:
+        c = self.config
+        fraction = min(1.0, step / max(1, c.noise_anneal_steps))
+        return c.noise_start + fraction * (c.noise_end - c.noise_start)
+
+
+def _joint(venv, array):
+    """Slot array (copies * agents, ...) -> (copies, agents, ...)."""
+    return np.asarray(array).reshape(venv.n_copies, venv.n_agents, *np.shape(array)[1:])
+
+
+def train(config: MADDPGConfig, env_fns) -> tuple[MADDPG, list[float]]:
+    """Train on the env copies made by ``env_fns``; returns the learner and the episode returns.
+
+    Episode returns are the mean over agents of each finished copy-episode's summed rewards.
+    """
+    from pz_faultyrobots.wrappers.sb3 import PettingZooVecEnv
+
+    venv = PettingZooVecEnv(env_fns)
+    if not hasattr(venv.action_space, "shape") or venv.action_space.dtype.kind != "f":
+        raise TypeError("this MADDPG is for Box actions; the env's action space is " + str(venv.action_space))
+    n_agents, obs_dim, act_dim = venv.n_agents, venv.observation_space.shape[0], venv.action_space.shape[0]
+    learner = MADDPG(config, n_agents, obs_dim, act_dim)
+    venv.seed(config.seed)
+    obs = _joint(venv, venv.reset())
+    returns, running = [], np.zeros(venv.n_copies)
+    low, high = venv.action_space.low, venv.action_space.high
+    for step in range(config.total_steps):
+        if step < config.learning_starts:
+            actions = learner.rng.uniform(-1.0, 1.0, (venv.n_copies, n_agents, act_dim))
+        else:
+            actions = learner.act(obs, learner.noise(step))
+        # Actors act in [-1, 1]; the env's box may be narrower or wider.
+        scaled = low + (actions + 1.0) * 0.5 * (high - low)
+        next_slots, rewards, dones, infos = venv.step(scaled.reshape(-1, act_dim).astype(np.float32))
+        rewards, dones = _joint(venv, rewards), _joint(venv, dones)
+        next_obs = _joint(venv, next_slots).copy()
+        terminated = np.zeros(venv.n_copies)
+        for copy_index in range(venv.n_copies):
+            if dones[copy_index].all():  # this copy reset itself: store its true last observation
+                slots = infos[copy_index * n_agents:(copy_index + 1) * n_agents]
+                next_obs[copy_index] = np.stack([i["terminal_observation"] for i in slots])
+                terminated[copy_index] = float(not slots[0].get("TimeLimit.truncated", False))
+        learner.buffer.add(obs, actions, rewards, next_obs, terminated)
+        running += rewards.mean(axis=1)
+        for copy_index in np.flatnonzero(dones.all(axis=1)):
+            returns.append(float(running[copy_index]))
+            running[copy_index] = 0.0
+        obs = _joint(venv, next_slots)
+        if step >= config.learning_starts:
+            for _ in range(config.updates_per_step):
+                learner.update()
+    venv.close()
+    return learner, returns

@@ -1,0 +1,56 @@
+"""Tiny cooperative tasks with known optima, for learning tests that can fail in seconds."""
+
+import gymnasium
+import numpy as np
+from pettingzoo import ParallelEnv
+
+
+class JointTarget(ParallelEnv):
+    """Two agents see a target t in [-0.8, 0.8]; the shared reward is 1 - (a_0 + a_1 - t)^2.
+
+    Only the sum of the actions matters, so the agents must coordinate; the optimum (1 per step,
+    reached whenever a_0 + a_1 = t) is known. Uniformly random actions earn about 0.1 per step.
+    """
+
+    metadata = {"name": "joint_target_v0", "render_modes": [], "is_parallelizable": True}
+
+    def __init__(self, episode_length: int = 1):
+        self.possible_agents = ["agent_0", "agent_1"]
+        self.agents = []
+        self.episode_length = episode_length
+        self.render_mode = None
+        self._obs_space = gymnasium.spaces.Box(-1.0, 1.0, (1,), dtype=np.float32)
+        self._act_space = gymnasium.spaces.Box(-1.0, 1.0, (1,), dtype=np.float32)
+        self.rng = np.random.default_rng()
+
+    def observation_space(self, agent):
+        return self._obs_space
+
+    def action_space(self, agent):
+        return self._act_space
+
+    def _observe(self):
+        return {a: np.array([self.target], dtype=np.float32) for a in self.agents}
+
+    def reset(self, seed=None, options=None):
+        if seed is not None:
+            self.rng = np.random.default_rng(seed)
+        self.agents = self.possible_agents[:]
+        self.t = 0
+        self.target = float(self.rng.uniform(-0.8, 0.8))
+        return self._observe(), {a: {} for a in self.agents}
+
+    def step(self, actions):
+        total = float(actions["agent_0"][0]) + float(actions["agent_1"][0])
+        reward = 1.0 - (total - self.target) ** 2
+        self.t += 1
+        done = self.t >= self.episode_length
+        self.target = float(self.rng.uniform(-0.8, 0.8))
+        obs = self._observe()
+        rewards = dict.fromkeys(self.agents, reward)
+        terms = dict.fromkeys(self.agents, done)
+        truncs = dict.fromkeys(self.agents, False)
+        infos = {a: {} for a in self.agents}
+        if done:
+            self.agents = []
+        return obs, rewards, terms, truncs, infos
