@@ -5,6 +5,8 @@ import warnings
 
 # Headless rendering for the render tests (must be set before MuJoCo is imported).
 os.environ.setdefault("MUJOCO_GL", "egl")
+# pytest-xdist runs one worker per core: one torch thread each avoids oversubscribing the cores.
+os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
