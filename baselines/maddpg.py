@@ -26,6 +26,7 @@ import torch
 from baselines.common.buffers import JointReplayBuffer
 from baselines.common.config import option
 from baselines.common.nets import BatchedMLP, polyak_update
+from baselines.common.offpolicy import run_off_policy
 
 
 @dataclasses.dataclass
@@ -135,51 +136,14 @@ class MADDPG:
         return c.noise_start + fraction * (c.noise_end - c.noise_start)
 
 
-def _joint(venv, array):
-    """Slot array (copies * agents, ...) -> (copies, agents, ...)."""
-    return np.asarray(array).reshape(venv.n_copies, venv.n_agents, *np.shape(array)[1:])
-
-
 def train(config: MADDPGConfig, env_fns) -> tuple[MADDPG, list[float]]:
-    """Train on the env copies made by ``env_fns``; returns the learner and the episode returns.
-
-    Episode returns are the mean over agents of each finished copy-episode's summed rewards.
-    """
+    """Train on the env copies made by ``env_fns``; returns the learner and the episode returns."""
     from pz_faultyrobots.wrappers.sb3 import PettingZooVecEnv
 
     venv = PettingZooVecEnv(env_fns)
-    if not hasattr(venv.action_space, "shape") or venv.action_space.dtype.kind != "f":
-        raise TypeError("this MADDPG is for Box actions; the env's action space is " + str(venv.action_space))
-    n_agents, obs_dim, act_dim = venv.n_agents, venv.observation_space.shape[0], venv.action_space.shape[0]
-    learner = MADDPG(config, n_agents, obs_dim, act_dim)
-    venv.seed(config.seed)
-    obs = _joint(venv, venv.reset())
-    returns, running = [], np.zeros(venv.n_copies)
-    low, high = venv.action_space.low, venv.action_space.high
-    for step in range(config.total_steps):
-        if step < config.learning_starts:
-            actions = learner.rng.uniform(-1.0, 1.0, (venv.n_copies, n_agents, act_dim))
-        else:
-            actions = learner.act(obs, learner.noise(step))
-        # Actors act in [-1, 1]; the env's box may be narrower or wider.
-        scaled = low + (actions + 1.0) * 0.5 * (high - low)
-        next_slots, rewards, dones, infos = venv.step(scaled.reshape(-1, act_dim).astype(np.float32))
-        rewards, dones = _joint(venv, rewards), _joint(venv, dones)
-        next_obs = _joint(venv, next_slots).copy()
-        terminated = np.zeros(venv.n_copies)
-        for copy_index in range(venv.n_copies):
-            if dones[copy_index].all():  # this copy reset itself: store its true last observation
-                slots = infos[copy_index * n_agents:(copy_index + 1) * n_agents]
-                next_obs[copy_index] = np.stack([i["terminal_observation"] for i in slots])
-                terminated[copy_index] = float(not slots[0].get("TimeLimit.truncated", False))
-        learner.buffer.add(obs, actions, rewards, next_obs, terminated)
-        running += rewards.mean(axis=1)
-        for copy_index in np.flatnonzero(dones.all(axis=1)):
-            returns.append(float(running[copy_index]))
-            running[copy_index] = 0.0
-        obs = _joint(venv, next_slots)
-        if step >= config.learning_starts:
-            for _ in range(config.updates_per_step):
-                learner.update()
-    venv.close()
+    if venv.action_space.dtype.kind != "f":
+        raise TypeError(f"this MADDPG is for Box actions; the env's action space is {venv.action_space}")
+    learner = MADDPG(config, venv.n_agents, venv.observation_space.shape[0], venv.action_space.shape[0])
+    returns = run_off_policy(learner, venv, config.total_steps, config.learning_starts, config.updates_per_step,
+                             config.seed)
     return learner, returns

@@ -54,3 +54,28 @@ class JointTarget(ParallelEnv):
         if done:
             self.agents = []
         return obs, rewards, terms, truncs, infos
+
+
+class JointPoint(JointTarget):
+    """Two agents see t; the shared reward is 1 - (a_0 - t)^2 - (a_1 + t)^2: the joint action must
+    reach the point (t, -t). The optimum (1 per step) is known and, unlike :class:`JointTarget`'s,
+    additive over the agents, so value-decomposition learners (VDN) can represent it.
+    Uniformly random actions earn about -0.1 per step.
+    """
+
+    metadata = {"name": "joint_point_v0", "render_modes": [], "is_parallelizable": True}
+
+    def step(self, actions):
+        a0, a1 = float(actions["agent_0"][0]), float(actions["agent_1"][0])
+        reward = 1.0 - (a0 - self.target) ** 2 - (a1 + self.target) ** 2
+        self.t += 1
+        done = self.t >= self.episode_length
+        self.target = float(self.rng.uniform(-0.8, 0.8))
+        obs = self._observe()
+        rewards = dict.fromkeys(self.agents, reward)
+        terms = dict.fromkeys(self.agents, done)
+        truncs = dict.fromkeys(self.agents, False)
+        infos = {a: {} for a in self.agents}
+        if done:
+            self.agents = []
+        return obs, rewards, terms, truncs, infos

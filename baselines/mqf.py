@@ -1,0 +1,148 @@
+"""MQF — Mixed Q-Functionals (Findik & Ahmadzadeh 2024) over Q-functionals (Lobel et al. 2023).
+
+Each agent's network maps its observation to the coefficients of ``Q_i(o_i, ·)`` over an action
+basis (:mod:`baselines.common.basis`): ``Q_i(o_i, a_i) = c_i(o_i) · φ(a_i)``. The greedy action is
+the best of ``n_samples`` uniformly sampled actions, scored in one matrix product against their
+basis table. The agents' values are mixed by a VDN sum (Sunehag et al. 2018) into the joint
+``Q_tot = Σ_i Q_i`` trained on the team reward; ``mixer="none"`` gives independent
+Q-functionals (IQF), each agent trained on its own reward.
+
+Every agent's coefficient network is one :class:`~baselines.common.nets.BatchedMLP`; transitions
+are joint (:class:`~baselines.common.buffers.JointReplayBuffer`): the mixer sums the agents'
+values of the same transition. Defaults: Legendre basis (the papers' default family), Adam 1e-3,
+batch 256, soft target updates (tau 0.005) and Gaussian exploration around the greedy action.
+
+Not yet here (issue 5): soccer's continuous mode through the CLI, run directories.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+
+import numpy as np
+import torch
+
+from baselines.common.basis import ActionBasis, greedy_from_samples
+from baselines.common.buffers import JointReplayBuffer
+from baselines.common.config import option
+from baselines.common.nets import BatchedMLP, polyak_update
+from baselines.common.offpolicy import run_off_policy
+
+MIXERS = ("vdn", "none")
+
+
+@dataclasses.dataclass
+class MQFConfig:
+    """MQF / IQF hyperparameters."""
+
+    total_steps: int = option(100_000, "env steps (of each copy) to train for")
+    learning_starts: int = option(1_000, "env steps of uniformly random actions before learning")
+    basis: str = option("legendre", "action basis: legendre, polynomial or fourier")
+    rank: int = option(3, "total degree of the basis")
+    n_samples: int = option(1000, "uniformly sampled actions scored for each greedy choice")
+    mixer: str = option("vdn", "'vdn': sum the agents' Q into the team's; 'none': independent (IQF)")
+    lr: float = option(1e-3, "Adam step size")
+    gamma: float = option(0.99, "discount factor")
+    tau: float = option(0.005, "soft target update rate")
+    batch_size: int = option(256, "joint transitions per update")
+    buffer_size: int = option(1_000_000, "joint transitions kept")
+    hidden: str = option("64,64", "hidden layer sizes of the coefficient networks")
+    noise_start: float = option(0.2, "exploration noise std at the start")
+    noise_end: float = option(0.05, "exploration noise std after annealing")
+    noise_anneal_steps: int = option(100_000, "env steps over which the noise std is annealed linearly")
+    grad_clip: float = option(10.0, "gradient norm clipping")
+    updates_per_step: int = option(1, "gradient updates per env step (of all copies together)")
+    seed: int = option(0, "seed of networks, samples, noise and env copies")
+
+    def __post_init__(self):
+        if self.mixer not in MIXERS:
+            raise ValueError(f"Unknown mixer {self.mixer!r}; valid: {', '.join(MIXERS)}")
+
+
+class MQF:
+    """The learner: coefficient networks, their targets, the basis and the joint buffer."""
+
+    def __init__(self, config: MQFConfig, n_agents: int, obs_dim: int, act_dim: int):
+        self.config = config
+        self.n_agents, self.act_dim = n_agents, act_dim
+        torch.manual_seed(config.seed)
+        self.basis = ActionBasis(config.basis, act_dim, config.rank)
+        hidden = tuple(int(h) for h in config.hidden.split(","))
+        self.net = BatchedMLP(n_agents, obs_dim, self.basis.n_features, hidden, "relu")
+        self.target = copy.deepcopy(self.net)
+        self.optimizer = torch.optim.Adam(self.net.parameters(), lr=config.lr)
+        self.buffer = JointReplayBuffer(config.buffer_size, n_agents, obs_dim, act_dim)
+        self.rng = np.random.default_rng([config.seed, 0x51])
+        self.generator = torch.Generator().manual_seed(config.seed)
+        self.updates = 0
+
+    def _samples(self):
+        """Fresh uniform action samples and their basis table."""
+        samples = torch.rand(self.config.n_samples, self.act_dim, generator=self.generator) * 2 - 1
+        return samples, self.basis(samples)
+
+    def q_values(self, net, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        """``Q_i(o_i, a_i)`` for ``obs (B, agents, obs_dim)``, ``actions (B, agents, act_dim)`` -> ``(B, agents)``."""
+        coefficients = net(obs.transpose(0, 1))  # (agents, B, K)
+        features = self.basis(actions.transpose(0, 1))  # (agents, B, K)
+        return (coefficients * features).sum(-1).T
+
+    def greedy(self, net, obs: torch.Tensor):
+        """Greedy actions and values of every agent: ``(B, agents, act_dim)``, ``(B, agents)``."""
+        samples, table = self._samples()
+        coefficients = net(obs.transpose(0, 1))  # (agents, B, K)
+        actions, values = greedy_from_samples(coefficients.reshape(-1, coefficients.shape[-1]), table, samples)
+        batch = obs.shape[0]
+        return (actions.reshape(self.n_agents, batch, -1).transpose(0, 1),
+                values.reshape(self.n_agents, batch).T)
+
+    @torch.no_grad()
+    def act(self, obs: np.ndarray, noise: float = 0.0) -> np.ndarray:
+        actions, _ = self.greedy(self.net, torch.as_tensor(obs, dtype=torch.float32))
+        actions = actions.numpy()
+        if noise > 0:
+            actions = actions + self.rng.normal(0.0, noise, actions.shape)
+        return np.clip(actions, -1.0, 1.0)
+
+    def noise(self, step: int) -> float:
+        c = self.config
+        fraction = min(1.0, step / max(1, c.noise_anneal_steps))
+        return c.noise_start + fraction * (c.noise_end - c.noise_start)
+
+    def update(self) -> dict:
+        c = self.config
+        b = self.buffer.sample(c.batch_size, self.rng)
+        obs, actions = torch.as_tensor(b.obs), torch.as_tensor(b.actions)
+        next_obs, rewards = torch.as_tensor(b.next_obs), torch.as_tensor(b.rewards)
+        not_done = 1.0 - torch.as_tensor(b.terminated)
+        with torch.no_grad():
+            _, next_values = self.greedy(self.target, next_obs)  # max over sampled actions, per agent
+        q = self.q_values(self.net, obs, actions)  # (B, agents)
+        if c.mixer == "vdn":
+            # One TD error per joint transition: Σ_i Q_i against the team reward + Σ_i max Q'_i.
+            target = rewards.mean(dim=1) + c.gamma * not_done * next_values.sum(dim=1)
+            loss = torch.nn.functional.mse_loss(q.sum(dim=1), target)
+        else:
+            target = rewards + c.gamma * not_done[:, None] * next_values
+            loss = torch.nn.functional.mse_loss(q, target)
+        self.optimizer.zero_grad()
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(self.net.parameters(), c.grad_clip)
+        self.optimizer.step()
+        polyak_update(self.target, self.net, c.tau)
+        self.updates += 1
+        return {"losses/td": loss.item()}
+
+
+def train(config: MQFConfig, env_fns) -> tuple[MQF, list[float]]:
+    """Train on the env copies made by ``env_fns``; returns the learner and the episode returns."""
+    from pz_faultyrobots.wrappers.sb3 import PettingZooVecEnv
+
+    venv = PettingZooVecEnv(env_fns)
+    if venv.action_space.dtype.kind != "f":
+        raise TypeError(f"MQF is for Box actions; the env's action space is {venv.action_space}")
+    learner = MQF(config, venv.n_agents, venv.observation_space.shape[0], venv.action_space.shape[0])
+    returns = run_off_policy(learner, venv, config.total_steps, config.learning_starts, config.updates_per_step,
+                             config.seed)
+    return learner, returns

@@ -1,0 +1,65 @@
+"""MQF (and IQF) learn a two-agent task with a known optimum; MADDPG on the same task."""
+
+import numpy as np
+import pytest
+
+pytest.importorskip("torch")
+
+from toy_envs import JointPoint  # noqa: E402
+
+from baselines import maddpg, mqf  # noqa: E402
+import pz_faultyrobots  # noqa: E402
+
+
+def evaluate(learner, episodes=200, seed=321):
+    env = JointPoint()
+    env.reset(seed=seed)
+    total = 0.0
+    for _ in range(episodes):
+        obs, _ = env.reset()
+        actions = learner.act(np.stack([obs[a] for a in env.possible_agents])[None])[0]
+        _, rewards, _, _, _ = env.step({a: actions[i] for i, a in enumerate(env.possible_agents)})
+        total += rewards["agent_0"]
+    return total / episodes
+
+
+def test_random_actions_score_far_below_the_optimum():
+    env = JointPoint()
+    env.reset(seed=0)
+    rng = np.random.default_rng(1)
+    total = 0.0
+    for _ in range(2000):
+        env.reset()
+        _, rewards, _, _, _ = env.step({a: rng.uniform(-1, 1, 1) for a in env.possible_agents})
+        total += rewards["agent_0"]
+    assert total / 2000 < 0.1
+
+
+@pytest.mark.parametrize("mixer", ["vdn", "none"])
+def test_mqf_reaches_90_percent_of_the_optimum(mixer):
+    config = mqf.MQFConfig(total_steps=2000, learning_starts=200, batch_size=64, n_samples=500, rank=2,
+                           tau=0.01, noise_start=0.3, noise_end=0.05, noise_anneal_steps=1200, mixer=mixer, seed=0)
+    learner, returns = mqf.train(config, [JointPoint] * 4)
+    assert np.mean(returns[:400]) < 0.3
+    assert evaluate(learner) >= 0.9
+
+
+def test_maddpg_reaches_90_percent_on_the_same_task():
+    config = maddpg.MADDPGConfig(total_steps=2000, learning_starts=200, batch_size=64, tau=0.01,
+                                 noise_start=0.3, noise_end=0.05, noise_anneal_steps=1200, seed=0)
+    learner, _ = maddpg.train(config, [JointPoint] * 4)
+    assert evaluate(learner) >= 0.9
+
+
+def test_mqf_runs_on_the_faulty_ant_and_soccer_continuous():
+    config = mqf.MQFConfig(total_steps=60, learning_starts=20, batch_size=16, n_samples=100, seed=1)
+    learner, _ = mqf.train(config, [lambda: pz_faultyrobots.make("faulty_ant-v0", partition="4x2")] * 2)
+    assert learner.updates == 40 and learner.net.n_members == 4
+    learner, _ = mqf.train(config, [lambda: pz_faultyrobots.make("soccer_twos-v0", action_type="continuous",
+                                                                 obs_type="vector")])
+    assert learner.basis.action_dim == 3 and learner.basis.n_features == 20  # rank 3 in 3 dimensions
+
+
+def test_bad_mixer():
+    with pytest.raises(ValueError, match="valid: vdn, none"):
+        mqf.MQFConfig(mixer="qmix")
