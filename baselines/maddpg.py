@@ -1,5 +1,9 @@
-"""MADDPG (Lowe et al. 2017) for continuous actions: deterministic tanh actors, one centralized
-critic per agent on all observations and the joint action, Gaussian exploration.
+"""MADDPG (Lowe et al. 2017): one centralized critic per agent on all observations and the joint
+action. Continuous actions: deterministic tanh actors with Gaussian exploration. Discrete actions
+(``Discrete``/``MultiDiscrete``, e.g. soccer twos): actors output logits per action branch and act
+with straight-through Gumbel-softmax samples (one-hot forward, relaxed gradients), as the
+official MADDPG code does for its discrete particle worlds (temperature 1, plus its small
+``1e-3 · logits²`` penalty on the actor).
 
 Reads top to bottom: config, networks (every agent's actor and critic evaluated as one batched
 network, :class:`~baselines.common.nets.BatchedMLP`), the update, the training loop. Defaults
@@ -12,7 +16,7 @@ row holds every agent's part of the same env step. The env copies come from
 :class:`~pz_faultyrobots.wrappers.sb3.PettingZooVecEnv` (a slot per copy and agent), whose slot
 arrays are reshaped to ``(copies, agents, ...)``.
 
-Not yet here (issue 5): the discrete (Gumbel-softmax) variant, MQF, the CLI and run directory.
+Not yet here (issue 5): the CLI and run directory.
 """
 
 from __future__ import annotations
@@ -25,7 +29,7 @@ import torch
 
 from baselines.common.buffers import JointReplayBuffer
 from baselines.common.config import option
-from baselines.common.nets import BatchedMLP, polyak_update
+from baselines.common.nets import BatchedMLP, gumbel_softmax_st, polyak_update
 from baselines.common.offpolicy import run_off_policy
 
 
@@ -53,13 +57,20 @@ class MADDPGConfig:
 class MADDPG:
     """The learner: actors, critics, targets, optimisers and the joint buffer."""
 
-    def __init__(self, config: MADDPGConfig, n_agents: int, obs_dim: int, act_dim: int):
+    def __init__(self, config: MADDPGConfig, n_agents: int, obs_dim: int, act_dim: int, branches=None):
+        """``branches``: choices per discrete action branch (``None``: ``act_dim`` continuous actions)."""
         self.config = config
+        self.branches = None if branches is None else [int(b) for b in branches]
+        self.scalar_choice = False  # a Discrete (not MultiDiscrete) space takes one integer
+        if self.branches is not None:
+            act_dim = sum(self.branches)  # one-hot per branch, concatenated
+            self._splits = np.cumsum(self.branches)[:-1].tolist()
         self.n_agents, self.obs_dim, self.act_dim = n_agents, obs_dim, act_dim
         torch.manual_seed(config.seed)
         hidden = tuple(int(h) for h in config.hidden.split(","))
         critic_in = n_agents * (obs_dim + act_dim)
-        self.actor = BatchedMLP(n_agents, obs_dim, act_dim, hidden, "relu", "tanh")
+        output = "tanh" if self.branches is None else "identity"  # continuous actions or logits
+        self.actor = BatchedMLP(n_agents, obs_dim, act_dim, hidden, "relu", output)
         self.critic = BatchedMLP(n_agents, critic_in, 1, hidden, "relu")
         self.actor_target = copy.deepcopy(self.actor)
         self.critic_target = copy.deepcopy(self.critic)
@@ -70,14 +81,44 @@ class MADDPG:
         self.updates = 0
 
     # -- acting ----------------------------------------------------------------------------
+    def _policy(self, actor, obs: torch.Tensor, explore: bool = True) -> torch.Tensor:
+        """Actions in critic form: tanh outputs, or per-branch one-hots (Gumbel ST samples)."""
+        out = actor(obs)
+        if self.branches is None:
+            return out
+        parts = torch.split(out, self.branches, dim=-1)
+        if explore:
+            return torch.cat([gumbel_softmax_st(p) for p in parts], dim=-1)
+        return torch.cat([torch.nn.functional.one_hot(p.argmax(-1), p.shape[-1]).to(out.dtype) for p in parts], -1)
+
     @torch.no_grad()
     def act(self, obs: np.ndarray, noise: float = 0.0) -> np.ndarray:
-        """Actions for ``obs`` of shape ``(copies, agents, obs_dim)``, with Gaussian noise."""
+        """Actions for ``obs`` of shape ``(copies, agents, obs_dim)``.
+
+        Continuous: the actor's output plus Gaussian noise of std ``noise``, clipped. Discrete: a
+        Gumbel-softmax sample when ``noise > 0`` (exploring), the argmax otherwise.
+        """
         x = torch.as_tensor(obs, dtype=torch.float32).transpose(0, 1)  # (agents, copies, obs)
-        actions = self.actor(x).transpose(0, 1).numpy()
+        actions = self._policy(self.actor, x, explore=noise > 0).transpose(0, 1).numpy()
+        if self.branches is not None:
+            return actions
         if noise > 0:
             actions = actions + self.rng.normal(0.0, noise, actions.shape)
         return np.clip(actions, -1.0, 1.0)
+
+    def random_actions(self, shape) -> np.ndarray:
+        """Uniformly random actions in the learner's action form, ``shape = (copies, agents)``."""
+        if self.branches is None:
+            return self.rng.uniform(-1.0, 1.0, (*shape, self.act_dim))
+        parts = [np.eye(n)[self.rng.integers(0, n, shape)] for n in self.branches]
+        return np.concatenate(parts, axis=-1)
+
+    def to_env(self, actions: np.ndarray):
+        """Discrete: per-branch one-hots -> choice indices (None for continuous: rescaled by the loop)."""
+        if self.branches is None:
+            return None
+        choices = np.stack([p.argmax(-1) for p in np.split(actions, self._splits, axis=-1)], axis=-1)
+        return choices[..., 0] if self.scalar_choice else choices
 
     # -- learning --------------------------------------------------------------------------
     def _critic_input(self, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
@@ -98,7 +139,7 @@ class MADDPG:
 
         # Critics: y_i = r_i + gamma * Q'_i(x', mu'_1(o'_1), ..., mu'_N(o'_N)).
         with torch.no_grad():
-            next_actions = self.actor_target(next_obs.transpose(0, 1)).transpose(0, 1)  # (B, agents, act)
+            next_actions = self._policy(self.actor_target, next_obs.transpose(0, 1)).transpose(0, 1)
             target_q = self.critic_target(self._critic_input(next_obs, next_actions))
             y = rewards + c.gamma * not_done * target_q
         q = self.critic(self._critic_input(obs, actions))
@@ -110,7 +151,12 @@ class MADDPG:
 
         # Actors: each agent i ascends Q_i with its own action from its actor and the others'
         # actions as stored (only mu_i's parameters get agent i's gradient).
-        mine = self.actor(obs.transpose(0, 1))  # (agents, B, act)
+        logits = self.actor(obs.transpose(0, 1))  # (agents, B, act): actions, or logits
+        if self.branches is None:
+            mine = logits
+        else:
+            parts = torch.split(logits, self.branches, dim=-1)
+            mine = torch.cat([gumbel_softmax_st(p) for p in parts], dim=-1)
         eye = torch.eye(self.n_agents).view(self.n_agents, 1, self.n_agents, 1)
         stored = actions.unsqueeze(0).expand(self.n_agents, -1, -1, -1)  # (agents, B, agents, act)
         own = mine.unsqueeze(2).expand(-1, -1, self.n_agents, -1)
@@ -119,6 +165,8 @@ class MADDPG:
         critic_in = torch.cat((obs.reshape(1, batch, -1).expand(self.n_agents, -1, -1),
                                joint.reshape(self.n_agents, batch, -1)), dim=2)
         actor_loss = -self.critic(critic_in).mean()
+        if self.branches is not None:
+            actor_loss = actor_loss + 1e-3 * (logits**2).mean()  # the official code's logit penalty
         self.actor_opt.zero_grad()
         actor_loss.backward()
         torch.nn.utils.clip_grad_norm_(self.actor.parameters(), c.grad_clip)
@@ -140,10 +188,18 @@ def train(config: MADDPGConfig, env_fns) -> tuple[MADDPG, list[float]]:
     """Train on the env copies made by ``env_fns``; returns the learner and the episode returns."""
     from pz_faultyrobots.wrappers.sb3 import PettingZooVecEnv
 
+    import gymnasium
+
     venv = PettingZooVecEnv(env_fns)
-    if venv.action_space.dtype.kind != "f":
-        raise TypeError(f"this MADDPG is for Box actions; the env's action space is {venv.action_space}")
-    learner = MADDPG(config, venv.n_agents, venv.observation_space.shape[0], venv.action_space.shape[0])
+    space = venv.action_space
+    if isinstance(space, gymnasium.spaces.Box):
+        learner = MADDPG(config, venv.n_agents, venv.observation_space.shape[0], space.shape[0])
+    elif isinstance(space, (gymnasium.spaces.Discrete, gymnasium.spaces.MultiDiscrete)):
+        branches = [int(space.n)] if isinstance(space, gymnasium.spaces.Discrete) else space.nvec.tolist()
+        learner = MADDPG(config, venv.n_agents, venv.observation_space.shape[0], 0, branches=branches)
+        learner.scalar_choice = isinstance(space, gymnasium.spaces.Discrete)
+    else:
+        raise TypeError(f"MADDPG needs Box, Discrete or MultiDiscrete actions, got {space}")
     returns = run_off_policy(learner, venv, config.total_steps, config.learning_starts, config.updates_per_step,
                              config.seed)
     return learner, returns

@@ -105,6 +105,12 @@ class MQF:
             actions = actions + self.rng.normal(0.0, noise, actions.shape)
         return np.clip(actions, -1.0, 1.0)
 
+    def random_actions(self, shape) -> np.ndarray:
+        return self.rng.uniform(-1.0, 1.0, (*shape, self.act_dim))
+
+    def to_env(self, actions):
+        return None  # continuous actions in [-1, 1]: the loop rescales them
+
     def noise(self, step: int) -> float:
         c = self.config
         fraction = min(1.0, step / max(1, c.noise_anneal_steps))

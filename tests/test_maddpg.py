@@ -52,3 +52,23 @@ def test_maddpg_runs_on_the_faulty_ant():
                                               terminate_when_unhealthy=False)] * 2)
     assert learner.updates == 80 and len(returns) == 2 * (120 // 50)
     assert learner.actor.n_members == 8
+
+
+def test_discrete_maddpg_finds_the_best_joint_action():
+    from toy_envs import CoordinationGame
+
+    config = maddpg.MADDPGConfig(total_steps=1500, learning_starts=200, batch_size=64, tau=0.01,
+                                 actor_lr=3e-3, critic_lr=3e-3, seed=0)
+    learner, returns = maddpg.train(config, [CoordinationGame] * 4)
+    assert learner.branches == [3]
+    greedy = learner.to_env(learner.act(np.ones((1, 2, 1)), noise=0.0))
+    np.testing.assert_array_equal(greedy, [[0, 0]])  # both pick action 0: payoff 1, the optimum
+    assert np.mean(returns[-400:]) > np.mean(returns[:400])
+
+
+def test_discrete_maddpg_runs_on_soccer():
+    config = maddpg.MADDPGConfig(total_steps=40, learning_starts=10, batch_size=16, seed=0)
+    learner, _ = maddpg.train(config, [lambda: pz_faultyrobots.make("soccer_twos-v0", obs_type="vector")])
+    assert learner.branches == [3, 3, 3] and learner.act_dim == 9 and learner.updates == 30
+    actions = learner.to_env(learner.act(np.zeros((2, 4, 81)), noise=0.0))
+    assert actions.shape == (2, 4, 3) and set(np.unique(actions)) <= {0, 1, 2}

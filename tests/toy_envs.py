@@ -79,3 +79,42 @@ class JointPoint(JointTarget):
         if done:
             self.agents = []
         return obs, rewards, terms, truncs, infos
+
+
+class CoordinationGame(ParallelEnv):
+    """A one-step two-player matrix game with a shared payoff and one best joint action.
+
+    Each agent picks one of three actions (``Discrete(3)``); the payoff is ``PAYOFF[a_0, a_1]``:
+    matching on 0 pays 1 (the optimum), matching on 2 pays 0.8, matching on 1 pays 0.5, and any
+    mismatch pays 0. Both agents see a constant observation.
+    """
+
+    metadata = {"name": "coordination_game_v0", "render_modes": [], "is_parallelizable": True}
+    PAYOFF = np.array([[1.0, 0.0, 0.0], [0.0, 0.5, 0.0], [0.0, 0.0, 0.8]])
+
+    def __init__(self):
+        self.possible_agents = ["agent_0", "agent_1"]
+        self.agents = []
+        self.render_mode = None
+        self._obs_space = gymnasium.spaces.Box(0.0, 1.0, (1,), dtype=np.float32)
+        self._act_space = gymnasium.spaces.Discrete(3)
+
+    def observation_space(self, agent):
+        return self._obs_space
+
+    def action_space(self, agent):
+        return self._act_space
+
+    def reset(self, seed=None, options=None):
+        self.agents = self.possible_agents[:]
+        return {a: np.ones(1, dtype=np.float32) for a in self.agents}, {a: {} for a in self.agents}
+
+    def step(self, actions):
+        reward = float(self.PAYOFF[int(actions["agent_0"]), int(actions["agent_1"])])
+        obs = {a: np.ones(1, dtype=np.float32) for a in self.agents}
+        rewards = dict.fromkeys(self.agents, reward)
+        terms = dict.fromkeys(self.agents, True)
+        truncs = dict.fromkeys(self.agents, False)
+        infos = {a: {} for a in self.agents}
+        self.agents = []
+        return obs, rewards, terms, truncs, infos

@@ -3,8 +3,9 @@
 Steps every env copy of a :class:`~pz_faultyrobots.wrappers.sb3.PettingZooVecEnv` at once, stores
 one joint transition per copy (the copy's true last observation when it has just reset itself,
 and whether it ended by termination rather than truncation), and gives the learner its updates.
-A learner provides ``rng``, ``buffer``, ``act(obs, noise)``, ``noise(step)`` and ``update()``;
-its actions live in [-1, 1] per dimension and are rescaled to the env's action box.
+A learner provides ``buffer``, ``act(obs, noise)``, ``noise(step)``, ``random_actions(shape)``,
+``update()`` and ``to_env(actions)``: ``None`` for continuous actions in [-1, 1], which the loop
+rescales to the env's box; otherwise the env's actions (e.g. discrete choices).
 """
 
 from __future__ import annotations
@@ -25,18 +26,19 @@ def run_off_policy(learner, venv, total_steps: int, learning_starts: int, update
     the actions are uniformly random and nothing is learned.
     """
     n_agents = venv.n_agents
-    act_dim = venv.action_space.shape[0]
-    low, high = venv.action_space.low, venv.action_space.high
+    low, high = getattr(venv.action_space, "low", None), getattr(venv.action_space, "high", None)
     venv.seed(seed)
     obs = joint(venv, venv.reset())
     returns, running = [], np.zeros(venv.n_copies)
     for step in range(total_steps):
         if step < learning_starts:
-            actions = learner.rng.uniform(-1.0, 1.0, (venv.n_copies, n_agents, act_dim))
+            actions = learner.random_actions((venv.n_copies, n_agents))
         else:
             actions = learner.act(obs, learner.noise(step))
-        scaled = low + (actions + 1.0) * 0.5 * (high - low)
-        next_slots, rewards, dones, infos = venv.step(scaled.reshape(-1, act_dim).astype(np.float32))
+        env_actions = learner.to_env(actions)
+        if env_actions is None:  # continuous, in [-1, 1]: rescale to the env's box
+            env_actions = (low + (actions + 1.0) * 0.5 * (high - low)).astype(np.float32)
+        next_slots, rewards, dones, infos = venv.step(env_actions.reshape(venv.num_envs, *env_actions.shape[2:]))
         rewards, dones = joint(venv, rewards), joint(venv, dones)
         next_obs = joint(venv, next_slots).copy()
         terminated = np.zeros(venv.n_copies)
