@@ -1,0 +1,105 @@
+"""Training throughput of the off-policy learners, side by side with SB3's TD3, in one process.
+
+For MADDPG and MQF on faulty ant 2x4, 4x2 and 8x1 (4 env copies), and SB3 TD3 on single-agent
+Gymnasium Ant-v5, with the same batch size, hidden layers and one gradient update per step:
+
+* env steps/s while acting with the policy (no updates), summed over the env copies;
+* gradient updates/s and the cost of one update (milliseconds), from a full replay buffer.
+
+TD3 runs with ``policy_delay=1`` so that, like MADDPG, it updates its actor at every step (it still
+has its twin critics). Targets (issue 5): per-update cost for 8 agents <= 2.5x that for 2 agents
+(the batching works), and MADDPG 4x2 per-update cost <= 2x SB3 TD3's.
+
+The default width is the official MADDPG code's (two hidden layers of 64); with wider layers the
+cost of MADDPG's per-agent centralized critics grows with the number of agents, since each of
+the ``n`` critics reads all ``n`` observations and actions.
+
+Usage: ``python benchmarks/offpolicy_throughput.py [--updates 300] [--batch 256] [--hidden 64,64]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+import pz_faultyrobots
+from baselines import maddpg, mqf
+from baselines.common.offpolicy import run_off_policy
+from pz_faultyrobots.wrappers.sb3 import PettingZooVecEnv
+
+PARTITIONS = ("2x4", "4x2", "8x1")
+
+
+def learner_for(algo: str, partition: str, batch: int, hidden: str, copies: int):
+    venv = PettingZooVecEnv([lambda: pz_faultyrobots.make("faulty_ant-v0", partition=partition,
+                                                          terminate_when_unhealthy=False)] * copies)
+    dims = (venv.n_agents, venv.observation_space.shape[0], venv.action_space.shape[0])
+    if algo == "maddpg":
+        learner = maddpg.MADDPG(maddpg.MADDPGConfig(batch_size=batch, hidden=hidden, buffer_size=20_000), *dims)
+    else:
+        learner = mqf.MQF(mqf.MQFConfig(batch_size=batch, hidden=hidden, buffer_size=20_000), *dims)
+    return learner, venv
+
+
+def time_learner(algo, partition, args):
+    learner, venv = learner_for(algo, partition, args.batch, args.hidden, args.copies)
+    # Fill the buffer with random actions, then time acting (no updates), then updates.
+    run_off_policy(learner, venv, args.fill, args.fill, 0, seed=0)
+    venv = learner_for(algo, partition, args.batch, args.hidden, args.copies)[1]
+    start = time.perf_counter()
+    run_off_policy(learner, venv, args.act_steps, 0, 0, seed=1)
+    env_rate = args.act_steps * args.copies / (time.perf_counter() - start)
+    learner.update()  # warm-up
+    start = time.perf_counter()
+    for _ in range(args.updates):
+        learner.update()
+    update_rate = args.updates / (time.perf_counter() - start)
+    return env_rate, update_rate
+
+
+def time_td3(args):
+    import gymnasium
+    from stable_baselines3 import TD3
+
+    env = gymnasium.make("Ant-v5")
+    hidden = [int(h) for h in args.hidden.split(",")]
+    model = TD3("MlpPolicy", env, batch_size=args.batch, learning_starts=args.fill, train_freq=1, gradient_steps=0,
+                policy_delay=1, policy_kwargs={"net_arch": hidden}, device="cpu", seed=0, verbose=0)
+    model.learn(args.fill + 1)  # fills the replay buffer with random actions, no updates
+    model.train(gradient_steps=1, batch_size=args.batch)  # warm-up
+    start = time.perf_counter()
+    model.train(gradient_steps=args.updates, batch_size=args.batch)
+    return args.updates / (time.perf_counter() - start)
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--updates", type=int, default=300)
+    parser.add_argument("--batch", type=int, default=256)
+    parser.add_argument("--hidden", default="64,64")
+    parser.add_argument("--copies", type=int, default=4)
+    parser.add_argument("--fill", type=int, default=1000, help="env steps of random actions first")
+    parser.add_argument("--act-steps", type=int, default=300)
+    args = parser.parse_args(argv)
+    rows = {}
+    for algo in ("maddpg", "mqf"):
+        for partition in PARTITIONS:
+            rows[(algo, partition)] = time_learner(algo, partition, args)
+    td3 = time_td3(args)
+    print(f"batch {args.batch}, hidden {args.hidden}, {args.copies} env copies, 1 update per step")
+    print(f"{'learner':<18} {'env steps/s':>12} {'updates/s':>10} {'ms/update':>10}")
+    for (algo, partition), (env_rate, update_rate) in rows.items():
+        print(f"{algo + ' ' + partition:<18} {env_rate:12.0f} {update_rate:10.1f} {1000 / update_rate:10.2f}")
+    print(f"{'SB3 TD3 Ant-v5':<18} {'':>12} {td3:10.1f} {1000 / td3:10.2f}")
+    print()
+    for algo in ("maddpg", "mqf"):
+        ratio = rows[(algo, "2x4")][1] / rows[(algo, "8x1")][1]
+        print(f"{algo}: per-update cost 8 agents / 2 agents = {ratio:.2f}x  (target <= 2.5x)")
+    print(f"maddpg 4x2 per-update cost / SB3 TD3 = {td3 / rows[('maddpg', '4x2')][1]:.2f}x  (target <= 2x)")
+    return rows, td3
+
+
+if __name__ == "__main__":
+    main()
