@@ -57,11 +57,13 @@ class MADDPGConfig:
 class MADDPG:
     """The learner: actors, critics, targets, optimisers and the joint buffer."""
 
-    def __init__(self, config: MADDPGConfig, n_agents: int, obs_dim: int, act_dim: int, branches=None):
-        """``branches``: choices per discrete action branch (``None``: ``act_dim`` continuous actions)."""
+    def __init__(self, config: MADDPGConfig, n_agents: int, obs_dim: int, act_dim: int, branches=None,
+                 scalar_choice: bool = False):
+        """``branches``: choices per discrete action branch (``None``: ``act_dim`` continuous
+        actions); ``scalar_choice``: the env takes one integer (a ``Discrete`` space)."""
         self.config = config
         self.branches = None if branches is None else [int(b) for b in branches]
-        self.scalar_choice = False  # a Discrete (not MultiDiscrete) space takes one integer
+        self.scalar_choice = bool(scalar_choice)
         if self.branches is not None:
             act_dim = sum(self.branches)  # one-hot per branch, concatenated
             self._splits = np.cumsum(self.branches)[:-1].tolist()
@@ -178,6 +180,28 @@ class MADDPG:
         self.updates += 1
         return {"losses/critic": critic_loss.item(), "losses/actor": actor_loss.item()}
 
+    # -- persistence -----------------------------------------------------------------------
+    _STATE = ('actor', 'critic', 'actor_target', 'critic_target', 'actor_opt', 'critic_opt')
+
+    def save(self, path: str) -> None:
+        """Networks, optimisers, counters and config in one file (``torch.save``)."""
+        state = {k: getattr(self, k).state_dict() for k in self._STATE}
+        torch.save({"config": dataclasses.asdict(self.config), "dims": (self.n_agents, self.obs_dim, self.act_dim),
+                    "extra": self._extra_state(), "state": state, "updates": self.updates}, path)
+
+    def _extra_state(self) -> dict:
+        return {"branches": self.branches, "scalar_choice": self.scalar_choice}
+
+    @classmethod
+    def load(cls, path: str) -> MADDPG:
+        """The learner saved by :meth:`save` (its replay buffer starts empty)."""
+        data = torch.load(path, weights_only=False)
+        learner = cls(MADDPGConfig(**data["config"]), *data["dims"], **data["extra"])
+        for key, value in data["state"].items():
+            getattr(learner, key).load_state_dict(value)
+        learner.updates = data["updates"]
+        return learner
+
     def noise(self, step: int) -> float:
         c = self.config
         fraction = min(1.0, step / max(1, c.noise_anneal_steps))
@@ -196,8 +220,8 @@ def train(config: MADDPGConfig, env_fns) -> tuple[MADDPG, list[float]]:
         learner = MADDPG(config, venv.n_agents, venv.observation_space.shape[0], space.shape[0])
     elif isinstance(space, (gymnasium.spaces.Discrete, gymnasium.spaces.MultiDiscrete)):
         branches = [int(space.n)] if isinstance(space, gymnasium.spaces.Discrete) else space.nvec.tolist()
-        learner = MADDPG(config, venv.n_agents, venv.observation_space.shape[0], 0, branches=branches)
-        learner.scalar_choice = isinstance(space, gymnasium.spaces.Discrete)
+        learner = MADDPG(config, venv.n_agents, venv.observation_space.shape[0], 0, branches=branches,
+                         scalar_choice=isinstance(space, gymnasium.spaces.Discrete))
     else:
         raise TypeError(f"MADDPG needs Box, Discrete or MultiDiscrete actions, got {space}")
     returns = run_off_policy(learner, venv, config.total_steps, config.learning_starts, config.updates_per_step,

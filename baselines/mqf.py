@@ -65,7 +65,7 @@ class MQF:
 
     def __init__(self, config: MQFConfig, n_agents: int, obs_dim: int, act_dim: int):
         self.config = config
-        self.n_agents, self.act_dim = n_agents, act_dim
+        self.n_agents, self.obs_dim, self.act_dim = n_agents, obs_dim, act_dim
         torch.manual_seed(config.seed)
         self.basis = ActionBasis(config.basis, act_dim, config.rank)
         hidden = tuple(int(h) for h in config.hidden.split(","))
@@ -110,6 +110,28 @@ class MQF:
 
     def to_env(self, actions):
         return None  # continuous actions in [-1, 1]: the loop rescales them
+
+    # -- persistence -----------------------------------------------------------------------
+    _STATE = ('net', 'target', 'optimizer')
+
+    def save(self, path: str) -> None:
+        """Networks, optimisers, counters and config in one file (``torch.save``)."""
+        state = {k: getattr(self, k).state_dict() for k in self._STATE}
+        torch.save({"config": dataclasses.asdict(self.config), "dims": (self.n_agents, self.obs_dim, self.act_dim),
+                    "extra": self._extra_state(), "state": state, "updates": self.updates}, path)
+
+    def _extra_state(self) -> dict:
+        return {}
+
+    @classmethod
+    def load(cls, path: str) -> MQF:
+        """The learner saved by :meth:`save` (its replay buffer starts empty)."""
+        data = torch.load(path, weights_only=False)
+        learner = cls(MQFConfig(**data["config"]), *data["dims"], **data["extra"])
+        for key, value in data["state"].items():
+            getattr(learner, key).load_state_dict(value)
+        learner.updates = data["updates"]
+        return learner
 
     def noise(self, step: int) -> float:
         c = self.config

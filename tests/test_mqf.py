@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-pytest.importorskip("torch")
+torch = pytest.importorskip("torch")
 
 from toy_envs import JointPoint  # noqa: E402
 
@@ -63,3 +63,27 @@ def test_mqf_runs_on_the_faulty_ant_and_soccer_continuous():
 def test_bad_mixer():
     with pytest.raises(ValueError, match="valid: vdn, none"):
         mqf.MQFConfig(mixer="qmix")
+
+
+def test_save_load_round_trip(tmp_path):
+    from toy_envs import CoordinationGame
+
+    cases = [
+        (mqf, mqf.MQFConfig(total_steps=60, learning_starts=20, batch_size=16, n_samples=50, seed=2), JointPoint),
+        (maddpg, maddpg.MADDPGConfig(total_steps=60, learning_starts=20, batch_size=16, seed=2), JointPoint),
+        (maddpg, maddpg.MADDPGConfig(total_steps=60, learning_starts=20, batch_size=16, seed=2), CoordinationGame),
+    ]
+    for module, config, env in cases:
+        learner, _ = module.train(config, [env] * 2)
+        path = str(tmp_path / f"{module.__name__}.pt")
+        learner.save(path)
+        again = type(learner).load(path)
+        assert again.updates == learner.updates
+        obs = np.random.default_rng(0).uniform(-1, 1, (5, 2, 1))
+        if module is mqf:  # greedy from sampled actions: same samples for both
+            again.generator.manual_seed(7)
+            learner.generator.manual_seed(7)
+        np.testing.assert_array_equal(again.act(obs), learner.act(obs))
+        for a, b in zip(learner.__dict__.get("net", learner.__dict__.get("actor")).parameters(),
+                        again.__dict__.get("net", again.__dict__.get("actor")).parameters()):
+            assert torch.equal(a, b)
