@@ -20,7 +20,13 @@ import sys
 from baselines.common.config import EnvConfig, RunConfig, add_arguments, from_dict, from_namespace
 from baselines.common.selfplay import SelfPlayConfig
 
-ALGOS = {"ppo": ("baselines.ppo", "PPOConfig"), "a2c": ("baselines.a2c", "A2CConfig")}
+ALGOS = {
+    "ppo": ("baselines.ppo", "PPOConfig"),
+    "a2c": ("baselines.a2c", "A2CConfig"),
+    "maddpg": ("baselines.maddpg", "MADDPGConfig"),
+    "mqf": ("baselines.mqf", "MQFConfig"),
+}
+OFF_POLICY = ("maddpg", "mqf")
 
 
 def _algo(name: str):
@@ -64,8 +70,15 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     if args.command == "train":
         algo_cfg = from_namespace(config_cls, args, prefix="algo_")
-        run_dir = module.train(algo_cfg, from_namespace(EnvConfig, args), from_namespace(RunConfig, args),
-                               from_namespace(SelfPlayConfig, args))
+        env_cfg, run_cfg = from_namespace(EnvConfig, args), from_namespace(RunConfig, args)
+        if args.algo in OFF_POLICY:
+            from baselines.common.off_runner import train_off_policy
+
+            if args.self_play:
+                raise SystemExit(f"--self-play is for the SB3 baselines (ppo, a2c), not {args.algo}")
+            run_dir = train_off_policy(args.algo, module, algo_cfg, env_cfg, run_cfg)
+        else:
+            run_dir = module.train(algo_cfg, env_cfg, run_cfg, from_namespace(SelfPlayConfig, args))
         print(open(os.path.join(run_dir, "summary.txt")).read(), end="")
         return 0
     if args.command == "evaluate":
@@ -84,15 +97,21 @@ def _evaluate(args) -> int:
     with open(os.path.join(run_dir, "config.json")) as f:
         config = json.load(f)
     env_cfg = from_dict(EnvConfig, config["EnvConfig"])
-    import stable_baselines3
+    if config["algo"] in OFF_POLICY:
+        from baselines.common.offpolicy import OffPolicyModel
 
-    from baselines.common.independent import Team, is_team_checkpoint
-
-    algo_cls = getattr(stable_baselines3, {"ppo": "PPO", "a2c": "A2C"}[config["algo"]])
-    if is_team_checkpoint(args.checkpoint):
-        model = Team.load(algo_cls, args.checkpoint, device="cpu")
+        module, _ = _algo(config["algo"])
+        model = OffPolicyModel(module.load_learner(args.checkpoint), None)
     else:
-        model = algo_cls.load(args.checkpoint, device="cpu")
+        import stable_baselines3
+
+        from baselines.common.independent import Team, is_team_checkpoint
+
+        algo_cls = getattr(stable_baselines3, {"ppo": "PPO", "a2c": "A2C"}[config["algo"]])
+        if is_team_checkpoint(args.checkpoint):
+            model = Team.load(algo_cls, args.checkpoint, device="cpu")
+        else:
+            model = algo_cls.load(args.checkpoint, device="cpu")
     conditions = parse_conditions(args.faults or ["none"])
     results = evaluate(model, lambda f: make_venv(env_cfg, f, n_envs=1, processes=False, monitor=False),
                        conditions, args.episodes, args.seed)

@@ -37,7 +37,7 @@ from baselines.common.offpolicy import run_off_policy
 class MADDPGConfig:
     """MADDPG hyperparameters."""
 
-    total_steps: int = option(100_000, "env steps (of each copy) to train for")
+    total_steps: int = option(100_000, "env steps (of each copy) to train for, in train(); the CLI uses --total-timesteps")
     learning_starts: int = option(1_000, "env steps of uniformly random actions before learning")
     actor_lr: float = option(1e-3, "Adam step size of the actors")
     critic_lr: float = option(1e-3, "Adam step size of the critics")
@@ -51,7 +51,7 @@ class MADDPGConfig:
     noise_anneal_steps: int = option(100_000, "env steps over which the noise std is annealed linearly")
     grad_clip: float = option(0.5, "gradient norm clipping")
     updates_per_step: int = option(1, "gradient updates per env step (of all copies together)")
-    seed: int = option(0, "seed of networks, noise and env copies")
+    seed: int = option(0, "seed of networks, noise and env copies (the CLI uses --seed)")
 
 
 class MADDPG:
@@ -208,22 +208,32 @@ class MADDPG:
         return c.noise_start + fraction * (c.noise_end - c.noise_start)
 
 
+def make_learner(config: MADDPGConfig, venv) -> MADDPG:
+    """A learner sized for ``venv`` (a ``PettingZooVecEnv``): continuous or discrete actions."""
+    import gymnasium
+
+    space = venv.action_space
+    obs_dim = venv.observation_space.shape[0]
+    if isinstance(space, gymnasium.spaces.Box):
+        return MADDPG(config, venv.n_agents, obs_dim, space.shape[0])
+    if isinstance(space, (gymnasium.spaces.Discrete, gymnasium.spaces.MultiDiscrete)):
+        branches = [int(space.n)] if isinstance(space, gymnasium.spaces.Discrete) else space.nvec.tolist()
+        return MADDPG(config, venv.n_agents, obs_dim, 0, branches=branches,
+                      scalar_choice=isinstance(space, gymnasium.spaces.Discrete))
+    raise TypeError(f"MADDPG needs Box, Discrete or MultiDiscrete actions, got {space}")
+
+
+def load_learner(path: str) -> MADDPG:
+    """A learner saved by :meth:`MADDPG.save` (a run's checkpoint)."""
+    return MADDPG.load(path)
+
+
 def train(config: MADDPGConfig, env_fns) -> tuple[MADDPG, list[float]]:
     """Train on the env copies made by ``env_fns``; returns the learner and the episode returns."""
     from pz_faultyrobots.wrappers.sb3 import PettingZooVecEnv
 
-    import gymnasium
-
     venv = PettingZooVecEnv(env_fns)
-    space = venv.action_space
-    if isinstance(space, gymnasium.spaces.Box):
-        learner = MADDPG(config, venv.n_agents, venv.observation_space.shape[0], space.shape[0])
-    elif isinstance(space, (gymnasium.spaces.Discrete, gymnasium.spaces.MultiDiscrete)):
-        branches = [int(space.n)] if isinstance(space, gymnasium.spaces.Discrete) else space.nvec.tolist()
-        learner = MADDPG(config, venv.n_agents, venv.observation_space.shape[0], 0, branches=branches,
-                         scalar_choice=isinstance(space, gymnasium.spaces.Discrete))
-    else:
-        raise TypeError(f"MADDPG needs Box, Discrete or MultiDiscrete actions, got {space}")
+    learner = make_learner(config, venv)
     returns = run_off_policy(learner, venv, config.total_steps, config.learning_starts, config.updates_per_step,
                              config.seed)
     return learner, returns

@@ -36,7 +36,7 @@ MIXERS = ("vdn", "none")
 class MQFConfig:
     """MQF / IQF hyperparameters."""
 
-    total_steps: int = option(100_000, "env steps (of each copy) to train for")
+    total_steps: int = option(100_000, "env steps (of each copy) to train for, in train(); the CLI uses --total-timesteps")
     learning_starts: int = option(1_000, "env steps of uniformly random actions before learning")
     basis: str = option("legendre", "action basis: legendre, polynomial or fourier")
     rank: int = option(3, "total degree of the basis")
@@ -53,7 +53,7 @@ class MQFConfig:
     noise_anneal_steps: int = option(100_000, "env steps over which the noise std is annealed linearly")
     grad_clip: float = option(10.0, "gradient norm clipping")
     updates_per_step: int = option(1, "gradient updates per env step (of all copies together)")
-    seed: int = option(0, "seed of networks, samples, noise and env copies")
+    seed: int = option(0, "seed of networks, samples, noise and env copies (the CLI uses --seed)")
 
     def __post_init__(self):
         if self.mixer not in MIXERS:
@@ -163,14 +163,24 @@ class MQF:
         return {"losses/td": loss.item()}
 
 
+def make_learner(config: MQFConfig, venv) -> MQF:
+    """A learner sized for ``venv`` (a ``PettingZooVecEnv`` with Box actions)."""
+    if venv.action_space.dtype.kind != "f":
+        raise TypeError(f"MQF is for Box actions; the env's action space is {venv.action_space}")
+    return MQF(config, venv.n_agents, venv.observation_space.shape[0], venv.action_space.shape[0])
+
+
+def load_learner(path: str) -> MQF:
+    """A learner saved by :meth:`MQF.save` (a run's checkpoint)."""
+    return MQF.load(path)
+
+
 def train(config: MQFConfig, env_fns) -> tuple[MQF, list[float]]:
     """Train on the env copies made by ``env_fns``; returns the learner and the episode returns."""
     from pz_faultyrobots.wrappers.sb3 import PettingZooVecEnv
 
     venv = PettingZooVecEnv(env_fns)
-    if venv.action_space.dtype.kind != "f":
-        raise TypeError(f"MQF is for Box actions; the env's action space is {venv.action_space}")
-    learner = MQF(config, venv.n_agents, venv.observation_space.shape[0], venv.action_space.shape[0])
+    learner = make_learner(config, venv)
     returns = run_off_policy(learner, venv, config.total_steps, config.learning_starts, config.updates_per_step,
                              config.seed)
     return learner, returns

@@ -22,7 +22,6 @@ from __future__ import annotations
 import argparse
 import time
 
-import numpy as np
 
 import pz_faultyrobots
 from baselines import maddpg, mqf

@@ -192,3 +192,30 @@ def test_soccer_self_play_run(tmp_path):
     assert rows and all(1 <= int(r["length"]) <= 30 for r in rows)  # a goal or the 30-step limit
     with pytest.raises(ValueError, match="self-play runs in mode 'shared'"):
         ppo.train(ppo.PPOConfig(), env, RunConfig(mode="independent", runs_dir=str(tmp_path)), selfplay)
+
+
+@pytest.mark.parametrize("algo", ["maddpg", "mqf"])
+def test_off_policy_algorithms_through_the_cli(tmp_path, capsys, algo):
+    args = ["train", "--algo", algo, "--preset", "PAPER_R2", "--env-kwargs", '{"partition": "4x2", "max_cycles": 25}',
+            "--n-envs", "2", "--total-timesteps", "1600", "--runs-dir", str(tmp_path), "--no-progress",
+            "--eval-episodes", "1", "--algo-learning-starts", "50", "--algo-batch-size", "32",
+            "--trainer-faults", "episode=4:dead(leg_3)", "--checkpoint-every", "800"]
+    if algo == "mqf":
+        args += ["--algo-n-samples", "64"]
+    assert cli(args) == 0
+    run_dir = capsys.readouterr().out.split("run: ")[1].split("\n")[0]
+    rows = read_csv(os.path.join(run_dir, "episodes.csv"))
+    assert len(rows) == 2 * (1600 // 8 // 25)  # 8 slots per step, 25-step episodes, 2 copies
+    assert all(r["fault_active"] == ("1" if int(r["episode"]) > 4 else "0") for r in rows)
+    checkpoints = set(os.listdir(os.path.join(run_dir, "checkpoints")))
+    assert {"final.zip", "final.json", "step_800.zip"} <= checkpoints
+    summary = open(os.path.join(run_dir, "summary.txt")).read()
+    assert "gradient updates: 150" in summary  # 200 loop steps, learning from step 50
+    final = os.path.join(run_dir, "checkpoints", "final.zip")
+    assert cli(["evaluate", final, "--episodes", "1", "--faults", "dead(leg_1)"]) == 0
+    assert "[dead(leg_1)] mean return" in capsys.readouterr().out
+    # Resume: counters go on, the exploration schedule too.
+    assert cli(args[:-2] + ["--resume", final]) == 0
+    resumed = capsys.readouterr().out.split("run: ")[1].split("\n")[0]
+    counters = json.load(open(os.path.join(resumed, "checkpoints", "final.json")))
+    assert counters["global_step"] == 3200 and counters["episode"] == 2 * len(rows)

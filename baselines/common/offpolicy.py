@@ -18,19 +18,51 @@ def joint(venv, array) -> np.ndarray:
     return np.asarray(array).reshape(venv.n_copies, venv.n_agents, *np.shape(array)[1:])
 
 
+class OffPolicyModel:
+    """An off-policy learner seen as an SB3 model, so that SB3 callbacks (the training monitor)
+    can watch its run: ``num_timesteps``, ``get_env()``, ``logger``, ``save`` and ``predict``."""
+
+    def __init__(self, learner, venv, logger=None, total_timesteps: int = 0, num_timesteps: int = 0):
+        self.learner = learner
+        self.venv = venv
+        self.logger = logger
+        self._total_timesteps = total_timesteps
+        self.num_timesteps = num_timesteps
+
+    def get_env(self):
+        return self.venv
+
+    def save(self, path: str) -> None:
+        self.learner.save(path)
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        """Actions for slot observations ``(copies * agents, obs_dim)`` (actions in [-1, 1])."""
+        n = self.learner.n_agents
+        obs = np.asarray(observation).reshape(-1, n, np.shape(observation)[-1])
+        actions = self.learner.act(obs, noise=0.0 if deterministic else self.learner.noise(0))
+        env_actions = self.learner.to_env(actions)
+        env_actions = actions if env_actions is None else env_actions
+        return env_actions.reshape(len(observation), *env_actions.shape[2:]), None
+
+
 def run_off_policy(learner, venv, total_steps: int, learning_starts: int, updates_per_step: int,
-                   seed: int) -> list[float]:
+                   seed: int, callback=None, model: OffPolicyModel | None = None, start_step: int = 0) -> list[float]:
     """Collect and learn for ``total_steps`` steps of every copy; return the episode returns.
 
     An episode's return is the mean over agents of its summed rewards. Before ``learning_starts``
-    the actions are uniformly random and nothing is learned.
+    the actions are uniformly random and nothing is learned. ``callback`` (an SB3 callback, with
+    ``model`` the :class:`OffPolicyModel` it watches) sees every step's slot ``dones`` and
+    ``infos``. ``start_step`` continues the exploration schedule of a resumed run.
     """
     n_agents = venv.n_agents
     low, high = getattr(venv.action_space, "low", None), getattr(venv.action_space, "high", None)
     venv.seed(seed)
     obs = joint(venv, venv.reset())
     returns, running = [], np.zeros(venv.n_copies)
-    for step in range(total_steps):
+    if callback is not None:
+        callback.init_callback(model)
+        callback.on_training_start(locals(), globals())
+    for step in range(start_step, start_step + total_steps):
         if step < learning_starts:
             actions = learner.random_actions((venv.n_copies, n_agents))
         else:
@@ -38,8 +70,8 @@ def run_off_policy(learner, venv, total_steps: int, learning_starts: int, update
         env_actions = learner.to_env(actions)
         if env_actions is None:  # continuous, in [-1, 1]: rescale to the env's box
             env_actions = (low + (actions + 1.0) * 0.5 * (high - low)).astype(np.float32)
-        next_slots, rewards, dones, infos = venv.step(env_actions.reshape(venv.num_envs, *env_actions.shape[2:]))
-        rewards, dones = joint(venv, rewards), joint(venv, dones)
+        next_slots, rewards, slot_dones, infos = venv.step(env_actions.reshape(venv.num_envs, *env_actions.shape[2:]))
+        rewards, dones = joint(venv, rewards), joint(venv, slot_dones)
         next_obs = joint(venv, next_slots).copy()
         terminated = np.zeros(venv.n_copies)
         for c in np.flatnonzero(dones.all(axis=1)):  # the copy reset itself: keep its true last obs
@@ -55,5 +87,11 @@ def run_off_policy(learner, venv, total_steps: int, learning_starts: int, update
         if step >= learning_starts:
             for _ in range(updates_per_step):
                 learner.update()
+        if callback is not None:
+            model.num_timesteps += venv.num_envs
+            callback.update_locals({"dones": slot_dones, "infos": infos})
+            callback.on_step()
+    if callback is not None:
+        callback.on_training_end()
     venv.close()
     return returns
