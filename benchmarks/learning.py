@@ -1,0 +1,115 @@
+"""Learning benchmark on faulty ant 4x2 ``PAPER_R2``: PPO (shared), MADDPG, MQF vs random actions.
+
+For each algorithm and seed, trains the ``baselines`` learner for ``--env-steps`` env steps
+(steps of one env copy; the slot counters count ``4 ×`` as many, one per agent), then reports,
+over seeds, mean ± spread (standard deviation) of
+
+* the training return of the last 10% of episodes,
+* the deterministic evaluation return (``--eval-episodes`` episodes),
+
+next to a uniformly random policy's return on the same env and seeds, the training steps/s, and
+writes each algorithm's learning curve over seeds (``<algo>_learning_curve.png`` in ``--out``).
+MADDPG and MQF take one gradient update per step of the 4 copies (batch 256, hidden 64-64).
+
+Usage: ``python benchmarks/learning.py [--algos ppo maddpg mqf] [--env-steps 200000] [--seeds 0 1 2]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import time
+
+import numpy as np
+
+import pz_faultyrobots
+from baselines import maddpg, mqf, ppo
+from baselines.common.config import EnvConfig, RunConfig
+from baselines.common.off_runner import train_off_policy
+from baselines.common.plots import learning_curve
+from baselines.common.run import read_csv
+from pz_faultyrobots.faulty_ant_v0 import PAPER_R2
+
+
+def random_returns(seeds, episodes: int) -> list[float]:
+    """Mean-over-agents return of uniformly random actions, ``episodes`` per seed."""
+    returns = []
+    for seed in seeds:
+        env = pz_faultyrobots.make("faulty_ant-v0", partition="4x2", **PAPER_R2)
+        rng = np.random.default_rng(seed)
+        env.reset(seed=seed)
+        for _ in range(episodes):
+            total = 0.0
+            while env.agents:
+                actions = {a: rng.uniform(-1, 1, 2) for a in env.agents}
+                _, rewards, _, _, _ = env.step(actions)
+                total += float(np.mean(list(rewards.values())))
+            returns.append(total)
+            env.reset()
+    return returns
+
+
+def train_one(algo: str, seed: int, args) -> str:
+    agents = 4
+    env = EnvConfig(env_id="faulty_ant-v0", preset="PAPER_R2", env_kwargs={"partition": "4x2"}, n_envs=args.n_envs)
+    run = RunConfig(total_timesteps=args.env_steps * agents, seed=seed, runs_dir=args.out, progress=False,
+                    eval_episodes=args.eval_episodes)
+    if algo == "ppo":
+        return ppo.train(ppo.PPOConfig(n_steps=256, batch_size=512, n_epochs=10), env, run)
+    if algo == "maddpg":
+        return train_off_policy("maddpg", maddpg, maddpg.MADDPGConfig(batch_size=256, buffer_size=200_000), env, run)
+    return train_off_policy("mqf", mqf, mqf.MQFConfig(batch_size=256, buffer_size=200_000), env, run)
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--algos", nargs="+", default=["ppo", "maddpg", "mqf"], choices=["ppo", "maddpg", "mqf"])
+    parser.add_argument("--env-steps", type=int, default=200_000)
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    parser.add_argument("--n-envs", type=int, default=4)
+    parser.add_argument("--eval-episodes", type=int, default=20)
+    parser.add_argument("--out", default="runs/bench_learning")
+    args = parser.parse_args(argv)
+    os.makedirs(args.out, exist_ok=True)
+    agents = 4
+    results = {}
+    for algo in args.algos:
+        run_dirs, final, evals, rates = [], [], [], []
+        for seed in args.seeds:
+            start = time.time()
+            run_dir = train_one(algo, seed, args)
+            elapsed = time.time() - start
+            rows = read_csv(os.path.join(run_dir, "episodes.csv"))
+            returns = np.array([float(r["return"]) for r in rows])
+            final.append(float(returns[-max(1, len(returns) // 10):].mean()))
+            evals.append(float(read_csv(os.path.join(run_dir, "evaluations.csv"))[-1]["mean_return"]))
+            summary = open(os.path.join(run_dir, "summary.txt")).read()
+            rates.append(float(re.search(r"steps/s: (\d+)", summary).group(1)))
+            run_dirs.append(run_dir)
+            print(f"{algo} seed {seed}: last-10% return {final[-1]:.2f}, eval {evals[-1]:.2f}, "
+                  f"{rates[-1]:.0f} slot-steps/s, {elapsed:.0f} s ({run_dir})", flush=True)
+        curve = learning_curve(run_dirs, os.path.join(args.out, f"{algo}_learning_curve.png"),
+                               title=f"{algo}, faulty ant 4x2 PAPER_R2, {len(args.seeds)} seeds")
+        results[algo] = {
+            "last10_mean": float(np.mean(final)), "last10_std": float(np.std(final)), "last10": final,
+            "eval_mean": float(np.mean(evals)), "eval_std": float(np.std(evals)), "eval": evals,
+            "slot_steps_per_s": float(np.mean(rates)), "env_steps_per_s": float(np.mean(rates)) / agents,
+            "curve": curve, "runs": run_dirs,
+        }
+    random = random_returns(args.seeds, args.eval_episodes)
+    results["random"] = {"mean": float(np.mean(random)), "std": float(np.std(random))}
+    with open(os.path.join(args.out, "result.json"), "w") as f:
+        json.dump({"env_steps": args.env_steps, "seeds": args.seeds, **results}, f, indent=2)
+    for algo in args.algos:
+        r = results[algo]
+        print(f"{algo}: last-10% return {r['last10_mean']:.2f} ± {r['last10_std']:.2f}, "
+              f"eval {r['eval_mean']:.2f} ± {r['eval_std']:.2f}, {r['env_steps_per_s']:.0f} env steps/s; "
+              f"curve {r['curve']}")
+    print(f"random: {results['random']['mean']:.2f} ± {results['random']['std']:.2f}")
+    return results
+
+
+if __name__ == "__main__":
+    main()
