@@ -219,3 +219,16 @@ def test_off_policy_algorithms_through_the_cli(tmp_path, capsys, algo):
     resumed = capsys.readouterr().out.split("run: ")[1].split("\n")[0]
     counters = json.load(open(os.path.join(resumed, "checkpoints", "final.json")))
     assert counters["global_step"] == 3200 and counters["episode"] == 2 * len(rows)
+
+
+def test_resume_with_new_faults_for_transfer(tmp_path):
+    first = run(tmp_path, steps=800)
+    env = EnvConfig(**{**ANT, "faults": ["dead(leg_4)"]})  # the adjacent leg breaks in the new run
+    run_cfg = RunConfig(total_timesteps=800, runs_dir=str(tmp_path), progress=False, eval_episodes=1,
+                        resume=os.path.join(first, "checkpoints", "final.zip"))
+    second = ppo.train(ppo.PPOConfig(n_steps=64, batch_size=128, n_epochs=2), env, run_cfg)
+    rows = read_csv(os.path.join(second, "episodes.csv"))
+    assert rows and all(r["fault_active"] == "1" for r in rows)
+    assert int(rows[0]["episode"]) == 5  # the first run finished 4 episodes
+    config = json.load(open(os.path.join(second, "config.json")))
+    assert config["EnvConfig"]["faults"] == ["dead(leg_4)"] and config["resumed_counters"]["episode"] == 4

@@ -13,8 +13,6 @@ import dataclasses
 import os
 import time
 
-import numpy as np
-
 import pz_faultyrobots
 from baselines.common.config import EnvConfig, RunConfig, to_dict
 from baselines.common.plots import learning_curve
@@ -188,10 +186,3 @@ def net_arch(text: str) -> list[int]:
     if not sizes or min(sizes) < 1:
         raise ValueError(f"net_arch needs at least one positive layer size, got {text!r}")
     return sizes
-
-
-def episode_returns(run_dir: str) -> np.ndarray:
-    """All episode returns of a run, in order."""
-    from baselines.common.run import read_csv
-
-    return np.array([float(r["return"]) for r in read_csv(os.path.join(run_dir, "episodes.csv"))])
