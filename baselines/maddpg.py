@@ -30,7 +30,7 @@ import torch
 from baselines.common.buffers import JointReplayBuffer
 from baselines.common.config import option
 from baselines.common.nets import BatchedMLP, gumbel_softmax_st, polyak_update
-from baselines.common.offpolicy import run_off_policy
+from baselines.common.offpolicy import OffPolicyLearner, run_off_policy
 
 
 @dataclasses.dataclass
@@ -54,8 +54,11 @@ class MADDPGConfig:
     seed: int = option(0, "seed of networks, noise and env copies (the CLI uses --seed)")
 
 
-class MADDPG:
+class MADDPG(OffPolicyLearner):
     """The learner: actors, critics, targets, optimisers and the joint buffer."""
+
+    CONFIG = MADDPGConfig
+    STATE = ("actor", "critic", "actor_target", "critic_target", "actor_opt", "critic_opt")
 
     def __init__(self, config: MADDPGConfig, n_agents: int, obs_dim: int, act_dim: int, branches=None,
                  scalar_choice: bool = False):
@@ -180,32 +183,8 @@ class MADDPG:
         self.updates += 1
         return {"losses/critic": critic_loss.item(), "losses/actor": actor_loss.item()}
 
-    # -- persistence -----------------------------------------------------------------------
-    _STATE = ('actor', 'critic', 'actor_target', 'critic_target', 'actor_opt', 'critic_opt')
-
-    def save(self, path: str) -> None:
-        """Networks, optimisers, counters and config in one file (``torch.save``)."""
-        state = {k: getattr(self, k).state_dict() for k in self._STATE}
-        torch.save({"config": dataclasses.asdict(self.config), "dims": (self.n_agents, self.obs_dim, self.act_dim),
-                    "extra": self._extra_state(), "state": state, "updates": self.updates}, path)
-
     def _extra_state(self) -> dict:
         return {"branches": self.branches, "scalar_choice": self.scalar_choice}
-
-    @classmethod
-    def load(cls, path: str) -> MADDPG:
-        """The learner saved by :meth:`save` (its replay buffer starts empty)."""
-        data = torch.load(path, weights_only=False)
-        learner = cls(MADDPGConfig(**data["config"]), *data["dims"], **data["extra"])
-        for key, value in data["state"].items():
-            getattr(learner, key).load_state_dict(value)
-        learner.updates = data["updates"]
-        return learner
-
-    def noise(self, step: int) -> float:
-        c = self.config
-        fraction = min(1.0, step / max(1, c.noise_anneal_steps))
-        return c.noise_start + fraction * (c.noise_end - c.noise_start)
 
 
 def make_learner(config: MADDPGConfig, venv) -> MADDPG:

@@ -27,7 +27,7 @@ from baselines.common.basis import ActionBasis, greedy_from_samples
 from baselines.common.buffers import JointReplayBuffer
 from baselines.common.config import option
 from baselines.common.nets import BatchedMLP, polyak_update
-from baselines.common.offpolicy import run_off_policy
+from baselines.common.offpolicy import OffPolicyLearner, run_off_policy
 
 MIXERS = ("vdn", "none")
 
@@ -60,8 +60,11 @@ class MQFConfig:
             raise ValueError(f"Unknown mixer {self.mixer!r}; valid: {', '.join(MIXERS)}")
 
 
-class MQF:
+class MQF(OffPolicyLearner):
     """The learner: coefficient networks, their targets, the basis and the joint buffer."""
+
+    CONFIG = MQFConfig
+    STATE = ("net", "target", "optimizer")
 
     def __init__(self, config: MQFConfig, n_agents: int, obs_dim: int, act_dim: int):
         self.config = config
@@ -110,33 +113,6 @@ class MQF:
 
     def to_env(self, actions):
         return None  # continuous actions in [-1, 1]: the loop rescales them
-
-    # -- persistence -----------------------------------------------------------------------
-    _STATE = ('net', 'target', 'optimizer')
-
-    def save(self, path: str) -> None:
-        """Networks, optimisers, counters and config in one file (``torch.save``)."""
-        state = {k: getattr(self, k).state_dict() for k in self._STATE}
-        torch.save({"config": dataclasses.asdict(self.config), "dims": (self.n_agents, self.obs_dim, self.act_dim),
-                    "extra": self._extra_state(), "state": state, "updates": self.updates}, path)
-
-    def _extra_state(self) -> dict:
-        return {}
-
-    @classmethod
-    def load(cls, path: str) -> MQF:
-        """The learner saved by :meth:`save` (its replay buffer starts empty)."""
-        data = torch.load(path, weights_only=False)
-        learner = cls(MQFConfig(**data["config"]), *data["dims"], **data["extra"])
-        for key, value in data["state"].items():
-            getattr(learner, key).load_state_dict(value)
-        learner.updates = data["updates"]
-        return learner
-
-    def noise(self, step: int) -> float:
-        c = self.config
-        fraction = min(1.0, step / max(1, c.noise_anneal_steps))
-        return c.noise_start + fraction * (c.noise_end - c.noise_start)
 
     def update(self) -> dict:
         c = self.config

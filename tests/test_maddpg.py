@@ -5,23 +5,14 @@ import pytest
 
 pytest.importorskip("torch")
 
-from toy_envs import JointTarget  # noqa: E402
+from toy_envs import JointTarget, mean_greedy_return  # noqa: E402
 
 from baselines import maddpg  # noqa: E402
 import pz_faultyrobots  # noqa: E402
 
 
-def evaluate(learner, episodes=200, seed=123):
-    env = JointTarget()
-    env.reset(seed=seed)
-    total = 0.0
-    for _ in range(episodes):
-        obs, _ = env.reset()
-        joint = np.stack([obs[a] for a in env.possible_agents])[None]
-        actions = learner.act(joint)[0]
-        _, rewards, _, _, _ = env.step({a: actions[i] for i, a in enumerate(env.possible_agents)})
-        total += rewards["agent_0"]
-    return total / episodes
+def evaluate(learner):
+    return mean_greedy_return(JointTarget, learner, seed=123)
 
 
 def test_random_actions_are_far_from_the_optimum():

@@ -5,22 +5,14 @@ import pytest
 
 torch = pytest.importorskip("torch")
 
-from toy_envs import JointPoint  # noqa: E402
+from toy_envs import JointPoint, mean_greedy_return  # noqa: E402
 
 from baselines import maddpg, mqf  # noqa: E402
 import pz_faultyrobots  # noqa: E402
 
 
-def evaluate(learner, episodes=200, seed=321):
-    env = JointPoint()
-    env.reset(seed=seed)
-    total = 0.0
-    for _ in range(episodes):
-        obs, _ = env.reset()
-        actions = learner.act(np.stack([obs[a] for a in env.possible_agents])[None])[0]
-        _, rewards, _, _, _ = env.step({a: actions[i] for i, a in enumerate(env.possible_agents)})
-        total += rewards["agent_0"]
-    return total / episodes
+def evaluate(learner):
+    return mean_greedy_return(JointPoint, learner)
 
 
 def test_random_actions_score_far_below_the_optimum():

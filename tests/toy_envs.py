@@ -40,9 +40,11 @@ class JointTarget(ParallelEnv):
         self.target = float(self.rng.uniform(-0.8, 0.8))
         return self._observe(), {a: {} for a in self.agents}
 
+    def _reward(self, a0: float, a1: float) -> float:
+        return 1.0 - (a0 + a1 - self.target) ** 2
+
     def step(self, actions):
-        total = float(actions["agent_0"][0]) + float(actions["agent_1"][0])
-        reward = 1.0 - (total - self.target) ** 2
+        reward = self._reward(float(actions["agent_0"][0]), float(actions["agent_1"][0]))
         self.t += 1
         done = self.t >= self.episode_length
         self.target = float(self.rng.uniform(-0.8, 0.8))
@@ -65,20 +67,8 @@ class JointPoint(JointTarget):
 
     metadata = {"name": "joint_point_v0", "render_modes": [], "is_parallelizable": True}
 
-    def step(self, actions):
-        a0, a1 = float(actions["agent_0"][0]), float(actions["agent_1"][0])
-        reward = 1.0 - (a0 - self.target) ** 2 - (a1 + self.target) ** 2
-        self.t += 1
-        done = self.t >= self.episode_length
-        self.target = float(self.rng.uniform(-0.8, 0.8))
-        obs = self._observe()
-        rewards = dict.fromkeys(self.agents, reward)
-        terms = dict.fromkeys(self.agents, done)
-        truncs = dict.fromkeys(self.agents, False)
-        infos = {a: {} for a in self.agents}
-        if done:
-            self.agents = []
-        return obs, rewards, terms, truncs, infos
+    def _reward(self, a0: float, a1: float) -> float:
+        return 1.0 - (a0 - self.target) ** 2 - (a1 + self.target) ** 2
 
 
 class CoordinationGame(ParallelEnv):
@@ -118,3 +108,16 @@ class CoordinationGame(ParallelEnv):
         infos = {a: {} for a in self.agents}
         self.agents = []
         return obs, rewards, terms, truncs, infos
+
+
+def mean_greedy_return(env_cls, learner, episodes: int = 200, seed: int = 321) -> float:
+    """Mean return of ``learner``'s noise-free actions over one-step episodes of ``env_cls``."""
+    env = env_cls()
+    env.reset(seed=seed)
+    total = 0.0
+    for _ in range(episodes):
+        obs, _ = env.reset()
+        actions = learner.act(np.stack([obs[a] for a in env.possible_agents])[None])[0]
+        _, rewards, _, _, _ = env.step({a: actions[i] for i, a in enumerate(env.possible_agents)})
+        total += rewards["agent_0"]
+    return total / episodes

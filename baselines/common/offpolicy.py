@@ -10,7 +10,49 @@ rescales to the env's box; otherwise the env's actions (e.g. discrete choices).
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
+import torch
+
+
+class OffPolicyLearner:
+    """What MADDPG and MQF share: the exploration schedule and saving/loading.
+
+    Subclasses set ``CONFIG`` (their config dataclass), ``STATE`` (names of the attributes with a
+    ``state_dict``: networks and optimisers), and ``config``, ``n_agents``, ``obs_dim``,
+    ``act_dim``, ``updates``; ``_extra_state()`` returns further constructor arguments.
+    """
+
+    CONFIG = None
+    STATE: tuple[str, ...] = ()
+
+    def noise(self, step: int) -> float:
+        """Exploration noise std at env step ``step``: annealed linearly, then constant."""
+        c = self.config
+        fraction = min(1.0, step / max(1, c.noise_anneal_steps))
+        return c.noise_start + fraction * (c.noise_end - c.noise_start)
+
+    def _extra_state(self) -> dict:
+        return {}
+
+    def save(self, path: str) -> None:
+        """Networks, optimisers, counters and config in one file (``torch.save``)."""
+        torch.save({
+            "config": dataclasses.asdict(self.config), "dims": (self.n_agents, self.obs_dim, self.act_dim),
+            "extra": self._extra_state(), "state": {k: getattr(self, k).state_dict() for k in self.STATE},
+            "updates": self.updates,
+        }, path)
+
+    @classmethod
+    def load(cls, path: str):
+        """The learner saved by :meth:`save` (its replay buffer starts empty)."""
+        data = torch.load(path, weights_only=False)
+        learner = cls(cls.CONFIG(**data["config"]), *data["dims"], **data["extra"])
+        for key, value in data["state"].items():
+            getattr(learner, key).load_state_dict(value)
+        learner.updates = data["updates"]
+        return learner
 
 
 def joint(venv, array) -> np.ndarray:
