@@ -30,28 +30,18 @@ import torch
 from baselines.common.buffers import JointReplayBuffer
 from baselines.common.config import option
 from baselines.common.nets import BatchedMLP, gumbel_softmax_st, polyak_update
-from baselines.common.offpolicy import OffPolicyLearner, run_off_policy
+from baselines.common.offpolicy import OffPolicyConfig, OffPolicyLearner, run_off_policy
 
 
 @dataclasses.dataclass
-class MADDPGConfig:
-    """MADDPG hyperparameters."""
+class MADDPGConfig(OffPolicyConfig):
+    """MADDPG hyperparameters (the shared off-policy ones, with FACMAC's defaults, and its own)."""
 
-    total_steps: int = option(100_000, "env steps (of each copy) to train for, in train(); the CLI uses --total-timesteps")
-    learning_starts: int = option(1_000, "env steps of uniformly random actions before learning")
     actor_lr: float = option(1e-3, "Adam step size of the actors")
     critic_lr: float = option(1e-3, "Adam step size of the critics")
-    gamma: float = option(0.99, "discount factor")
     tau: float = option(0.001, "soft target update rate")
     batch_size: int = option(100, "joint transitions per update")
-    buffer_size: int = option(1_000_000, "joint transitions kept")
-    hidden: str = option("64,64", "hidden layer sizes of actors and critics")
-    noise_start: float = option(0.2, "exploration noise std at the start (actions in [-1, 1])")
-    noise_end: float = option(0.05, "exploration noise std after annealing")
-    noise_anneal_steps: int = option(100_000, "env steps over which the noise std is annealed linearly")
     grad_clip: float = option(0.5, "gradient norm clipping")
-    updates_per_step: int = option(1, "gradient updates per env step (of all copies together)")
-    seed: int = option(0, "seed of networks, noise and env copies (the CLI uses --seed)")
 
 
 class MADDPG(OffPolicyLearner):

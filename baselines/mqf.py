@@ -27,33 +27,20 @@ from baselines.common.basis import ActionBasis, greedy_from_samples
 from baselines.common.buffers import JointReplayBuffer
 from baselines.common.config import option
 from baselines.common.nets import BatchedMLP, polyak_update
-from baselines.common.offpolicy import OffPolicyLearner, run_off_policy
+from baselines.common.offpolicy import OffPolicyConfig, OffPolicyLearner, run_off_policy
 
 MIXERS = ("vdn", "none")
 
 
 @dataclasses.dataclass
-class MQFConfig:
-    """MQF / IQF hyperparameters."""
+class MQFConfig(OffPolicyConfig):
+    """MQF / IQF hyperparameters (the shared off-policy ones and its own)."""
 
-    total_steps: int = option(100_000, "env steps (of each copy) to train for, in train(); the CLI uses --total-timesteps")
-    learning_starts: int = option(1_000, "env steps of uniformly random actions before learning")
     basis: str = option("legendre", "action basis: legendre, polynomial or fourier")
     rank: int = option(3, "total degree of the basis")
     n_samples: int = option(1000, "uniformly sampled actions scored for each greedy choice")
     mixer: str = option("vdn", "'vdn': sum the agents' Q into the team's; 'none': independent (IQF)")
     lr: float = option(1e-3, "Adam step size")
-    gamma: float = option(0.99, "discount factor")
-    tau: float = option(0.005, "soft target update rate")
-    batch_size: int = option(256, "joint transitions per update")
-    buffer_size: int = option(1_000_000, "joint transitions kept")
-    hidden: str = option("64,64", "hidden layer sizes of the coefficient networks")
-    noise_start: float = option(0.2, "exploration noise std at the start")
-    noise_end: float = option(0.05, "exploration noise std after annealing")
-    noise_anneal_steps: int = option(100_000, "env steps over which the noise std is annealed linearly")
-    grad_clip: float = option(10.0, "gradient norm clipping")
-    updates_per_step: int = option(1, "gradient updates per env step (of all copies together)")
-    seed: int = option(0, "seed of networks, samples, noise and env copies (the CLI uses --seed)")
 
     def __post_init__(self):
         if self.mixer not in MIXERS:

@@ -5,7 +5,7 @@ import pytest
 
 pytest.importorskip("torch")
 
-from toy_envs import JointTarget, mean_greedy_return  # noqa: E402
+from toy_envs import JointTarget, mean_greedy_return, mean_random_return  # noqa: E402
 
 from baselines import maddpg  # noqa: E402
 import pz_faultyrobots  # noqa: E402
@@ -16,15 +16,7 @@ def evaluate(learner):
 
 
 def test_random_actions_are_far_from_the_optimum():
-    env = JointTarget()
-    env.reset(seed=0)
-    rng = np.random.default_rng(1)  # not the env's stream: actions must not track the targets
-    total = 0.0
-    for _ in range(2000):
-        env.reset()
-        _, rewards, _, _, _ = env.step({a: rng.uniform(-1, 1, 1) for a in env.possible_agents})
-        total += rewards["agent_0"]
-    assert total / 2000 < 0.3
+    assert mean_random_return(JointTarget) < 0.3
 
 
 def test_maddpg_reaches_90_percent_of_the_optimum():

@@ -5,7 +5,7 @@ import pytest
 
 torch = pytest.importorskip("torch")
 
-from toy_envs import JointPoint, mean_greedy_return  # noqa: E402
+from toy_envs import JointPoint, mean_greedy_return, mean_random_return  # noqa: E402
 
 from baselines import maddpg, mqf  # noqa: E402
 import pz_faultyrobots  # noqa: E402
@@ -16,15 +16,7 @@ def evaluate(learner):
 
 
 def test_random_actions_score_far_below_the_optimum():
-    env = JointPoint()
-    env.reset(seed=0)
-    rng = np.random.default_rng(1)
-    total = 0.0
-    for _ in range(2000):
-        env.reset()
-        _, rewards, _, _, _ = env.step({a: rng.uniform(-1, 1, 1) for a in env.possible_agents})
-        total += rewards["agent_0"]
-    assert total / 2000 < 0.1
+    assert mean_random_return(JointPoint) < 0.1
 
 
 @pytest.mark.parametrize("mixer", ["vdn", "none"])

@@ -121,3 +121,16 @@ def mean_greedy_return(env_cls, learner, episodes: int = 200, seed: int = 321) -
         _, rewards, _, _, _ = env.step({a: actions[i] for i, a in enumerate(env.possible_agents)})
         total += rewards["agent_0"]
     return total / episodes
+
+
+def mean_random_return(env_cls, episodes: int = 2000) -> float:
+    """Mean return of uniformly random actions over one-step episodes of ``env_cls``."""
+    env = env_cls()
+    env.reset(seed=0)
+    rng = np.random.default_rng(1)  # not the env's stream: actions must not track the targets
+    total = 0.0
+    for _ in range(episodes):
+        env.reset()
+        _, rewards, _, _, _ = env.step({a: rng.uniform(-1, 1, 1) for a in env.possible_agents})
+        total += rewards["agent_0"]
+    return total / episodes

@@ -15,6 +15,28 @@ import dataclasses
 import numpy as np
 import torch
 
+from baselines.common.config import option
+
+
+@dataclasses.dataclass
+class OffPolicyConfig:
+    """Hyperparameters every off-policy learner has (each learner's config adds its own and may
+    set other defaults)."""
+
+    total_steps: int = option(100_000, "env steps (of each copy) to train for, in train(); the CLI uses --total-timesteps")
+    learning_starts: int = option(1_000, "env steps of uniformly random actions before learning")
+    gamma: float = option(0.99, "discount factor")
+    tau: float = option(0.005, "soft target update rate")
+    batch_size: int = option(256, "joint transitions per update")
+    buffer_size: int = option(1_000_000, "joint transitions kept")
+    hidden: str = option("64,64", "hidden layer sizes of the networks")
+    noise_start: float = option(0.2, "exploration noise std at the start (actions in [-1, 1])")
+    noise_end: float = option(0.05, "exploration noise std after annealing")
+    noise_anneal_steps: int = option(100_000, "env steps over which the noise std is annealed linearly")
+    grad_clip: float = option(10.0, "gradient norm clipping")
+    updates_per_step: int = option(1, "gradient updates per env step (of all copies together)")
+    seed: int = option(0, "seed of networks, noise and env copies (the CLI uses --seed)")
+
 
 class OffPolicyLearner:
     """What MADDPG and MQF share: the exploration schedule and saving/loading.
