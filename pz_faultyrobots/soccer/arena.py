@@ -100,9 +100,11 @@ def arena_xml(spec: ArenaSpec = ArenaSpec()) -> str:
         back_x = sign * (hl + s.goal_depth + t)
         rgba = _COLORS[team].rsplit(" ", 1)[0] + " 0.6"
         goals.append(_box(f"goal_{team}_back", (back_x, 0, wh), (t, gh + 2 * t, wh), rgba, solid))
+        # The side nets start behind the end walls, so no net face lies in a wall's face (a ray
+        # hitting both at once would get either tag).
         for side, ys in (("left", 1), ("right", -1)):
-            center = (sign * (hl + s.goal_depth / 2), ys * (gh + t), wh)
-            goals.append(_box(f"goal_{team}_{side}", center, (s.goal_depth / 2, t, wh), rgba, solid))
+            center = (sign * (hl + t + s.goal_depth / 2), ys * (gh + t), wh)
+            goals.append(_box(f"goal_{team}_{side}", center, (s.goal_depth / 2 - t, t, wh), rgba, solid))
 
     players = []
     for name in PLAYERS:

@@ -83,13 +83,19 @@ class SoccerPhysics:
         self._tags_by_player = tags[self.team]  # (4, ngeom + 1)
         self._ray_angles = np.deg2rad(np.array(RAY_ANGLES_DEG))
         self.n_rays = len(self._ray_angles)
-        # One row per tag plus one for "nothing hit": the first 7 of a ray's 8 values.
-        self._ray_codes = np.eye(len(RAY_TAGS) + 1, VALUES_PER_RAY, dtype=np.float32)
         self._geomgroup = np.array([1, 0, 0, 0, 0, 0], dtype=np.uint8)  # rays see group 0 only
         # Preallocated, C-contiguous buffers: each player's rows are passed to mj_multiRay as views.
         self._geomid = np.zeros((4, self.n_rays), dtype=np.int32)
         self._dist = np.zeros((4, self.n_rays))
         self._ray_vec = np.zeros((4, self.n_rays, 3))
+        # The rays' (x, y) as complex numbers over the same memory: turning every player's fan is
+        # one complex product. Directions are ray_length long, so mj_multiRay reports distances
+        # as fractions of the length (0..1) and a miss as -1.
+        self._ray_xy = np.ndarray(
+            (4, self.n_rays), dtype=np.complex128, buffer=self._ray_vec, strides=(self.n_rays * 24, 24)
+        )
+        self._ray_fan = self.ray_length * np.exp(1j * self._ray_angles)  # relative to the heading
+        self._heading = np.zeros(4, dtype=np.complex128)
         self._ray_origin = np.zeros((4, 3))
         self._ray_origin[:, 2] = spec.ball_radius  # rays run at the height of the ball's centre
         self._exclude = [int(b) for b in self.player_body]
@@ -99,11 +105,18 @@ class SoccerPhysics:
             for i in range(4)
         ]
         self._player_qpos_list = [tuple(int(i) for i in row) for row in self.player_qpos]
-        # Flat tag table: entry offset[k] + geom id + 1 is ray k's tag ("no geom" at id -1).
-        self._tags_flat = self._tags_by_player.ravel()
-        self._tag_offsets = np.repeat(np.arange(4) * (model.ngeom + 1) + 1, self.n_rays)
-        # Ray codes with the distance column preset to 1 for "nothing hit" (added to below).
-        self._ray_codes[len(RAY_TAGS), VALUES_PER_RAY - 1] = 1.0
+        # The players' (x, y, yaw) rows: a view of qpos when they lie in one block (they do in the
+        # generated arena), else None and they are gathered.
+        first = int(self.player_qpos[0, 0])
+        contiguous = (self.player_qpos == first + np.arange(12).reshape(4, 3)).all()
+        self._pose_view = self.data.qpos[first:first + 12].reshape(4, 3) if contiguous else None
+        # Ray rows by (player, geom): the team-relative one-hot tag, or the no-hit flag for
+        # "no geom" (id -1); the distance column is filled in per step.
+        codes = np.eye(len(RAY_TAGS) + 1, VALUES_PER_RAY, dtype=np.float32)
+        self._ray_rows = codes[self._tags_by_player.ravel()]  # (4 * (ngeom + 1), 8)
+        self._row_offsets = np.repeat(np.arange(4) * (model.ngeom + 1) + 1, self.n_rays)
+        self._row_index = np.zeros(4 * self.n_rays, dtype=np.intp)
+        self._far = np.zeros((4, self.n_rays), dtype=bool)
         self._contact_reach = spec.player_radius + spec.ball_radius + 0.1
         self._kick_cone = math.cos(math.radians(60.0))
         self._kickoff = np.array([KICKOFF[p] for p in PLAYERS])
@@ -245,25 +258,24 @@ class SoccerPhysics:
     def rays(self) -> np.ndarray:
         """(4, n_rays, 8) float32: per ray a team-relative one-hot tag, a no-hit flag, dist/length."""
         model, data = self.model, self.data
-        pose = data.qpos[self.player_qpos]
-        angles = pose[:, 2:3] + self._ray_angles  # (4, n_rays)
-        vec, origin, geomid, dist = self._ray_vec, self._ray_origin, self._geomid, self._dist
-        np.cos(angles, out=vec[..., 0])
-        np.sin(angles, out=vec[..., 1])
-        origin[:, :2] = pose[:, :2]
+        pose = self._pose_view if self._pose_view is not None else data.qpos[self.player_qpos]
+        self._ray_origin[:, :2] = pose[:, :2]
+        heading = self._heading
+        np.exp(np.multiply(pose[:, 2], 1j, out=heading), out=heading)
+        np.multiply(heading[:, None], self._ray_fan, out=self._ray_xy)
         group, n, length = self._geomgroup, self.n_rays, self.ray_length
         for point, directions, hit_geom, hit_dist, exclude in self._ray_calls:
             mujoco.mj_multiRay(model, data, point, directions, group, 1, exclude, hit_geom, hit_dist, None, n, length)
-        # mj_multiRay's cutoff only culls by bounding sphere: hits past the length are no hits.
-        far = dist > self.ray_length
-        if far.any():
-            geomid[far] = -1
-            dist[far] = -1.0
-        code = self._tags_flat.take(geomid.ravel() + self._tag_offsets)
-        frames = self._ray_codes.take(code, axis=0)  # (4 * n_rays, 8)
-        frames[:, VALUES_PER_RAY - 1] += np.maximum(dist.ravel(), 0.0) * (1.0 / self.ray_length)
-        frames = frames.reshape(4, self.n_rays, VALUES_PER_RAY)
-        return frames
+        dist, geomid = self._dist, self._geomid
+        # mj_multiRay's cutoff only culls by bounding sphere: hits past the length are no hits
+        # (there are some at almost every step: the far walls).
+        far = np.greater(dist, 1.0, out=self._far)
+        np.putmask(geomid, far, -1)
+        np.putmask(dist, far, -1.0)
+        index = np.add(geomid.ravel(), self._row_offsets, out=self._row_index)
+        frames = self._ray_rows.take(index, axis=0)  # (4 * n_rays, 8)
+        np.abs(dist.ravel(), out=frames[:, VALUES_PER_RAY - 1])  # a hit's fraction; 1 for no hit
+        return frames.reshape(4, n, VALUES_PER_RAY)
 
     def vector_observations(self) -> np.ndarray:
         """(4, 27) float32 ego-centric, team-relative observations (see the env docs)."""

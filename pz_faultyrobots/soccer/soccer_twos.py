@@ -405,16 +405,19 @@ class SoccerTwosEnv(FaultyParallelEnv):
         except ValueError:  # ragged: some action has the wrong shape
             joint = np.empty(0)
         if self.action_type == "discrete":
-            # As unsigned, negative choices become huge: one comparison checks 0 <= choice <= 2.
-            if not (joint.shape == (4, 3) and joint.dtype.kind in "iu" and not (joint.astype(np.uint64) > 2).any()):
-                for agent, part in zip(PLAYERS, parts):
-                    part = np.asarray(part)
-                    if part.shape != (3,) or part.dtype.kind not in "iu" or (part < 0).any() or (part > 2).any():
-                        raise ValueError(
-                            f"action of {agent} must be 3 integers in {{0, 1, 2}} (MultiDiscrete([3, 3, 3])), "
-                            f"got {part!r}"
-                        )
-            return _LEVELS[joint.ravel()]
+            if joint.shape == (4, 3) and joint.dtype.kind in "iu":
+                try:  # as unsigned, negative choices become huge: take() rejects both ends at once
+                    return _LEVELS.take(joint.astype(np.uintp).ravel())
+                except IndexError:
+                    pass
+            for agent, part in zip(PLAYERS, parts):  # the error names the offending agent
+                part = np.asarray(part)
+                if part.shape != (3,) or part.dtype.kind not in "iu" or (part < 0).any() or (part > 2).any():
+                    raise ValueError(
+                        f"action of {agent} must be 3 integers in {{0, 1, 2}} (MultiDiscrete([3, 3, 3])), "
+                        f"got {part!r}"
+                    )
+            raise ValueError(f"actions must be 3 integers in {{0, 1, 2}} per agent, got {parts!r}")
         if joint.shape != (4, 3) or joint.dtype.kind not in "iuf":
             for agent, part in zip(PLAYERS, parts):
                 if np.shape(part) != (3,):
@@ -452,18 +455,20 @@ class SoccerTwosEnv(FaultyParallelEnv):
     def _infos(self, reward_goal, existential, ball_seen, face_ball, goal: int, over: bool) -> dict:
         mask = self._fault_mask().reshape(4, 3)
         blue, purple = float(self.score["blue"]), float(self.score["purple"])
-        winner = float(np.sign(blue - purple)) if over else 0.0
+        winner = float((blue > purple) - (blue < purple)) if over else 0.0  # blue's view
+        goal = float(goal)
+        views = ((blue, purple, 1.0), (purple, blue, -1.0))  # (own, opponent, sign) per team
         infos = {}
         for i, player in enumerate(PLAYERS):
-            side = 1.0 if i < 2 else -1.0  # blue's view, or purple's
+            own, opponent, side = views[i >> 1]
             infos[player] = {
                 "reward_goal": reward_goal[i],
                 "reward_existential": existential[i],
                 "reward_ball_seen": ball_seen[i],
                 "reward_face_ball": face_ball[i],
-                "score_own": blue if i < 2 else purple,
-                "score_opponent": purple if i < 2 else blue,
-                "goal": float(goal) * side,
+                "score_own": own,
+                "score_opponent": opponent,
+                "goal": goal * side,
                 "winner": winner * side,
                 "fault_mask": mask[i],
             }
