@@ -6,10 +6,12 @@
 * ``dm_control soccer 2v2 BOXHEAD``: ``dm_control.locomotion.soccer.load(team_size=2,
   walker_type=BOXHEAD)``, random actions; the peer (its control step is 0.025 s).
 
-All count env steps per second; each contender's best of ``--rounds`` interleaved rounds.
+All count env steps per second. Every round times each contender once, back to back; a ratio is
+the median over rounds of the two rates measured in the same round (the machine's speed drifts
+between rounds, so neighbours in time make the fairer pair); best rounds are printed too.
 Targets (issue 3): soccer twos (rays) >= 10x dm_control soccer and >= 40% of its physical limit.
 
-Usage: ``python benchmarks/soccer_throughput.py [--steps 2000] [--rounds 3]``
+Usage: ``python benchmarks/soccer_throughput.py [--steps 2000] [--rounds 7]``
 """
 
 from __future__ import annotations
@@ -81,7 +83,7 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description="Soccer env-step throughput, ours vs peers.")
     parser.add_argument("--steps", type=int, default=2000, help="env steps per round (ours)")
     parser.add_argument("--peer-steps", type=int, default=300, help="env steps per round (dm_control)")
-    parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--rounds", type=int, default=7)
     args = parser.parse_args(argv)
     choices = random_choices(args.steps)
     contenders = {
@@ -95,20 +97,31 @@ def main(argv=None):
         "dm_control soccer 2v2 BOXHEAD": (bench_dm_control(args.peer_steps), args.peer_steps),
     }
     best = {name: 0.0 for name in contenders}
+    rounds = []  # per round, every contender's rate: ratios within a round pair neighbours in time
     for _ in range(args.rounds):
+        rates = {}
         for name, (run, n) in contenders.items():
             start = time.perf_counter()
             run()
-            best[name] = max(best[name], n / (time.perf_counter() - start))
+            rates[name] = n / (time.perf_counter() - start)
+            best[name] = max(best[name], rates[name])
+        rounds.append(rates)
 
-    limit, peer = best["raw mj_step x5 (physical limit)"], best["dm_control soccer 2v2 BOXHEAD"]
+    limit, peer = "raw mj_step x5 (physical limit)", "dm_control soccer 2v2 BOXHEAD"
+
+    def paired(name, reference):
+        return float(np.median([r[name] / r[reference] for r in rounds]))
+
     print(f"{'contender':<36} {'steps/s':>9} {'x dm_control':>13} {'% of limit':>11}")
+    print(f"{'':<36} {'(best)':>9} {'(median)':>13} {'(median)':>11}")
     for name, rate in best.items():
-        print(f"{name:<36} {rate:9.0f} {rate / peer:12.1f}x {100 * rate / limit:10.1f}%")
-    ours = best["soccer_twos rays"]
+        print(f"{name:<36} {rate:9.0f} {paired(name, peer):12.1f}x {100 * paired(name, limit):10.1f}%")
+    ours = "soccer_twos rays"
     print()
-    print(f"soccer_twos rays / dm_control soccer = {ours / peer:.1f}x  (target >= 10x)")
-    print(f"soccer_twos rays / physical limit    = {100 * ours / limit:.1f}%  (target >= 40%)")
+    print(f"soccer_twos rays / dm_control soccer = {paired(ours, peer):.1f}x  (target >= 10x)")
+    print(f"soccer_twos rays / physical limit    = {100 * paired(ours, limit):.1f}%  (target >= 40%)")
+    print(f"  (ratios: median over {args.rounds} rounds of the rates measured in the same round;")
+    print(f"   from the best rounds instead: {best[ours] / best[peer]:.1f}x and {100 * best[ours] / best[limit]:.1f}%)")
     return best
 
 

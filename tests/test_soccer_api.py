@@ -67,6 +67,9 @@ def test_bad_arguments(kwargs, message):
     "action_type, bad, message",
     [
         ("discrete", np.array([0, 1, 3]), "integers in"),
+        ("discrete", np.array([0, -1, 2]), "integers in"),
+        ("discrete", np.array([0, -1, 2], dtype=np.int32), "integers in"),
+        ("discrete", np.array([2, 2, 3], dtype=np.uint8), "integers in"),
         ("discrete", np.array([0, 1]), "integers in"),
         ("discrete", np.array([0.0, 1.0, 1.0]), "integers in"),
         ("continuous", np.array([0.0, np.nan, 0.0]), "NaN or inf"),

@@ -73,6 +73,11 @@ def test_ball_straight_ahead_at_known_distance(env):
         ("purple_striker", (-5.0, 0.0, math.pi), {}, "opponent_goal", 13.0),
         # facing the side wall (+y) from the middle
         ("blue_goalie", (0.0, 0.0, math.pi / 2), {}, "wall", PITCH_HALF_WIDTH),
+        # the end wall just beside the goal post (the mouth ends at |y| = 4): a wall, never a net
+        ("blue_striker", (5.0, 4.2, 0.0), {}, "wall", 11.0),
+        ("blue_striker", (5.0, -4.4, 0.0), {}, "wall", 11.0),
+        # inside the opponent goal, facing a side net (goal mouth half width 4 m)
+        ("blue_striker", (17.0, 0.0, math.pi / 2), {}, "opponent_goal", 4.0),
     ],
 )
 def test_ray_tags_are_team_relative(env, observer, pose, players, expected, distance):
@@ -281,3 +286,34 @@ def test_vector_observation_by_hand():
     theirs = obs["purple_striker"]  # at (2, -3) facing -x, i.e. facing its attack direction
     np.testing.assert_allclose(theirs[0:2], [2.0, -8.0], atol=1e-5)  # ball: 2 m ahead, 8 m to the right
     np.testing.assert_allclose(theirs[23:27], [-2.0, 3.0, 1.0, 0.0], atol=1e-5)
+
+
+def test_no_ray_sees_a_wall_and_a_goal_at_the_same_distance():
+    """Ray tags must not depend on tie-breaking: no goal face lies in a wall face (or vice versa).
+
+    Rays from across the pitch are aimed at the end walls near the goal posts; each ray's distance
+    to every ray-visible static geom is computed on its own (``mju_rayGeom``), and the nearest
+    must be unique.
+    """
+    import mujoco
+
+    env = soccer_twos_v0.parallel_env()
+    model, data = env.unwrapped.model, env.unwrapped.data
+    env.reset(seed=0)
+    static = [g for g in range(model.ngeom) if model.geom_group[g] == 0 and model.geom_bodyid[g] == 0]
+    ties = 0
+    for end in (-1.0, 1.0):
+        for oy in np.linspace(-7.0, 7.0, 8):
+            origin = np.array([-end * 5.0, oy, BALL_RADIUS])
+            for ty in np.linspace(-6.0, 6.0, 121):  # targets along the end line, posts at |y| = 4
+                direction = np.array([end * PITCH_HALF_LENGTH, ty, BALL_RADIUS]) - origin
+                direction[2] = 0.0
+                hits = [
+                    mujoco.mju_rayGeom(data.geom_xpos[g], data.geom_xmat[g], model.geom_size[g], origin, direction,
+                                       model.geom_type[g])
+                    for g in static
+                ]
+                hits = np.array([h for h in hits if h >= 0])
+                nearest = hits.min()
+                ties += int((np.abs(hits - nearest) < 1e-9).sum() > 1)
+    assert ties == 0

@@ -119,6 +119,7 @@ def arena_xml(spec: ArenaSpec = ArenaSpec()) -> str:
       <geom name="{name}_nose" type="box" pos="{s.player_radius:g} 0 {s.player_half_height * 0.6:g}"
             size="0.12 0.08 0.06" rgba="1 1 1 1" contype="0" conaffinity="0" group="2" mass="0"/>
       <site name="{name}_drive" pos="0 0 0" size="0.05"/>
+      <site name="{name}_eye" pos="0 0 {s.ball_radius - s.player_half_height:g}" size="0.05" group="5"/>
     </body>""")
     actuators = []
     for name in PLAYERS:

@@ -96,20 +96,26 @@ class SoccerPhysics:
         )
         self._ray_fan = self.ray_length * np.exp(1j * self._ray_angles)  # relative to the heading
         self._heading = np.zeros(4, dtype=np.complex128)
-        self._ray_origin = np.zeros((4, 3))
-        self._ray_origin[:, 2] = spec.ball_radius  # rays run at the height of the ball's centre
+        # Rays start at each player's "eye" site, at the height of the ball's centre, and are cast
+        # in the kinematics MuJoCo computed for the last substep, as every other geom is: origin
+        # and heading (cos - i sin: the site frame's first row) are views of the site's pose.
+        eyes = np.array([ident(mujoco.mjtObj.mjOBJ_SITE, f"{p}_eye") for p in PLAYERS])
+        site_xmat = self.data.site_xmat
+        spacing = int(eyes[1] - eyes[0])
+        if spacing > 0 and (np.diff(eyes) == spacing).all():
+            self._eye_conj_heading = np.ndarray(
+                (4,), dtype=np.complex128, buffer=site_xmat, offset=int(eyes[0]) * 72, strides=(spacing * 72,)
+            )
+        else:  # not evenly spaced: gather the rows each step
+            self._eye_conj_heading = None
+        self._eyes = eyes
         self._exclude = [int(b) for b in self.player_body]
         # Per player: (origin, directions, geom ids out, distances out), views made once.
         self._ray_calls = [
-            (self._ray_origin[i], self._ray_vec[i].reshape(-1), self._geomid[i], self._dist[i], self._exclude[i])
+            (self.data.site_xpos[eyes[i]], self._ray_vec[i].reshape(-1), self._geomid[i], self._dist[i], self._exclude[i])
             for i in range(4)
         ]
         self._player_qpos_list = [tuple(int(i) for i in row) for row in self.player_qpos]
-        # The players' (x, y, yaw) rows: a view of qpos when they lie in one block (they do in the
-        # generated arena), else None and they are gathered.
-        first = int(self.player_qpos[0, 0])
-        contiguous = (self.player_qpos == first + np.arange(12).reshape(4, 3)).all()
-        self._pose_view = self.data.qpos[first:first + 12].reshape(4, 3) if contiguous else None
         # Ray rows by (player, geom): the team-relative one-hot tag, or the no-hit flag for
         # "no geom" (id -1); the distance column is filled in per step.
         codes = np.eye(len(RAY_TAGS) + 1, VALUES_PER_RAY, dtype=np.float32)
@@ -258,10 +264,12 @@ class SoccerPhysics:
     def rays(self) -> np.ndarray:
         """(4, n_rays, 8) float32: per ray a team-relative one-hot tag, a no-hit flag, dist/length."""
         model, data = self.model, self.data
-        pose = self._pose_view if self._pose_view is not None else data.qpos[self.player_qpos]
-        self._ray_origin[:, :2] = pose[:, :2]
         heading = self._heading
-        np.exp(np.multiply(pose[:, 2], 1j, out=heading), out=heading)
+        if self._eye_conj_heading is not None:
+            np.conjugate(self._eye_conj_heading, out=heading)
+        else:
+            rows = data.site_xmat[self._eyes]
+            heading[:] = rows[:, 0] + 1j * rows[:, 3]
         np.multiply(heading[:, None], self._ray_fan, out=self._ray_xy)
         group, n, length = self._geomgroup, self.n_rays, self.ray_length
         for point, directions, hit_geom, hit_dist, exclude in self._ray_calls:

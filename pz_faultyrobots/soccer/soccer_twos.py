@@ -37,7 +37,9 @@ speed away from the player is raised to at least `kick_speed × forward` (defaul
 ### Observations
 
 `obs_type="rays"` (default), Unity-style ray perception, cast once per decision with one
-`mj_multiRay` per player at the height of the ball's centre: 11 rays over the front 120° (from
+`mj_multiRay` per player from its "eye" site at the height of the ball's centre, in the scene of
+the decision's last physics substep (MuJoCo's kinematics of that substep, for the observer as for
+everything it sees): 11 rays over the front 120° (from
 left, +60°, to right, −60°; index 5 looks straight ahead) and 3 over the rear 90° (rear-left,
 back, rear-right), each `ray_length` = 20 m long. Per ray 8 values:
 
@@ -137,6 +139,7 @@ soccer_twos_v0.parallel_env(
 
 from __future__ import annotations
 
+import collections
 import warnings
 
 import gymnasium
@@ -283,7 +286,9 @@ class SoccerTwosEnv(FaultyParallelEnv):
 
         n_readings = 4 * self._frame_size
         self.injector = FaultInjector(self._fault_targets(), -np.ones(12), np.ones(12), n_readings, faults)
-        self._stack = np.zeros((4, self.frame_stack, self._frame_size), dtype=np.float32)
+        # The last frame_stack frames, oldest first: (4, frame) arrays made fresh each step and
+        # never written to afterwards, so an observation is one concatenation.
+        self._frames = collections.deque(maxlen=self.frame_stack)
         self.score = {"blue": 0, "purple": 0}
 
     def _fault_targets(self) -> dict[str, FaultTarget]:
@@ -309,7 +314,7 @@ class SoccerTwosEnv(FaultyParallelEnv):
         self.physics.reset(self._np_random, self.kickoff_jitter, ball, players)
         self.score = {"blue": 0, "purple": 0}
         frames, _ = self._perceive()
-        self._stack[:] = frames[:, None, :]
+        self._frames.extend([frames] * self.frame_stack)
         observations = self._observe()
         infos = self._infos(_ZEROS, _ZEROS, _ZEROS, _ZEROS, goal=0, over=False)
         if self.render_mode == "human":
@@ -375,8 +380,7 @@ class SoccerTwosEnv(FaultyParallelEnv):
                 frames, _ = self._perceive()
         truncated = t >= self._max_cycles
         over = terminated or truncated
-        self._stack[:, :-1] = self._stack[:, 1:]
-        self._stack[:, -1] = frames
+        self._frames.append(frames)
         observations = self._observe()
         infos = self._infos(reward_goal, existential, ball_seen, face_ball, goal=goal, over=over)
         terminations = dict.fromkeys(PLAYERS, terminated)
@@ -406,10 +410,10 @@ class SoccerTwosEnv(FaultyParallelEnv):
             joint = np.empty(0)
         if self.action_type == "discrete":
             if joint.shape == (4, 3) and joint.dtype.kind in "iu":
-                try:  # as unsigned, negative choices become huge: take() rejects both ends at once
-                    return _LEVELS.take(joint.astype(np.uintp).ravel())
-                except IndexError:
-                    pass
+                # Read as unsigned, negative choices become huge: one max() checks both ends.
+                unsigned = joint.view(np.uint64) if joint.dtype == np.int64 else joint.astype(np.uint64)
+                if unsigned.max() <= 2:
+                    return _LEVELS.take(unsigned.ravel())
             for agent, part in zip(PLAYERS, parts):  # the error names the offending agent
                 part = np.asarray(part)
                 if part.shape != (3,) or part.dtype.kind not in "iu" or (part < 0).any() or (part > 2).any():
@@ -444,13 +448,11 @@ class SoccerTwosEnv(FaultyParallelEnv):
         return perceived.reshape(4, -1), seen
 
     def _observe(self) -> dict:
-        stacked = self._stack.reshape(4, -1)
+        parts = self._frames
         if self.fault_observation:
             _, health = self.injector.mask_and_health(self._t)
-            stacked = np.concatenate((stacked, health.reshape(4, 3).astype(np.float32)), axis=1)
-        else:
-            stacked = stacked.copy()
-        return dict(zip(PLAYERS, stacked))
+            parts = [*parts, health.reshape(4, 3).astype(np.float32)]
+        return dict(zip(PLAYERS, np.concatenate(parts, axis=1)))
 
     def _infos(self, reward_goal, existential, ball_seen, face_ball, goal: int, over: bool) -> dict:
         mask = self._fault_mask().reshape(4, 3)
