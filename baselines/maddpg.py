@@ -1,5 +1,6 @@
-"""MADDPG (Lowe et al. 2017): one centralized critic per agent on all observations and the joint
-action. Continuous actions: deterministic tanh actors with Gaussian exploration. Discrete actions
+"""MADDPG (Lowe et al. 2017): one centralized critic per agent on the global state (the env's
+``state()``, as FACMAC's MaMuJoCo critics) or on all observations (the original paper), plus the
+joint action. Continuous actions: deterministic tanh actors with Gaussian exploration. Discrete actions
 (``Discrete``/``MultiDiscrete``, e.g. soccer twos): actors output logits per action branch and act
 with straight-through Gumbel-softmax samples (one-hot forward, relaxed gradients), as the
 official MADDPG code does for its discrete particle worlds (temperature 1, plus its small
@@ -16,7 +17,10 @@ row holds every agent's part of the same env step. The env copies come from
 :class:`~pz_faultyrobots.wrappers.sb3.PettingZooVecEnv` (a slot per copy and agent), whose slot
 arrays are reshaped to ``(copies, agents, ...)``.
 
-Not yet here (issue 5): the CLI and run directory.
+With ``critic_input="state"`` every critic reads ``state_dim + n_agents * act_dim`` numbers, the
+same for 2 or 8 agents; on all observations (``"obs"``) it reads ``n_agents * (obs_dim +
+act_dim)``, so ``n`` critics cost about ``n²``. ``"auto"`` (the default) takes the state when the
+env provides one (both of this package's envs do).
 """
 
 from __future__ import annotations
@@ -42,6 +46,15 @@ class MADDPGConfig(OffPolicyConfig):
     tau: float = option(0.001, "soft target update rate")
     batch_size: int = option(100, "joint transitions per update")
     grad_clip: float = option(0.5, "gradient norm clipping")
+    critic_input: str = option("auto", "what the critics see besides the joint action: state, obs, or auto "
+                               "(state when the env has one)")
+
+    def __post_init__(self):
+        if self.critic_input not in CRITIC_INPUTS:
+            raise ValueError(f"Unknown critic_input {self.critic_input!r}; valid: {', '.join(CRITIC_INPUTS)}")
+
+
+CRITIC_INPUTS = ("auto", "state", "obs")
 
 
 class MADDPG(OffPolicyLearner):
@@ -51,9 +64,10 @@ class MADDPG(OffPolicyLearner):
     STATE = ("actor", "critic", "actor_target", "critic_target", "actor_opt", "critic_opt")
 
     def __init__(self, config: MADDPGConfig, n_agents: int, obs_dim: int, act_dim: int, branches=None,
-                 scalar_choice: bool = False):
+                 scalar_choice: bool = False, state_dim: int = 0):
         """``branches``: choices per discrete action branch (``None``: ``act_dim`` continuous
-        actions); ``scalar_choice``: the env takes one integer (a ``Discrete`` space)."""
+        actions); ``scalar_choice``: the env takes one integer (a ``Discrete`` space);
+        ``state_dim > 0``: the critics read the global state instead of all observations."""
         self.config = config
         self.branches = None if branches is None else [int(b) for b in branches]
         self.scalar_choice = bool(scalar_choice)
@@ -63,7 +77,8 @@ class MADDPG(OffPolicyLearner):
         self.n_agents, self.obs_dim, self.act_dim = n_agents, obs_dim, act_dim
         torch.manual_seed(config.seed)
         hidden = tuple(int(h) for h in config.hidden.split(","))
-        critic_in = n_agents * (obs_dim + act_dim)
+        self.state_dim = int(state_dim)
+        critic_in = (self.state_dim or n_agents * obs_dim) + n_agents * act_dim
         output = "tanh" if self.branches is None else "identity"  # continuous actions or logits
         self.actor = BatchedMLP(n_agents, obs_dim, act_dim, hidden, "relu", output)
         self.critic = BatchedMLP(n_agents, critic_in, 1, hidden, "relu")
@@ -71,7 +86,7 @@ class MADDPG(OffPolicyLearner):
         self.critic_target = copy.deepcopy(self.critic)
         self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=config.actor_lr)
         self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=config.critic_lr)
-        self.buffer = JointReplayBuffer(config.buffer_size, n_agents, obs_dim, act_dim)
+        self.buffer = JointReplayBuffer(config.buffer_size, n_agents, obs_dim, act_dim, state_dim=self.state_dim)
         self.rng = np.random.default_rng([config.seed, 0x4D])  # its own stream, not the envs'
         self.updates = 0
 
@@ -116,10 +131,15 @@ class MADDPG(OffPolicyLearner):
         return choices[..., 0] if self.scalar_choice else choices
 
     # -- learning --------------------------------------------------------------------------
-    def _critic_input(self, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
-        """Joint observation and action, flattened, given to every agent's critic: (agents, B, in)."""
-        batch = obs.shape[0]
-        joint = torch.cat((obs.reshape(batch, -1), actions.reshape(batch, -1)), dim=1)
+    @staticmethod
+    def _context(obs: torch.Tensor, state: torch.Tensor | None) -> torch.Tensor:
+        """What the critics see besides the actions: the state, or all observations: (B, in)."""
+        return obs.reshape(obs.shape[0], -1) if state is None else state
+
+    def _critic_input(self, context: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        """Context and joint action, flattened, given to every agent's critic: (agents, B, in)."""
+        batch = context.shape[0]
+        joint = torch.cat((context, actions.reshape(batch, -1)), dim=1)
         return joint.unsqueeze(0).expand(self.n_agents, -1, -1)
 
     def update(self) -> dict:
@@ -131,13 +151,16 @@ class MADDPG(OffPolicyLearner):
         rewards = torch.as_tensor(b.rewards).T.unsqueeze(-1)  # (agents, B, 1)
         next_obs = torch.as_tensor(b.next_obs)
         not_done = 1.0 - torch.as_tensor(b.terminated).view(1, -1, 1)
+        state = None if b.state is None else torch.as_tensor(b.state)
+        next_state = None if b.next_state is None else torch.as_tensor(b.next_state)
+        context, next_context = self._context(obs, state), self._context(next_obs, next_state)
 
         # Critics: y_i = r_i + gamma * Q'_i(x', mu'_1(o'_1), ..., mu'_N(o'_N)).
         with torch.no_grad():
             next_actions = self._policy(self.actor_target, next_obs.transpose(0, 1)).transpose(0, 1)
-            target_q = self.critic_target(self._critic_input(next_obs, next_actions))
+            target_q = self.critic_target(self._critic_input(next_context, next_actions))
             y = rewards + c.gamma * not_done * target_q
-        q = self.critic(self._critic_input(obs, actions))
+        q = self.critic(self._critic_input(context, actions))
         critic_loss = torch.nn.functional.mse_loss(q, y)
         self.critic_opt.zero_grad()
         critic_loss.backward()
@@ -157,7 +180,7 @@ class MADDPG(OffPolicyLearner):
         own = mine.unsqueeze(2).expand(-1, -1, self.n_agents, -1)
         joint = eye * own + (1.0 - eye) * stored  # member i: agent i's action replaced by mu_i(o_i)
         batch = obs.shape[0]
-        critic_in = torch.cat((obs.reshape(1, batch, -1).expand(self.n_agents, -1, -1),
+        critic_in = torch.cat((context.unsqueeze(0).expand(self.n_agents, -1, -1),
                                joint.reshape(self.n_agents, batch, -1)), dim=2)
         actor_loss = -self.critic(critic_in).mean()
         if self.branches is not None:
@@ -174,21 +197,32 @@ class MADDPG(OffPolicyLearner):
         return {"losses/critic": critic_loss.item(), "losses/actor": actor_loss.item()}
 
     def _extra_state(self) -> dict:
-        return {"branches": self.branches, "scalar_choice": self.scalar_choice}
+        return {"branches": self.branches, "scalar_choice": self.scalar_choice, "state_dim": self.state_dim}
+
+
+def venv_state(config: MADDPGConfig):
+    """The ``state=`` argument of the training VecEnv that ``config.critic_input`` needs."""
+    return {"obs": False, "state": True, "auto": "auto"}[config.critic_input]
 
 
 def make_learner(config: MADDPGConfig, venv) -> MADDPG:
-    """A learner sized for ``venv`` (a ``PettingZooVecEnv``): continuous or discrete actions."""
+    """A learner sized for ``venv`` (a ``PettingZooVecEnv``): continuous or discrete actions, with
+    critics on the global state when ``config.critic_input`` asks for it (``"auto"``: when the
+    VecEnv was made with ``state=True`` or ``"auto"`` over an env that has one)."""
     import gymnasium
 
     space = venv.action_space
     obs_dim = venv.observation_space.shape[0]
+    state_space = getattr(venv.unwrapped, "state_space", None)
+    if config.critic_input == "state" and state_space is None:
+        raise ValueError("critic_input='state' needs a VecEnv made with state=True over an env with state()")
+    state_dim = 0 if config.critic_input == "obs" or state_space is None else int(np.prod(state_space.shape))
     if isinstance(space, gymnasium.spaces.Box):
-        return MADDPG(config, venv.n_agents, obs_dim, space.shape[0])
+        return MADDPG(config, venv.n_agents, obs_dim, space.shape[0], state_dim=state_dim)
     if isinstance(space, (gymnasium.spaces.Discrete, gymnasium.spaces.MultiDiscrete)):
         branches = [int(space.n)] if isinstance(space, gymnasium.spaces.Discrete) else space.nvec.tolist()
         return MADDPG(config, venv.n_agents, obs_dim, 0, branches=branches,
-                      scalar_choice=isinstance(space, gymnasium.spaces.Discrete))
+                      scalar_choice=isinstance(space, gymnasium.spaces.Discrete), state_dim=state_dim)
     raise TypeError(f"MADDPG needs Box, Discrete or MultiDiscrete actions, got {space}")
 
 
@@ -201,7 +235,7 @@ def train(config: MADDPGConfig, env_fns) -> tuple[MADDPG, list[float]]:
     """Train on the env copies made by ``env_fns``; returns the learner and the episode returns."""
     from pz_faultyrobots.wrappers.sb3 import PettingZooVecEnv
 
-    venv = PettingZooVecEnv(env_fns)
+    venv = PettingZooVecEnv(env_fns, state=venv_state(config))
     learner = make_learner(config, venv)
     returns = run_off_policy(learner, venv, config.total_steps, config.learning_starts, config.updates_per_step,
                              config.seed)

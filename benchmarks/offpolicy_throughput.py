@@ -10,18 +10,21 @@ TD3 runs with ``policy_delay=1`` so that, like MADDPG, it updates its actor at e
 has its twin critics). Targets (issue 5): per-update cost for 8 agents <= 2.5x that for 2 agents
 (the batching works), and MADDPG 4x2 per-update cost <= 2x SB3 TD3's.
 
-The default width is the official MADDPG code's (two hidden layers of 64); with wider layers the
-cost of MADDPG's per-agent centralized critics grows with the number of agents, since each of
-the ``n`` critics reads all ``n`` observations and actions.
+The default width is the official MADDPG code's (two hidden layers of 64). MADDPG's critics read
+the global state by default (``--critic-input state``; ``obs``: all observations, whose size grows
+with the number of agents, so ``n`` critics then cost about ``n²``). Either way MADDPG evaluates
+``n`` critics per update, so once the layers are wide enough for arithmetic to dominate, its cost
+grows about linearly with ``n``.
 
-Usage: ``python benchmarks/offpolicy_throughput.py [--updates 300] [--batch 256] [--hidden 64,64]``
+Usage: ``python benchmarks/offpolicy_throughput.py [--updates 300] [--batch 256] [--hidden 64,64]
+[--critic-input state|obs]``
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import time
-
 
 import pz_faultyrobots
 from baselines import maddpg, mqf
@@ -31,22 +34,23 @@ from pz_faultyrobots.wrappers.sb3 import PettingZooVecEnv
 PARTITIONS = ("2x4", "4x2", "8x1")
 
 
-def learner_for(algo: str, partition: str, batch: int, hidden: str, copies: int):
-    venv = PettingZooVecEnv([lambda: pz_faultyrobots.make("faulty_ant-v0", partition=partition,
-                                                          terminate_when_unhealthy=False)] * copies)
-    dims = (venv.n_agents, venv.observation_space.shape[0], venv.action_space.shape[0])
+def learner_for(algo: str, partition: str, args):
     if algo == "maddpg":
-        learner = maddpg.MADDPG(maddpg.MADDPGConfig(batch_size=batch, hidden=hidden, buffer_size=20_000), *dims)
+        module, config = maddpg, maddpg.MADDPGConfig(critic_input=args.critic_input)
     else:
-        learner = mqf.MQF(mqf.MQFConfig(batch_size=batch, hidden=hidden, buffer_size=20_000), *dims)
-    return learner, venv
+        module, config = mqf, mqf.MQFConfig()
+    config = dataclasses.replace(config, batch_size=args.batch, hidden=args.hidden, buffer_size=20_000)
+    state = module.venv_state(config) if hasattr(module, "venv_state") else False
+    venv = PettingZooVecEnv([lambda: pz_faultyrobots.make("faulty_ant-v0", partition=partition,
+                                                          terminate_when_unhealthy=False)] * args.copies, state=state)
+    return module.make_learner(config, venv), venv
 
 
 def time_learner(algo, partition, args):
-    learner, venv = learner_for(algo, partition, args.batch, args.hidden, args.copies)
+    learner, venv = learner_for(algo, partition, args)
     # Fill the buffer with random actions, then time acting (no updates), then updates.
     run_off_policy(learner, venv, args.fill, args.fill, 0, seed=0)
-    venv = learner_for(algo, partition, args.batch, args.hidden, args.copies)[1]
+    venv = learner_for(algo, partition, args)[1]
     start = time.perf_counter()
     run_off_policy(learner, venv, args.act_steps, 0, 0, seed=1)
     env_rate = args.act_steps * args.copies / (time.perf_counter() - start)
@@ -81,13 +85,16 @@ def main(argv=None):
     parser.add_argument("--copies", type=int, default=4)
     parser.add_argument("--fill", type=int, default=1000, help="env steps of random actions first")
     parser.add_argument("--act-steps", type=int, default=300)
+    parser.add_argument("--critic-input", default="state", choices=maddpg.CRITIC_INPUTS,
+                        help="what MADDPG's critics read besides the joint action")
     args = parser.parse_args(argv)
     rows = {}
     for algo in ("maddpg", "mqf"):
         for partition in PARTITIONS:
             rows[(algo, partition)] = time_learner(algo, partition, args)
     td3 = time_td3(args)
-    print(f"batch {args.batch}, hidden {args.hidden}, {args.copies} env copies, 1 update per step")
+    print(f"batch {args.batch}, hidden {args.hidden}, {args.copies} env copies, 1 update per step, "
+          f"MADDPG critics on {args.critic_input}")
     print(f"{'learner':<18} {'env steps/s':>12} {'updates/s':>10} {'ms/update':>10}")
     for (algo, partition), (env_rate, update_rate) in rows.items():
         print(f"{algo + ' ' + partition:<18} {env_rate:12.0f} {update_rate:10.1f} {1000 / update_rate:10.2f}")

@@ -58,6 +58,49 @@ def test_auto_reset_and_terminal_observation():
     assert not dones.any()
 
 
+@pytest.mark.parametrize("processes", [False, True])
+def test_global_state_in_the_infos(processes):
+    """Each copy's state() after every step, the state it ended in, and the next episode's first
+    one, checked against copies of the env stepped by hand with the same seeds and actions."""
+    venv = PettingZooVecEnv([ant(max_cycles=3)] * 2, state=True, processes=processes)
+    assert venv.state_space.shape == (105,)
+    venv.seed(5)
+    venv.reset()
+    references = [ant(max_cycles=3)() for _ in range(2)]
+    for c, env in enumerate(references):
+        env.reset(seed=5 + c * 4)
+        for i in range(4):
+            np.testing.assert_array_equal(venv.reset_infos[c * 4 + i]["state"], env.state())
+    rng = np.random.default_rng(0)
+    for step in range(7):  # two episode ends (after steps 3 and 6)
+        actions = rng.uniform(-1, 1, (8, 2)).astype(np.float32)
+        _, _, dones, infos = venv.step(actions)
+        for c, env in enumerate(references):
+            env.step({a: actions[c * 4 + i] for i, a in enumerate(env.possible_agents)})
+            ended = not env.agents
+            if ended:
+                terminal = env.state()
+                env.reset()
+            for i in range(4):
+                info = infos[c * 4 + i]
+                np.testing.assert_array_equal(info["state"], env.state())
+                assert dones[c * 4 + i] == ended and ("terminal_state" in info) == ended
+                if ended:
+                    np.testing.assert_array_equal(info["terminal_state"], terminal)
+                    assert not np.array_equal(info["terminal_state"], info["state"])
+    venv.close()
+
+
+def test_state_needs_an_env_with_state():
+    from toy_envs import JointTarget
+
+    with pytest.raises(ValueError, match="state_space"):
+        PettingZooVecEnv([JointTarget], state=True)
+    assert PettingZooVecEnv([JointTarget], state="auto").state_space is None
+    with pytest.raises(ValueError, match="'auto'"):
+        PettingZooVecEnv([JointTarget], state="yes")
+
+
 def test_padding_and_agent_indicator_for_heterogeneous_agents():
     venv = PettingZooVecEnv([ant(partition="8x1", max_cycles=10)], agent_indicator=True)
     env = venv.runners[0].env

@@ -134,3 +134,23 @@ def mean_random_return(env_cls, episodes: int = 2000) -> float:
         _, rewards, _, _, _ = env.step({a: rng.uniform(-1, 1, 1) for a in env.possible_agents})
         total += rewards["agent_0"]
     return total / episodes
+
+
+class JointTargetState(JointTarget):
+    """:class:`JointTarget` with a global ``state()``: the target (what a centralized critic needs)."""
+
+    metadata = {"name": "joint_target_state_v0", "render_modes": [], "is_parallelizable": True}
+    state_space = gymnasium.spaces.Box(-1.0, 1.0, (1,), dtype=np.float32)
+
+    def state(self):
+        return np.array([self.target], dtype=np.float32)
+
+
+class JointTargetNoiseState(JointTargetState):
+    """A control: ``state()`` is noise, unrelated to the target, so a critic on it cannot tell
+    good joint actions from bad ones."""
+
+    metadata = {"name": "joint_target_noise_state_v0", "render_modes": [], "is_parallelizable": True}
+
+    def state(self):
+        return self.rng.uniform(-0.8, 0.8, 1).astype(np.float32)

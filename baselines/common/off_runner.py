@@ -42,7 +42,8 @@ def train_off_policy(algo_name: str, module, algo_cfg, env_cfg: EnvConfig, run_c
         "algo": algo_name, **to_dict(algo_cfg, env_cfg, run_cfg), "resumed_counters": counters,
     })
 
-    venv = make_venv(env_cfg)  # VecMonitor over the slot VecEnv
+    # VecMonitor over the slot VecEnv, with the global state in the infos if the critic reads it.
+    venv = make_venv(env_cfg, state=getattr(module, "venv_state", lambda cfg: False)(algo_cfg))
     if run_cfg.resume:
         learner = module.load_learner(run_cfg.resume)
     else:

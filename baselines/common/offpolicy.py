@@ -5,7 +5,10 @@ one joint transition per copy (the copy's true last observation when it has just
 and whether it ended by termination rather than truncation), and gives the learner its updates.
 A learner provides ``buffer``, ``act(obs, noise)``, ``noise(step)``, ``random_actions(shape)``,
 ``update()`` and ``to_env(actions)``: ``None`` for continuous actions in [-1, 1], which the loop
-rescales to the env's box; otherwise the env's actions (e.g. discrete choices).
+rescales to the env's box; otherwise the env's actions (e.g. discrete choices). When the buffer
+stores the global state (a centralized critic on ``state()``), the loop reads each copy's state
+from the slot infos of a ``PettingZooVecEnv(..., state=True)``, and its state at an episode's end
+from ``terminal_state``.
 """
 
 from __future__ import annotations
@@ -82,6 +85,11 @@ def joint(venv, array) -> np.ndarray:
     return np.asarray(array).reshape(venv.n_copies, venv.n_agents, *np.shape(array)[1:])
 
 
+def copy_states(venv, infos) -> np.ndarray:
+    """``(copies, state_dim)``: each copy's ``info["state"]``, read from its first slot."""
+    return np.stack([infos[c * venv.n_agents]["state"] for c in range(venv.n_copies)])
+
+
 class OffPolicyModel:
     """An off-policy learner seen as an SB3 model, so that SB3 callbacks (the training monitor)
     can watch its run: ``num_timesteps``, ``get_env()``, ``logger``, ``save`` and ``predict``."""
@@ -122,6 +130,12 @@ def run_off_policy(learner, venv, total_steps: int, learning_starts: int, update
     low, high = getattr(venv.action_space, "low", None), getattr(venv.action_space, "high", None)
     venv.seed(seed)
     obs = joint(venv, venv.reset())
+    with_state = learner.buffer.state is not None
+    if with_state:
+        base = venv.unwrapped  # under SB3 wrappers (VecMonitor) the slot VecEnv holds the reset infos
+        if not getattr(base, "state", False):
+            raise ValueError("the learner's critic reads the global state: make the VecEnv with state=True")
+        state = copy_states(venv, base.reset_infos)
     returns, running = [], np.zeros(venv.n_copies)
     if callback is not None:
         callback.init_callback(model)
@@ -142,7 +156,15 @@ def run_off_policy(learner, venv, total_steps: int, learning_starts: int, update
             slots = infos[c * n_agents:(c + 1) * n_agents]
             next_obs[c] = np.stack([info["terminal_observation"] for info in slots])
             terminated[c] = float(not slots[0].get("TimeLimit.truncated", False))
-        learner.buffer.add(obs, actions, rewards, next_obs, terminated)
+        if with_state:
+            next_state = copy_states(venv, infos)
+            after_reset = next_state.copy()
+            for c in np.flatnonzero(dones.all(axis=1)):
+                next_state[c] = infos[c * n_agents]["terminal_state"]
+            learner.buffer.add(obs, actions, rewards, next_obs, terminated, state, next_state)
+            state = after_reset
+        else:
+            learner.buffer.add(obs, actions, rewards, next_obs, terminated)
         running += rewards.mean(axis=1)
         for c in np.flatnonzero(dones.all(axis=1)):
             returns.append(float(running[c]))

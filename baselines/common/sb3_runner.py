@@ -25,8 +25,9 @@ MODES = ("shared", "independent")
 
 
 def make_venv(env_cfg: EnvConfig, faults=None, n_envs: int | None = None, processes: bool | None = None,
-              monitor: bool = True, agents=None, others=None):
-    """The (monitored) slot VecEnv of ``env_cfg``, optionally with other faults or copy count."""
+              monitor: bool = True, agents=None, others=None, state=False):
+    """The (monitored) slot VecEnv of ``env_cfg``, optionally with other faults or copy count;
+    ``state``: the global state in the slot infos (see ``PettingZooVecEnv``)."""
     from stable_baselines3.common.vec_env import VecMonitor
 
     from pz_faultyrobots.wrappers.sb3 import PettingZooVecEnv
@@ -46,6 +47,7 @@ def make_venv(env_cfg: EnvConfig, faults=None, n_envs: int | None = None, proces
         others=others,
         agent_indicator=env_cfg.agent_indicator,
         processes=env_cfg.processes if processes is None else processes,
+        state=state,
     )
     return VecMonitor(venv) if monitor else venv
 

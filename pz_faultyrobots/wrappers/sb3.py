@@ -29,6 +29,11 @@ Slots are ordered copy-major: slot ``c * n_agents + i`` is agent ``agents[i]`` o
 * **Processes**: ``processes=True`` runs each copy in its own worker process (the env factories
   are sent with cloudpickle), otherwise all copies step in this process.
 * ``seed(s)`` seeds copy ``c`` with ``s + c * n_agents`` at the next reset.
+* **Global state** (``state=True``, or ``"auto"``: when the env has a ``state_space``): every
+  slot's info carries its copy's ``state()`` after the step (after the automatic reset when the
+  copy has just ended) as ``info["state"]``, and the state it ended in as
+  ``info["terminal_state"]``; ``reset_infos`` carry the first states. Centralized critics (MADDPG)
+  read them; ``state_space`` is the env's.
 
 Stable-Baselines3 (and so torch) is imported only by this module, not by ``pz_faultyrobots``.
 """
@@ -115,10 +120,11 @@ class SlotLayout:
 class _CopyRunner:
     """Steps one ParallelEnv copy on behalf of its slots (in-process or inside a worker)."""
 
-    def __init__(self, env, layout: SlotLayout, others: Mapping[str, Callable]):
+    def __init__(self, env, layout: SlotLayout, others: Mapping[str, Callable], state: bool = False):
         self.env = env
         self.layout = layout
         self.others = dict(others)
+        self.state = bool(state)
         missing = [a for a in env.possible_agents if a not in layout.agents and a not in self.others]
         if missing:
             raise ValueError(f"agents {missing} are neither slots nor given a policy in `others`")
@@ -129,7 +135,12 @@ class _CopyRunner:
         obs, infos = self.env.reset(seed=seed, options=options)
         self.last_obs = obs
         self.alive = [agent in obs for agent in self.layout.agents]
-        return self.layout.observations(obs, self.alive), [dict(infos.get(a, {})) for a in self.layout.agents]
+        slot_infos = [dict(infos.get(a, {})) for a in self.layout.agents]
+        if self.state:
+            state = np.asarray(self.env.state())
+            for info in slot_infos:
+                info["state"] = state
+        return self.layout.observations(obs, self.alive), slot_infos
 
     def step(self, actions: np.ndarray):
         layout, env = self.layout, self.env
@@ -161,10 +172,17 @@ class _CopyRunner:
             out_infos[i]["terminal_observation"] = padded[i].copy()
             self.alive[i] = False
         self.last_obs = obs
+        if self.state:
+            state = np.asarray(env.state())
+            for info in out_infos:
+                info["state"] = state
         if not env.agents:  # the whole copy is over: start its next episode in the same step
             padded, reset_infos = self.reset()
             for info, reset_info in zip(out_infos, reset_infos):
                 info["reset_info"] = reset_info
+                if self.state:
+                    info["terminal_state"] = info["state"]
+                    info["state"] = reset_info.pop("state")
         else:
             padded = layout.observations(obs, self.alive)
         return padded, out_rewards, dones, out_infos
@@ -181,9 +199,9 @@ class _CopyRunner:
 
 def _worker(remote, parent_remote, payload: CloudpickleWrapper) -> None:
     parent_remote.close()
-    env_fn, agents, indicator, others = payload.var
+    env_fn, agents, indicator, others, state = payload.var
     env = env_fn()
-    runner = _CopyRunner(env, SlotLayout(env, agents, indicator), others)
+    runner = _CopyRunner(env, SlotLayout(env, agents, indicator), others, state)
     try:
         while True:
             command, data = remote.recv()
@@ -213,6 +231,8 @@ class PettingZooVecEnv(VecEnv):
     :param processes: run each copy in a worker process.
     :param start_method: multiprocessing start method for the workers (default: forkserver
         where available, else spawn).
+    :param state: put each copy's global ``state()`` in the slot infos (``True``), only when the
+        env has a ``state_space`` (``"auto"``), or not (``False``, the default).
     """
 
     def __init__(
@@ -223,6 +243,7 @@ class PettingZooVecEnv(VecEnv):
         agent_indicator: bool = False,
         processes: bool = False,
         start_method: str | None = None,
+        state: bool | str = False,
     ):
         if callable(env_fns):
             raise TypeError("env_fns must be a list of env factories (one per copy), e.g. [make_env] * 4")
@@ -232,6 +253,14 @@ class PettingZooVecEnv(VecEnv):
         others = dict(others or {})
         probe = env_fns[0]()
         self.layout = SlotLayout(probe, agents, agent_indicator)
+        space = getattr(probe, "state_space", None)
+        if state not in (True, False, "auto"):
+            raise ValueError(f"state must be True, False or 'auto', got {state!r}")
+        if state is True and not isinstance(space, gymnasium.spaces.Space):
+            raise ValueError(f"state=True needs an env with state() and a state_space; {type(probe).__name__} has none")
+        self.state = bool(state) and isinstance(space, gymnasium.spaces.Space)
+        #: The env's global state space when slot infos carry states, else None.
+        self.state_space = space if self.state else None
         self.n_copies = len(env_fns)
         self.n_agents = len(self.layout.agents)
         self.processes = bool(processes)
@@ -242,7 +271,7 @@ class PettingZooVecEnv(VecEnv):
             self.remotes, work_remotes = zip(*[ctx.Pipe() for _ in env_fns])
             self.workers = []
             for work_remote, remote, fn in zip(work_remotes, self.remotes, env_fns):
-                payload = CloudpickleWrapper((fn, self.layout.agents, agent_indicator, others))
+                payload = CloudpickleWrapper((fn, self.layout.agents, agent_indicator, others, self.state))
                 worker = ctx.Process(target=_worker, args=(work_remote, remote, payload), daemon=True)
                 worker.start()
                 self.workers.append(worker)
@@ -252,7 +281,9 @@ class PettingZooVecEnv(VecEnv):
             envs = [probe] + [fn() for fn in env_fns[1:]]
             if len({id(e) for e in envs}) != len(envs):
                 raise ValueError("each env factory must return a new env instance (not the same object)")
-            self.runners = [_CopyRunner(e, SlotLayout(e, self.layout.agents, agent_indicator), others) for e in envs]
+            self.runners = [
+                _CopyRunner(e, SlotLayout(e, self.layout.agents, agent_indicator), others, self.state) for e in envs
+            ]
         super().__init__(self.n_copies * self.n_agents, self.layout.observation_space, self.layout.action_space)
         self._actions = None
         self.closed = False
