@@ -182,14 +182,15 @@ class MADDPG(OffPolicyLearner):
         batch = obs.shape[0]
         critic_in = torch.cat((context.unsqueeze(0).expand(self.n_agents, -1, -1),
                                joint.reshape(self.n_agents, batch, -1)), dim=2)
-        actor_loss = -self.critic(critic_in).mean()
+        self.critic.requires_grad_(False)  # the actors' gradient flows through the critics' inputs
+        actor_loss = -self.critic(critic_in).mean()  # only: no work on the critics' weight gradients
+        self.critic.requires_grad_(True)
         if self.branches is not None:
             actor_loss = actor_loss + 1e-3 * (logits**2).mean()  # the official code's logit penalty
         self.actor_opt.zero_grad()
         actor_loss.backward()
         torch.nn.utils.clip_grad_norm_(self.actor.parameters(), c.grad_clip)
         self.actor_opt.step()
-        self.critic.zero_grad(set_to_none=True)  # the actor step left gradients on the critics
 
         polyak_update(self.critic_target, self.critic, c.tau)
         polyak_update(self.actor_target, self.actor, c.tau)

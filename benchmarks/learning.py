@@ -9,7 +9,8 @@ over seeds, mean ± spread (standard deviation) of
 
 next to a uniformly random policy's return on the same env and seeds, the training steps/s, and
 writes each algorithm's learning curve over seeds (``<algo>_learning_curve.png`` in ``--out``).
-MADDPG and MQF take one gradient update per step of the 4 copies (batch 256, hidden 64-64).
+MADDPG and MQF take one gradient update per step of the 4 copies (batch 256, hidden 64-64);
+MADDPG's critics read the env's state (``--maddpg-critic obs``: all observations).
 
 Usage: ``python benchmarks/learning.py [--algos ppo maddpg mqf] [--env-steps 200000] [--seeds 0 1 2]``
 """
@@ -59,7 +60,8 @@ def train_one(algo: str, seed: int, args) -> str:
     if algo == "ppo":
         return ppo.train(ppo.PPOConfig(n_steps=256, batch_size=512, n_epochs=10), env, run)
     if algo == "maddpg":
-        return train_off_policy("maddpg", maddpg, maddpg.MADDPGConfig(batch_size=256, buffer_size=200_000), env, run)
+        config = maddpg.MADDPGConfig(batch_size=256, buffer_size=200_000, critic_input=args.maddpg_critic)
+        return train_off_policy("maddpg", maddpg, config, env, run)
     return train_off_policy("mqf", mqf, mqf.MQFConfig(batch_size=256, buffer_size=200_000), env, run)
 
 
@@ -71,6 +73,8 @@ def main(argv=None):
     parser.add_argument("--n-envs", type=int, default=4)
     parser.add_argument("--eval-episodes", type=int, default=20)
     parser.add_argument("--out", default="runs/bench_learning")
+    parser.add_argument("--maddpg-critic", default="state", choices=maddpg.CRITIC_INPUTS,
+                        help="what MADDPG's critics read besides the joint action")
     args = parser.parse_args(argv)
     os.makedirs(args.out, exist_ok=True)
     agents = 4

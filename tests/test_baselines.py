@@ -8,11 +8,12 @@ import pytest
 
 pytest.importorskip("stable_baselines3")
 
-from baselines import a2c, ppo  # noqa: E402
+from baselines import a2c, maddpg, mqf, ppo  # noqa: E402
 from baselines.__main__ import main as cli  # noqa: E402
 from baselines.common.config import EnvConfig, RunConfig  # noqa: E402
 from baselines.common.run import EPISODE_COLUMNS, read_csv  # noqa: E402
 from baselines.common.training import TrainerFault  # noqa: E402
+import pz_faultyrobots  # noqa: E402
 
 ANT = dict(env_id="faulty_ant-v0", preset="PAPER_R2", env_kwargs={"partition": "4x2", "max_cycles": 50}, n_envs=2)
 
@@ -219,6 +220,31 @@ def test_off_policy_algorithms_through_the_cli(tmp_path, capsys, algo):
     resumed = capsys.readouterr().out.split("run: ")[1].split("\n")[0]
     counters = json.load(open(os.path.join(resumed, "checkpoints", "final.json")))
     assert counters["global_step"] == 3200 and counters["episode"] == 2 * len(rows)
+
+
+@pytest.mark.parametrize("algo, action_type", [("maddpg", "discrete"), ("mqf", "continuous")])
+def test_off_policy_algorithms_on_soccer_through_the_cli(tmp_path, capsys, algo, action_type):
+    """Both envs: the off-policy learners train all four soccer players, with a player's drive
+    dying by a trainer fault, and evaluate and checkpoint as on the ant."""
+    kwargs = json.dumps({"obs_type": "vector", "action_type": action_type, "max_cycles": 20})
+    args = ["train", "--algo", algo, "--env-id", "soccer_twos-v0", "--env-kwargs", kwargs, "--n-envs", "2",
+            "--total-timesteps", "640", "--runs-dir", str(tmp_path), "--no-progress", "--eval-episodes", "1",
+            "--algo-learning-starts", "20", "--algo-batch-size", "16",
+            "--trainer-faults", "episode=2:dead(blue_striker)"]
+    if algo == "mqf":
+        args += ["--algo-n-samples", "32"]
+    assert cli(args) == 0
+    run_dir = capsys.readouterr().out.split("run: ")[1].split("\n")[0]
+    rows = read_csv(os.path.join(run_dir, "episodes.csv"))
+    assert len(rows) == 2 * (640 // 8 // 20)  # 8 slots per step, 20-step games (or shorter), 2 copies
+    assert all(r["fault_active"] == ("1" if int(r["episode"]) > 2 else "0") for r in rows)
+    summary = open(os.path.join(run_dir, "summary.txt")).read()
+    assert "gradient updates: 60" in summary  # 80 loop steps, learning from step 20
+    final = os.path.join(run_dir, "checkpoints", "final.zip")
+    learner = (maddpg if algo == "maddpg" else mqf).load_learner(final)
+    assert learner.n_agents == 4
+    if algo == "maddpg":  # critics on the soccer state: positions and velocities of everything
+        assert learner.state_dim == pz_faultyrobots.make("soccer_twos-v0").state_space.shape[0]
 
 
 def test_resume_with_new_faults_for_transfer(tmp_path):

@@ -125,3 +125,19 @@ def test_greedy_action_from_samples_is_the_brute_force_argmax():
         best = int(np.argmax(q))
         torch.testing.assert_close(actions[row], samples[best])
         assert float(values[row]) == pytest.approx(max(q))
+
+
+def test_reward_scale_scales_stored_rewards_not_returns():
+    from toy_envs import JointTarget
+
+    from baselines import maddpg
+
+    returns = {}
+    for scale in (1.0, 10.0):
+        config = maddpg.MADDPGConfig(total_steps=30, learning_starts=30, reward_scale=scale, seed=0)
+        learner, returns[scale] = maddpg.train(config, [JointTarget] * 2)
+        stored = learner.buffer.rewards[:len(learner.buffer)].copy()
+        if scale == 1.0:
+            unscaled = stored
+    np.testing.assert_allclose(stored, 10.0 * unscaled, rtol=1e-6)  # same seeded random actions
+    assert returns[1.0] == returns[10.0]  # the logged returns are the env's

@@ -100,8 +100,7 @@ def add_arguments(parser: argparse.ArgumentParser, config_cls, prefix: str = "")
                                 help=f"{help_text} (repeatable)")
         else:
             parser.add_argument(name, dest=prefix + field.name, default=default,
-                                type=lambda text, k=kind: _parse_value(k, text),
-                                help=f"{help_text} (default: {default!r})")
+                                type=lambda text, k=kind: _parse_value(k, text), help=help_text)
 
 
 def from_namespace(config_cls, namespace: argparse.Namespace, prefix: str = ""):

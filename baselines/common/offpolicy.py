@@ -38,6 +38,7 @@ class OffPolicyConfig:
     noise_anneal_steps: int = option(100_000, "env steps over which the noise std is annealed linearly")
     grad_clip: float = option(10.0, "gradient norm clipping")
     updates_per_step: int = option(1, "gradient updates per env step (of all copies together)")
+    reward_scale: float = option(1.0, "rewards are multiplied by this before they are stored (logged returns are not)")
     seed: int = option(0, "seed of networks, noise and env copies (the CLI uses --seed)")
 
 
@@ -127,6 +128,7 @@ def run_off_policy(learner, venv, total_steps: int, learning_starts: int, update
     ``infos``. ``start_step`` continues the exploration schedule of a resumed run.
     """
     n_agents = venv.n_agents
+    scale = float(getattr(learner.config, "reward_scale", 1.0))
     low, high = getattr(venv.action_space, "low", None), getattr(venv.action_space, "high", None)
     venv.seed(seed)
     obs = joint(venv, venv.reset())
@@ -161,10 +163,10 @@ def run_off_policy(learner, venv, total_steps: int, learning_starts: int, update
             after_reset = next_state.copy()
             for c in np.flatnonzero(dones.all(axis=1)):
                 next_state[c] = infos[c * n_agents]["terminal_state"]
-            learner.buffer.add(obs, actions, rewards, next_obs, terminated, state, next_state)
+            learner.buffer.add(obs, actions, scale * rewards, next_obs, terminated, state, next_state)
             state = after_reset
         else:
-            learner.buffer.add(obs, actions, rewards, next_obs, terminated)
+            learner.buffer.add(obs, actions, scale * rewards, next_obs, terminated)
         running += rewards.mean(axis=1)
         for c in np.flatnonzero(dones.all(axis=1)):
             returns.append(float(running[c]))

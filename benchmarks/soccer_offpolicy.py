@@ -1,0 +1,127 @@
+"""Off-policy learners on soccer twos: a blue team trained against a random purple team.
+
+MADDPG (discrete actions, critics on ``state()``) and MQF (continuous actions, VDN) each train
+the two blue players for ``--env-steps`` steps of 4 env copies, against purple players that act
+uniformly at random (``PettingZooVecEnv(agents=blue, others=purple)``). Observations are the
+27-value vectors, 3 frames; rewards are the ``roles`` table plus ``ball_seen`` and ``face_ball``
+shaping for both roles, multiplied by ``--reward-scale`` (1000) for the learners (the shaping
+terms are ±0.0002 per step; at scale 1 neither learner moved off random play in 100k steps).
+
+Each trained team then plays ``--games`` seeded games (500 steps at most) against random
+purple players. So do a random blue team and the scripted striker + goalkeeper. Reported per
+team: wins, losses and draws, goals for and against, and the share of steps on which a blue
+player's centre ray sees the ball.
+
+Usage: ``python benchmarks/soccer_offpolicy.py [--env-steps 100000] [--games 30] [--seed 0] [--reward-scale 1000]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+import pz_faultyrobots
+from baselines import maddpg, mqf
+from baselines.common.offpolicy import run_off_policy
+from pz_faultyrobots.soccer.scripted import GoalkeeperHeuristic, RandomPlayer, StrikerHeuristic
+from pz_faultyrobots.wrappers.sb3 import PettingZooVecEnv
+
+BLUE, PURPLE = ("blue_striker", "blue_goalie"), ("purple_striker", "purple_goalie")
+
+
+def make_env(action_type: str, max_cycles: int = 1000):
+    return pz_faultyrobots.make("soccer_twos-v0", action_type=action_type, obs_type="vector", max_cycles=max_cycles,
+                                shaping=("ball_seen", "face_ball"), shaping_roles=("striker", "goalie"))
+
+
+def train(algo: str, env_steps: int, seed: int, reward_scale: float):
+    action_type = "discrete" if algo == "maddpg" else "continuous"
+    probe = make_env(action_type)
+    others = {agent: RandomPlayer(probe, agent, seed=seed + k) for k, agent in enumerate(PURPLE)}
+    common = {"batch_size": 256, "buffer_size": 200_000, "seed": seed, "reward_scale": reward_scale}
+    module, config = (maddpg, maddpg.MADDPGConfig(**common)) if algo == "maddpg" else (mqf, mqf.MQFConfig(**common))
+    state = module.venv_state(config) if hasattr(module, "venv_state") else False
+    venv = PettingZooVecEnv([lambda: make_env(action_type)] * 4, agents=list(BLUE), others=others, state=state)
+    learner = module.make_learner(config, venv)
+    start = time.time()
+    steps = env_steps // venv.n_copies
+    returns = run_off_policy(learner, venv, steps, config.learning_starts, config.updates_per_step, seed)
+    rate = steps * venv.n_copies / (time.time() - start)
+    return learner, returns, rate
+
+
+def learned_team(learner, env):
+    """The blue players' actions from the learner, noise-free (both at once)."""
+    def act(observations):
+        obs = np.stack([observations[a] for a in BLUE])[None]
+        actions = learner.act(obs, noise=0.0)
+        choices = learner.to_env(actions)
+        if choices is None:  # continuous in [-1, 1], the env's own box
+            choices = actions.astype(np.float32)
+        return dict(zip(BLUE, choices[0]))
+    return act
+
+
+def scripted_team(env):
+    striker, goalie = StrikerHeuristic(env, BLUE[0]), GoalkeeperHeuristic(env, BLUE[1])
+    return lambda observations: {BLUE[0]: striker(observations[BLUE[0]]), BLUE[1]: goalie(observations[BLUE[1]])}
+
+
+def random_team(env, seed):
+    players = [RandomPlayer(env, a, seed=seed + k) for k, a in enumerate(BLUE)]
+    return lambda observations: {a: p() for a, p in zip(BLUE, players)}
+
+
+def play(env, blue, games: int, seed: int) -> dict:
+    """``games`` seeded games of ``blue`` (observations -> blue actions) against random purple."""
+    purple = [RandomPlayer(env, a, seed=seed + 100 + k) for k, a in enumerate(PURPLE)]
+    wins = losses = goals_for = goals_against = facing = steps = 0
+    for game in range(games):
+        observations, _ = env.reset(seed=seed + game)
+        while env.agents:
+            actions = {**blue(observations), **{a: p() for a, p in zip(PURPLE, purple)}}
+            observations, _, _, _, infos = env.step(actions)
+            facing += sum(infos[a]["reward_face_ball"] > 0 for a in BLUE)
+            steps += 1
+        score = env.unwrapped.score
+        goals_for, goals_against = goals_for + score["blue"], goals_against + score["purple"]
+        wins, losses = wins + (score["blue"] > score["purple"]), losses + (score["blue"] < score["purple"])
+    return {"wins": wins, "losses": losses, "draws": games - wins - losses, "goals_for": goals_for,
+            "goals_against": goals_against, "facing_ball": facing / max(1, 2 * steps)}
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--env-steps", type=int, default=100_000)
+    parser.add_argument("--games", type=int, default=30)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--algos", nargs="+", default=["maddpg", "mqf"], choices=["maddpg", "mqf"])
+    parser.add_argument("--reward-scale", type=float, default=1000.0,
+                        help="the learners' reward scale (the shaping terms are +-0.0002 per step)")
+    args = parser.parse_args(argv)
+    rows = {}
+    for algo in args.algos:
+        learner, returns, rate = train(algo, args.env_steps, args.seed, args.reward_scale)
+        env = make_env("discrete" if algo == "maddpg" else "continuous", max_cycles=500)
+        tenth = max(1, len(returns) // 10)
+        rows[f"{algo} (trained)"] = {
+            **play(env, learned_team(learner, env), args.games, 10_000 + args.seed),
+            "train": f"{len(returns)} episodes, return first/last 10% {np.mean(returns[:tenth]):.3f} / "
+                     f"{np.mean(returns[-tenth:]):.3f}, {rate:.0f} env steps/s",
+        }
+    env = make_env("discrete", max_cycles=500)
+    rows["random"] = play(env, random_team(env, args.seed), args.games, 10_000 + args.seed)
+    rows["scripted"] = play(env, scripted_team(env), args.games, 10_000 + args.seed)
+    print(f"{args.games} games of at most 500 steps against random purple players; "
+          f"training: {args.env_steps} env steps, seed {args.seed}, reward scale {args.reward_scale:g}")
+    print(f"{'blue team':<18} {'W-D-L':>9} {'goals':>8} {'facing ball':>12}")
+    for name, r in rows.items():
+        print(f"{name:<18} {r['wins']:>3}-{r['draws']}-{r['losses']:<3} {r['goals_for']:>3}:{r['goals_against']:<4} "
+              f"{100 * r['facing_ball']:11.1f}%  {r.get('train', '')}")
+    return rows
+
+
+if __name__ == "__main__":
+    main()
