@@ -1,18 +1,19 @@
 """Off-policy learners on soccer twos: a blue team trained against a random purple team.
 
 MADDPG (discrete actions, critics on ``state()``) and MQF (continuous actions, VDN) each train
-the two blue players for ``--env-steps`` steps of 4 env copies, against purple players that act
-uniformly at random (``PettingZooVecEnv(agents=blue, others=purple)``). Observations are the
-27-value vectors, 3 frames; rewards are the ``roles`` table plus ``ball_seen`` and ``face_ball``
+the two blue players for ``--env-steps`` env steps (summed over 4 env copies), against purple
+players that act uniformly at random (``PettingZooVecEnv(agents=blue, others=purple)``).
+Observations are the 27-value vectors, 3 frames; rewards are the ``roles`` table plus ``ball_seen`` and ``face_ball``
 shaping for both roles, multiplied by ``--reward-scale`` (1000) for the learners (the shaping
 terms are ±0.0002 per step; at scale 1 neither learner moved off random play in 100k steps).
+About 15 minutes per learner at the default 500k steps on 2 cores.
 
 Each trained team then plays ``--games`` seeded games (500 steps at most) against random
 purple players. So do a random blue team and the scripted striker + goalkeeper. Reported per
 team: wins, losses and draws, goals for and against, and the share of steps on which a blue
 player's centre ray sees the ball.
 
-Usage: ``python benchmarks/soccer_offpolicy.py [--env-steps 100000] [--games 30] [--seed 0] [--reward-scale 1000]``
+Usage: ``python benchmarks/soccer_offpolicy.py [--env-steps 500000] [--games 30] [--seed 0] [--reward-scale 1000]``
 """
 
 from __future__ import annotations
@@ -94,7 +95,7 @@ def play(env, blue, games: int, seed: int) -> dict:
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--env-steps", type=int, default=100_000)
+    parser.add_argument("--env-steps", type=int, default=500_000)
     parser.add_argument("--games", type=int, default=30)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--algos", nargs="+", default=["maddpg", "mqf"], choices=["maddpg", "mqf"])
