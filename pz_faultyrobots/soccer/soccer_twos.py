@@ -171,6 +171,7 @@ _SHAPING = ("ball_seen", "face_ball")
 _ROLES = ("striker", "goalie")
 #: Discrete choice -> drive command, per branch: 0 none, 1 positive, 2 negative.
 _LEVELS = np.array([0.0, 1.0, -1.0])
+_LEVEL_OF = dict(enumerate(_LEVELS.tolist()))
 _ZEROS = [0.0, 0.0, 0.0, 0.0]
 _BALL = RAY_TAGS.index("ball")
 
@@ -404,6 +405,16 @@ class SoccerTwosEnv(FaultyParallelEnv):
     def _command(self, actions) -> np.ndarray:
         """Validate the actions and lay them out as the 12 drive commands, in [-1, 1]."""
         parts = self._check_actions(actions)
+        if self.action_type == "discrete":
+            try:  # the usual case, integer arrays of 3 choices: plain Python is the quickest path
+                levels = _LEVEL_OF
+                command = [
+                    levels[c] for p in parts if p.shape == (3,) and p.dtype.kind in "iu" for c in p.tolist()
+                ]
+                if len(command) == 12:
+                    return np.array(command)
+            except (AttributeError, KeyError):  # not arrays, or a choice outside {0, 1, 2}
+                pass
         try:
             joint = np.asarray(parts)
         except ValueError:  # ragged: some action has the wrong shape
