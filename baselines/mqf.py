@@ -10,9 +10,11 @@ Q-functionals (IQF), each agent trained on its own reward.
 Every agent's coefficient network is one :class:`~baselines.common.nets.BatchedMLP`; transitions
 are joint (:class:`~baselines.common.buffers.JointReplayBuffer`): the mixer sums the agents'
 values of the same transition. Defaults: Legendre basis (the papers' default family), Adam 1e-3,
-batch 256, soft target updates (tau 0.005) and Gaussian exploration around the greedy action.
-
-Not yet here (issue 5): soccer's continuous mode through the CLI, run directories.
+batch 256, soft target updates (tau 0.005), Gaussian exploration around the greedy action, and,
+from the official MQF code (Findik's ``Mixed_Q-Functionals``, ``hyper_parameters/global.hyper``),
+coefficient scaling with exponent 2 (each coefficient divided by the squared norm of its
+multi-index). Greedy choices score 1000 actions drawn from a table of 100,000 uniform actions
+whose basis values are computed once (the official code's ``use_precomputed_basis``).
 """
 
 from __future__ import annotations
@@ -39,12 +41,18 @@ class MQFConfig(OffPolicyConfig):
     basis: str = option("legendre", "action basis: legendre, polynomial or fourier")
     rank: int = option(3, "total degree of the basis")
     n_samples: int = option(1000, "uniformly sampled actions scored for each greedy choice")
+    precomputed: int = option(100_000, "uniform actions whose basis values are computed once; each greedy choice "
+                              "scores n_samples of them drawn at random (0: fresh actions every time)")
+    coefficient_scaling: float = option(2.0, "the coefficient of basis term alpha is divided by |alpha|^this "
+                                        "(0: no scaling)")
     mixer: str = option("vdn", "'vdn': sum the agents' Q into the team's; 'none': independent (IQF)")
     lr: float = option(1e-3, "Adam step size")
 
     def __post_init__(self):
         if self.mixer not in MIXERS:
             raise ValueError(f"Unknown mixer {self.mixer!r}; valid: {', '.join(MIXERS)}")
+        if self.precomputed and self.precomputed < self.n_samples:
+            raise ValueError(f"precomputed ({self.precomputed}) must be 0 or at least n_samples ({self.n_samples})")
 
 
 class MQF(OffPolicyLearner):
@@ -52,6 +60,7 @@ class MQF(OffPolicyLearner):
 
     CONFIG = MQFConfig
     STATE = ("net", "target", "optimizer")
+    LEGACY = {"coefficient_scaling": 0.0, "precomputed": 0}  # checkpoints from before both existed
 
     def __init__(self, config: MQFConfig, n_agents: int, obs_dim: int, act_dim: int):
         self.config = config
@@ -65,23 +74,41 @@ class MQF(OffPolicyLearner):
         self.buffer = JointReplayBuffer(config.buffer_size, n_agents, obs_dim, act_dim)
         self.rng = np.random.default_rng([config.seed, 0x51])
         self.generator = torch.Generator().manual_seed(config.seed)
+        # Coefficient scaling (the official code's coefficient_scaling_exponent): term alpha's
+        # coefficient is divided by |alpha|^p, so high-order terms start small; |0| counts as 1.
+        norms = torch.as_tensor(np.linalg.norm(self.basis.alpha, axis=1), dtype=torch.float32).clamp_min(1.0)
+        self._coefficient_scale = norms.pow(-config.coefficient_scaling)
+        if config.precomputed:
+            self._table_actions = self._uniform_actions(config.precomputed)
+            self._table = self.basis(self._table_actions)
         self.updates = 0
 
+    def _uniform_actions(self, n: int) -> torch.Tensor:
+        return torch.rand(n, self.act_dim, generator=self.generator) * 2 - 1
+
     def _samples(self):
-        """Fresh uniform action samples and their basis table."""
-        samples = torch.rand(self.config.n_samples, self.act_dim, generator=self.generator) * 2 - 1
+        """``n_samples`` uniform actions and their basis values: drawn from the precomputed
+        table, or fresh."""
+        n = self.config.n_samples
+        if self.config.precomputed:
+            index = torch.randint(self.config.precomputed, (n,), generator=self.generator)
+            return self._table_actions[index], self._table[index]
+        samples = self._uniform_actions(n)
         return samples, self.basis(samples)
+
+    def coefficients(self, net, obs: torch.Tensor) -> torch.Tensor:
+        """Every agent's basis coefficients, scaled: ``obs (B, agents, obs_dim)`` -> ``(agents, B, K)``."""
+        return net(obs.transpose(0, 1)) * self._coefficient_scale
 
     def q_values(self, net, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
         """``Q_i(o_i, a_i)`` for ``obs (B, agents, obs_dim)``, ``actions (B, agents, act_dim)`` -> ``(B, agents)``."""
-        coefficients = net(obs.transpose(0, 1))  # (agents, B, K)
         features = self.basis(actions.transpose(0, 1))  # (agents, B, K)
-        return (coefficients * features).sum(-1).T
+        return (self.coefficients(net, obs) * features).sum(-1).T
 
     def greedy(self, net, obs: torch.Tensor):
         """Greedy actions and values of every agent: ``(B, agents, act_dim)``, ``(B, agents)``."""
         samples, table = self._samples()
-        coefficients = net(obs.transpose(0, 1))  # (agents, B, K)
+        coefficients = self.coefficients(net, obs)  # (agents, B, K)
         actions, values = greedy_from_samples(coefficients.reshape(-1, coefficients.shape[-1]), table, samples)
         batch = obs.shape[0]
         return (actions.reshape(self.n_agents, batch, -1).transpose(0, 1),

@@ -71,3 +71,45 @@ def test_save_load_round_trip(tmp_path):
         for a, b in zip(learner.__dict__.get("net", learner.__dict__.get("actor")).parameters(),
                         again.__dict__.get("net", again.__dict__.get("actor")).parameters()):
             assert torch.equal(a, b)
+
+
+def test_coefficient_scaling_and_precomputed_table():
+    """Q_i(o, a) = Σ_α c_α(o) φ_α(a) / |α|² (|0| counted as 1), and greedy choices score rows of a
+    table of uniform actions whose basis values were computed once."""
+    import torch
+
+    from baselines.common.basis import ActionBasis
+
+    config = mqf.MQFConfig(rank=2, n_samples=50, precomputed=500, seed=3)
+    learner = mqf.MQF(config, n_agents=2, obs_dim=3, act_dim=2)
+    obs = torch.randn(4, 2, 3)
+    actions = torch.rand(4, 2, 2) * 2 - 1
+    raw = learner.net(obs.transpose(0, 1))  # (agents, B, K), unscaled
+    basis = ActionBasis("legendre", 2, 2)
+    norms = np.maximum(np.linalg.norm(basis.alpha, axis=1), 1.0)  # alpha: (0,0) (0,1) (0,2) (1,0) (1,1) (2,0)
+    np.testing.assert_allclose(norms ** 2, [1, 1, 4, 1, 2, 4])
+    expected = (raw.detach().numpy() / norms**2 * basis(actions.transpose(0, 1)).numpy()).sum(-1).T
+    np.testing.assert_allclose(learner.q_values(learner.net, obs, actions).detach().numpy(), expected, rtol=1e-5)
+    samples, table = learner._samples()
+    assert samples.shape == (50, 2) and (samples.abs() <= 1).all()
+    rows = [int(np.flatnonzero((learner._table_actions == s).all(dim=1))[0]) for s in samples]
+    torch.testing.assert_close(table, learner._table[rows])
+    torch.testing.assert_close(table, basis(samples))
+    with pytest.raises(ValueError, match="precomputed"):
+        mqf.MQFConfig(n_samples=1000, precomputed=10)
+
+
+def test_checkpoints_from_before_coefficient_scaling_load_as_trained(tmp_path):
+    import torch
+
+    learner = mqf.MQF(mqf.MQFConfig(n_samples=50), n_agents=2, obs_dim=3, act_dim=2)
+    path = str(tmp_path / "old.pt")
+    learner.save(path)
+    data = torch.load(path, weights_only=False)
+    for field in ("coefficient_scaling", "precomputed"):  # what an older checkpoint lacks
+        del data["config"][field]
+    torch.save(data, path)
+    old = mqf.MQF.load(path)
+    assert old.config.coefficient_scaling == 0.0 and old.config.precomputed == 0
+    assert (old._coefficient_scale == 1.0).all()
+    assert mqf.MQF.load(str(tmp_path / "old.pt")).config.n_samples == 50

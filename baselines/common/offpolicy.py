@@ -52,6 +52,9 @@ class OffPolicyLearner:
 
     CONFIG = None
     STATE: tuple[str, ...] = ()
+    #: Config values for checkpoints saved before a field existed (when its default changes what
+    #: a saved learner computes).
+    LEGACY: dict = {}
 
     def noise(self, step: int) -> float:
         """Exploration noise std at env step ``step``: annealed linearly, then constant."""
@@ -74,7 +77,7 @@ class OffPolicyLearner:
     def load(cls, path: str):
         """The learner saved by :meth:`save` (its replay buffer starts empty)."""
         data = torch.load(path, weights_only=False)
-        learner = cls(cls.CONFIG(**data["config"]), *data["dims"], **data["extra"])
+        learner = cls(cls.CONFIG(**{**cls.LEGACY, **data["config"]}), *data["dims"], **data["extra"])
         for key, value in data["state"].items():
             getattr(learner, key).load_state_dict(value)
         learner.updates = data["updates"]
