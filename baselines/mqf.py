@@ -153,6 +153,11 @@ class MQF(OffPolicyLearner):
         return {"losses/td": loss.item()}
 
 
+def venv_state(config: MQFConfig) -> bool:
+    """The ``state=`` argument of the training VecEnv: MQF's agents read only their observations."""
+    return False
+
+
 def make_learner(config: MQFConfig, venv) -> MQF:
     """A learner sized for ``venv`` (a ``PettingZooVecEnv`` with Box actions)."""
     if venv.action_space.dtype.kind != "f":

@@ -44,7 +44,7 @@ def learner_for(algo: str, partition: str, args):
     else:
         module, config = mqf, mqf.MQFConfig()
     config = dataclasses.replace(config, batch_size=args.batch, hidden=args.hidden, buffer_size=20_000)
-    state = module.venv_state(config) if hasattr(module, "venv_state") else False
+    state = module.venv_state(config)
     venv = PettingZooVecEnv([lambda: pz_faultyrobots.make("faulty_ant-v0", partition=partition,
                                                           terminate_when_unhealthy=False)] * args.copies, state=state)
     return module.make_learner(config, venv), venv

@@ -43,7 +43,7 @@ def train(algo: str, env_steps: int, seed: int, reward_scale: float):
     others = {agent: RandomPlayer(probe, agent, seed=seed + k) for k, agent in enumerate(PURPLE)}
     common = {"batch_size": 256, "buffer_size": 200_000, "seed": seed, "reward_scale": reward_scale}
     module, config = (maddpg, maddpg.MADDPGConfig(**common)) if algo == "maddpg" else (mqf, mqf.MQFConfig(**common))
-    state = module.venv_state(config) if hasattr(module, "venv_state") else False
+    state = module.venv_state(config)
     venv = PettingZooVecEnv([lambda: make_env(action_type)] * 4, agents=list(BLUE), others=others, state=state)
     learner = module.make_learner(config, venv)
     start = time.time()

@@ -24,7 +24,7 @@ from pz_faultyrobots.faults import parse_faults
 
 
 def train_off_policy(algo_name: str, module, algo_cfg, env_cfg: EnvConfig, run_cfg: RunConfig) -> str:
-    """Train ``module``'s learner (``make_learner``, ``<Learner>.load``); return the run directory."""
+    """Train ``module``'s learner (``venv_state``, ``make_learner``, ``load_learner``); return the run directory."""
     from stable_baselines3.common.logger import configure
 
     from baselines.common.sb3_runner import _has_tensorboard, make_venv
@@ -43,7 +43,7 @@ def train_off_policy(algo_name: str, module, algo_cfg, env_cfg: EnvConfig, run_c
     })
 
     # VecMonitor over the slot VecEnv, with the global state in the infos if the critic reads it.
-    venv = make_venv(env_cfg, state=getattr(module, "venv_state", lambda cfg: False)(algo_cfg))
+    venv = make_venv(env_cfg, state=module.venv_state(algo_cfg))
     if run_cfg.resume:
         learner = module.load_learner(run_cfg.resume)
     else:
