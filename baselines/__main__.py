@@ -3,22 +3,26 @@
 Examples::
 
     python -m baselines train --algo ppo --env-id faulty_ant-v0 --preset PAPER_R2 \\
-        --env-kwargs '{"partition": "4x2"}' --total-timesteps 200000 \\
+        --env-kwargs '{"partition": "4x2"}' --total-timesteps 500000 \\
         --trainer-faults "episode=300:dead(leg_1)" --eval-faults "dead(leg_1)" --eval-faults none
+    python -m baselines train --algo=mqf --algo-batch-size 128 --preset PAPER_R2
+    python -m baselines train --algo mqf --help         # the options of one algorithm
     python -m baselines evaluate runs/<run>/checkpoints/final.zip --episodes 10 --faults "dead(leg_1)"
     python -m baselines plot runs/<run seed 0> runs/<run seed 1> --out curve.png
     python -m baselines train --algo ppo --env-id soccer_twos-v0 --self-play --save-steps 20000
+
+A mistake in the options prints one line saying what is valid; ``--debug`` shows the traceback.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import importlib
 import json
 import os
 import sys
-
-from baselines.common.config import EnvConfig, RunConfig, add_arguments, from_dict, from_namespace
-from baselines.common.selfplay import SelfPlayConfig
+import typing
 
 ALGOS = {
     "ppo": ("baselines.ppo", "PPOConfig"),
@@ -27,96 +31,271 @@ ALGOS = {
     "mqf": ("baselines.mqf", "MQFConfig"),
 }
 OFF_POLICY = ("maddpg", "mqf")
+EXTRA = "pip install torch==2.13.0 && pip install 'pz_faultyrobots[baselines]'"
 
 
-def _algo(name: str):
-    import importlib
+class UserError(Exception):
+    """A mistake of the user's: printed as one line."""
 
-    if name not in ALGOS:
-        raise SystemExit(f"Unknown --algo {name!r}; valid: {', '.join(ALGOS)}")
+
+class Parser(argparse.ArgumentParser):
+    """argparse, with errors as one line (the message and where to look) instead of the usage."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def _module(name: str):
     module_name, config_name = ALGOS[name]
     module = importlib.import_module(module_name)
     return module, getattr(module, config_name)
 
 
+def _parse_value(kind, option: str):
+    """The ``type=`` of an option: converts and names the option and the expected form on error."""
+    origin = typing.get_origin(kind) or kind
+
+    def parse(text: str):
+        if origin is dict:
+            try:
+                value = json.loads(text)
+            except json.JSONDecodeError as error:
+                raise argparse.ArgumentTypeError(f"{option} expects a JSON object, got {text!r} ({error})") from None
+            if not isinstance(value, dict):
+                raise argparse.ArgumentTypeError(f"{option} expects a JSON object like '{{\"partition\": \"4x2\"}}', "
+                                                 f"got {text!r}")
+            return value
+        try:
+            return origin(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{option} expects {'a whole number' if origin is int else 'a number'}"
+                                             f", got {text!r}") from None
+
+    return parse
+
+
+def _add_config(group, config_cls, prefix: str = "", also: dict | None = None, only=None) -> None:
+    """One option per field of ``config_cls`` (``only``: those names), all defaulting to ``None``
+    (so what was given on the command line is known); the help shows the default (``also``:
+    the algorithms sharing the option and their defaults, instead)."""
+    hints = typing.get_type_hints(config_cls)
+    for field in dataclasses.fields(config_cls):
+        if only is not None and field.name not in only:
+            continue
+        name = "--" + (prefix + field.name).replace("_", "-")
+        kind = hints[field.name]
+        default = field.default if field.default is not dataclasses.MISSING else field.default_factory()
+        note = (also or {}).get(field.name)
+        if note is None and not isinstance(default, (list, dict)):
+            note = f"default: {default!r}"
+        help_text = field.metadata.get("help", "") + (f" ({note})" if note else "")
+        dest = prefix + field.name
+        if kind is bool:
+            group.add_argument(name, dest=dest, action=argparse.BooleanOptionalAction, default=None, help=help_text)
+        elif typing.get_origin(kind) is list or kind is list:
+            group.add_argument(name, dest=dest, action="append", default=None, help=f"{help_text} (repeatable)")
+        else:
+            group.add_argument(name, dest=dest, default=None, type=_parse_value(kind, name), metavar=field.name.upper(),
+                               help=help_text)
+
+
+def _build(config_cls, namespace, prefix: str = "", given: set | None = None):
+    """``config_cls`` from the options given (the rest at their defaults); records them in ``given``."""
+    values = {}
+    for field in dataclasses.fields(config_cls):
+        value = getattr(namespace, prefix + field.name, None)
+        if value is not None:
+            values[field.name] = value
+            if given is not None:
+                given.add(f"{config_cls.__name__}.{field.name}")
+    return config_cls(**values)
+
+
+def _algo_options(names):
+    """For the algorithms ``names``: which algorithm's group shows each option, and the help
+    suffix naming every algorithm's default where they differ."""
+    fields: dict[str, list] = {}
+    for name in names:
+        _, config_cls = _module(name)
+        for field in dataclasses.fields(config_cls):
+            default = field.default if field.default is not dataclasses.MISSING else field.default_factory()
+            fields.setdefault(field.name, []).append((name, default))
+    owners = {f: entries[0][0] for f, entries in fields.items()}
+    also = {}
+    for f, entries in fields.items():
+        algos = ", ".join(a for a, _ in entries)
+        if len({repr(d) for _, d in entries}) > 1:
+            also[f] = f"{algos}; default: " + ", ".join(f"{a} {d!r}" for a, d in entries)
+        elif len(entries) > 1:
+            also[f] = f"{algos}; default: {entries[0][1]!r}"
+    return fields, owners, also
+
+
+def _train_parser(commands, parents, chosen: str | None):
+    from baselines.common.config import EnvConfig, RunConfig
+    from baselines.common.selfplay import SelfPlayConfig
+
+    train = commands.add_parser("train", parents=parents, help="train a baseline",
+                                description="Train a baseline. Every option of every algorithm is listed; "
+                                            "'train --algo NAME --help' lists one algorithm's.")
+    train.add_argument("--algo", default="ppo", choices=sorted(ALGOS), help="algorithm (default: ppo)")
+    names = [chosen] if chosen in ALGOS else list(ALGOS)
+    fields, owners, also = _algo_options(names)
+    for name in names:
+        _, config_cls = _module(name)
+        group = train.add_argument_group(f"{name} hyperparameters (--algo {name})")
+        _add_config(group, config_cls, prefix="algo_", also=also,
+                    only={f.name for f in dataclasses.fields(config_cls) if owners[f.name] == name})
+    _add_config(train.add_argument_group("env"), EnvConfig)
+    _add_config(train.add_argument_group("run"), RunConfig)
+    _add_config(train.add_argument_group("self-play (soccer; ppo and a2c)"), SelfPlayConfig)
+    return train, fields
+
+
+def _pre_algo(argv) -> str | None:
+    """The ``--algo`` of a ``train`` command line (``--algo mqf`` or ``--algo=mqf``), if given."""
+    if not argv or argv[0] != "train":
+        return None
+    pre = argparse.ArgumentParser(add_help=False, allow_abbrev=False)
+    pre.add_argument("--algo")
+    known, _ = pre.parse_known_args(argv[1:])
+    return known.algo
+
+
 def main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    parser = argparse.ArgumentParser(prog="python -m baselines", description=__doc__.split("\n\n")[0])
-    commands = parser.add_subparsers(dest="command", required=True)
+    debug = "--debug" in argv
+    try:
+        return _main(argv)
+    except (UserError, ValueError, TypeError, FileNotFoundError) as error:
+        if debug:
+            raise
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    except ImportError as error:
+        if debug:
+            raise
+        print(f"error: {error.name or error} is not installed; the baselines need their extra: {EXTRA}",
+              file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
 
-    algo_name = "ppo"
-    if "--algo" in argv and argv.index("--algo") + 1 < len(argv):
-        algo_name = argv[argv.index("--algo") + 1]
-    train = commands.add_parser("train", help="train a baseline", formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    train.add_argument("--algo", default="ppo", choices=sorted(ALGOS), help="algorithm")
-    module, config_cls = _algo(algo_name if algo_name in ALGOS else "ppo")
-    add_arguments(train.add_argument_group(f"{algo_name} hyperparameters"), config_cls, prefix="algo_")
-    add_arguments(train.add_argument_group("env"), EnvConfig, prefix="")
-    add_arguments(train.add_argument_group("run"), RunConfig, prefix="")
-    add_arguments(train.add_argument_group("self-play (soccer)"), SelfPlayConfig, prefix="")
 
-    evaluate = commands.add_parser("evaluate", help="evaluate a checkpoint under fault conditions")
+def _main(argv) -> int:
+    common = Parser(add_help=False)
+    common.add_argument("--debug", action="store_true", help="show the traceback of an error")
+    parser = Parser(prog="python -m baselines", description=__doc__.split("\n\n")[0])
+    commands = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
+    chosen = _pre_algo(argv)
+    if chosen is not None and chosen not in ALGOS:
+        raise UserError(f"unknown --algo {chosen!r}; valid: {', '.join(ALGOS)}")
+    _, fields = _train_parser(commands, [common], chosen)
+
+    evaluate = commands.add_parser("evaluate", parents=[common], help="evaluate a checkpoint under fault conditions")
     evaluate.add_argument("checkpoint", help="a checkpoint .zip from a run's checkpoints/")
-    evaluate.add_argument("--episodes", type=int, default=10)
+    evaluate.add_argument("--episodes", type=_parse_value(int, "--episodes"), default=10)
     evaluate.add_argument("--faults", action="append", default=None,
                           help="a ';'-separated fault list per condition, 'none' for healthy (repeatable)")
-    evaluate.add_argument("--seed", type=int, default=0)
+    evaluate.add_argument("--seed", type=_parse_value(int, "--seed"), default=0)
+    evaluate.add_argument("--device", default="cpu", help="torch device: cpu, cuda or auto")
 
-    plot = commands.add_parser("plot", help="learning curve (mean and spread over runs, fault marked)")
-    plot.add_argument("runs", nargs="+", help="run directories (e.g. one per seed)")
+    plot = commands.add_parser("plot", parents=[common], help="learning curves (mean and spread per algorithm, "
+                                                               "faults marked)")
+    plot.add_argument("runs", nargs="+", help="run directories (e.g. one per seed and algorithm)")
     plot.add_argument("--out", default="learning_curve.png")
     plot.add_argument("--title", default="")
+    plot.add_argument("--metric", default="", help="return, length, goal_difference or win_rate "
+                                                   "(default: goal_difference for soccer, else return)")
 
     args = parser.parse_args(argv)
     if args.command == "train":
-        algo_cfg = from_namespace(config_cls, args, prefix="algo_")
-        env_cfg, run_cfg = from_namespace(EnvConfig, args), from_namespace(RunConfig, args)
-        if args.algo in OFF_POLICY:
-            from baselines.common.off_runner import train_off_policy
-
-            if args.self_play:
-                raise SystemExit(f"--self-play is for the SB3 baselines (ppo, a2c), not {args.algo}")
-            run_dir = train_off_policy(args.algo, module, algo_cfg, env_cfg, run_cfg)
-        else:
-            run_dir = module.train(algo_cfg, env_cfg, run_cfg, from_namespace(SelfPlayConfig, args))
-        print(open(os.path.join(run_dir, "summary.txt")).read(), end="")
-        return 0
+        return _train(args, fields)
     if args.command == "evaluate":
         return _evaluate(args)
-    from baselines.common.plots import learning_curve
+    from baselines.common.plots import default_metric, learning_curve
 
-    print(f"wrote {learning_curve(args.runs, args.out, args.title)}")
+    for run in args.runs:
+        if not os.path.isdir(run):
+            raise UserError(f"{run} is not a run directory")
+    metric = args.metric or default_metric(args.runs)
+    print(f"wrote {learning_curve(args.runs, args.out, args.title, metric=metric)}")
+    return 0
+
+
+def _train(args, fields) -> int:
+    from baselines.common.config import EnvConfig, RunConfig
+    from baselines.common.selfplay import SelfPlayConfig
+
+    module, config_cls = _module(args.algo)
+    own = {f.name for f in dataclasses.fields(config_cls)}
+    foreign = [f for f in fields if f not in own and getattr(args, "algo_" + f, None) is not None]
+    if foreign:
+        owners = {f: ", ".join(a for a, _ in fields[f]) for f in foreign}
+        raise UserError("; ".join(f"--algo-{f.replace('_', '-')} is not an option of {args.algo} (it is of "
+                                  f"{owners[f]})" for f in foreign))
+    given: set[str] = set()
+    algo_cfg = _build(config_cls, args, "algo_", given)
+    env_cfg, run_cfg = _build(EnvConfig, args, given=given), _build(RunConfig, args, given=given)
+    selfplay = _build(SelfPlayConfig, args, given=given)
+    if args.algo in OFF_POLICY:
+        from baselines.common.off_runner import train_off_policy
+
+        if selfplay.self_play:
+            raise UserError(f"--self-play is for the SB3 baselines (ppo, a2c), not {args.algo}")
+        run_dir = train_off_policy(args.algo, module, algo_cfg, env_cfg, run_cfg, given=given)
+    else:
+        run_dir = module.train(algo_cfg, env_cfg, run_cfg, selfplay, given=given)
+    print(open(os.path.join(run_dir, "summary.txt")).read(), end="")
     return 0
 
 
 def _evaluate(args) -> int:
+    from baselines.common.config import EnvConfig, from_dict
     from baselines.common.sb3_runner import make_venv
     from baselines.common.training import evaluate, parse_conditions
 
+    if not os.path.exists(args.checkpoint):
+        raise UserError(f"checkpoint {args.checkpoint!r} does not exist")
     run_dir = os.path.dirname(os.path.dirname(os.path.abspath(args.checkpoint)))
-    with open(os.path.join(run_dir, "config.json")) as f:
+    config_path = os.path.join(run_dir, "config.json")
+    if not os.path.exists(config_path):
+        raise UserError(f"{args.checkpoint} is not in a run directory (no {config_path})")
+    with open(config_path) as f:
         config = json.load(f)
     env_cfg = from_dict(EnvConfig, config["EnvConfig"])
     if config["algo"] in OFF_POLICY:
-        from baselines.common.offpolicy import OffPolicyModel
+        from baselines.common.off_runner import LearnerPolicy
 
-        module, _ = _algo(config["algo"])
-        model = OffPolicyModel(module.load_learner(args.checkpoint), None)
+        module, _ = _module(config["algo"])
+        policy = LearnerPolicy(module.load_learner(args.checkpoint, device=args.device))
     else:
         import stable_baselines3
 
         from baselines.common.independent import Team, is_team_checkpoint
 
-        algo_cls = getattr(stable_baselines3, {"ppo": "PPO", "a2c": "A2C"}[config["algo"]])
-        if is_team_checkpoint(args.checkpoint):
-            model = Team.load(algo_cls, args.checkpoint, device="cpu")
-        else:
-            model = algo_cls.load(args.checkpoint, device="cpu")
+        algo_cls = getattr(stable_baselines3, config["algo"].upper())
+        loader = Team.load if is_team_checkpoint(args.checkpoint) else None
+        policy = (loader(algo_cls, args.checkpoint, device=args.device) if loader
+                  else algo_cls.load(args.checkpoint, device=args.device))
+    agents = config.get("agents")
+    all_agents = None
+    if agents:
+        import pz_faultyrobots
+
+        all_agents = pz_faultyrobots.make(env_cfg.env_id, **env_cfg.make_kwargs()).possible_agents
+    partial = bool(agents) and len(agents) < len(all_agents)  # a self-play team: it plays the random team
     conditions = parse_conditions(args.faults or ["none"])
-    results = evaluate(model, lambda f: make_venv(env_cfg, f, n_envs=1, processes=False, monitor=False),
+    results = evaluate(policy, lambda f: make_venv(env_cfg, f, n_envs=1, processes=False, monitor=False,
+                                                   agents=agents if partial else None,
+                                                   opponents="random" if partial else None),
                        conditions, args.episodes, args.seed)
     for r in results:
-        print(f"[{r['condition']}] mean return {r['mean_return']:.3f} ± {r['std_return']:.3f} over {r['episodes']} episodes")
+        line = f"[{r['condition']}] mean return {r['mean_return']:.3f} ± {r['std_return']:.3f} over {r['episodes']} episodes"
+        if "win_rate" in r:
+            line += f"; won {r['wins']}, drew {r['draws']}, lost {r['losses']}; goals {r['goals_for']:.0f}:{r['goals_against']:.0f}"
+        print(line)
     return 0
 
 

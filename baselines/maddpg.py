@@ -2,9 +2,10 @@
 ``state()``, as FACMAC's MaMuJoCo critics) or on all observations (the original paper), plus the
 joint action. Continuous actions: deterministic tanh actors with Gaussian exploration. Discrete actions
 (``Discrete``/``MultiDiscrete``, e.g. soccer twos): actors output logits per action branch and act
-with straight-through Gumbel-softmax samples (one-hot forward, relaxed gradients), as the
-official MADDPG code does for its discrete particle worlds (temperature 1, plus its small
-``1e-3 · logits²`` penalty on the actor).
+with straight-through Gumbel-softmax samples (one-hot forward, relaxed gradients; temperature 1)
+— the hard variant of EPyMARL's MADDPG (Papoudakis et al. 2021). The official MADDPG code for
+its discrete particle worlds feeds the relaxed (soft) sample to the critic instead; from it we
+keep the small ``1e-3 · logits²`` penalty on the actor.
 
 Reads top to bottom: config, networks (every agent's actor and critic evaluated as one batched
 network, :class:`~baselines.common.nets.BatchedMLP`), the update, the training loop. Defaults
@@ -31,30 +32,27 @@ import dataclasses
 import numpy as np
 import torch
 
-from baselines.common.buffers import JointReplayBuffer
 from baselines.common.config import option
 from baselines.common.nets import BatchedMLP, gumbel_softmax_st, polyak_update
-from baselines.common.offpolicy import OffPolicyConfig, OffPolicyLearner, run_off_policy
+from baselines.common.offpolicy import LearnerSpec, OffPolicyConfig, OffPolicyLearner, run_off_policy
+
+
+CRITIC_INPUTS = ("auto", "state", "obs")
 
 
 @dataclasses.dataclass
 class MADDPGConfig(OffPolicyConfig):
     """MADDPG hyperparameters (the shared off-policy ones, with FACMAC's defaults, and its own)."""
 
-    actor_lr: float = option(1e-3, "Adam step size of the actors")
-    critic_lr: float = option(1e-3, "Adam step size of the critics")
-    tau: float = option(0.001, "soft target update rate")
-    batch_size: int = option(100, "joint transitions per update")
-    grad_clip: float = option(0.5, "gradient norm clipping")
+    actor_lr: float = option(1e-3, "Adam step size of the actors", low=0.0, low_open=True)
+    critic_lr: float = option(1e-3, "Adam step size of the critics", low=0.0, low_open=True)
+    tau: float = option(0.001, "soft target update rate", low=0.0, high=1.0, low_open=True)
+    batch_size: int = option(100, "joint transitions per update", low=1)
+    grad_clip: float = option(0.5, "gradient norm clipping", low=0.0, low_open=True)
     critic_input: str = option("auto", "what the critics see besides the joint action: state, obs, or auto "
-                               "(state when the env has one)")
+                               "(state when the env has one)", choices=CRITIC_INPUTS)
 
-    def __post_init__(self):
-        if self.critic_input not in CRITIC_INPUTS:
-            raise ValueError(f"Unknown critic_input {self.critic_input!r}; valid: {', '.join(CRITIC_INPUTS)}")
-
-
-CRITIC_INPUTS = ("auto", "state", "obs")
+    STRUCTURE = OffPolicyConfig.STRUCTURE + ("critic_input",)
 
 
 class MADDPG(OffPolicyLearner):
@@ -63,42 +61,48 @@ class MADDPG(OffPolicyLearner):
     CONFIG = MADDPGConfig
     STATE = ("actor", "critic", "actor_target", "critic_target", "actor_opt", "critic_opt")
 
-    def __init__(self, config: MADDPGConfig, n_agents: int, obs_dim: int, act_dim: int, branches=None,
-                 scalar_choice: bool = False, state_dim: int = 0):
-        """``branches``: choices per discrete action branch (``None``: ``act_dim`` continuous
-        actions); ``scalar_choice``: the env takes one integer (a ``Discrete`` space);
-        ``state_dim > 0``: the critics read the global state instead of all observations."""
-        self.config = config
-        self.branches = None if branches is None else [int(b) for b in branches]
-        self.scalar_choice = bool(scalar_choice)
+    def __init__(self, config: MADDPGConfig, spec: LearnerSpec, seed: int = 0, device: str = "cpu"):
+        """``spec.branches``: choices per discrete action branch (``None``: ``spec.act_dim``
+        continuous actions); ``spec.state_dim > 0``: the critics read the global state instead
+        of all observations."""
+        self._setup(config, spec, seed, device, stream=0x4D)
+        self.branches = None if spec.branches is None else list(spec.branches)
+        self.scalar_choice = spec.scalar_choice
+        act_dim = spec.act_dim
         if self.branches is not None:
             act_dim = sum(self.branches)  # one-hot per branch, concatenated
             self._splits = np.cumsum(self.branches)[:-1].tolist()
-        self.n_agents, self.obs_dim, self.act_dim = n_agents, obs_dim, act_dim
-        torch.manual_seed(config.seed)
-        hidden = tuple(int(h) for h in config.hidden.split(","))
-        self.state_dim = int(state_dim)
-        critic_in = (self.state_dim or n_agents * obs_dim) + n_agents * act_dim
+        self.act_dim = act_dim
+        n_agents = self.n_agents
+        critic_in = (self.state_dim or n_agents * self.obs_dim) + n_agents * act_dim
         output = "tanh" if self.branches is None else "identity"  # continuous actions or logits
-        self.actor = BatchedMLP(n_agents, obs_dim, act_dim, hidden, "relu", output)
-        self.critic = BatchedMLP(n_agents, critic_in, 1, hidden, "relu")
+        self.actor = BatchedMLP(n_agents, self.obs_dim, act_dim, self.hidden, "relu", output).to(self.device)
+        self.critic = BatchedMLP(n_agents, critic_in, 1, self.hidden, "relu").to(self.device)
         self.actor_target = copy.deepcopy(self.actor)
         self.critic_target = copy.deepcopy(self.critic)
         self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=config.actor_lr)
         self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=config.critic_lr)
-        self.buffer = JointReplayBuffer(config.buffer_size, n_agents, obs_dim, act_dim, state_dim=self.state_dim)
-        self.rng = np.random.default_rng([config.seed, 0x4D])  # its own stream, not the envs'
-        self.updates = 0
+        self._make_buffer(act_dim)
+
+    def _set_learning_rates(self) -> None:
+        for opt, lr in ((self.actor_opt, self.config.actor_lr), (self.critic_opt, self.config.critic_lr)):
+            for group in opt.param_groups:
+                group["lr"] = lr
 
     # -- acting ----------------------------------------------------------------------------
+    def _sample(self, logits: torch.Tensor) -> torch.Tensor:
+        """Straight-through Gumbel-softmax samples, one per action branch, concatenated."""
+        parts = torch.split(logits, self.branches, dim=-1)
+        return torch.cat([gumbel_softmax_st(p, generator=self.generator) for p in parts], dim=-1)
+
     def _policy(self, actor, obs: torch.Tensor, explore: bool = True) -> torch.Tensor:
         """Actions in critic form: tanh outputs, or per-branch one-hots (Gumbel ST samples)."""
         out = actor(obs)
         if self.branches is None:
             return out
-        parts = torch.split(out, self.branches, dim=-1)
         if explore:
-            return torch.cat([gumbel_softmax_st(p) for p in parts], dim=-1)
+            return self._sample(out)
+        parts = torch.split(out, self.branches, dim=-1)
         return torch.cat([torch.nn.functional.one_hot(p.argmax(-1), p.shape[-1]).to(out.dtype) for p in parts], -1)
 
     @torch.no_grad()
@@ -108,8 +112,8 @@ class MADDPG(OffPolicyLearner):
         Continuous: the actor's output plus Gaussian noise of std ``noise``, clipped. Discrete: a
         Gumbel-softmax sample when ``noise > 0`` (exploring), the argmax otherwise.
         """
-        x = torch.as_tensor(obs, dtype=torch.float32).transpose(0, 1)  # (agents, copies, obs)
-        actions = self._policy(self.actor, x, explore=noise > 0).transpose(0, 1).numpy()
+        x = self._tensor(obs).transpose(0, 1)  # (agents, copies, obs)
+        actions = self._policy(self.actor, x, explore=noise > 0).transpose(0, 1).cpu().numpy()
         if self.branches is not None:
             return actions
         if noise > 0:
@@ -123,10 +127,10 @@ class MADDPG(OffPolicyLearner):
         parts = [np.eye(n)[self.rng.integers(0, n, shape)] for n in self.branches]
         return np.concatenate(parts, axis=-1)
 
-    def to_env(self, actions: np.ndarray):
-        """Discrete: per-branch one-hots -> choice indices (None for continuous: rescaled by the loop)."""
+    def env_actions(self, actions: np.ndarray) -> np.ndarray:
+        """Continuous: rescaled to the env's box. Discrete: per-branch one-hots -> choice indices."""
         if self.branches is None:
-            return None
+            return super().env_actions(actions)
         choices = np.stack([p.argmax(-1) for p in np.split(actions, self._splits, axis=-1)], axis=-1)
         return choices[..., 0] if self.scalar_choice else choices
 
@@ -142,24 +146,28 @@ class MADDPG(OffPolicyLearner):
         joint = torch.cat((context, actions.reshape(batch, -1)), dim=1)
         return joint.unsqueeze(0).expand(self.n_agents, -1, -1)
 
+    def td_target(self, batch) -> torch.Tensor:
+        """The critics' target ``y_i = r_i + γ (1 − d) Q'_i(x', μ'_1(o'_1), …, μ'_N(o'_N))``:
+        ``(agents, B, 1)``. ``d`` is 1 only for terminations (truncated episodes bootstrap)."""
+        rewards = self._tensor(batch.rewards).T.unsqueeze(-1)  # (agents, B, 1)
+        not_done = 1.0 - self._tensor(batch.terminated).view(1, -1, 1)
+        next_obs = self._tensor(batch.next_obs)
+        next_state = None if batch.next_state is None else self._tensor(batch.next_state)
+        with torch.no_grad():
+            next_actions = self._policy(self.actor_target, next_obs.transpose(0, 1)).transpose(0, 1)
+            target_q = self.critic_target(self._critic_input(self._context(next_obs, next_state), next_actions))
+            return rewards + self.config.gamma * not_done * target_q
+
     def update(self) -> dict:
         """One gradient step of every critic and every actor; then the soft target update."""
         c = self.config
         b = self.buffer.sample(c.batch_size, self.rng)
-        obs = torch.as_tensor(b.obs)
-        actions = torch.as_tensor(b.actions)
-        rewards = torch.as_tensor(b.rewards).T.unsqueeze(-1)  # (agents, B, 1)
-        next_obs = torch.as_tensor(b.next_obs)
-        not_done = 1.0 - torch.as_tensor(b.terminated).view(1, -1, 1)
-        state = None if b.state is None else torch.as_tensor(b.state)
-        next_state = None if b.next_state is None else torch.as_tensor(b.next_state)
-        context, next_context = self._context(obs, state), self._context(next_obs, next_state)
+        obs, actions = self._tensor(b.obs), self._tensor(b.actions)
+        state = None if b.state is None else self._tensor(b.state)
+        context = self._context(obs, state)
 
-        # Critics: y_i = r_i + gamma * Q'_i(x', mu'_1(o'_1), ..., mu'_N(o'_N)).
-        with torch.no_grad():
-            next_actions = self._policy(self.actor_target, next_obs.transpose(0, 1)).transpose(0, 1)
-            target_q = self.critic_target(self._critic_input(next_context, next_actions))
-            y = rewards + c.gamma * not_done * target_q
+        # Critics: regress Q_i(x, a_1, ..., a_N) on y_i (one summed loss, all critics together).
+        y = self.td_target(b)
         q = self.critic(self._critic_input(context, actions))
         critic_loss = torch.nn.functional.mse_loss(q, y)
         self.critic_opt.zero_grad()
@@ -170,12 +178,8 @@ class MADDPG(OffPolicyLearner):
         # Actors: each agent i ascends Q_i with its own action from its actor and the others'
         # actions as stored (only mu_i's parameters get agent i's gradient).
         logits = self.actor(obs.transpose(0, 1))  # (agents, B, act): actions, or logits
-        if self.branches is None:
-            mine = logits
-        else:
-            parts = torch.split(logits, self.branches, dim=-1)
-            mine = torch.cat([gumbel_softmax_st(p) for p in parts], dim=-1)
-        eye = torch.eye(self.n_agents).view(self.n_agents, 1, self.n_agents, 1)
+        mine = logits if self.branches is None else self._sample(logits)
+        eye = torch.eye(self.n_agents, device=self.device).view(self.n_agents, 1, self.n_agents, 1)
         stored = actions.unsqueeze(0).expand(self.n_agents, -1, -1, -1)  # (agents, B, agents, act)
         own = mine.unsqueeze(2).expand(-1, -1, self.n_agents, -1)
         joint = eye * own + (1.0 - eye) * stored  # member i: agent i's action replaced by mu_i(o_i)
@@ -195,10 +199,7 @@ class MADDPG(OffPolicyLearner):
         polyak_update(self.critic_target, self.critic, c.tau)
         polyak_update(self.actor_target, self.actor, c.tau)
         self.updates += 1
-        return {"losses/critic": critic_loss.item(), "losses/actor": actor_loss.item()}
-
-    def _extra_state(self) -> dict:
-        return {"branches": self.branches, "scalar_choice": self.scalar_choice, "state_dim": self.state_dim}
+        return {"train/critic_loss": critic_loss.item(), "train/actor_loss": actor_loss.item()}
 
 
 def venv_state(config: MADDPGConfig):
@@ -206,38 +207,31 @@ def venv_state(config: MADDPGConfig):
     return {"obs": False, "state": True, "auto": "auto"}[config.critic_input]
 
 
-def make_learner(config: MADDPGConfig, venv) -> MADDPG:
+def make_learner(config: MADDPGConfig, venv, seed: int = 0, device: str = "cpu") -> MADDPG:
     """A learner sized for ``venv`` (a ``PettingZooVecEnv``): continuous or discrete actions, with
     critics on the global state when ``config.critic_input`` asks for it (``"auto"``: when the
     VecEnv was made with ``state=True`` or ``"auto"`` over an env that has one)."""
-    import gymnasium
-
-    space = venv.action_space
-    obs_dim = venv.observation_space.shape[0]
     state_space = getattr(venv.unwrapped, "state_space", None)
     if config.critic_input == "state" and state_space is None:
         raise ValueError("critic_input='state' needs a VecEnv made with state=True over an env with state()")
     state_dim = 0 if config.critic_input == "obs" or state_space is None else int(np.prod(state_space.shape))
-    if isinstance(space, gymnasium.spaces.Box):
-        return MADDPG(config, venv.n_agents, obs_dim, space.shape[0], state_dim=state_dim)
-    if isinstance(space, (gymnasium.spaces.Discrete, gymnasium.spaces.MultiDiscrete)):
-        branches = [int(space.n)] if isinstance(space, gymnasium.spaces.Discrete) else space.nvec.tolist()
-        return MADDPG(config, venv.n_agents, obs_dim, 0, branches=branches,
-                      scalar_choice=isinstance(space, gymnasium.spaces.Discrete), state_dim=state_dim)
-    raise TypeError(f"MADDPG needs Box, Discrete or MultiDiscrete actions, got {space}")
+    return MADDPG(config, LearnerSpec.from_venv(venv, state_dim), seed=seed, device=device)
 
 
-def load_learner(path: str) -> MADDPG:
+def load_learner(path: str, device: str = "cpu") -> MADDPG:
     """A learner saved by :meth:`MADDPG.save` (a run's checkpoint)."""
-    return MADDPG.load(path)
+    return MADDPG.load(path, device=device)
 
 
-def train(config: MADDPGConfig, env_fns) -> tuple[MADDPG, list[float]]:
-    """Train on the env copies made by ``env_fns``; returns the learner and the episode returns."""
+def train(config: MADDPGConfig, env_fns, total_steps: int, seed: int = 0, device: str = "cpu") -> tuple[MADDPG, list[float]]:
+    """Train for ``total_steps`` steps of each env copy made by ``env_fns``; returns the learner
+    and the episode returns (the library entry point; the CLI's runs use the run driver)."""
     from pz_faultyrobots.wrappers.sb3 import PettingZooVecEnv
 
     venv = PettingZooVecEnv(env_fns, state=venv_state(config))
-    learner = make_learner(config, venv)
-    returns = run_off_policy(learner, venv, config.total_steps, config.learning_starts, config.updates_per_step,
-                             config.seed)
+    learner = make_learner(config, venv, seed, device)
+    try:
+        returns = run_off_policy(learner, venv, total_steps, seed)
+    finally:
+        venv.close()
     return learner, returns

@@ -14,7 +14,12 @@ batch 256, soft target updates (tau 0.005), Gaussian exploration around the gree
 from the official MQF code (Findik's ``Mixed_Q-Functionals``, ``hyper_parameters/global.hyper``),
 coefficient scaling with exponent 2 (each coefficient divided by the squared norm of its
 multi-index). Greedy choices score 1000 actions drawn from a table of 100,000 uniform actions
-whose basis values are computed once (the official code's ``use_precomputed_basis``).
+whose basis values are computed once (the official code's ``use_precomputed_basis``). When acting,
+each (copy, agent) draws its own 1000, as the official code draws per state. For the bootstrap
+targets of a batch (256 states × agents rows) a draw per row costs about 40× the whole rest of the
+update on CPU (measured: 124 ms against 3 ms for 1024 rows, 1000 samples, 10 basis terms), so
+``target_sample_sets`` (8) independent draws are shared by equal shares of the rows instead of
+one draw for the whole batch.
 """
 
 from __future__ import annotations
@@ -25,11 +30,10 @@ import dataclasses
 import numpy as np
 import torch
 
-from baselines.common.basis import ActionBasis, greedy_from_samples
-from baselines.common.buffers import JointReplayBuffer
+from baselines.common.basis import BASES, ActionBasis, greedy_from_samples
 from baselines.common.config import option
 from baselines.common.nets import BatchedMLP, polyak_update
-from baselines.common.offpolicy import OffPolicyConfig, OffPolicyLearner, run_off_policy
+from baselines.common.offpolicy import LearnerSpec, OffPolicyConfig, OffPolicyLearner, run_off_policy
 
 MIXERS = ("vdn", "none")
 
@@ -38,19 +42,23 @@ MIXERS = ("vdn", "none")
 class MQFConfig(OffPolicyConfig):
     """MQF / IQF hyperparameters (the shared off-policy ones and its own)."""
 
-    basis: str = option("legendre", "action basis: legendre, polynomial or fourier")
-    rank: int = option(3, "total degree of the basis")
-    n_samples: int = option(1000, "uniformly sampled actions scored for each greedy choice")
+    basis: str = option("legendre", "action basis: legendre, polynomial or fourier", choices=BASES)
+    rank: int = option(3, "total degree of the basis", low=0)
+    n_samples: int = option(1000, "uniformly sampled actions scored for each greedy choice", low=1)
     precomputed: int = option(100_000, "uniform actions whose basis values are computed once; each greedy choice "
-                              "scores n_samples of them drawn at random (0: fresh actions every time)")
+                              "scores n_samples of them drawn at random (0: fresh actions every time)", low=0)
+    target_sample_sets: int = option(8, "independent draws of n_samples actions for the bootstrap targets of one "
+                                     "batch, each shared by an equal share of its (state, agent) rows (acting "
+                                     "draws per state); the official code draws per state, 40x slower here", low=1)
     coefficient_scaling: float = option(2.0, "the coefficient of basis term alpha is divided by |alpha|^this "
-                                        "(0: no scaling)")
-    mixer: str = option("vdn", "'vdn': sum the agents' Q into the team's; 'none': independent (IQF)")
-    lr: float = option(1e-3, "Adam step size")
+                                        "(0: no scaling)", low=0.0)
+    mixer: str = option("vdn", "'vdn': sum the agents' Q into the team's; 'none': independent (IQF)", choices=MIXERS)
+    lr: float = option(1e-3, "Adam step size", low=0.0, low_open=True)
+
+    STRUCTURE = OffPolicyConfig.STRUCTURE + ("basis", "rank", "mixer", "precomputed")
 
     def __post_init__(self):
-        if self.mixer not in MIXERS:
-            raise ValueError(f"Unknown mixer {self.mixer!r}; valid: {', '.join(MIXERS)}")
+        super().__post_init__()
         if self.precomputed and self.precomputed < self.n_samples:
             raise ValueError(f"precomputed ({self.precomputed}) must be 0 or at least n_samples ({self.n_samples})")
 
@@ -62,38 +70,39 @@ class MQF(OffPolicyLearner):
     STATE = ("net", "target", "optimizer")
     LEGACY = {"coefficient_scaling": 0.0, "precomputed": 0}  # checkpoints from before both existed
 
-    def __init__(self, config: MQFConfig, n_agents: int, obs_dim: int, act_dim: int):
-        self.config = config
-        self.n_agents, self.obs_dim, self.act_dim = n_agents, obs_dim, act_dim
-        torch.manual_seed(config.seed)
-        self.basis = ActionBasis(config.basis, act_dim, config.rank)
-        hidden = tuple(int(h) for h in config.hidden.split(","))
-        self.net = BatchedMLP(n_agents, obs_dim, self.basis.n_features, hidden, "relu")
+    def __init__(self, config: MQFConfig, spec: LearnerSpec, seed: int = 0, device: str = "cpu"):
+        self._setup(config, spec, seed, device, stream=0x51)
+        if spec.branches is not None or spec.act_dim < 1:
+            raise TypeError("MQF is for continuous (Box) actions")
+        self.act_dim = spec.act_dim
+        self.basis = ActionBasis(config.basis, self.act_dim, config.rank)
+        self.net = BatchedMLP(self.n_agents, self.obs_dim, self.basis.n_features, self.hidden, "relu").to(self.device)
         self.target = copy.deepcopy(self.net)
         self.optimizer = torch.optim.Adam(self.net.parameters(), lr=config.lr)
-        self.buffer = JointReplayBuffer(config.buffer_size, n_agents, obs_dim, act_dim)
-        self.rng = np.random.default_rng([config.seed, 0x51])
-        self.generator = torch.Generator().manual_seed(config.seed)
+        self._make_buffer(self.act_dim)
         # Coefficient scaling (the official code's coefficient_scaling_exponent): term alpha's
         # coefficient is divided by |alpha|^p, so high-order terms start small; |0| counts as 1.
         norms = torch.as_tensor(np.linalg.norm(self.basis.alpha, axis=1), dtype=torch.float32).clamp_min(1.0)
-        self._coefficient_scale = norms.pow(-config.coefficient_scaling)
+        self._coefficient_scale = norms.pow(-config.coefficient_scaling).to(self.device)
         if config.precomputed:
             self._table_actions = self._uniform_actions(config.precomputed)
             self._table = self.basis(self._table_actions)
-        self.updates = 0
 
-    def _uniform_actions(self, n: int) -> torch.Tensor:
-        return torch.rand(n, self.act_dim, generator=self.generator) * 2 - 1
+    def _set_learning_rates(self) -> None:
+        for group in self.optimizer.param_groups:
+            group["lr"] = self.config.lr
 
-    def _samples(self):
-        """``n_samples`` uniform actions and their basis values: drawn from the precomputed
-        table, or fresh."""
+    def _uniform_actions(self, *shape: int) -> torch.Tensor:
+        return torch.rand(*shape, self.act_dim, generator=self.generator, device=self.device) * 2 - 1
+
+    def _samples(self, sets: int = 1):
+        """``sets`` independent draws of ``n_samples`` uniform actions and their basis values:
+        ``(sets, n, act_dim)``, ``(sets, n, K)``; rows of the precomputed table, or fresh."""
         n = self.config.n_samples
         if self.config.precomputed:
-            index = torch.randint(self.config.precomputed, (n,), generator=self.generator)
+            index = torch.randint(self.config.precomputed, (sets, n), generator=self.generator, device=self.device)
             return self._table_actions[index], self._table[index]
-        samples = self._uniform_actions(n)
+        samples = self._uniform_actions(sets, n)
         return samples, self.basis(samples)
 
     def coefficients(self, net, obs: torch.Tensor) -> torch.Tensor:
@@ -105,19 +114,32 @@ class MQF(OffPolicyLearner):
         features = self.basis(actions.transpose(0, 1))  # (agents, B, K)
         return (self.coefficients(net, obs) * features).sum(-1).T
 
-    def greedy(self, net, obs: torch.Tensor):
-        """Greedy actions and values of every agent: ``(B, agents, act_dim)``, ``(B, agents)``."""
-        samples, table = self._samples()
+    def greedy(self, net, obs: torch.Tensor, sets: int | None = None):
+        """Greedy actions and values of every agent: ``(B, agents, act_dim)``, ``(B, agents)``.
+
+        Each of the ``B × agents`` (state, agent) rows scores ``n_samples`` uniform actions;
+        ``sets`` independent draws are spread over the rows (``None``: one draw per row, as the
+        official code). Rows beyond a multiple of ``sets`` are scored as zero-padded rows.
+        """
         coefficients = self.coefficients(net, obs)  # (agents, B, K)
-        actions, values = greedy_from_samples(coefficients.reshape(-1, coefficients.shape[-1]), table, samples)
-        batch = obs.shape[0]
-        return (actions.reshape(self.n_agents, batch, -1).transpose(0, 1),
-                values.reshape(self.n_agents, batch).T)
+        n_agents, batch, k = coefficients.shape
+        rows = n_agents * batch
+        sets = rows if sets is None else min(sets, rows)
+        per_set = -(-rows // sets)
+        flat = coefficients.reshape(rows, k)
+        if per_set * sets != rows:
+            flat = torch.cat((flat, flat.new_zeros(per_set * sets - rows, k)))
+        samples, table = self._samples(sets)  # (sets, n, d), (sets, n, K)
+        actions, values = greedy_from_samples(flat.view(sets, per_set, k), table, samples)
+        actions, values = actions.reshape(-1, self.act_dim)[:rows], values.reshape(-1)[:rows]
+        return (actions.reshape(n_agents, batch, -1).transpose(0, 1), values.reshape(n_agents, batch).T)
 
     @torch.no_grad()
     def act(self, obs: np.ndarray, noise: float = 0.0) -> np.ndarray:
-        actions, _ = self.greedy(self.net, torch.as_tensor(obs, dtype=torch.float32))
-        actions = actions.numpy()
+        """Greedy actions (each (copy, agent) scoring its own draw of samples), plus Gaussian
+        noise of std ``noise``, clipped to [-1, 1]."""
+        actions, _ = self.greedy(self.net, self._tensor(obs))
+        actions = actions.cpu().numpy()
         if noise > 0:
             actions = actions + self.rng.normal(0.0, noise, actions.shape)
         return np.clip(actions, -1.0, 1.0)
@@ -125,32 +147,34 @@ class MQF(OffPolicyLearner):
     def random_actions(self, shape) -> np.ndarray:
         return self.rng.uniform(-1.0, 1.0, (*shape, self.act_dim))
 
-    def to_env(self, actions):
-        return None  # continuous actions in [-1, 1]: the loop rescales them
+    def td_target(self, batch) -> torch.Tensor:
+        """The bootstrap target. VDN: ``y = r̄ + γ (1 − d) Σ_i max_a Q'_i(o'_i, a)`` per joint
+        transition ``(B,)``, with ``r̄`` the mean of the agents' rewards (the team reward, which
+        every agent of this package's cooperative envs gets); independent: ``y_i = r_i + γ (1 −
+        d) max_a Q'_i(o'_i, a)``, ``(B, agents)``. The max is over sampled actions; ``d`` is 1
+        only for terminations."""
+        c = self.config
+        rewards, not_done = self._tensor(batch.rewards), 1.0 - self._tensor(batch.terminated)
+        with torch.no_grad():
+            _, next_values = self.greedy(self.target, self._tensor(batch.next_obs), sets=c.target_sample_sets)
+        if c.mixer == "vdn":
+            return rewards.mean(dim=1) + c.gamma * not_done * next_values.sum(dim=1)
+        return rewards + c.gamma * not_done[:, None] * next_values
 
     def update(self) -> dict:
         c = self.config
         b = self.buffer.sample(c.batch_size, self.rng)
-        obs, actions = torch.as_tensor(b.obs), torch.as_tensor(b.actions)
-        next_obs, rewards = torch.as_tensor(b.next_obs), torch.as_tensor(b.rewards)
-        not_done = 1.0 - torch.as_tensor(b.terminated)
-        with torch.no_grad():
-            _, next_values = self.greedy(self.target, next_obs)  # max over sampled actions, per agent
-        q = self.q_values(self.net, obs, actions)  # (B, agents)
-        if c.mixer == "vdn":
-            # One TD error per joint transition: Σ_i Q_i against the team reward + Σ_i max Q'_i.
-            target = rewards.mean(dim=1) + c.gamma * not_done * next_values.sum(dim=1)
-            loss = torch.nn.functional.mse_loss(q.sum(dim=1), target)
-        else:
-            target = rewards + c.gamma * not_done[:, None] * next_values
-            loss = torch.nn.functional.mse_loss(q, target)
+        y = self.td_target(b)
+        q = self.q_values(self.net, self._tensor(b.obs), self._tensor(b.actions))  # (B, agents)
+        # VDN: one TD error per joint transition, Σ_i Q_i against y; independent: one per agent.
+        loss = torch.nn.functional.mse_loss(q.sum(dim=1) if c.mixer == "vdn" else q, y)
         self.optimizer.zero_grad()
         loss.backward()
         torch.nn.utils.clip_grad_norm_(self.net.parameters(), c.grad_clip)
         self.optimizer.step()
         polyak_update(self.target, self.net, c.tau)
         self.updates += 1
-        return {"losses/td": loss.item()}
+        return {"train/td_loss": loss.item()}
 
 
 def venv_state(config: MQFConfig) -> bool:
@@ -158,24 +182,27 @@ def venv_state(config: MQFConfig) -> bool:
     return False
 
 
-def make_learner(config: MQFConfig, venv) -> MQF:
+def make_learner(config: MQFConfig, venv, seed: int = 0, device: str = "cpu") -> MQF:
     """A learner sized for ``venv`` (a ``PettingZooVecEnv`` with Box actions)."""
     if venv.action_space.dtype.kind != "f":
         raise TypeError(f"MQF is for Box actions; the env's action space is {venv.action_space}")
-    return MQF(config, venv.n_agents, venv.observation_space.shape[0], venv.action_space.shape[0])
+    return MQF(config, LearnerSpec.from_venv(venv), seed=seed, device=device)
 
 
-def load_learner(path: str) -> MQF:
+def load_learner(path: str, device: str = "cpu") -> MQF:
     """A learner saved by :meth:`MQF.save` (a run's checkpoint)."""
-    return MQF.load(path)
+    return MQF.load(path, device=device)
 
 
-def train(config: MQFConfig, env_fns) -> tuple[MQF, list[float]]:
-    """Train on the env copies made by ``env_fns``; returns the learner and the episode returns."""
+def train(config: MQFConfig, env_fns, total_steps: int, seed: int = 0, device: str = "cpu") -> tuple[MQF, list[float]]:
+    """Train for ``total_steps`` steps of each env copy made by ``env_fns``; returns the learner
+    and the episode returns (the library entry point; the CLI's runs use the run driver)."""
     from pz_faultyrobots.wrappers.sb3 import PettingZooVecEnv
 
     venv = PettingZooVecEnv(env_fns)
-    learner = make_learner(config, venv)
-    returns = run_off_policy(learner, venv, config.total_steps, config.learning_starts, config.updates_per_step,
-                             config.seed)
+    learner = make_learner(config, venv, seed, device)
+    try:
+        returns = run_off_policy(learner, venv, total_steps, seed)
+    finally:
+        venv.close()
     return learner, returns

@@ -2,15 +2,15 @@
 
 Defaults are SB3's ``PPO`` defaults (themselves those of OpenAI Baselines' ``ppo2`` for MuJoCo
 control). ``n_steps`` is per slot: with 4 copies of a 4-agent env an update sees ``16 × n_steps``
-transitions.
+transitions, collected in ``4 × n_steps`` env steps.
 """
 
 from __future__ import annotations
 
 import dataclasses
 
-from baselines.common.config import EnvConfig, RunConfig, option
-from baselines.common.sb3_runner import net_arch, train_sb3
+from baselines.common.config import EnvConfig, RunConfig, option, parse_sizes, validate
+from baselines.common.sb3_runner import train_sb3
 from baselines.common.selfplay import SelfPlayConfig
 
 
@@ -18,21 +18,29 @@ from baselines.common.selfplay import SelfPlayConfig
 class PPOConfig:
     """PPO hyperparameters (SB3 names and defaults)."""
 
-    learning_rate: float = option(3e-4, "Adam step size")
-    n_steps: int = option(2048, "env steps per slot between updates")
-    batch_size: int = option(64, "minibatch size")
-    n_epochs: int = option(10, "passes over each rollout")
-    gamma: float = option(0.99, "discount factor")
-    gae_lambda: float = option(0.95, "GAE lambda")
-    clip_range: float = option(0.2, "policy ratio clipping")
-    ent_coef: float = option(0.0, "entropy bonus weight")
-    vf_coef: float = option(0.5, "value loss weight")
-    max_grad_norm: float = option(0.5, "gradient clipping norm")
+    learning_rate: float = option(3e-4, "Adam step size", low=0.0, low_open=True)
+    n_steps: int = option(2048, "env steps per slot between updates", low=1)
+    batch_size: int = option(64, "minibatch size", low=1)
+    n_epochs: int = option(10, "passes over each rollout", low=1)
+    gamma: float = option(0.99, "discount factor", low=0.0, high=1.0)
+    gae_lambda: float = option(0.95, "GAE lambda", low=0.0, high=1.0)
+    clip_range: float = option(0.2, "policy ratio clipping", low=0.0, low_open=True)
+    ent_coef: float = option(0.0, "entropy bonus weight", low=0.0)
+    vf_coef: float = option(0.5, "value loss weight", low=0.0)
+    max_grad_norm: float = option(0.5, "gradient clipping norm", low=0.0, low_open=True)
     net_arch: str = option("64,64", "hidden layer sizes of the policy and value networks")
 
+    STRUCTURE = ("net_arch",)
 
-def train(config: PPOConfig, env: EnvConfig, run: RunConfig, selfplay: SelfPlayConfig | None = None) -> str:
-    """Train PPO; returns the run directory."""
+    def __post_init__(self):
+        validate(self)
+        parse_sizes("net_arch", self.net_arch)
+
+
+def train(config: PPOConfig, env: EnvConfig, run: RunConfig, selfplay: SelfPlayConfig | None = None,
+          given: set[str] | None = None) -> str:
+    """Train PPO; returns the run directory (``given``: see :func:`~baselines.common.sb3_runner.train_sb3`)."""
     from stable_baselines3 import PPO
 
-    return train_sb3(PPO, "ppo", config, env, run, {"net_arch": net_arch(config.net_arch)}, selfplay)
+    return train_sb3(PPO, "ppo", config, env, run, {"net_arch": list(parse_sizes("net_arch", config.net_arch))},
+                     selfplay, given)

@@ -1,9 +1,12 @@
 """Env-step throughput, side by side in one process: raw MuJoCo, MaMuJoCo, the faulty ant.
 
 Every contender replays the same pre-drawn random actions from the same seeded initial states,
-with episodes of the same length (no early termination), so each does the same physics. Rounds
-are interleaved and each contender's best round is reported (the least disturbed by the rest of
-the machine). Steps/s counts env steps (``frame_skip`` = 5 physics steps each).
+with episodes of the same length (no early termination), so each does the same physics. Every
+round times each contender once, back to back; a ratio is the median over rounds of the two rates
+measured in the same round (the machine's speed drifts between rounds, so neighbours in time make
+the fairer pair); each contender's best round is printed too. Steps/s counts env steps
+(``frame_skip`` = 5 physics steps each). The rows are written to
+``benchmarks/results/env_throughput.json`` (``render_results.py`` puts them in the docs).
 
 * ``raw mj_step x5``: the physical limit — ``data.ctrl[:] = a; mj_step(model, data, nstep=5)``
   on the very model the faulty ant simulates, nothing else.
@@ -28,6 +31,7 @@ import mujoco
 import numpy as np
 
 import pz_faultyrobots
+from results import paired_ratio, write_result
 
 EPISODE = 500  # steps per episode for every contender
 KWARGS = {"terminate_when_unhealthy": False}
@@ -115,27 +119,53 @@ def main(argv=None):
         "faulty_ant 8x1 + dead(leg_1)": bench_faulty(actions, "8x1", ["dead(leg_1)"]),
     }
     best = {name: 0.0 for name in contenders}
+    rounds = []  # per round, every contender's rate: ratios within a round pair neighbours in time
     for _ in range(args.rounds):
+        rates = {}
         for name, run in contenders.items():
             start = time.perf_counter()
             run()
-            best[name] = max(best[name], args.steps / (time.perf_counter() - start))
+            rates[name] = args.steps / (time.perf_counter() - start)
+            best[name] = max(best[name], rates[name])
+        rounds.append(rates)
 
-    limit, peer = best["raw mj_step x5 (physical limit)"], best["MaMuJoCo Ant 4x2"]
-    print(f"{'contender':<52} {'steps/s':>9} {'x MaMuJoCo':>11} {'% of limit':>11}")
-    for name, rate in best.items():
-        print(f"{name:<52} {rate:9.0f} {rate / peer:10.2f}x {100 * rate / limit:10.1f}%")
-    ours = best["faulty_ant 4x2"]
-    print()
-    print(f"faulty_ant 4x2 / MaMuJoCo 4x2      = {ours / peer:.2f}x   (target >= 1.5x)")
-    print(f"faulty_ant 4x2 / physical limit    = {100 * ours / limit:.1f}%  (target >= 70%)")
-    for name, base in (
+    limit, peer, ours = "raw mj_step x5 (physical limit)", "MaMuJoCo Ant 4x2", "faulty_ant 4x2"
+    rows = {
+        name: {"best": best[name], "x_peer": paired_ratio(rounds, name, peer),
+               "of_limit": paired_ratio(rounds, name, limit)}
+        for name in contenders
+    }
+    fault_costs = []
+    for faulted, healthy in (
         ("faulty_ant 4x2 + dead(leg_1)", "faulty_ant 4x2"),
         ("faulty_ant 4x2 + noisy(leg_2) + sensor_noise(leg_3)", "faulty_ant 4x2"),
         ("faulty_ant 8x1 + dead(leg_1)", "faulty_ant 8x1"),
     ):
-        print(f"fault cost, {name:<52} = {100 * (1 - best[name] / best[base]):5.1f}%  (target <= 10%)")
-    return best
+        kept = paired_ratio(rounds, faulted, healthy)
+        fault_costs.append({"faulted": faulted, "healthy": healthy, "cost": 1 - kept["median"]})
+
+    print(f"{'contender':<52} {'steps/s':>9} {'x MaMuJoCo':>11} {'% of limit':>11}")
+    print(f"{'':<52} {'(best)':>9} {'(median)':>11} {'(median)':>11}")
+    for name, row in rows.items():
+        print(f"{name:<52} {row['best']:9.0f} {row['x_peer']['median']:10.2f}x "
+              f"{100 * row['of_limit']['median']:10.1f}%")
+    print()
+    print(f"faulty_ant 4x2 / MaMuJoCo 4x2      = {rows[ours]['x_peer']['median']:.2f}x   (target >= 1.5x)")
+    print(f"faulty_ant 4x2 / physical limit    = {100 * rows[ours]['of_limit']['median']:.1f}%  (target >= 70%)")
+    for cost in fault_costs:
+        print(f"fault cost, {cost['faulted']:<52} = {100 * cost['cost']:5.1f}%  (target <= 10%)")
+    print(f"  (ratios: median over {args.rounds} rounds of the rates measured in the same round)")
+    path = write_result("env_throughput", {
+        "settings": {"steps": args.steps, "rounds": args.rounds, "episode_steps": EPISODE},
+        "unit": "env steps/s",
+        "limit": limit, "peer": peer, "ours": ours,
+        "targets": {"x_peer": 1.5, "of_limit": 0.70, "fault_cost": 0.10},
+        "contenders": rows,
+        "fault_costs": fault_costs,
+        "rounds": rounds,
+    })
+    print(f"wrote {path}")
+    return rows
 
 
 if __name__ == "__main__":

@@ -53,9 +53,8 @@ def random_returns(seeds, episodes: int) -> list[float]:
 
 
 def train_one(algo: str, seed: int, args) -> str:
-    agents = 4
     env = EnvConfig(env_id="faulty_ant-v0", preset="PAPER_R2", env_kwargs={"partition": "4x2"}, n_envs=args.n_envs)
-    run = RunConfig(total_timesteps=args.env_steps * agents, seed=seed, runs_dir=args.out, progress=False,
+    run = RunConfig(total_timesteps=args.env_steps, seed=seed, runs_dir=args.out, progress=False,
                     eval_episodes=args.eval_episodes)
     if algo == "ppo":
         return ppo.train(ppo.PPOConfig(n_steps=256, batch_size=512, n_epochs=10), env, run)
@@ -90,16 +89,15 @@ def main(argv=None):
             final.append(float(returns[-max(1, len(returns) // 10):].mean()))
             evals.append(float(read_csv(os.path.join(run_dir, "evaluations.csv"))[-1]["mean_return"]))
             summary = open(os.path.join(run_dir, "summary.txt")).read()
-            rates.append(float(re.search(r"steps/s: (\d+)", summary).group(1)))
+            rates.append(float(re.search(r"env steps/s: (\d+)", summary).group(1)))
             run_dirs.append(run_dir)
             print(f"{algo} seed {seed}: last-10% return {final[-1]:.2f}, eval {evals[-1]:.2f}, "
-                  f"{rates[-1]:.0f} slot-steps/s, {elapsed:.0f} s ({run_dir})", flush=True)
-        curve = learning_curve(run_dirs, os.path.join(args.out, f"{algo}_learning_curve.png"),
-                               title=f"{algo}, faulty ant 4x2 PAPER_R2, {len(args.seeds)} seeds")
+                  f"{rates[-1]:.0f} env steps/s, {elapsed:.0f} s ({run_dir})", flush=True)
+        curve = learning_curve(run_dirs, os.path.join(args.out, f"{algo}_learning_curve.png"))
         results[algo] = {
             "last10_mean": float(np.mean(final)), "last10_std": float(np.std(final)), "last10": final,
             "eval_mean": float(np.mean(evals)), "eval_std": float(np.std(evals)), "eval": evals,
-            "slot_steps_per_s": float(np.mean(rates)), "env_steps_per_s": float(np.mean(rates)) / agents,
+            "env_steps_per_s": float(np.mean(rates)), "slot_steps_per_s": float(np.mean(rates)) * agents,
             "curve": curve, "runs": run_dirs,
         }
     random = random_returns(args.seeds, args.eval_episodes)

@@ -54,10 +54,13 @@ def prepare_learner(algo, partition, args):
     """Fill the learner's buffer with random actions and time acting (no updates); returns the
     env steps/s and a function that times ``n`` updates (seconds)."""
     learner, venv = learner_for(algo, partition, args)
-    run_off_policy(learner, venv, args.fill, args.fill, 0, seed=0)
+    run_off_policy(learner, venv, args.fill, seed=0, learn_from=args.fill)  # random actions, no updates
     venv = learner_for(algo, partition, args)[1]
+    updates_per_step = learner.config.updates_per_step
+    learner.config.updates_per_step = 0  # acting only: time the env steps and the actors
     start = time.perf_counter()
-    run_off_policy(learner, venv, args.act_steps, 0, 0, seed=1)
+    run_off_policy(learner, venv, args.act_steps, seed=1, learn_from=0)
+    learner.config.updates_per_step = updates_per_step
     env_rate = args.act_steps * args.copies / (time.perf_counter() - start)
     learner.update()  # warm-up
 

@@ -41,14 +41,14 @@ def train(algo: str, env_steps: int, seed: int, reward_scale: float):
     action_type = "discrete" if algo == "maddpg" else "continuous"
     probe = make_env(action_type)
     others = {agent: RandomPlayer(probe, agent, seed=seed + k) for k, agent in enumerate(PURPLE)}
-    common = {"batch_size": 256, "buffer_size": 200_000, "seed": seed, "reward_scale": reward_scale}
+    common = {"batch_size": 256, "buffer_size": 200_000, "reward_scale": reward_scale}
     module, config = (maddpg, maddpg.MADDPGConfig(**common)) if algo == "maddpg" else (mqf, mqf.MQFConfig(**common))
     state = module.venv_state(config)
     venv = PettingZooVecEnv([lambda: make_env(action_type)] * 4, agents=list(BLUE), others=others, state=state)
-    learner = module.make_learner(config, venv)
+    learner = module.make_learner(config, venv, seed=seed)
     start = time.time()
     steps = env_steps // venv.n_copies
-    returns = run_off_policy(learner, venv, steps, config.learning_starts, config.updates_per_step, seed)
+    returns = run_off_policy(learner, venv, steps, seed)
     rate = steps * venv.n_copies / (time.time() - start)
     return learner, returns, rate
 
@@ -57,10 +57,7 @@ def learned_team(learner, env):
     """The blue players' actions from the learner, noise-free (both at once)."""
     def act(observations):
         obs = np.stack([observations[a] for a in BLUE])[None]
-        actions = learner.act(obs, noise=0.0)
-        choices = learner.to_env(actions)
-        if choices is None:  # continuous in [-1, 1], the env's own box
-            choices = actions.astype(np.float32)
+        choices = learner.env_actions(learner.act(obs, noise=0.0))  # choices, or the env's box
         return dict(zip(BLUE, choices[0]))
     return act
 

@@ -8,6 +8,7 @@ Subclasses set ``self.injector`` (a :class:`~pz_faultyrobots.faults.FaultInjecto
 
 from __future__ import annotations
 
+import copy
 import os
 import sys
 
@@ -75,10 +76,41 @@ class FaultyParallelEnv(ParallelEnv, EzPickle):
         """Seed if asked (or on first use), start the fault schedule's next episode."""
         if seed is not None or self._np_random is None:
             self._seed(seed)
+        self._at_reset = self._random_state()
         self.injector.begin_episode()
         self._t = 0
         self.agents = self.possible_agents[:]
         self.end_reason = None
+
+    def _random_state(self) -> dict:
+        return {"np_random": copy.deepcopy(self._np_random.bit_generator.state),
+                "np_random_seed": self._np_random_seed,
+                "faults": copy.deepcopy(self.injector.rng.bit_generator.state), "episode": self.injector.episode}
+
+    def get_resume_state(self) -> dict:
+        """What the next unseeded ``reset()`` draws from: the random streams and the episode count.
+
+        Taken at the start of an episode (no step yet), it is the state *before* that episode's
+        reset, so :meth:`set_resume_state` followed by ``reset()`` replays the same episode; taken
+        later in an episode, the next ``reset()`` starts the episode that would have come next.
+        Training runs save it with their checkpoints to resume exactly.
+        """
+        if self._np_random is None:
+            return {}
+        return copy.deepcopy(self._at_reset if self._t == 0 and self.agents else self._random_state())
+
+    def set_resume_state(self, state: dict) -> None:
+        """Restore :meth:`get_resume_state`'s streams and episode count for the next ``reset()``."""
+        if not state:
+            return
+        self._np_random, self._np_random_seed = seeding.np_random(0)
+        self._np_random.bit_generator.state = copy.deepcopy(state["np_random"])
+        self._np_random_seed = state["np_random_seed"]
+        rng = np.random.default_rng()
+        rng.bit_generator.state = copy.deepcopy(state["faults"])
+        self.injector.seed(rng)
+        self.injector.episode = int(state["episode"])
+        self.agents = []
 
     def _check_running(self) -> None:
         if not self.agents:

@@ -18,7 +18,7 @@ import pz_faultyrobots  # noqa: E402
 ANT = dict(env_id="faulty_ant-v0", preset="PAPER_R2", env_kwargs={"partition": "4x2", "max_cycles": 50}, n_envs=2)
 
 
-def run(tmp_path, algo=ppo, algo_cfg=None, steps=2400, **run_kwargs):
+def run(tmp_path, algo=ppo, algo_cfg=None, steps=600, **run_kwargs):
     algo_cfg = algo_cfg or (ppo.PPOConfig(n_steps=64, batch_size=128, n_epochs=2) if algo is ppo else a2c.A2CConfig())
     run_cfg = RunConfig(total_timesteps=steps, runs_dir=str(tmp_path), progress=False, eval_episodes=2, **run_kwargs)
     return algo.train(algo_cfg, EnvConfig(**ANT), run_cfg)
@@ -32,22 +32,24 @@ def test_run_directory_contents(tmp_path, algo):
     files = set(os.listdir(run_dir))
     assert {"config.json", "episodes.csv", "evaluations.csv", "learning_curve.png", "summary.txt"} <= files
     assert any(f.startswith("events.out.tfevents") for f in files)
-    assert set(os.listdir(os.path.join(run_dir, "checkpoints"))) == {"final.zip", "final.json"}
+    assert set(os.listdir(os.path.join(run_dir, "checkpoints"))) == {"final.zip", "final.json", "final.resume.pt"}
     rows = read_csv(os.path.join(run_dir, "episodes.csv"))
     assert tuple(rows[0]) == EPISODE_COLUMNS
-    # 2 copies x 50 steps per episode, 8 slots per env step: an episode of each copy every 400 steps.
-    assert len(rows) == 2 * (2400 // 400)
+    # 2 copies x 50 steps per episode: an episode ends every 50 env steps (of both copies together).
+    assert len(rows) == 600 // 50
+    assert [int(r["env_step"]) for r in rows] == [100 * (k // 2 + 1) for k in range(12)]
+    assert all(int(r["slot_step"]) == 4 * int(r["env_step"]) for r in rows)
     assert [int(r["episode"]) for r in rows] == list(range(1, len(rows) + 1))
     assert all(int(r["length"]) == 50 for r in rows)
     config = json.load(open(os.path.join(run_dir, "config.json")))
-    assert config["RunConfig"]["total_timesteps"] == 2400 and config["EnvConfig"]["preset"] == "PAPER_R2"
+    assert config["RunConfig"]["total_timesteps"] == 600 and config["EnvConfig"]["preset"] == "PAPER_R2"
     evals = read_csv(os.path.join(run_dir, "evaluations.csv"))
     assert [e["condition"] for e in evals] == ["current"]
 
 
 def test_runs_are_never_overwritten(tmp_path):
-    first = run(tmp_path, steps=400, run_name="same")
-    second = run(tmp_path, steps=400, run_name="same")
+    first = run(tmp_path, steps=100, run_name="same")
+    second = run(tmp_path, steps=100, run_name="same")
     assert first != second and os.path.basename(second) == "same_1"
 
 
@@ -62,7 +64,7 @@ def test_checkpoint_reloads_with_the_same_actions(tmp_path):
 
 
 def test_trainer_fault_fires_at_the_global_episode(tmp_path):
-    run_dir = run(tmp_path, steps=4000, trainer_faults=["episode=4:dead(leg_1)"], eval_faults=["none"])
+    run_dir = run(tmp_path, steps=1000, trainer_faults=["episode=4:dead(leg_1)"], eval_faults=["none"])
     rows = read_csv(os.path.join(run_dir, "episodes.csv"))
     before = [r for r in rows if int(r["episode"]) <= 4]
     after = [r for r in rows if int(r["episode"]) > 4]
@@ -75,16 +77,16 @@ def test_trainer_fault_fires_at_the_global_episode(tmp_path):
 
 
 def test_resume_continues_the_counters_and_keeps_fired_faults(tmp_path):
-    first = run(tmp_path, steps=2400, trainer_faults=["step=800:weak(leg_2, magnitude=0.5)"])
+    first = run(tmp_path, steps=600, trainer_faults=["step=200:weak(leg_2, magnitude=0.5)"])
     counters = json.load(open(os.path.join(first, "checkpoints", "final.json")))
-    assert counters["global_step"] >= 2400 and counters["episode"] == 12
-    second = run(tmp_path, steps=1600, resume=os.path.join(first, "checkpoints", "final.zip"),
-                 trainer_faults=["step=800:weak(leg_2, magnitude=0.5)", "episode=14:dead(leg_3)"])
+    assert counters["env_step"] == 640 and counters["episode"] == 12  # whole rollouts of 64 steps x 2 copies
+    second = run(tmp_path, steps=400, resume=os.path.join(first, "checkpoints", "final.zip"),
+                 trainer_faults=["step=200:weak(leg_2, magnitude=0.5)", "episode=14:dead(leg_3)"])
     rows = read_csv(os.path.join(second, "episodes.csv"))
-    assert int(rows[0]["episode"]) == 13 and int(rows[0]["global_step"]) > counters["global_step"]
-    assert rows[0]["trainer_faults"] == "step=800:weak(leg_2, magnitude=0.5)"
-    assert rows[-1]["trainer_faults"] == "step=800:weak(leg_2, magnitude=0.5)|episode=14:dead(leg_3)"
-    assert json.load(open(os.path.join(second, "checkpoints", "final.json")))["global_step"] >= 2400 + 1600
+    assert int(rows[0]["episode"]) == 13 and int(rows[0]["env_step"]) > counters["env_step"]
+    assert rows[0]["trainer_faults"] == "step=200:weak(leg_2, magnitude=0.5)"
+    assert rows[-1]["trainer_faults"] == "step=200:weak(leg_2, magnitude=0.5)|episode=14:dead(leg_3)"
+    assert json.load(open(os.path.join(second, "checkpoints", "final.json")))["env_step"] >= 640 + 400
 
 
 def test_trainer_fault_text_round_trips_and_validates():
@@ -99,7 +101,7 @@ def test_trainer_fault_text_round_trips_and_validates():
 
 def test_cli_train_evaluate_plot(tmp_path, capsys):
     code = cli(["train", "--algo", "a2c", "--env-id", "soccer_twos-v0", "--env-kwargs", '{"max_cycles": 40}',
-                "--n-envs", "1", "--total-timesteps", "400", "--runs-dir", str(tmp_path), "--no-progress",
+                "--n-envs", "1", "--total-timesteps", "100", "--runs-dir", str(tmp_path), "--no-progress",
                 "--eval-episodes", "1", "--algo-n-steps", "8"])
     assert code == 0
     out = capsys.readouterr().out
@@ -121,11 +123,11 @@ def test_independent_learners(tmp_path, algo):
 
     from baselines.common.independent import Team
 
-    run_dir = run(tmp_path, algo, steps=3200, mode="independent", trainer_faults=["episode=4:dead(leg_2)"])
+    run_dir = run(tmp_path, algo, steps=800, mode="independent", trainer_faults=["episode=4:dead(leg_2)"])
     rows = read_csv(os.path.join(run_dir, "episodes.csv"))
-    assert len(rows) == 2 * (3200 // 400) and int(rows[-1]["global_step"]) >= 3200
+    # env steps, as in shared mode (each agent's model counts its copies' steps)
+    assert len(rows) == 800 // 50 and int(rows[-1]["env_step"]) == 800
     assert all(r["fault_active"] == "1" for r in rows if int(r["episode"]) > 4)
-    assert sorted(os.listdir(run_dir)).count("agent_0") == 1  # each agent logs to its own folder
     algo_cls = PPO if algo is ppo else A2C
     team = Team.load(algo_cls, os.path.join(run_dir, "checkpoints", "final.zip"))
     assert len(team.models) == 4
@@ -139,14 +141,19 @@ def test_independent_learners(tmp_path, algo):
     own, _ = team.models[2].predict(obs[2::4], deterministic=True)
     np.testing.assert_array_equal(joint[2::4], own)
     # Resume continues every learner's counters.
-    again = run(tmp_path, algo, steps=800, mode="independent", resume=os.path.join(run_dir, "checkpoints", "final.zip"))
-    assert json.load(open(os.path.join(again, "checkpoints", "final.json")))["global_step"] >= 3200 + 800
+    again = run(tmp_path, algo, steps=200, mode="independent", resume=os.path.join(run_dir, "checkpoints", "final.zip"))
+    # whole rollouts of n_steps x 2 copies (PPO: 64, 800 -> 896 env steps; A2C: 5, exactly 800)
+    rollout = 2 * (64 if algo is ppo else 5)
+    first_steps = -(-800 // rollout) * rollout
+    assert json.load(open(os.path.join(run_dir, "checkpoints", "final.json")))["env_step"] == first_steps
+    assert json.load(open(os.path.join(again, "checkpoints", "final.json")))["env_step"] == \
+        first_steps + -(-200 // rollout) * rollout
     assert cli(["evaluate", os.path.join(again, "checkpoints", "final.zip"), "--episodes", "1"]) == 0
 
 
 def test_unknown_mode_is_rejected(tmp_path):
     with pytest.raises(ValueError, match="valid: shared, independent"):
-        run(tmp_path, steps=400, mode="centralised")
+        run(tmp_path, steps=100, mode="centralised")
 
 
 def test_opponent_pool_draws_and_window():
@@ -182,7 +189,7 @@ def test_soccer_self_play_run(tmp_path):
     from baselines.common.selfplay import SelfPlayConfig
 
     env = EnvConfig(env_id="soccer_twos-v0", env_kwargs={"max_cycles": 30, "obs_type": "vector"}, n_envs=2)
-    run_cfg = RunConfig(total_timesteps=1200, runs_dir=str(tmp_path), progress=False, eval_episodes=1)
+    run_cfg = RunConfig(total_timesteps=600, runs_dir=str(tmp_path), progress=False, eval_episodes=1)
     selfplay = SelfPlayConfig(self_play=True, save_steps=300, swap_steps=200, window=2)
     run_dir = ppo.train(ppo.PPOConfig(n_steps=32, batch_size=64, n_epochs=1), env, run_cfg, selfplay)
     summary = open(os.path.join(run_dir, "summary.txt")).read()
@@ -191,25 +198,25 @@ def test_soccer_self_play_run(tmp_path):
     assert draws >= 5
     rows = read_csv(os.path.join(run_dir, "episodes.csv"))
     assert rows and all(1 <= int(r["length"]) <= 30 for r in rows)  # a goal or the 30-step limit
-    with pytest.raises(ValueError, match="self-play runs in mode 'shared'"):
+    with pytest.raises(ValueError, match="self-play trains one shared policy"):
         ppo.train(ppo.PPOConfig(), env, RunConfig(mode="independent", runs_dir=str(tmp_path)), selfplay)
 
 
 @pytest.mark.parametrize("algo", ["maddpg", "mqf"])
 def test_off_policy_algorithms_through_the_cli(tmp_path, capsys, algo):
     args = ["train", "--algo", algo, "--preset", "PAPER_R2", "--env-kwargs", '{"partition": "4x2", "max_cycles": 25}',
-            "--n-envs", "2", "--total-timesteps", "1600", "--runs-dir", str(tmp_path), "--no-progress",
+            "--n-envs", "2", "--total-timesteps", "400", "--runs-dir", str(tmp_path), "--no-progress",
             "--eval-episodes", "1", "--algo-learning-starts", "50", "--algo-batch-size", "32",
-            "--trainer-faults", "episode=4:dead(leg_3)", "--checkpoint-every", "800"]
+            "--trainer-faults", "episode=4:dead(leg_3)", "--checkpoint-every", "200"]
     if algo == "mqf":
         args += ["--algo-n-samples", "64"]
     assert cli(args) == 0
     run_dir = capsys.readouterr().out.split("run: ")[1].split("\n")[0]
     rows = read_csv(os.path.join(run_dir, "episodes.csv"))
-    assert len(rows) == 2 * (1600 // 8 // 25)  # 8 slots per step, 25-step episodes, 2 copies
+    assert len(rows) == 400 // 25  # 25-step episodes: one ends every 25 env steps (of both copies)
     assert all(r["fault_active"] == ("1" if int(r["episode"]) > 4 else "0") for r in rows)
     checkpoints = set(os.listdir(os.path.join(run_dir, "checkpoints")))
-    assert {"final.zip", "final.json", "step_800.zip"} <= checkpoints
+    assert {"final.zip", "final.json", "final.resume.pt", "step_200.zip"} <= checkpoints
     summary = open(os.path.join(run_dir, "summary.txt")).read()
     assert "gradient updates: 150" in summary  # 200 loop steps, learning from step 50
     final = os.path.join(run_dir, "checkpoints", "final.zip")
@@ -219,7 +226,7 @@ def test_off_policy_algorithms_through_the_cli(tmp_path, capsys, algo):
     assert cli(args[:-2] + ["--resume", final]) == 0
     resumed = capsys.readouterr().out.split("run: ")[1].split("\n")[0]
     counters = json.load(open(os.path.join(resumed, "checkpoints", "final.json")))
-    assert counters["global_step"] == 3200 and counters["episode"] == 2 * len(rows)
+    assert counters["env_step"] == 800 and counters["episode"] == 2 * len(rows)
 
 
 @pytest.mark.parametrize("algo, action_type", [("maddpg", "discrete"), ("mqf", "continuous")])
@@ -228,7 +235,7 @@ def test_off_policy_algorithms_on_soccer_through_the_cli(tmp_path, capsys, algo,
     dying by a trainer fault, and evaluate and checkpoint as on the ant."""
     kwargs = json.dumps({"obs_type": "vector", "action_type": action_type, "max_cycles": 20})
     args = ["train", "--algo", algo, "--env-id", "soccer_twos-v0", "--env-kwargs", kwargs, "--n-envs", "2",
-            "--total-timesteps", "640", "--runs-dir", str(tmp_path), "--no-progress", "--eval-episodes", "1",
+            "--total-timesteps", "160", "--runs-dir", str(tmp_path), "--no-progress", "--eval-episodes", "1",
             "--algo-learning-starts", "20", "--algo-batch-size", "16",
             "--trainer-faults", "episode=2:dead(blue_striker)"]
     if algo == "mqf":
@@ -236,7 +243,7 @@ def test_off_policy_algorithms_on_soccer_through_the_cli(tmp_path, capsys, algo,
     assert cli(args) == 0
     run_dir = capsys.readouterr().out.split("run: ")[1].split("\n")[0]
     rows = read_csv(os.path.join(run_dir, "episodes.csv"))
-    assert len(rows) == 2 * (640 // 8 // 20)  # 8 slots per step, 20-step games (or shorter), 2 copies
+    assert len(rows) == 160 // 20  # 20-step games (or shorter: a goal), 2 copies
     assert all(r["fault_active"] == ("1" if int(r["episode"]) > 2 else "0") for r in rows)
     summary = open(os.path.join(run_dir, "summary.txt")).read()
     assert "gradient updates: 60" in summary  # 80 loop steps, learning from step 20
@@ -248,9 +255,9 @@ def test_off_policy_algorithms_on_soccer_through_the_cli(tmp_path, capsys, algo,
 
 
 def test_resume_with_new_faults_for_transfer(tmp_path):
-    first = run(tmp_path, steps=800)
+    first = run(tmp_path, steps=200)
     env = EnvConfig(**{**ANT, "faults": ["dead(leg_4)"]})  # the adjacent leg breaks in the new run
-    run_cfg = RunConfig(total_timesteps=800, runs_dir=str(tmp_path), progress=False, eval_episodes=1,
+    run_cfg = RunConfig(total_timesteps=200, runs_dir=str(tmp_path), progress=False, eval_episodes=1,
                         resume=os.path.join(first, "checkpoints", "final.zip"))
     second = ppo.train(ppo.PPOConfig(n_steps=64, batch_size=128, n_epochs=2), env, run_cfg)
     rows = read_csv(os.path.join(second, "episodes.csv"))

@@ -8,6 +8,7 @@ torch = pytest.importorskip("torch")
 from toy_envs import JointPoint, mean_greedy_return, mean_random_return  # noqa: E402
 
 from baselines import maddpg, mqf  # noqa: E402
+from baselines.common.offpolicy import LearnerSpec  # noqa: E402
 import pz_faultyrobots  # noqa: E402
 
 
@@ -21,26 +22,26 @@ def test_random_actions_score_far_below_the_optimum():
 
 @pytest.mark.parametrize("mixer", ["vdn", "none"])
 def test_mqf_reaches_90_percent_of_the_optimum(mixer):
-    config = mqf.MQFConfig(total_steps=2000, learning_starts=200, batch_size=64, n_samples=500, rank=2,
-                           tau=0.01, noise_start=0.3, noise_end=0.05, noise_anneal_steps=1200, mixer=mixer, seed=0)
-    learner, returns = mqf.train(config, [JointPoint] * 4)
+    config = mqf.MQFConfig(learning_starts=200, batch_size=64, n_samples=500, rank=2,
+                           tau=0.01, noise_start=0.3, noise_end=0.05, noise_anneal_steps=1200, mixer=mixer)
+    learner, returns = mqf.train(config, [JointPoint] * 4, 2000, seed=0)
     assert np.mean(returns[:400]) < 0.3
     assert evaluate(learner) >= 0.9
 
 
 def test_maddpg_reaches_90_percent_on_the_same_task():
-    config = maddpg.MADDPGConfig(total_steps=2000, learning_starts=200, batch_size=64, tau=0.01,
-                                 noise_start=0.3, noise_end=0.05, noise_anneal_steps=1200, seed=0)
-    learner, _ = maddpg.train(config, [JointPoint] * 4)
+    config = maddpg.MADDPGConfig(learning_starts=200, batch_size=64, tau=0.01,
+                                 noise_start=0.3, noise_end=0.05, noise_anneal_steps=1200)
+    learner, _ = maddpg.train(config, [JointPoint] * 4, 2000, seed=0)
     assert evaluate(learner) >= 0.9
 
 
 def test_mqf_runs_on_the_faulty_ant_and_soccer_continuous():
-    config = mqf.MQFConfig(total_steps=60, learning_starts=20, batch_size=16, n_samples=100, seed=1)
-    learner, _ = mqf.train(config, [lambda: pz_faultyrobots.make("faulty_ant-v0", partition="4x2")] * 2)
+    config = mqf.MQFConfig(learning_starts=20, batch_size=16, n_samples=100)
+    learner, _ = mqf.train(config, [lambda: pz_faultyrobots.make("faulty_ant-v0", partition="4x2")] * 2, 60, seed=1)
     assert learner.updates == 40 and learner.net.n_members == 4
     learner, _ = mqf.train(config, [lambda: pz_faultyrobots.make("soccer_twos-v0", action_type="continuous",
-                                                                 obs_type="vector")])
+                                                                 obs_type="vector")], 60, seed=1)
     assert learner.basis.action_dim == 3 and learner.basis.n_features == 20  # rank 3 in 3 dimensions
 
 
@@ -53,12 +54,12 @@ def test_save_load_round_trip(tmp_path):
     from toy_envs import CoordinationGame
 
     cases = [
-        (mqf, mqf.MQFConfig(total_steps=60, learning_starts=20, batch_size=16, n_samples=50, seed=2), JointPoint),
-        (maddpg, maddpg.MADDPGConfig(total_steps=60, learning_starts=20, batch_size=16, seed=2), JointPoint),
-        (maddpg, maddpg.MADDPGConfig(total_steps=60, learning_starts=20, batch_size=16, seed=2), CoordinationGame),
+        (mqf, mqf.MQFConfig(learning_starts=20, batch_size=16, n_samples=50), JointPoint),
+        (maddpg, maddpg.MADDPGConfig(learning_starts=20, batch_size=16), JointPoint),
+        (maddpg, maddpg.MADDPGConfig(learning_starts=20, batch_size=16), CoordinationGame),
     ]
     for module, config, env in cases:
-        learner, _ = module.train(config, [env] * 2)
+        learner, _ = module.train(config, [env] * 2, 60, seed=2)
         path = str(tmp_path / f"{module.__name__}.pt")
         learner.save(path)
         again = type(learner).load(path)
@@ -80,8 +81,8 @@ def test_coefficient_scaling_and_precomputed_table():
 
     from baselines.common.basis import ActionBasis
 
-    config = mqf.MQFConfig(rank=2, n_samples=50, precomputed=500, seed=3)
-    learner = mqf.MQF(config, n_agents=2, obs_dim=3, act_dim=2)
+    config = mqf.MQFConfig(rank=2, n_samples=50, precomputed=500)
+    learner = mqf.MQF(config, LearnerSpec(n_agents=2, obs_dim=3, act_dim=2), seed=3)
     obs = torch.randn(4, 2, 3)
     actions = torch.rand(4, 2, 2) * 2 - 1
     raw = learner.net(obs.transpose(0, 1))  # (agents, B, K), unscaled
@@ -91,6 +92,7 @@ def test_coefficient_scaling_and_precomputed_table():
     expected = (raw.detach().numpy() / norms**2 * basis(actions.transpose(0, 1)).numpy()).sum(-1).T
     np.testing.assert_allclose(learner.q_values(learner.net, obs, actions).detach().numpy(), expected, rtol=1e-5)
     samples, table = learner._samples()
+    samples, table = samples[0], table[0]  # one set of draws
     assert samples.shape == (50, 2) and (samples.abs() <= 1).all()
     rows = [int(np.flatnonzero((learner._table_actions == s).all(dim=1))[0]) for s in samples]
     torch.testing.assert_close(table, learner._table[rows])
@@ -102,7 +104,7 @@ def test_coefficient_scaling_and_precomputed_table():
 def test_checkpoints_from_before_coefficient_scaling_load_as_trained(tmp_path):
     import torch
 
-    learner = mqf.MQF(mqf.MQFConfig(n_samples=50), n_agents=2, obs_dim=3, act_dim=2)
+    learner = mqf.MQF(mqf.MQFConfig(n_samples=50), LearnerSpec(n_agents=2, obs_dim=3, act_dim=2))
     path = str(tmp_path / "old.pt")
     learner.save(path)
     data = torch.load(path, weights_only=False)

@@ -134,8 +134,8 @@ def test_reward_scale_scales_stored_rewards_not_returns():
 
     returns = {}
     for scale in (1.0, 10.0):
-        config = maddpg.MADDPGConfig(total_steps=30, learning_starts=30, reward_scale=scale, seed=0)
-        learner, returns[scale] = maddpg.train(config, [JointTarget] * 2)
+        config = maddpg.MADDPGConfig(learning_starts=30, reward_scale=scale)
+        learner, returns[scale] = maddpg.train(config, [JointTarget] * 2, 30, seed=0)
         stored = learner.buffer.rewards[:len(learner.buffer)].copy()
         if scale == 1.0:
             unscaled = stored

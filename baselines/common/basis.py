@@ -71,7 +71,11 @@ def greedy_from_samples(coefficients: torch.Tensor, table: torch.Tensor, samples
     """Best sampled action per row: ``coefficients (batch, k)``, ``table (n, k)``, ``samples (n, d)``.
 
     Returns ``(actions (batch, d), values (batch,))`` where ``values`` is ``max_i Q(s, a_i)``.
+    With a leading axis of ``sets`` on all three (``(sets, batch, k)``, ``(sets, n, k)``,
+    ``(sets, n, d)``), each set of rows is scored against its own samples.
     """
-    scores = coefficients @ table.T  # (batch, n)
+    scores = coefficients @ table.transpose(-1, -2)  # (..., batch, n)
     values, best = scores.max(dim=-1)
-    return samples[best], values
+    if samples.dim() == 2:
+        return samples[best], values
+    return torch.gather(samples, 1, best.unsqueeze(-1).expand(-1, -1, samples.shape[-1])), values

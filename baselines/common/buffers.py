@@ -69,6 +69,22 @@ class JointReplayBuffer:
         self.position = (self.position + k) % self.capacity
         self.size = min(self.size + k, self.capacity)
 
+    FIELDS = ("obs", "next_obs", "actions", "rewards", "terminated", "state", "next_state")
+
+    def state_dict(self) -> dict:
+        """The stored transitions (only the filled rows) and the ring position, for checkpoints."""
+        data = {k: getattr(self, k)[:self.size].copy() for k in self.FIELDS if getattr(self, k) is not None}
+        return {**data, "position": self.position, "size": self.size, "capacity": self.capacity}
+
+    def load_state_dict(self, data: dict) -> None:
+        """Restore :meth:`state_dict`'s transitions into this (empty, same-shaped) buffer."""
+        if data["capacity"] != self.capacity:
+            raise ValueError(f"the saved buffer holds {data['capacity']} transitions, this one {self.capacity}")
+        for key in self.FIELDS:
+            if getattr(self, key) is not None:
+                getattr(self, key)[:data["size"]] = data[key]
+        self.position, self.size = int(data["position"]), int(data["size"])
+
     def sample(self, batch_size: int, rng: np.random.Generator) -> JointBatch:
         """``batch_size`` joint transitions drawn uniformly with replacement, one index per row."""
         if self.size == 0:

@@ -31,7 +31,6 @@ class Lockstep:
         self.actions: list = [None] * self.n_agents
         self.pending = None
         self.result = None
-        self.failed = False
         self.barrier = threading.Barrier(self.n_agents, action=self._run)
 
     def _run(self) -> None:
@@ -57,7 +56,6 @@ class Lockstep:
         return self.result
 
     def abort(self) -> None:
-        self.failed = True
         self.barrier.abort()
 
 
@@ -133,15 +131,16 @@ class Team:
                 archive.writestr(f"agent_{i}.zip", buffer.getvalue())
 
     @classmethod
-    def load(cls, algo_cls, path: str, envs=None, device: str = "cpu") -> Team:
-        """Load a :meth:`save`\\ d team (``envs``: one env per model, or ``None``)."""
+    def load(cls, algo_cls, path: str, envs=None, device: str = "cpu", **kwargs) -> Team:
+        """Load a :meth:`save`\\ d team (``envs``: one env per model, or ``None``; ``kwargs``:
+        hyperparameters to change, as SB3's ``load`` takes them)."""
         with zipfile.ZipFile(path) as archive:
             names = sorted((n for n in archive.namelist() if n.startswith("agent_")),
                            key=lambda n: int(n[6:-4]))
             models = []
             for k, name in enumerate(names):
                 env = None if envs is None else envs[k]
-                models.append(algo_cls.load(io.BytesIO(archive.read(name)), env=env, device=device))
+                models.append(algo_cls.load(io.BytesIO(archive.read(name)), env=env, device=device, **kwargs))
         return cls(models)
 
 

@@ -56,6 +56,23 @@ class BatchedMLP(nn.Module):
         return self.output_activation(self.layers[-1](x))
 
 
+DEVICES = ("cpu", "cuda", "auto")
+
+
+def resolve_device(name) -> torch.device:
+    """``"cpu"``, ``"cuda"`` (``"cuda:1"``...) or ``"auto"`` (CUDA when available) as a device."""
+    if isinstance(name, torch.device):
+        return name
+    text = str(name)
+    if text == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if text.split(":")[0] not in ("cpu", "cuda"):
+        raise ValueError(f"Unknown device {text!r}; valid: {', '.join(DEVICES)} (or cuda:N)")
+    if text.startswith("cuda") and not torch.cuda.is_available():
+        raise ValueError(f"device {text!r}: no CUDA device is available here; use cpu or auto")
+    return torch.device(text)
+
+
 @torch.no_grad()
 def polyak_update(target: nn.Module, source: nn.Module, tau: float) -> None:
     """``target <- (1 - tau) * target + tau * source``, parameter by parameter, in place."""
@@ -70,8 +87,9 @@ def gumbel_softmax_st(logits: torch.Tensor, temperature: float = 1.0, generator=
     """Straight-through Gumbel-softmax over the last axis (Jang et al. 2017).
 
     The forward value is the one-hot of ``argmax(logits + Gumbel noise)``; the gradient is that of
-    the relaxed ``softmax((logits + noise) / temperature)``, as in the official MADDPG code for
-    discrete actions.
+    the relaxed ``softmax((logits + noise) / temperature)``. (The official MADDPG code feeds the
+    relaxed sample itself to the critic; the straight-through hard sample is the variant of
+    EPyMARL's MADDPG, Papoudakis et al. 2021.)
     """
     uniform = torch.rand(logits.shape, generator=generator, dtype=logits.dtype, device=logits.device)
     gumbel = -torch.log((-torch.log(uniform.clamp_min(1e-20))).clamp_min(1e-20))

@@ -1,14 +1,23 @@
-"""The collection loop shared by the off-policy learners (MADDPG, MQF).
+"""What the off-policy learners (MADDPG, MQF) share: their config, the learner protocol, and the
+collection loop.
 
-Steps every env copy of a :class:`~pz_faultyrobots.wrappers.sb3.PettingZooVecEnv` at once, stores
-one joint transition per copy (the copy's true last observation when it has just reset itself,
-and whether it ended by termination rather than truncation), and gives the learner its updates.
-A learner provides ``buffer``, ``act(obs, noise)``, ``noise(step)``, ``random_actions(shape)``,
-``update()`` and ``to_env(actions)``: ``None`` for continuous actions in [-1, 1], which the loop
-rescales to the env's box; otherwise the env's actions (e.g. discrete choices). When the buffer
-stores the global state (a centralized critic on ``state()``), the loop reads each copy's state
-from the slot infos of a ``PettingZooVecEnv(..., state=True)``, and its state at an episode's end
-from ``terminal_state``.
+**The learner protocol** — what the run driver (:mod:`baselines.common.driver`) and the loop below
+call, in the shape ``(copies, agents, ...)`` from env to buffer to network:
+
+* ``act(obs, noise) -> actions`` — actions in the learner's own form (continuous actions in
+  [-1, 1]; discrete ones as per-branch one-hots), exploring with ``noise`` > 0;
+  ``random_actions((copies, agents))`` — uniformly random actions in the same form;
+  ``env_actions(actions)`` — what the env takes (rescaled to its box, or choice indices);
+* ``observe(obs, actions, rewards, next_obs, terminated, state, next_state)`` — store the copies'
+  joint transitions (rewards multiplied by ``reward_scale``);
+* ``update() -> dict`` — one gradient step; returns its losses under ``train/`` tags;
+* ``save(path, buffer=True)`` / ``load(path, device)`` — networks, optimisers, config, random
+  streams, counters and (by default) the replay buffer, so a run resumes exactly;
+* ``get_state()`` / ``set_state()`` — the random streams and counters alone (evaluation saves
+  and restores them, so evaluating never changes what training does next).
+
+A learner is built from a :class:`LearnerSpec` (sizes of the agents' observations and actions,
+read from the env once) and its config.
 """
 
 from __future__ import annotations
@@ -18,7 +27,9 @@ import dataclasses
 import numpy as np
 import torch
 
-from baselines.common.config import option
+from baselines.common.buffers import JointReplayBuffer
+from baselines.common.config import option, parse_sizes, validate
+from baselines.common.nets import resolve_device
 
 
 @dataclasses.dataclass
@@ -26,28 +37,64 @@ class OffPolicyConfig:
     """Hyperparameters every off-policy learner has (each learner's config adds its own and may
     set other defaults)."""
 
-    total_steps: int = option(100_000, "env steps (of each copy) to train for, in train(); the CLI uses --total-timesteps")
-    learning_starts: int = option(1_000, "env steps of uniformly random actions before learning")
-    gamma: float = option(0.99, "discount factor")
-    tau: float = option(0.005, "soft target update rate")
-    batch_size: int = option(256, "joint transitions per update")
-    buffer_size: int = option(1_000_000, "joint transitions kept")
+    learning_starts: int = option(1_000, "env steps (of each copy) of uniformly random actions before learning", low=0)
+    gamma: float = option(0.99, "discount factor", low=0.0, high=1.0)
+    tau: float = option(0.005, "soft target update rate", low=0.0, high=1.0, low_open=True)
+    batch_size: int = option(256, "joint transitions per update", low=1)
+    buffer_size: int = option(1_000_000, "joint transitions kept", low=1)
     hidden: str = option("64,64", "hidden layer sizes of the networks")
-    noise_start: float = option(0.2, "exploration noise std at the start (actions in [-1, 1])")
-    noise_end: float = option(0.05, "exploration noise std after annealing")
-    noise_anneal_steps: int = option(100_000, "env steps over which the noise std is annealed linearly")
-    grad_clip: float = option(10.0, "gradient norm clipping")
-    updates_per_step: int = option(1, "gradient updates per env step (of all copies together)")
-    reward_scale: float = option(1.0, "rewards are multiplied by this before they are stored (logged returns are not)")
-    seed: int = option(0, "seed of networks, noise and env copies (the CLI uses --seed)")
+    noise_start: float = option(0.2, "exploration noise std at the start (actions in [-1, 1])", low=0.0)
+    noise_end: float = option(0.05, "exploration noise std after annealing", low=0.0)
+    noise_anneal_steps: int = option(100_000, "env steps over which the noise std is annealed linearly", low=1)
+    grad_clip: float = option(10.0, "gradient norm clipping", low=0.0, low_open=True)
+    updates_per_step: int = option(1, "gradient updates per env step (of all copies together)", low=1)
+    reward_scale: float = option(1.0, "rewards are multiplied by this before they are stored (logged returns are not)",
+                                 low=0.0, low_open=True)
+
+    #: Fields the networks' shapes depend on: a resumed run cannot change them.
+    STRUCTURE = ("hidden", "buffer_size")
+
+    def __post_init__(self):
+        validate(self)
+        parse_sizes("hidden", self.hidden)
+
+
+@dataclasses.dataclass(frozen=True)
+class LearnerSpec:
+    """What a learner needs to know of the env: sizes and action form (read once from the VecEnv)."""
+
+    n_agents: int
+    obs_dim: int
+    act_dim: int = 0  # continuous actions per agent (0 for discrete)
+    branches: tuple[int, ...] | None = None  # choices per discrete action branch
+    scalar_choice: bool = False  # the env takes one integer (a ``Discrete`` space)
+    state_dim: int = 0  # > 0: the buffer stores the global state
+    action_low: tuple[float, ...] | None = None  # the env's box (continuous), for env_actions
+    action_high: tuple[float, ...] | None = None
+
+    @classmethod
+    def from_venv(cls, venv, state_dim: int = 0) -> LearnerSpec:
+        """The spec of a ``PettingZooVecEnv``'s slots (continuous or discrete actions)."""
+        import gymnasium
+
+        space = venv.action_space
+        obs_dim = int(venv.observation_space.shape[0])
+        if isinstance(space, gymnasium.spaces.Box):
+            return cls(venv.n_agents, obs_dim, int(space.shape[0]), state_dim=state_dim,
+                       action_low=tuple(map(float, space.low)), action_high=tuple(map(float, space.high)))
+        if isinstance(space, (gymnasium.spaces.Discrete, gymnasium.spaces.MultiDiscrete)):
+            scalar = isinstance(space, gymnasium.spaces.Discrete)
+            branches = (int(space.n),) if scalar else tuple(int(n) for n in space.nvec)
+            return cls(venv.n_agents, obs_dim, 0, branches, scalar, state_dim)
+        raise TypeError(f"off-policy learners need Box, Discrete or MultiDiscrete actions, got {space}")
 
 
 class OffPolicyLearner:
-    """What MADDPG and MQF share: the exploration schedule and saving/loading.
+    """The protocol's shared half: exploration schedule, replay, random streams, save/load.
 
-    Subclasses set ``CONFIG`` (their config dataclass), ``STATE`` (names of the attributes with a
-    ``state_dict``: networks and optimisers), and ``config``, ``n_agents``, ``obs_dim``,
-    ``act_dim``, ``updates``; ``_extra_state()`` returns further constructor arguments.
+    Subclasses set ``CONFIG`` (their config dataclass) and ``STATE`` (names of the attributes with
+    a ``state_dict``: networks and optimisers), call :meth:`_setup` first in ``__init__``, and
+    implement ``act``, ``random_actions``, ``env_actions`` and ``update``.
     """
 
     CONFIG = None
@@ -56,31 +103,104 @@ class OffPolicyLearner:
     #: a saved learner computes).
     LEGACY: dict = {}
 
+    def _setup(self, config, spec: LearnerSpec, seed: int, device: str, stream: int) -> None:
+        self.config, self.spec, self.seed = config, spec, int(seed)
+        self.device = resolve_device(device)
+        self.n_agents, self.obs_dim, self.state_dim = spec.n_agents, spec.obs_dim, spec.state_dim
+        self.hidden = parse_sizes("hidden", config.hidden)
+        torch.manual_seed(self.seed)  # the networks' initial weights
+        self.rng = np.random.default_rng([self.seed, stream])  # replay sampling and noise: not the envs'
+        self.generator = torch.Generator(device=self.device).manual_seed(self.seed)  # sampling inside torch
+        self.updates = 0
+
+    def _make_buffer(self, act_dim: int) -> None:
+        self.buffer = JointReplayBuffer(self.config.buffer_size, self.n_agents, self.obs_dim, act_dim,
+                                        state_dim=self.state_dim)
+
+    # -- acting ----------------------------------------------------------------------------
     def noise(self, step: int) -> float:
         """Exploration noise std at env step ``step``: annealed linearly, then constant."""
         c = self.config
         fraction = min(1.0, step / max(1, c.noise_anneal_steps))
         return c.noise_start + fraction * (c.noise_end - c.noise_start)
 
-    def _extra_state(self) -> dict:
-        return {}
+    def env_actions(self, actions: np.ndarray) -> np.ndarray:
+        """Continuous actions in [-1, 1] rescaled to the env's box (the default)."""
+        low, high = np.asarray(self.spec.action_low), np.asarray(self.spec.action_high)
+        return (low + (actions + 1.0) * 0.5 * (high - low)).astype(np.float32)
 
-    def save(self, path: str) -> None:
-        """Networks, optimisers, counters and config in one file (``torch.save``)."""
+    # -- replay ----------------------------------------------------------------------------
+    def observe(self, obs, actions, rewards, next_obs, terminated, state=None, next_state=None) -> None:
+        """Store one joint transition per env copy; rewards are scaled by ``reward_scale``."""
+        rewards = self.config.reward_scale * np.asarray(rewards)
+        if self.state_dim:
+            self.buffer.add(obs, actions, rewards, next_obs, terminated, state, next_state)
+        else:
+            self.buffer.add(obs, actions, rewards, next_obs, terminated)
+
+    def _tensor(self, array) -> torch.Tensor:
+        return torch.as_tensor(array, dtype=torch.float32, device=self.device)
+
+    # -- state -----------------------------------------------------------------------------
+    def get_state(self) -> dict:
+        """The random streams (numpy, torch's generator and global RNG) and the update count."""
+        return {"rng": self.rng.bit_generator.state, "generator": self.generator.get_state(),
+                "torch": torch.get_rng_state(), "updates": self.updates}
+
+    def set_state(self, state: dict) -> None:
+        self.rng.bit_generator.state = state["rng"]
+        self.generator.set_state(state["generator"])
+        torch.set_rng_state(state["torch"])
+        self.updates = int(state["updates"])
+
+    def apply_config(self, config) -> None:
+        """Continue with ``config`` (a resumed run's values); fields in ``STRUCTURE`` must not change."""
+        changed = [f for f in type(config).STRUCTURE if getattr(config, f) != getattr(self.config, f)]
+        if changed:
+            raise ValueError("cannot resume with a different " + ", ".join(
+                f"{f} ({getattr(self.config, f)!r} in the checkpoint, {getattr(config, f)!r} given)" for f in changed))
+        self.config = config
+        self._set_learning_rates()
+
+    def _set_learning_rates(self) -> None:
+        """Give the optimisers the config's step sizes (after :meth:`apply_config`)."""
+
+    # -- save / load -----------------------------------------------------------------------
+    def save(self, path: str, buffer: bool = True) -> None:
+        """Networks, optimisers, config, spec, random streams, counters and (``buffer``) the
+        replay buffer, in one file (``torch.save``)."""
         torch.save({
-            "config": dataclasses.asdict(self.config), "dims": (self.n_agents, self.obs_dim, self.act_dim),
-            "extra": self._extra_state(), "state": {k: getattr(self, k).state_dict() for k in self.STATE},
-            "updates": self.updates,
+            "config": dataclasses.asdict(self.config), "spec": dataclasses.asdict(self.spec), "seed": self.seed,
+            "state": {k: getattr(self, k).state_dict() for k in self.STATE}, "learner_state": self.get_state(),
+            "buffer": self.buffer.state_dict() if buffer else None,
         }, path)
 
     @classmethod
-    def load(cls, path: str):
-        """The learner saved by :meth:`save` (its replay buffer starts empty)."""
-        data = torch.load(path, weights_only=False)
-        learner = cls(cls.CONFIG(**{**cls.LEGACY, **data["config"]}), *data["dims"], **data["extra"])
+    def load(cls, path: str, device: str = "cpu"):
+        """The learner saved by :meth:`save`, with its buffer when it was saved (check
+        ``len(learner.buffer)``)."""
+        data = torch.load(path, weights_only=False, map_location="cpu")
+        if "spec" in data:
+            spec = LearnerSpec(**{k: tuple(v) if isinstance(v, list) else v for k, v in data["spec"].items()})
+        else:  # a checkpoint of version 0.1 (before the spec): actions were in [-1, 1]
+            n_agents, obs_dim, act_dim = data["dims"]
+            extra = data.get("extra", {})
+            branches = extra.get("branches")
+            spec = LearnerSpec(n_agents, obs_dim, 0 if branches else act_dim,
+                               None if branches is None else tuple(branches), bool(extra.get("scalar_choice")),
+                               int(extra.get("state_dim", 0)), None if branches else (-1.0,) * act_dim,
+                               None if branches else (1.0,) * act_dim)
+        fields = {f.name for f in dataclasses.fields(cls.CONFIG)}
+        config = cls.CONFIG(**{k: v for k, v in {**cls.LEGACY, **data["config"]}.items() if k in fields})
+        learner = cls(config, spec, seed=data.get("seed", data["config"].get("seed", 0)), device=device)
         for key, value in data["state"].items():
             getattr(learner, key).load_state_dict(value)
-        learner.updates = data["updates"]
+        if "learner_state" in data:
+            learner.set_state(data["learner_state"])
+        else:
+            learner.updates = data["updates"]
+        if data.get("buffer") is not None:
+            learner.buffer.load_state_dict(data["buffer"])
         return learner
 
 
@@ -94,95 +214,81 @@ def copy_states(venv, infos) -> np.ndarray:
     return np.stack([infos[c * venv.n_agents]["state"] for c in range(venv.n_copies)])
 
 
-class OffPolicyModel:
-    """An off-policy learner seen as an SB3 model, so that SB3 callbacks (the training monitor)
-    can watch its run: ``num_timesteps``, ``get_env()``, ``logger``, ``save`` and ``predict``."""
+def ended_copies(venv, infos) -> np.ndarray:
+    """Indices of the copies whose episode ended in this step (and which have reset themselves).
 
-    def __init__(self, learner, venv, logger=None, total_timesteps: int = 0, num_timesteps: int = 0):
-        self.learner = learner
-        self.venv = venv
-        self.logger = logger
-        self._total_timesteps = total_timesteps
-        self.num_timesteps = num_timesteps
-
-    def get_env(self):
-        return self.venv
-
-    def save(self, path: str) -> None:
-        self.learner.save(path)
-
-    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
-        """Actions for slot observations ``(copies * agents, obs_dim)`` (actions in [-1, 1])."""
-        n = self.learner.n_agents
-        obs = np.asarray(observation).reshape(-1, n, np.shape(observation)[-1])
-        actions = self.learner.act(obs, noise=0.0 if deterministic else self.learner.noise(0))
-        env_actions = self.learner.to_env(actions)
-        env_actions = actions if env_actions is None else env_actions
-        return env_actions.reshape(len(observation), *env_actions.shape[2:]), None
+    A copy ends when its last agent is done; agents that left earlier are no longer ``done``, so
+    the copy's end is read from the ``reset_info`` every slot of a reset copy carries.
+    """
+    n = venv.n_agents
+    return np.array([c for c in range(venv.n_copies) if "reset_info" in infos[c * n]], dtype=int)
 
 
-def run_off_policy(learner, venv, total_steps: int, learning_starts: int, updates_per_step: int,
-                   seed: int, callback=None, model: OffPolicyModel | None = None, start_step: int = 0) -> list[float]:
+def slot_actions(venv, actions: np.ndarray) -> np.ndarray:
+    """``(copies, agents, ...)`` -> ``(copies * agents, ...)``."""
+    return actions.reshape(venv.num_envs, *actions.shape[2:])
+
+
+def run_off_policy(learner, venv, total_steps: int, seed: int = 0, driver=None, start_step: int = 0,
+                   learn_from: int | None = None) -> list[float]:
     """Collect and learn for ``total_steps`` steps of every copy; return the episode returns.
 
-    An episode's return is the mean over agents of its summed rewards. Before ``learning_starts``
-    the actions are uniformly random and nothing is learned. ``callback`` (an SB3 callback, with
-    ``model`` the :class:`OffPolicyModel` it watches) sees every step's slot ``dones`` and
-    ``infos``. ``start_step`` continues the exploration schedule of a resumed run.
+    Until step ``learn_from`` (default: the config's ``learning_starts``) the actions are uniformly
+    random and nothing is learned. A transition's ``terminated`` is 1 only when an agent's episode
+    ended by termination: a truncated episode (time limit) is bootstrapped from its true last
+    observation (``terminal_observation``) and state. An episode's return is the mean over agents
+    of their summed rewards. ``driver`` (the run driver) sees every step; without one the copies
+    are seeded with ``seed``, with one the driver has seeded or restored them. ``start_step``
+    continues the exploration schedule of a resumed run.
     """
     n_agents = venv.n_agents
-    scale = float(getattr(learner.config, "reward_scale", 1.0))
-    low, high = getattr(venv.action_space, "low", None), getattr(venv.action_space, "high", None)
-    venv.seed(seed)
+    learn_from = learner.config.learning_starts if learn_from is None else learn_from
+    if driver is None:
+        venv.seed(seed)
     obs = joint(venv, venv.reset())
-    with_state = learner.buffer.state is not None
+    with_state = learner.state_dim > 0
     if with_state:
         base = venv.unwrapped  # under SB3 wrappers (VecMonitor) the slot VecEnv holds the reset infos
         if not getattr(base, "state", False):
             raise ValueError("the learner's critic reads the global state: make the VecEnv with state=True")
         state = copy_states(venv, base.reset_infos)
     returns, running = [], np.zeros(venv.n_copies)
-    if callback is not None:
-        callback.init_callback(model)
-        callback.on_training_start(locals(), globals())
     for step in range(start_step, start_step + total_steps):
-        if step < learning_starts:
+        if step < learn_from:
             actions = learner.random_actions((venv.n_copies, n_agents))
         else:
             actions = learner.act(obs, learner.noise(step))
-        env_actions = learner.to_env(actions)
-        if env_actions is None:  # continuous, in [-1, 1]: rescale to the env's box
-            env_actions = (low + (actions + 1.0) * 0.5 * (high - low)).astype(np.float32)
-        next_slots, rewards, slot_dones, infos = venv.step(env_actions.reshape(venv.num_envs, *env_actions.shape[2:]))
+        next_slots, rewards, slot_dones, infos = venv.step(slot_actions(venv, learner.env_actions(actions)))
         rewards, dones = joint(venv, rewards), joint(venv, slot_dones)
         next_obs = joint(venv, next_slots).copy()
         terminated = np.zeros(venv.n_copies)
-        for c in np.flatnonzero(dones.all(axis=1)):  # the copy reset itself: keep its true last obs
+        ended = ended_copies(venv, infos)
+        for c in ended:  # the copy reset itself: its true last observations are in the infos
             slots = infos[c * n_agents:(c + 1) * n_agents]
-            next_obs[c] = np.stack([info["terminal_observation"] for info in slots])
-            terminated[c] = float(not slots[0].get("TimeLimit.truncated", False))
+            for i, info in enumerate(slots):
+                if dones[c, i]:
+                    next_obs[c, i] = info["terminal_observation"]
+            # no bootstrap only if an agent's episode ended by termination, not by the time limit
+            terminated[c] = float(any(dones[c, i] and not info.get("TimeLimit.truncated", False)
+                                      for i, info in enumerate(slots)))
         if with_state:
             next_state = copy_states(venv, infos)
             after_reset = next_state.copy()
-            for c in np.flatnonzero(dones.all(axis=1)):
+            for c in ended:
                 next_state[c] = infos[c * n_agents]["terminal_state"]
-            learner.buffer.add(obs, actions, scale * rewards, next_obs, terminated, state, next_state)
+            learner.observe(obs, actions, rewards, next_obs, terminated, state, next_state)
             state = after_reset
         else:
-            learner.buffer.add(obs, actions, scale * rewards, next_obs, terminated)
+            learner.observe(obs, actions, rewards, next_obs, terminated)
         running += rewards.mean(axis=1)
-        for c in np.flatnonzero(dones.all(axis=1)):
+        for c in ended:
             returns.append(float(running[c]))
             running[c] = 0.0
         obs = joint(venv, next_slots)
-        if step >= learning_starts:
-            for _ in range(updates_per_step):
-                learner.update()
-        if callback is not None:
-            model.num_timesteps += venv.num_envs
-            callback.update_locals({"dones": slot_dones, "infos": infos})
-            callback.on_step()
-    if callback is not None:
-        callback.on_training_end()
-    venv.close()
+        losses = None
+        if step >= learn_from:
+            for _ in range(learner.config.updates_per_step):
+                losses = learner.update()
+        if driver is not None:
+            driver.on_step(rewards.reshape(-1), slot_dones, infos, losses)
     return returns

@@ -1,13 +1,17 @@
 """The run directory: ``runs/<env>__<algo>__<seed>__<time>/`` and everything written into it.
 
-* ``config.json`` — the resolved configuration (written once, at the start);
-* ``episodes.csv`` — one row per finished episode of an env copy (global step and episode,
-  return, length, whether a fault was active, the trainer faults in force);
-* ``evaluations.csv`` — one row per evaluation and fault condition;
-* TensorBoard event files (SB3's logger: ``rollout/``, ``train/`` and our ``charts/``);
-* ``checkpoints/`` — models saved atomically (written to a temporary file, then renamed), with a
-  JSON of the counters beside each;
-* ``learning_curve.png`` and ``summary.txt`` at the end.
+* ``config.json`` — the configuration in force (written once, at the start);
+* ``episodes.csv`` — one row per finished episode of an env copy: env step and slot step at its
+  end, episode number, copy, return (mean over the learner's slots), length, whether a fault was
+  active, the trainer faults in force, wall time; for soccer twos also the per-role returns,
+  goals for and against and the result (+1 / 0 / −1) of the learner team (blue);
+* ``evaluations.csv`` — one row per evaluation and fault condition (soccer: with win rate and goals);
+* ``trainer_faults.csv`` — one row per trainer fault fired, at the env step it fired;
+* TensorBoard event files: ``charts/`` (every episode), ``eval/``, and the learner's ``train/``
+  (and SB3's ``rollout/``, ``time/``), all against env steps;
+* ``checkpoints/`` — models saved atomically (written to a temporary file, then renamed), each with
+  ``<name>.json`` (counters) and ``<name>.resume.pt`` (random states) beside it;
+* ``learning_curve.png`` and ``summary.txt`` at the end (the summary also when a run fails).
 
 Nothing is overwritten: a name that exists gets a numbered suffix.
 """
@@ -19,8 +23,11 @@ import json
 import os
 import time
 
-EPISODE_COLUMNS = ("global_step", "episode", "copy", "return", "length", "fault_active", "trainer_faults", "time")
-EVAL_COLUMNS = ("global_step", "episode", "condition", "mean_return", "std_return", "episodes")
+EPISODE_COLUMNS = ("env_step", "slot_step", "episode", "copy", "return", "length", "fault_active", "trainer_faults",
+                   "time")
+TEAM_COLUMNS = ("return_striker", "return_goalie", "goals_for", "goals_against", "result")
+EVAL_COLUMNS = ("env_step", "episode", "condition", "mean_return", "std_return", "episodes")
+FAULT_COLUMNS = ("env_step", "episode", "fault")
 
 
 def make_run_dir(runs_dir: str, env_id: str, algo: str, seed: int, name: str = "") -> str:
@@ -59,23 +66,3 @@ class CsvLog:
 def read_csv(path: str) -> list[dict]:
     with open(path, newline="") as f:
         return list(csv.DictReader(f))
-
-
-def save_checkpoint(model, run_dir: str, counters: dict, name: str) -> str:
-    """Save ``model`` and its counters under ``checkpoints/``, atomically; return the zip path."""
-    folder = os.path.join(run_dir, "checkpoints")
-    final = os.path.join(folder, f"{name}.zip")
-    tmp = os.path.join(folder, f".{name}.tmp.zip")
-    model.save(tmp)
-    os.replace(tmp, final)
-    write_json(os.path.join(folder, f"{name}.json"), counters)
-    return final
-
-
-def load_counters(checkpoint: str) -> dict:
-    """The counters saved beside a checkpoint (``{}`` if there are none)."""
-    sidecar = os.path.splitext(checkpoint)[0] + ".json"
-    if not os.path.exists(sidecar):
-        return {}
-    with open(sidecar) as f:
-        return json.load(f)

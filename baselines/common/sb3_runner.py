@@ -1,33 +1,31 @@
-"""One training run of an SB3 algorithm on one of the package's envs.
+"""One training run of an SB3 algorithm (PPO, A2C) on one of the package's envs, through the run driver.
 
 The env copies become one :class:`~pz_faultyrobots.wrappers.sb3.PettingZooVecEnv` (a slot per
-(copy, agent)). In ``shared`` mode one SB3 model, on the whole VecEnv (with SB3's
-``VecMonitor``), is the policy of every agent; in ``independent`` mode each agent has its own
-model, trained side by side on its own slots (:mod:`baselines.common.independent`). The run
-directory, counters, trainer faults, evaluation and checkpoints come from :mod:`baselines.common`.
+(copy, agent)). In ``shared`` mode one SB3 model, on the whole VecEnv, is the policy of every
+agent; in ``independent`` mode each agent has its own model, trained side by side on its own
+slots (:mod:`baselines.common.independent`). With self-play (soccer) the blue team's players are
+the slots and the purple team acts through the opponent pool, all opponent slots of all copies
+in one batched forward per step. The run directory, counters, trainer faults, evaluation,
+checkpoints and logs are the :class:`~baselines.common.driver.RunDriver`'s.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import os
-import time
 
 import pz_faultyrobots
-from baselines.common.config import EnvConfig, RunConfig, to_dict
-from baselines.common.plots import learning_curve
-from baselines.common.run import load_counters, make_run_dir, save_checkpoint, write_json
-from baselines.common.training import TrainerFault, TrainingMonitor, evaluate, parse_conditions
-from pz_faultyrobots.faults import parse_faults
-
-
-MODES = ("shared", "independent")
+from baselines.common.config import EnvConfig, RunConfig, parse_sizes, resume_configs
+from baselines.common.driver import RunDriver, SB3Checkpointer, global_rng_state, sb3_callback, sb3_logger
 
 
 def make_venv(env_cfg: EnvConfig, faults=None, n_envs: int | None = None, processes: bool | None = None,
-              monitor: bool = True, agents=None, others=None, state=False):
-    """The (monitored) slot VecEnv of ``env_cfg``, optionally with other faults or copy count;
-    ``state``: the global state in the slot infos (see ``PettingZooVecEnv``)."""
+              monitor: bool = True, agents=None, others=None, state=False, opponents=None, opponent_policy=None):
+    """The (monitored) slot VecEnv of ``env_cfg``, optionally with other faults or copy count.
+
+    ``state``: the global state in the slot infos (see ``PettingZooVecEnv``); ``agents``: the
+    agents that are slots, the others acting through ``others`` (per-agent callables) or
+    ``opponent_policy`` (one batched call for all ``opponents``); ``opponents="random"``: the
+    other agents play uniformly random actions (evaluating a self-play team)."""
     from stable_baselines3.common.vec_env import VecMonitor
 
     from pz_faultyrobots.wrappers.sb3 import PettingZooVecEnv
@@ -40,7 +38,14 @@ def make_venv(env_cfg: EnvConfig, faults=None, n_envs: int | None = None, proces
     def make():
         return pz_faultyrobots.make(env_id, **kwargs)
 
+    if opponents == "random":
+        probe = make()
+        rest = [a for a in probe.possible_agents if a not in agents]
+        others = {a: _RandomOpponent(probe.action_space(a), seed) for seed, a in enumerate(rest)}
+        probe.close()
+        opponents = None
     copies = env_cfg.n_envs if n_envs is None else n_envs
+    extra = {} if opponent_policy is None else {"opponents": opponents, "opponent_policy": opponent_policy}
     venv = PettingZooVecEnv(
         [make] * copies,
         agents=agents,
@@ -48,121 +53,135 @@ def make_venv(env_cfg: EnvConfig, faults=None, n_envs: int | None = None, proces
         agent_indicator=env_cfg.agent_indicator,
         processes=env_cfg.processes if processes is None else processes,
         state=state,
+        **extra,
     )
     return VecMonitor(venv) if monitor else venv
 
 
+class _RandomOpponent:
+    """Uniformly random actions from an agent's space (its own seeded stream)."""
+
+    def __init__(self, space, seed: int):
+        import copy
+
+        self.space = copy.deepcopy(space)
+        self.space.seed(seed)
+
+    def __call__(self, observation):
+        return self.space.sample()
+
+
 def train_sb3(algo_cls, algo_name: str, algo_cfg, env_cfg: EnvConfig, run_cfg: RunConfig, policy_kwargs: dict,
-              selfplay=None) -> str:
-    """Train, evaluate, checkpoint and plot; return the run directory."""
-    from stable_baselines3.common.callbacks import CallbackList
-    from stable_baselines3.common.logger import configure
+              selfplay=None, given: set[str] | None = None) -> str:
+    """Train, evaluate, checkpoint and plot; return the run directory.
 
-    from baselines.common.selfplay import OpponentPlayer, OpponentPool, SelfPlayCallback, SelfPlayConfig, split_teams
-
-    selfplay = selfplay or SelfPlayConfig()
+    ``given``: on resume, the options set on the command line (see
+    :func:`~baselines.common.config.resume_configs`); ``None`` takes the configs as passed.
+    """
     from stable_baselines3.common.utils import set_random_seed
 
-    if run_cfg.mode not in MODES:
-        raise ValueError(f"Unknown mode {run_cfg.mode!r}; valid: {', '.join(MODES)}")
-    if selfplay.self_play and (run_cfg.mode != "shared" or env_cfg.processes):
-        raise ValueError("self-play runs in mode 'shared' with processes=False (opponents act in this process)")
-    trainer_faults = [TrainerFault.parse(t) for t in run_cfg.trainer_faults]
-    conditions = [("current", None)] + parse_conditions(run_cfg.eval_faults)
-    counters = load_counters(run_cfg.resume) if run_cfg.resume else {}
-    if run_cfg.resume and not os.path.exists(run_cfg.resume):
-        raise ValueError(f"checkpoint {run_cfg.resume!r} does not exist")
-    run_dir = make_run_dir(run_cfg.runs_dir, env_cfg.env_id, algo_name, run_cfg.seed, run_cfg.run_name)
-    write_json(os.path.join(run_dir, "config.json"), {
-        "algo": algo_name, **to_dict(algo_cfg, env_cfg, run_cfg, selfplay), "resumed_counters": counters,
-    })
+    from baselines.common.selfplay import OpponentPool, SelfPlayCallback, SelfPlayConfig, opponent_policy, split_teams
 
+    selfplay = selfplay or SelfPlayConfig()
+    if run_cfg.resume:
+        algo_cfg, env_cfg, run_cfg, selfplay = resume_configs(run_cfg.resume, [algo_cfg, env_cfg, run_cfg, selfplay],
+                                                              given)
+        policy_kwargs = {**policy_kwargs, "net_arch": list(parse_sizes("net_arch", algo_cfg.net_arch))}
+    if selfplay.self_play and run_cfg.mode != "shared":
+        raise ValueError("self-play trains one shared policy: use --mode shared")
+    hyper = _algo_kwargs(algo_cfg)
     set_random_seed(run_cfg.seed)
-    formats = ["tensorboard"] if _has_tensorboard() else []
-    formats += [] if run_cfg.progress else ["stdout"]
-    kwargs = dict(device=run_cfg.device, verbose=0, policy_kwargs=policy_kwargs, **_algo_kwargs(algo_cfg))
-    base_faults = parse_faults(env_cfg.make_kwargs().get("faults"))
-    already = {str(t) for t in trainer_faults} & set(counters.get("trainer_faults", []))
 
-    def evaluator(policy, current_faults):
-        named = [(name, current_faults if faults is None else faults) for name, faults in conditions]
-        return evaluate(policy, lambda f: make_venv(env_cfg, f, n_envs=1, processes=False, monitor=False),
-                        named, run_cfg.eval_episodes, run_cfg.seed + 10_000)
-
-    def monitor_for(n_agents, step_scale=1, team=None, joint_infos=None):
-        monitor = TrainingMonitor(
-            run_dir, n_agents, base_faults, [t for t in trainer_faults if str(t) not in already],
-            evaluator=evaluator, eval_every=run_cfg.eval_every, checkpoint_every=run_cfg.checkpoint_every,
-            progress=run_cfg.progress, start_episode=int(counters.get("episode", 0)), step_scale=step_scale, team=team,
-            joint_infos=joint_infos,
-        )
-        monitor.fired = [t for t in trainer_faults if str(t) in already]
-        return monitor
-
-    start = time.time()
     pool = None
     if run_cfg.mode == "shared":
         if selfplay.self_play:
             agents = pz_faultyrobots.make(env_cfg.env_id, **env_cfg.make_kwargs()).possible_agents
             learners, opponents = split_teams(agents)
             pool = OpponentPool(selfplay, run_cfg.seed)
-            venv = make_venv(env_cfg, agents=learners, others={a: OpponentPlayer(pool) for a in opponents})
+            venv = make_venv(env_cfg, agents=learners, opponents=opponents, opponent_policy=opponent_policy(pool))
         else:
             venv = make_venv(env_cfg)
-        venv.seed(run_cfg.seed)
+        base = venv.venv
         if run_cfg.resume:
-            model = algo_cls.load(run_cfg.resume, env=venv, device=run_cfg.device)
+            model = algo_cls.load(run_cfg.resume, env=venv, device=run_cfg.device, **hyper)
         else:
-            model = algo_cls("MlpPolicy", venv, seed=run_cfg.seed, **kwargs)
-        model.set_logger(configure(run_dir, formats))
-        monitor = monitor_for(venv.venv.n_agents)
-        callback = monitor
-        if pool is not None:
-            pool.attach(model)
-            callback = CallbackList([monitor, SelfPlayCallback(pool)])
-        model.learn(total_timesteps=run_cfg.total_timesteps, callback=callback,
-                    reset_num_timesteps=not run_cfg.resume)
-        trained, steps = model, model.num_timesteps
+            model = algo_cls("MlpPolicy", venv, seed=run_cfg.seed, device=run_cfg.device,
+                             policy_kwargs=policy_kwargs, verbose=0, **hyper)
+        rollout = hyper.get("n_steps", 1) * base.n_copies
+        joint_result = None
     else:
         from stable_baselines3.common.vec_env import VecMonitor
 
-        from baselines.common.independent import AgentView, Lockstep, Team, learn_side_by_side
+        from baselines.common.independent import AgentView, Lockstep, Team
 
-        venv = make_venv(env_cfg, monitor=False)
-        venv.seed(run_cfg.seed)
-        lockstep = Lockstep(venv)
-        n = venv.n_agents
-        views = [VecMonitor(AgentView(lockstep, i)) for i in range(n)]
+        base = make_venv(env_cfg, monitor=False)
+        venv = base
+        lockstep = Lockstep(base)
+        views = [VecMonitor(AgentView(lockstep, i)) for i in range(base.n_agents)]
         if run_cfg.resume:
-            team = Team.load(algo_cls, run_cfg.resume, envs=views, device=run_cfg.device)
+            model = Team.load(algo_cls, run_cfg.resume, envs=views, device=run_cfg.device, **hyper)
         else:
-            team = Team([algo_cls("MlpPolicy", views[i], seed=run_cfg.seed + 1000 * i, **kwargs) for i in range(n)])
-        for i, model in enumerate(team.models):
-            model.set_logger(configure(os.path.join(run_dir, f"agent_{i}"), formats))
-        # The episode return logged is agent 0's (its model's monitor); faults are read from all.
-        monitor = monitor_for(1, step_scale=n, team=team, joint_infos=lambda: (lockstep.result[3], n))
-        callbacks = [monitor] + [None] * (n - 1)
-        learn_side_by_side(team.models, lockstep, -(-run_cfg.total_timesteps // n), callbacks,
-                           reset_num_timesteps=not run_cfg.resume)
-        trained, steps = team, team.num_timesteps
-    elapsed = time.time() - start
-    final = save_checkpoint(trained, run_dir, monitor.counters, "final")
-    results = monitor.run_evaluation()
-    venv.close()
-    plot = learning_curve([run_dir], os.path.join(run_dir, "learning_curve.png"),
-                          title=f"{env_cfg.env_id} {algo_name} seed {run_cfg.seed}")
-    lines = [
-        f"run: {run_dir}",
-        f"algo: {algo_name} ({run_cfg.mode}), env: {env_cfg.env_id} {env_cfg.make_kwargs()}",
-        f"env steps: {steps}, episodes: {monitor.episode}, wall time: {elapsed:.1f} s, "
-        f"steps/s: {(steps - counters.get('global_step', 0)) / max(elapsed, 1e-9):.0f}",
-        f"trainer faults fired: {', '.join(str(f) for f in monitor.fired) or 'none'}",
-    ] + ([f"self-play: pool of {len(pool.snapshots)} snapshot(s) (window {selfplay.window}), "
-          f"{pool.draws} opponent draw(s)"] if pool is not None else []) + [f"eval [{r['condition']}]: {r['mean_return']:.3f} ± {r['std_return']:.3f} over {r['episodes']} episodes"
-         for r in results] + [f"checkpoint: {final}", f"learning curve: {plot}"]
-    with open(os.path.join(run_dir, "summary.txt"), "w") as f:
-        f.write("\n".join(lines) + "\n")
-    return run_dir
+            model = Team([algo_cls("MlpPolicy", views[i], seed=run_cfg.seed + 1000 * i, device=run_cfg.device,
+                                   policy_kwargs=policy_kwargs, verbose=0, **hyper) for i in range(base.n_agents)])
+        rollout = hyper.get("n_steps", 1) * base.n_copies
+        joint_result = lambda: lockstep.result  # noqa: E731  (model 0's callback reads the joint step)
+    planned = -(-run_cfg.total_timesteps // rollout) * rollout
+    configs = [algo_cfg, env_cfg, run_cfg] + ([selfplay] if selfplay.self_play else [])
+    driver = RunDriver(algo_name, configs, env_cfg, run_cfg, base, planned, resumed=run_cfg.resume)
+    checkpointer = _SB3Checkpointer(model, pool)
+    try:
+        driver.start(checkpointer)
+        if pool is not None:
+            pool.attach(model)
+            if run_cfg.resume:
+                checkpointer.restore_pool()
+        callback = sb3_callback(driver, joint_result)
+        if run_cfg.mode == "shared":
+            from stable_baselines3.common.callbacks import CallbackList
+
+            model.set_logger(sb3_logger(driver))
+            callbacks = callback if pool is None else CallbackList([callback, SelfPlayCallback(pool)])
+            # SB3 counts slot steps: n_agents slots per copy step.
+            model.learn(total_timesteps=run_cfg.total_timesteps * base.n_agents, callback=callbacks,
+                        reset_num_timesteps=not run_cfg.resume)
+        else:
+            from baselines.common.independent import learn_side_by_side
+
+            for m in model.models:
+                m.set_logger(sb3_logger(driver))  # every agent's train/ scalars, in one file
+            callbacks = [callback] + [None] * (base.n_agents - 1)
+            learn_side_by_side(model.models, lockstep, run_cfg.total_timesteps, callbacks,
+                               reset_num_timesteps=not run_cfg.resume)
+        if pool is not None:
+            driver.notes.append(f"self-play: pool of {len(pool.snapshots)} snapshot(s) (window {selfplay.window}), "
+                                f"{pool.draws} opponent draw(s)")
+        return driver.finish()
+    except BaseException as error:
+        driver.fail(error)
+        raise
+    finally:
+        venv.close()
+
+
+class _SB3Checkpointer(SB3Checkpointer):
+    """Saves the SB3 model; the global random states (which SB3 draws from) are the driver's.
+    With self-play, the opponent pool (snapshots, the drawn opponent, its stream) goes in the
+    resume state too."""
+
+    def __init__(self, model, pool=None):
+        super().__init__(model)
+        self.pool = pool
+        self._pool_state = None
+
+    def rng_state(self) -> dict:
+        return {} if self.pool is None else {"pool": self.pool.state_dict()}
+
+    def set_rng_state(self, state: dict) -> None:
+        self._pool_state = state.get("pool")
+
+    def restore_pool(self) -> None:
+        if self._pool_state is not None:
+            self.pool.load_state_dict(self._pool_state)
 
 
 def _algo_kwargs(algo_cfg) -> dict:
@@ -171,20 +190,4 @@ def _algo_kwargs(algo_cfg) -> dict:
     return data
 
 
-def _has_tensorboard() -> bool:
-    try:
-        import tensorboard  # noqa: F401
-    except ImportError:
-        return False
-    return True
-
-
-def net_arch(text: str) -> list[int]:
-    """``"64,64"`` -> ``[64, 64]``."""
-    try:
-        sizes = [int(s) for s in str(text).split(",") if s.strip()]
-    except ValueError:
-        raise ValueError(f"net_arch must be comma-separated layer sizes like '64,64', got {text!r}") from None
-    if not sizes or min(sizes) < 1:
-        raise ValueError(f"net_arch needs at least one positive layer size, got {text!r}")
-    return sizes
+__all__ = ["make_venv", "train_sb3", "global_rng_state"]

@@ -8,8 +8,12 @@ uniformly from the pool. The learner plays the blue team; soccer twos' observati
 team-relative and its pitch symmetric under a half turn, so the policy learns to play either
 side (ML-Agents swaps sides for the same reason).
 
-The opponents act through ``PettingZooVecEnv(..., others=...)`` in this process (self-play
-needs ``processes=False``): :class:`OpponentPlayer` callables that ask the pool for an action.
+The opponents act in one batch: ``PettingZooVecEnv(..., opponents=purple_agents,
+opponent_policy=opponent_policy(pool))`` formats their observations like the learner's slots
+(padding, agent indicator) and asks :meth:`OpponentPool.act_batch` once per step for every
+opponent of every copy (in-process or with ``processes=True``). :class:`OpponentPlayer` is the
+older per-agent path (``others=``, one ``predict`` per opponent and copy on the raw
+observation, ``processes=False`` only).
 """
 
 from __future__ import annotations
@@ -17,9 +21,18 @@ from __future__ import annotations
 import copy
 import dataclasses
 from collections import deque
+from collections.abc import Callable
 
+import gymnasium
 import numpy as np
+import torch
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.distributions import (
+    CategoricalDistribution,
+    DiagGaussianDistribution,
+    MultiCategoricalDistribution,
+)
+from stable_baselines3.common.policies import ActorCriticPolicy
 
 from baselines.common.config import option
 
@@ -74,10 +87,73 @@ class OpponentPool:
         self.current = int(self.rng.integers(len(self.snapshots)))
         self.frozen.load_state_dict(self.snapshots[self.current])
 
+    def state_dict(self) -> dict:
+        """What resuming needs: the snapshots, the drawn opponent, the draw count, the rng's state."""
+        return {"snapshots": list(self.snapshots), "current": self.current, "draws": self.draws,
+                "rng": copy.deepcopy(self.rng.bit_generator.state)}
+
+    def load_state_dict(self, state: dict) -> None:
+        """Restore :meth:`state_dict` (after :meth:`attach`): the same opponent and later draws."""
+        self.snapshots = deque(state["snapshots"], maxlen=self.config.window)
+        self.current, self.draws = state["current"], state["draws"]
+        self.rng.bit_generator.state = state["rng"]
+        if self.current is not None:
+            self.frozen.load_state_dict(self.snapshots[self.current])
+
+    @property
+    def policy(self):
+        """The policy the opponents play now: the learner's own or the drawn snapshot."""
+        return self.model.policy if self.current is None else self.frozen
+
     def act(self, observation: np.ndarray):
-        policy = self.model.policy if self.current is None else self.frozen
-        action, _ = policy.predict(observation[None], deterministic=False)
+        action, _ = self.policy.predict(observation[None], deterministic=False)
         return action[0]
+
+    def act_batch(self, observations: np.ndarray) -> np.ndarray:
+        """Stochastic actions of the drawn opponent for a batch of slot-formatted observations
+        (one forward for every opponent of every copy); shaped and clipped like ``predict``'s."""
+        policy = self.policy
+        actions = sample_actions(policy, torch.as_tensor(observations, device=policy.device)).cpu().numpy()
+        space = policy.action_space
+        actions = actions.reshape((-1, *space.shape))
+        if isinstance(space, gymnasium.spaces.Box):  # as predict: tanh-squashed policies rescale, others clip
+            squashed = policy.squash_output
+            actions = policy.unscale_action(actions) if squashed else np.clip(actions, space.low, space.high)
+        return actions
+
+
+def opponent_policy(pool: OpponentPool) -> Callable[[np.ndarray], np.ndarray]:
+    """The ``opponent_policy`` of ``PettingZooVecEnv``: the pool's current opponent for all
+    opponents of all copies at once (the pool may get its model after the VecEnv is built)."""
+    return pool.act_batch
+
+
+@torch.no_grad()
+def sample_actions(policy: ActorCriticPolicy, obs: torch.Tensor) -> torch.Tensor:
+    """Actions sampled from an SB3 actor-critic policy (PPO, A2C): the actor alone, no value head.
+
+    The same distributions as ``policy.get_distribution(obs).get_actions()``, without building
+    ``torch.distributions`` objects (SB3's ``MultiCategorical`` makes, validates and samples one
+    ``Categorical`` per action dimension, several times the cost of the network here):
+    categorical choices by the Gumbel-max trick, ``argmax(logits + Gumbel noise)``, Gaussian
+    ones as ``mean + std * noise``. Other distributions (gSDE, Bernoulli) go through SB3.
+    """
+    features = super(ActorCriticPolicy, policy).extract_features(obs, policy.pi_features_extractor)
+    latent = policy.mlp_extractor.forward_actor(features)
+    dist = policy.action_dist
+    if isinstance(dist, (CategoricalDistribution, MultiCategoricalDistribution)):
+        logits = policy.action_net(latent)
+        gumbel = -torch.log(torch.empty_like(logits).exponential_())
+        if isinstance(dist, CategoricalDistribution):
+            return torch.argmax(logits + gumbel, dim=1)
+        dims = dist.action_dims
+        if len(set(dims)) == 1:  # equal choices per dimension (soccer's 3 x 3): one argmax
+            return torch.argmax((logits + gumbel).view(len(logits), len(dims), dims[0]), dim=2)
+        return torch.stack([torch.argmax(part, dim=1) for part in torch.split(logits + gumbel, dims, dim=1)], dim=1)
+    if type(dist) is DiagGaussianDistribution:  # not its tanh-squashed subclass
+        mean = policy.action_net(latent)
+        return mean + torch.exp(policy.log_std) * torch.randn_like(mean)
+    return policy._get_action_dist_from_latent(latent).get_actions(deterministic=False)
 
 
 class OpponentPlayer:

@@ -24,10 +24,24 @@ Slots are ordered copy-major: slot ``c * n_agents + i`` is agent ``agents[i]`` o
   leaves before the others gets zero observations and rewards (``info["dead"] = True``) until
   its copy resets.
 * **Other agents**: ``agents=[...]`` exposes only some agents as slots; every other agent then
-  needs a policy in ``others={agent: callable(observation) -> action}`` (self-play opponents,
-  scripted players, frozen teammates).
+  is either an *opponent* or has a policy in ``others={agent: callable(observation) -> action}``
+  (scripted players, frozen teammates; called once per agent and copy with the env's raw
+  observation).
+* **Opponents** (self-play): ``opponents=[...]`` with ``opponent_policy=callable(observations)
+  -> actions`` are agents driven by one batched policy, typically a snapshot of the slots' own
+  policy. Their observations are formatted exactly like slot observations (same padding and
+  ``obs_size``; with ``agent_indicator`` the opponent at position ``i`` of ``opponents`` gets the
+  one-hot of slot position ``i``: with ``agents=[blue_striker, blue_goalie]`` and
+  ``opponents=[purple_striker, purple_goalie]``, ``purple_striker`` sees ``blue_striker``'s
+  indicator, so a policy trained on the slots can play the other side).
+  ``opponent_policy`` is called once per step with all of them, an array
+  ``(n_copies * n_opponents, obs_size)`` ordered copy-major like the slots, and returns one
+  slot-shaped action per row (Box actions are cut to each opponent's size as for slots). The
+  current rows are ``venv.opponent_observations``. An opponent that has left its episode early
+  gets a zero row and its action is ignored. Works in-process and with ``processes=True`` (the
+  workers send the opponents' rows with every result; the policy runs in this process).
 * **Processes**: ``processes=True`` runs each copy in its own worker process (the env factories
-  are sent with cloudpickle), otherwise all copies step in this process.
+  and ``others`` are sent with cloudpickle), otherwise all copies step in this process.
 * ``seed(s)`` seeds copy ``c`` with ``s + c * n_agents`` at the next reset.
 * **Global state** (``state=True``, or ``"auto"``: when the env has a ``state_space``): every
   slot's info carries its copy's ``state()`` after the step (after the automatic reset when the
@@ -52,25 +66,35 @@ __all__ = ["PettingZooVecEnv", "SlotLayout"]
 
 
 class SlotLayout:
-    """How one ParallelEnv's agents map to padded slot observations and actions."""
+    """How one ParallelEnv's agents map to padded slot observations and actions.
 
-    def __init__(self, env, agents: Sequence[str] | None, agent_indicator: bool):
+    ``opponents`` are laid out like slots (same padding and ``obs_size``; with the indicator,
+    opponent ``j`` gets slot ``j``'s one-hot) in rows of their own.
+    """
+
+    def __init__(self, env, agents: Sequence[str] | None, agent_indicator: bool, opponents: Sequence[str] = ()):
         possible = list(env.possible_agents)
         self.agents = list(possible if agents is None else agents)
+        self.opponents = list(opponents)
         if not self.agents:
             raise ValueError("agents must name at least one agent")
-        unknown = [a for a in self.agents if a not in possible]
+        unknown = [a for a in self.agents + self.opponents if a not in possible]
         if unknown:
             raise ValueError(f"Unknown agents {unknown}; the env's agents: {possible}")
+        repeated = [a for i, a in enumerate(self.opponents) if a in self.agents or a in self.opponents[:i]]
+        if repeated:
+            raise ValueError(f"agents and opponents must name each agent once; repeated: {repeated}")
         obs_spaces = [env.observation_space(a) for a in self.agents]
         act_spaces = [env.action_space(a) for a in self.agents]
-        for agent, space in zip(self.agents, obs_spaces):
+        for agent in self.agents + self.opponents:
+            space = env.observation_space(agent)
             if not isinstance(space, gymnasium.spaces.Box) or len(space.shape) != 1:
                 raise TypeError(f"{agent}'s observation space must be a 1-D Box, got {space}")
         self.obs_sizes = [s.shape[0] for s in obs_spaces]
         self.indicator = bool(agent_indicator)
         n = len(self.agents)
-        self.obs_size = max(self.obs_sizes) + (n if self.indicator else 0)
+        width = max(self.obs_sizes)
+        self.obs_size = width + (n if self.indicator else 0)
         dtype = np.result_type(*[s.dtype for s in obs_spaces])
         self.observation_space = gymnasium.spaces.Box(-np.inf, np.inf, (self.obs_size,), dtype=dtype)
         first = act_spaces[0]
@@ -98,17 +122,52 @@ class SlotLayout:
         # Observation buffer template: zeros, with the indicator preset.
         self.template = np.zeros((n, self.obs_size), dtype=dtype)
         if self.indicator:
-            self.template[np.arange(n), max(self.obs_sizes) + np.arange(n)] = 1.0
+            self.template[np.arange(n), width + np.arange(n)] = 1.0
+        self._check_opponents(env, width)
+        self.opponent_obs_sizes = [env.observation_space(a).shape[0] for a in self.opponents]
+        self.opponent_act_sizes = (
+            None if self.act_sizes is None else [env.action_space(a).shape[0] for a in self.opponents]
+        )
+        # Opponent j's row looks like slot j's: the same template row.
+        self.opponent_template = self.template[: len(self.opponents)].copy()
+
+    def _check_opponents(self, env, width: int) -> None:
+        if self.indicator and len(self.opponents) > len(self.agents):
+            raise ValueError(
+                f"with agent_indicator, each opponent takes a slot's one-hot: {len(self.opponents)} opponents "
+                f"need at least as many slots, got {len(self.agents)}"
+            )
+        slot_space = self.action_space
+        for agent in self.opponents:
+            obs_space, act_space = env.observation_space(agent), env.action_space(agent)
+            if obs_space.shape[0] > width:
+                raise ValueError(f"opponent {agent}'s observation ({obs_space.shape[0]}) is wider than the slots' "
+                                 f"({width})")
+            if self.act_sizes is None:
+                fits = act_space == slot_space
+            else:
+                fits = isinstance(act_space, gymnasium.spaces.Box) and len(act_space.shape) == 1 \
+                    and act_space.shape[0] <= slot_space.shape[0]
+            if not fits:
+                raise TypeError(f"opponent {agent}'s action space {act_space} does not fit the slots' {slot_space}")
+
+    @staticmethod
+    def _rows(template, agents, sizes, obs: Mapping[str, np.ndarray], alive: Sequence[bool]) -> np.ndarray:
+        out = template.copy()
+        for i, agent in enumerate(agents):
+            if alive[i] and agent in obs:
+                out[i, : sizes[i]] = obs[agent]
+            else:  # gone: the indicator goes too
+                out[i] = 0.0
+        return out
 
     def observations(self, obs: Mapping[str, np.ndarray], alive: Sequence[bool]) -> np.ndarray:
         """(n_agents, obs_size) padded observations; dead agents' rows stay zero."""
-        out = self.template.copy()
-        for i, agent in enumerate(self.agents):
-            if alive[i] and agent in obs:
-                out[i, : self.obs_sizes[i]] = obs[agent]
-            elif not alive[i] and self.indicator:
-                out[i] = 0.0
-        return out
+        return self._rows(self.template, self.agents, self.obs_sizes, obs, alive)
+
+    def opponent_observations(self, obs: Mapping[str, np.ndarray], alive: Sequence[bool]) -> np.ndarray:
+        """(n_opponents, obs_size) observations formatted like slots'; gone opponents' rows are zero."""
+        return self._rows(self.opponent_template, self.opponents, self.opponent_obs_sizes, obs, alive)
 
     def action(self, i: int, action):
         """The action to send to agent ``i`` from its slot's (possibly padded) action."""
@@ -116,36 +175,58 @@ class SlotLayout:
             return action
         return np.asarray(action)[: self.act_sizes[i]]
 
+    def opponent_action(self, j: int, action):
+        """The action to send to opponent ``j`` from its slot-shaped action."""
+        if self.opponent_act_sizes is None:
+            return action
+        return np.asarray(action)[: self.opponent_act_sizes[j]]
+
 
 class _CopyRunner:
-    """Steps one ParallelEnv copy on behalf of its slots (in-process or inside a worker)."""
+    """Steps one ParallelEnv copy on behalf of its slots (in-process or inside a worker).
+
+    ``reset`` and ``step`` return the slots' results and the opponents' formatted observations.
+    """
 
     def __init__(self, env, layout: SlotLayout, others: Mapping[str, Callable], state: bool = False):
         self.env = env
         self.layout = layout
         self.others = dict(others)
         self.state = bool(state)
-        missing = [a for a in env.possible_agents if a not in layout.agents and a not in self.others]
+        driven = [a for a in self.others if a in layout.agents or a in layout.opponents]
+        if driven:
+            raise ValueError(f"agents {driven} are slots or opponents and cannot also have a policy in `others`")
+        driven_here = set(layout.agents) | set(layout.opponents) | set(self.others)
+        missing = [a for a in env.possible_agents if a not in driven_here]
         if missing:
-            raise ValueError(f"agents {missing} are neither slots nor given a policy in `others`")
+            raise ValueError(f"agents {missing} are neither slots nor given a policy in `others` or as `opponents`")
         self.alive = [True] * len(layout.agents)
+        self.opponent_alive = [True] * len(layout.opponents)
         self.last_obs: dict = {}
 
-    def reset(self, seed=None, options=None) -> tuple[np.ndarray, list[dict]]:
+    def reset(self, seed=None, options=None) -> tuple[np.ndarray, list[dict], np.ndarray]:
         obs, infos = self.env.reset(seed=seed, options=options)
         self.last_obs = obs
         self.alive = [agent in obs for agent in self.layout.agents]
+        self.opponent_alive = [agent in obs for agent in self.layout.opponents]
         slot_infos = [dict(infos.get(a, {})) for a in self.layout.agents]
         if self.state:
             state = np.asarray(self.env.state())
             for info in slot_infos:
                 info["state"] = state
-        return self.layout.observations(obs, self.alive), slot_infos
+        return (
+            self.layout.observations(obs, self.alive),
+            slot_infos,
+            self.layout.opponent_observations(obs, self.opponent_alive),
+        )
 
-    def step(self, actions: np.ndarray):
+    def step(self, actions: np.ndarray, opponent_actions: np.ndarray | None = None):
         layout, env = self.layout, self.env
         live = set(env.agents)
         joint = {a: layout.action(i, actions[i]) for i, a in enumerate(layout.agents) if a in live}
+        for j, agent in enumerate(layout.opponents):
+            if agent in live:
+                joint[agent] = layout.opponent_action(j, opponent_actions[j])
         for agent, policy in self.others.items():
             if agent in live:
                 joint[agent] = policy(self.last_obs[agent])
@@ -167,6 +248,9 @@ class _CopyRunner:
                     info["TimeLimit.truncated"] = truncated and not terminated
                     ended.append(i)
             out_infos.append(info)
+        for j, agent in enumerate(layout.opponents):
+            if terminations.get(agent) or truncations.get(agent):
+                self.opponent_alive[j] = False
         padded = layout.observations(obs, self.alive)
         for i in ended:
             out_infos[i]["terminal_observation"] = padded[i].copy()
@@ -177,15 +261,17 @@ class _CopyRunner:
             for info in out_infos:
                 info["state"] = state
         if not env.agents:  # the whole copy is over: start its next episode in the same step
-            padded, reset_infos = self.reset()
+            padded, reset_infos, opponent_obs = self.reset()
             for info, reset_info in zip(out_infos, reset_infos):
                 info["reset_info"] = reset_info
                 if self.state:
                     info["terminal_state"] = info["state"]
                     info["state"] = reset_info.pop("state")
         else:
-            padded = layout.observations(obs, self.alive)
-        return padded, out_rewards, dones, out_infos
+            if ended:
+                padded = layout.observations(obs, self.alive)
+            opponent_obs = layout.opponent_observations(obs, self.opponent_alive)
+        return padded, out_rewards, dones, out_infos, opponent_obs
 
     def call(self, kind: str, name: str, args=(), kwargs=None):
         target = self.env
@@ -199,14 +285,14 @@ class _CopyRunner:
 
 def _worker(remote, parent_remote, payload: CloudpickleWrapper) -> None:
     parent_remote.close()
-    env_fn, agents, indicator, others, state = payload.var
+    env_fn, agents, opponents, indicator, others, state = payload.var
     env = env_fn()
-    runner = _CopyRunner(env, SlotLayout(env, agents, indicator), others, state)
+    runner = _CopyRunner(env, SlotLayout(env, agents, indicator, opponents), others, state)
     try:
         while True:
             command, data = remote.recv()
             if command == "step":
-                remote.send(runner.step(data))
+                remote.send(runner.step(*data))
             elif command == "reset":
                 remote.send(runner.reset(*data))
             elif command == "call":
@@ -226,7 +312,14 @@ class PettingZooVecEnv(VecEnv):
 
     :param env_fns: one factory per env copy, each returning a new ``ParallelEnv``.
     :param agents: the agents that become slots (default: all ``possible_agents``).
-    :param others: policies for the agents that are not slots, ``{agent: obs -> action}``.
+    :param others: per-agent policies for agents that are neither slots nor opponents,
+        ``{agent: raw env observation -> action}``, called once per agent and copy.
+    :param opponents: agents driven by ``opponent_policy`` (e.g. self-play's other team). Their
+        observations are formatted like slot observations; with ``agent_indicator`` opponent
+        ``i`` gets slot ``i``'s one-hot.
+    :param opponent_policy: ``(n_copies * n_opponents, obs_size)`` observations (copy-major)
+        -> as many slot-shaped actions; called once per step. May be replaced between steps
+        (the attribute of the same name).
     :param agent_indicator: append a one-hot agent id to every observation.
     :param processes: run each copy in a worker process.
     :param start_method: multiprocessing start method for the workers (default: forkserver
@@ -240,6 +333,8 @@ class PettingZooVecEnv(VecEnv):
         env_fns: Sequence[Callable[[], Any]],
         agents: Sequence[str] | None = None,
         others: Mapping[str, Callable] | None = None,
+        opponents: Sequence[str] | None = None,
+        opponent_policy: Callable[[np.ndarray], np.ndarray] | None = None,
         agent_indicator: bool = False,
         processes: bool = False,
         start_method: str | None = None,
@@ -251,8 +346,11 @@ class PettingZooVecEnv(VecEnv):
         if not env_fns:
             raise ValueError("env_fns must hold at least one env factory")
         others = dict(others or {})
+        opponents = list(opponents or ())
+        if bool(opponents) != (opponent_policy is not None):
+            raise ValueError("opponents and opponent_policy go together: give both or neither")
         probe = env_fns[0]()
-        self.layout = SlotLayout(probe, agents, agent_indicator)
+        self.layout = SlotLayout(probe, agents, agent_indicator, opponents)
         space = getattr(probe, "state_space", None)
         if state not in (True, False, "auto"):
             raise ValueError(f"state must be True, False or 'auto', got {state!r}")
@@ -263,6 +361,12 @@ class PettingZooVecEnv(VecEnv):
         self.state_space = space if self.state else None
         self.n_copies = len(env_fns)
         self.n_agents = len(self.layout.agents)
+        self.n_opponents = len(opponents)
+        #: Acts for all opponents of all copies at once; see the class docstring.
+        self.opponent_policy = opponent_policy
+        #: The opponents' current observations, ``(n_copies * n_opponents, obs_size)``, copy-major.
+        self.opponent_observations = np.zeros((self.n_copies * self.n_opponents, self.layout.obs_size),
+                                              dtype=self.layout.observation_space.dtype)
         self.processes = bool(processes)
         if self.processes:
             probe.close()
@@ -271,7 +375,7 @@ class PettingZooVecEnv(VecEnv):
             self.remotes, work_remotes = zip(*[ctx.Pipe() for _ in env_fns])
             self.workers = []
             for work_remote, remote, fn in zip(work_remotes, self.remotes, env_fns):
-                payload = CloudpickleWrapper((fn, self.layout.agents, agent_indicator, others, self.state))
+                payload = CloudpickleWrapper((fn, self.layout.agents, opponents, agent_indicator, others, self.state))
                 worker = ctx.Process(target=_worker, args=(work_remote, remote, payload), daemon=True)
                 worker.start()
                 self.workers.append(worker)
@@ -282,10 +386,12 @@ class PettingZooVecEnv(VecEnv):
             if len({id(e) for e in envs}) != len(envs):
                 raise ValueError("each env factory must return a new env instance (not the same object)")
             self.runners = [
-                _CopyRunner(e, SlotLayout(e, self.layout.agents, agent_indicator), others, self.state) for e in envs
+                _CopyRunner(e, SlotLayout(e, self.layout.agents, agent_indicator, opponents), others, self.state)
+                for e in envs
             ]
         super().__init__(self.n_copies * self.n_agents, self.layout.observation_space, self.layout.action_space)
         self._actions = None
+        self._opponent_actions = None
         self.closed = False
 
     # -- slots <-> copies ------------------------------------------------------------------
@@ -297,6 +403,7 @@ class PettingZooVecEnv(VecEnv):
         rewards = np.concatenate([r[1] for r in results])
         dones = np.concatenate([r[2] for r in results])
         infos = [info for r in results for info in r[3]]
+        self.opponent_observations = np.concatenate([r[4] for r in results])
         return obs, rewards, dones, infos
 
     # -- VecEnv API ------------------------------------------------------------------------
@@ -311,26 +418,42 @@ class PettingZooVecEnv(VecEnv):
                 results.append(self.runners[c].reset(seed, options))
         if self.processes:
             results = [remote.recv() for remote in self.remotes]
-        self.reset_infos = [info for _, infos in results for info in infos]
+        self.reset_infos = [info for _, infos, _ in results for info in infos]
+        self.opponent_observations = np.concatenate([opponent_obs for _, _, opponent_obs in results])
         self._reset_seeds()
         self._reset_options()
-        return np.concatenate([obs for obs, _ in results])
+        return np.concatenate([obs for obs, _, _ in results])
 
     def step_async(self, actions: np.ndarray) -> None:
         actions = np.asarray(actions)
         if len(actions) != self.num_envs:
             raise ValueError(f"expected actions for {self.num_envs} slots, got {len(actions)}")
         self._actions = actions
+        self._opponent_actions = self._act_for_opponents()
         if self.processes:
+            n, m = self.n_agents, self.n_opponents
             for c, remote in enumerate(self.remotes):
-                remote.send(("step", actions[c * self.n_agents:(c + 1) * self.n_agents]))
+                remote.send(("step", (actions[c * n:(c + 1) * n], self._opponent_actions[c * m:(c + 1) * m])))
+
+    def _act_for_opponents(self) -> np.ndarray:
+        """All opponents' actions from one call of ``opponent_policy`` (empty without opponents)."""
+        if not self.n_opponents:
+            return np.empty((0,))
+        actions = np.asarray(self.opponent_policy(self.opponent_observations))
+        if len(actions) != len(self.opponent_observations):
+            expected = len(self.opponent_observations)
+            raise ValueError(f"opponent_policy returned {len(actions)} actions for {expected} opponents")
+        return actions
 
     def step_wait(self):
         if self.processes:
             results = [remote.recv() for remote in self.remotes]
         else:
-            n = self.n_agents
-            results = [runner.step(self._actions[c * n:(c + 1) * n]) for c, runner in enumerate(self.runners)]
+            n, m, actions, opponent_actions = self.n_agents, self.n_opponents, self._actions, self._opponent_actions
+            results = [
+                runner.step(actions[c * n:(c + 1) * n], opponent_actions[c * m:(c + 1) * m])
+                for c, runner in enumerate(self.runners)
+            ]
         return self._gather(results)
 
     def close(self) -> None:

@@ -1,0 +1,81 @@
+"""Benchmark results as files: ``benchmarks/results/<name>.json``, the data and how it was got.
+
+Every benchmark writes its measured rows through :func:`write_result`; ``render_results.py``
+turns the files into ``docs/results.md`` and the README's tables, so no number there is typed.
+"""
+
+from __future__ import annotations
+
+import datetime
+import json
+import os
+import platform
+import shlex
+import sys
+
+import mujoco
+import numpy as np
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+RESULTS_DIR = os.path.join(REPO, "benchmarks", "results")
+
+
+def cpu_model() -> str:
+    """The CPU's model name (Linux), else what ``platform`` knows."""
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def machine() -> dict:
+    """The machine and the versions that the numbers depend on."""
+    return {
+        "platform": platform.platform(),
+        "cpu": cpu_model(),
+        "cpu_count": os.cpu_count(),
+        "python": platform.python_version(),
+        "mujoco": mujoco.__version__,
+        "numpy": np.__version__,
+    }
+
+
+def command_line() -> str:
+    """This process's command line, its script relative to the repository when inside it."""
+    script = os.path.abspath(sys.argv[0])
+    if script.startswith(REPO + os.sep):
+        script = os.path.relpath(script, REPO)
+    return shlex.join(["python", script, *sys.argv[1:]])
+
+
+def paired_ratio(rounds: list[dict], name: str, reference: str) -> dict:
+    """``name``'s rate over ``reference``'s, paired within each round: median, min and max.
+
+    Rounds time every contender back to back; the machine's speed drifts between rounds, so
+    two rates of the same round make the fairer pair.
+    """
+    ratios = [r[name] / r[reference] for r in rounds]
+    return {"median": float(np.median(ratios)), "min": float(min(ratios)), "max": float(max(ratios))}
+
+
+def write_result(name: str, data: dict, results_dir: str = RESULTS_DIR) -> str:
+    """Write ``data`` with the date, machine and command line to ``<results_dir>/<name>.json``."""
+    record = {
+        "benchmark": name,
+        "date": datetime.datetime.now().astimezone().isoformat(timespec="seconds"),
+        "command": command_line(),
+        "machine": machine(),
+        "data": data,
+    }
+    os.makedirs(results_dir, exist_ok=True)
+    path = os.path.join(results_dir, f"{name}.json")
+    tmp = path + ".tmp"
+    with open(tmp, "w") as f:
+        json.dump(record, f, indent=2)
+        f.write("\n")
+    os.replace(tmp, path)
+    return path
