@@ -12,12 +12,16 @@ writes each algorithm's learning curve over seeds (``<algo>_learning_curve.png``
 MADDPG and MQF take one gradient update per step of the 4 copies (batch 256, hidden 64-64);
 MADDPG's critics read the env's state (``--maddpg-critic obs``: all observations).
 
+Writes ``result.json`` into ``--out`` and the result file ``benchmarks/results/learning.json``
+(``learning_maddpg_obs.json`` with ``--maddpg-critic obs``) that ``render_results.py`` renders.
+
 Usage: ``python benchmarks/learning.py [--algos ppo maddpg mqf] [--env-steps 200000] [--seeds 0 1 2]``
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import re
@@ -32,6 +36,7 @@ from baselines.common.off_runner import train_off_policy
 from baselines.common.plots import learning_curve
 from baselines.common.run import read_csv
 from pz_faultyrobots.faulty_ant_v0 import PAPER_R2
+from results import write_result
 
 
 def random_returns(seeds, episodes: int) -> list[float]:
@@ -52,16 +57,23 @@ def random_returns(seeds, episodes: int) -> list[float]:
     return returns
 
 
+def algo_config(algo: str, args):
+    """The learner's config for ``algo`` (as this benchmark sets it)."""
+    if algo == "ppo":
+        return ppo.PPOConfig(n_steps=256, batch_size=512, n_epochs=10)
+    if algo == "maddpg":
+        return maddpg.MADDPGConfig(batch_size=256, buffer_size=200_000, critic_input=args.maddpg_critic)
+    return mqf.MQFConfig(batch_size=256, buffer_size=200_000)
+
+
 def train_one(algo: str, seed: int, args) -> str:
     env = EnvConfig(env_id="faulty_ant-v0", preset="PAPER_R2", env_kwargs={"partition": "4x2"}, n_envs=args.n_envs)
     run = RunConfig(total_timesteps=args.env_steps, seed=seed, runs_dir=args.out, progress=False,
                     eval_episodes=args.eval_episodes)
+    config = algo_config(algo, args)
     if algo == "ppo":
-        return ppo.train(ppo.PPOConfig(n_steps=256, batch_size=512, n_epochs=10), env, run)
-    if algo == "maddpg":
-        config = maddpg.MADDPGConfig(batch_size=256, buffer_size=200_000, critic_input=args.maddpg_critic)
-        return train_off_policy("maddpg", maddpg, config, env, run)
-    return train_off_policy("mqf", mqf, mqf.MQFConfig(batch_size=256, buffer_size=200_000), env, run)
+        return ppo.train(config, env, run)
+    return train_off_policy(algo, maddpg if algo == "maddpg" else mqf, config, env, run)
 
 
 def main(argv=None):
@@ -79,7 +91,7 @@ def main(argv=None):
     agents = 4
     results = {}
     for algo in args.algos:
-        run_dirs, final, evals, rates = [], [], [], []
+        run_dirs, final, evals, rates, times = [], [], [], [], []
         for seed in args.seeds:
             start = time.time()
             run_dir = train_one(algo, seed, args)
@@ -91,6 +103,7 @@ def main(argv=None):
             summary = open(os.path.join(run_dir, "summary.txt")).read()
             rates.append(float(re.search(r"env steps/s: (\d+)", summary).group(1)))
             run_dirs.append(run_dir)
+            times.append(elapsed)
             print(f"{algo} seed {seed}: last-10% return {final[-1]:.2f}, eval {evals[-1]:.2f}, "
                   f"{rates[-1]:.0f} env steps/s, {elapsed:.0f} s ({run_dir})", flush=True)
         curve = learning_curve(run_dirs, os.path.join(args.out, f"{algo}_learning_curve.png"))
@@ -98,12 +111,23 @@ def main(argv=None):
             "last10_mean": float(np.mean(final)), "last10_std": float(np.std(final)), "last10": final,
             "eval_mean": float(np.mean(evals)), "eval_std": float(np.std(evals)), "eval": evals,
             "env_steps_per_s": float(np.mean(rates)), "slot_steps_per_s": float(np.mean(rates)) * agents,
+            "env_steps_per_s_per_seed": rates, "wall_s": times,
             "curve": curve, "runs": run_dirs,
         }
     random = random_returns(args.seeds, args.eval_episodes)
-    results["random"] = {"mean": float(np.mean(random)), "std": float(np.std(random))}
+    results["random"] = {"mean": float(np.mean(random)), "std": float(np.std(random)), "episodes": len(random)}
     with open(os.path.join(args.out, "result.json"), "w") as f:
         json.dump({"env_steps": args.env_steps, "seeds": args.seeds, **results}, f, indent=2)
+    settings = {
+        "env": "faulty_ant-v0", "partition": "4x2", "preset": "PAPER_R2", "agents": agents,
+        "env_steps": args.env_steps, "seeds": args.seeds, "n_envs": args.n_envs,
+        "eval_episodes": args.eval_episodes, "maddpg_critic": args.maddpg_critic,
+        "configs": {algo: dataclasses.asdict(algo_config(algo, args)) for algo in args.algos},
+    }
+    name = "learning" if args.maddpg_critic == "state" else f"learning_maddpg_{args.maddpg_critic}"
+    path = write_result(name, {"settings": settings, "algos": {a: results[a] for a in args.algos},
+                               "random": results["random"]})
+    print(f"wrote {path}")
     for algo in args.algos:
         r = results[algo]
         print(f"{algo}: last-10% return {r['last10_mean']:.2f} ± {r['last10_std']:.2f}, "

@@ -31,17 +31,15 @@ step it steps twice the physics and runs twice the rollout forwards; the ratio t
 reference is bounded by how much of a slot step is spent in PPO's update, which is the same.
 
 Usage: ``python benchmarks/selfplay_throughput.py [--slot-steps 8192] [--rounds 5]``; writes
-``benchmarks/results/selfplay_throughput.json``.
+``benchmarks/results/selfplay_throughput.json`` (through ``results.write_result``), which
+``render_results.py`` renders into the README and ``docs/results.md``.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
-import datetime
-import json
 import os
-import platform
 import time
 
 import numpy as np
@@ -60,8 +58,8 @@ from baselines.common.selfplay import (
     split_teams,
 )
 from pz_faultyrobots.wrappers.sb3 import PettingZooVecEnv
+from results import RESULTS_DIR, paired_ratio, write_result
 
-RESULTS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "results", "selfplay_throughput.json")
 PPO_KWARGS = {"n_steps": 256, "batch_size": 256, "n_epochs": 10, "device": "cpu", "seed": 0}
 REFERENCE, BATCHED, PER_AGENT = "every agent a slot", "self-play, batched", "self-play, per agent"
 RANDOM, BATCHED_WIDE = "self-play, random opponents", "self-play, batched, 8 copies"
@@ -118,7 +116,8 @@ def main(argv=None):
                         help="learner slot steps per round and contender (a multiple of 256 x 4 x copies)")
     parser.add_argument("--rounds", type=int, default=5)
     parser.add_argument("--copies", type=int, default=4)
-    parser.add_argument("--out", default=RESULTS, help="JSON results file ('' to skip)")
+    parser.add_argument("--results-dir", default=RESULTS_DIR,
+                        help="where selfplay_throughput.json goes ('' to skip writing it)")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
     load_before = os.getloadavg()
@@ -160,33 +159,36 @@ def main(argv=None):
     for name, value in ratios.items():
         print(f"{name:<38} = {value:.2f}x")
     print(f"(target: batched / every agent a slot >= 0.8x; median over {args.rounds} rounds of same-round ratios)")
-    if args.out:
-        os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
-        result = {
-            "benchmark": "benchmarks/selfplay_throughput.py",
-            "date": datetime.datetime.now().astimezone().isoformat(timespec="seconds"),
+    if args.results_dir:
+        pairs = {
+            "batched / every agent a slot": (BATCHED, REFERENCE),
+            "batched / per agent": (BATCHED, PER_AGENT),
+            "per agent / every agent a slot": (PER_AGENT, REFERENCE),
+            "batched / random opponents": (BATCHED, RANDOM),
+            "random opponents / every agent a slot": (RANDOM, REFERENCE),
+            "batched 8 copies / every agent a slot": (BATCHED_WIDE, REFERENCE),
+        }
+        path = write_result("selfplay_throughput", {
             "settings": {
-                "env": "soccer_twos-v0", "env_kwargs": {"obs_type": "vector"}, "copies": args.copies,
+                "env": "soccer_twos-v0", "obs_type": "vector", "copies": args.copies,
                 "processes": False, "torch_threads": 1, "algo": "PPO", "policy": "MlpPolicy",
                 "ppo": {k: v for k, v in PPO_KWARGS.items() if k != "device"}, "monitor": "VecMonitor",
                 "selfplay": dataclasses.asdict(SelfPlayConfig(self_play=True)),
                 "slot_steps_per_round": args.slot_steps, "rounds": args.rounds,
-                "contenders": {k: {"purple": p, "copies": f * args.copies, "learner_slots": slots[k]}
-                               for k, (p, f) in CONTENDERS.items()},
             },
-            "machine": {
-                "cpu_count": os.cpu_count(), "platform": platform.platform(), "python": platform.python_version(),
-                "torch": torch.__version__, "stable_baselines3": stable_baselines3.__version__,
-                "load_average_1min_before_after": [load_before[0], os.getloadavg()[0]],
-            },
-            "slot_steps_per_s": {"median": median, "best": best, "rounds": rounds},
-            "agent_steps_per_s_median": {k: median[k] * agents_per_slot[k] for k in contenders},
-            "ratios_median_of_rounds": ratios,
-            "target": {"batched / every agent a slot": 0.8, "met": ratios["batched / every agent a slot"] >= 0.8},
-        }
-        with open(args.out, "w") as f:
-            json.dump(result, f, indent=2)
-        print(f"wrote {args.out}")
+            "versions": {"torch": torch.__version__, "stable_baselines3": stable_baselines3.__version__},
+            "load_average_1min_before_after": [load_before[0], os.getloadavg()[0]],
+            "unit": "learner slot steps/s",
+            "reference": REFERENCE, "ours": BATCHED,
+            "contenders": {k: {"purple": p, "copies": f * args.copies, "learner_slots": slots[k],
+                               "agents_per_slot": agents_per_slot[k], "median": median[k], "best": best[k],
+                               "x_reference": paired_ratio(rounds, k, REFERENCE)}
+                           for k, (p, f) in CONTENDERS.items()},
+            "ratios": {name: paired_ratio(rounds, a, b) for name, (a, b) in pairs.items()},
+            "targets": {"batched / every agent a slot": 0.8},
+            "rounds": rounds,
+        }, results_dir=args.results_dir)
+        print(f"wrote {path}")
     return ratios
 
 

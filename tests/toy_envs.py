@@ -154,3 +154,144 @@ class JointTargetNoiseState(JointTargetState):
 
     def state(self):
         return self.rng.uniform(-0.8, 0.8, 1).astype(np.float32)
+
+
+class InvestOrCash(ParallelEnv):
+    """A two-step task whose optimum needs bootstrapping, cut short by a time limit.
+
+    Step 1: agent i's action a_i in [-1, 1] invests the fraction f_i = (1 + a_i) / 2 of its stake
+    and cashes the rest; the team's reward now is ``cash * mean_i (1 - f_i)``. The agents then see
+    ``[1, f_0, f_1]`` (phase 1; ``[0, 0, 0]`` before). Step 2 pays ``payoff * mean_i f_i``
+    whatever the actions and the episode terminates. With probability ``truncate_prob`` (the
+    episode's time limit, drawn at reset and not observed) the episode is instead truncated
+    after step 1, *before* the payoff: the last state is then worth ``payoff * mean_i f_i``.
+
+    With ``cash < gamma * payoff`` investing everything (a = +1) is optimal: return ``payoff``
+    per untruncated episode, against ``cash`` for cashing out (a = -1). A learner without the
+    bootstrap ``gamma * Q'`` sees only the immediate rewards and cashes out; one that treats the
+    truncations as terminations values investing at ``(1 - truncate_prob) * gamma * payoff``,
+    below ``cash`` for the defaults, and cashes out too.
+    """
+
+    metadata = {"name": "invest_or_cash_v0", "render_modes": [], "is_parallelizable": True}
+
+    def __init__(self, cash: float = 0.6, payoff: float = 1.0, truncate_prob: float = 0.6):
+        self.possible_agents = ["agent_0", "agent_1"]
+        self.agents = []
+        self.render_mode = None
+        self.cash, self.payoff, self.truncate_prob = cash, payoff, truncate_prob
+        self._obs_space = gymnasium.spaces.Box(0.0, 1.0, (3,), dtype=np.float32)
+        self._act_space = gymnasium.spaces.Box(-1.0, 1.0, (1,), dtype=np.float32)
+        self.rng = np.random.default_rng()
+
+    def observation_space(self, agent):
+        return self._obs_space
+
+    def action_space(self, agent):
+        return self._act_space
+
+    def _observe(self):
+        return {a: self.obs.copy() for a in self.agents}
+
+    def reset(self, seed=None, options=None):
+        if seed is not None:
+            self.rng = np.random.default_rng(seed)
+        self.agents = self.possible_agents[:]
+        self.phase = 0
+        self.truncate = bool(self.rng.random() < self.truncate_prob)
+        self.obs = np.zeros(3, dtype=np.float32)
+        return self._observe(), {a: {} for a in self.agents}
+
+    def step(self, actions):
+        if self.phase == 0:
+            invested = np.array([(1.0 + float(np.clip(actions[a][0], -1, 1))) / 2 for a in self.possible_agents])
+            reward = self.cash * float(np.mean(1.0 - invested))
+            self.obs = np.array([1.0, *invested], dtype=np.float32)
+            self.phase = 1
+            terminated, truncated = False, self.truncate
+        else:
+            reward = self.payoff * float(np.mean(self.obs[1:]))
+            terminated, truncated = True, False
+        obs = self._observe()
+        rewards = dict.fromkeys(self.agents, reward)
+        terms = dict.fromkeys(self.agents, terminated)
+        truncs = dict.fromkeys(self.agents, truncated)
+        infos = {a: {} for a in self.agents}
+        if terminated or truncated:
+            self.agents = []
+        return obs, rewards, terms, truncs, infos
+
+
+def invest_or_cash_return(learner, episodes: int = 20, **kwargs) -> float:
+    """Mean return of ``learner``'s noise-free actions over untruncated :class:`InvestOrCash`
+    episodes (the optimum is ``payoff``, 1.0 by default)."""
+    env = InvestOrCash(truncate_prob=0.0, **kwargs)
+    env.reset(seed=0)
+    total = 0.0
+    for _ in range(episodes):
+        obs, _ = env.reset()
+        while env.agents:
+            actions = learner.act(np.stack([obs[a] for a in env.possible_agents])[None])[0]
+            obs, rewards, _, _, _ = env.step({a: actions[i] for i, a in enumerate(env.possible_agents)})
+            total += rewards["agent_0"]
+    return total / episodes
+
+
+class EpisodeSchedule(ParallelEnv):
+    """Episodes that end as a schedule says, for checking what the collection loop stores.
+
+    ``schedule`` is a list of ``(length, end)``, cycled: episode k lasts ``length`` steps and ends
+    by ``end``: ``"term"`` (all agents terminated), ``"trunc"`` (all truncated, the time limit),
+    ``"both"`` (terminated and truncated at once) or ``"mixed"`` (agent_0 terminated, agent_1
+    truncated). Agent i's observation after t steps of episode k is ``[k, t, i]`` and the global
+    ``state()`` is ``[-k, -t]``, so every stored row says where it came from; the reward is
+    ``10 k + t`` after step t.
+    """
+
+    metadata = {"name": "episode_schedule_v0", "render_modes": [], "is_parallelizable": True}
+    state_space = gymnasium.spaces.Box(-np.inf, np.inf, (2,), dtype=np.float32)
+
+    def __init__(self, schedule=((3, "term"), (2, "trunc"), (1, "trunc"), (2, "both"), (3, "mixed"))):
+        self.possible_agents = ["agent_0", "agent_1"]
+        self.agents = []
+        self.render_mode = None
+        self.schedule = list(schedule)
+        self.episode = -1
+        self._obs_space = gymnasium.spaces.Box(-np.inf, np.inf, (3,), dtype=np.float32)
+        self._act_space = gymnasium.spaces.Box(-1.0, 1.0, (1,), dtype=np.float32)
+
+    def observation_space(self, agent):
+        return self._obs_space
+
+    def action_space(self, agent):
+        return self._act_space
+
+    def _observe(self):
+        return {a: np.array([self.episode, self.t, i], dtype=np.float32)
+                for i, a in enumerate(self.possible_agents) if a in self.agents}
+
+    def state(self):
+        return np.array([-self.episode, -self.t], dtype=np.float32)
+
+    def reset(self, seed=None, options=None):
+        self.agents = self.possible_agents[:]
+        self.episode += 1
+        self.t = 0
+        return self._observe(), {a: {} for a in self.agents}
+
+    def step(self, actions):
+        self.t += 1
+        length, end = self.schedule[self.episode % len(self.schedule)]
+        over = self.t >= length
+        term = over and end in ("term", "both")
+        trunc = over and end in ("trunc", "both")
+        terms = dict.fromkeys(self.agents, term)
+        truncs = dict.fromkeys(self.agents, trunc)
+        if over and end == "mixed":
+            terms, truncs = {"agent_0": True, "agent_1": False}, {"agent_0": False, "agent_1": True}
+        obs = self._observe()
+        rewards = dict.fromkeys(self.agents, float(10 * self.episode + self.t))
+        infos = {a: {} for a in self.agents}
+        if over:
+            self.agents = []
+        return obs, rewards, terms, truncs, infos

@@ -131,9 +131,10 @@ class RunDriver:
         if run_cfg.keep_fired_faults:
             for text, at_step, at_episode in counters.get("fired_at", [[t, 0, 0] for t in fired_texts]):
                 self.fired.append((TrainerFault.parse(text), int(at_step), int(at_episode)))
-        fired = {str(f) for f, _, _ in self.fired}
         self.carried = [str(f) for f, _, _ in self.fired]
-        self.pending = sorted((t for t in in_force if str(t) not in fired), key=lambda f: (f.trigger, f.at))
+        # A fault that fired before the resume never fires again: it stays, or it was repaired.
+        self.repaired = [t for t in fired_texts if t not in self.carried]
+        self.pending = sorted((t for t in in_force if str(t) not in fired_texts), key=lambda f: (f.trigger, f.at))
         self.base_faults = parse_faults(env_cfg.make_kwargs().get("faults"))
         self.conditions = [("current", None)] + parse_conditions(run_cfg.eval_faults)
 
@@ -380,6 +381,8 @@ class RunDriver:
         lines.append(f"trainer faults fired: {fired}")
         if self.carried:
             lines.append(f"carried over from {self.resumed}: {', '.join(self.carried)}")
+        if self.repaired:
+            lines.append(f"repaired on resume (--no-keep-fired-faults): {', '.join(self.repaired)}")
         lines += self.notes
         for r in self.results:
             line = f"eval [{r['condition']}]: {r['mean_return']:.3f} ± {r['std_return']:.3f} over {r['episodes']} episodes"

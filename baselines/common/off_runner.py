@@ -71,7 +71,6 @@ def train_off_policy(algo_name: str, module, algo_cfg, env_cfg: EnvConfig, run_c
         raise ValueError(f"{algo_name} trains all agents jointly; --mode {run_cfg.mode!r} does not apply")
     venv = make_venv(env_cfg, state=module.venv_state(algo_cfg), monitor=False)
     try:
-        notes = []
         if run_cfg.resume:
             learner = module.load_learner(run_cfg.resume, device=run_cfg.device)
             learner.apply_config(algo_cfg)
@@ -79,7 +78,7 @@ def train_off_policy(algo_name: str, module, algo_cfg, env_cfg: EnvConfig, run_c
             learner = module.make_learner(algo_cfg, venv, seed=run_cfg.seed, device=run_cfg.device)
         loop_steps = -(-run_cfg.total_timesteps // venv.n_copies)
         driver = RunDriver(algo_name, [algo_cfg, env_cfg, run_cfg], env_cfg, run_cfg, venv,
-                           loop_steps * venv.n_copies, resumed=run_cfg.resume, notes=notes)
+                           loop_steps * venv.n_copies, resumed=run_cfg.resume)
     except BaseException:
         venv.close()
         raise
@@ -89,10 +88,10 @@ def train_off_policy(algo_name: str, module, algo_cfg, env_cfg: EnvConfig, run_c
         learn_from = algo_cfg.learning_starts
         if run_cfg.resume and len(learner.buffer) == 0:
             learn_from = start_step + algo_cfg.learning_starts
-            notes.append(f"replay buffer: not in the checkpoint; refilled with {algo_cfg.learning_starts} steps of "
+            driver.notes.append(f"replay buffer: not in the checkpoint; refilled with {algo_cfg.learning_starts} steps of "
                          "random actions")
         elif run_cfg.resume:
-            notes.append(f"replay buffer: {len(learner.buffer)} transitions restored from the checkpoint")
+            driver.notes.append(f"replay buffer: {len(learner.buffer)} transitions restored from the checkpoint")
         run_off_policy(learner, venv, loop_steps, run_cfg.seed, driver=driver, start_step=start_step,
                        learn_from=learn_from)
         return driver.finish(updates=learner.updates)

@@ -103,7 +103,7 @@ class SlotLayout:
                 if not isinstance(space, gymnasium.spaces.Box) or len(space.shape) != 1:
                     raise TypeError(f"{agent}'s action space must be a 1-D Box like {self.agents[0]}'s, got {space}")
             size = max(s.shape[0] for s in act_spaces)
-            low, high = np.full(size, -1.0, dtype=np.float32), np.full(size, 1.0, dtype=np.float32)
+            low, high = np.full(size, np.inf, dtype=np.float32), np.full(size, -np.inf, dtype=np.float32)
             for space in act_spaces:  # the widest bounds of any agent at each position
                 k = space.shape[0]
                 low[:k] = np.minimum(low[:k], space.low)
