@@ -74,7 +74,7 @@ def _parse_value(kind, option: str):
     return parse
 
 
-def _add_config(group, config_cls, prefix: str = "", also: dict | None = None, only=None) -> None:
+def _add_config(group, config_cls, prefix: str = "", also: dict | None = None, only=None, hidden=False) -> None:
     """One option per field of ``config_cls`` (``only``: those names), all defaulting to ``None``
     (so what was given on the command line is known); the help shows the default (``also``:
     the algorithms sharing the option and their defaults, instead)."""
@@ -89,11 +89,14 @@ def _add_config(group, config_cls, prefix: str = "", also: dict | None = None, o
         if note is None and not isinstance(default, (list, dict)):
             note = f"default: {default!r}"
         help_text = field.metadata.get("help", "") + (f" ({note})" if note else "")
+        if hidden:
+            help_text = argparse.SUPPRESS
         dest = prefix + field.name
         if kind is bool:
             group.add_argument(name, dest=dest, action=argparse.BooleanOptionalAction, default=None, help=help_text)
         elif typing.get_origin(kind) is list or kind is list:
-            group.add_argument(name, dest=dest, action="append", default=None, help=f"{help_text} (repeatable)")
+            group.add_argument(name, dest=dest, action="append", default=None,
+                               help=help_text if hidden else f"{help_text} (repeatable)")
         else:
             group.add_argument(name, dest=dest, default=None, type=_parse_value(kind, name), metavar=field.name.upper(),
                                help=help_text)
@@ -139,13 +142,21 @@ def _train_parser(commands, parents, chosen: str | None):
                                 description="Train a baseline. Every option of every algorithm is listed; "
                                             "'train --algo NAME --help' lists one algorithm's.")
     train.add_argument("--algo", default="ppo", choices=sorted(ALGOS), help="algorithm (default: ppo)")
-    names = [chosen] if chosen in ALGOS else list(ALGOS)
-    fields, owners, also = _algo_options(names)
-    for name in names:
-        _, config_cls = _module(name)
-        group = train.add_argument_group(f"{name} hyperparameters (--algo {name})")
-        _add_config(group, config_cls, prefix="algo_", also=also,
-                    only={f.name for f in dataclasses.fields(config_cls) if owners[f.name] == name})
+    fields, owners, also = _algo_options(list(ALGOS))
+    if chosen in ALGOS:  # its options only, with its own defaults; the others parse but stay out of the help
+        _, config_cls = _module(chosen)
+        own = {f.name for f in dataclasses.fields(config_cls)}
+        _add_config(train.add_argument_group(f"{chosen} hyperparameters"), config_cls, prefix="algo_")
+        for name in ALGOS:
+            _, other = _module(name)
+            hidden = {f.name for f in dataclasses.fields(other) if f.name not in own and owners[f.name] == name}
+            _add_config(train, other, prefix="algo_", only=hidden, hidden=True)
+    else:
+        for name in ALGOS:
+            _, config_cls = _module(name)
+            group = train.add_argument_group(f"{name} hyperparameters (--algo {name})")
+            _add_config(group, config_cls, prefix="algo_", also=also,
+                        only={f.name for f in dataclasses.fields(config_cls) if owners[f.name] == name})
     _add_config(train.add_argument_group("env"), EnvConfig)
     _add_config(train.add_argument_group("run"), RunConfig)
     _add_config(train.add_argument_group("self-play (soccer; ppo and a2c)"), SelfPlayConfig)
@@ -181,6 +192,8 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
+    except SystemExit as exit_:  # argparse: --help (0) or a usage error, already printed (2)
+        return exit_.code if isinstance(exit_.code, int) else 2
 
 
 def _main(argv) -> int:

@@ -153,7 +153,7 @@ def main(argv=None):
         "settings": {"updates": args.updates, "rounds": args.rounds, "batch": args.batch, "hidden": args.hidden,
                      "copies": args.copies, "fill": args.fill, "act_steps": args.act_steps,
                      "critic_input": args.critic_input, "updates_per_step": 1, "td3_policy_delay": 1},
-        "unit": "ms per update",
+        "unit": "ms per update", "round_digits": 2,
         "targets": {"scaling_8_over_2": 2.5, "maddpg_4x2_over_td3": 2.0},
         "widths": {hidden: {k: v for k, v in w.items() if k != "rounds"} for hidden, w in widths.items()},
         # every round's cost per contender, the width in the name (docs/results.md lists them)

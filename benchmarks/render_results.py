@@ -129,10 +129,177 @@ def render_soccer_throughput(record: dict) -> str:
                         paragraph(split)])
 
 
+#: learner names as ``offpolicy_throughput.py`` writes them -> as the docs write them
+LEARNERS = {"maddpg state": "MADDPG, state critics", "maddpg obs": "MADDPG, observation critics",
+            "maddpg auto": "MADDPG, critics `auto`", "mqf": "MQF"}
+
+
+def times(ratio: dict, digits: int = 2) -> str:
+    """A paired ratio's median and its spread over the rounds, e.g. ``1.66× (1.50–1.80)``."""
+    return f"{ratio['median']:.{digits}f}× ({spread(ratio, digits=digits)})"
+
+
+def render_offpolicy_throughput(record: dict) -> str:
+    data, settings, targets = record["data"], record["data"]["settings"], record["data"]["targets"]
+    how = (f"{measured(record)}: batch {settings['batch']}, {settings['copies']} env copies, a buffer filled by "
+           f"{settings['fill']} env steps of random actions; {settings['rounds']} rounds, each timing every "
+           f"contender for {settings['updates']} updates, back to back. A cost is the median over rounds; a ratio "
+           "is the median over rounds of the two costs measured in the same round (its range over the rounds "
+           "in brackets).")
+    rows, verdicts = [], []
+    for hidden, width in data["widths"].items():
+        costs, td3 = width["contenders"], width["contenders"]["SB3 TD3 Ant-v5"]["ms_per_update"]
+        for name, scaling in width["scaling_8_over_2"].items():
+            x_td3 = width["maddpg_4x2_over_td3"].get(name)
+            rows.append([hidden.replace(",", ", "), LEARNERS.get(name, name),
+                         *(f"{costs[f'{name} {p}']['ms_per_update']:.2f}" for p in ("2x4", "4x2", "8x1")),
+                         times(scaling), f"{times(x_td3)}, TD3 {td3:.2f} ms" if x_td3 else ""])
+            verdicts.append(f"{LEARNERS.get(name, name)} at {hidden.replace(',', '-')}: "
+                            f"{met(scaling['median'], targets['scaling_8_over_2'], at_most=True)}"
+                            + (f" and {met(x_td3['median'], targets['maddpg_4x2_over_td3'], at_most=True)}"
+                               if x_td3 else ""))
+    verdict = (f"Targets: a learner's cost per update for 8 agents ≤ {targets['scaling_8_over_2']:g}× that for 2 "
+               f"agents, and MADDPG's 4x2 update ≤ {targets['maddpg_4x2_over_td3']:g}× SB3 TD3's: "
+               + "; ".join(verdicts) + ".")
+    header = ["hidden layers", "learner", "2x4 ms/update", "4x2", "8x1", "8 agents / 2 agents", "4x2 / SB3 TD3"]
+    return "\n\n".join([paragraph(how), table(header, rows, "llrrrrr"), paragraph(verdict)])
+
+
+def render_selfplay_throughput(record: dict) -> str:
+    data, settings = record["data"], record["data"]["settings"]
+    contenders, ratios, reference = data["contenders"], data["ratios"], data["reference"]
+    target = data["targets"]["batched / every agent a slot"]
+    ppo = settings["ppo"]
+    how = (f"{measured(record)}: SB3 PPO (n_steps {ppo['n_steps']}, batch {ppo['batch_size']}, "
+           f"{ppo['n_epochs']} epochs) on soccer twos (vector observations), {settings['rounds']} rounds, each "
+           f"training every contender for {settings['slot_steps_per_round']} learner slot steps, back to back. "
+           "Rates are the learner's slot steps/s (median over rounds); agent steps/s also counts the opponents; "
+           "a ratio is the median over rounds of the two rates measured in the same round.")
+    rows = []
+    for name, row in contenders.items():
+        cells = [name, row["copies"], row["learner_slots"], f"{row['median']:.0f}",
+                 f"{row['median'] * row['agents_per_slot']:.0f}", f"{row['x_reference']['median']:.2f}"]
+        rows.append([f"**{c}**" for c in cells] if name == data["ours"] else cells)
+    header = ["contender", "copies", "learner slots", "slot steps/s", "agent steps/s", f"× {reference}"]
+    batched = ratios["batched / every agent a slot"]
+    verdict = (f"Target: self-play (batched) ≥ {target:g}× every agent a slot (measured **{times(batched)}**: "
+               f"{met(batched['median'], target)}). The batched opponents run "
+               f"{times(ratios['batched / per agent'])} the rate of the per-agent path "
+               f"(`OpponentPlayer`, one `predict` per opponent and copy), which runs "
+               f"{times(ratios['per agent / every agent a slot'])} every agent a slot. Diagnostics: with random "
+               f"opponents (no opponent inference) self-play runs {times(ratios['random opponents / every agent a slot'])} "
+               f"every agent a slot, and batched self-play {times(ratios['batched / random opponents'])} of that "
+               f"ceiling; with 8 copies (as many learner slots as the reference) it runs "
+               f"{times(ratios['batched 8 copies / every agent a slot'])} every agent a slot.")
+    return "\n\n".join([paragraph(how), table(header, rows, "lrrrrr"), paragraph(verdict)])
+
+
+#: algorithm keys as ``learning.py`` writes them -> the README's row names
+POLICIES = {"ppo": "PPO, shared", "mqf": "MQF, VDN"}
+
+
+def policy_name(algo: str, settings: dict) -> str:
+    if algo == "maddpg":
+        critic = settings.get("configs", {}).get("maddpg", {}).get("critic_input", settings.get("maddpg_critic"))
+        return {"state": "MADDPG, critics on `state()`", "obs": "MADDPG, critics on all observations"}.get(
+            critic, f"MADDPG, critics `{critic}`")
+    return POLICIES.get(algo, algo)
+
+
+def mean_std(values: list[float], digits: int = 1) -> str:
+    import statistics
+
+    return f"{statistics.fmean(values):.{digits}f} ± {statistics.pstdev(values):.{digits}f}"
+
+
+def render_learning(record: dict) -> str:
+    data, settings = record["data"], record["data"]["settings"]
+    algos, random = data["algos"], data["random"]
+    how = (f"{measured(record)}: faulty ant {settings['partition']} `{settings['preset']}`, "
+           f"{settings['env_steps']} env steps ({settings['env_steps'] * settings['agents']} agent-slot steps) "
+           f"per seed in {settings['n_envs']} copies, seeds {', '.join(map(str, settings['seeds']))}; random "
+           f"actions on the same env and seeds ({random['episodes']} episodes). Returns are over a 100-step "
+           "episode (mean over agents, which share the reward); mean ± standard deviation over seeds, the "
+           "seeds' values in parentheses. Env steps/s is the mean over seeds of a run's training rate.")
+    order = [a for a in ("maddpg", "mqf", "ppo") if a in algos] + [a for a in algos if a not in ("maddpg", "mqf", "ppo")]
+    rows = []
+    for algo in order:
+        r = algos[algo]
+        rows.append([f"{policy_name(algo, settings)} (seeds: {', '.join(f'{v:.1f}' for v in r['last10'])})",
+                     f"**{mean_std(r['last10'])}**", f"**{mean_std(r['eval'])}**", f"{r['env_steps_per_s']:,.0f}"])
+    rows.append(["random actions", "—", f"{random['mean']:.1f} ± {random['std']:.1f}", ""])
+    header = ["policy", "return, last 10% of training episodes",
+              f"deterministic evaluation ({settings['eval_episodes']} episodes)", "env steps/s"]
+    parts = [paragraph(how), table(header, rows, "lrrr")]
+    configs = settings.get("configs", {})
+    said = []
+    if "ppo" in configs:
+        c = configs["ppo"]
+        said.append(f"PPO `n_steps` {c['n_steps']} per slot, batch {c['batch_size']}, {c['n_epochs']} epochs, "
+                    f"hidden {c['net_arch'].replace(',', '-')}")
+    for algo in ("maddpg", "mqf"):
+        if algo in configs:
+            c = configs[algo]
+            said.append(f"{algo.upper()} batch {c['batch_size']}, hidden {c['hidden'].replace(',', '-')}, "
+                        f"{c['updates_per_step']} gradient update per step of the {settings['n_envs']} copies, "
+                        f"{c['learning_starts']} steps of random actions first"
+                        + (f", {c['n_samples']} sampled actions per bootstrap target in "
+                           f"{c['target_sample_sets']} sets, coefficient scaling {c['coefficient_scaling']:g}"
+                           if algo == "mqf" else ""))
+    if said:
+        parts.append(paragraph("Settings: " + "; ".join(said) + "; the rest as the learners' defaults "
+                               "(`benchmarks/results/learning.json` lists them all)."))
+    if len(order) > 1:
+        by_return = sorted(order, key=lambda a: -algos[a]["last10_mean"])
+        by_eval = sorted(order, key=lambda a: -algos[a]["eval_mean"])
+        fastest = max(order, key=lambda a: algos[a]["env_steps_per_s"])
+        others = [a for a in order if a != fastest]
+        rates = ", ".join(f"{algos[fastest]['env_steps_per_s'] / algos[a]['env_steps_per_s']:.1f}× "
+                          f"{policy_name(a, settings).split(',')[0]}'s" for a in others)
+        parts.append(paragraph(
+            "At this budget, ranked by the return of the last 10% of training: "
+            + ", ".join(policy_name(a, settings).split(",")[0] for a in by_return)
+            + "; by deterministic evaluation: " + ", ".join(policy_name(a, settings).split(",")[0] for a in by_eval)
+            + f". {policy_name(fastest, settings).split(',')[0]} trains at the highest rate ({rates} env steps/s)."))
+    return "\n\n".join(parts)
+
+
+SOCCER_TEAMS = {"maddpg": "MADDPG, discrete (critics on the state)", "mqf": "MQF, continuous (VDN)",
+                "random": "random", "scripted": "scripted striker + goalkeeper"}
+
+
+def render_soccer_offpolicy(record: dict) -> str:
+    data, settings = record["data"], record["data"]["settings"]
+    how = (f"{measured(record)}: {settings['env_steps']} env steps of training per learner in "
+           f"{settings['copies']} copies, seed {settings['seed']}, reward scale {settings['reward_scale']:g}; "
+           f"then {settings['games']} games of up to {settings['max_cycles_games']} steps against random purple "
+           "players.")
+    rows = []
+    for name, team in data["teams"].items():
+        train = team.get("train")
+        rows.append([SOCCER_TEAMS.get(name, name), f"{team['wins']}–{team['draws']}–{team['losses']}",
+                     f"{team['goals_for']}:{team['goals_against']}", f"{100 * team['facing_ball']:.1f}%",
+                     f"{train['env_steps_per_s']:,.0f}" if train else ""])
+    header = ["blue team", "won–drawn–lost", "goals", "steps a blue player faces the ball", "env steps/s"]
+    trained = [(n, t["train"]) for n, t in data["teams"].items() if t.get("train")]
+    returns = "; ".join(f"{SOCCER_TEAMS.get(n, n).split(',')[0]}: {t['return_first10']:.3f} → {t['return_last10']:.3f} "
+                        f"over {t['episodes']} episodes" for n, t in trained)
+    parts = [paragraph(how), table(header, rows, "lrrrr")]
+    if returns:
+        parts.append(paragraph(f"Training return (scaled), mean of the first and of the last 10% of episodes: "
+                               f"{returns}."))
+    return "\n\n".join(parts)
+
+
 #: benchmark name -> its rendering (for the README block and the docs section)
 RENDERERS: dict[str, Callable[[dict], str]] = {
     "env_throughput": render_env_throughput,
     "soccer_throughput": render_soccer_throughput,
+    "offpolicy_throughput": render_offpolicy_throughput,
+    "selfplay_throughput": render_selfplay_throughput,
+    "learning": render_learning,
+    "learning_maddpg_obs": render_learning,
+    "soccer_offpolicy": render_soccer_offpolicy,
 }
 
 
@@ -152,9 +319,9 @@ def render(name: str, record: dict) -> str:
 
 
 def rounds_table(data: dict) -> str:
-    rounds = data["rounds"]
+    rounds, digits = data["rounds"], data.get("round_digits", 0)
     header = ["contender", *(f"round {i + 1}" for i in range(len(rounds)))]
-    return table(header, [[label(name), *(f"{r[name]:.0f}" for r in rounds)] for name in rounds[0]],
+    return table(header, [[label(name), *(f"{r[name]:.{digits}f}" for r in rounds)] for name in rounds[0]],
                  "l" + "r" * len(rounds))
 
 
@@ -171,7 +338,7 @@ def render_docs(records: dict[str, dict]) -> str:
                   paragraph("Settings: " + ", ".join(f"`{key}` = {value}" for key, value in settings.items()) + "."),
                   "", paragraph(f"Recorded {record['date']} on {machine(record)}; command: `{record['command']}`.")]
         if record["data"].get("rounds"):
-            parts += ["", f"Rates per round ({record['data'].get('unit', 'per second')}):", "",
+            parts += ["", f"Per round ({record['data'].get('unit', 'per second')}):", "",
                       rounds_table(record["data"])]
     return "\n".join(parts) + "\n"
 

@@ -13,6 +13,9 @@ purple players. So do a random blue team and the scripted striker + goalkeeper. 
 team: wins, losses and draws, goals for and against, and the share of steps on which a blue
 player's centre ray sees the ball.
 
+Writes ``benchmarks/results/soccer_offpolicy.json`` (through ``results.write_result``), which
+``render_results.py`` renders into the README and ``docs/results.md``.
+
 Usage: ``python benchmarks/soccer_offpolicy.py [--env-steps 500000] [--games 30] [--seed 0] [--reward-scale 1000]``
 """
 
@@ -28,6 +31,7 @@ from baselines import maddpg, mqf
 from baselines.common.offpolicy import run_off_policy
 from pz_faultyrobots.soccer.scripted import GoalkeeperHeuristic, RandomPlayer, StrikerHeuristic
 from pz_faultyrobots.wrappers.sb3 import PettingZooVecEnv
+from results import write_result
 
 BLUE, PURPLE = ("blue_striker", "blue_goalie"), ("purple_striker", "purple_goalie")
 
@@ -86,8 +90,9 @@ def play(env, blue, games: int, seed: int) -> dict:
         score = env.unwrapped.score
         goals_for, goals_against = goals_for + score["blue"], goals_against + score["purple"]
         wins, losses = wins + (score["blue"] > score["purple"]), losses + (score["blue"] < score["purple"])
-    return {"wins": wins, "losses": losses, "draws": games - wins - losses, "goals_for": goals_for,
-            "goals_against": goals_against, "facing_ball": facing / max(1, 2 * steps)}
+    return {"wins": int(wins), "losses": int(losses), "draws": int(games - wins - losses),
+            "goals_for": int(goals_for), "goals_against": int(goals_against),
+            "facing_ball": float(facing / max(1, 2 * steps))}
 
 
 def main(argv=None):
@@ -101,13 +106,16 @@ def main(argv=None):
     args = parser.parse_args(argv)
     rows = {}
     for algo in args.algos:
+        start = time.time()
         learner, returns, rate = train(algo, args.env_steps, args.seed, args.reward_scale)
+        wall = time.time() - start
         env = make_env("discrete" if algo == "maddpg" else "continuous", max_cycles=500)
         tenth = max(1, len(returns) // 10)
-        rows[f"{algo} (trained)"] = {
+        rows[algo] = {
             **play(env, learned_team(learner, env), args.games, 10_000 + args.seed),
-            "train": f"{len(returns)} episodes, return first/last 10% {np.mean(returns[:tenth]):.3f} / "
-                     f"{np.mean(returns[-tenth:]):.3f}, {rate:.0f} env steps/s",
+            "train": {"episodes": len(returns), "return_first10": float(np.mean(returns[:tenth])),
+                      "return_last10": float(np.mean(returns[-tenth:])), "env_steps_per_s": float(rate),
+                      "wall_s": wall},
         }
     env = make_env("discrete", max_cycles=500)
     rows["random"] = play(env, random_team(env, args.seed), args.games, 10_000 + args.seed)
@@ -116,8 +124,19 @@ def main(argv=None):
           f"training: {args.env_steps} env steps, seed {args.seed}, reward scale {args.reward_scale:g}")
     print(f"{'blue team':<18} {'W-D-L':>9} {'goals':>8} {'facing ball':>12}")
     for name, r in rows.items():
+        t = r.get("train")
+        train_note = (f"{t['episodes']} episodes, return first/last 10% {t['return_first10']:.3f} / "
+                      f"{t['return_last10']:.3f}, {t['env_steps_per_s']:.0f} env steps/s") if t else ""
         print(f"{name:<18} {r['wins']:>3}-{r['draws']}-{r['losses']:<3} {r['goals_for']:>3}:{r['goals_against']:<4} "
-              f"{100 * r['facing_ball']:11.1f}%  {r.get('train', '')}")
+              f"{100 * r['facing_ball']:11.1f}%  {train_note}")
+    path = write_result("soccer_offpolicy", {
+        "settings": {"env_steps": args.env_steps, "games": args.games, "seed": args.seed,
+                     "reward_scale": args.reward_scale, "copies": 4, "max_cycles_train": 1000,
+                     "max_cycles_games": 500, "obs_type": "vector", "shaping": ["ball_seen", "face_ball"],
+                     "batch_size": 256, "buffer_size": 200_000, "algos": args.algos},
+        "teams": rows,
+    })
+    print(f"wrote {path}")
     return rows
 
 

@@ -129,3 +129,125 @@ def test_write_result_records_data_and_machine(tmp_path):
     assert record["command"].startswith("python ")
     assert {"platform", "cpu", "cpu_count", "python", "mujoco", "numpy"} <= set(record["machine"])
     assert record["date"][:4].isdigit()
+
+
+def record(name, data):
+    return {**{k: v for k, v in ENV_RECORD.items() if k != "data"}, "benchmark": name,
+            "command": f"python benchmarks/{name}.py", "data": data}
+
+
+def offpolicy_width(scale):
+    names = [f"{n} {p}" for n in ("maddpg state", "mqf") for p in ("2x4", "4x2", "8x1")] + ["SB3 TD3 Ant-v5"]
+    costs = dict(zip(names, [4.43, 5.49, 7.12, 3.15, 3.30, 4.52, 4.07]))
+    return {"contenders": {n: {"ms_per_update": scale * c, "env_steps_per_s": None if "TD3" in n else 900.0}
+                           for n, c in costs.items()},
+            "scaling_8_over_2": {"maddpg state": ratio(1.6 * scale), "mqf": ratio(1.37)},
+            "maddpg_4x2_over_td3": {"maddpg state": ratio(1.2 * scale)}}
+
+
+OFFPOLICY_RECORD = record("offpolicy_throughput", {
+    "settings": {"updates": 100, "rounds": 1, "batch": 256, "hidden": ["64,64", "256,256"], "copies": 4,
+                 "fill": 1000, "act_steps": 300, "critic_input": ["state"]},
+    "unit": "ms per update", "round_digits": 2, "targets": {"scaling_8_over_2": 2.5, "maddpg_4x2_over_td3": 2.0},
+    "widths": {"64,64": offpolicy_width(1.0), "256,256": offpolicy_width(2.0)},
+    "rounds": [{"64,64: maddpg state 2x4": 4.431, "256,256: maddpg state 2x4": 8.862}],
+})
+
+
+def test_offpolicy_throughput_renders_costs_ratios_and_targets():
+    text = render_results.render("offpolicy_throughput", OFFPOLICY_RECORD)
+    assert "| 64, 64 | MADDPG, state critics | 4.43 | 5.49 | 7.12 | 1.60× (1.55–1.65) | 1.20× (1.15–1.25), TD3 4.07 ms |" in text
+    assert "| 256, 256 | MQF | 6.30 | 6.60 | 9.04 | 1.37× (1.32–1.42) |  |" in text
+    prose = " ".join(text.split())
+    assert "MADDPG, state critics at 64-64: met and met" in prose
+    assert "MADDPG, state critics at 256-256: **not met** and **not met**" in prose
+    assert "1 rounds, each timing every contender for 100 updates" in prose
+    docs = render_results.render_docs({"offpolicy_throughput": OFFPOLICY_RECORD})
+    assert "| 256,256: maddpg state 2x4 | 8.86 |" in docs  # costs per round keep their digits
+
+
+SELFPLAY_CONTENDERS = {  # name: (copies, learner slots, agents per slot, median, × reference)
+    "every agent a slot": (4, 16, 1.0, 1135.3, 1.0), "self-play, batched": (4, 8, 2.0, 692.9, 0.61),
+    "self-play, per agent": (4, 8, 2.0, 251.7, 0.25), "self-play, random opponents": (4, 8, 2.0, 715.3, 0.63),
+    "self-play, batched, 8 copies": (8, 16, 2.0, 725.2, 0.81),
+}
+SELFPLAY_RECORD = record("selfplay_throughput", {
+    "settings": {"ppo": {"n_steps": 256, "batch_size": 256, "n_epochs": 10, "seed": 0},
+                 "slot_steps_per_round": 8192, "rounds": 5},
+    "unit": "learner slot steps/s", "reference": "every agent a slot", "ours": "self-play, batched",
+    "contenders": {n: {"copies": c, "learner_slots": s, "agents_per_slot": a, "median": m, "best": m,
+                       "x_reference": ratio(x)} for n, (c, s, a, m, x) in SELFPLAY_CONTENDERS.items()},
+    "ratios": {"batched / every agent a slot": ratio(0.61), "batched / per agent": ratio(2.44),
+               "per agent / every agent a slot": ratio(0.25), "batched / random opponents": ratio(0.92),
+               "random opponents / every agent a slot": ratio(0.63),
+               "batched 8 copies / every agent a slot": ratio(0.81)},
+    "targets": {"batched / every agent a slot": 0.8},
+    "rounds": [{n: m for n, (_, _, _, m, _) in SELFPLAY_CONTENDERS.items()}],
+})
+
+
+def test_selfplay_throughput_renders_the_ratios_and_the_diagnostics():
+    text = render_results.render("selfplay_throughput", SELFPLAY_RECORD)
+    assert "| **self-play, batched** | **4** | **8** | **693** | **1386** | **0.61** |" in text
+    assert "| self-play, batched, 8 copies | 8 | 16 | 725 | 1450 | 0.81 |" in text
+    prose = " ".join(text.split())
+    assert "(measured **0.61× (0.56–0.66)**: **not met**)" in prose
+    assert "run 2.44× (2.39–2.49) the rate of the per-agent path" in prose
+    assert "self-play runs 0.63× (0.58–0.68) every agent a slot" in prose
+    assert "with 8 copies (as many learner slots as the reference) it runs 0.81× (0.76–0.86)" in prose
+
+
+def learning_algo(last10, evals, rate):
+    return {"last10": last10, "eval": evals, "env_steps_per_s": rate,
+            "last10_mean": sum(last10) / len(last10), "eval_mean": sum(evals) / len(evals)}
+
+
+LEARNING_RECORD = record("learning", {
+    "settings": {"env": "faulty_ant-v0", "partition": "4x2", "preset": "PAPER_R2", "agents": 4,
+                 "env_steps": 200000, "seeds": [0, 1], "n_envs": 4, "eval_episodes": 20, "maddpg_critic": "state",
+                 "configs": {"ppo": {"n_steps": 256, "batch_size": 512, "n_epochs": 10, "net_arch": "64,64"},
+                             "mqf": {"batch_size": 256, "hidden": "64,64", "updates_per_step": 1,
+                                     "learning_starts": 1000, "n_samples": 1000, "target_sample_sets": 8,
+                                     "coefficient_scaling": 2.0}}},
+    "algos": {"ppo": learning_algo([60.0, 40.0], [50.0, 30.0], 1500.0),
+              "mqf": learning_algo([97.0, 99.0], [110.0, 120.0], 750.0)},
+    "random": {"mean": 11.3, "std": 33.0, "episodes": 40},
+})
+
+
+def test_learning_renders_the_table_settings_and_ranking():
+    text = render_results.render("learning", LEARNING_RECORD)
+    lines = text.splitlines()
+    mqf, ppo = lines.index(next(l for l in lines if l.startswith("| MQF"))), lines.index(
+        next(l for l in lines if l.startswith("| PPO")))
+    assert mqf < ppo  # off-policy rows first, as in the README
+    assert "| MQF, VDN (seeds: 97.0, 99.0) | **98.0 ± 1.0** | **115.0 ± 5.0** | 750 |" in text
+    assert "| PPO, shared (seeds: 60.0, 40.0) | **50.0 ± 10.0** | **40.0 ± 10.0** | 1,500 |" in text
+    assert "| random actions | — | 11.3 ± 33.0 |  |" in text
+    prose = " ".join(text.split())
+    assert "200000 env steps (800000 agent-slot steps) per seed in 4 copies, seeds 0, 1" in prose
+    assert "1000 sampled actions per bootstrap target in 8 sets" in prose
+    assert "ranked by the return of the last 10% of training: MQF, PPO; by deterministic evaluation: MQF, PPO" in prose
+    assert "PPO trains at the highest rate (2.0× MQF's env steps/s)" in prose
+
+
+SOCCER_RECORD = record("soccer_offpolicy", {
+    "settings": {"env_steps": 500000, "games": 30, "seed": 0, "reward_scale": 1000.0, "copies": 4,
+                 "max_cycles_games": 500},
+    "teams": {
+        "maddpg": {"wins": 0, "draws": 30, "losses": 0, "goals_for": 0, "goals_against": 0, "facing_ball": 0.108,
+                   "train": {"episodes": 2000, "return_first10": 0.1, "return_last10": 0.5,
+                             "env_steps_per_s": 561.0, "wall_s": 900.0}},
+        "random": {"wins": 0, "draws": 30, "losses": 0, "goals_for": 0, "goals_against": 0, "facing_ball": 0.016},
+        "scripted": {"wins": 20, "draws": 10, "losses": 0, "goals_for": 20, "goals_against": 0, "facing_ball": 0.377},
+    },
+})
+
+
+def test_soccer_offpolicy_renders_the_games():
+    text = render_results.render("soccer_offpolicy", SOCCER_RECORD)
+    assert "| MADDPG, discrete (critics on the state) | 0–30–0 | 0:0 | 10.8% | 561 |" in text
+    assert "| scripted striker + goalkeeper | 20–10–0 | 20:0 | 37.7% |  |" in text
+    prose = " ".join(text.split())
+    assert "500000 env steps of training per learner in 4 copies, seed 0, reward scale 1000" in prose
+    assert "MADDPG: 0.100 → 0.500 over 2000 episodes" in prose

@@ -24,7 +24,9 @@ def option(default, help: str, *, low=None, high=None, low_open: bool = False, c
     ``low``/``high`` bound a number (``low_open``: ``low`` itself is not allowed), ``choices``
     lists the valid values; :func:`validate` checks them when the config is built.
     """
-    rules = {k: v for k, v in dict(low=low, high=high, low_open=low_open, choices=choices).items() if v}
+    rules = {k: v for k, v in dict(low=low, high=high, choices=choices).items() if v is not None}
+    if low_open:
+        rules["low_open"] = True
     metadata = {"help": help, **rules, **kwargs}
     if isinstance(default, (list, dict, tuple)):
         return dataclasses.field(default_factory=lambda: type(default)(default), metadata=metadata)
@@ -164,6 +166,10 @@ class RunConfig:
         validate(self)
         if self.device != "auto" and self.device.split(":")[0] not in ("cpu", "cuda"):
             raise ValueError(f"Unknown device {self.device!r}; valid: cpu, cuda, cuda:N, auto")
+        if self.device.startswith("cuda"):
+            from baselines.common.nets import resolve_device
+
+            resolve_device(self.device)  # SB3 would fall back to the CPU without a word
         for text in self.trainer_faults:
             TrainerFault.parse(text)
         parse_conditions(self.eval_faults)
