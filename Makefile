@@ -32,7 +32,7 @@ install-all: $(PY)
 	$(PIP) install -e ".[all]"
 
 # The demo: a scripted gait losing a leg (seconds), then a short real PPO training on faulty ant
-# 4x2 (PAPER_R2) whose front-left leg dies halfway (about two minutes on 2 cores).
+# 4x2 (PAPER_R2) whose front-left leg dies halfway (a few minutes on 2 cores).
 DEMO_STEPS ?= 20000
 demo: install
 	$(PY) examples/faulty_ant_demo.py
@@ -51,6 +51,7 @@ test: install-test
 bench: install-bench
 	$(PY) benchmarks/env_throughput.py
 	$(PY) benchmarks/soccer_throughput.py
+	$(PY) benchmarks/render_results.py
 
 clean:
 	rm -rf $(VENV) build dist *.egg-info

@@ -88,6 +88,7 @@ def main(argv=None):
                         help="what MADDPG's critics read besides the joint action")
     args = parser.parse_args(argv)
     os.makedirs(args.out, exist_ok=True)
+    load_before = os.getloadavg()[0]
     agents = 4
     results = {}
     for algo in args.algos:
@@ -125,7 +126,9 @@ def main(argv=None):
         "configs": {algo: dataclasses.asdict(algo_config(algo, args)) for algo in args.algos},
     }
     name = "learning" if args.maddpg_critic == "state" else f"learning_maddpg_{args.maddpg_critic}"
-    path = write_result(name, {"settings": settings, "algos": {a: results[a] for a in args.algos},
+    path = write_result(name, {"settings": settings,
+                               "load_average_1min_before_after": [load_before, os.getloadavg()[0]],
+                               "algos": {a: results[a] for a in args.algos},
                                "random": results["random"]})
     print(f"wrote {path}")
     for algo in args.algos:

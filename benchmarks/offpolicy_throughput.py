@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
 import time
 
 import numpy as np
@@ -135,6 +136,7 @@ def main(argv=None):
     parser.add_argument("--critic-input", nargs="+", default=["state", "obs"], choices=maddpg.CRITIC_INPUTS,
                         help="what MADDPG's critics read besides the joint action (one MADDPG per value)")
     args = parser.parse_args(argv)
+    load_before = os.getloadavg()[0]
     widths = {}
     for hidden in args.hidden:
         widths[hidden] = w = time_width(hidden, args)
@@ -153,6 +155,7 @@ def main(argv=None):
         "settings": {"updates": args.updates, "rounds": args.rounds, "batch": args.batch, "hidden": args.hidden,
                      "copies": args.copies, "fill": args.fill, "act_steps": args.act_steps,
                      "critic_input": args.critic_input, "updates_per_step": 1, "td3_policy_delay": 1},
+        "load_average_1min_before_after": [load_before, os.getloadavg()[0]],
         "unit": "ms per update", "round_digits": 2,
         "targets": {"scaling_8_over_2": 2.5, "maddpg_4x2_over_td3": 2.0},
         "widths": {hidden: {k: v for k, v in w.items() if k != "rounds"} for hidden, w in widths.items()},

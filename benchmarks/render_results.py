@@ -67,8 +67,10 @@ def machine(record: dict) -> str:
 
 
 def measured(record: dict) -> str:
-    """When, where and how a result was measured, in one sentence."""
-    return f"Measured on {record['date'][:10]}, on {machine(record)}, by `{record['command']}`"
+    """When, where and how a result was measured, in one sentence (with the machine's load, if recorded)."""
+    load = record["data"].get("load_average_1min_before_after")
+    loaded = f", 1-minute load average {load[0]:.1f} before and {load[1]:.1f} after" if load else ""
+    return f"Measured on {record['date'][:10]}, on {machine(record)}{loaded}, by `{record['command']}`"
 
 
 def met(value: float, target: float, at_most: bool = False) -> str:

@@ -22,6 +22,7 @@ Usage: ``python benchmarks/soccer_offpolicy.py [--env-steps 500000] [--games 30]
 from __future__ import annotations
 
 import argparse
+import os
 import time
 
 import numpy as np
@@ -104,6 +105,7 @@ def main(argv=None):
     parser.add_argument("--reward-scale", type=float, default=1000.0,
                         help="the learners' reward scale (the shaping terms are +-0.0002 per step)")
     args = parser.parse_args(argv)
+    load_before = os.getloadavg()[0]
     rows = {}
     for algo in args.algos:
         start = time.time()
@@ -134,6 +136,7 @@ def main(argv=None):
                      "reward_scale": args.reward_scale, "copies": 4, "max_cycles_train": 1000,
                      "max_cycles_games": 500, "obs_type": "vector", "shaping": ["ball_seen", "face_ball"],
                      "batch_size": 256, "buffer_size": 200_000, "algos": args.algos},
+        "load_average_1min_before_after": [load_before, os.getloadavg()[0]],
         "teams": rows,
     })
     print(f"wrote {path}")

@@ -304,14 +304,12 @@ class FaultInjector:
         targets: Mapping[str, FaultTarget],
         ctrl_low: np.ndarray,
         ctrl_high: np.ndarray,
-        n_readings: int,
         faults=None,
     ):
         self.targets = dict(targets)
         self.ctrl_low = np.asarray(ctrl_low, dtype=np.float64)
         self.ctrl_high = np.asarray(ctrl_high, dtype=np.float64)
         self.n_actuators = len(self.ctrl_low)
-        self.n_readings = n_readings
         self.rng = np.random.default_rng()
         self.episode = -1
         self._history = np.zeros((1, self.n_actuators))

@@ -58,6 +58,35 @@ def test_a_resumed_run_continues_exactly_as_the_uninterrupted_run(tmp_path, caps
     config = json.load(open(os.path.join(second, "config.json")))
     assert config["EnvConfig"]["env_kwargs"] == {"partition": "4x2", "max_cycles": 25}
     assert config["RunConfig"]["trainer_faults"] == ["step=250:weak(leg_2, magnitude=0.5)"]
+    assert_same_weights(algo, final(whole), final(second))
+
+
+def assert_same_weights(algo, a, b):
+    import torch
+
+    if algo == "ppo":
+        from stable_baselines3 import PPO
+
+        pairs = zip(PPO.load(a).policy.parameters(), PPO.load(b).policy.parameters())
+    else:
+        module = {"maddpg": maddpg, "mqf": mqf}[algo]
+        x, y = module.load_learner(a), module.load_learner(b)
+        pairs = [(p, q) for name in x.STATE if not name.endswith("opt") and name != "optimizer"
+                 for p, q in zip(getattr(x, name).parameters(), getattr(y, name).parameters())]
+    assert all(torch.equal(p, q) for p, q in pairs)
+
+
+def test_a_resumed_self_play_run_continues_exactly(tmp_path, capsys):
+    """The opponent pool (snapshots, drawn opponent, its stream) resumes with the learner."""
+    common = ["--algo", "ppo", "--env-id", "soccer_twos-v0", "--env-kwargs", '{"obs_type": "vector", "max_cycles": 20}',
+              "--n-envs", "2", "--self-play", "--save-steps", "40", "--swap-steps", "20", "--algo-n-steps", "20",
+              "--algo-batch-size", "40"]
+    whole = train(capsys, *common, "--total-timesteps", "160", "--runs-dir", str(tmp_path / "whole"))
+    first = train(capsys, *common, "--total-timesteps", "80", "--runs-dir", str(tmp_path / "first"))
+    second = train(capsys, "--algo", "ppo", "--resume", final(first), "--total-timesteps", "80",
+                   "--runs-dir", str(tmp_path / "second"))
+    assert episodes(first) + episodes(second) == episodes(whole)
+    assert_same_weights("ppo", final(whole), final(second))
 
 
 def test_off_policy_checkpoints_hold_the_replay_buffer(tmp_path, capsys):

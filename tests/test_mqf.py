@@ -115,3 +115,27 @@ def test_checkpoints_from_before_coefficient_scaling_load_as_trained(tmp_path):
     assert old.config.coefficient_scaling == 0.0 and old.config.precomputed == 0
     assert (old._coefficient_scale == 1.0).all()
     assert mqf.MQF.load(str(tmp_path / "old.pt")).config.n_samples == 50
+
+
+def test_checkpoints_of_version_0_1_load(tmp_path):
+    """Version 0.1 saved dims/extra instead of a spec, and seed/total_steps in the config."""
+    import dataclasses
+
+    for module, config, spec, extra in [
+        (mqf, mqf.MQFConfig(n_samples=50), LearnerSpec(2, 3, 2, action_low=(-1.0,) * 2, action_high=(1.0,) * 2), {}),
+        (maddpg, maddpg.MADDPGConfig(), LearnerSpec(2, 3, 0, (3,), True, 5),
+         {"branches": [3], "scalar_choice": True, "state_dim": 5}),
+    ]:
+        cls = mqf.MQF if module is mqf else maddpg.MADDPG
+        learner = cls(config, spec, seed=4)
+        old = {"config": {**dataclasses.asdict(config), "seed": 4, "total_steps": 100},
+               "dims": (2, 3, 2 if module is mqf else 0), "extra": extra,
+               "state": {k: getattr(learner, k).state_dict() for k in cls.STATE}, "updates": 7}
+        path = str(tmp_path / f"{module.__name__}.pt")
+        torch.save(old, path)
+        loaded = cls.load(path)
+        assert loaded.updates == 7 and loaded.spec == spec and loaded.seed == 4
+        obs = np.random.default_rng(0).uniform(-1, 1, (3, 2, 3))
+        loaded.generator.manual_seed(1)
+        learner.generator.manual_seed(1)
+        np.testing.assert_array_equal(loaded.act(obs), learner.act(obs))

@@ -174,6 +174,7 @@ SELFPLAY_CONTENDERS = {  # name: (copies, learner slots, agents per slot, median
 SELFPLAY_RECORD = record("selfplay_throughput", {
     "settings": {"ppo": {"n_steps": 256, "batch_size": 256, "n_epochs": 10, "seed": 0},
                  "slot_steps_per_round": 8192, "rounds": 5},
+    "load_average_1min_before_after": [3.46, 4.31],
     "unit": "learner slot steps/s", "reference": "every agent a slot", "ours": "self-play, batched",
     "contenders": {n: {"copies": c, "learner_slots": s, "agents_per_slot": a, "median": m, "best": m,
                        "x_reference": ratio(x)} for n, (c, s, a, m, x) in SELFPLAY_CONTENDERS.items()},
@@ -192,6 +193,7 @@ def test_selfplay_throughput_renders_the_ratios_and_the_diagnostics():
     assert "| self-play, batched, 8 copies | 8 | 16 | 725 | 1450 | 0.81 |" in text
     prose = " ".join(text.split())
     assert "(measured **0.61× (0.56–0.66)**: **not met**)" in prose
+    assert "NumPy 2.4.6), 1-minute load average 3.5 before and 4.3 after, by `python" in prose
     assert "run 2.44× (2.39–2.49) the rate of the per-agent path" in prose
     assert "self-play runs 0.63× (0.58–0.68) every agent a slot" in prose
     assert "with 8 copies (as many learner slots as the reference) it runs 0.81× (0.76–0.86)" in prose

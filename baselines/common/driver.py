@@ -116,8 +116,11 @@ class RunDriver:
         self.notes = list(notes or [])
         counters = load_counters(resumed) if resumed else {}
         self.resumed = resumed
-        self.start_env_step = self.env_step = int(counters.get("env_step", counters.get("global_step", 0) // max(
-            1, self.n_agents) if "global_step" in counters else 0))
+        if "env_step" in counters:
+            self.env_step = int(counters["env_step"])
+        else:  # checkpoints of version 0.1 counted slot steps
+            self.env_step = int(counters.get("global_step", 0)) // self.n_agents
+        self.start_env_step = self.env_step
         self.slot_step = int(counters.get("slot_step", self.env_step * self.n_agents))
         self.start_episode = self.episode = int(counters.get("episode", 0))
         self.updates_before = int(counters.get("updates", 0))

@@ -320,7 +320,7 @@ class FaultyAntEnv(FaultyParallelEnv):
 
         # -- faults -------------------------------------------------------------------------
         self.injector = FaultInjector(
-            self._fault_targets(act_index), physics.ctrl_low, physics.ctrl_high, n_readings, faults
+            self._fault_targets(act_index), physics.ctrl_low, physics.ctrl_high, faults
         )
 
         self._state = np.zeros(n_readings)

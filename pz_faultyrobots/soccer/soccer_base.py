@@ -145,10 +145,6 @@ class SoccerPhysics:
         """(4, 3): x, y, yaw of every player."""
         return self.data.qpos[self.player_qpos]
 
-    def player_velocities(self) -> np.ndarray:
-        """(4, 3): world-frame vx, vy and yaw rate of every player."""
-        return self.data.qvel[self.player_qvel]
-
     def ball(self) -> np.ndarray:
         """(4,): ball x, y, vx, vy."""
         q, v = self.data.qpos, self.data.qvel

@@ -285,8 +285,7 @@ class SoccerTwosEnv(FaultyParallelEnv):
         n_state = physics.model.nq + physics.model.nv
         self.state_space = gymnasium.spaces.Box(-np.inf, np.inf, (n_state,), dtype=np.float64)
 
-        n_readings = 4 * self._frame_size
-        self.injector = FaultInjector(self._fault_targets(), -np.ones(12), np.ones(12), n_readings, faults)
+        self.injector = FaultInjector(self._fault_targets(), -np.ones(12), np.ones(12), faults)
         # The last frame_stack frames, oldest first: (4, frame) arrays made fresh each step and
         # never written to afterwards, so an observation is one concatenation.
         self._frames = collections.deque(maxlen=self.frame_stack)
