@@ -33,7 +33,7 @@ install-all: $(PY)
 
 # The demo: a scripted gait losing a leg (seconds), then a short real PPO training on faulty ant
 # 4x2 (PAPER_R2) whose front-left leg dies halfway (a few minutes on 2 cores).
-DEMO_STEPS ?= 20000
+DEMO_STEPS ?= 40000
 demo: install
 	$(PY) examples/faulty_ant_demo.py
 	$(PY) -m baselines train --algo ppo --preset PAPER_R2 --env-kwargs '{"partition": "4x2"}' \

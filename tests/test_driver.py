@@ -218,6 +218,7 @@ def test_soccer_episodes_log_team_returns_roles_goals_and_the_result(tmp_path):
     assert float(row["return_striker"]) == pytest.approx(1.0 - 3 * 0.001)
     assert float(row["return_goalie"]) == pytest.approx(0.1 + 3 * 0.001)
     assert float(row["return"]) == pytest.approx((1.0 + 0.1) / 2)  # blue's players
+    assert float(row["return_purple"]) == pytest.approx((-0.1 - 1.0) / 2)
     assert (row["goals_for"], row["goals_against"], row["result"], row["length"]) == ("1.0", "0.0", "1", "3")
     (evaluation,) = read_csv(os.path.join(driver.run_dir, "evaluations.csv"))
     assert evaluation["win_rate"] == "0.0"  # the idle policy never scores in its evaluation game

@@ -260,11 +260,15 @@ class RunDriver:
             first = slots[self._learner_slots[0]]
             goals_for, goals_against = float(first.get("score_own", 0)), float(first.get("score_opponent", 0))
             result = int(np.sign(goals_for - goals_against))
+            others = [i for i in range(self.n_agents) if i not in self._learner_slots]
             row.update(return_striker=float(returns[self._roles["striker"]]) if "striker" in self._roles else "",
                        return_goalie=float(returns[self._roles["goalie"]]) if "goalie" in self._roles else "",
+                       return_purple=float(returns[others].mean()) if others else "",
                        goals_for=goals_for, goals_against=goals_against, result=result)
             for role in self._roles:
                 w.add_scalar(f"charts/return_{role}", row[f"return_{role}"], step)
+            if others:
+                w.add_scalar("charts/return_purple", row["return_purple"], step)
             w.add_scalar("charts/goals_for", goals_for, step)
             w.add_scalar("charts/goals_against", goals_against, step)
             w.add_scalar("charts/result", result, step)
@@ -449,9 +453,10 @@ def sb3_callback(driver: RunDriver, joint_result=None):
     return DriverCallback()
 
 
-def sb3_logger(driver: RunDriver):
+def sb3_logger(driver: RunDriver, agent: int | None = None):
     """An SB3 ``Logger`` whose records (``train/``, ``rollout/``, ``time/``) go to the driver's
-    TensorBoard file at the driver's env step, so every learner's curves share one x axis."""
+    TensorBoard file at the driver's env step, so every learner's curves share one x axis
+    (``agent``: an independent learner's model, whose tags become ``train/agent_<i>/...``)."""
     from stable_baselines3.common.logger import KVWriter, Logger
 
     class DriverOutput(KVWriter):
@@ -460,6 +465,9 @@ def sb3_logger(driver: RunDriver):
                 excluded = key_excluded.get(key) or ()
                 if "tensorboard" in excluded or isinstance(value, str):
                     continue
+                if agent is not None and "/" in key:
+                    group, name = key.split("/", 1)
+                    key = f"{group}/agent_{agent}/{name}"
                 if isinstance(value, (int, float, np.floating, np.integer)):
                     driver.writer.add_scalar(key, float(value), driver.env_step)
 

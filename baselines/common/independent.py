@@ -110,10 +110,6 @@ class Team:
     def __init__(self, models: list):
         self.models = list(models)
 
-    @property
-    def num_timesteps(self) -> int:
-        return sum(m.num_timesteps for m in self.models)
-
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = False):
         n = len(self.models)
         parts = [m.predict(observation[i::n], deterministic=deterministic)[0] for i, m in enumerate(self.models)]

@@ -3,8 +3,9 @@
 * ``config.json`` — the configuration in force (written once, at the start);
 * ``episodes.csv`` — one row per finished episode of an env copy: env step and slot step at its
   end, episode number, copy, return (mean over the learner's slots), length, whether a fault was
-  active, the trainer faults in force, wall time; for soccer twos also the per-role returns,
-  goals for and against and the result (+1 / 0 / −1) of the learner team (blue);
+  active, the trainer faults in force, wall time; for soccer twos also the blue (learner) team's
+  per-role returns, the purple team's return (when its players are slots too), goals for and
+  against and the result (+1 / 0 / −1) from blue's view;
 * ``evaluations.csv`` — one row per evaluation and fault condition (soccer: with win rate and goals);
 * ``trainer_faults.csv`` — one row per trainer fault fired, at the env step it fired;
 * TensorBoard event files: ``charts/`` (every episode), ``eval/``, and the learner's ``train/``
@@ -25,7 +26,7 @@ import time
 
 EPISODE_COLUMNS = ("env_step", "slot_step", "episode", "copy", "return", "length", "fault_active", "trainer_faults",
                    "time")
-TEAM_COLUMNS = ("return_striker", "return_goalie", "goals_for", "goals_against", "result")
+TEAM_COLUMNS = ("return_striker", "return_goalie", "return_purple", "goals_for", "goals_against", "result")
 EVAL_COLUMNS = ("env_step", "episode", "condition", "mean_return", "std_return", "episodes")
 FAULT_COLUMNS = ("env_step", "episode", "fault")
 

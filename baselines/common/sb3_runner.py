@@ -127,7 +127,11 @@ def train_sb3(algo_cls, algo_name: str, algo_cfg, env_cfg: EnvConfig, run_cfg: R
         joint_result = lambda: lockstep.result  # noqa: E731  (model 0's callback reads the joint step)
     planned = -(-run_cfg.total_timesteps // rollout) * rollout
     configs = [algo_cfg, env_cfg, run_cfg] + ([selfplay] if selfplay.self_play else [])
-    driver = RunDriver(algo_name, configs, env_cfg, run_cfg, base, planned, resumed=run_cfg.resume)
+    try:
+        driver = RunDriver(algo_name, configs, env_cfg, run_cfg, base, planned, resumed=run_cfg.resume)
+    except BaseException:
+        venv.close()
+        raise
     checkpointer = _SB3Checkpointer(model, pool)
     try:
         driver.start(checkpointer)
@@ -147,8 +151,8 @@ def train_sb3(algo_cls, algo_name: str, algo_cfg, env_cfg: EnvConfig, run_cfg: R
         else:
             from baselines.common.independent import learn_side_by_side
 
-            for m in model.models:
-                m.set_logger(sb3_logger(driver))  # every agent's train/ scalars, in one file
+            for i, m in enumerate(model.models):
+                m.set_logger(sb3_logger(driver, agent=i))  # every agent's train/ scalars, in one file
             callbacks = [callback] + [None] * (base.n_agents - 1)
             learn_side_by_side(model.models, lockstep, run_cfg.total_timesteps, callbacks,
                                reset_num_timesteps=not run_cfg.resume)
