@@ -199,6 +199,8 @@ class RunDriver:
 
             # disable=None: off when not a TTY; mininterval: a terminal is refreshed often
             self._bar = tqdm(total=self.planned, unit="env step", dynamic_ncols=True, mininterval=0.5, disable=None)
+            if self._bar.disable:
+                self._bar = None
 
     def _next_after(self, every: int) -> int | None:
         return None if not every else (self.env_step // every + 1) * every
