@@ -108,12 +108,12 @@ class RunDriver:
     """
 
     def __init__(self, algo: str, configs: list, env_cfg, run_cfg, venv, planned_env_steps: int,
-                 resumed: str = "", notes: list[str] | None = None):
+                 resumed: str = ""):
         self.algo, self.env_cfg, self.run_cfg, self.venv = algo, env_cfg, run_cfg, venv
         self.agents = list(venv.layout.agents)
         self.n_copies, self.n_agents = venv.n_copies, venv.n_agents
         self.team = is_team_env(self.agents)
-        self.notes = list(notes or [])
+        self.notes: list[str] = []  # extra summary lines (self-play pool, replay buffer)
         counters = load_counters(resumed) if resumed else {}
         self.resumed = resumed
         if "env_step" in counters:
@@ -123,7 +123,6 @@ class RunDriver:
         self.start_env_step = self.env_step
         self.slot_step = int(counters.get("slot_step", self.env_step * self.n_agents))
         self.start_episode = self.episode = int(counters.get("episode", 0))
-        self.updates_before = int(counters.get("updates", 0))
         self.planned = int(planned_env_steps)
 
         # Trainer faults: those fired before a resume stay in force (unless the run config says
@@ -174,7 +173,6 @@ class RunDriver:
         self.results: list[dict] = []
         self.final_checkpoint = ""
         self._bar = None
-        self._closed = False
 
     # -- set-up ----------------------------------------------------------------------------
     def start(self, checkpointer: Checkpointer) -> None:
