@@ -327,6 +327,11 @@ def rounds_table(data: dict) -> str:
                  "l" + "r" * len(rounds))
 
 
+def setting(value) -> str:
+    """A setting's value as the docs write it: nested values as JSON."""
+    return json.dumps(value) if isinstance(value, (dict, list, tuple)) else str(value)
+
+
 def render_docs(records: dict[str, dict]) -> str:
     """``docs/results.md``: a section per benchmark that has a renderer."""
     parts = ["# Benchmark results", "",
@@ -337,7 +342,7 @@ def render_docs(records: dict[str, dict]) -> str:
             continue
         settings = record["data"].get("settings", {})
         parts += ["", f"## {name}", "", render(name, record), "",
-                  paragraph("Settings: " + ", ".join(f"`{key}` = {value}" for key, value in settings.items()) + "."),
+                  paragraph("Settings: " + ", ".join(f"`{key}` = {setting(value)}" for key, value in settings.items()) + "."),
                   "", paragraph(f"Recorded {record['date']} on {machine(record)}; command: `{record['command']}`.")]
         if record["data"].get("rounds"):
             parts += ["", f"Per round ({record['data'].get('unit', 'per second')}):", "",

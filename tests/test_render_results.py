@@ -220,8 +220,8 @@ LEARNING_RECORD = record("learning", {
 def test_learning_renders_the_table_settings_and_ranking():
     text = render_results.render("learning", LEARNING_RECORD)
     lines = text.splitlines()
-    mqf, ppo = lines.index(next(l for l in lines if l.startswith("| MQF"))), lines.index(
-        next(l for l in lines if l.startswith("| PPO")))
+    mqf, ppo = lines.index(next(x for x in lines if x.startswith("| MQF"))), lines.index(
+        next(x for x in lines if x.startswith("| PPO")))
     assert mqf < ppo  # off-policy rows first, as in the README
     assert "| MQF, VDN (seeds: 97.0, 99.0) | **98.0 ± 1.0** | **115.0 ± 5.0** | 750 |" in text
     assert "| PPO, shared (seeds: 60.0, 40.0) | **50.0 ± 10.0** | **40.0 ± 10.0** | 1,500 |" in text
