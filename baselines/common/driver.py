@@ -37,7 +37,6 @@ From a checkpoint in the middle of an episode, every copy starts a new episode.
 from __future__ import annotations
 
 import collections
-import dataclasses
 import os
 import random
 import time
@@ -48,10 +47,9 @@ import torch
 from baselines.common.config import to_dict
 from baselines.common.run import EPISODE_COLUMNS, EVAL_COLUMNS, FAULT_COLUMNS, TEAM_COLUMNS, CsvLog, make_run_dir, \
     write_json
-from baselines.common.training import TrainerFault, evaluate, parse_conditions
+from baselines.common.training import TrainerFault, evaluate, learner_slots, parse_conditions
 from pz_faultyrobots.faults import parse_faults
 
-LEARNER_TEAM = "blue"
 #: Env steps between two writes of the learners' averaged losses (``train/``) to TensorBoard.
 LOSS_LOG_EVERY = 1_000
 
@@ -91,11 +89,6 @@ def read_resume(checkpoint: str) -> dict:
     return torch.load(path, weights_only=False) if os.path.exists(path) else {}
 
 
-def is_team_env(agents) -> bool:
-    """Whether the slots are players of teams (soccer twos): ``blue_striker``, ..."""
-    return any(str(a).startswith(LEARNER_TEAM + "_") for a in agents)
-
-
 class RunDriver:
     """One training run: see the module docstring.
 
@@ -112,7 +105,7 @@ class RunDriver:
         self.algo, self.env_cfg, self.run_cfg, self.venv = algo, env_cfg, run_cfg, venv
         self.agents = list(venv.layout.agents)
         self.n_copies, self.n_agents = venv.n_copies, venv.n_agents
-        self.team = is_team_env(self.agents)
+        self.team = learner_slots(self.agents) is not None
         self.notes: list[str] = []  # extra summary lines (self-play pool, replay buffer)
         counters = load_counters(resumed) if resumed else {}
         self.resumed = resumed
@@ -162,7 +155,7 @@ class RunDriver:
         self._next_loss_log = self.env_step + LOSS_LOG_EVERY
         self._roles = {}
         if self.team:
-            self._learner_slots = [i for i, a in enumerate(self.agents) if a.startswith(LEARNER_TEAM + "_")]
+            self._learner_slots = learner_slots(self.agents)
             for role in ("striker", "goalie"):
                 slots = [i for i in self._learner_slots if self.agents[i].endswith("_" + role)]
                 if slots:
@@ -475,17 +468,3 @@ def sb3_logger(driver: RunDriver, agent: int | None = None):
             pass
 
     return Logger(folder=driver.run_dir, output_formats=[DriverOutput()])
-
-
-@dataclasses.dataclass
-class SB3Checkpointer(Checkpointer):
-    """An SB3 model (or a :class:`~baselines.common.independent.Team`) as the driver sees it."""
-
-    model: object
-
-    def save(self, path: str) -> None:
-        self.model.save(path)
-
-    @property
-    def policy(self):
-        return self.model

@@ -11,11 +11,12 @@ checkpoints and logs are the :class:`~baselines.common.driver.RunDriver`'s.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 
 import pz_faultyrobots
-from baselines.common.config import EnvConfig, RunConfig, parse_sizes, resume_configs
-from baselines.common.driver import RunDriver, SB3Checkpointer, global_rng_state, sb3_callback, sb3_logger
+from baselines.common.config import EnvConfig, RunConfig, resume_configs
+from baselines.common.driver import Checkpointer, RunDriver, sb3_callback, sb3_logger
 
 
 def make_venv(env_cfg: EnvConfig, faults=None, n_envs: int | None = None, processes: bool | None = None,
@@ -62,8 +63,6 @@ class _RandomOpponent:
     """Uniformly random actions from an agent's space (its own seeded stream)."""
 
     def __init__(self, space, seed: int):
-        import copy
-
         self.space = copy.deepcopy(space)
         self.space.seed(seed)
 
@@ -86,7 +85,6 @@ def train_sb3(algo_cls, algo_name: str, algo_cfg, env_cfg: EnvConfig, run_cfg: R
     if run_cfg.resume:
         algo_cfg, env_cfg, run_cfg, selfplay = resume_configs(run_cfg.resume, [algo_cfg, env_cfg, run_cfg, selfplay],
                                                               given)
-        policy_kwargs = {**policy_kwargs, "net_arch": list(parse_sizes("net_arch", algo_cfg.net_arch))}
     if selfplay.self_play and run_cfg.mode != "shared":
         raise ValueError("self-play trains one shared policy: use --mode shared")
     hyper = _algo_kwargs(algo_cfg)
@@ -107,7 +105,6 @@ def train_sb3(algo_cls, algo_name: str, algo_cfg, env_cfg: EnvConfig, run_cfg: R
         else:
             model = algo_cls("MlpPolicy", venv, seed=run_cfg.seed, device=run_cfg.device,
                              policy_kwargs=policy_kwargs, verbose=0, **hyper)
-        rollout = hyper.get("n_steps", 1) * base.n_copies
         joint_result = None
     else:
         from stable_baselines3.common.vec_env import VecMonitor
@@ -123,8 +120,8 @@ def train_sb3(algo_cls, algo_name: str, algo_cfg, env_cfg: EnvConfig, run_cfg: R
         else:
             model = Team([algo_cls("MlpPolicy", views[i], seed=run_cfg.seed + 1000 * i, device=run_cfg.device,
                                    policy_kwargs=policy_kwargs, verbose=0, **hyper) for i in range(base.n_agents)])
-        rollout = hyper.get("n_steps", 1) * base.n_copies
         joint_result = lambda: lockstep.result  # noqa: E731  (model 0's callback reads the joint step)
+    rollout = hyper.get("n_steps", 1) * base.n_copies  # SB3 collects whole rollouts
     planned = -(-run_cfg.total_timesteps // rollout) * rollout
     configs = [algo_cfg, env_cfg, run_cfg] + ([selfplay] if selfplay.self_play else [])
     try:
@@ -167,15 +164,22 @@ def train_sb3(algo_cls, algo_name: str, algo_cfg, env_cfg: EnvConfig, run_cfg: R
         venv.close()
 
 
-class _SB3Checkpointer(SB3Checkpointer):
-    """Saves the SB3 model; the global random states (which SB3 draws from) are the driver's.
-    With self-play, the opponent pool (snapshots, the drawn opponent, its stream) goes in the
-    resume state too."""
+class _SB3Checkpointer(Checkpointer):
+    """An SB3 model (or a :class:`~baselines.common.independent.Team`) as the driver sees it; the
+    global random states (which SB3 draws from) are the driver's. With self-play, the opponent
+    pool (snapshots, the drawn opponent, its stream) goes in the resume state too."""
 
     def __init__(self, model, pool=None):
-        super().__init__(model)
+        self.model = model
         self.pool = pool
         self._pool_state = None
+
+    def save(self, path: str) -> None:
+        self.model.save(path)
+
+    @property
+    def policy(self):
+        return self.model
 
     def rng_state(self) -> dict:
         return {} if self.pool is None else {"pool": self.pool.state_dict()}
@@ -193,5 +197,3 @@ def _algo_kwargs(algo_cfg) -> dict:
     data.pop("net_arch", None)
     return data
 
-
-__all__ = ["make_venv", "train_sb3", "global_rng_state"]

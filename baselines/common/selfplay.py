@@ -35,8 +35,7 @@ from stable_baselines3.common.distributions import (
 from stable_baselines3.common.policies import ActorCriticPolicy
 
 from baselines.common.config import option
-
-LEARNER_TEAM = "blue"
+from baselines.common.training import LEARNER_TEAM
 
 
 @dataclasses.dataclass

@@ -17,6 +17,14 @@ import numpy as np
 from pz_faultyrobots.faults import Fault, parse_faults
 
 TRIGGERS = ("episode", "step")
+#: In team envs (soccer twos) the learner's team; its players' slots are the ones logged and evaluated.
+LEARNER_TEAM = "blue"
+
+
+def learner_slots(agents) -> list[int] | None:
+    """The slots of the learner team's players, or ``None`` when the agents are not in teams."""
+    mine = [i for i, a in enumerate(agents) if str(a).startswith(LEARNER_TEAM + "_")]
+    return mine or None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -85,8 +93,8 @@ def evaluate(policy, make_venv, conditions, episodes: int, seed: int) -> list[di
         obs = venv.reset()
         n, copies = venv.n_agents, venv.n_copies
         agents = list(venv.layout.agents)
-        team = any(a.startswith("blue_") for a in agents)
-        mine = [i for i, a in enumerate(agents) if a.startswith("blue_")] if team else list(range(n))
+        team = learner_slots(agents) is not None
+        mine = learner_slots(agents) if team else list(range(n))
         returns, outcomes, current = [], [], np.zeros((copies, n))
         context = policy.evaluation(seed) if hasattr(policy, "evaluation") else contextlib.nullcontext()
         with context:
