@@ -184,15 +184,18 @@ def render_selfplay_throughput(record: dict) -> str:
         rows.append([f"**{c}**" for c in cells] if name == data["ours"] else cells)
     header = ["contender", "copies", "learner slots", "slot steps/s", "agent steps/s", f"× {reference}"]
     batched = ratios["batched / every agent a slot"]
-    verdict = (f"Target: self-play (batched) ≥ {target:g}× every agent a slot (measured **{times(batched)}**: "
-               f"{met(batched['median'], target)}). The batched opponents run "
+    copies = {name: row["copies"] for name, row in contenders.items()}
+    verdict = (f"Target: self-play (batched) ≥ {target:g}× every agent a slot for the same training, i.e. as "
+               f"many learner slots ({copies[data['ours']]} copies against {copies[reference]}; measured "
+               f"**{times(batched)}**: {met(batched['median'], target)}). The batched opponents run "
                f"{times(ratios['batched / per agent'])} the rate of the per-agent path "
                f"(`OpponentPlayer`, one `predict` per opponent and copy), which runs "
                f"{times(ratios['per agent / every agent a slot'])} every agent a slot. Diagnostics: with random "
                f"opponents (no opponent inference) self-play runs {times(ratios['random opponents / every agent a slot'])} "
                f"every agent a slot, and batched self-play {times(ratios['batched / random opponents'])} of that "
-               f"ceiling; with 8 copies (as many learner slots as the reference) it runs "
-               f"{times(ratios['batched 8 copies / every agent a slot'])} every agent a slot.")
+               f"ceiling; with as many copies as the reference (half its learner slots, so twice the physics "
+               f"and rollout forwards per learner sample) it runs "
+               f"{times(ratios['batched 4 copies / every agent a slot'])} every agent a slot.")
     return "\n\n".join([paragraph(how), table(header, rows, "lrrrrr"), paragraph(verdict)])
 
 

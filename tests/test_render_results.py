@@ -167,9 +167,9 @@ def test_offpolicy_throughput_renders_costs_ratios_and_targets():
 
 
 SELFPLAY_CONTENDERS = {  # name: (copies, learner slots, agents per slot, median, × reference)
-    "every agent a slot": (4, 16, 1.0, 1135.3, 1.0), "self-play, batched": (4, 8, 2.0, 692.9, 0.61),
-    "self-play, per agent": (4, 8, 2.0, 251.7, 0.25), "self-play, random opponents": (4, 8, 2.0, 715.3, 0.63),
-    "self-play, batched, 8 copies": (8, 16, 2.0, 725.2, 0.81),
+    "every agent a slot": (4, 16, 1.0, 1135.3, 1.0), "self-play, batched": (8, 16, 2.0, 692.9, 0.61),
+    "self-play, per agent": (8, 16, 2.0, 251.7, 0.25), "self-play, random opponents": (8, 16, 2.0, 715.3, 0.63),
+    "self-play, batched, 4 copies": (4, 8, 2.0, 725.2, 0.81),
 }
 SELFPLAY_RECORD = record("selfplay_throughput", {
     "settings": {"ppo": {"n_steps": 256, "batch_size": 256, "n_epochs": 10, "seed": 0},
@@ -181,7 +181,7 @@ SELFPLAY_RECORD = record("selfplay_throughput", {
     "ratios": {"batched / every agent a slot": ratio(0.61), "batched / per agent": ratio(2.44),
                "per agent / every agent a slot": ratio(0.25), "batched / random opponents": ratio(0.92),
                "random opponents / every agent a slot": ratio(0.63),
-               "batched 8 copies / every agent a slot": ratio(0.81)},
+               "batched 4 copies / every agent a slot": ratio(0.81)},
     "targets": {"batched / every agent a slot": 0.8},
     "rounds": [{n: m for n, (_, _, _, m, _) in SELFPLAY_CONTENDERS.items()}],
 })
@@ -189,14 +189,15 @@ SELFPLAY_RECORD = record("selfplay_throughput", {
 
 def test_selfplay_throughput_renders_the_ratios_and_the_diagnostics():
     text = render_results.render("selfplay_throughput", SELFPLAY_RECORD)
-    assert "| **self-play, batched** | **4** | **8** | **693** | **1386** | **0.61** |" in text
-    assert "| self-play, batched, 8 copies | 8 | 16 | 725 | 1450 | 0.81 |" in text
+    assert "| **self-play, batched** | **8** | **16** | **693** | **1386** | **0.61** |" in text
+    assert "| self-play, batched, 4 copies | 4 | 8 | 725 | 1450 | 0.81 |" in text
     prose = " ".join(text.split())
-    assert "(measured **0.61× (0.56–0.66)**: **not met**)" in prose
+    assert "as many learner slots (8 copies against 4; measured **0.61× (0.56–0.66)**: **not met**)" in prose
     assert "NumPy 2.4.6), 1-minute load average 3.5 before and 4.3 after, by `python" in prose
     assert "run 2.44× (2.39–2.49) the rate of the per-agent path" in prose
     assert "self-play runs 0.63× (0.58–0.68) every agent a slot" in prose
-    assert "with 8 copies (as many learner slots as the reference) it runs 0.81× (0.76–0.86)" in prose
+    assert ("with as many copies as the reference (half its learner slots, so twice the physics and rollout "
+            "forwards per learner sample) it runs 0.81× (0.76–0.86)") in prose
 
 
 def learning_algo(last10, evals, rate):
