@@ -133,9 +133,25 @@ class FaultyParallelEnv(ParallelEnv, EzPickle):
             raise ValueError(f"actions has unknown agents {extra}; agents: {self.possible_agents}")
         return parts
 
+    @staticmethod
+    def _real_array(agent: str, action, kinds: str = "iuf") -> np.ndarray:
+        """``action`` as an array of real numbers (NumPy arrays, lists, tensors), or a ``TypeError``
+        naming the dtype: no strings, bools, objects or complex numbers (``kinds``: the dtype kinds
+        accepted, ``"iu"`` for integer choices)."""
+        try:
+            array = np.asarray(action)
+        except (TypeError, ValueError, RuntimeError):
+            raise TypeError(f"action of {agent} must be an array of real numbers, got {type(action).__name__}") from None
+        if array.dtype.kind not in kinds:
+            wanted = "integers" if kinds == "iu" else "real numbers (integers or floats)"
+            raise TypeError(f"action of {agent} must be {wanted}, got dtype {array.dtype} ({action!r})")
+        return array
+
     # -- faults ----------------------------------------------------------------------------
     def set_faults(self, faults) -> None:
-        """Replace the fault schedule; it applies from the next step (redrawn for this episode)."""
+        """Replace the fault schedule; it applies from the next step (redrawn for this episode).
+
+        All or nothing: a schedule that fails validation raises and leaves the env as it was."""
         self.injector.set_schedule(faults)
 
     @property

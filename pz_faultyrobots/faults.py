@@ -12,11 +12,11 @@ A :class:`Fault` is a frozen, validated specification of one malfunction:
   ``dead``            applied control 0                                          none
   ``stuck``           applied control frozen at its value when the fault began   none
   ``weak``            applied control × magnitude                                in [0, 1], 0.5
-  ``noisy``           applied control + N(0, magnitude²), clipped to its range   > 0, 0.1
-  ``delay``           applied control is the command from ``magnitude`` steps    int ≥ 1, 5
-                      earlier (0 before the episode had that many steps)
+  ``noisy``           applied control + N(0, magnitude²), clipped to its range   (0, 100], 0.1
+  ``delay``           applied control is the command from ``magnitude`` steps    int in
+                      earlier (0 before the episode had that many steps)         [1, 1000], 5
   ``inverted``        applied control × −1 (a wiring fault)                      none
-  ``sensor_noise``    readings + N(0, magnitude²)                                > 0, 0.1
+  ``sensor_noise``    readings + N(0, magnitude²)                                (0, 100], 0.1
   ``sensor_dropout``  readings read 0                                            none
   ``sensor_stuck``    readings frozen at their value when the fault began        none
   ==================  =========================================================  ==============
@@ -28,6 +28,12 @@ A :class:`Fault` is a frozen, validated specification of one malfunction:
   changes the observation returned once ``t`` steps are taken, ``t = 0`` being the reset
   observation), and ``probability`` (drawn once per episode from the env's seeded RNG). All
   windows are half-open: ``start <= x < end``; ``None`` means no end.
+
+The bounds on magnitudes (:data:`MAX_DELAY`, :data:`MAX_STD`) keep every fault one that an env
+can simulate at its usual speed: a delay of a million steps would hold a million-row history.
+A ``Fault`` knows no env: its target names are checked only when the schedule is set on an env
+(``faults=`` or ``env.set_faults``), which raises ``ValueError`` naming the env's valid targets
+and leaves the env exactly as it was.
 
 A fault prints as one line that parses back to the same fault::
 
@@ -54,6 +60,8 @@ import numpy as np
 __all__ = [
     "ACTUATOR_KINDS",
     "FAULT_KINDS",
+    "MAX_DELAY",
+    "MAX_STD",
     "SENSOR_KINDS",
     "Fault",
     "FaultInjector",
@@ -67,9 +75,14 @@ FAULT_KINDS = ACTUATOR_KINDS + SENSOR_KINDS
 
 #: Default magnitude of the kinds that take one; the other kinds take none.
 DEFAULT_MAGNITUDE = {"weak": 0.5, "noisy": 0.1, "delay": 5, "sensor_noise": 0.1}
+#: Longest ``delay``, in env steps (longer than an Ant-v5 episode: every delay that can matter).
+MAX_DELAY = 1000
+#: Largest standard deviation of ``noisy`` and ``sensor_noise`` (100 control ranges: beyond it
+#: a noisy control is a coin flip between its bounds anyway).
+MAX_STD = 100.0
 
 _WINDOW_FIELDS = ("start_episode", "end_episode", "start_step", "end_step")
-_NAME = re.compile(r"^[A-Za-z_][\w.\-]*$")
+_NAME = re.compile(r"[A-Za-z_][\w.\-]*")  # used with fullmatch: no trailing newline slips through
 
 
 @dataclasses.dataclass(frozen=True, repr=False)
@@ -110,7 +123,7 @@ class Fault:
         if not names:
             raise ValueError("Fault target: at least one target name is needed")
         for name in names:
-            if not isinstance(name, str) or not _NAME.match(name):
+            if not isinstance(name, str) or not _NAME.fullmatch(name):
                 raise ValueError(f"Fault target names must be identifiers, got {name!r}")
         if len(set(names)) != len(names):
             raise ValueError(f"Fault target candidates repeat a name: {names}")
@@ -139,9 +152,10 @@ class Fault:
         p = self.probability
         if isinstance(p, bool) or not isinstance(p, (int, float, np.floating, np.integer)):
             raise TypeError(f"Fault probability must be a number, got {p!r}")
-        if not 0.0 <= float(p) <= 1.0:
+        p = _as_float(p, "probability")
+        if not 0.0 <= p <= 1.0:
             raise ValueError(f"Fault probability must be in [0, 1], got {p}")
-        object.__setattr__(self, "probability", float(p))
+        object.__setattr__(self, "probability", p)
 
     # -- views ---------------------------------------------------------------------------
     @property
@@ -223,6 +237,18 @@ def _parse_number(value: str, integer: bool, text: str):
         raise ValueError(f"Fault {text!r}: {value!r} is not a number") from None
 
 
+def _as_float(value, what: str) -> float:
+    """``value`` as a finite float, or a ``ValueError`` (ints too large for a float included)."""
+    try:
+        number = float(value)
+    except OverflowError:
+        number = math.inf
+    if not math.isfinite(number):
+        shown = value if isinstance(value, float) or abs(value) < 10**20 else f"an integer of {len(str(abs(value)))} digits"
+        raise ValueError(f"Fault {what} must be a finite number, got {shown}")
+    return number
+
+
 def _check_magnitude(kind: str, magnitude):
     if kind not in DEFAULT_MAGNITUDE:
         if magnitude is not None:
@@ -234,18 +260,17 @@ def _check_magnitude(kind: str, magnitude):
         magnitude, (int, float, np.integer, np.floating)
     ):
         raise TypeError(f"Fault magnitude must be a number, got {magnitude!r}")
-    if not math.isfinite(magnitude):
-        raise ValueError(f"Fault magnitude must be finite, got {magnitude}")
+    value = _as_float(magnitude, "magnitude")
     if kind == "delay":
-        if int(magnitude) != magnitude or magnitude < 1:
-            raise ValueError(f"'delay' magnitude is a whole number of steps >= 1, got {magnitude}")
-        return int(magnitude)
+        if int(value) != value or not 1 <= value <= MAX_DELAY:
+            raise ValueError(f"'delay' magnitude is a whole number of steps in [1, {MAX_DELAY}], got {magnitude}")
+        return int(value)
     if kind == "weak":
-        if not 0.0 <= magnitude <= 1.0:
+        if not 0.0 <= value <= 1.0:
             raise ValueError(f"'weak' magnitude is a gain in [0, 1], got {magnitude}")
-    elif magnitude <= 0:
-        raise ValueError(f"{kind!r} magnitude is a standard deviation > 0, got {magnitude}")
-    return float(magnitude)
+    elif not 0.0 < value <= MAX_STD:
+        raise ValueError(f"{kind!r} magnitude is a standard deviation in (0, {MAX_STD:g}], got {magnitude}")
+    return value
 
 
 def parse_faults(faults) -> tuple[Fault, ...]:
@@ -314,27 +339,42 @@ class FaultInjector:
         self.episode = -1
         self._history = np.zeros((1, self.n_actuators))
         self._last_ctrl = np.zeros(self.n_actuators)
-        self._drawn: list[_EpisodeFault] = []
+        self._set_drawn([])
         self.schedule: tuple[Fault, ...] = ()
         self.set_schedule(faults)
 
     # -- schedule ------------------------------------------------------------------------
     def set_schedule(self, faults) -> None:
-        """Validate and install a new schedule; if an episode is running, redraw it now."""
+        """Validate and install a new schedule; if an episode is running, redraw it now.
+
+        All or nothing: on any error (an unparsable fault, a target this env does not have) the
+        injector is exactly as before. A running episode's command history is kept (as far as the
+        new longest ``delay`` reaches), so a delay fault keeps its past commands.
+        """
         schedule = parse_faults(faults)
         for fault in schedule:
             for name in fault.candidates:
                 if name not in self.targets:
                     raise ValueError(
-                        f"Unknown fault target {name!r} in {fault}; valid targets: "
-                        + ", ".join(self.targets)
+                        f"Unknown fault target {name!r} in {fault} for this env (a Fault is checked against "
+                        "an env's targets when it is set on one); valid targets: " + ", ".join(self.targets)
                     )
-        self.schedule = schedule
         depth = max((f.magnitude for f in schedule if f.kind == "delay"), default=0)
-        if self._history.shape[0] != depth + 1:
-            self._history = np.zeros((depth + 1, self.n_actuators))
+        history = self._history
+        if history.shape[0] != depth + 1:
+            history = np.zeros((depth + 1, self.n_actuators))
+            kept = min(len(history), len(self._history))
+            history[:kept] = self._history[:kept]
         if self.episode >= 0:
-            self._draw()
+            rng_state = self.rng.bit_generator.state
+            try:
+                drawn = self._drawn_for(schedule)
+            except BaseException:
+                self.rng.bit_generator.state = rng_state
+                raise
+            self._set_drawn(drawn)
+        self.schedule = schedule
+        self._history = history
 
     def seed(self, rng: np.random.Generator) -> None:
         """Use ``rng`` for every fault draw and every noise sample from now on."""
@@ -348,8 +388,12 @@ class FaultInjector:
         self._draw()
 
     def _draw(self) -> None:
+        self._set_drawn(self._drawn_for(self.schedule))
+
+    def _drawn_for(self, schedule) -> list[_EpisodeFault]:
+        """The faults of ``schedule`` that hit this episode, drawn from the injector's RNG."""
         drawn = []
-        for fault in self.schedule:
+        for fault in schedule:
             # Draw for every fault in every episode so that the random stream, and with it
             # every later episode, does not depend on which windows are open.
             happens = self.rng.random() < fault.probability
@@ -357,6 +401,9 @@ class FaultInjector:
             if happens and fault.in_episode_window(self.episode):
                 name = fault.candidates[pick]
                 drawn.append(_EpisodeFault(fault, name, self.targets[name]))
+        return drawn
+
+    def _set_drawn(self, drawn: list[_EpisodeFault]) -> None:
         self._drawn = drawn
         self._actuator_drawn = [d for d in drawn if not d.fault.is_sensor]
         self._sensor_drawn = [d for d in drawn if d.fault.is_sensor]

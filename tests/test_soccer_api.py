@@ -71,7 +71,7 @@ def test_bad_arguments(kwargs, message):
         ("discrete", np.array([0, -1, 2], dtype=np.int32), "integers in"),
         ("discrete", np.array([2, 2, 3], dtype=np.uint8), "integers in"),
         ("discrete", np.array([0, 1]), "integers in"),
-        ("discrete", np.array([0.0, 1.0, 1.0]), "integers in"),
+        ("discrete", np.array([0.0, 1.0, 1.0]), "must be integers, got dtype float64"),
         ("continuous", np.array([0.0, np.nan, 0.0]), "NaN or inf"),
         ("continuous", np.zeros(4), r"shape \(3,\)"),
     ],
@@ -81,7 +81,7 @@ def test_bad_actions(action_type, bad, message):
     env.reset(seed=0)
     actions = {a: env.action_space(a).sample() for a in env.agents}
     actions["blue_goalie"] = bad
-    with pytest.raises(ValueError, match=message):
+    with pytest.raises((ValueError, TypeError), match=message):
         env.step(actions)
     with pytest.raises(ValueError, match="missing agents"):
         env.step({"blue_goalie": env.action_space("blue_goalie").sample()})

@@ -98,9 +98,10 @@ Presets for the report's two reward settings (`env = make("faulty_ant-v0", **PAP
 ### Termination and truncation
 
 All agents end together. Terminated when unhealthy (torso z outside `healthy_z_range` or a
-non-finite state) if `terminate_when_unhealthy`, or when the physics blows up (MuJoCo's
-acceleration-divergence warning or a non-finite value: `info["physics_unstable"]` is 1, non-finite
-entries are returned as 0 rather than NaN). Truncated after `max_cycles` steps. `env.end_reason`
+non-finite state) if `terminate_when_unhealthy`, or when the physics blows up (a MuJoCo
+divergence warning, a non-finite value, or an implausible velocity, the torso's measured speed
+included: `pz_faultyrobots.stability`; `info["physics_unstable"]` is 1, the step's reward and its
+`reward_*` terms are 0, non-finite entries are returned as 0 rather than NaN). Truncated after `max_cycles` steps. `env.end_reason`
 says why the last episode ended. Stepping before `reset()` or after the end raises.
 
 ### Faults
@@ -380,11 +381,10 @@ class FaultyAntEnv(FaultyParallelEnv):
         applied = self.injector.apply_controls(command, t)
         state, reward, terms, unhealthy, unstable = self.physics.step(applied)
         self._t = t = t + 1
-        if unstable:
+        if unstable:  # a reward computed from a blown-up state means nothing: 0, as its terms
             state = np.nan_to_num(state, nan=0.0, posinf=0.0, neginf=0.0)
-            if not np.isfinite(reward):
-                reward = 0.0
-            terms = {k: (v if np.isfinite(v) else 0.0) for k, v in terms.items()}
+            reward = 0.0
+            terms = {k: 0.0 if k.startswith("reward_") or not np.isfinite(v) else v for k, v in terms.items()}
         self._state = state
         terminated = unstable or (unhealthy and self.physics.terminate_when_unhealthy)
         truncated = t >= self._max_cycles
@@ -408,11 +408,11 @@ class FaultyAntEnv(FaultyParallelEnv):
         parts = self._check_actions(actions)
         flat = []
         for agent, part, size in zip(self.possible_agents, parts, self._act_sizes):
-            part = np.asarray(part, dtype=np.float64)
+            part = self._real_array(agent, part)
             if part.shape != (size,):
                 raise ValueError(f"action of {agent} must have shape ({size},), got {part.shape}")
             flat.append(part)
-        joint = np.concatenate(flat)
+        joint = np.concatenate(flat, dtype=np.float64)
         if not np.isfinite(joint).all():
             bad = [a for a, p in zip(self.possible_agents, flat) if not np.isfinite(p).all()]
             raise ValueError(f"actions of {bad} contain NaN or inf")

@@ -15,6 +15,8 @@ import gymnasium.envs.mujoco
 import mujoco
 import numpy as np
 
+from pz_faultyrobots.stability import BlowUpDetector
+
 GYMNASIUM_ASSETS = os.path.join(os.path.dirname(gymnasium.envs.mujoco.__file__), "assets")
 
 
@@ -96,12 +98,8 @@ class AntPhysics:
         self._qpos_start = 2 if self.exclude_current_positions else 0
         self.ctrl_low = self.model.actuator_ctrlrange[:, 0].copy()
         self.ctrl_high = self.model.actuator_ctrlrange[:, 1].copy()
-        # MuJoCo resets the state itself when qpos, qvel or qacc diverge, and counts a warning.
-        self._instability_warnings = [
-            int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
-                             mujoco.mjtWarning.mjWARN_BADQACC)
-        ]
-        self._warnings_seen = 0
+        # MuJoCo's divergence warnings, non-finite or implausible velocities (stability.py).
+        self.blew_up = BlowUpDetector(self.model, self.data)
         self._clipped = np.zeros_like(self.data.cfrc_ext)  # scratch for the clipped forces
 
     # -- state -------------------------------------------------------------------------------
@@ -114,7 +112,7 @@ class AntPhysics:
         self.data.qpos[:] = qpos
         self.data.qvel[:] = qvel
         mujoco.mj_forward(self.model, self.data)
-        self._warnings_seen = self._warning_count()
+        self.blew_up.reset()
 
     def contact_forces(self) -> np.ndarray:
         """``cfrc_ext`` of every body, clipped to ``contact_force_range`` (Ant-v5)."""
@@ -143,8 +141,9 @@ class AntPhysics:
         """Apply ``applied`` (already clipped, faults applied) for ``frame_skip`` substeps.
 
         Returns ``(observation, reward, terms, unhealthy, unstable)`` where ``terms`` holds the
-        Ant-v5 info entries and ``unstable`` says MuJoCo hit a numerical blow-up (it resets the
-        state itself when positions, velocities or accelerations diverge) or the state is no longer finite. This is the
+        Ant-v5 info entries and ``unstable`` says the step blew up (:mod:`~pz_faultyrobots.stability`:
+        a MuJoCo divergence warning, a non-finite state, or an implausible velocity, the torso's
+        measured speed included). This is the
         hot path: every expression below reproduces Ant-v5's arithmetic (same operations, same
         order, so the same bits) with fewer temporaries.
         """
@@ -187,14 +186,8 @@ class AntPhysics:
             "reward_contact": float(-contact_cost),
             "reward_survive": float(healthy_reward),
         }
-        warnings = self._warning_count()
-        unstable = warnings != self._warnings_seen or not finite or not math.isfinite(reward)
-        self._warnings_seen = warnings
+        unstable = self.blew_up(x_velocity, y_velocity) or not finite or not math.isfinite(reward)
         return observation, reward, terms, not healthy, unstable
-
-    def _warning_count(self) -> int:
-        warning = self.data.warning
-        return sum(warning[w].number for w in self._instability_warnings)
 
     def reset_terms(self) -> dict[str, float]:
         """The info entries at reset: positions as Ant-v5, velocities and rewards 0."""

@@ -13,6 +13,7 @@ import mujoco
 import numpy as np
 
 from pz_faultyrobots.soccer.arena import KICKOFF, PLAYERS, TEAMS, ArenaSpec, arena_xml
+from pz_faultyrobots.stability import BlowUpDetector
 
 #: Ray tags, team-relative: what a ray hit, from the observing player's side.
 RAY_TAGS = ("ball", "own_goal", "opponent_goal", "wall", "teammate", "opponent")
@@ -138,6 +139,11 @@ class SoccerPhysics:
         self._vec_out = np.zeros((4, VECTOR_SIZE))
         self._pos_cols = (np.array([0, 4, 8, 12, 16, 18]), np.array([1, 5, 9, 13, 17, 19]))
         self._vel_cols = (np.array([2, 6, 10, 14, 20]), np.array([3, 7, 11, 15, 21]))
+        # Blow-ups: MuJoCo's divergence warnings, a non-finite or implausibly fast state, or a body
+        # (ball or player, x and y) ten pitch lengths away, where no wall would have let it go.
+        planar = np.concatenate(([self.ball_qpos, self.ball_qpos + 1], self.player_qpos[:, :2].ravel()))
+        self.blew_up = BlowUpDetector(self.model, self.data, positions=planar,
+                                      max_position=20.0 * max(spec.half_length, spec.half_width))
         self._yaw_offset = np.where(self.attack_sign > 0, 0.0, math.pi)
 
     # -- reading the state -----------------------------------------------------------------
@@ -185,6 +191,7 @@ class SoccerPhysics:
             if name in players and len(players[name]) >= 6:
                 data.qvel[self.player_qvel[i]] = players[name][3:6]
         mujoco.mj_forward(model, data)
+        self.blew_up.reset()
 
     def _overlapping(self, ball_xy: np.ndarray, players_xy: np.ndarray) -> bool:
         s = self.spec

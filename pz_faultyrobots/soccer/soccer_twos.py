@@ -81,8 +81,8 @@ the ball, −0.0002 when none does; `face_ball` ±0.0002 when the centre ray doe
 `info[agent]` itemises `reward_goal`, `reward_existential`, `reward_ball_seen`,
 `reward_face_ball` (they sum to the reward) and holds `score_own`, `score_opponent`, `goal` (+1
 when the player's team scored this step, −1 when it conceded), `winner` (at the end of the game:
-+1 the player's team won, −1 lost, 0 drawn; 0 before) and `fault_mask` (3 drives). The same
-numeric keys are present at reset and at every step.
++1 the player's team won, −1 lost, 0 drawn; 0 before), `physics_unstable` (0/1) and `fault_mask`
+(3 drives). The same numeric keys are present at reset and at every step.
 
 ### Episodes
 
@@ -95,6 +95,11 @@ drawn from `reset(seed=...)`. `reset(options={...})` places bodies exactly (test
 `{"ball": (x, y[, vx, vy]), "players": {name: (x, y, yaw[, vx, vy, yaw_rate])}}` in world
 coordinates; bodies not named keep the jittered kickoff. `env.score` and `env.end_reason` describe
 the game.
+
+A numerical blow-up (a MuJoCo divergence warning, a non-finite or implausibly fast state, a body
+far outside the arena: `pz_faultyrobots.stability`) ends the episode for everyone as terminated,
+with `info[agent]["physics_unstable"] = 1`, `env.end_reason == "physics_unstable"`, no goal
+counted and finite observations.
 
 ### Faults
 
@@ -353,8 +358,13 @@ class SoccerTwosEnv(FaultyParallelEnv):
         t = self._t
         applied = self.injector.apply_controls(command, t)
         goal = self.physics.step(applied)
+        unstable = self.physics.blew_up()
+        if unstable:  # whatever the state says, nobody scored; observations stay finite
+            goal = 0
         self._t = t = t + 1
         frames, seen = self._perceive()
+        if unstable:
+            frames = np.nan_to_num(frames, nan=0.0, posinf=0.0, neginf=0.0)
 
         reward_goal = self._goal_rewards(goal, t)
         existential = self._existential
@@ -370,7 +380,7 @@ class SoccerTwosEnv(FaultyParallelEnv):
                 player: reward_goal[i] + existential[i] + ball_seen[i] + face_ball[i] for i, player in enumerate(PLAYERS)
             }
 
-        terminated = False
+        terminated = unstable
         if goal:
             self.score["blue" if goal > 0 else "purple"] += 1
             if self.terminate_on_goal:
@@ -382,11 +392,11 @@ class SoccerTwosEnv(FaultyParallelEnv):
         over = terminated or truncated
         self._frames.append(frames)
         observations = self._observe()
-        infos = self._infos(reward_goal, existential, ball_seen, face_ball, goal=goal, over=over)
+        infos = self._infos(reward_goal, existential, ball_seen, face_ball, goal=goal, over=over, unstable=unstable)
         terminations = dict.fromkeys(PLAYERS, terminated)
         truncations = dict.fromkeys(PLAYERS, truncated)
         if over:
-            self.end_reason = "goal" if terminated else "max_cycles"
+            self.end_reason = "physics_unstable" if unstable else "goal" if terminated else "max_cycles"
             self.agents = []
         if self.render_mode == "human":
             self.render()
@@ -414,6 +424,8 @@ class SoccerTwosEnv(FaultyParallelEnv):
                     return np.array(command)
             except (AttributeError, KeyError):  # not arrays, or a choice outside {0, 1, 2}
                 pass
+        kinds = "iu" if self.action_type == "discrete" else "iuf"
+        parts = [self._real_array(agent, part, kinds) for agent, part in zip(PLAYERS, parts)]
         try:
             joint = np.asarray(parts)
         except ValueError:  # ragged: some action has the wrong shape
@@ -464,7 +476,8 @@ class SoccerTwosEnv(FaultyParallelEnv):
             parts = [*parts, health.reshape(4, 3).astype(np.float32)]
         return dict(zip(PLAYERS, np.concatenate(parts, axis=1)))
 
-    def _infos(self, reward_goal, existential, ball_seen, face_ball, goal: int, over: bool) -> dict:
+    def _infos(self, reward_goal, existential, ball_seen, face_ball, goal: int, over: bool,
+               unstable: bool = False) -> dict:
         mask = self._fault_mask().reshape(4, 3)
         blue, purple = float(self.score["blue"]), float(self.score["purple"])
         winner = float((blue > purple) - (blue < purple)) if over else 0.0  # blue's view
@@ -482,6 +495,7 @@ class SoccerTwosEnv(FaultyParallelEnv):
                 "score_opponent": opponent,
                 "goal": goal * side,
                 "winner": winner * side,
+                "physics_unstable": float(unstable),
                 "fault_mask": mask[i],
             }
         return infos
