@@ -265,18 +265,19 @@ def _train(args, fields) -> int:
 
 
 def _evaluate(args) -> int:
+    from baselines.common.checkpoint import CheckpointError, read_checkpoint
     from baselines.common.config import EnvConfig, from_dict
     from baselines.common.sb3_runner import make_venv
     from baselines.common.training import evaluate, parse_conditions
 
-    if not os.path.exists(args.checkpoint):
-        raise UserError(f"checkpoint {args.checkpoint!r} does not exist")
-    run_dir = os.path.dirname(os.path.dirname(os.path.abspath(args.checkpoint)))
-    config_path = os.path.join(run_dir, "config.json")
-    if not os.path.exists(config_path):
-        raise UserError(f"{args.checkpoint} is not in a run directory (no {config_path})")
-    with open(config_path) as f:
-        config = json.load(f)
+    meta = read_checkpoint(args.checkpoint)
+    config = {"algo": meta.get("algo"), "agents": meta.get("agents"), **meta.get("configs", {})}
+    if not config["algo"] or "EnvConfig" not in config:
+        raise CheckpointError(f"checkpoint {args.checkpoint} holds no run configuration (a checkpoint of an earlier "
+                              "version outside its run directory: put it back in <run>/checkpoints/)")
+    if config["algo"] not in ALGOS:
+        raise CheckpointError(f"checkpoint {args.checkpoint} holds a {config['algo']} model; evaluate knows "
+                              + ", ".join(ALGOS))
     env_cfg = from_dict(EnvConfig, config["EnvConfig"])
     if config["algo"] in OFF_POLICY:
         from baselines.common.off_runner import LearnerPolicy

@@ -13,9 +13,15 @@ from baselines.__main__ import main as cli  # noqa: E402
 from baselines.common.config import EnvConfig, RunConfig  # noqa: E402
 from baselines.common.run import EPISODE_COLUMNS, read_csv  # noqa: E402
 from baselines.common.training import TrainerFault  # noqa: E402
+from baselines.common.checkpoint import read_checkpoint
 import pz_faultyrobots  # noqa: E402
 
 ANT = dict(env_id="faulty_ant-v0", preset="PAPER_R2", env_kwargs={"partition": "4x2", "max_cycles": 50}, n_envs=2)
+
+
+def counters_of(checkpoint):
+    """The counters a checkpoint holds."""
+    return read_checkpoint(checkpoint)["counters"]
 
 
 def run(tmp_path, algo=ppo, algo_cfg=None, steps=600, **run_kwargs):
@@ -32,7 +38,7 @@ def test_run_directory_contents(tmp_path, algo):
     files = set(os.listdir(run_dir))
     assert {"config.json", "episodes.csv", "evaluations.csv", "learning_curve.png", "summary.txt"} <= files
     assert any(f.startswith("events.out.tfevents") for f in files)
-    assert set(os.listdir(os.path.join(run_dir, "checkpoints"))) == {"final.zip", "final.json", "final.resume.pt"}
+    assert set(os.listdir(os.path.join(run_dir, "checkpoints"))) == {"final.zip"}
     rows = read_csv(os.path.join(run_dir, "episodes.csv"))
     assert tuple(rows[0]) == EPISODE_COLUMNS
     # 2 copies x 50 steps per episode: an episode ends every 50 env steps (of both copies together).
@@ -78,7 +84,7 @@ def test_trainer_fault_fires_at_the_global_episode(tmp_path):
 
 def test_resume_continues_the_counters_and_keeps_fired_faults(tmp_path):
     first = run(tmp_path, steps=600, trainer_faults=["step=200:weak(leg_2, magnitude=0.5)"])
-    counters = json.load(open(os.path.join(first, "checkpoints", "final.json")))
+    counters = counters_of(os.path.join(first, "checkpoints", "final.zip"))
     assert counters["env_step"] == 640 and counters["episode"] == 12  # whole rollouts of 64 steps x 2 copies
     second = run(tmp_path, steps=400, resume=os.path.join(first, "checkpoints", "final.zip"),
                  trainer_faults=["step=200:weak(leg_2, magnitude=0.5)", "episode=14:dead(leg_3)"])
@@ -86,7 +92,7 @@ def test_resume_continues_the_counters_and_keeps_fired_faults(tmp_path):
     assert int(rows[0]["episode"]) == 13 and int(rows[0]["env_step"]) > counters["env_step"]
     assert rows[0]["trainer_faults"] == "step=200:weak(leg_2, magnitude=0.5)"
     assert rows[-1]["trainer_faults"] == "step=200:weak(leg_2, magnitude=0.5)|episode=14:dead(leg_3)"
-    assert json.load(open(os.path.join(second, "checkpoints", "final.json")))["env_step"] >= 640 + 400
+    assert counters_of(os.path.join(second, "checkpoints", "final.zip"))["env_step"] >= 640 + 400
 
 
 def test_trainer_fault_text_round_trips_and_validates():
@@ -145,8 +151,8 @@ def test_independent_learners(tmp_path, algo):
     # whole rollouts of n_steps x 2 copies (PPO: 64, 800 -> 896 env steps; A2C: 5, exactly 800)
     rollout = 2 * (64 if algo is ppo else 5)
     first_steps = -(-800 // rollout) * rollout
-    assert json.load(open(os.path.join(run_dir, "checkpoints", "final.json")))["env_step"] == first_steps
-    assert json.load(open(os.path.join(again, "checkpoints", "final.json")))["env_step"] == \
+    assert counters_of(os.path.join(run_dir, "checkpoints", "final.zip"))["env_step"] == first_steps
+    assert counters_of(os.path.join(again, "checkpoints", "final.zip"))["env_step"] == \
         first_steps + -(-200 // rollout) * rollout
     assert cli(["evaluate", os.path.join(again, "checkpoints", "final.zip"), "--episodes", "1"]) == 0
 
@@ -216,7 +222,7 @@ def test_off_policy_algorithms_through_the_cli(tmp_path, capsys, algo):
     assert len(rows) == 400 // 25  # 25-step episodes: one ends every 25 env steps (of both copies)
     assert all(r["fault_active"] == ("1" if int(r["episode"]) > 4 else "0") for r in rows)
     checkpoints = set(os.listdir(os.path.join(run_dir, "checkpoints")))
-    assert {"final.zip", "final.json", "final.resume.pt", "step_200.zip"} <= checkpoints
+    assert {"final.zip", "step_200.zip"} <= checkpoints
     summary = open(os.path.join(run_dir, "summary.txt")).read()
     assert "gradient updates: 150" in summary  # 200 loop steps, learning from step 50
     final = os.path.join(run_dir, "checkpoints", "final.zip")
@@ -225,7 +231,7 @@ def test_off_policy_algorithms_through_the_cli(tmp_path, capsys, algo):
     # Resume: counters go on, the exploration schedule too.
     assert cli(args[:-2] + ["--resume", final]) == 0
     resumed = capsys.readouterr().out.split("run: ")[1].split("\n")[0]
-    counters = json.load(open(os.path.join(resumed, "checkpoints", "final.json")))
+    counters = counters_of(os.path.join(resumed, "checkpoints", "final.zip"))
     assert counters["env_step"] == 800 and counters["episode"] == 2 * len(rows)
 
 

@@ -79,7 +79,7 @@ def test_another_algorithms_option_is_refused(capsys):
     (["--trainer-faults", "hour=3:dead(leg_1)"], "valid: episode, step"),
     (["--eval-faults", "dead(leg_9)x"], "leg_9"),
     (["--device", "tpu"], "Unknown device 'tpu'; valid: cpu, cuda, cuda:N, auto"),
-    (["--resume", "no/such/final.zip"], "checkpoint 'no/such/final.zip' does not exist"),
+    (["--resume", "no/such/final.zip"], "checkpoint no/such/final.zip does not exist"),
 ])
 def test_invalid_values_are_refused_when_the_config_is_built(capsys, args, message):
     assert message in error_of(capsys, ["train", *MADDPG, *args])

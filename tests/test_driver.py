@@ -19,6 +19,7 @@ from baselines.common.driver import Checkpointer, RunDriver  # noqa: E402
 from baselines.common.run import read_csv  # noqa: E402
 from baselines.common.sb3_runner import make_venv  # noqa: E402
 from baselines.common.training import evaluate, parse_conditions  # noqa: E402
+from baselines.common.checkpoint import read_checkpoint
 
 ANT = ["--preset", "PAPER_R2", "--env-kwargs", '{"partition": "4x2", "max_cycles": 25}', "--n-envs", "2"]
 ALGO_ARGS = {
@@ -26,6 +27,11 @@ ALGO_ARGS = {
     "maddpg": ["--algo-learning-starts", "30", "--algo-batch-size", "32"],
     "mqf": ["--algo-learning-starts", "30", "--algo-batch-size", "32", "--algo-n-samples", "64"],
 }
+
+
+def counters_of(checkpoint):
+    """The counters a checkpoint holds."""
+    return read_checkpoint(checkpoint)["counters"]
 
 
 def train(capsys, *args) -> str:
@@ -179,7 +185,7 @@ def test_the_planned_steps_are_the_steps_the_run_takes(tmp_path, capsys):
     """The progress bar's total: PPO collects whole rollouts (here 25 steps x 2 copies)."""
     run_dir = train(capsys, "--algo", "ppo", *ANT, *ALGO_ARGS["ppo"], "--total-timesteps", "120",
                     "--runs-dir", str(tmp_path))
-    counters = json.load(open(os.path.join(run_dir, "checkpoints", "final.json")))
+    counters = counters_of(os.path.join(run_dir, "checkpoints", "final.zip"))
     assert counters["env_step"] == 150 and counters["slot_step"] == 600
 
 

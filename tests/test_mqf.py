@@ -102,15 +102,19 @@ def test_coefficient_scaling_and_precomputed_table():
 
 
 def test_checkpoints_from_before_coefficient_scaling_load_as_trained(tmp_path):
+    import io
+    import zipfile
+
     import torch
 
     learner = mqf.MQF(mqf.MQFConfig(n_samples=50), LearnerSpec(n_agents=2, obs_dim=3, act_dim=2))
     path = str(tmp_path / "old.pt")
     learner.save(path)
-    data = torch.load(path, weights_only=False)
+    with zipfile.ZipFile(path) as archive:
+        data = torch.load(io.BytesIO(archive.read("learner.pt")), weights_only=False)
     for field in ("coefficient_scaling", "precomputed"):  # what an older checkpoint lacks
         del data["config"][field]
-    torch.save(data, path)
+    torch.save(data, path)  # and older checkpoints were bare torch.save files
     old = mqf.MQF.load(path)
     assert old.config.coefficient_scaling == 0.0 and old.config.precomputed == 0
     assert (old._coefficient_scale == 1.0).all()

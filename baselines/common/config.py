@@ -12,6 +12,7 @@ import dataclasses
 import json
 import math
 import os
+import re
 import typing
 from typing import Any
 
@@ -173,32 +174,34 @@ class RunConfig:
         for text in self.trainer_faults:
             TrainerFault.parse(text)
         parse_conditions(self.eval_faults)
-        if self.resume and not os.path.exists(self.resume):
-            raise ValueError(f"checkpoint {self.resume!r} does not exist")
+        if self.run_name and not _RUN_NAME.fullmatch(self.run_name):
+            raise ValueError(f"run_name must be one plain directory name (letters, digits, '.', '_', '-'; not "
+                             f"starting with '.'), inside runs_dir; got {self.run_name!r}")
+        if self.resume:
+            from baselines.common.checkpoint import read_checkpoint
+
+            read_checkpoint(self.resume)  # missing, a directory, empty, truncated: one line now, not later
+
+
+#: A run name is one path component: no separators, no '..', nothing hidden.
+_RUN_NAME = re.compile(r"[A-Za-z0-9_\-][A-Za-z0-9._\-]*")
 
 
 #: Run options a resumed run never takes from the run it resumes.
 FRESH_ON_RESUME = {"RunConfig": ("total_timesteps", "resume", "run_name")}
 
 
-def saved_configs(checkpoint: str) -> dict:
-    """The ``config.json`` of the run a checkpoint belongs to (``{}`` if it is not in a run directory)."""
-    path = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(checkpoint))), "config.json")
-    if not os.path.exists(path):
-        return {}
-    with open(path) as f:
-        return json.load(f)
-
-
 def resume_configs(checkpoint: str, configs: list, given: set[str] | None) -> list:
     """The configs in force for a run resumed from ``checkpoint``.
 
     ``given``: the options set on the command line, as ``"ClassName.field"``; they apply, every
-    other value comes from the resumed run's ``config.json`` (``None``: the configs are taken as
+    other value comes from the configs saved in the checkpoint (``None``: the configs are taken as
     they are, as library callers pass them). Fields a config lists in ``STRUCTURE`` (network
     shapes) must equal the saved ones: a ``ValueError`` says which differ.
     """
-    saved = saved_configs(checkpoint)
+    from baselines.common.checkpoint import read_checkpoint
+
+    saved = read_checkpoint(checkpoint)["configs"]
     out = []
     for config in configs:
         name = type(config).__name__

@@ -26,9 +26,10 @@ summed rewards — for soccer twos, over the learner team's (blue) players, with
 goals for and against and the result (+1 win, 0 draw, −1 loss) beside it, since the role rewards
 cancel in a mean (striker −0.001, goalie +0.001 a step).
 
-**Resume.** A checkpoint is the learner's file plus ``<name>.json`` (counters, fired trainer
-faults) and ``<name>.resume.pt`` (torch, numpy and Python random states, each env copy's random
-streams and episode count, the learner's own streams). Resuming restores all of them before the
+**Resume.** A checkpoint is one zip (:mod:`baselines.common.checkpoint`): the learner's file
+with the run's configs, counters and fired trainer faults, and the resume state (torch, numpy and
+Python random states, each env copy's random streams and episode count, the learner's own
+streams) inside it, renamed into place once whole. Resuming restores all of them before the
 first reset, so a run resumed from a checkpoint taken at an episode boundary of every copy (as
 the final checkpoint of a run of whole episodes is) continues exactly as the run would have.
 From a checkpoint in the middle of an episode, every copy starts a new episode.
@@ -44,6 +45,7 @@ import time
 import numpy as np
 import torch
 
+from baselines.common.checkpoint import read_checkpoint, read_resume, write_checkpoint
 from baselines.common.config import to_dict
 from baselines.common.run import EPISODE_COLUMNS, EVAL_COLUMNS, FAULT_COLUMNS, TEAM_COLUMNS, CsvLog, make_run_dir, \
     write_json
@@ -83,12 +85,6 @@ def set_global_rng_state(state: dict) -> None:
     random.setstate(state["python"])
 
 
-def read_resume(checkpoint: str) -> dict:
-    """The resume state saved beside ``checkpoint`` (``{}`` for a checkpoint without one)."""
-    path = os.path.splitext(checkpoint)[0] + ".resume.pt"
-    return torch.load(path, weights_only=False) if os.path.exists(path) else {}
-
-
 class RunDriver:
     """One training run: see the module docstring.
 
@@ -107,7 +103,8 @@ class RunDriver:
         self.n_copies, self.n_agents = venv.n_copies, venv.n_agents
         self.team = learner_slots(self.agents) is not None
         self.notes: list[str] = []  # extra summary lines (self-play pool, replay buffer)
-        counters = load_counters(resumed) if resumed else {}
+        counters = read_checkpoint(resumed)["counters"] if resumed else {}
+        self.configs = to_dict(*configs)
         self.resumed = resumed
         if "env_step" in counters:
             self.env_step = int(counters["env_step"])
@@ -134,8 +131,9 @@ class RunDriver:
         self.conditions = [("current", None)] + parse_conditions(run_cfg.eval_faults)
 
         self.run_dir = make_run_dir(run_cfg.runs_dir, env_cfg.env_id, algo, run_cfg.seed, run_cfg.run_name)
+        self.stepped = False  # whether an env step was accounted: a run that never stepped leaves no directory
         write_json(os.path.join(self.run_dir, "config.json"), {
-            "algo": algo, **to_dict(*configs), "resumed_from": resumed, "resumed_counters": counters,
+            "algo": algo, **self.configs, "resumed_from": resumed, "resumed_counters": counters,
             "agents": self.agents, "n_copies": self.n_copies,
         })
         columns = EPISODE_COLUMNS + (TEAM_COLUMNS if self.team else ())
@@ -199,6 +197,7 @@ class RunDriver:
     # -- every step ------------------------------------------------------------------------
     def on_step(self, rewards, dones, infos, losses: dict | None = None) -> None:
         """Account one env step of every copy (slot arrays, copy-major) and act on what is due."""
+        self.stepped = True
         self.env_step += self.n_copies
         self.slot_step += self.n_copies * self.n_agents
         self._returns += np.asarray(rewards, dtype=np.float64).reshape(self.n_copies, self.n_agents)
@@ -321,20 +320,15 @@ class RunDriver:
                 "fired_at": [[str(f), s, e] for f, s, e in self.fired]}
 
     def checkpoint(self, name: str) -> str:
-        """Save the learner, its counters and everything a resume restores; return the model path."""
-        folder = os.path.join(self.run_dir, "checkpoints")
-        final = os.path.join(folder, f"{name}.zip")
-        tmp = os.path.join(folder, f".{name}.tmp.zip")
-        self.checkpointer.save(tmp)
-        os.replace(tmp, final)
+        """Save the learner with its configs, counters and everything a resume restores, as one
+        file renamed into place once whole; return its path."""
         n = self.n_agents
         envs = self.venv.env_method("get_resume_state", indices=[c * n for c in range(self.n_copies)])
         resume = {"global": global_rng_state(), "learner": self.checkpointer.rng_state(), "envs": envs}
-        tmp = os.path.join(folder, f".{name}.resume.tmp")
-        torch.save(resume, tmp)
-        os.replace(tmp, os.path.join(folder, f"{name}.resume.pt"))
-        write_json(os.path.join(folder, f"{name}.json"), self.counters)
-        return final
+        meta = {"algo": self.algo, "configs": self.configs, "agents": self.agents, "counters": self.counters,
+                "spaces": space_shapes(self.venv)}
+        return write_checkpoint(os.path.join(self.run_dir, "checkpoints", f"{name}.zip"), self.checkpointer.save,
+                                meta, resume)
 
     # -- the end ---------------------------------------------------------------------------
     def finish(self, updates: int | None = None) -> str:
@@ -348,11 +342,22 @@ class RunDriver:
         return self.run_dir
 
     def fail(self, error: BaseException) -> None:
-        """Write the summary of a run that stopped with ``error`` (the caller re-raises it)."""
+        """Write the summary of a run that stopped with ``error`` (the caller re-raises it); a run
+        that never took a step (its config, its env or its resume failed) leaves no directory."""
         if self._bar is not None:
             self._bar.close()
+        if not self.stepped:
+            self.discard()
+            return
         self._write_summary(time.time() - getattr(self, "_start_time", time.time()), None,
                             failure=f"{type(error).__name__}: {error}")
+
+    def discard(self) -> None:
+        """Remove the run directory (a run that never started)."""
+        import shutil
+
+        self.writer.close()
+        shutil.rmtree(self.run_dir, ignore_errors=True)
 
     def _write_summary(self, elapsed: float, updates: int | None, failure: str = "") -> None:
         from baselines.common.plots import default_metric, learning_curve
@@ -396,15 +401,10 @@ class RunDriver:
         self.writer.close()
 
 
-def load_counters(checkpoint: str) -> dict:
-    """The counters saved beside a checkpoint (``{}`` if there are none)."""
-    import json
-
-    sidecar = os.path.splitext(checkpoint)[0] + ".json"
-    if not os.path.exists(sidecar):
-        return {}
-    with open(sidecar) as f:
-        return json.load(f)
+def space_shapes(venv) -> dict:
+    """The slots and their spaces' shapes, which a checkpoint must fit."""
+    return {"agents": list(venv.layout.agents), "obs_shape": list(venv.observation_space.shape),
+            "action_shape": list(venv.action_space.shape)}
 
 
 def _summary_writer(run_dir: str):

@@ -15,6 +15,7 @@ import contextlib
 
 import numpy as np
 
+from baselines.common.checkpoint import check_resume, check_spaces, read_checkpoint
 from baselines.common.config import EnvConfig, RunConfig, resume_configs
 from baselines.common.driver import Checkpointer, RunDriver
 from baselines.common.offpolicy import run_off_policy
@@ -65,13 +66,18 @@ def train_off_policy(algo_name: str, module, algo_cfg, env_cfg: EnvConfig, run_c
     """Train ``module``'s learner (``venv_state``, ``make_learner``, ``load_learner``); return the run directory."""
     from baselines.common.sb3_runner import make_venv
 
+    meta = None
     if run_cfg.resume:
+        read_checkpoint(run_cfg.resume, algo_name)
         algo_cfg, env_cfg, run_cfg = resume_configs(run_cfg.resume, [algo_cfg, env_cfg, run_cfg], given)
     if run_cfg.mode != "shared":
         raise ValueError(f"{algo_name} trains all agents jointly; --mode {run_cfg.mode!r} does not apply")
+    if run_cfg.resume:
+        meta = check_resume(algo_name, env_cfg, run_cfg)
     venv = make_venv(env_cfg, state=module.venv_state(algo_cfg), monitor=False)
     try:
         if run_cfg.resume:
+            check_spaces(meta, venv)
             learner = module.load_learner(run_cfg.resume, device=run_cfg.device)
             learner.apply_config(algo_cfg)
         else:

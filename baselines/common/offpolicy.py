@@ -23,6 +23,8 @@ read from the env once) and its config.
 from __future__ import annotations
 
 import dataclasses
+import io
+import zipfile
 
 import numpy as np
 import torch
@@ -30,6 +32,9 @@ import torch
 from baselines.common.buffers import JointReplayBuffer
 from baselines.common.config import option, parse_sizes, validate
 from baselines.common.nets import resolve_device
+
+#: The learner's entry in its zip (beside which run checkpoints put their metadata).
+LEARNER_ENTRY = "learner.pt"
 
 
 @dataclasses.dataclass
@@ -168,18 +173,26 @@ class OffPolicyLearner:
     # -- save / load -----------------------------------------------------------------------
     def save(self, path: str, buffer: bool = True) -> None:
         """Networks, optimisers, config, spec, random streams, counters and (``buffer``) the
-        replay buffer, in one file (``torch.save``)."""
-        torch.save({
-            "config": dataclasses.asdict(self.config), "spec": dataclasses.asdict(self.spec), "seed": self.seed,
-            "state": {k: getattr(self, k).state_dict() for k in self.STATE}, "learner_state": self.get_state(),
-            "buffer": self.buffer.state_dict() if buffer else None,
-        }, path)
+        replay buffer, as ``learner.pt`` (``torch.save``) in a zip, which run checkpoints add
+        their metadata to (:mod:`baselines.common.checkpoint`)."""
+        with zipfile.ZipFile(path, "w") as archive, archive.open(LEARNER_ENTRY, "w", force_zip64=True) as f:
+            torch.save({
+                "config": dataclasses.asdict(self.config), "spec": dataclasses.asdict(self.spec), "seed": self.seed,
+                "state": {k: getattr(self, k).state_dict() for k in self.STATE}, "learner_state": self.get_state(),
+                "buffer": self.buffer.state_dict() if buffer else None,
+            }, f)
 
     @classmethod
     def load(cls, path: str, device: str = "cpu"):
-        """The learner saved by :meth:`save`, with its buffer when it was saved (check
-        ``len(learner.buffer)``)."""
-        data = torch.load(path, weights_only=False, map_location="cpu")
+        """The learner saved by :meth:`save` (or by an earlier version, as a bare ``torch.save``
+        file), with its buffer when it was saved (check ``len(learner.buffer)``)."""
+        if zipfile.is_zipfile(path):
+            with zipfile.ZipFile(path) as archive:
+                names = archive.namelist()
+                source = io.BytesIO(archive.read(LEARNER_ENTRY)) if LEARNER_ENTRY in names else path
+        else:
+            source = path
+        data = torch.load(source, weights_only=False, map_location="cpu")
         if "spec" in data:
             spec = LearnerSpec(**{k: tuple(v) if isinstance(v, list) else v for k, v in data["spec"].items()})
         else:  # a checkpoint of version 0.1 (before the spec): actions were in [-1, 1]

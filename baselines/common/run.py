@@ -10,11 +10,12 @@
 * ``trainer_faults.csv`` — one row per trainer fault fired, at the env step it fired;
 * TensorBoard event files: ``charts/`` (every episode), ``eval/``, and the learner's ``train/``
   (and SB3's ``rollout/``, ``time/``), all against env steps;
-* ``checkpoints/`` — models saved atomically (written to a temporary file, then renamed), each with
-  ``<name>.json`` (counters) and ``<name>.resume.pt`` (random states) beside it;
+* ``checkpoints/`` — checkpoints, each one self-contained zip (model, configs, counters, random
+  states: :mod:`baselines.common.checkpoint`) written to a temporary file, then renamed;
 * ``learning_curve.png`` and ``summary.txt`` at the end (the summary also when a run fails).
 
-Nothing is overwritten: a name that exists gets a numbered suffix.
+Nothing is overwritten: a name that exists gets a numbered suffix. A run that fails before its
+first step (on its config, its env or its resume) leaves no directory.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from __future__ import annotations
 import csv
 import json
 import os
+import re
 import time
 
 EPISODE_COLUMNS = ("env_step", "slot_step", "episode", "copy", "return", "length", "fault_active", "trainer_faults",
@@ -32,12 +34,20 @@ FAULT_COLUMNS = ("env_step", "episode", "fault")
 
 
 def make_run_dir(runs_dir: str, env_id: str, algo: str, seed: int, name: str = "") -> str:
-    """Create and return a new run directory (with a numbered suffix if the name exists)."""
-    base = name or f"{env_id.replace('/', '_')}__{algo}__{seed}__{time.strftime('%Y%m%d-%H%M%S')}"
+    """Create and return a new run directory inside ``runs_dir``, with a numbered suffix if the
+    name is taken — atomically: two runs started at once get two directories."""
+    base = name or re.sub(r"[^A-Za-z0-9._\-]", "_", f"{env_id}__{algo}__{seed}__{time.strftime('%Y%m%d-%H%M%S')}")
+    if os.path.basename(base) != base or base in (".", ".."):
+        raise ValueError(f"run name must be one directory name inside runs_dir, got {base!r}")
+    os.makedirs(runs_dir, exist_ok=True)
     path, suffix = os.path.join(runs_dir, base), 1
-    while os.path.exists(path):
-        path, suffix = os.path.join(runs_dir, f"{base}_{suffix}"), suffix + 1
-    os.makedirs(os.path.join(path, "checkpoints"))
+    while True:
+        try:
+            os.mkdir(path)  # fails if it exists: the check and the creation are one step
+            break
+        except FileExistsError:
+            path, suffix = os.path.join(runs_dir, f"{base}_{suffix}"), suffix + 1
+    os.mkdir(os.path.join(path, "checkpoints"))
     return path
 
 

@@ -15,6 +15,7 @@ import copy
 import dataclasses
 
 import pz_faultyrobots
+from baselines.common.checkpoint import check_resume, check_spaces, read_checkpoint
 from baselines.common.config import EnvConfig, RunConfig, resume_configs
 from baselines.common.driver import Checkpointer, RunDriver, sb3_callback, sb3_logger
 
@@ -82,9 +83,12 @@ def train_sb3(algo_cls, algo_name: str, algo_cfg, env_cfg: EnvConfig, run_cfg: R
     from baselines.common.selfplay import OpponentPool, SelfPlayCallback, SelfPlayConfig, opponent_policy, split_teams
 
     selfplay = selfplay or SelfPlayConfig()
+    meta = None
     if run_cfg.resume:
+        read_checkpoint(run_cfg.resume, algo_name)
         algo_cfg, env_cfg, run_cfg, selfplay = resume_configs(run_cfg.resume, [algo_cfg, env_cfg, run_cfg, selfplay],
                                                               given)
+        meta = check_resume(algo_name, env_cfg, run_cfg)
     if selfplay.self_play and run_cfg.mode != "shared":
         raise ValueError("self-play trains one shared policy: use --mode shared")
     hyper = _algo_kwargs(algo_cfg)
@@ -101,6 +105,7 @@ def train_sb3(algo_cls, algo_name: str, algo_cfg, env_cfg: EnvConfig, run_cfg: R
             venv = make_venv(env_cfg)
         base = venv.venv
         if run_cfg.resume:
+            _check_spaces(meta, base, venv)
             model = algo_cls.load(run_cfg.resume, env=venv, device=run_cfg.device, **hyper)
         else:
             model = algo_cls("MlpPolicy", venv, seed=run_cfg.seed, device=run_cfg.device,
@@ -116,6 +121,7 @@ def train_sb3(algo_cls, algo_name: str, algo_cfg, env_cfg: EnvConfig, run_cfg: R
         lockstep = Lockstep(base)
         views = [VecMonitor(AgentView(lockstep, i)) for i in range(base.n_agents)]
         if run_cfg.resume:
+            _check_spaces(meta, base, venv)
             model = Team.load(algo_cls, run_cfg.resume, envs=views, device=run_cfg.device, **hyper)
         else:
             model = Team([algo_cls("MlpPolicy", views[i], seed=run_cfg.seed + 1000 * i, device=run_cfg.device,
@@ -162,6 +168,14 @@ def train_sb3(algo_cls, algo_name: str, algo_cfg, env_cfg: EnvConfig, run_cfg: R
         raise
     finally:
         venv.close()
+
+
+def _check_spaces(meta, base, venv) -> None:
+    try:
+        check_spaces(meta, base)
+    except BaseException:
+        venv.close()
+        raise
 
 
 class _SB3Checkpointer(Checkpointer):

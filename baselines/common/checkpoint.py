@@ -1,0 +1,157 @@
+"""Checkpoint files: one self-contained zip per checkpoint, written atomically, checked on load.
+
+A checkpoint ``<name>.zip`` is the learner's own archive (an SB3 model zip, a
+:class:`~baselines.common.independent.Team` zip, or an off-policy learner's zip holding
+``learner.pt``) with two entries added:
+
+* ``pz_faultyrobots/checkpoint.json`` — the format version, the algorithm, the run's configs
+  (what ``config.json`` holds: env id and kwargs, run options, hyperparameters), the agents (slots)
+  and their observation and action shapes, and the run's counters (env steps, slot steps,
+  episodes, fired trainer faults);
+* ``pz_faultyrobots/resume.pt`` — what an exact resume restores (torch, numpy and Python random
+  states, every env copy's streams and episode count, the learner's streams, a self-play pool).
+
+SB3 reads only its own entries, so ``PPO.load("final.zip")`` still works. The zip is written under
+a temporary name and renamed into place once complete: a checkpoint that exists is whole, and a
+copy of it taken out of its run directory still evaluates and resumes. Checkpoints of earlier
+versions (counters in ``<name>.json`` and random states in ``<name>.resume.pt`` beside the zip,
+configs in the run directory's ``config.json``) are read too.
+
+:func:`read_checkpoint` checks a file before anything loads it and raises :class:`CheckpointError`
+(a ``ValueError``) with one line naming the file and what is wrong: missing, a directory, empty,
+not a zip or truncated, saved by another algorithm, or for another env.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import zipfile
+
+import torch
+
+META = "pz_faultyrobots/checkpoint.json"
+RESUME = "pz_faultyrobots/resume.pt"
+FORMAT = 2  # 1: version 0.1's sidecar files
+
+
+class CheckpointError(ValueError):
+    """A checkpoint file that cannot be used, with one line saying why."""
+
+
+def write_checkpoint(path: str, save, meta: dict, resume: dict) -> str:
+    """Write a checkpoint at ``path`` atomically: ``save(tmp)`` writes the learner's zip, the
+    metadata and resume state are added to it, and the finished file is renamed into place."""
+    folder, name = os.path.split(path)
+    tmp = os.path.join(folder, f".{name}.tmp")
+    try:
+        save(tmp)
+        buffer = io.BytesIO()
+        torch.save(resume, buffer)
+        with zipfile.ZipFile(tmp, "a") as archive:
+            archive.writestr(META, json.dumps({"format": FORMAT, **meta}, indent=2, default=str))
+            archive.writestr(RESUME, buffer.getvalue())
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+    return path
+
+
+def read_checkpoint(path: str, algo: str | None = None, env_id: str | None = None,
+                    env_kwargs: dict | None = None) -> dict:
+    """The checkpoint's metadata (``algo``, ``configs``, ``counters``, ``agents``...), after checking
+    that ``path`` is a whole checkpoint and, when given, of ``algo`` and for ``env_id`` with
+    ``env_kwargs`` (the kwargs that shape the spaces: partition, observation and action types)."""
+    path = str(path)
+    if not os.path.exists(path):
+        raise CheckpointError(f"checkpoint {path} does not exist")
+    if os.path.isdir(path):
+        raise CheckpointError(f"checkpoint {path} is a directory; give a checkpoint file (<run>/checkpoints/final.zip)")
+    if os.path.getsize(path) == 0:
+        raise CheckpointError(f"checkpoint {path} is empty (0 bytes)")
+    try:
+        with zipfile.ZipFile(path) as archive:
+            bad = archive.testzip()
+            names = set(archive.namelist())
+            meta = json.loads(archive.read(META)) if META in names else None
+    except (zipfile.BadZipFile, EOFError, OSError, json.JSONDecodeError) as error:
+        raise CheckpointError(f"checkpoint {path} is truncated or not a checkpoint (not a whole zip archive: {error})") \
+            from None
+    if bad is not None:
+        raise CheckpointError(f"checkpoint {path} is corrupt (entry {bad} fails its checksum)")
+    if meta is None:
+        if not os.path.exists(os.path.splitext(path)[0] + ".json"):  # an earlier version's counters sidecar
+            raise CheckpointError(f"checkpoint {path} is truncated or not a checkpoint (it holds no {META}; "
+                                  "the end of a cut file can look like a smaller zip)")
+        meta = _legacy_meta(path)
+    meta["path"] = path
+    if algo is not None and meta.get("algo") and meta["algo"] != algo:
+        raise CheckpointError(f"checkpoint {path} holds a {meta['algo']} model, not {algo}; "
+                              f"use --algo {meta['algo']} (or another checkpoint)")
+    saved_env = meta.get("configs", {}).get("EnvConfig", {})
+    if env_id is not None and saved_env.get("env_id") and saved_env["env_id"] != env_id:
+        raise CheckpointError(f"checkpoint {path} was trained on {saved_env['env_id']}, not {env_id}")
+    if env_kwargs is not None and saved_env:
+        differ = {k: (saved_env.get("env_kwargs", {}).get(k), v) for k, v in env_kwargs.items()
+                  if k in SHAPING_KWARGS and saved_env.get("env_kwargs", {}).get(k, v) != v}
+        if differ:
+            raise CheckpointError(f"checkpoint {path} was trained with " + ", ".join(
+                f"{k}={a!r} (not {b!r})" for k, (a, b) in differ.items()))
+    return meta
+
+
+#: Env kwargs that change the agents or their spaces: a checkpoint only fits an env with the same.
+SHAPING_KWARGS = ("partition", "agent_obsk", "obs_type", "action_type", "frame_stack", "fault_observation",
+                  "include_cfrc_ext_in_observation", "exclude_current_positions_from_observation")
+
+
+def check_resume(algo: str, env_cfg, run_cfg) -> dict:
+    """The metadata of ``run_cfg.resume``, after checking that a run of ``algo`` on ``env_cfg``
+    in ``run_cfg.mode`` can continue from it."""
+    meta = read_checkpoint(run_cfg.resume, algo, env_cfg.env_id, dict(env_cfg.env_kwargs))
+    mode = meta.get("configs", {}).get("RunConfig", {}).get("mode")
+    if mode and mode != run_cfg.mode:
+        raise CheckpointError(f"checkpoint {run_cfg.resume} was trained in --mode {mode}, not {run_cfg.mode}")
+    return meta
+
+
+def check_spaces(meta: dict, venv) -> None:
+    """Refuse a checkpoint whose slots or spaces differ from ``venv``'s (one line, naming both)."""
+    saved = meta.get("spaces")
+    if not saved:
+        return
+    mine = {"agents": list(venv.layout.agents), "obs_shape": list(venv.observation_space.shape),
+            "action_shape": list(venv.action_space.shape)}
+    differ = [k for k in mine if saved.get(k) is not None and list(saved[k]) != mine[k]]
+    if differ:
+        raise CheckpointError(f"checkpoint {meta['path']} does not fit this env: " + "; ".join(
+            f"{k} {saved[k]} in the checkpoint, {mine[k]} here" for k in differ))
+
+
+def read_resume(path: str) -> dict:
+    """The resume state of a checkpoint (``{}`` if it has none)."""
+    with zipfile.ZipFile(path) as archive:
+        if RESUME in archive.namelist():
+            return torch.load(io.BytesIO(archive.read(RESUME)), weights_only=False)
+    sidecar = os.path.splitext(path)[0] + ".resume.pt"  # before the resume state moved into the zip
+    return torch.load(sidecar, weights_only=False) if os.path.exists(sidecar) else {}
+
+
+def _legacy_meta(path: str) -> dict:
+    """Metadata of a checkpoint written before it held its own: the files beside it and the run's
+    ``config.json``."""
+    counters = {}
+    sidecar = os.path.splitext(path)[0] + ".json"
+    if os.path.exists(sidecar):
+        with open(sidecar) as f:
+            counters = json.load(f)
+    config = {}
+    config_path = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(path))), "config.json")
+    if os.path.exists(config_path):
+        with open(config_path) as f:
+            config = json.load(f)
+    configs = {k: v for k, v in config.items() if k[:1].isupper()}
+    return {"format": 1, "algo": config.get("algo"), "configs": configs, "agents": config.get("agents"),
+            "counters": counters}
