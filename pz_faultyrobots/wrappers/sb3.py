@@ -62,7 +62,7 @@ import gymnasium
 import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import CloudpickleWrapper, VecEnv
 
-__all__ = ["PettingZooVecEnv", "SlotLayout"]
+__all__ = ["PettingZooVecEnv", "SlotLayout", "WorkerError"]
 
 
 class SlotLayout:
@@ -284,27 +284,63 @@ class _CopyRunner:
 
 
 def _worker(remote, parent_remote, payload: CloudpickleWrapper) -> None:
+    """A worker process: builds its copy, says so, then answers commands until ``close``.
+
+    Every answer is ``("ok", result)`` or ``("error", (exception type, message, traceback))``:
+    an exception inside the worker reaches the parent with its text, and the worker goes on
+    serving (the envs' changes are all-or-nothing, so the copy is as it was before the call).
+    """
+    import traceback
+
     parent_remote.close()
-    env_fn, agents, opponents, indicator, others, state = payload.var
-    env = env_fn()
-    runner = _CopyRunner(env, SlotLayout(env, agents, indicator, opponents), others, state)
+
+    def failure(error: BaseException):
+        return "error", (type(error).__name__, str(error), traceback.format_exc())
+
+    env = None
+    try:
+        env_fn, agents, opponents, indicator, others, state = payload.var
+        env = env_fn()
+        runner = _CopyRunner(env, SlotLayout(env, agents, indicator, opponents), others, state)
+        remote.send(("ok", None))
+    except Exception as error:  # noqa: BLE001 - reported to the parent, which raises it
+        remote.send(failure(error))
+        remote.close()
+        return
     try:
         while True:
             command, data = remote.recv()
-            if command == "step":
-                remote.send(runner.step(*data))
-            elif command == "reset":
-                remote.send(runner.reset(*data))
-            elif command == "call":
-                remote.send(runner.call(*data))
-            elif command == "render":
-                remote.send(env.render())
-            elif command == "close":
+            if command == "close":
                 env.close()
+                remote.send(("ok", None))
                 remote.close()
                 break
-    except (KeyboardInterrupt, EOFError):
+            try:
+                if command == "step":
+                    answer = ("ok", runner.step(*data))
+                elif command == "reset":
+                    answer = ("ok", runner.reset(*data))
+                elif command == "call":
+                    answer = ("ok", runner.call(*data))
+                elif command == "render":
+                    answer = ("ok", env.render())
+                else:
+                    raise ValueError(f"unknown worker command {command!r}")
+            except Exception as error:  # noqa: BLE001 - reported to the parent, which raises it
+                answer = failure(error)
+            remote.send(answer)
+    except (KeyboardInterrupt, EOFError, BrokenPipeError, ConnectionResetError):
         env.close()
+
+
+class WorkerError(RuntimeError):
+    """A worker process of :class:`PettingZooVecEnv` died, hung or cannot be reached."""
+
+
+#: Seconds a worker may take to answer before :class:`PettingZooVecEnv` gives up on it.
+DEFAULT_TIMEOUT = 120.0
+#: Seconds a new worker at least gets to start (imports) and build its copy.
+STARTUP_TIMEOUT = 60.0
 
 
 class PettingZooVecEnv(VecEnv):
@@ -321,9 +357,17 @@ class PettingZooVecEnv(VecEnv):
         -> as many slot-shaped actions; called once per step. May be replaced between steps
         (the attribute of the same name).
     :param agent_indicator: append a one-hot agent id to every observation.
-    :param processes: run each copy in a worker process.
-    :param start_method: multiprocessing start method for the workers (default: forkserver
-        where available, else spawn).
+    :param processes: run each copy in a worker process. A script that uses them must start
+        its work under ``if __name__ == "__main__":``: the workers' start methods (forkserver,
+        spawn) import the main module again in every worker.
+    :param start_method: multiprocessing start method for the workers: ``"forkserver"`` (the
+        default where available) or ``"spawn"``. ``"fork"`` is refused: a process that holds
+        torch's or OpenMP's threads can deadlock in a forked child.
+    :param timeout: seconds to wait for a worker's answer (a step, a call; its start gets at
+        least :data:`STARTUP_TIMEOUT`) before raising :class:`WorkerError` (``None``: wait forever). A worker that dies raises
+        :class:`WorkerError` naming its copy, pid and exit code; an exception inside a worker is
+        raised here with its type (for built-in types) and text. After a worker failed, the
+        VecEnv can only be closed.
     :param state: put each copy's global ``state()`` in the slot infos (``True``), only when the
         env has a ``state_space`` (``"auto"``), or not (``False``, the default).
     """
@@ -339,6 +383,7 @@ class PettingZooVecEnv(VecEnv):
         processes: bool = False,
         start_method: str | None = None,
         state: bool | str = False,
+        timeout: float | None = DEFAULT_TIMEOUT,
     ):
         if callable(env_fns):
             raise TypeError("env_fns must be a list of env factories (one per copy), e.g. [make_env] * 4")
@@ -368,18 +413,36 @@ class PettingZooVecEnv(VecEnv):
         self.opponent_observations = np.zeros((self.n_copies * self.n_opponents, self.layout.obs_size),
                                               dtype=self.layout.observation_space.dtype)
         self.processes = bool(processes)
+        if timeout is not None and (isinstance(timeout, bool) or not isinstance(timeout, (int, float))
+                                    or not timeout > 0):
+            raise ValueError(f"timeout must be a number of seconds > 0 or None, got {timeout!r}")
+        self.timeout = timeout
+        self.closed = False
+        self._broken = ""  # why the workers can no longer be used
+        self.remotes, self.workers, self.runners = (), [], None
         if self.processes:
             probe.close()
-            method = start_method or ("forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn")
+            methods = [m for m in ("forkserver", "spawn") if m in mp.get_all_start_methods()]
+            method = start_method or methods[0]
+            if method not in methods:
+                raise ValueError(f"start_method {method!r} is not supported; valid: {', '.join(methods)} ('fork' can "
+                                 "deadlock a child of a process that runs torch or OpenMP threads)")
             ctx = mp.get_context(method)
-            self.remotes, work_remotes = zip(*[ctx.Pipe() for _ in env_fns])
-            self.workers = []
-            for work_remote, remote, fn in zip(work_remotes, self.remotes, env_fns):
-                payload = CloudpickleWrapper((fn, self.layout.agents, opponents, agent_indicator, others, self.state))
-                worker = ctx.Process(target=_worker, args=(work_remote, remote, payload), daemon=True)
-                worker.start()
-                self.workers.append(worker)
-                work_remote.close()
+            pipes = [ctx.Pipe() for _ in env_fns]
+            self.remotes = tuple(remote for remote, _ in pipes)
+            try:
+                for (remote, work_remote), fn in zip(pipes, env_fns):
+                    payload = CloudpickleWrapper((fn, self.layout.agents, opponents, agent_indicator, others,
+                                                  self.state))
+                    worker = ctx.Process(target=_worker, args=(work_remote, remote, payload), daemon=True)
+                    worker.start()
+                    self.workers.append(worker)
+                    work_remote.close()
+                for c in range(len(self.workers)):  # each worker says it built its copy, or why not
+                    self._recv(c, None if timeout is None else max(timeout, STARTUP_TIMEOUT))
+            except BaseException:
+                self.close()
+                raise
             self.runners = None
         else:
             envs = [probe] + [fn() for fn in env_fns[1:]]
@@ -392,7 +455,82 @@ class PettingZooVecEnv(VecEnv):
         super().__init__(self.n_copies * self.n_agents, self.layout.observation_space, self.layout.action_space)
         self._actions = None
         self._opponent_actions = None
-        self.closed = False
+
+    # -- workers ---------------------------------------------------------------------------
+    def _usable(self) -> None:
+        if self.closed:
+            raise RuntimeError("this PettingZooVecEnv is closed; make a new one")
+        if self._broken:
+            raise WorkerError(f"this PettingZooVecEnv is unusable: {self._broken}; close() it and make a new one")
+
+    def _describe(self, c: int) -> str:
+        worker = self.workers[c]
+        return f"the env worker of copy {c} (pid {worker.pid})"
+
+    def _died(self, c: int) -> WorkerError:
+        worker = self.workers[c]
+        worker.join(timeout=1.0)
+        code = worker.exitcode
+        if code is None:
+            how = "closed its connection"
+        elif code < 0:
+            import signal
+
+            try:
+                how = f"was killed by signal {signal.Signals(-code).name} (exit code {code})"
+            except ValueError:
+                how = f"died with exit code {code}"
+        else:
+            how = f"exited with exit code {code}"
+        self._broken = f"{self._describe(c)} {how}"
+        return WorkerError(self._broken)
+
+    def _send(self, c: int, message) -> None:
+        try:
+            self.remotes[c].send(message)
+        except (BrokenPipeError, ConnectionResetError, EOFError, OSError):
+            raise self._died(c) from None
+
+    def _recv(self, c: int, timeout: float | None | str = "default"):
+        """Worker ``c``'s answer: its result, or the error it reports, died of, or timed out in."""
+        remote = self.remotes[c]
+        timeout = self.timeout if timeout == "default" else timeout
+        try:
+            if not remote.poll(timeout):
+                self._broken = f"{self._describe(c)} sent no answer in {timeout:g} s (stopped or hung)"
+                raise WorkerError(self._broken + "; a longer PettingZooVecEnv(timeout=...) waits longer")
+            status, payload = remote.recv()
+        except (EOFError, BrokenPipeError, ConnectionResetError, OSError):
+            raise self._died(c) from None
+        if status == "ok":
+            return payload
+        import builtins
+
+        name, message, trace = payload
+        kind = getattr(builtins, name, None)
+        text = f"in {self._describe(c)}: {message}"
+        if isinstance(kind, type) and issubclass(kind, Exception) and kind.__module__ == "builtins":
+            try:
+                error = kind(text)
+            except Exception:  # noqa: BLE001 - an exception type with another signature
+                error = WorkerError(f"{name} {text}")
+        else:
+            error = WorkerError(f"{name} {text}")
+        error.worker_traceback = trace
+        raise error
+
+    def _gather_from_workers(self) -> list:
+        results, first_error = [], None
+        for c in range(self.n_copies):  # every answer is read, so no stale one is left in a pipe
+            try:
+                results.append(self._recv(c))
+            except WorkerError:
+                raise
+            except Exception as error:  # noqa: BLE001 - the first worker error is raised below
+                first_error = first_error or error
+        if first_error is not None:
+            raise first_error
+        return results
 
     # -- slots <-> copies ------------------------------------------------------------------
     def _copies_of(self, indices) -> list[int]:
@@ -408,16 +546,17 @@ class PettingZooVecEnv(VecEnv):
 
     # -- VecEnv API ------------------------------------------------------------------------
     def reset(self):
+        self._usable()
         results = []
         for c in range(self.n_copies):
             seed = self._seeds[c * self.n_agents]
             options = self._options[c * self.n_agents] or None
             if self.processes:
-                self.remotes[c].send(("reset", (seed, options)))
+                self._send(c, ("reset", (seed, options)))
             else:
                 results.append(self.runners[c].reset(seed, options))
         if self.processes:
-            results = [remote.recv() for remote in self.remotes]
+            results = self._gather_from_workers()
         self.reset_infos = [info for _, infos, _ in results for info in infos]
         self.opponent_observations = np.concatenate([opponent_obs for _, _, opponent_obs in results])
         self._reset_seeds()
@@ -425,6 +564,7 @@ class PettingZooVecEnv(VecEnv):
         return np.concatenate([obs for obs, _, _ in results])
 
     def step_async(self, actions: np.ndarray) -> None:
+        self._usable()
         actions = np.asarray(actions)
         if len(actions) != self.num_envs:
             raise ValueError(f"expected actions for {self.num_envs} slots, got {len(actions)}")
@@ -432,8 +572,8 @@ class PettingZooVecEnv(VecEnv):
         self._opponent_actions = self._act_for_opponents()
         if self.processes:
             n, m = self.n_agents, self.n_opponents
-            for c, remote in enumerate(self.remotes):
-                remote.send(("step", (actions[c * n:(c + 1) * n], self._opponent_actions[c * m:(c + 1) * m])))
+            for c in range(self.n_copies):
+                self._send(c, ("step", (actions[c * n:(c + 1) * n], self._opponent_actions[c * m:(c + 1) * m])))
 
     def _act_for_opponents(self) -> np.ndarray:
         """All opponents' actions from one call of ``opponent_policy`` (empty without opponents)."""
@@ -446,8 +586,9 @@ class PettingZooVecEnv(VecEnv):
         return actions
 
     def step_wait(self):
+        self._usable()
         if self.processes:
-            results = [remote.recv() for remote in self.remotes]
+            results = self._gather_from_workers()
         else:
             n, m, actions, opponent_actions = self.n_agents, self.n_opponents, self._actions, self._opponent_actions
             results = [
@@ -457,24 +598,49 @@ class PettingZooVecEnv(VecEnv):
         return self._gather(results)
 
     def close(self) -> None:
+        """Close every copy; with workers, reap every one of them, alive, dead or hung.
+        Idempotent, and it does not raise for a worker that is already gone."""
         if self.closed:
             return
-        if self.processes:
-            for remote in self.remotes:
-                remote.send(("close", None))
+        self.closed = True
+        if self.processes or self.workers:
+            for c, remote in enumerate(self.remotes):
+                try:
+                    if c < len(self.workers) and self.workers[c].is_alive():
+                        remote.send(("close", None))
+                except (BrokenPipeError, ConnectionResetError, EOFError, OSError):
+                    pass
+            grace = 5.0 if self.timeout is None else min(5.0, self.timeout)
             for worker in self.workers:
-                worker.join(timeout=10)
-        else:
+                worker.join(timeout=grace)
+                if worker.is_alive():  # hung or stopped: terminate, then kill
+                    worker.terminate()
+                    worker.join(timeout=1.0)
+                    if worker.is_alive():
+                        worker.kill()
+                        worker.join(timeout=1.0)
+            for remote in self.remotes:
+                remote.close()
+        elif self.runners is not None:
             for runner in self.runners:
                 runner.env.close()
-        self.closed = True
 
     def _call(self, kind: str, name: str, args=(), kwargs=None, indices=None) -> list:
+        self._usable()
         copies = self._copies_of(indices)
         if self.processes:
             for c in copies:
-                self.remotes[c].send(("call", (kind, name, args, kwargs)))
-            by_copy = {c: self.remotes[c].recv() for c in copies}
+                self._send(c, ("call", (kind, name, args, kwargs)))
+            by_copy, first_error = {}, None
+            for c in copies:  # read every answer before raising, so none is left in a pipe
+                try:
+                    by_copy[c] = self._recv(c)
+                except WorkerError:
+                    raise
+                except Exception as error:  # noqa: BLE001 - the first worker error is raised below
+                    first_error = first_error or error
+            if first_error is not None:
+                raise first_error
         else:
             by_copy = {c: self.runners[c].call(kind, name, args, kwargs) for c in copies}
         return [by_copy[i // self.n_agents] for i in self._get_indices(indices)]
@@ -497,8 +663,9 @@ class PettingZooVecEnv(VecEnv):
 
     def get_images(self) -> Sequence[np.ndarray | None]:
         """One frame per copy (``render_mode="rgb_array"`` envs)."""
+        self._usable()
         if self.processes:
-            for remote in self.remotes:
-                remote.send(("render", None))
-            return [remote.recv() for remote in self.remotes]
+            for c in range(self.n_copies):
+                self._send(c, ("render", None))
+            return self._gather_from_workers()
         return [runner.env.render() for runner in self.runners]
