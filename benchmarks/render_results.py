@@ -199,6 +199,25 @@ def render_selfplay_throughput(record: dict) -> str:
     return "\n\n".join([paragraph(how), table(header, rows, "lrrrrr"), paragraph(verdict)])
 
 
+def render_soak(record: dict) -> str:
+    data, settings = record["data"], record["data"]["settings"]
+    rows = []
+    for name, r in data["rows"].items():
+        rows.append([name, r["steps"], r["episodes"], r["schedule_changes"], r["refused"], r["exceptions"],
+                     r["non_finite"], r["physics_unstable"]])
+    total = sum(r["steps"] for r in data["rows"].values())
+    bad = sum(r["exceptions"] + r["non_finite"] + r["refused_but_changed"] for r in data["rows"].values())
+    rss = data["rss_mb"]
+    how = (f"{measured(record)}: {settings['steps']} env steps per configuration (after a warm-up of "
+           f"{settings['warmup_steps']}), a new random fault schedule every {settings['change_every']} steps, "
+           f"seed {settings['seed']}.")
+    verdict = (f"{total} env steps in all: {bad} exceptions, non-finite values or refused schedules that changed "
+               f"an env; resident memory {rss['start']:.1f} MB after the warm-up and {rss['end']:.1f} MB at the end "
+               f"({rss['growth']:+.1f} MB; the soak fails above {data['max_rss_growth_mb']:g} MB).")
+    header = ["env", "steps", "episodes", "schedules", "refused", "exceptions", "non-finite", "physics_unstable"]
+    return "\n\n".join([paragraph(how), table(header, rows, "lrrrrrrr"), paragraph(verdict)])
+
+
 #: algorithm keys as ``learning.py`` writes them -> the README's row names
 POLICIES = {"ppo": "PPO, shared", "mqf": "MQF, VDN"}
 
@@ -305,6 +324,7 @@ RENDERERS: dict[str, Callable[[dict], str]] = {
     "learning": render_learning,
     "learning_maddpg_obs": render_learning,
     "soccer_offpolicy": render_soccer_offpolicy,
+    "soak": render_soak,
 }
 
 

@@ -240,12 +240,46 @@ class FaultyParallelEnv(ParallelEnv, EzPickle):
             self._viewer.close()
             self._viewer = None
 
+    # -- copies (pickle, deepcopy) -------------------------------------------------------------
+    #: Attributes that change while the env runs, besides the MuJoCo data and the fault injector;
+    #: subclasses add their own (:meth:`__getstate__` carries them).
+    _RUNTIME_ATTRS = ("_t", "agents", "end_reason", "_np_random", "_np_random_seed", "_at_reset")
+
     def __getstate__(self):
-        # Pickle the current schedule and max_cycles, which may have changed since __init__.
+        """A pickle (or ``copy.deepcopy``) of the env is the env as it is now: the constructor's
+        arguments with the current fault schedule and ``max_cycles``, and, once the env has been
+        used, its whole running state — the MuJoCo data, episode and step counters, random
+        streams and the fault injector's draws, histories and frozen values — so the copy
+        continues exactly as the original would (the same observations, rewards and faults).
+        Renderers and viewers are not copied; a copy opens its own."""
         state = EzPickle.__getstate__(self)
         state["_ezpickle_kwargs"] = {
             **state["_ezpickle_kwargs"],
             "faults": self.injector.schedule,
             "max_cycles": self._max_cycles,
         }
+        if self._np_random is not None:
+            injector = self.injector
+            state["_runtime"] = {
+                "attrs": {name: getattr(self, name) for name in self._RUNTIME_ATTRS},
+                "data": self.physics.data,
+                "blew_up_seen": self.physics.blew_up._seen,
+                "injector": {"episode": injector.episode, "rng": injector.rng, "history": injector._history,
+                             "last_ctrl": injector._last_ctrl, "drawn": injector._drawn},
+            }
         return state
+
+    def __setstate__(self, state):
+        runtime = state.pop("_runtime", None)
+        EzPickle.__setstate__(self, state)
+        if runtime is None:
+            return
+        for name, value in runtime["attrs"].items():
+            setattr(self, name, value)
+        physics = self.physics
+        mujoco.mj_copyData(physics.data, physics.model, runtime["data"])  # into the data the env's views read
+        physics.blew_up._seen = runtime["blew_up_seen"]
+        saved, injector = runtime["injector"], self.injector
+        injector.episode, injector.rng = saved["episode"], saved["rng"]
+        injector._history, injector._last_ctrl = saved["history"], saved["last_ctrl"]
+        injector._set_drawn(saved["drawn"])

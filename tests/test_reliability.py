@@ -231,3 +231,53 @@ def test_soccer_takes_integer_tensors_and_lists():
     actions["blue_goalie"] = [2, 2, 2]
     env.step(actions)
     assert env.step_count == 1
+
+
+# -- 8. pickle and deepcopy mid-episode --------------------------------------------------------------
+COPY_FAULTS = ["delay(leg_1, magnitude=3)", "stuck(leg_2, start_step=4)", "noisy(leg_3, magnitude=0.3)",
+               "sensor_noise(leg_4, probability=0.5)", "weak(leg_1|leg_3, start_episode=1)"]
+
+
+@pytest.mark.parametrize("how", ["pickle", "deepcopy"])
+def test_an_ant_copied_mid_episode_continues_exactly_as_the_original(how):
+    import copy
+    import pickle
+
+    env = ant(faults=COPY_FAULTS, max_cycles=40)
+    env.reset(seed=5)
+    play(env, 57, seed=3)  # into the second episode, past the stuck fault's start
+    twin = pickle.loads(pickle.dumps(env)) if how == "pickle" else copy.deepcopy(env)
+    assert (twin.episode, twin.step_count, twin.agents) == (env.episode, env.step_count, env.agents)
+    # three more episodes: the same physics, fault draws, noise, delays and frozen controls
+    assert_same_play(play(env, 120, seed=4), play(twin, 120, seed=4))
+    assert twin.episode == env.episode == 4
+
+
+def test_a_soccer_game_copied_mid_game_continues_exactly_as_the_original():
+    import pickle
+
+    env = soccer(frame_stack=3, terminate_on_goal=False, max_cycles=300, faults=["noisy(blue, magnitude=0.5)"])
+    env.reset(seed=2)
+    rng = np.random.default_rng(0)
+    actions = rng.integers(0, 3, (400, 4, 3))
+    for k in range(150):
+        env.step(dict(zip(env.agents, actions[k])))
+    twin = pickle.loads(pickle.dumps(env))
+    assert twin.score == env.score and twin.step_count == env.step_count
+    for k in range(150, 400):
+        if not env.agents:
+            env.reset()
+            twin.reset()
+        a = env.step(dict(zip(env.agents, actions[k])))
+        b = twin.step(dict(zip(twin.agents, actions[k])))
+        for x, y in zip(a[0].values(), b[0].values()):
+            np.testing.assert_array_equal(x, y)
+        assert a[1] == b[1] and a[2] == b[2]
+    assert twin.score == env.score
+
+
+def test_a_fresh_env_pickles_as_a_fresh_env():
+    import pickle
+
+    twin = pickle.loads(pickle.dumps(ant(faults=["dead(leg_1)"])))
+    assert twin.episode == -1 and twin.agents == [] and [str(f) for f in twin.faults] == ["dead(leg_1)"]

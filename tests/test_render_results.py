@@ -254,3 +254,17 @@ def test_soccer_offpolicy_renders_the_games():
     prose = " ".join(text.split())
     assert "500000 env steps of training per learner in 4 copies, seed 0, reward scale 1000" in prose
     assert "MADDPG: 0.100 → 0.500 over 2000 episodes" in prose
+
+
+def test_soak_renders_its_counts_and_memory():
+    row = {"steps": 1000, "episodes": 9, "schedule_changes": 10, "refused": 2, "refused_but_changed": 0,
+           "exceptions": 0, "non_finite": 0, "physics_unstable": 1}
+    text = render_results.render("soak", record("soak", {
+        "settings": {"steps": 1000, "change_every": 100, "seed": 0, "warmup_steps": 50},
+        "rows": {"faulty ant 2x4": row, "soccer rays, discrete": {**row, "exceptions": 3}},
+        "rss_mb": {"start": 70.0, "end": 70.6, "growth": 0.6}, "max_rss_growth_mb": 50.0}))
+    assert "| faulty ant 2x4 | 1000 | 9 | 10 | 2 | 0 | 0 | 1 |" in text
+    assert "| soccer rays, discrete | 1000 | 9 | 10 | 2 | 3 | 0 | 1 |" in text
+    prose = " ".join(text.split())
+    assert "2000 env steps in all: 3 exceptions, non-finite values or refused schedules" in prose
+    assert "70.0 MB after the warm-up and 70.6 MB at the end (+0.6 MB; the soak fails above 50 MB)" in prose

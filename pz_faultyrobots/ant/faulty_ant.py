@@ -196,6 +196,7 @@ class FaultyAntEnv(FaultyParallelEnv):
         "render_fps": 20,
         "is_parallelizable": True,
     }
+    _RUNTIME_ATTRS = FaultyParallelEnv._RUNTIME_ATTRS + ("_state",)  # what a pickled copy carries
 
     def __init__(
         self,

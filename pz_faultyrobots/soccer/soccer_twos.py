@@ -190,6 +190,7 @@ class SoccerTwosEnv(FaultyParallelEnv):
         "render_fps": 10,
         "is_parallelizable": True,
     }
+    _RUNTIME_ATTRS = FaultyParallelEnv._RUNTIME_ATTRS + ("score", "_frames")  # what a pickled copy carries
 
     def __init__(
         self,
