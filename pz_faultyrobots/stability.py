@@ -8,19 +8,25 @@ and finite. :class:`BlowUpDetector` flags a step after which any of these holds:
 * one of MuJoCo's divergence warnings (``mjWARN_BADQPOS``, ``mjWARN_BADQVEL``,
   ``mjWARN_BADQACC``) was counted during the step;
 * ``qpos`` or ``qvel`` holds a non-finite value;
-* a velocity entry exceeds :data:`MAX_SPEED` in magnitude (m/s or rad/s: far beyond what the
-  envs' actuators reach, some hundred times their fastest motion), or a speed the env measures
-  itself (the ant's torso speed from its displacement) does;
-* a watched position (``qpos`` entries given at construction) lies farther than
-  ``max_position`` from the origin.
+* the velocity vector (all degrees of freedom, m/s and rad/s) is longer than :data:`MAX_SPEED`
+  (over 20 000 steps of bang-bang random actions it reached 36 for the ant and 24 for soccer
+  twos), or a speed the env measures itself (the ant's torso speed from its displacement)
+  exceeds it;
+* the watched positions (``qpos`` entries given at construction), as one vector, are farther
+  than ``max_position`` from the origin.
+
+Each check is a dot product or a comparison (a few microseconds a step): NaN fails every
+comparison, and a huge value's square overflows to infinity, which fails them too.
 """
 
 from __future__ import annotations
 
+import math
+
 import mujoco
 import numpy as np
 
-#: Largest plausible |velocity| of any degree of freedom, in m/s or rad/s.
+#: Largest plausible length of the velocity vector (m/s and rad/s together).
 MAX_SPEED = 1000.0
 
 _WARNINGS = tuple(int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
@@ -34,14 +40,17 @@ class BlowUpDetector:
                  positions: np.ndarray | None = None, max_position: float | None = None):
         self.model, self.data = model, data
         self.max_speed = float(max_speed)
+        self._speed_sq = self.max_speed**2
         self.positions = None if positions is None else np.asarray(positions, dtype=np.intp)
         self.max_position = max_position
+        self._position_sq = None if max_position is None else float(max_position) ** 2
+        self._numbers = data.warning.number  # a live view of MuJoCo's warning counters
         self._seen = 0
 
     def warnings(self) -> int:
         """How many divergence warnings MuJoCo has counted since ``data`` was last reset."""
-        warning = self.data.warning
-        return sum(warning[w].number for w in _WARNINGS)
+        numbers = self._numbers
+        return int(numbers[_WARNINGS[0]] + numbers[_WARNINGS[1]] + numbers[_WARNINGS[2]])
 
     def reset(self) -> None:
         """Take the current warning count as the baseline (call after any reset of ``data``)."""
@@ -55,15 +64,16 @@ class BlowUpDetector:
         self._seen = warnings
         if new_warning:
             return True
-        data, limit = self.data, self.max_speed
-        qvel = data.qvel
-        # NaN fails every comparison, so "not (a <= b)" also catches non-finite values.
-        if not (-limit <= qvel.min() and qvel.max() <= limit and np.isfinite(data.qpos).all()):
+        data = self.data
+        qvel, qpos = data.qvel, data.qpos
+        if not (qvel.dot(qvel) <= self._speed_sq and qpos.dot(qpos) < math.inf):
             return True
-        if any(not (-limit <= s <= limit) for s in speeds):
-            return True
+        limit = self.max_speed
+        for speed in speeds:
+            if not -limit <= speed <= limit:
+                return True
         if self.positions is not None:
-            watched = data.qpos[self.positions]
-            if not (-self.max_position <= watched.min() and watched.max() <= self.max_position):
+            watched = qpos[self.positions]
+            if not watched.dot(watched) <= self._position_sq:
                 return True
         return False
