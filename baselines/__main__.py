@@ -29,8 +29,9 @@ ALGOS = {
     "a2c": ("baselines.a2c", "A2CConfig"),
     "maddpg": ("baselines.maddpg", "MADDPGConfig"),
     "mqf": ("baselines.mqf", "MQFConfig"),
+    "maac": ("baselines.maac", "MAACConfig"),
 }
-OFF_POLICY = ("maddpg", "mqf")
+OFF_POLICY = ("maddpg", "mqf", "maac")
 EXTRA = "pip install torch==2.13.0 && pip install 'pz_faultyrobots[baselines]'"
 
 

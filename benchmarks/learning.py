@@ -1,4 +1,5 @@
-"""Learning benchmark on faulty ant 4x2 ``PAPER_R2``: PPO (shared), MADDPG, MQF vs random actions.
+"""Learning benchmark on faulty ant 4x2 ``PAPER_R2``: PPO (shared), MADDPG, MQF (and MAAC with
+``--algos ... maac``) vs random actions.
 
 For each algorithm and seed, trains the ``baselines`` learner for ``--env-steps`` env steps
 (steps of one env copy; the slot counters count ``4 ×`` as many, one per agent), then reports,
@@ -30,7 +31,7 @@ import time
 import numpy as np
 
 import pz_faultyrobots
-from baselines import maddpg, mqf, ppo
+from baselines import maac, maddpg, mqf, ppo
 from baselines.common.config import EnvConfig, RunConfig
 from baselines.common.off_runner import train_off_policy
 from baselines.common.plots import learning_curve
@@ -63,6 +64,8 @@ def algo_config(algo: str, args):
         return ppo.PPOConfig(n_steps=256, batch_size=512, n_epochs=10)
     if algo == "maddpg":
         return maddpg.MADDPGConfig(batch_size=256, buffer_size=200_000, critic_input=args.maddpg_critic)
+    if algo == "maac":  # the official defaults (batch 1024, 4 updates every 100 env steps)
+        return maac.MAACConfig(buffer_size=200_000)
     return mqf.MQFConfig(batch_size=256, buffer_size=200_000)
 
 
@@ -73,12 +76,12 @@ def train_one(algo: str, seed: int, args) -> str:
     config = algo_config(algo, args)
     if algo == "ppo":
         return ppo.train(config, env, run)
-    return train_off_policy(algo, maddpg if algo == "maddpg" else mqf, config, env, run)
+    return train_off_policy(algo, {"maddpg": maddpg, "mqf": mqf, "maac": maac}[algo], config, env, run)
 
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--algos", nargs="+", default=["ppo", "maddpg", "mqf"], choices=["ppo", "maddpg", "mqf"])
+    parser.add_argument("--algos", nargs="+", default=["ppo", "maddpg", "mqf"], choices=["ppo", "maddpg", "mqf", "maac"])
     parser.add_argument("--env-steps", type=int, default=200_000)
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument("--n-envs", type=int, default=4)

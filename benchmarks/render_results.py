@@ -199,6 +199,25 @@ def render_selfplay_throughput(record: dict) -> str:
     return "\n\n".join([paragraph(how), table(header, rows, "lrrrrr"), paragraph(verdict)])
 
 
+def render_maac_throughput(record: dict) -> str:
+    data, settings = record["data"], record["data"]["settings"]
+    targets, ratios = data["targets"], data["ratios"]
+    how = (f"{measured(record)}: batch {settings['batch']}, width {settings['width']} (MAAC: actors "
+           f"{settings['width']}-{settings['width']}, critic encoders, {settings['attend_heads']} attention heads and "
+           f"heads of {settings['width']}; MADDPG: actors and state critics {settings['width']}-{settings['width']}), "
+           f"continuous actions, one torch thread; {settings['rounds']} rounds of {settings['updates']} updates per "
+           "contender, back to back. A cost is the median over rounds; a ratio the median of the two costs measured "
+           "in the same round (its range over the rounds in brackets).")
+    rows = [[name, row["agents"], f"{row['ms_per_update']:.1f}"] for name, row in data["contenders"].items()]
+    first, second = "maac 4x2 / maddpg 4x2", "maac 8x1 / maac 2x4"
+    verdict = (f"Targets: MAAC 4x2 ≤ {targets[first]:g}× MADDPG 4x2 (measured **{times(ratios[first])}**: "
+               f"{met(ratios[first]['median'], targets[first], at_most=True)}) and MAAC 8x1 ≤ {targets[second]:g}× "
+               f"MAAC 2x4 (**{times(ratios[second])}**: {met(ratios[second]['median'], targets[second], at_most=True)}); "
+               f"4x2 over 2x4: {times(ratios['maac 4x2 / maac 2x4'])}.")
+    return "\n\n".join([paragraph(how), table(["contender", "agents", "ms per update"], rows, "lrr"),
+                          paragraph(verdict)])
+
+
 def render_soak(record: dict) -> str:
     data, settings = record["data"], record["data"]["settings"]
     rows = []
@@ -219,7 +238,7 @@ def render_soak(record: dict) -> str:
 
 
 #: algorithm keys as ``learning.py`` writes them -> the README's row names
-POLICIES = {"ppo": "PPO, shared", "mqf": "MQF, VDN"}
+POLICIES = {"ppo": "PPO, shared", "mqf": "MQF, VDN", "maac": "MAAC, attention critics"}
 
 
 def policy_name(algo: str, settings: dict) -> str:
@@ -236,6 +255,23 @@ def mean_std(values: list[float], digits: int = 1) -> str:
     return f"{statistics.fmean(values):.{digits}f} ± {statistics.pstdev(values):.{digits}f}"
 
 
+#: Two-sided 95% quantiles of Student's t by degrees of freedom (1-10), for confidence intervals
+#: of a mean over a few seeds.
+T95 = {1: 12.706, 2: 4.303, 3: 3.182, 4: 2.776, 5: 2.571, 6: 2.447, 7: 2.365, 8: 2.306, 9: 2.262, 10: 2.228}
+
+
+def ci95(values: list[float], digits: int = 1) -> str:
+    """The 95% confidence interval of the mean over seeds (Student's t), as ``[low, high]``."""
+    import statistics
+
+    n = len(values)
+    if n < 2:
+        return "—"
+    half = T95.get(n - 1, 1.96) * statistics.stdev(values) / n**0.5
+    mean = statistics.fmean(values)
+    return f"[{mean - half:.{digits}f}, {mean + half:.{digits}f}]"
+
+
 def render_learning(record: dict) -> str:
     data, settings = record["data"], record["data"]["settings"]
     algos, random = data["algos"], data["random"]
@@ -243,14 +279,17 @@ def render_learning(record: dict) -> str:
            f"{settings['env_steps']} env steps ({settings['env_steps'] * settings['agents']} agent-slot steps) "
            f"per seed in {settings['n_envs']} copies, seeds {', '.join(map(str, settings['seeds']))}; random "
            f"actions on the same env and seeds ({random['episodes']} episodes). Returns are over a 100-step "
-           "episode (mean over agents, which share the reward); mean ± standard deviation over seeds, the "
-           "seeds' values in parentheses. Env steps/s is the mean over seeds of a run's training rate.")
-    order = [a for a in ("maddpg", "mqf", "ppo") if a in algos] + [a for a in algos if a not in ("maddpg", "mqf", "ppo")]
+           "episode (mean over agents, which share the reward); mean ± standard deviation over seeds and the "
+           "95% confidence interval of the mean (Student's t), the seeds' values in parentheses. Env steps/s is "
+           "the mean over seeds of a run's training rate.")
+    known = ("maddpg", "mqf", "maac", "ppo")
+    order = [a for a in known if a in algos] + [a for a in algos if a not in known]
     rows = []
     for algo in order:
         r = algos[algo]
         rows.append([f"{policy_name(algo, settings)} (seeds: {', '.join(f'{v:.1f}' for v in r['last10'])})",
-                     f"**{mean_std(r['last10'])}**", f"**{mean_std(r['eval'])}**", f"{r['env_steps_per_s']:,.0f}"])
+                     f"**{mean_std(r['last10'])}** {ci95(r['last10'])}", f"**{mean_std(r['eval'])}** {ci95(r['eval'])}",
+                     f"{r['env_steps_per_s']:,.0f}"])
     rows.append(["random actions", "—", f"{random['mean']:.1f} ± {random['std']:.1f}", ""])
     header = ["policy", "return, last 10% of training episodes",
               f"deterministic evaluation ({settings['eval_episodes']} episodes)", "env steps/s"]
@@ -261,6 +300,11 @@ def render_learning(record: dict) -> str:
         c = configs["ppo"]
         said.append(f"PPO `n_steps` {c['n_steps']} per slot, batch {c['batch_size']}, {c['n_epochs']} epochs, "
                     f"hidden {c['net_arch'].replace(',', '-')}")
+    if "maac" in configs:
+        c = configs["maac"]
+        said.append(f"MAAC batch {c['batch_size']}, actors {c['hidden'].replace(',', '-')}, critics {c['critic_hidden']} "
+                    f"with {c['attend_heads']} heads, {c['updates_per_step']} updates every {c['update_every']} env "
+                    f"steps, temperature {c['alpha']:g}")
     for algo in ("maddpg", "mqf"):
         if algo in configs:
             c = configs[algo]
@@ -325,6 +369,7 @@ RENDERERS: dict[str, Callable[[dict], str]] = {
     "learning_maddpg_obs": render_learning,
     "soccer_offpolicy": render_soccer_offpolicy,
     "soak": render_soak,
+    "maac_throughput": render_maac_throughput,
 }
 
 

@@ -8,7 +8,7 @@ import pytest
 
 pytest.importorskip("stable_baselines3")
 
-from baselines import a2c, maddpg, mqf, ppo  # noqa: E402
+from baselines import a2c, maac, maddpg, mqf, ppo  # noqa: E402
 from baselines.__main__ import main as cli  # noqa: E402
 from baselines.common.config import EnvConfig, RunConfig  # noqa: E402
 from baselines.common.run import EPISODE_COLUMNS, read_csv  # noqa: E402
@@ -208,14 +208,18 @@ def test_soccer_self_play_run(tmp_path):
         ppo.train(ppo.PPOConfig(), env, RunConfig(mode="independent", runs_dir=str(tmp_path)), selfplay)
 
 
-@pytest.mark.parametrize("algo", ["maddpg", "mqf"])
+@pytest.mark.parametrize("algo", ["maddpg", "mqf", "maac"])
 def test_off_policy_algorithms_through_the_cli(tmp_path, capsys, algo):
     args = ["train", "--algo", algo, "--preset", "PAPER_R2", "--env-kwargs", '{"partition": "4x2", "max_cycles": 25}',
             "--n-envs", "2", "--total-timesteps", "400", "--runs-dir", str(tmp_path), "--no-progress",
             "--eval-episodes", "1", "--algo-learning-starts", "50", "--algo-batch-size", "32",
-            "--trainer-faults", "episode=4:dead(leg_3)", "--checkpoint-every", "200"]
+            "--trainer-faults", "episode=4:dead(leg_3)"]
     if algo == "mqf":
         args += ["--algo-n-samples", "64"]
+    if algo == "maac":  # one update per step of the 2 copies, as the others
+        args += ["--algo-update-every", "2", "--algo-updates-per-step", "1", "--algo-critic-hidden", "16"]
+    resume_args = list(args)
+    args += ["--checkpoint-every", "200"]
     assert cli(args) == 0
     run_dir = capsys.readouterr().out.split("run: ")[1].split("\n")[0]
     rows = read_csv(os.path.join(run_dir, "episodes.csv"))
@@ -229,13 +233,14 @@ def test_off_policy_algorithms_through_the_cli(tmp_path, capsys, algo):
     assert cli(["evaluate", final, "--episodes", "1", "--faults", "dead(leg_1)"]) == 0
     assert "[dead(leg_1)] mean return" in capsys.readouterr().out
     # Resume: counters go on, the exploration schedule too.
-    assert cli(args[:-2] + ["--resume", final]) == 0
+    assert cli(resume_args + ["--resume", final]) == 0
     resumed = capsys.readouterr().out.split("run: ")[1].split("\n")[0]
     counters = counters_of(os.path.join(resumed, "checkpoints", "final.zip"))
     assert counters["env_step"] == 800 and counters["episode"] == 2 * len(rows)
 
 
-@pytest.mark.parametrize("algo, action_type", [("maddpg", "discrete"), ("mqf", "continuous")])
+@pytest.mark.parametrize("algo, action_type", [("maddpg", "discrete"), ("mqf", "continuous"), ("maac", "discrete"),
+                                               ("maac", "continuous")])
 def test_off_policy_algorithms_on_soccer_through_the_cli(tmp_path, capsys, algo, action_type):
     """Both envs: the off-policy learners train all four soccer players, with a player's drive
     dying by a trainer fault, and evaluate and checkpoint as on the ant."""
@@ -246,6 +251,8 @@ def test_off_policy_algorithms_on_soccer_through_the_cli(tmp_path, capsys, algo,
             "--trainer-faults", "episode=2:dead(blue_striker)"]
     if algo == "mqf":
         args += ["--algo-n-samples", "32"]
+    if algo == "maac":
+        args += ["--algo-update-every", "2", "--algo-updates-per-step", "1", "--algo-critic-hidden", "16"]
     assert cli(args) == 0
     run_dir = capsys.readouterr().out.split("run: ")[1].split("\n")[0]
     rows = read_csv(os.path.join(run_dir, "episodes.csv"))
@@ -254,7 +261,7 @@ def test_off_policy_algorithms_on_soccer_through_the_cli(tmp_path, capsys, algo,
     summary = open(os.path.join(run_dir, "summary.txt")).read()
     assert "gradient updates: 60" in summary  # 80 loop steps, learning from step 20
     final = os.path.join(run_dir, "checkpoints", "final.zip")
-    learner = (maddpg if algo == "maddpg" else mqf).load_learner(final)
+    learner = {"maddpg": maddpg, "mqf": mqf, "maac": maac}[algo].load_learner(final)
     assert learner.n_agents == 4
     if algo == "maddpg":  # critics on the soccer state: positions and velocities of everything
         assert learner.state_dim == pz_faultyrobots.make("soccer_twos-v0").state_space.shape[0]

@@ -39,12 +39,12 @@ def test_algo_with_an_equals_sign(tmp_path, capsys):
 
 def test_train_help_lists_every_algorithm_and_one_algorithms_help_only_its_own(capsys):
     everything = help_of(capsys, ["train", "--help"])
-    for name in ("ppo", "a2c", "maddpg", "mqf"):
+    for name in ("ppo", "a2c", "maddpg", "mqf", "maac"):
         assert f"{name} hyperparameters" in everything
     for option in ("--algo-n-epochs", "--algo-use-rms-prop", "--algo-critic-input", "--algo-n-samples",
                    "--total-timesteps", "--trainer-faults", "--save-buffer", "--self-play"):
         assert option in everything
-    assert "ppo, maddpg, mqf; default: ppo 64, maddpg 100, mqf 256" in " ".join(everything.split())  # batch size
+    assert "ppo, maddpg, mqf, maac; default: ppo 64, maddpg 100, mqf 256, maac 1024" in " ".join(everything.split())
     mqf_only = help_of(capsys, ["train", "--algo", "mqf", "--help"])
     assert "mqf hyperparameters" in mqf_only and "ppo hyperparameters" not in mqf_only
     assert "--algo-n-samples" in mqf_only and "--algo-n-epochs" not in mqf_only and "--algo-batch-size" in mqf_only
@@ -58,7 +58,7 @@ def test_options_that_did_nothing_are_gone(capsys):
 
 def test_another_algorithms_option_is_refused(capsys):
     err = error_of(capsys, ["train", "--algo", "ppo", "--algo-tau", "0.1"])
-    assert "--algo-tau is not an option of ppo (it is of maddpg, mqf)" in err
+    assert "--algo-tau is not an option of ppo (it is of maddpg, mqf, maac)" in err
 
 
 @pytest.mark.parametrize("args, message", [
@@ -96,7 +96,7 @@ def test_a_preset_of_the_ant_on_soccer_says_so(capsys):
 
 
 def test_unknown_algorithm_and_missing_files(capsys, tmp_path):
-    assert "unknown --algo 'dqn'; valid: ppo, a2c, maddpg, mqf" in error_of(capsys, ["train", "--algo", "dqn"])
+    assert "unknown --algo 'dqn'; valid: ppo, a2c, maddpg, mqf, maac" in error_of(capsys, ["train", "--algo", "dqn"])
     assert "does not exist" in error_of(capsys, ["evaluate", str(tmp_path / "final.zip")])
     assert "is not a run directory" in error_of(capsys, ["plot", str(tmp_path / "nothing")])
 
@@ -121,14 +121,15 @@ def test_a_missing_extra_is_named(capsys, monkeypatch):
     assert "torch is not installed" in err and "pz_faultyrobots[baselines]" in err
 
 
-@pytest.mark.parametrize("algo", ["maddpg", "mqf", "ppo"])
+@pytest.mark.parametrize("algo", ["maddpg", "mqf", "maac", "ppo"])
 def test_device_is_honoured_by_every_learner(tmp_path, capsys, algo):
     import torch
 
-    from baselines import maddpg, mqf
+    from baselines import maac, maddpg, mqf
 
     extra = {"maddpg": MADDPG[2:], "mqf": ["--algo-learning-starts", "10", "--algo-batch-size", "8",
-                                           "--algo-n-samples", "16"], "ppo": ["--algo-n-steps", "10",
+                                           "--algo-n-samples", "16"],
+             "maac": ["--algo-learning-starts", "10", "--algo-batch-size", "8", "--algo-update-every", "2"], "ppo": ["--algo-n-steps", "10",
                                                                               "--algo-batch-size", "20"]}[algo]
     assert cli(["train", "--algo", algo, *extra, *ANT, "--total-timesteps", "40", "--device", "auto",
                 "--runs-dir", str(tmp_path)]) == 0
@@ -140,7 +141,7 @@ def test_device_is_honoured_by_every_learner(tmp_path, capsys, algo):
 
         assert PPO.load(checkpoint, device="auto").device.type == expected
     else:
-        learner = {"maddpg": maddpg, "mqf": mqf}[algo].load_learner(checkpoint, device="auto")
+        learner = {"maddpg": maddpg, "mqf": mqf, "maac": maac}[algo].load_learner(checkpoint, device="auto")
         assert learner.device.type == expected
         assert next(iter(learner.__dict__[learner.STATE[0]].parameters())).device.type == expected
     if not torch.cuda.is_available():

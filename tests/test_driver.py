@@ -12,7 +12,7 @@ from pettingzoo import ParallelEnv
 
 pytest.importorskip("stable_baselines3")
 
-from baselines import maddpg, mqf  # noqa: E402
+from baselines import maac, maddpg, mqf  # noqa: E402
 from baselines.__main__ import main as cli  # noqa: E402
 from baselines.common.config import EnvConfig, RunConfig  # noqa: E402
 from baselines.common.driver import Checkpointer, RunDriver  # noqa: E402
@@ -26,6 +26,8 @@ ALGO_ARGS = {
     "ppo": ["--algo-n-steps", "25", "--algo-batch-size", "50", "--algo-n-epochs", "2"],
     "maddpg": ["--algo-learning-starts", "30", "--algo-batch-size", "32"],
     "mqf": ["--algo-learning-starts", "30", "--algo-batch-size", "32", "--algo-n-samples", "64"],
+    "maac": ["--algo-learning-starts", "30", "--algo-batch-size", "32", "--algo-update-every", "4",
+             "--algo-updates-per-step", "1", "--algo-hidden", "16", "--algo-critic-hidden", "16"],
 }
 
 
@@ -48,7 +50,7 @@ def final(run_dir):
     return os.path.join(run_dir, "checkpoints", "final.zip")
 
 
-@pytest.mark.parametrize("algo", ["ppo", "maddpg", "mqf"])
+@pytest.mark.parametrize("algo", ["ppo", "maddpg", "mqf", "maac"])
 def test_a_resumed_run_continues_exactly_as_the_uninterrupted_run(tmp_path, capsys, algo):
     """400 env steps in one go, or 200 and then 200 more from the checkpoint: the same episodes,
     returns and trainer faults (a fault pending at the resume fires at the same step)."""
@@ -75,10 +77,11 @@ def assert_same_weights(algo, a, b):
 
         pairs = zip(PPO.load(a).policy.parameters(), PPO.load(b).policy.parameters())
     else:
-        module = {"maddpg": maddpg, "mqf": mqf}[algo]
+        module = {"maddpg": maddpg, "mqf": mqf, "maac": maac}[algo]
         x, y = module.load_learner(a), module.load_learner(b)
         pairs = [(p, q) for name in x.STATE if not name.endswith("opt") and name != "optimizer"
-                 for p, q in zip(getattr(x, name).parameters(), getattr(y, name).parameters())]
+                 for p, q in zip([*getattr(x, name).parameters(), *getattr(x, name).buffers()],
+                                 [*getattr(y, name).parameters(), *getattr(y, name).buffers()])]
     assert all(torch.equal(p, q) for p, q in pairs)
 
 

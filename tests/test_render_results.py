@@ -224,8 +224,10 @@ def test_learning_renders_the_table_settings_and_ranking():
     mqf, ppo = lines.index(next(x for x in lines if x.startswith("| MQF"))), lines.index(
         next(x for x in lines if x.startswith("| PPO")))
     assert mqf < ppo  # off-policy rows first, as in the README
-    assert "| MQF, VDN (seeds: 97.0, 99.0) | **98.0 ± 1.0** | **115.0 ± 5.0** | 750 |" in text
-    assert "| PPO, shared (seeds: 60.0, 40.0) | **50.0 ± 10.0** | **40.0 ± 10.0** | 1,500 |" in text
+    # 95% intervals by hand: t(1 dof) = 12.706 times the sample std over sqrt(2) seeds
+    assert "| MQF, VDN (seeds: 97.0, 99.0) | **98.0 ± 1.0** [85.3, 110.7] | **115.0 ± 5.0** [51.5, 178.5] | 750 |" in text
+    assert "| PPO, shared (seeds: 60.0, 40.0) | **50.0 ± 10.0** [-77.1, 177.1] | **40.0 ± 10.0** [-87.1, 167.1] | 1,500 |" \
+        in text
     assert "| random actions | — | 11.3 ± 33.0 |  |" in text
     prose = " ".join(text.split())
     assert "200000 env steps (800000 agent-slot steps) per seed in 4 copies, seeds 0, 1" in prose
@@ -268,3 +270,17 @@ def test_soak_renders_its_counts_and_memory():
     prose = " ".join(text.split())
     assert "2000 env steps in all: 3 exceptions, non-finite values or refused schedules" in prose
     assert "70.0 MB after the warm-up and 70.6 MB at the end (+0.6 MB; the soak fails above 50 MB)" in prose
+
+
+def test_maac_throughput_renders_costs_and_both_targets():
+    rows = {"maac 2x4": (2, 60.0), "maac 4x2": (4, 90.0), "maac 8x1": (8, 210.0), "maddpg 4x2": (4, 40.0)}
+    text = render_results.render("maac_throughput", record("maac_throughput", {
+        "settings": {"batch": 1024, "width": 128, "updates": 30, "rounds": 5, "attend_heads": 4},
+        "contenders": {n: {"agents": a, "ms_per_update": c} for n, (a, c) in rows.items()},
+        "ratios": {"maac 4x2 / maddpg 4x2": ratio(2.25), "maac 8x1 / maac 2x4": ratio(2.9),
+                   "maac 4x2 / maac 2x4": ratio(1.5)},
+        "targets": {"maac 4x2 / maddpg 4x2": 1.5, "maac 8x1 / maac 2x4": 3.0}, "rounds": []}))
+    assert "| maac 8x1 | 8 | 210.0 |" in text and "| maddpg 4x2 | 4 | 40.0 |" in text
+    prose = " ".join(text.split())
+    assert "MAAC 4x2 ≤ 1.5× MADDPG 4x2 (measured **2.25× (2.20–2.30)**: **not met**)" in prose
+    assert "MAAC 8x1 ≤ 3× MAAC 2x4 (**2.90× (2.85–2.95)**: met)" in prose

@@ -222,16 +222,31 @@ class InvestOrCash(ParallelEnv):
         return obs, rewards, terms, truncs, infos
 
 
+class InvestOrCashDiscrete(InvestOrCash):
+    """:class:`InvestOrCash` with three choices (``Discrete(3)``): invest nothing, half, or all."""
+
+    metadata = {"name": "invest_or_cash_discrete_v0", "render_modes": [], "is_parallelizable": True}
+    LEVELS = (-1.0, 0.0, 1.0)
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self._act_space = gymnasium.spaces.Discrete(3)
+
+    def step(self, actions):
+        return super().step({a: np.array([self.LEVELS[int(np.asarray(c).reshape(-1)[0])]]) for a, c in actions.items()})
+
+
 def invest_or_cash_return(learner, episodes: int = 20, **kwargs) -> float:
     """Mean return of ``learner``'s noise-free actions over untruncated :class:`InvestOrCash`
     episodes (the optimum is ``payoff``, 1.0 by default)."""
-    env = InvestOrCash(truncate_prob=0.0, **kwargs)
+    discrete = getattr(learner, "spec", None) is not None and learner.spec.branches is not None
+    env = (InvestOrCashDiscrete if discrete else InvestOrCash)(truncate_prob=0.0, **kwargs)
     env.reset(seed=0)
     total = 0.0
     for _ in range(episodes):
         obs, _ = env.reset()
         while env.agents:
-            actions = learner.act(np.stack([obs[a] for a in env.possible_agents])[None])[0]
+            actions = learner.env_actions(learner.act(np.stack([obs[a] for a in env.possible_agents])[None]))[0]
             obs, rewards, _, _, _ = env.step({a: actions[i] for i, a in enumerate(env.possible_agents)})
             total += rewards["agent_0"]
     return total / episodes

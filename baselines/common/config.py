@@ -160,6 +160,8 @@ class RunConfig:
                                "(--no-save-buffer: smaller files; a resumed run first refills it with random steps)")
     progress: bool = option(True, "show a progress bar")
     device: str = option("cpu", "torch device: cpu, cuda (or cuda:N), or auto (cuda when available)")
+    torch_threads: int = option(1, "torch's CPU threads in this process (0: torch's default, one per core); small "
+                                "networks run fastest on one, and several on few cores slow each other down", low=0)
 
     def __post_init__(self):
         from baselines.common.training import TrainerFault, parse_conditions
@@ -185,6 +187,14 @@ class RunConfig:
 
 #: A run name is one path component: no separators, no '..', nothing hidden.
 _RUN_NAME = re.compile(r"[A-Za-z0-9_\-][A-Za-z0-9._\-]*")
+
+
+def set_torch_threads(threads: int) -> None:
+    """Give torch ``threads`` CPU threads (0: leave torch's default)."""
+    if threads:
+        import torch
+
+        torch.set_num_threads(threads)
 
 
 #: Run options a resumed run never takes from the run it resumes.

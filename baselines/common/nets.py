@@ -14,7 +14,8 @@ import math
 import torch
 from torch import nn
 
-ACTIVATIONS = {"relu": torch.relu, "tanh": torch.tanh, "identity": lambda x: x}
+ACTIVATIONS = {"relu": torch.relu, "tanh": torch.tanh, "leaky_relu": torch.nn.functional.leaky_relu,
+               "identity": lambda x: x}
 
 
 class BatchedLinear(nn.Module):
@@ -54,6 +55,50 @@ class BatchedMLP(nn.Module):
         for layer in self.layers[:-1]:
             x = self.activation(layer(x))
         return self.output_activation(self.layers[-1](x))
+
+
+class BatchedInputNorm(nn.Module):
+    """``torch.nn.BatchNorm1d(features, affine=False)`` for each of ``n_members``, applied to
+    ``(n_members, batch, features)``: in training mode each member's batch is normalised by its own
+    mean and (biased) variance and the running statistics are updated (momentum 0.1, unbiased
+    variance, as BatchNorm1d); in eval mode the running statistics normalise. One
+    ``F.batch_norm`` call over the members' features side by side (several times faster than a
+    reduction over the middle axis)."""
+
+    def __init__(self, n_members: int, features: int, momentum: float = 0.1, eps: float = 1e-5):
+        super().__init__()
+        self.momentum, self.eps = momentum, eps
+        self.register_buffer("running_mean", torch.zeros(n_members * features))
+        self.register_buffer("running_var", torch.ones(n_members * features))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        n, batch, features = x.shape
+        training = self.training and batch > 1
+        flat = x.transpose(0, 1).reshape(batch, n * features)
+        out = torch.nn.functional.batch_norm(flat, self.running_mean, self.running_var, training=training,
+                                             momentum=self.momentum, eps=self.eps)
+        return out.view(batch, n, features).transpose(0, 1)
+
+    def normalise_part(self, x: torch.Tensor, start: int) -> torch.Tensor:
+        """Features ``start:start + x.shape[-1]`` of every member normalised by the running
+        statistics (eval mode's normalisation of part of the input)."""
+        n, _, k = x.shape
+        mean = self.running_mean.view(n, 1, -1)[..., start:start + k]
+        var = self.running_var.view(n, 1, -1)[..., start:start + k]
+        return (x - mean) * torch.rsqrt(var + self.eps)
+
+
+def clip_grad_norm_per_member(parameters, max_norm: float, n_members: int) -> torch.Tensor:
+    """Clip the gradient of each member of batched modules to ``max_norm`` on its own (what
+    ``clip_grad_norm_`` does to one agent's network); every parameter's leading axis is the member
+    axis. Returns the members' norms before clipping."""
+    grads = [p.grad for p in parameters if p.grad is not None]
+    squares = torch.stack([g.reshape(n_members, -1).square().sum(1) for g in grads]).sum(0)
+    norms = squares.sqrt()
+    scale = (max_norm / (norms + 1e-6)).clamp(max=1.0)
+    for g in grads:
+        g.mul_(scale.view(n_members, *([1] * (g.dim() - 1))))
+    return norms
 
 
 DEVICES = ("cpu", "cuda", "auto")

@@ -16,7 +16,7 @@ import contextlib
 import numpy as np
 
 from baselines.common.checkpoint import check_resume, check_spaces, read_checkpoint
-from baselines.common.config import EnvConfig, RunConfig, resume_configs
+from baselines.common.config import EnvConfig, RunConfig, resume_configs, set_torch_threads
 from baselines.common.driver import Checkpointer, RunDriver
 from baselines.common.offpolicy import run_off_policy
 
@@ -74,6 +74,7 @@ def train_off_policy(algo_name: str, module, algo_cfg, env_cfg: EnvConfig, run_c
         raise ValueError(f"{algo_name} trains all agents jointly; --mode {run_cfg.mode!r} does not apply")
     if run_cfg.resume:
         meta = check_resume(algo_name, env_cfg, run_cfg)
+    set_torch_threads(run_cfg.torch_threads)
     venv = make_venv(env_cfg, state=module.venv_state(algo_cfg), monitor=False)
     try:
         if run_cfg.resume:

@@ -1,4 +1,4 @@
-"""What the off-policy learners (MADDPG, MQF) share: their config, the learner protocol, and the
+"""What the off-policy learners (MADDPG, MQF, MAAC) share: their config, the learner protocol, and the
 collection loop.
 
 **The learner protocol** — what the run driver (:mod:`baselines.common.driver`) and the loop below
@@ -38,7 +38,7 @@ LEARNER_ENTRY = "learner.pt"
 
 
 @dataclasses.dataclass
-class OffPolicyConfig:
+class OffPolicyBase:
     """Hyperparameters every off-policy learner has (each learner's config adds its own and may
     set other defaults)."""
 
@@ -48,9 +48,6 @@ class OffPolicyConfig:
     batch_size: int = option(256, "joint transitions per update", low=1)
     buffer_size: int = option(1_000_000, "joint transitions kept", low=1)
     hidden: str = option("64,64", "hidden layer sizes of the networks")
-    noise_start: float = option(0.2, "exploration noise std at the start (actions in [-1, 1])", low=0.0)
-    noise_end: float = option(0.05, "exploration noise std after annealing", low=0.0)
-    noise_anneal_steps: int = option(100_000, "env steps over which the noise std is annealed linearly", low=1)
     grad_clip: float = option(10.0, "gradient norm clipping", low=0.0, low_open=True)
     updates_per_step: int = option(1, "gradient updates per env step (of all copies together)", low=1)
     reward_scale: float = option(1.0, "rewards are multiplied by this before they are stored (logged returns are not)",
@@ -62,6 +59,16 @@ class OffPolicyConfig:
     def __post_init__(self):
         validate(self)
         parse_sizes("hidden", self.hidden)
+
+
+@dataclasses.dataclass
+class OffPolicyConfig(OffPolicyBase):
+    """The off-policy hyperparameters of learners with deterministic greedy actions and Gaussian
+    exploration noise (MADDPG, MQF)."""
+
+    noise_start: float = option(0.2, "exploration noise std at the start (actions in [-1, 1])", low=0.0)
+    noise_end: float = option(0.05, "exploration noise std after annealing", low=0.0)
+    noise_anneal_steps: int = option(100_000, "env steps over which the noise std is annealed linearly", low=1)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -133,6 +140,11 @@ class OffPolicyLearner:
         """Continuous actions in [-1, 1] rescaled to the env's box (the default)."""
         low, high = np.asarray(self.spec.action_low), np.asarray(self.spec.action_high)
         return (low + (actions + 1.0) * 0.5 * (high - low)).astype(np.float32)
+
+    def updates_due(self, step: int, n_copies: int) -> int:
+        """Gradient updates after loop step ``step`` (an env step of each of ``n_copies`` copies):
+        ``updates_per_step`` at every step by default."""
+        return self.config.updates_per_step
 
     # -- replay ----------------------------------------------------------------------------
     def observe(self, obs, actions, rewards, next_obs, terminated, state=None, next_state=None) -> None:
@@ -300,7 +312,7 @@ def run_off_policy(learner, venv, total_steps: int, seed: int = 0, driver=None, 
         obs = joint(venv, next_slots)
         losses = None
         if step >= learn_from:
-            for _ in range(learner.config.updates_per_step):
+            for _ in range(learner.updates_due(step, venv.n_copies)):
                 losses = learner.update()
         if driver is not None:
             driver.on_step(rewards.reshape(-1), slot_dones, infos, losses)
