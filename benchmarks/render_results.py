@@ -333,6 +333,7 @@ def render_learning(record: dict) -> str:
 
 
 SOCCER_TEAMS = {"maddpg": "MADDPG, discrete (critics on the state)", "mqf": "MQF, continuous (VDN)",
+                "maac": "MAAC, discrete (attention critics)",
                 "random": "random", "scripted": "scripted striker + goalkeeper"}
 
 

@@ -1,6 +1,7 @@
 """Off-policy learners on soccer twos: a blue team trained against a random purple team.
 
-MADDPG (discrete actions, critics on ``state()``) and MQF (continuous actions, VDN) each train
+MADDPG (discrete actions, critics on ``state()``) and MQF (continuous actions, VDN), and with
+``--algos ... maac`` MAAC (discrete actions, the official batch and update schedule), each train
 the two blue players for ``--env-steps`` env steps (summed over 4 env copies), against purple
 players that act uniformly at random (``PettingZooVecEnv(agents=blue, others=purple)``).
 Observations are the 27-value vectors, 3 frames; rewards are the ``roles`` table plus ``ball_seen`` and ``face_ball``
@@ -28,7 +29,7 @@ import time
 import numpy as np
 
 import pz_faultyrobots
-from baselines import maddpg, mqf
+from baselines import maac, maddpg, mqf
 from baselines.common.offpolicy import run_off_policy
 from pz_faultyrobots.soccer.scripted import GoalkeeperHeuristic, RandomPlayer, StrikerHeuristic
 from pz_faultyrobots.wrappers.sb3 import PettingZooVecEnv
@@ -43,11 +44,16 @@ def make_env(action_type: str, max_cycles: int = 1000):
 
 
 def train(algo: str, env_steps: int, seed: int, reward_scale: float):
-    action_type = "discrete" if algo == "maddpg" else "continuous"
+    action_type = "continuous" if algo == "mqf" else "discrete"
     probe = make_env(action_type)
     others = {agent: RandomPlayer(probe, agent, seed=seed + k) for k, agent in enumerate(PURPLE)}
-    common = {"batch_size": 256, "buffer_size": 200_000, "reward_scale": reward_scale}
-    module, config = (maddpg, maddpg.MADDPGConfig(**common)) if algo == "maddpg" else (mqf, mqf.MQFConfig(**common))
+    common = {"buffer_size": 200_000, "reward_scale": reward_scale}
+    if algo == "maac":  # the official batch (1024) and update schedule
+        module, config = maac, maac.MAACConfig(**common)
+    elif algo == "maddpg":
+        module, config = maddpg, maddpg.MADDPGConfig(batch_size=256, **common)
+    else:
+        module, config = mqf, mqf.MQFConfig(batch_size=256, **common)
     state = module.venv_state(config)
     venv = PettingZooVecEnv([lambda: make_env(action_type)] * 4, agents=list(BLUE), others=others, state=state)
     learner = module.make_learner(config, venv, seed=seed)
@@ -101,7 +107,7 @@ def main(argv=None):
     parser.add_argument("--env-steps", type=int, default=500_000)
     parser.add_argument("--games", type=int, default=30)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--algos", nargs="+", default=["maddpg", "mqf"], choices=["maddpg", "mqf"])
+    parser.add_argument("--algos", nargs="+", default=["maddpg", "mqf"], choices=["maddpg", "mqf", "maac"])
     parser.add_argument("--reward-scale", type=float, default=1000.0,
                         help="the learners' reward scale (the shaping terms are +-0.0002 per step)")
     args = parser.parse_args(argv)
