@@ -256,9 +256,7 @@ def _train(args, fields) -> int:
     if args.algo in OFF_POLICY:
         from baselines.common.off_runner import train_off_policy
 
-        if selfplay.self_play:
-            raise UserError(f"--self-play is for the SB3 baselines (ppo, a2c), not {args.algo}")
-        run_dir = train_off_policy(args.algo, module, algo_cfg, env_cfg, run_cfg, given=given)
+        run_dir = train_off_policy(args.algo, module, algo_cfg, env_cfg, run_cfg, given=given, selfplay=selfplay)
     else:
         run_dir = module.train(algo_cfg, env_cfg, run_cfg, selfplay, given=given)
     print(open(os.path.join(run_dir, "summary.txt")).read(), end="")

@@ -439,6 +439,10 @@ class MAAC(OffPolicyLearner):
                 t.lerp_(b, self.config.tau)
 
 
+#: Self-play can play snapshots of this learner's ``actor``.
+HAS_ACTOR = True
+
+
 def venv_state(config: MAACConfig):
     """MAAC's critics read the agents' own observations: no global state."""
     return False

@@ -202,6 +202,10 @@ class MADDPG(OffPolicyLearner):
         return {"train/critic_loss": critic_loss.item(), "train/actor_loss": actor_loss.item()}
 
 
+#: Self-play can play snapshots of this learner's ``actor``.
+HAS_ACTOR = True
+
+
 def venv_state(config: MADDPGConfig):
     """The ``state=`` argument of the training VecEnv that ``config.critic_input`` needs."""
     return {"obs": False, "state": True, "auto": "auto"}[config.critic_input]

@@ -85,17 +85,30 @@ def assert_same_weights(algo, a, b):
     assert all(torch.equal(p, q) for p, q in pairs)
 
 
-def test_a_resumed_self_play_run_continues_exactly(tmp_path, capsys):
-    """The opponent pool (snapshots, drawn opponent, its stream) resumes with the learner."""
-    common = ["--algo", "ppo", "--env-id", "soccer_twos-v0", "--env-kwargs", '{"obs_type": "vector", "max_cycles": 20}',
-              "--n-envs", "2", "--self-play", "--save-steps", "40", "--swap-steps", "20", "--algo-n-steps", "20",
-              "--algo-batch-size", "40"]
+SELF_PLAY_ARGS = {"ppo": ["--algo-n-steps", "20", "--algo-batch-size", "40"],
+                  "maac": ["--algo-learning-starts", "10", "--algo-batch-size", "16", "--algo-update-every", "4",
+                           "--algo-updates-per-step", "1", "--algo-hidden", "16", "--algo-critic-hidden", "16"]}
+
+
+@pytest.mark.parametrize("algo", ["ppo", "maac"])
+def test_a_resumed_self_play_run_continues_exactly(tmp_path, capsys, algo):
+    """The opponent pool (snapshots, drawn opponent, its stream) resumes with the learner, for SB3
+    learners and for the package's off-policy ones (whose actors the opponents play)."""
+    common = ["--algo", algo, "--env-id", "soccer_twos-v0", "--env-kwargs", '{"obs_type": "vector", "max_cycles": 20}',
+              "--n-envs", "2", "--self-play", "--save-steps", "40", "--swap-steps", "20", *SELF_PLAY_ARGS[algo]]
     whole = train(capsys, *common, "--total-timesteps", "160", "--runs-dir", str(tmp_path / "whole"))
     first = train(capsys, *common, "--total-timesteps", "80", "--runs-dir", str(tmp_path / "first"))
-    second = train(capsys, "--algo", "ppo", "--resume", final(first), "--total-timesteps", "80",
+    second = train(capsys, "--algo", algo, "--resume", final(first), "--total-timesteps", "80",
                    "--runs-dir", str(tmp_path / "second"))
     assert episodes(first) + episodes(second) == episodes(whole)
-    assert_same_weights("ppo", final(whole), final(second))
+    assert_same_weights(algo, final(whole), final(second))
+    summary = open(os.path.join(whole, "summary.txt")).read()
+    assert "self-play: pool of 9 snapshot(s) (window 10), 16 opponent draw(s)" in summary  # 320 blue slot steps
+
+
+def test_self_play_needs_an_actor(tmp_path, capsys):
+    code = cli(["train", "--algo", "mqf", "--env-id", "soccer_twos-v0", "--self-play", "--runs-dir", str(tmp_path)])
+    assert code == 2 and "self-play plays snapshots of the learner's actors: mqf has none" in capsys.readouterr().err
 
 
 def test_off_policy_checkpoints_hold_the_replay_buffer(tmp_path, capsys):

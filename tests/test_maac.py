@@ -223,3 +223,26 @@ def test_save_and_load_keep_the_networks_and_the_normalisation(tmp_path):
     np.testing.assert_array_equal(lrn.act(probe), again.act(probe))
     torch.testing.assert_close(again.critic.encoder_norm.running_mean, lrn.critic.encoder_norm.running_mean)
     assert math.isclose(again.config.alpha, lrn.config.alpha)
+
+
+def test_self_play_opponents_act_with_the_drawn_snapshot_not_the_live_actor():
+    from baselines.common.selfplay import OpponentPool, SelfPlayConfig
+
+    lrn = learner(n_agents=2, branches=(3, 3, 3))
+    pool = OpponentPool(SelfPlayConfig(self_play=True, play_latest_ratio=0.0), seed=0)
+    pool.attach(lrn)  # snapshot 0: the initial actor
+    with torch.no_grad():
+        for p in lrn.actor.parameters():
+            p.add_(torch.randn_like(p))  # the live actor moves on
+    pool.draw()
+    assert pool.current == 0
+    rows = np.random.default_rng(0).normal(size=(6, 5)).astype(np.float32)  # 3 copies x 2 opponents
+    frozen = maac.MAAC(lrn.config, lrn.spec, seed=0)  # the same initial weights as snapshot 0
+    torch.manual_seed(0)
+    lrn.generator.manual_seed(1)
+    played = pool.act_batch(rows)
+    frozen.generator.manual_seed(1)
+    expected = frozen.env_actions(frozen.act(rows.reshape(3, 2, 5), noise=1.0)).reshape(6, 3)
+    np.testing.assert_array_equal(played, expected)
+    assert played.shape == (6, 3) and not any(p is q for p, q in zip(lrn.actor.parameters(),
+                                                                     pool.frozen.actor.parameters()))

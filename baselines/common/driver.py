@@ -161,6 +161,8 @@ class RunDriver:
         else:
             self._learner_slots = list(range(self.n_agents))
         self.checkpointer: Checkpointer | None = None
+        #: Called after every accounted step (e.g. self-play's snapshots and draws).
+        self.step_hooks: list = []
         self.results: list[dict] = []
         self.final_checkpoint = ""
         self._bar = None
@@ -215,6 +217,8 @@ class RunDriver:
                 self._losses.clear()
                 self._next_loss_log = self.env_step + LOSS_LOG_EVERY
         self._fire_due()
+        for hook in self.step_hooks:
+            hook()
         if self._next_eval is not None and self.env_step >= self._next_eval:
             self.run_evaluation()
             self._next_eval = self._next_after(self.run_cfg.eval_every)

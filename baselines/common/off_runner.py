@@ -48,13 +48,23 @@ class LearnerPolicy:
 
 
 class LearnerCheckpointer(Checkpointer):
-    """Saves an off-policy learner (with its buffer unless ``save_buffer`` is false)."""
+    """Saves an off-policy learner (with its buffer unless ``save_buffer`` is false); with
+    self-play, the opponent pool goes in the resume state."""
 
-    def __init__(self, learner, save_buffer: bool):
-        self.learner, self.save_buffer = learner, save_buffer
+    def __init__(self, learner, save_buffer: bool, pool=None):
+        self.learner, self.save_buffer, self.pool = learner, save_buffer, pool
+        self._pool_state = None
 
     def save(self, path: str) -> None:
         self.learner.save(path, buffer=self.save_buffer)
+
+    def rng_state(self) -> dict:
+        return {} if self.pool is None else {"pool": self.pool.state_dict()}
+
+    def set_rng_state(self, state: dict) -> None:
+        self._pool_state = state.get("pool")
+        if self.pool is not None and self._pool_state is not None:
+            self.pool.load_state_dict(self._pool_state)
 
     @property
     def policy(self):
@@ -62,20 +72,36 @@ class LearnerCheckpointer(Checkpointer):
 
 
 def train_off_policy(algo_name: str, module, algo_cfg, env_cfg: EnvConfig, run_cfg: RunConfig,
-                     given: set[str] | None = None) -> str:
-    """Train ``module``'s learner (``venv_state``, ``make_learner``, ``load_learner``); return the run directory."""
+                     given: set[str] | None = None, selfplay=None) -> str:
+    """Train ``module``'s learner (``venv_state``, ``make_learner``, ``load_learner``); return the
+    run directory. ``selfplay`` (soccer twos): the learner trains the blue team against snapshots
+    of its own actors, drawn from the opponent pool the SB3 learners use, played in one batch."""
+    import pz_faultyrobots
     from baselines.common.sb3_runner import make_venv
+    from baselines.common.selfplay import OpponentPool, SelfPlayConfig, opponent_policy, split_teams
 
+    selfplay = selfplay or SelfPlayConfig()
     meta = None
     if run_cfg.resume:
         read_checkpoint(run_cfg.resume, algo_name)
-        algo_cfg, env_cfg, run_cfg = resume_configs(run_cfg.resume, [algo_cfg, env_cfg, run_cfg], given)
+        algo_cfg, env_cfg, run_cfg, selfplay = resume_configs(run_cfg.resume, [algo_cfg, env_cfg, run_cfg, selfplay],
+                                                              given)
     if run_cfg.mode != "shared":
         raise ValueError(f"{algo_name} trains all agents jointly; --mode {run_cfg.mode!r} does not apply")
+    if selfplay.self_play and not getattr(module, "HAS_ACTOR", False):
+        raise ValueError(f"self-play plays snapshots of the learner's actors: {algo_name} has none (ppo, a2c, maddpg "
+                         "and maac have)")
     if run_cfg.resume:
         meta = check_resume(algo_name, env_cfg, run_cfg)
     set_torch_threads(run_cfg.torch_threads)
-    venv = make_venv(env_cfg, state=module.venv_state(algo_cfg), monitor=False)
+    pool = None
+    if selfplay.self_play:
+        learners, opponents = split_teams(pz_faultyrobots.make(env_cfg.env_id, **env_cfg.make_kwargs()).possible_agents)
+        pool = OpponentPool(selfplay, run_cfg.seed)
+        venv = make_venv(env_cfg, state=module.venv_state(algo_cfg), monitor=False, agents=learners,
+                         opponents=opponents, opponent_policy=opponent_policy(pool))
+    else:
+        venv = make_venv(env_cfg, state=module.venv_state(algo_cfg), monitor=False)
     try:
         if run_cfg.resume:
             check_spaces(meta, venv)
@@ -83,14 +109,19 @@ def train_off_policy(algo_name: str, module, algo_cfg, env_cfg: EnvConfig, run_c
             learner.apply_config(algo_cfg)
         else:
             learner = module.make_learner(algo_cfg, venv, seed=run_cfg.seed, device=run_cfg.device)
+        if pool is not None:
+            pool.attach(learner)
         loop_steps = -(-run_cfg.total_timesteps // venv.n_copies)
-        driver = RunDriver(algo_name, [algo_cfg, env_cfg, run_cfg], env_cfg, run_cfg, venv,
-                           loop_steps * venv.n_copies, resumed=run_cfg.resume)
+        configs = [algo_cfg, env_cfg, run_cfg] + ([selfplay] if selfplay.self_play else [])
+        driver = RunDriver(algo_name, configs, env_cfg, run_cfg, venv, loop_steps * venv.n_copies,
+                           resumed=run_cfg.resume)
     except BaseException:
         venv.close()
         raise
     try:
-        driver.start(LearnerCheckpointer(learner, run_cfg.save_buffer))
+        driver.start(LearnerCheckpointer(learner, run_cfg.save_buffer, pool))
+        if pool is not None:  # snapshots and draws on the learner's slot steps, as SB3's callback
+            driver.step_hooks.append(lambda: pool.step(driver.slot_step))
         start_step = driver.env_step // venv.n_copies
         learn_from = algo_cfg.learning_starts
         if run_cfg.resume and len(learner.buffer) == 0:
@@ -101,6 +132,9 @@ def train_off_policy(algo_name: str, module, algo_cfg, env_cfg: EnvConfig, run_c
             driver.notes.append(f"replay buffer: {len(learner.buffer)} transitions restored from the checkpoint")
         run_off_policy(learner, venv, loop_steps, run_cfg.seed, driver=driver, start_step=start_step,
                        learn_from=learn_from)
+        if pool is not None:
+            driver.notes.append(f"self-play: pool of {len(pool.snapshots)} snapshot(s) (window {selfplay.window}), "
+                                f"{pool.draws} opponent draw(s)")
         return driver.finish(updates=learner.updates)
     except BaseException as error:
         driver.fail(error)

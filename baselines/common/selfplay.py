@@ -68,14 +68,23 @@ class OpponentPool:
         self.draws = 0
 
     def attach(self, model) -> None:
+        """Play snapshots of ``model``: an SB3 model (its ``policy``) or one of this package's
+        off-policy learners (its ``actor``; :class:`LearnerOpponents` acts with it)."""
         self.model = model
-        self.frozen = copy.deepcopy(model.policy)
-        self.frozen.set_training_mode(False)
+        if hasattr(model, "policy"):
+            self.frozen = copy.deepcopy(model.policy)
+            self.frozen.set_training_mode(False)
+        else:
+            self.frozen = LearnerOpponents(model, copy.deepcopy(model.actor))
         self.snapshot()
+
+    def _live(self):
+        """The module whose weights the snapshots copy."""
+        return self.model.policy if hasattr(self.model, "policy") else self.model.actor
 
     def snapshot(self) -> None:
         """Add the learner's current weights to the pool."""
-        self.snapshots.append({k: v.detach().clone() for k, v in self.model.policy.state_dict().items()})
+        self.snapshots.append({k: v.detach().clone() for k, v in self._live().state_dict().items()})
 
     def draw(self) -> None:
         """Choose the opponent until the next draw."""
@@ -102,7 +111,26 @@ class OpponentPool:
     @property
     def policy(self):
         """The policy the opponents play now: the learner's own or the drawn snapshot."""
-        return self.model.policy if self.current is None else self.frozen
+        if hasattr(self.model, "policy"):
+            return self.model.policy if self.current is None else self.frozen
+        return LearnerOpponents(self.model, self.model.actor) if self.current is None else self.frozen
+
+    def step(self, steps: int) -> bool:
+        """Snapshots and draws due at ``steps`` learner slot steps (the schedule of
+        :class:`SelfPlayCallback`, for learners that are not SB3 models); whether it drew."""
+        config = self.config
+        if not hasattr(self, "_next_save"):
+            self._next_save = (steps // config.save_steps + 1) * config.save_steps
+            self._next_swap = (steps // config.swap_steps + 1) * config.swap_steps
+        drew = False
+        while steps >= self._next_save:
+            self.snapshot()
+            self._next_save += config.save_steps
+        while steps >= self._next_swap:
+            self.draw()
+            self._next_swap += config.swap_steps
+            drew = True
+        return drew
 
     def act(self, observation: np.ndarray):
         action, _ = self.policy.predict(observation[None], deterministic=False)
@@ -112,6 +140,8 @@ class OpponentPool:
         """Stochastic actions of the drawn opponent for a batch of slot-formatted observations
         (one forward for every opponent of every copy); shaped and clipped like ``predict``'s."""
         policy = self.policy
+        if isinstance(policy, LearnerOpponents):
+            return policy(observations)
         actions = sample_actions(policy, torch.as_tensor(observations, device=policy.device)).cpu().numpy()
         space = policy.action_space
         actions = actions.reshape((-1, *space.shape))
@@ -119,6 +149,30 @@ class OpponentPool:
             squashed = policy.squash_output
             actions = policy.unscale_action(actions) if squashed else np.clip(actions, space.low, space.high)
         return actions
+
+
+class LearnerOpponents:
+    """An off-policy learner's actor playing the opponents: rows ``(copies * opponents, obs)`` are
+    read as ``(copies, opponents, obs)`` (opponent ``j`` in the place of the learner's agent ``j``,
+    whose one-hot it carries) and answered with the learner's sampled actions in the env's form.
+    The learner's own random streams draw the samples."""
+
+    def __init__(self, learner, actor):
+        self.learner, self.actor = learner, actor
+
+    def load_state_dict(self, state: dict) -> None:
+        self.actor.load_state_dict(state)
+
+    def __call__(self, observations: np.ndarray) -> np.ndarray:
+        learner = self.learner
+        n = learner.n_agents
+        obs = np.asarray(observations).reshape(-1, n, observations.shape[-1])
+        own, learner.actor = learner.actor, self.actor
+        try:
+            actions = learner.env_actions(learner.act(obs, noise=learner.noise(0)))
+        finally:
+            learner.actor = own
+        return actions.reshape(len(observations), *actions.shape[2:])
 
 
 def opponent_policy(pool: OpponentPool) -> Callable[[np.ndarray], np.ndarray]:
