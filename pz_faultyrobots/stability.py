@@ -44,7 +44,8 @@ class BlowUpDetector:
         self.positions = None if positions is None else np.asarray(positions, dtype=np.intp)
         self.max_position = max_position
         self._position_sq = None if max_position is None else float(max_position) ** 2
-        self._numbers = data.warning.number  # a live view of MuJoCo's warning counters
+        self._numbers = data.warning.number  # live views: MjData's arrays never move
+        self._qpos, self._qvel = data.qpos, data.qvel
         self._seen = 0
 
     def warnings(self) -> int:
@@ -64,8 +65,7 @@ class BlowUpDetector:
         self._seen = warnings
         if new_warning:
             return True
-        data = self.data
-        qvel, qpos = data.qvel, data.qpos
+        qvel, qpos = self._qvel, self._qpos
         if not (qvel.dot(qvel) <= self._speed_sq and qpos.dot(qpos) < math.inf):
             return True
         limit = self.max_speed
