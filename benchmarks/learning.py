@@ -89,6 +89,8 @@ def main(argv=None):
     parser.add_argument("--out", default="runs/bench_learning")
     parser.add_argument("--maddpg-critic", default="state", choices=maddpg.CRITIC_INPUTS,
                         help="what MADDPG's critics read besides the joint action")
+    parser.add_argument("--name", default="",
+                        help="result file name in benchmarks/results/ (default: learning, or learning_maddpg_<critic>)")
     args = parser.parse_args(argv)
     os.makedirs(args.out, exist_ok=True)
     load_before = os.getloadavg()[0]
@@ -128,7 +130,7 @@ def main(argv=None):
         "eval_episodes": args.eval_episodes, "maddpg_critic": args.maddpg_critic,
         "configs": {algo: dataclasses.asdict(algo_config(algo, args)) for algo in args.algos},
     }
-    name = "learning" if args.maddpg_critic == "state" else f"learning_maddpg_{args.maddpg_critic}"
+    name = args.name or ("learning" if args.maddpg_critic == "state" else f"learning_maddpg_{args.maddpg_critic}")
     path = write_result(name, {"settings": settings,
                                "load_average_1min_before_after": [load_before, os.getloadavg()[0]],
                                "algos": {a: results[a] for a in args.algos},

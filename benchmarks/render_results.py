@@ -368,6 +368,7 @@ RENDERERS: dict[str, Callable[[dict], str]] = {
     "selfplay_throughput": render_selfplay_throughput,
     "learning": render_learning,
     "learning_maddpg_obs": render_learning,
+    "learning_maac": render_learning,
     "soccer_offpolicy": render_soccer_offpolicy,
     "soak": render_soak,
     "maac_throughput": render_maac_throughput,
