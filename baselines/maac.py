@@ -71,6 +71,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import sys
 import math
 
 import numpy as np
@@ -81,7 +82,7 @@ from torch.nn import functional as F
 from baselines.common.config import option
 from baselines.common.nets import (BatchedInputNorm, BatchedLinear, BatchedMLP, clip_grad_norm_per_member,
                                    polyak_update)
-from baselines.common.offpolicy import LearnerSpec, OffPolicyBase, OffPolicyLearner, run_off_policy
+from baselines.common.offpolicy import LearnerSpec, OffPolicyBase, OffPolicyLearner, train_learner
 
 #: Most joint discrete actions (the product of a MultiDiscrete's branches) one categorical holds.
 MAX_JOINT = 4096
@@ -461,12 +462,4 @@ def load_learner(path: str, device: str = "cpu") -> MAAC:
 def train(config: MAACConfig, env_fns, total_steps: int, seed: int = 0, device: str = "cpu") -> tuple[MAAC, list[float]]:
     """Train for ``total_steps`` steps of each env copy made by ``env_fns``; returns the learner
     and the episode returns (the library entry point; the CLI's runs use the run driver)."""
-    from pz_faultyrobots.wrappers.sb3 import PettingZooVecEnv
-
-    venv = PettingZooVecEnv(env_fns)
-    learner = make_learner(config, venv, seed, device)
-    try:
-        returns = run_off_policy(learner, venv, total_steps, seed)
-    finally:
-        venv.close()
-    return learner, returns
+    return train_learner(sys.modules[__name__], config, env_fns, total_steps, seed, device)

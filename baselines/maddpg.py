@@ -28,13 +28,14 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import sys
 
 import numpy as np
 import torch
 
 from baselines.common.config import option
 from baselines.common.nets import BatchedMLP, gumbel_softmax_st, polyak_update
-from baselines.common.offpolicy import LearnerSpec, OffPolicyConfig, OffPolicyLearner, run_off_policy
+from baselines.common.offpolicy import LearnerSpec, OffPolicyConfig, OffPolicyLearner, train_learner
 
 
 CRITIC_INPUTS = ("auto", "state", "obs")
@@ -230,12 +231,4 @@ def load_learner(path: str, device: str = "cpu") -> MADDPG:
 def train(config: MADDPGConfig, env_fns, total_steps: int, seed: int = 0, device: str = "cpu") -> tuple[MADDPG, list[float]]:
     """Train for ``total_steps`` steps of each env copy made by ``env_fns``; returns the learner
     and the episode returns (the library entry point; the CLI's runs use the run driver)."""
-    from pz_faultyrobots.wrappers.sb3 import PettingZooVecEnv
-
-    venv = PettingZooVecEnv(env_fns, state=venv_state(config))
-    learner = make_learner(config, venv, seed, device)
-    try:
-        returns = run_off_policy(learner, venv, total_steps, seed)
-    finally:
-        venv.close()
-    return learner, returns
+    return train_learner(sys.modules[__name__], config, env_fns, total_steps, seed, device)

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import sys
 
 import numpy as np
 import torch
@@ -33,7 +34,7 @@ import torch
 from baselines.common.basis import BASES, ActionBasis, greedy_from_samples
 from baselines.common.config import option
 from baselines.common.nets import BatchedMLP, polyak_update
-from baselines.common.offpolicy import LearnerSpec, OffPolicyConfig, OffPolicyLearner, run_off_policy
+from baselines.common.offpolicy import LearnerSpec, OffPolicyConfig, OffPolicyLearner, train_learner
 
 MIXERS = ("vdn", "none")
 
@@ -197,12 +198,4 @@ def load_learner(path: str, device: str = "cpu") -> MQF:
 def train(config: MQFConfig, env_fns, total_steps: int, seed: int = 0, device: str = "cpu") -> tuple[MQF, list[float]]:
     """Train for ``total_steps`` steps of each env copy made by ``env_fns``; returns the learner
     and the episode returns (the library entry point; the CLI's runs use the run driver)."""
-    from pz_faultyrobots.wrappers.sb3 import PettingZooVecEnv
-
-    venv = PettingZooVecEnv(env_fns)
-    learner = make_learner(config, venv, seed, device)
-    try:
-        returns = run_off_policy(learner, venv, total_steps, seed)
-    finally:
-        venv.close()
-    return learner, returns
+    return train_learner(sys.modules[__name__], config, env_fns, total_steps, seed, device)

@@ -317,3 +317,18 @@ def run_off_policy(learner, venv, total_steps: int, seed: int = 0, driver=None, 
         if driver is not None:
             driver.on_step(rewards.reshape(-1), slot_dones, infos, losses)
     return returns
+
+
+def train_learner(module, config, env_fns, total_steps: int, seed: int = 0, device: str = "cpu"):
+    """``module``'s learner (``venv_state``, ``make_learner``) trained for ``total_steps`` steps of
+    each env copy made by ``env_fns``; returns the learner and the episode returns (the library
+    entry point of every off-policy learner; the CLI's runs use the run driver)."""
+    from pz_faultyrobots.wrappers.sb3 import PettingZooVecEnv
+
+    venv = PettingZooVecEnv(env_fns, state=module.venv_state(config))
+    learner = module.make_learner(config, venv, seed, device)
+    try:
+        returns = run_off_policy(learner, venv, total_steps, seed)
+    finally:
+        venv.close()
+    return learner, returns

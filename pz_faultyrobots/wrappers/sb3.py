@@ -519,9 +519,11 @@ class PettingZooVecEnv(VecEnv):
         error.worker_traceback = trace
         raise error
 
-    def _gather_from_workers(self) -> list:
+    def _gather_from_workers(self, copies=None) -> list:
+        """The answers of the workers of ``copies`` (default: all), in that order. Every answer
+        is read before the first worker error is raised, so no stale one is left in a pipe."""
         results, first_error = [], None
-        for c in range(self.n_copies):  # every answer is read, so no stale one is left in a pipe
+        for c in range(self.n_copies) if copies is None else copies:
             try:
                 results.append(self._recv(c))
             except WorkerError:
@@ -631,16 +633,7 @@ class PettingZooVecEnv(VecEnv):
         if self.processes:
             for c in copies:
                 self._send(c, ("call", (kind, name, args, kwargs)))
-            by_copy, first_error = {}, None
-            for c in copies:  # read every answer before raising, so none is left in a pipe
-                try:
-                    by_copy[c] = self._recv(c)
-                except WorkerError:
-                    raise
-                except Exception as error:  # noqa: BLE001 - the first worker error is raised below
-                    first_error = first_error or error
-            if first_error is not None:
-                raise first_error
+            by_copy = dict(zip(copies, self._gather_from_workers(copies)))
         else:
             by_copy = {c: self.runners[c].call(kind, name, args, kwargs) for c in copies}
         return [by_copy[i // self.n_agents] for i in self._get_indices(indices)]
