@@ -117,6 +117,22 @@ def check_resume(algo: str, env_cfg, run_cfg) -> dict:
     return meta
 
 
+def resume(algo: str, configs: list, given: set[str] | None):
+    """``(configs, meta)`` for a run of ``algo`` continuing from its ``RunConfig.resume``: the
+    configs in force (:func:`~baselines.common.config.resume_configs`) after checking that the
+    checkpoint is whole and of ``algo``, and its metadata after checking that it fits the env and
+    mode in force."""
+    from baselines.common.config import resume_configs
+
+    def find(items, name):
+        return next(c for c in items if type(c).__name__ == name)
+
+    path = find(configs, "RunConfig").resume
+    read_checkpoint(path, algo)
+    configs = resume_configs(path, configs, given)
+    return configs, check_resume(algo, find(configs, "EnvConfig"), find(configs, "RunConfig"))
+
+
 def check_spaces(meta: dict, venv) -> None:
     """Refuse a checkpoint whose slots or spaces differ from ``venv``'s (one line, naming both)."""
     saved = meta.get("spaces")

@@ -15,8 +15,8 @@ import contextlib
 
 import numpy as np
 
-from baselines.common.checkpoint import check_resume, check_spaces, read_checkpoint
-from baselines.common.config import EnvConfig, RunConfig, resume_configs, set_torch_threads
+from baselines.common.checkpoint import check_spaces, resume
+from baselines.common.config import EnvConfig, RunConfig, set_torch_threads
 from baselines.common.driver import Checkpointer, RunDriver
 from baselines.common.offpolicy import run_off_policy
 
@@ -83,16 +83,12 @@ def train_off_policy(algo_name: str, module, algo_cfg, env_cfg: EnvConfig, run_c
     selfplay = selfplay or SelfPlayConfig()
     meta = None
     if run_cfg.resume:
-        read_checkpoint(run_cfg.resume, algo_name)
-        algo_cfg, env_cfg, run_cfg, selfplay = resume_configs(run_cfg.resume, [algo_cfg, env_cfg, run_cfg, selfplay],
-                                                              given)
+        (algo_cfg, env_cfg, run_cfg, selfplay), meta = resume(algo_name, [algo_cfg, env_cfg, run_cfg, selfplay], given)
     if run_cfg.mode != "shared":
         raise ValueError(f"{algo_name} trains all agents jointly; --mode {run_cfg.mode!r} does not apply")
     if selfplay.self_play and not getattr(module, "HAS_ACTOR", False):
         raise ValueError(f"self-play plays snapshots of the learner's actors: {algo_name} has none (ppo, a2c, maddpg "
                          "and maac have)")
-    if run_cfg.resume:
-        meta = check_resume(algo_name, env_cfg, run_cfg)
     set_torch_threads(run_cfg.torch_threads)
     pool = None
     if selfplay.self_play:

@@ -15,8 +15,8 @@ import copy
 import dataclasses
 
 import pz_faultyrobots
-from baselines.common.checkpoint import check_resume, check_spaces, read_checkpoint
-from baselines.common.config import EnvConfig, RunConfig, resume_configs, set_torch_threads
+from baselines.common.checkpoint import check_spaces, resume
+from baselines.common.config import EnvConfig, RunConfig, set_torch_threads
 from baselines.common.driver import Checkpointer, RunDriver, sb3_callback, sb3_logger
 
 
@@ -85,10 +85,7 @@ def train_sb3(algo_cls, algo_name: str, algo_cfg, env_cfg: EnvConfig, run_cfg: R
     selfplay = selfplay or SelfPlayConfig()
     meta = None
     if run_cfg.resume:
-        read_checkpoint(run_cfg.resume, algo_name)
-        algo_cfg, env_cfg, run_cfg, selfplay = resume_configs(run_cfg.resume, [algo_cfg, env_cfg, run_cfg, selfplay],
-                                                              given)
-        meta = check_resume(algo_name, env_cfg, run_cfg)
+        (algo_cfg, env_cfg, run_cfg, selfplay), meta = resume(algo_name, [algo_cfg, env_cfg, run_cfg, selfplay], given)
     if selfplay.self_play and run_cfg.mode != "shared":
         raise ValueError("self-play trains one shared policy: use --mode shared")
     hyper = _algo_kwargs(algo_cfg)
