@@ -340,7 +340,8 @@ SOCCER_TEAMS = {"maddpg": "MADDPG, discrete (critics on the state)", "mqf": "MQF
 def render_soccer_offpolicy(record: dict) -> str:
     data, settings = record["data"], record["data"]["settings"]
     how = (f"{measured(record)}: {settings['env_steps']} env steps of training per learner in "
-           f"{settings['copies']} copies, seed {settings['seed']}, reward scale {settings['reward_scale']:g}; "
+           f"{settings['copies']} copies, {settings.get('obs_type', 'vector')} observations, seed {settings['seed']}, "
+           f"reward scale {settings['reward_scale']:g}; "
            f"then {settings['games']} games of up to {settings['max_cycles_games']} steps against random purple "
            "players.")
     rows = []
@@ -369,6 +370,7 @@ RENDERERS: dict[str, Callable[[dict], str]] = {
     "learning": render_learning,
     "learning_maddpg_obs": render_learning,
     "learning_maac": render_learning,
+    "soccer_offpolicy_rays": render_soccer_offpolicy,
     "soccer_offpolicy": render_soccer_offpolicy,
     "soak": render_soak,
     "maac_throughput": render_maac_throughput,

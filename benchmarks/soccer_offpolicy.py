@@ -23,10 +23,12 @@ Usage: ``python benchmarks/soccer_offpolicy.py [--env-steps 500000] [--games 30]
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import time
 
 import numpy as np
+import torch
 
 import pz_faultyrobots
 from baselines import maac, maddpg, mqf
@@ -38,22 +40,32 @@ from results import write_result
 BLUE, PURPLE = ("blue_striker", "blue_goalie"), ("purple_striker", "purple_goalie")
 
 
+OBS_TYPE = {"obs_type": "vector"}  # --obs-type sets it for the whole run
+
+
 def make_env(action_type: str, max_cycles: int = 1000):
-    return pz_faultyrobots.make("soccer_twos-v0", action_type=action_type, obs_type="vector", max_cycles=max_cycles,
-                                shaping=("ball_seen", "face_ball"), shaping_roles=("striker", "goalie"))
+    return pz_faultyrobots.make("soccer_twos-v0", action_type=action_type, max_cycles=max_cycles,
+                                shaping=("ball_seen", "face_ball"), shaping_roles=("striker", "goalie"), **OBS_TYPE)
+
+
+def action_type_of(algo: str) -> str:
+    return "continuous" if algo == "mqf" else "discrete"
+
+
+def config_of(algo: str, reward_scale: float):
+    common = {"buffer_size": 200_000, "reward_scale": reward_scale}
+    if algo == "maac":  # the official batch (1024) and update schedule
+        return maac, maac.MAACConfig(**common)
+    if algo == "maddpg":
+        return maddpg, maddpg.MADDPGConfig(batch_size=256, **common)
+    return mqf, mqf.MQFConfig(batch_size=256, **common)
 
 
 def train(algo: str, env_steps: int, seed: int, reward_scale: float):
-    action_type = "continuous" if algo == "mqf" else "discrete"
+    action_type = action_type_of(algo)
     probe = make_env(action_type)
     others = {agent: RandomPlayer(probe, agent, seed=seed + k) for k, agent in enumerate(PURPLE)}
-    common = {"buffer_size": 200_000, "reward_scale": reward_scale}
-    if algo == "maac":  # the official batch (1024) and update schedule
-        module, config = maac, maac.MAACConfig(**common)
-    elif algo == "maddpg":
-        module, config = maddpg, maddpg.MADDPGConfig(batch_size=256, **common)
-    else:
-        module, config = mqf, mqf.MQFConfig(batch_size=256, **common)
+    module, config = config_of(algo, reward_scale)
     state = module.venv_state(config)
     venv = PettingZooVecEnv([lambda: make_env(action_type)] * 4, agents=list(BLUE), others=others, state=state)
     learner = module.make_learner(config, venv, seed=seed)
@@ -110,14 +122,18 @@ def main(argv=None):
     parser.add_argument("--algos", nargs="+", default=["maddpg", "mqf"], choices=["maddpg", "mqf", "maac"])
     parser.add_argument("--reward-scale", type=float, default=1000.0,
                         help="the learners' reward scale (the shaping terms are +-0.0002 per step)")
+    parser.add_argument("--obs-type", default="vector", choices=["vector", "rays"], help="the players' observations")
+    parser.add_argument("--name", default="soccer_offpolicy", help="result file name in benchmarks/results/")
     args = parser.parse_args(argv)
+    OBS_TYPE["obs_type"] = args.obs_type
+    torch.set_num_threads(1)
     load_before = os.getloadavg()[0]
     rows = {}
     for algo in args.algos:
         start = time.time()
         learner, returns, rate = train(algo, args.env_steps, args.seed, args.reward_scale)
         wall = time.time() - start
-        env = make_env("discrete" if algo == "maddpg" else "continuous", max_cycles=500)
+        env = make_env(action_type_of(algo), max_cycles=500)
         tenth = max(1, len(returns) // 10)
         rows[algo] = {
             **play(env, learned_team(learner, env), args.games, 10_000 + args.seed),
@@ -137,11 +153,12 @@ def main(argv=None):
                       f"{t['return_last10']:.3f}, {t['env_steps_per_s']:.0f} env steps/s") if t else ""
         print(f"{name:<18} {r['wins']:>3}-{r['draws']}-{r['losses']:<3} {r['goals_for']:>3}:{r['goals_against']:<4} "
               f"{100 * r['facing_ball']:11.1f}%  {train_note}")
-    path = write_result("soccer_offpolicy", {
+    path = write_result(args.name, {
         "settings": {"env_steps": args.env_steps, "games": args.games, "seed": args.seed,
                      "reward_scale": args.reward_scale, "copies": 4, "max_cycles_train": 1000,
-                     "max_cycles_games": 500, "obs_type": "vector", "shaping": ["ball_seen", "face_ball"],
-                     "batch_size": 256, "buffer_size": 200_000, "algos": args.algos},
+                     "max_cycles_games": 500, "obs_type": args.obs_type, "shaping": ["ball_seen", "face_ball"],
+                     "batch_size": 256, "buffer_size": 200_000, "algos": args.algos,
+                     "configs": {a: dataclasses.asdict(config_of(a, args.reward_scale)[1]) for a in args.algos}},
         "load_average_1min_before_after": [load_before, os.getloadavg()[0]],
         "teams": rows,
     })

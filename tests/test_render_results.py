@@ -254,7 +254,7 @@ def test_soccer_offpolicy_renders_the_games():
     assert "| MADDPG, discrete (critics on the state) | 0–30–0 | 0:0 | 10.8% | 561 |" in text
     assert "| scripted striker + goalkeeper | 20–10–0 | 20:0 | 37.7% |  |" in text
     prose = " ".join(text.split())
-    assert "500000 env steps of training per learner in 4 copies, seed 0, reward scale 1000" in prose
+    assert "500000 env steps of training per learner in 4 copies, vector observations, seed 0, reward scale 1000" in prose
     assert "MADDPG: 0.100 → 0.500 over 2000 episodes" in prose
 
 
