@@ -244,7 +244,8 @@ def _as_float(value, what: str) -> float:
     except OverflowError:
         number = math.inf
     if not math.isfinite(number):
-        shown = value if isinstance(value, float) or abs(value) < 10**20 else f"an integer of {len(str(abs(value)))} digits"
+        huge_int = isinstance(value, (int, np.integer)) and abs(value) >= 10**20
+        shown = f"an integer of {len(str(abs(value)))} digits" if huge_int else value
         raise ValueError(f"Fault {what} must be a finite number, got {shown}")
     return number
 
