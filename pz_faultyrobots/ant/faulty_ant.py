@@ -409,7 +409,8 @@ class FaultyAntEnv(FaultyParallelEnv):
         parts = self._check_actions(actions)
         flat = []
         for agent, part, size in zip(self.possible_agents, parts, self._act_sizes):
-            part = self._real_array(agent, part)
+            if type(part) is not np.ndarray or part.dtype.kind not in "fiu":  # real arrays: the usual case
+                part = self._real_array(agent, part)
             if part.shape != (size,):
                 raise ValueError(f"action of {agent} must have shape ({size},), got {part.shape}")
             flat.append(part)
