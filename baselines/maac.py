@@ -34,7 +34,9 @@ the tests is not learned that way).
     b_i(o, a_\\i) = Σ_{a'_i} π_i(a'_i | o_i) Q_i(o, (a'_i, a_\\i)),
 
 with every agent's action sampled from its current policy, and ``1e-3 · mean(logits²)`` as the
-official code (discrete). Actors' gradients are clipped at 0.5 per agent.
+official code (discrete). Actors' gradients are clipped at 0.5 per agent. The values and
+baselines of this step are computed with the critic's inputs normalised by its running
+statistics (the official code uses the batch's).
 
 **Discrete actions** (``Discrete``, or ``MultiDiscrete`` such as soccer twos' ``[3, 3, 3]``): one
 categorical over the joint choices of all branches (27 for soccer), so the critic's one pass
@@ -48,10 +50,8 @@ Gaussian actors (log-probabilities with the tanh correction; log std clamped to 
 in the critic's encoder, and the baseline estimated from ``baseline_samples`` (K) samples of
 ``π_i``: ``b_i ≈ (1/K) Σ_k Q_i(o, (a^k_i, a_\\i))``, cheap because ``x_i`` does not depend on
 ``a_i`` (only the action's share of ``f_i(g_i(o_i, a^k_i), x_i)`` is computed per sample; K = 4).
-The values and baselines of the policy step are computed with the inputs normalised by the
-running statistics. The gradient is the
-paper's likelihood-ratio form above (not SAC's reparameterised one), so the baseline matters.
-The temperature ``α`` is fixed.
+The gradient is the paper's likelihood-ratio form above (not SAC's reparameterised one), so the
+baseline matters. The temperature ``α`` is fixed.
 
 **Defaults**, from the official code (``shariqiqbal2810/MAAC``, ``main.py`` and
 ``algorithms/attention_sac.py``): Adam 1e-3 for actors and critics, tau 0.001, gamma 0.99,
@@ -59,7 +59,9 @@ batch 1024, hidden 128 (actors: two layers of 128; critics 128 with 4 heads), 4 
 100 env steps, buffer 10⁶, and the temperature ``α = 1 / reward_scale`` with their
 ``reward_scale`` 100, i.e. ``alpha = 0.01`` here (this package's ``reward_scale`` multiplies the
 stored rewards instead and is 1). The official code subtracts ``α log π̄`` outside the
-``γ (1 − d)`` factor; here it is inside, as in SAC.
+``γ (1 − d)`` factor; here it is inside, as in SAC. The official code acts with its policies from
+the first step and learns once the buffer holds a batch; here the first ``learning_starts`` (256)
+steps of each copy are uniformly random, as for the other off-policy learners.
 
 Every agent's encoders, critic heads and actors are batched per-agent networks
 (:class:`~baselines.common.nets.BatchedLinear`, :class:`~baselines.common.nets.BatchedMLP`):
