@@ -141,9 +141,8 @@ class AttentionCritic(nn.Module):
                  continuous: bool, norm_inputs: bool):
         super().__init__()
         self.n_agents, self.hidden, self.heads, self.continuous = n_agents, hidden, heads, continuous
-        identity = nn.Identity()
-        self.encoder_norm = BatchedInputNorm(n_agents, obs_dim + act_dim) if norm_inputs else identity
-        self.state_norm = BatchedInputNorm(n_agents, obs_dim) if norm_inputs else copy.deepcopy(identity)
+        self.encoder_norm = BatchedInputNorm(n_agents, obs_dim + act_dim) if norm_inputs else nn.Identity()
+        self.state_norm = BatchedInputNorm(n_agents, obs_dim) if norm_inputs else nn.Identity()
         self.encoder = BatchedLinear(n_agents, obs_dim + act_dim, hidden)  # g_i(o_i, a_i)
         self.state_encoder = BatchedLinear(n_agents, obs_dim, hidden)  # h_i(o_i)
         # Shared by all agents: every head's map in one matrix (heads x key size = hidden).
@@ -162,6 +161,14 @@ class AttentionCritic(nn.Module):
     def encode(self, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
         return _leaky(self.encoder(self.encoder_norm(torch.cat((obs, actions), dim=-1))))
 
+    def encode_state(self, obs: torch.Tensor) -> torch.Tensor:
+        return _leaky(self.state_encoder(self.state_norm(obs)))
+
+    def _weights(self, logits: torch.Tensor) -> torch.Tensor:
+        """``α_ij = softmax_j(logit_ij / √d)`` over the others (``j ≠ i``)."""
+        d = self.hidden // self.heads
+        return torch.softmax((logits / math.sqrt(d)).masked_fill(self.others == 0, float("-inf")), dim=-1)
+
     def attend(self, s: torch.Tensor, e: torch.Tensor):
         """``x_i = Σ_{j≠i} α_ij v_j`` for every agent and head; also the logits ``q_i · k_j``."""
         n, batch, hidden = e.shape
@@ -172,14 +179,11 @@ class AttentionCritic(nn.Module):
         logits = torch.einsum("ibhd,jbhd->bhij", q, k)
         if n == 1:  # nobody to attend to
             return torch.zeros_like(e), logits
-        scaled = (logits / math.sqrt(d)).masked_fill(self.others == 0, float("-inf"))
-        weights = torch.softmax(scaled, dim=-1)  # over j != i
-        x = torch.einsum("bhij,jbhd->ibhd", weights, v).reshape(n, batch, hidden)
+        x = torch.einsum("bhij,jbhd->ibhd", self._weights(logits), v).reshape(n, batch, hidden)
         return x, logits
 
     def forward(self, obs: torch.Tensor, actions: torch.Tensor):
-        e = self.encode(obs, actions)
-        s = _leaky(self.state_encoder(self.state_norm(obs)))
+        e, s = self.encode(obs, actions), self.encode_state(obs)
         x, logits = self.attend(s, e)
         own = e if self.continuous else s
         return self.head(torch.cat((own, x), dim=-1)), x, logits
@@ -209,11 +213,8 @@ class AttentionCritic(nn.Module):
 
     def attention_weights(self, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
         """``α`` of every head: ``(batch, heads, agents, agents)``, zero on the diagonal."""
-        e = self.encode(obs, actions)
-        s = _leaky(self.state_encoder(self.state_norm(obs)))
-        _, logits = self.attend(s, e)
-        scaled = (logits / math.sqrt(self.hidden // self.heads)).masked_fill(self.others == 0, float("-inf"))
-        return torch.softmax(scaled, dim=-1)
+        _, logits = self.attend(self.encode_state(obs), self.encode(obs, actions))
+        return self._weights(logits)
 
 
 class Actor(nn.Module):

@@ -53,7 +53,6 @@ class LearnerCheckpointer(Checkpointer):
 
     def __init__(self, learner, save_buffer: bool, pool=None):
         self.learner, self.save_buffer, self.pool = learner, save_buffer, pool
-        self._pool_state = None
 
     def save(self, path: str) -> None:
         self.learner.save(path, buffer=self.save_buffer)
@@ -62,9 +61,8 @@ class LearnerCheckpointer(Checkpointer):
         return {} if self.pool is None else {"pool": self.pool.state_dict()}
 
     def set_rng_state(self, state: dict) -> None:
-        self._pool_state = state.get("pool")
-        if self.pool is not None and self._pool_state is not None:
-            self.pool.load_state_dict(self._pool_state)
+        if self.pool is not None and state.get("pool") is not None:
+            self.pool.load_state_dict(state["pool"])
 
     @property
     def policy(self):
