@@ -167,7 +167,10 @@ class AttentionCritic(nn.Module):
     def _weights(self, logits: torch.Tensor) -> torch.Tensor:
         """``α_ij = softmax_j(logit_ij / √d)`` over the others (``j ≠ i``)."""
         d = self.hidden // self.heads
-        return torch.softmax((logits / math.sqrt(d)).masked_fill(self.others == 0, float("-inf")), dim=-1)
+        scaled = logits * (1.0 / math.sqrt(d)) + self.others.log()  # -inf: an agent never attends to itself
+        # torch.softmax over a last axis this short (the agents) is several times slower on CPU
+        weights = (scaled - scaled.detach().amax(dim=-1, keepdim=True)).exp()
+        return weights / weights.sum(dim=-1, keepdim=True)
 
     def attend(self, s: torch.Tensor, e: torch.Tensor):
         """``x_i = Σ_{j≠i} α_ij v_j`` for every agent and head; also the logits ``q_i · k_j``."""
@@ -202,13 +205,14 @@ class AttentionCritic(nn.Module):
             if isinstance(norm, BatchedInputNorm) else (obs, own_actions.reshape(n, k * batch, act))
         weight = self.encoder.weight  # (agents, obs + act, hidden)
         from_obs = torch.baddbmm(self.encoder.bias, parts[0], weight[:, :obs_dim])  # (agents, B, hidden)
-        from_act = torch.bmm(parts[1], weight[:, obs_dim:]).view(n, k, batch, -1)
-        e = _leaky(from_act + from_obs.unsqueeze(1))  # (agents, K, B, hidden)
+        # in place where it can be: these tensors are K times the batch (no gradient flows here)
+        e = torch.bmm(parts[1], weight[:, obs_dim:]).view(n, k, batch, -1)
+        e = F.leaky_relu_(e.add_(from_obs.unsqueeze(1)))  # (agents, K, B, hidden)
         first, last = self.head.layers
         h = self.hidden
         from_x = torch.baddbmm(first.bias, x, first.weight[:, h:])  # (agents, B, hidden)
-        hidden = torch.bmm(e.reshape(n, k * batch, h), first.weight[:, :h]).view(n, k, batch, -1)
-        hidden = _leaky(hidden + from_x.unsqueeze(1)).reshape(n, k * batch, -1)
+        hidden = torch.bmm(e.view(n, k * batch, h), first.weight[:, :h]).view(n, k, batch, -1)
+        hidden = F.leaky_relu_(hidden.add_(from_x.unsqueeze(1))).view(n, k * batch, -1)
         return last(hidden).view(n, k, batch, -1)
 
     def attention_weights(self, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:

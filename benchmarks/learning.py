@@ -13,10 +13,17 @@ writes each algorithm's learning curve over seeds (``<algo>_learning_curve.png``
 MADDPG and MQF take one gradient update per step of the 4 copies (batch 256, hidden 64-64);
 MADDPG's critics read the env's state (``--maddpg-critic obs``: all observations).
 
+``--jobs N`` trains N (algorithm, seed) runs at once, each a process with one torch thread (the
+training rates are then measured with N runs sharing the machine). ``--reuse`` takes a finished
+run directory already under ``--out`` whose saved configuration equals the one this invocation
+would train (same learner config, env, steps, seed) instead of training it again, so that seeds
+can be added to an earlier run; the result lists which runs were reused.
+
 Writes ``result.json`` into ``--out`` and the result file ``benchmarks/results/learning.json``
 (``learning_maddpg_obs.json`` with ``--maddpg-critic obs``) that ``render_results.py`` renders.
 
-Usage: ``python benchmarks/learning.py [--algos ppo maddpg mqf] [--env-steps 200000] [--seeds 0 1 2]``
+Usage: ``python benchmarks/learning.py [--algos ppo maddpg mqf] [--env-steps 200000] [--seeds 0 1 2]
+[--jobs 1] [--reuse]``
 """
 
 from __future__ import annotations
@@ -69,14 +76,47 @@ def algo_config(algo: str, args):
     return mqf.MQFConfig(batch_size=256, buffer_size=200_000)
 
 
-def train_one(algo: str, seed: int, args) -> str:
+def run_configs(algo: str, seed: int, args):
+    """The (learner, env, run) configs of one training run of this benchmark."""
     env = EnvConfig(env_id="faulty_ant-v0", preset="PAPER_R2", env_kwargs={"partition": "4x2"}, n_envs=args.n_envs)
     run = RunConfig(total_timesteps=args.env_steps, seed=seed, runs_dir=args.out, progress=False,
                     eval_episodes=args.eval_episodes)
-    config = algo_config(algo, args)
+    return algo_config(algo, args), env, run
+
+
+def train_one(algo: str, seed: int, args) -> tuple[str, float]:
+    """Train one run; its directory and wall time (s)."""
+    start = time.time()
+    config, env, run = run_configs(algo, seed, args)
     if algo == "ppo":
-        return ppo.train(config, env, run)
-    return train_off_policy(algo, {"maddpg": maddpg, "mqf": mqf, "maac": maac}[algo], config, env, run)
+        run_dir = ppo.train(config, env, run)
+    else:
+        run_dir = train_off_policy(algo, {"maddpg": maddpg, "mqf": mqf, "maac": maac}[algo], config, env, run)
+    return run_dir, time.time() - start
+
+
+def finished_run(algo: str, seed: int, args) -> str | None:
+    """The newest finished run directory under ``--out`` trained with exactly this benchmark's
+    configuration of ``algo`` and ``seed``, or None."""
+    configs = run_configs(algo, seed, args)
+    expected = {type(c).__name__: dataclasses.asdict(c) for c in configs}
+    # a field the saved run predates had its default value then
+    defaults = {type(c).__name__: dataclasses.asdict(type(c)()) for c in configs}
+    if not os.path.isdir(args.out):
+        return None
+    for name in sorted(os.listdir(args.out), reverse=True):
+        run_dir = os.path.join(args.out, name)
+        if not all(os.path.exists(os.path.join(run_dir, f)) for f in ("config.json", "summary.txt",
+                                                                       "evaluations.csv", "episodes.csv")):
+            continue
+        with open(os.path.join(run_dir, "config.json")) as f:
+            saved = json.load(f)
+        if saved.get("algo") != algo or saved.get("resumed_from"):
+            continue
+        if any({**defaults[key], **saved.get(key, {})} != value for key, value in expected.items()):
+            continue
+        return run_dir
+    return None
 
 
 def main(argv=None):
@@ -89,25 +129,53 @@ def main(argv=None):
     parser.add_argument("--out", default="runs/bench_learning")
     parser.add_argument("--maddpg-critic", default="state", choices=maddpg.CRITIC_INPUTS,
                         help="what MADDPG's critics read besides the joint action")
+    parser.add_argument("--jobs", type=int, default=1, help="runs trained at once (one process each)")
+    parser.add_argument("--reuse", action="store_true",
+                        help="take finished runs under --out with this benchmark's configuration instead of retraining")
+    parser.add_argument("--results-dir", default=None, help="where the result file goes ('' to skip writing it)")
     parser.add_argument("--name", default="",
                         help="result file name in benchmarks/results/ (default: learning, or learning_maddpg_<critic>)")
     args = parser.parse_args(argv)
     os.makedirs(args.out, exist_ok=True)
     load_before = os.getloadavg()[0]
     agents = 4
+    if args.jobs < 1:
+        parser.error("--jobs must be at least 1")
+    trials = [(algo, seed) for algo in args.algos for seed in args.seeds]
+    done, reused = {}, []
+    for trial in trials:
+        run_dir = finished_run(*trial, args) if args.reuse else None
+        if run_dir is not None:
+            done[trial] = (run_dir, None)
+            reused.append(run_dir)
+            print(f"{trial[0]} seed {trial[1]}: reusing {run_dir}", flush=True)
+    todo = [t for t in trials if t not in done]
+    if args.jobs == 1:
+        for trial in todo:
+            done[trial] = train_one(*trial, args)
+            print(f"{trial[0]} seed {trial[1]}: {done[trial][1]:.0f} s ({done[trial][0]})", flush=True)
+    elif todo:
+        import concurrent.futures
+        import multiprocessing
+        with concurrent.futures.ProcessPoolExecutor(args.jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
+            futures = {pool.submit(train_one, *trial, args): trial for trial in todo}
+            for future in concurrent.futures.as_completed(futures):
+                trial = futures[future]
+                done[trial] = future.result()
+                print(f"{trial[0]} seed {trial[1]}: {done[trial][1]:.0f} s ({done[trial][0]})", flush=True)
     results = {}
     for algo in args.algos:
         run_dirs, final, evals, rates, times = [], [], [], [], []
         for seed in args.seeds:
-            start = time.time()
-            run_dir = train_one(algo, seed, args)
-            elapsed = time.time() - start
+            run_dir, elapsed = done[(algo, seed)]
             rows = read_csv(os.path.join(run_dir, "episodes.csv"))
             returns = np.array([float(r["return"]) for r in rows])
             final.append(float(returns[-max(1, len(returns) // 10):].mean()))
             evals.append(float(read_csv(os.path.join(run_dir, "evaluations.csv"))[-1]["mean_return"]))
             summary = open(os.path.join(run_dir, "summary.txt")).read()
             rates.append(float(re.search(r"env steps/s: (\d+)", summary).group(1)))
+            if elapsed is None:
+                elapsed = float(re.search(r"wall time: ([\d.]+) s", summary).group(1))
             run_dirs.append(run_dir)
             times.append(elapsed)
             print(f"{algo} seed {seed}: last-10% return {final[-1]:.2f}, eval {evals[-1]:.2f}, "
@@ -127,15 +195,18 @@ def main(argv=None):
     settings = {
         "env": "faulty_ant-v0", "partition": "4x2", "preset": "PAPER_R2", "agents": agents,
         "env_steps": args.env_steps, "seeds": args.seeds, "n_envs": args.n_envs,
-        "eval_episodes": args.eval_episodes, "maddpg_critic": args.maddpg_critic,
+        "eval_episodes": args.eval_episodes, "maddpg_critic": args.maddpg_critic, "jobs": args.jobs,
+        "reused_runs": reused,
         "configs": {algo: dataclasses.asdict(algo_config(algo, args)) for algo in args.algos},
     }
     name = args.name or ("learning" if args.maddpg_critic == "state" else f"learning_maddpg_{args.maddpg_critic}")
-    path = write_result(name, {"settings": settings,
-                               "load_average_1min_before_after": [load_before, os.getloadavg()[0]],
-                               "algos": {a: results[a] for a in args.algos},
-                               "random": results["random"]})
-    print(f"wrote {path}")
+    if args.results_dir != "":
+        kwargs = {} if args.results_dir is None else {"results_dir": args.results_dir}
+        path = write_result(name, {"settings": settings,
+                                   "load_average_1min_before_after": [load_before, os.getloadavg()[0]],
+                                   "algos": {a: results[a] for a in args.algos},
+                                   "random": results["random"]}, **kwargs)
+        print(f"wrote {path}")
     for algo in args.algos:
         r = results[algo]
         print(f"{algo}: last-10% return {r['last10_mean']:.2f} ± {r['last10_std']:.2f}, "

@@ -13,6 +13,12 @@ A round times every contender for ``--updates`` updates, back to back; a cost is
 (issue 11): MAAC 4x2 ≤ 1.5× MADDPG 4x2, and MAAC 8x1 ≤ 3× MAAC 2x4 (the attention's logits
 grow with n², its encoders and heads with n).
 
+Beside the times, the arithmetic: the floating-point operations of one update of each contender,
+counted by ``torch.utils.flop_counter.FlopCounterMode`` (matrix products, forward and backward),
+so that a cost ratio can be read against the work ratio: a MAAC update has to evaluate its whole
+critic three times (target, loss, the policy step's values), the policy step's baseline once
+more per sample of the agent's own action, and every agent's critic reads every agent.
+
 Writes ``benchmarks/results/maac_throughput.json`` (through ``results.write_result``), which
 ``render_results.py`` renders into the README and ``docs/results.md``.
 
@@ -67,7 +73,12 @@ def prepared(algo: str, partition: str, args):
         return (time.perf_counter() - start) / updates * 1e3
 
     run(3)  # warm-up
-    return run, {"agents": n, "obs_dim": obs_dim, "act_dim": act_dim, "state_dim": learner.state_dim}
+    from torch.utils.flop_counter import FlopCounterMode
+
+    with FlopCounterMode(display=False) as counter:
+        learner.update()
+    return run, {"agents": n, "obs_dim": obs_dim, "act_dim": act_dim, "state_dim": learner.state_dim,
+                 "gflop_per_update": counter.get_total_flops() / 1e9}
 
 
 def main(argv=None):
@@ -95,10 +106,13 @@ def main(argv=None):
         "maac 4x2 / maac 2x4": paired_ratio(rounds, "maac 4x2", "maac 2x4"),
     }
     costs = {name: float(np.median([r[name] for r in rounds])) for name in runs}
+    work = {f"{a} / {b}": sizes[a]["gflop_per_update"] / sizes[b]["gflop_per_update"]
+            for a, b in (name.split(" / ") for name in ratios)}
     for name, cost in costs.items():
         print(f"{name:<12} {cost:8.2f} ms/update  {sizes[name]}")
     for name, ratio in ratios.items():
-        print(f"{name:<24} = {ratio['median']:.2f}x ({ratio['min']:.2f}-{ratio['max']:.2f})")
+        print(f"{name:<24} = {ratio['median']:.2f}x ({ratio['min']:.2f}-{ratio['max']:.2f}); "
+              f"floating-point work {work[name]:.2f}x")
     print("(targets: maac 4x2 / maddpg 4x2 <= 1.5x; maac 8x1 / maac 2x4 <= 3x)")
     if args.results_dir != "":
         kwargs = {} if args.results_dir is None else {"results_dir": args.results_dir}
@@ -111,7 +125,7 @@ def main(argv=None):
                          "maddpg_critic_input": "state", "versions": {"torch": torch.__version__}},
             "load_average_1min_before_after": [load_before, os.getloadavg()[0]],
             "contenders": {name: {"ms_per_update": costs[name], **sizes[name]} for name in runs},
-            "ratios": ratios, "rounds": rounds, "round_digits": 2,
+            "ratios": ratios, "work_ratios": work, "rounds": rounds, "round_digits": 2,
             "targets": {"maac 4x2 / maddpg 4x2": 1.5, "maac 8x1 / maac 2x4": 3.0},
         }, **kwargs)
         print(f"wrote {path}")

@@ -208,14 +208,28 @@ def render_maac_throughput(record: dict) -> str:
            f"continuous actions, one torch thread; {settings['rounds']} rounds of {settings['updates']} updates per "
            "contender, back to back. A cost is the median over rounds; a ratio the median of the two costs measured "
            "in the same round (its range over the rounds in brackets).")
+    work = data.get("work_ratios")
+    header, align = ["contender", "agents", "ms per update"], "lrr"
     rows = [[name, row["agents"], f"{row['ms_per_update']:.1f}"] for name, row in data["contenders"].items()]
+    if work:
+        header, align = header + ["GFLOP per update"], align + "r"
+        for row, contender in zip(rows, data["contenders"].values()):
+            row.append(f"{contender['gflop_per_update']:.2f}")
     first, second = "maac 4x2 / maddpg 4x2", "maac 8x1 / maac 2x4"
     verdict = (f"Targets: MAAC 4x2 ≤ {targets[first]:g}× MADDPG 4x2 (measured **{times(ratios[first])}**: "
                f"{met(ratios[first]['median'], targets[first], at_most=True)}) and MAAC 8x1 ≤ {targets[second]:g}× "
                f"MAAC 2x4 (**{times(ratios[second])}**: {met(ratios[second]['median'], targets[second], at_most=True)}); "
                f"4x2 over 2x4: {times(ratios['maac 4x2 / maac 2x4'])}.")
-    return "\n\n".join([paragraph(how), table(["contender", "agents", "ms per update"], rows, "lrr"),
-                          paragraph(verdict)])
+    if work:
+        verdict += (f" The floating-point work alone (matrix products forward and backward, counted by torch's "
+                    f"FlopCounterMode) is {work[first]:.2f}× and {work[second]:.2f}× respectively.")
+        below = [name for name in (first, second) if work[name] > targets[name]]
+        if below:
+            verdict += (" " + " and ".join(f"the target {name} ≤ {targets[name]:g}×" for name in below)
+                        + (" asks" if len(below) == 1 else " ask") + " for less time than that work ratio: MAAC "
+                        "evaluates its whole critic three times an update (target, loss, the policy step) and every "
+                        "agent's critic reads every agent.")
+    return "\n\n".join([paragraph(how), table(header, rows, align), paragraph(verdict)])
 
 
 def render_soak(record: dict) -> str:

@@ -284,3 +284,20 @@ def test_maac_throughput_renders_costs_and_both_targets():
     prose = " ".join(text.split())
     assert "MAAC 4x2 ≤ 1.5× MADDPG 4x2 (measured **2.25× (2.20–2.30)**: **not met**)" in prose
     assert "MAAC 8x1 ≤ 3× MAAC 2x4 (**2.90× (2.85–2.95)**: met)" in prose
+
+
+def test_maac_throughput_renders_the_work_and_says_which_target_is_below_it():
+    rows = {"maac 2x4": (2, 60.0, 2.7), "maac 4x2": (4, 90.0, 5.2), "maac 8x1": (8, 210.0, 10.2),
+            "maddpg 4x2": (4, 40.0, 2.1)}
+    text = render_results.render("maac_throughput", record("maac_throughput", {
+        "settings": {"batch": 1024, "width": 128, "updates": 30, "rounds": 5, "attend_heads": 4},
+        "contenders": {n: {"agents": a, "ms_per_update": c, "gflop_per_update": g} for n, (a, c, g) in rows.items()},
+        "ratios": {"maac 4x2 / maddpg 4x2": ratio(2.25), "maac 8x1 / maac 2x4": ratio(2.9),
+                   "maac 4x2 / maac 2x4": ratio(1.5)},
+        "work_ratios": {"maac 4x2 / maddpg 4x2": 2.48, "maac 8x1 / maac 2x4": 2.5, "maac 4x2 / maac 2x4": 1.9},
+        "targets": {"maac 4x2 / maddpg 4x2": 1.5, "maac 8x1 / maac 2x4": 3.0}, "rounds": []}))
+    assert "| maac 8x1 | 8 | 210.0 | 10.20 |" in text
+    prose = " ".join(text.split())
+    assert "is 2.48× and 2.50× respectively" in prose
+    assert "the target maac 4x2 / maddpg 4x2 ≤ 1.5× asks for less time than that work ratio" in prose
+    assert "maac 8x1 / maac 2x4 ≤ 3× asks" not in prose

@@ -1,0 +1,33 @@
+"""The learning benchmark's driver, at a tiny budget: parallel runs, and reusing finished runs."""
+
+import json
+import os
+import sys
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "benchmarks"))
+
+import learning  # noqa: E402
+
+
+def run_dirs(out):
+    return [name for name in os.listdir(out) if name.startswith("faulty_ant-v0__")]
+
+
+def test_runs_in_parallel_then_reuses_only_runs_of_the_same_configuration(tmp_path, capsys):
+    out = str(tmp_path / "runs")
+    common = ["--algos", "maddpg", "--env-steps", "1200", "--eval-episodes", "1", "--out", out,
+              "--results-dir", str(tmp_path)]
+    first = learning.main(common + ["--seeds", "0", "1", "--jobs", "2"])
+    assert len(run_dirs(out)) == 2
+    capsys.readouterr()
+    # seed 1 is reused, seed 2 is new; a run of another budget is never taken for this one
+    second = learning.main(common + ["--seeds", "1", "2", "--reuse"])
+    printed = capsys.readouterr().out
+    assert "maddpg seed 1: reusing" in printed and "maddpg seed 2: reusing" not in printed
+    assert second["maddpg"]["last10"][0] == first["maddpg"]["last10"][1]
+    assert len(run_dirs(out)) == 3
+    record = json.load(open(tmp_path / "learning.json"))["data"]
+    assert record["settings"]["reused_runs"] == [second["maddpg"]["runs"][0]]
+    learning.main(common[:3] + ["1000"] + common[4:] + ["--seeds", "1", "--reuse"])
+    assert "reusing" not in capsys.readouterr().out
+    assert len(run_dirs(out)) == 4
