@@ -30,8 +30,12 @@ ALGOS = {
     "maddpg": ("baselines.maddpg", "MADDPGConfig"),
     "mqf": ("baselines.mqf", "MQFConfig"),
     "maac": ("baselines.maac", "MAACConfig"),
+    "mappo": ("baselines.mappo", "MAPPOConfig"),
+    "happo": ("baselines.happo", "HAPPOConfig"),
+    "hatrpo": ("baselines.hatrpo", "HATRPOConfig"),
 }
-OFF_POLICY = ("maddpg", "mqf", "maac")
+#: our own learners, on the shared collection loop (the others are stable-baselines3's)
+OFF_POLICY = ("maddpg", "mqf", "maac", "mappo", "happo", "hatrpo")
 EXTRA = "pip install torch==2.13.0 && pip install 'pz_faultyrobots[baselines]'"
 
 

@@ -12,7 +12,7 @@ from pettingzoo import ParallelEnv
 
 pytest.importorskip("stable_baselines3")
 
-from baselines import maac, maddpg, mqf  # noqa: E402
+from baselines import happo, hatrpo, maac, maddpg, mappo, mqf  # noqa: E402
 from baselines.__main__ import main as cli  # noqa: E402
 from baselines.common.config import EnvConfig, RunConfig  # noqa: E402
 from baselines.common.driver import Checkpointer, RunDriver  # noqa: E402
@@ -28,7 +28,12 @@ ALGO_ARGS = {
     "mqf": ["--algo-learning-starts", "30", "--algo-batch-size", "32", "--algo-n-samples", "64"],
     "maac": ["--algo-learning-starts", "30", "--algo-batch-size", "32", "--algo-update-every", "4",
              "--algo-updates-per-step", "1", "--algo-hidden", "16", "--algo-critic-hidden", "16"],
+    # rollouts of 30 steps of each copy: the checkpoint at 200 env steps falls inside the fourth
+    "mappo": ["--algo-n-steps", "30", "--algo-hidden", "16,16"],
+    "happo": ["--algo-n-steps", "30", "--algo-hidden", "16,16"],
+    "hatrpo": ["--algo-n-steps", "30", "--algo-hidden", "16,16"],
 }
+MODULES = {"maddpg": maddpg, "mqf": mqf, "maac": maac, "mappo": mappo, "happo": happo, "hatrpo": hatrpo}
 
 
 def counters_of(checkpoint):
@@ -50,7 +55,7 @@ def final(run_dir):
     return os.path.join(run_dir, "checkpoints", "final.zip")
 
 
-@pytest.mark.parametrize("algo", ["ppo", "maddpg", "mqf", "maac"])
+@pytest.mark.parametrize("algo", ["ppo", "maddpg", "mqf", "maac", "mappo", "happo", "hatrpo"])
 def test_a_resumed_run_continues_exactly_as_the_uninterrupted_run(tmp_path, capsys, algo):
     """400 env steps in one go, or 200 and then 200 more from the checkpoint: the same episodes,
     returns and trainer faults (a fault pending at the resume fires at the same step)."""
@@ -77,7 +82,7 @@ def assert_same_weights(algo, a, b):
 
         pairs = zip(PPO.load(a).policy.parameters(), PPO.load(b).policy.parameters())
     else:
-        module = {"maddpg": maddpg, "mqf": mqf, "maac": maac}[algo]
+        module = MODULES[algo]
         x, y = module.load_learner(a), module.load_learner(b)
         pairs = [(p, q) for name in x.STATE if not name.endswith("opt") and name != "optimizer"
                  for p, q in zip([*getattr(x, name).parameters(), *getattr(x, name).buffers()],
@@ -87,10 +92,11 @@ def assert_same_weights(algo, a, b):
 
 SELF_PLAY_ARGS = {"ppo": ["--algo-n-steps", "20", "--algo-batch-size", "40"],
                   "maac": ["--algo-learning-starts", "10", "--algo-batch-size", "16", "--algo-update-every", "4",
-                           "--algo-updates-per-step", "1", "--algo-hidden", "16", "--algo-critic-hidden", "16"]}
+                           "--algo-updates-per-step", "1", "--algo-hidden", "16", "--algo-critic-hidden", "16"],
+                  "happo": ["--algo-n-steps", "15", "--algo-hidden", "16,16"]}
 
 
-@pytest.mark.parametrize("algo", ["ppo", "maac"])
+@pytest.mark.parametrize("algo", ["ppo", "maac", "happo"])
 def test_a_resumed_self_play_run_continues_exactly(tmp_path, capsys, algo):
     """The opponent pool (snapshots, drawn opponent, its stream) resumes with the learner, for SB3
     learners and for the package's off-policy ones (whose actors the opponents play)."""

@@ -13,6 +13,7 @@ import math
 
 import torch
 from torch import nn
+from torch.nn import functional as F
 
 ACTIVATIONS = {"relu": torch.relu, "tanh": torch.tanh, "leaky_relu": torch.nn.functional.leaky_relu,
                "identity": lambda x: x}
@@ -55,6 +56,79 @@ class BatchedMLP(nn.Module):
         for layer in self.layers[:-1]:
             x = self.activation(layer(x))
         return self.output_activation(self.layers[-1](x))
+
+
+class AgentMLP(nn.Module):
+    """One MLP per member with **its own parameters** (so that one agent can be stepped alone, as
+    HAPPO's and HATRPO's sequential updates need), evaluated for all members at once by stacking
+    their weights into one ``torch.baddbmm`` per layer.
+
+    HARL's MLP (``harl/models/base/mlp.py``): an optional ``LayerNorm`` of the input
+    (``use_feature_normalization``), then ``Linear -> activation -> LayerNorm`` per hidden layer,
+    weights orthogonal with the activation's gain, biases zero; the output layer orthogonal with
+    ``out_gain`` (0.01 for HARL's action means).
+
+    ``forward(x)``: ``(n_members, batch, in) -> (n_members, batch, out)``;
+    ``forward_member(i, x)``: member ``i`` alone, ``(batch, in) -> (batch, out)``.
+    """
+
+    def __init__(self, n_members: int, in_features: int, out_features: int, hidden=(128, 128),
+                 activation: str = "relu", layer_norm: bool = True, input_norm: bool = True, out_gain: float = 1.0):
+        super().__init__()
+        if activation not in ACTIVATIONS or activation == "identity":
+            raise ValueError(f"Unknown activation {activation!r}; valid: relu, tanh, leaky_relu")
+        self.n_members, self.activation = n_members, ACTIVATIONS[activation]
+        self.layer_norm, self.input_norm = layer_norm, input_norm
+        sizes = [in_features, *hidden, out_features]
+        gain = nn.init.calculate_gain(activation)
+        self.members = nn.ModuleList()
+        for _ in range(n_members):
+            member = nn.Module()
+            member.linears = nn.ModuleList(nn.Linear(a, b) for a, b in zip(sizes[:-1], sizes[1:]))
+            for k, linear in enumerate(member.linears):
+                nn.init.orthogonal_(linear.weight, gain=out_gain if k == len(sizes) - 2 else gain)
+                nn.init.zeros_(linear.bias)
+            member.norms = nn.ModuleList(nn.LayerNorm(h) for h in hidden) if layer_norm else nn.ModuleList()
+            member.input = nn.LayerNorm(in_features) if input_norm else nn.Identity()
+            self.members.append(member)
+
+    def forward_member(self, i: int, x: torch.Tensor) -> torch.Tensor:
+        member = self.members[i]
+        x = member.input(x)
+        last = len(member.linears) - 1
+        for k, linear in enumerate(member.linears):
+            x = linear(x)
+            if k < last:
+                x = self.activation(x)
+                if self.layer_norm:
+                    x = member.norms[k](x)
+        return x
+
+    @staticmethod
+    def _stacked_norm(x: torch.Tensor, norms) -> torch.Tensor:
+        weight = torch.stack([norm.weight for norm in norms]).unsqueeze(1)
+        bias = torch.stack([norm.bias for norm in norms]).unsqueeze(1)
+        return torch.addcmul(bias, F.layer_norm(x, x.shape[-1:], eps=norms[0].eps), weight)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if x.dim() != 3 or x.shape[0] != self.n_members:
+            raise ValueError(f"input must be (n_members={self.n_members}, batch, features), got {tuple(x.shape)}")
+        members = self.members
+        if self.input_norm:
+            x = self._stacked_norm(x, [m.input for m in members])
+        last = len(members[0].linears) - 1
+        for k in range(last + 1):
+            weight = torch.stack([m.linears[k].weight for m in members]).transpose(1, 2)
+            bias = torch.stack([m.linears[k].bias for m in members]).unsqueeze(1)
+            x = torch.baddbmm(bias, x, weight)
+            if k < last:
+                x = self.activation(x)
+                if self.layer_norm:
+                    x = self._stacked_norm(x, [m.norms[k] for m in members])
+        return x
+
+    def member_parameters(self, i: int) -> list[nn.Parameter]:
+        return list(self.members[i].parameters())
 
 
 class BatchedInputNorm(nn.Module):

@@ -86,7 +86,7 @@ def train_off_policy(algo_name: str, module, algo_cfg, env_cfg: EnvConfig, run_c
         raise ValueError(f"{algo_name} trains all agents jointly; --mode {run_cfg.mode!r} does not apply")
     if selfplay.self_play and not getattr(module, "HAS_ACTOR", False):
         raise ValueError(f"self-play plays snapshots of the learner's actors: {algo_name} has none (ppo, a2c, maddpg "
-                         "and maac have)")
+                         "maac, mappo, happo and hatrpo have)")
     set_torch_threads(run_cfg.torch_threads)
     pool = None
     if selfplay.self_play:

@@ -147,8 +147,9 @@ class OffPolicyLearner:
         return self.config.updates_per_step
 
     # -- replay ----------------------------------------------------------------------------
-    def observe(self, obs, actions, rewards, next_obs, terminated, state=None, next_state=None) -> None:
-        """Store one joint transition per env copy; rewards are scaled by ``reward_scale``."""
+    def observe(self, obs, actions, rewards, next_obs, terminated, state=None, next_state=None, ended=None) -> None:
+        """Store one joint transition per env copy; rewards are scaled by ``reward_scale``
+        (``ended``, the copies whose episode ended either way, is for on-policy learners)."""
         rewards = self.config.reward_scale * np.asarray(rewards)
         if self.state_dim:
             self.buffer.add(obs, actions, rewards, next_obs, terminated, state, next_state)
@@ -296,15 +297,17 @@ def run_off_policy(learner, venv, total_steps: int, seed: int = 0, driver=None, 
             # no bootstrap only if an agent's episode ended by termination, not by the time limit
             terminated[c] = float(any(dones[c, i] and not info.get("TimeLimit.truncated", False)
                                       for i, info in enumerate(slots)))
+        ended_mask = np.zeros(venv.n_copies)
+        ended_mask[ended] = 1.0
         if with_state:
             next_state = copy_states(venv, infos)
             after_reset = next_state.copy()
             for c in ended:
                 next_state[c] = infos[c * n_agents]["terminal_state"]
-            learner.observe(obs, actions, rewards, next_obs, terminated, state, next_state)
+            learner.observe(obs, actions, rewards, next_obs, terminated, state, next_state, ended=ended_mask)
             state = after_reset
         else:
-            learner.observe(obs, actions, rewards, next_obs, terminated)
+            learner.observe(obs, actions, rewards, next_obs, terminated, ended=ended_mask)
         running += rewards.mean(axis=1)
         for c in ended:
             returns.append(float(running[c]))

@@ -1,0 +1,162 @@
+"""HATRPO — heterogeneous-agent trust region policy optimisation (Kuba et al. 2022, "Trust Region
+Policy Optimisation in Multi-Agent Reinforcement Learning", ICLR; the HARL code,
+``harl/algorithms/actors/hatrpo.py`` and ``harl/utils/trpo_util.py``).
+
+The agents are updated one after another in a fresh random permutation, as HAPPO
+(:mod:`baselines.happo`), each on the advantage weighted by the earlier agents' ratio product
+``M``; agent ``i_m`` takes one natural-gradient step on the surrogate
+``L(θ) = E[M · r_θ · A]`` (``r_θ`` its policy ratio to the rollout's policy) under the trust
+region ``KL(π_old ‖ π_θ) ≤ δ`` (TRPO, Schulman et al. 2015):
+
+1. ``g = ∇L``; the step direction ``x ≈ (F + λI)⁻¹ g`` by ``cg_iterations`` conjugate-gradient
+   iterations, ``F`` the Fisher matrix applied as the Hessian of the mean KL at the current
+   parameters (Fisher-vector products by double back-propagation), damping ``λ`` = 0.1 as HARL;
+2. the full step ``x · sqrt(2δ / xᵀ(F + λI)x)`` (the KL's quadratic model reaches δ);
+3. a backtracking line search: fractions ``1, β, β², …`` (``ls_steps`` tries, β =
+   ``backtrack_coeff``) until the step keeps the sampled mean KL below δ, improves the
+   surrogate, and improves it by at least ``accept_ratio`` of the linear model's expectation;
+   if no fraction passes, the agent's policy stays as it was.
+
+Defaults: HARL's ``tuned_configs/mamujoco/Ant-v2-4x2/hatrpo/config.json`` (δ = 0.005, 10 line
+search steps, β = 0.8, accept ratio 0.5; conjugate gradient with 10 iterations and residual
+tolerance 1e-10 from ``trpo_util.py``). ``factors``, ``order`` and ``steps`` keep the last
+update's ``M``, permutation and accepted step fractions (0 for a rejected step).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+
+import torch
+from torch.nn.utils import parameters_to_vector, vector_to_parameters
+
+from baselines.common.config import option
+from baselines.common.offpolicy import LearnerSpec, train_learner
+from baselines.common.onpolicy import OnPolicyBase, OnPolicyLearner, spec_of, venv_state  # noqa: F401
+
+
+@dataclasses.dataclass
+class HATRPOConfig(OnPolicyBase):
+    """HATRPO hyperparameters (HARL's MaMuJoCo defaults)."""
+
+    kl_threshold: float = option(0.005, "trust region: the largest mean KL of a step (delta)", low=0.0, low_open=True)
+    ls_steps: int = option(10, "line search: step fractions tried", low=1)
+    backtrack_coeff: float = option(0.8, "line search: each try shrinks the step by this", low=0.0, high=1.0,
+                                    low_open=True, high_open=True)
+    accept_ratio: float = option(0.5, "line search: the least improvement, as a fraction of the expected one",
+                                 low=0.0)
+    cg_iterations: int = option(10, "conjugate-gradient iterations", low=1)
+    cg_damping: float = option(0.1, "damping added to the Fisher matrix", low=0.0)
+
+
+def conjugate_gradient(matvec, b: torch.Tensor, iterations: int, residual_tol: float = 1e-10) -> torch.Tensor:
+    """``x`` with ``A x ≈ b`` for a symmetric positive-definite ``A`` given as ``matvec``."""
+    x = torch.zeros_like(b)
+    r, p = b.clone(), b.clone()
+    rr = r @ r
+    for _ in range(iterations):
+        ap = matvec(p)
+        alpha = rr / (p @ ap)
+        x += alpha * p
+        r -= alpha * ap
+        new_rr = r @ r
+        if new_rr < residual_tol:
+            break
+        p = r + (new_rr / rr) * p
+        rr = new_rr
+    return x
+
+
+class HATRPO(OnPolicyLearner):
+    """Agents updated in a random order, each by a trust-region step on the ``M``-weighted surrogate."""
+
+    CONFIG = HATRPOConfig
+
+    def __init__(self, config: HATRPOConfig, spec: LearnerSpec, seed: int = 0, device: str = "cpu"):
+        super().__init__(config, spec, seed, device)
+        self.factors, self.order, self.steps = None, None, None
+
+    def _detached(self, dist):
+        return tuple(t.detach() for t in dist) if isinstance(dist, tuple) else dist.detach()
+
+    def fisher_vector_product(self, agent: int, obs: torch.Tensor, vector: torch.Tensor) -> torch.Tensor:
+        """``(F + λI) v`` for agent ``agent``'s policy on ``obs``: ``F`` the Hessian of the mean
+        ``KL(π_θ⁰ ‖ π_θ)`` at ``θ = θ⁰``."""
+        params = self.member_parameters(agent)
+        dist = self.distribution(obs, agent=agent)
+        kl = self.kl(self._detached(dist), dist).mean()
+        grads = parameters_to_vector(torch.autograd.grad(kl, params, create_graph=True))
+        hvp = torch.autograd.grad(grads @ vector, params)
+        return parameters_to_vector(hvp) + self.config.cg_damping * vector
+
+    def trust_region_step(self, agent: int, obs, actions, old_log_prob, weighted_advantages) -> dict:
+        """One HATRPO step of ``agent`` (module docstring); returns the accepted fraction (0 when
+        the policy was kept), the step's mean KL and the surrogate's improvement."""
+        c = self.config
+        params = self.member_parameters(agent)
+
+        def surrogate() -> torch.Tensor:
+            log_prob, _ = self.log_prob_entropy(self.distribution(obs, agent=agent), actions)
+            return (torch.exp(log_prob - old_log_prob) * weighted_advantages).mean()
+
+        loss = surrogate()
+        grad = parameters_to_vector(torch.autograd.grad(loss, params)).detach()
+        with torch.no_grad():
+            old_dist = self._detached(self.distribution(obs, agent=agent))
+        direction = conjugate_gradient(lambda v: self.fisher_vector_product(agent, obs, v).detach(), grad,
+                                       c.cg_iterations)
+        quadratic = direction @ self.fisher_vector_product(agent, obs, direction).detach()
+        full_step = direction * torch.sqrt(2 * c.kl_threshold / quadratic.clamp_min(1e-12))
+        start = parameters_to_vector(params).detach().clone()
+        expected = (grad @ full_step).item()
+        fraction = 1.0
+        with torch.no_grad():
+            for _ in range(c.ls_steps):
+                vector_to_parameters(start + fraction * full_step, params)
+                improvement = (surrogate() - loss).item()
+                kl = self.kl(old_dist, self.distribution(obs, agent=agent)).mean().item()
+                if kl < c.kl_threshold and improvement > 0 and improvement / max(expected * fraction, 1e-12) > \
+                        c.accept_ratio:
+                    return {"fraction": fraction, "kl": kl, "improvement": improvement}
+                fraction *= c.backtrack_coeff
+            vector_to_parameters(start, params)
+        return {"fraction": 0.0, "kl": 0.0, "improvement": 0.0}
+
+    def update_actors(self, obs, actions, advantages) -> dict:
+        n, batch = self.n_agents, obs.shape[1]
+        with torch.no_grad():
+            old_log_prob, _ = self.log_prob_entropy(self.distribution(obs), actions)
+        factor = torch.ones(batch, device=self.device)
+        self.order, self.factors, self.steps = self._agent_order(), torch.ones(n, batch, device=self.device), {}
+        kls, improvements = [], []
+        for i in self.order:
+            self.factors[i] = factor
+            result = self.trust_region_step(i, obs[i], actions[i], old_log_prob[i], factor * advantages[i])
+            self.steps[i] = result["fraction"]
+            kls.append(result["kl"])
+            improvements.append(result["improvement"])
+            with torch.no_grad():
+                new_log_prob, _ = self.log_prob_entropy(self.distribution(obs[i], agent=i), actions[i])
+                factor = factor * torch.exp(new_log_prob - old_log_prob[i])
+        return {"train/kl": sum(kls) / n, "train/surrogate_improvement": sum(improvements) / n,
+                "train/accepted": sum(f > 0 for f in self.steps.values()) / n, "train/factor": factor.mean().item()}
+
+
+def make_learner(config: HATRPOConfig, venv, seed: int = 0, device: str = "cpu") -> HATRPO:
+    """A learner sized for ``venv`` (a ``PettingZooVecEnv`` made with ``state=True``)."""
+    return HATRPO(config, spec_of(venv), seed=seed, device=device)
+
+
+def load_learner(path: str, device: str = "cpu") -> HATRPO:
+    return HATRPO.load(path, device=device)
+
+
+#: Self-play can play snapshots of this learner's ``actor``.
+HAS_ACTOR = True
+
+
+def train(config: HATRPOConfig, env_fns, total_steps: int, seed: int = 0, device: str = "cpu"):
+    """Train for ``total_steps`` steps of each env copy made by ``env_fns``; returns the learner
+    and the episode returns (the library entry point; the CLI's runs use the run driver)."""
+    return train_learner(sys.modules[__name__], config, env_fns, total_steps, seed, device)
