@@ -39,8 +39,11 @@ def test_algo_with_an_equals_sign(tmp_path, capsys):
 
 def test_train_help_lists_every_algorithm_and_one_algorithms_help_only_its_own(capsys):
     everything = help_of(capsys, ["train", "--help"])
-    for name in ("ppo", "a2c", "maddpg", "mqf", "maac"):
+    for name in ("ppo", "a2c", "maddpg", "mqf", "maac", "mappo", "hatrpo"):  # happo has no option of its own
         assert f"{name} hyperparameters" in everything
+    assert "--algo-ppo-epochs PPO_EPOCHS" in everything and "mappo, happo; default: 5" in " ".join(everything.split())
+    happo_only = help_of(capsys, ["train", "--algo", "happo", "--help"])
+    assert "happo hyperparameters" in happo_only and "--algo-kl-threshold" not in happo_only
     for option in ("--algo-n-epochs", "--algo-use-rms-prop", "--algo-critic-input", "--algo-n-samples",
                    "--total-timesteps", "--trainer-faults", "--save-buffer", "--self-play"):
         assert option in everything

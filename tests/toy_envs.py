@@ -310,3 +310,76 @@ class EpisodeSchedule(ParallelEnv):
         if over:
             self.agents = []
         return obs, rewards, terms, truncs, infos
+
+
+class InvestOrCashState(InvestOrCash):
+    """:class:`InvestOrCash` with a global ``state()`` (what everyone sees), for learners whose
+    critic reads the state."""
+
+    metadata = {"name": "invest_or_cash_state_v0", "render_modes": [], "is_parallelizable": True}
+    state_space = gymnasium.spaces.Box(0.0, 1.0, (3,), dtype=np.float32)
+
+    def state(self):
+        return self.obs.copy()
+
+
+class OppositeTargets(ParallelEnv):
+    """Heterogeneous agents: the same observations, opposite meanings of the same action.
+
+    Episodes of ``length`` steps; both agents (and the state) see ``[t / length]``. The team's
+    reward each step is ``-mean_i (a_i - target_i)^2`` with ``target = (+0.6, -0.6)``: agent 0
+    must push its action up, agent 1 down. The optimum is 0 per step; one policy shared by both
+    agents (no agent indicator: they see the same thing) can at best play ``a = 0`` for both, at
+    ``-0.36`` per step.
+    """
+
+    metadata = {"name": "opposite_targets_v0", "render_modes": [], "is_parallelizable": True}
+    state_space = gymnasium.spaces.Box(0.0, 1.0, (1,), dtype=np.float32)
+    TARGETS = (0.6, -0.6)
+
+    def __init__(self, length: int = 5):
+        self.possible_agents = ["agent_0", "agent_1"]
+        self.agents = []
+        self.render_mode = None
+        self.length = length
+        self._obs_space = gymnasium.spaces.Box(0.0, 1.0, (1,), dtype=np.float32)
+        self._act_space = gymnasium.spaces.Box(-1.0, 1.0, (1,), dtype=np.float32)
+
+    def observation_space(self, agent):
+        return self._obs_space
+
+    def action_space(self, agent):
+        return self._act_space
+
+    def state(self):
+        return np.array([self.t / self.length], dtype=np.float32)
+
+    def reset(self, seed=None, options=None):
+        self.agents = self.possible_agents[:]
+        self.t = 0
+        return {a: self.state() for a in self.agents}, {a: {} for a in self.agents}
+
+    def step(self, actions):
+        errors = [(float(np.clip(actions[a][0], -1, 1)) - target) ** 2 for a, target in zip(self.possible_agents,
+                                                                                            self.TARGETS)]
+        self.t += 1
+        over = self.t >= self.length
+        rewards = dict.fromkeys(self.agents, -float(np.mean(errors)))
+        obs = {a: self.state() for a in self.agents}
+        terms = dict.fromkeys(self.agents, False)
+        truncs = dict.fromkeys(self.agents, over)
+        infos = {a: {} for a in self.agents}
+        if over:
+            self.agents = []
+        return obs, rewards, terms, truncs, infos
+
+
+def greedy_return(learner, env) -> float:
+    """One episode of ``learner``'s noise-free actions on ``env``: the first agent's return."""
+    obs, _ = env.reset(seed=0)
+    total = 0.0
+    while env.agents:
+        actions = learner.env_actions(learner.act(np.stack([obs[a] for a in env.possible_agents])[None]))[0]
+        obs, rewards, _, _, _ = env.step({a: actions[i] for i, a in enumerate(env.possible_agents)})
+        total += rewards[env.possible_agents[0]]
+    return total

@@ -84,6 +84,8 @@ class OnPolicyBase:
                                     "std_x_coef)", low=0.0, low_open=True)
     std_y_coef: float = option(0.5, "the largest Gaussian std", low=0.0, low_open=True)
     entropy_coef: float = option(0.0, "weight of the policies' entropy bonus", low=0.0)
+    feature_norm: bool = option(True, "LayerNorm the networks' inputs (HARL's use_feature_normalization; it drops "
+                                      "each input vector's mean and scale, which matters for inputs of a few numbers)")
     fixed_order: bool = option(False, "update the agents in a fixed order instead of a new random permutation")
     learning_starts: int = option(0, "env steps (of each copy) of uniformly random actions before the policies act",
                                   low=0)
@@ -91,7 +93,7 @@ class OnPolicyBase:
                                  low=0.0, low_open=True)
 
     #: Fields the networks' shapes depend on: a resumed run cannot change them.
-    STRUCTURE = ("hidden", "n_steps")
+    STRUCTURE = ("hidden", "n_steps", "feature_norm")
 
     def __post_init__(self):
         validate(self)
@@ -227,12 +229,13 @@ class OnPolicyLearner(OffPolicyLearner):
         self.scalar_choice = spec.scalar_choice
         members = 1 if self.share_actor else n
         self.actor = torch.nn.Module()
-        self.actor.net = AgentMLP(members, self.obs_dim, n_out, self.hidden, out_gain=0.01)
+        self.actor.net = AgentMLP(members, self.obs_dim, n_out, self.hidden, input_norm=config.feature_norm,
+                                  out_gain=0.01)
         if self.continuous:
             self.actor.log_std = torch.nn.ParameterList(
                 torch.nn.Parameter(torch.full((spec.act_dim,), float(config.std_x_coef))) for _ in range(members))
         self.actor.to(self.device)
-        self.critic = AgentMLP(1, self.state_dim, n, self.hidden).to(self.device)
+        self.critic = AgentMLP(1, self.state_dim, n, self.hidden, input_norm=config.feature_norm).to(self.device)
         self.value_normalizer = ValueNorm(n).to(self.device)
         self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=config.lr, eps=config.opti_eps)
         self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=config.critic_lr, eps=config.opti_eps)
