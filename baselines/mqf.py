@@ -3,8 +3,12 @@
 Each agent's network maps its observation to the coefficients of ``Q_i(o_i, ·)`` over an action
 basis (:mod:`baselines.common.basis`): ``Q_i(o_i, a_i) = c_i(o_i) · φ(a_i)``. The greedy action is
 the best of ``n_samples`` uniformly sampled actions, scored in one matrix product against their
-basis table. The agents' values are mixed by a VDN sum (Sunehag et al. 2018) into the joint
-``Q_tot = Σ_i Q_i`` trained on the team reward; ``mixer="none"`` gives independent
+basis table. The agents' values are mixed into the joint ``Q_tot`` trained on the team reward:
+by a VDN sum ``Q_tot = Σ_i Q_i`` (Sunehag et al. 2018; the default), or by QMIX's monotonic
+mixing network on the env's global state (``mixer="qmix"``, Rashid et al. 2018:
+:class:`~baselines.common.mixers.QMixer`, with a Polyak target of its own) — QMIX over
+Q-functionals, for continuous actions: the greedy joint action is still every agent's greedy
+action, since ``Q_tot`` grows with every ``Q_i``. ``mixer="none"`` gives independent
 Q-functionals (IQF), each agent trained on its own reward.
 
 Every agent's coefficient network is one :class:`~baselines.common.nets.BatchedMLP`; transitions
@@ -33,10 +37,11 @@ import torch
 
 from baselines.common.basis import BASES, ActionBasis, greedy_from_samples
 from baselines.common.config import option
+from baselines.common.mixers import QMixer
 from baselines.common.nets import BatchedMLP, polyak_update
 from baselines.common.offpolicy import LearnerSpec, OffPolicyConfig, OffPolicyLearner, train_learner
 
-MIXERS = ("vdn", "none")
+MIXERS = ("vdn", "qmix", "none")
 
 
 @dataclasses.dataclass
@@ -53,10 +58,13 @@ class MQFConfig(OffPolicyConfig):
                                      "draws per state); the official code draws per state, 40x slower here", low=1)
     coefficient_scaling: float = option(2.0, "the coefficient of basis term alpha is divided by |alpha|^this "
                                         "(0: no scaling)", low=0.0)
-    mixer: str = option("vdn", "'vdn': sum the agents' Q into the team's; 'none': independent (IQF)", choices=MIXERS)
+    mixer: str = option("vdn", "'vdn': sum the agents' Q into the team's; 'qmix': QMIX's monotonic mixing network on "
+                               "the global state; 'none': independent (IQF)", choices=MIXERS)
+    mixing_embed: int = option(32, "qmix: width of the mixing layer (PyMARL's mixing_embed_dim)", low=1)
+    hypernet_embed: int = option(64, "qmix: hidden width of the hypernetworks (PyMARL's hypernet_embed)", low=1)
     lr: float = option(1e-3, "Adam step size", low=0.0, low_open=True)
 
-    STRUCTURE = OffPolicyConfig.STRUCTURE + ("basis", "rank", "mixer", "precomputed")
+    STRUCTURE = OffPolicyConfig.STRUCTURE + ("basis", "rank", "mixer", "precomputed", "mixing_embed", "hypernet_embed")
 
     def __post_init__(self):
         super().__post_init__()
@@ -68,7 +76,7 @@ class MQF(OffPolicyLearner):
     """The learner: coefficient networks, their targets, the basis and the joint buffer."""
 
     CONFIG = MQFConfig
-    STATE = ("net", "target", "optimizer")
+    STATE = ("net", "target", "mixer", "mixer_target", "optimizer")
     LEGACY = {"coefficient_scaling": 0.0, "precomputed": 0}  # checkpoints from before both existed
 
     def __init__(self, config: MQFConfig, spec: LearnerSpec, seed: int = 0, device: str = "cpu"):
@@ -79,7 +87,14 @@ class MQF(OffPolicyLearner):
         self.basis = ActionBasis(config.basis, self.act_dim, config.rank)
         self.net = BatchedMLP(self.n_agents, self.obs_dim, self.basis.n_features, self.hidden, "relu").to(self.device)
         self.target = copy.deepcopy(self.net)
-        self.optimizer = torch.optim.Adam(self.net.parameters(), lr=config.lr)
+        if config.mixer == "qmix":
+            if not self.state_dim:
+                raise ValueError("mixer='qmix' mixes on the env's global state: make the VecEnv with state=True")
+            self.mixer = QMixer(self.n_agents, self.state_dim, config.mixing_embed, config.hypernet_embed).to(self.device)
+        else:
+            self.mixer = torch.nn.Module()  # nothing to mix with (kept so checkpoints have one layout)
+        self.mixer_target = copy.deepcopy(self.mixer)
+        self.optimizer = torch.optim.Adam([*self.net.parameters(), *self.mixer.parameters()], lr=config.lr)
         self._make_buffer(self.act_dim)
         # Coefficient scaling (the official code's coefficient_scaling_exponent): term alpha's
         # coefficient is divided by |alpha|^p, so high-order terms start small; |0| counts as 1.
@@ -151,15 +166,20 @@ class MQF(OffPolicyLearner):
     def td_target(self, batch) -> torch.Tensor:
         """The bootstrap target. VDN: ``y = r̄ + γ (1 − d) Σ_i max_a Q'_i(o'_i, a)`` per joint
         transition ``(B,)``, with ``r̄`` the mean of the agents' rewards (the team reward, which
-        every agent of this package's cooperative envs gets); independent: ``y_i = r_i + γ (1 −
-        d) max_a Q'_i(o'_i, a)``, ``(B, agents)``. The max is over sampled actions; ``d`` is 1
-        only for terminations."""
+        every agent of this package's cooperative envs gets); QMIX: ``y = r̄ + γ (1 − d)
+        Q̄_tot(max_a Q'_1, …, max_a Q'_n, s')`` with the target mixer; independent: ``y_i = r_i +
+        γ (1 − d) max_a Q'_i(o'_i, a)``, ``(B, agents)``. The max is over sampled actions (by
+        monotonicity also QMIX's joint max); ``d`` is 1 only for terminations."""
         c = self.config
         rewards, not_done = self._tensor(batch.rewards), 1.0 - self._tensor(batch.terminated)
         with torch.no_grad():
             _, next_values = self.greedy(self.target, self._tensor(batch.next_obs), sets=c.target_sample_sets)
+            if c.mixer == "qmix":
+                next_total = self.mixer_target(next_values, self._tensor(batch.next_state))
         if c.mixer == "vdn":
             return rewards.mean(dim=1) + c.gamma * not_done * next_values.sum(dim=1)
+        if c.mixer == "qmix":
+            return rewards.mean(dim=1) + c.gamma * not_done * next_total
         return rewards + c.gamma * not_done[:, None] * next_values
 
     def update(self) -> dict:
@@ -167,27 +187,39 @@ class MQF(OffPolicyLearner):
         b = self.buffer.sample(c.batch_size, self.rng)
         y = self.td_target(b)
         q = self.q_values(self.net, self._tensor(b.obs), self._tensor(b.actions))  # (B, agents)
-        # VDN: one TD error per joint transition, Σ_i Q_i against y; independent: one per agent.
-        loss = torch.nn.functional.mse_loss(q.sum(dim=1) if c.mixer == "vdn" else q, y)
+        # VDN and QMIX: one TD error per joint transition, Q_tot against y; independent: one per agent.
+        if c.mixer == "vdn":
+            q = q.sum(dim=1)
+        elif c.mixer == "qmix":
+            q = self.mixer(q, self._tensor(b.state))
+        loss = torch.nn.functional.mse_loss(q, y)
         self.optimizer.zero_grad()
         loss.backward()
-        torch.nn.utils.clip_grad_norm_(self.net.parameters(), c.grad_clip)
+        torch.nn.utils.clip_grad_norm_([*self.net.parameters(), *self.mixer.parameters()], c.grad_clip)
         self.optimizer.step()
         polyak_update(self.target, self.net, c.tau)
+        polyak_update(self.mixer_target, self.mixer, c.tau)
         self.updates += 1
         return {"train/td_loss": loss.item()}
 
 
 def venv_state(config: MQFConfig) -> bool:
-    """The ``state=`` argument of the training VecEnv: MQF's agents read only their observations."""
-    return False
+    """The ``state=`` argument of the training VecEnv: MQF's agents read only their observations;
+    QMIX's mixer reads the global state."""
+    return config.mixer == "qmix"
 
 
 def make_learner(config: MQFConfig, venv, seed: int = 0, device: str = "cpu") -> MQF:
     """A learner sized for ``venv`` (a ``PettingZooVecEnv`` with Box actions)."""
     if venv.action_space.dtype.kind != "f":
         raise TypeError(f"MQF is for Box actions; the env's action space is {venv.action_space}")
-    return MQF(config, LearnerSpec.from_venv(venv), seed=seed, device=device)
+    state_dim = 0
+    if config.mixer == "qmix":
+        state_space = getattr(venv.unwrapped, "state_space", None)
+        if state_space is None:
+            raise ValueError("mixer='qmix' needs a VecEnv made with state=True over an env with state()")
+        state_dim = int(np.prod(state_space.shape))
+    return MQF(config, LearnerSpec.from_venv(venv, state_dim), seed=seed, device=device)
 
 
 def load_learner(path: str, device: str = "cpu") -> MQF:

@@ -81,10 +81,28 @@ def make_maddpg(critic_input, branches):
 
 def make_mqf(mixer, precomputed=0, sets=1):
     config = mqf.MQFConfig(gamma=GAMMA, hidden="16,16", mixer=mixer, rank=2, n_samples=40,
-                           precomputed=precomputed, target_sample_sets=sets, buffer_size=10)
-    learner = mqf.MQF(config, LearnerSpec(N_AGENTS, OBS_DIM, 2), seed=1)
+                           precomputed=precomputed, target_sample_sets=sets, buffer_size=10, mixing_embed=8,
+                           hypernet_embed=16)
+    learner = mqf.MQF(config, LearnerSpec(N_AGENTS, OBS_DIM, 2, state_dim=STATE_DIM if mixer == "qmix" else 0), seed=1)
     perturb(learner.target, seed=13)
+    perturb(learner.mixer_target, seed=14)
     return learner
+
+
+def qmix_by_hand(mixer, q, state):
+    """QMIX's mixing (Rashid et al. 2018) from ``mixer``'s weights, in float64 numpy:
+    ``w2(s) · ELU(q · |W1(s)| + b1(s)) + V(s)``, the hypernetworks' weights made non-negative."""
+    def linear(layer, x):
+        return x @ layer.weight.detach().double().numpy().T + layer.bias.detach().double().numpy()
+
+    def two(seq, x):
+        return linear(seq[2], np.maximum(linear(seq[0], x), 0.0))
+
+    s = np.asarray(state, dtype=np.float64)
+    w1 = np.abs(two(mixer.hyper_w1, s)).reshape(len(s), q.shape[1], -1)
+    pre = np.einsum("bi,bie->be", q, w1) + linear(mixer.hyper_b1, s)
+    hidden = np.where(pre > 0, pre, np.expm1(np.minimum(pre, 0.0)))
+    return (hidden * np.abs(two(mixer.hyper_w2, s))).sum(1) + two(mixer.value, s)[:, 0]
 
 
 # -- 1. the targets by hand -----------------------------------------------------------------
@@ -167,21 +185,25 @@ def mqf_reference(learner, b, samples):
     not_done = 1.0 - b.terminated
     if learner.config.mixer == "vdn":
         return b.rewards.mean(axis=1) + GAMMA * not_done * best.sum(axis=1)
+    if learner.config.mixer == "qmix":  # the target mixer on the next state
+        return b.rewards.mean(axis=1) + GAMMA * not_done * qmix_by_hand(learner.mixer_target, best, b.next_state)
     return b.rewards + GAMMA * not_done[:, None] * best
 
 
 @pytest.mark.parametrize("mixer, precomputed, sets", [("vdn", 0, 1), ("vdn", 500, 1), ("vdn", 500, 3),
+                                                      ("qmix", 0, 1), ("qmix", 500, 3),
                                                       ("none", 0, 1), ("none", 500, 3)])
 def test_mqf_td_target_by_hand(mixer, precomputed, sets):
     learner = make_mqf(mixer, precomputed, sets)
-    b = batch(np.random.default_rng(1), 2)
+    b = batch(np.random.default_rng(1), 2, state=mixer == "qmix")
     calls = recording(learner)
     y = target_of(learner, b, learner.generator.get_state())
     assert len(calls) == 1 and calls[0].shape == (sets, 40, 2)  # one draw of the sets for the whole batch
-    assert y.shape == ((BATCH,) if mixer == "vdn" else (BATCH, N_AGENTS))
+    joint = mixer in ("vdn", "qmix")
+    assert y.shape == ((BATCH,) if joint else (BATCH, N_AGENTS))
     np.testing.assert_allclose(y, mqf_reference(learner, b, calls[0]), rtol=1e-5, atol=1e-5)
     done = TERMINATED == 1.0
-    team = b.rewards.mean(axis=1) if mixer == "vdn" else b.rewards
+    team = b.rewards.mean(axis=1) if joint else b.rewards
     np.testing.assert_allclose(y[done], team[done], rtol=1e-6)
     assert np.abs(y[~done] - team[~done]).mean() > 0.1
 
@@ -191,6 +213,7 @@ LEARNERS = {
     "maddpg-state": lambda: make_maddpg("state", None),
     "maddpg-discrete": lambda: make_maddpg("obs", (3, 2)),
     "mqf-vdn": lambda: make_mqf("vdn", 500, 3),
+    "mqf-qmix": lambda: make_mqf("qmix", 500, 3),
     "mqf-none": lambda: make_mqf("none"),
 }
 
@@ -201,8 +224,10 @@ def test_targets_read_the_target_networks_not_the_online_ones(name):
     b = batch(np.random.default_rng(2), learner.act_dim, state=learner.state_dim > 0)
     start = learner.generator.get_state()
     y = target_of(learner, b, start)
-    online = ("actor", "critic") if isinstance(learner, maddpg.MADDPG) else ("net",)
-    targets = ("actor_target", "critic_target") if isinstance(learner, maddpg.MADDPG) else ("target",)
+    qmix = isinstance(learner, mqf.MQF) and learner.config.mixer == "qmix"
+    online = ("actor", "critic") if isinstance(learner, maddpg.MADDPG) else ("net", "mixer") if qmix else ("net",)
+    targets = (("actor_target", "critic_target") if isinstance(learner, maddpg.MADDPG)
+               else ("target", "mixer_target") if qmix else ("target",))
     for k, attr in enumerate(online):
         perturb(getattr(learner, attr), seed=20 + k, scale=1.0)
     np.testing.assert_array_equal(target_of(learner, b, start), y)  # the online networks play no part

@@ -5,9 +5,10 @@ import pytest
 
 torch = pytest.importorskip("torch")
 
-from toy_envs import JointPoint, mean_greedy_return, mean_random_return  # noqa: E402
+from toy_envs import JointPoint, JointPointState, mean_greedy_return, mean_random_return  # noqa: E402
 
 from baselines import maddpg, mqf  # noqa: E402
+from baselines.common.mixers import QMixer  # noqa: E402
 from baselines.common.offpolicy import LearnerSpec  # noqa: E402
 import pz_faultyrobots  # noqa: E402
 
@@ -45,9 +46,56 @@ def test_mqf_runs_on_the_faulty_ant_and_soccer_continuous():
     assert learner.basis.action_dim == 3 and learner.basis.n_features == 20  # rank 3 in 3 dimensions
 
 
+def test_mqf_qmix_reaches_90_percent_of_the_optimum():
+    config = mqf.MQFConfig(learning_starts=200, batch_size=64, n_samples=500, rank=2,
+                           tau=0.01, noise_start=0.3, noise_end=0.05, noise_anneal_steps=1200, mixer="qmix")
+    learner, returns = mqf.train(config, [JointPointState] * 4, 2000, seed=0)
+    assert learner.state_dim == 1 and isinstance(learner.mixer, QMixer)
+    assert np.mean(returns[:400]) < 0.3
+    assert mean_greedy_return(JointPointState, learner) >= 0.9
+
+
+def random_mixer(seed, n_agents=3, state_dim=4):
+    torch.manual_seed(seed)
+    mixer = QMixer(n_agents, state_dim, embed=8, hypernet_embed=16)
+    with torch.no_grad():
+        for p in mixer.parameters():
+            p.add_(torch.randn_like(p))
+    return mixer
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_qmix_is_monotonic_in_every_agents_value(seed):
+    mixer = random_mixer(seed)
+    g = torch.Generator().manual_seed(seed)
+    q = (3 * torch.randn(256, 3, generator=g)).requires_grad_()
+    total = mixer(q, torch.randn(256, 4, generator=g))
+    grad, = torch.autograd.grad(total.sum(), q)
+    assert (grad >= 0).all()
+    assert (grad > 0).float().mean() > 0.5  # not trivially flat
+    assert total.std() > 0.1
+
+
+def test_qmix_with_constant_hypernetworks_is_the_vdn_sum():
+    mixer, embed, shift = random_mixer(3), 8, 5.0
+    with torch.no_grad():  # w1 = 1, b1 = shift, w2 = 1 / embed, V = -shift, whatever the state
+        for layer, bias in ((mixer.hyper_w1[2], 1.0), (mixer.hyper_w2[2], 1.0 / embed), (mixer.value[2], -shift)):
+            layer.weight.zero_()
+            layer.bias.fill_(bias)
+        mixer.hyper_b1.weight.zero_()
+        mixer.hyper_b1.bias.fill_(shift)
+    q = torch.rand(64, 3) * 2 - 1  # sums above -shift: the ELU is the identity there
+    np.testing.assert_allclose(mixer(q, torch.randn(64, 4)).detach(), q.sum(1), rtol=1e-5, atol=1e-5)
+
+
+def test_qmix_needs_the_global_state():
+    with pytest.raises(ValueError, match="global state"):
+        mqf.MQF(mqf.MQFConfig(mixer="qmix"), LearnerSpec(2, 3, 1))
+
+
 def test_bad_mixer():
-    with pytest.raises(ValueError, match="valid: vdn, none"):
-        mqf.MQFConfig(mixer="qmix")
+    with pytest.raises(ValueError, match="valid: vdn, qmix, none"):
+        mqf.MQFConfig(mixer="qtran")
 
 
 def test_save_load_round_trip(tmp_path):

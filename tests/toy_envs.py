@@ -71,6 +71,16 @@ class JointPoint(JointTarget):
         return 1.0 - (a0 - self.target) ** 2 - (a1 + self.target) ** 2
 
 
+class JointPointState(JointPoint):
+    """:class:`JointPoint` with a global ``state()``: the target (what QMIX's mixer reads)."""
+
+    metadata = {"name": "joint_point_state_v0", "render_modes": [], "is_parallelizable": True}
+    state_space = gymnasium.spaces.Box(-1.0, 1.0, (1,), dtype=np.float32)
+
+    def state(self):
+        return np.array([self.target], dtype=np.float32)
+
+
 class CoordinationGame(ParallelEnv):
     """A one-step two-player matrix game with a shared payoff and one best joint action.
 

@@ -198,6 +198,8 @@ def polyak_update(target: nn.Module, source: nn.Module, tau: float) -> None:
     if not 0.0 <= tau <= 1.0:
         raise ValueError(f"tau must be in [0, 1], got {tau}")
     targets, sources = list(target.parameters()), list(source.parameters())
+    if not targets:
+        return
     torch._foreach_mul_(targets, 1.0 - tau)
     torch._foreach_add_(targets, sources, alpha=tau)
 
