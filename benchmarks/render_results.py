@@ -225,11 +225,30 @@ def render_maac_throughput(record: dict) -> str:
                     f"FlopCounterMode) is {work[first]:.2f}× and {work[second]:.2f}× respectively.")
         below = [name for name in (first, second) if work[name] > targets[name]]
         if below:
-            verdict += (" " + " and ".join(f"the target {name} ≤ {targets[name]:g}×" for name in below)
+            verdict += (" " + " and ".join(f"the target {name} ≤ {targets[name]:g}×" for name in below).capitalize()
                         + (" asks" if len(below) == 1 else " ask") + " for less time than that work ratio: MAAC "
                         "evaluates its whole critic three times an update (target, loss, the policy step) and every "
                         "agent's critic reads every agent.")
     return "\n\n".join([paragraph(how), table(header, rows, align), paragraph(verdict)])
+
+
+def render_onpolicy_throughput(record: dict) -> str:
+    data, settings = record["data"], record["data"]["settings"]
+    reference, targets, ratios = data["reference"], data["targets"], data["ratios"]
+    ppo = settings["ppo"]
+    how = (f"{measured(record)}: faulty ant {settings['partition']} `{settings['preset']}`, {settings['copies']} env "
+           f"copies, {settings['steps']} env steps of training (updates included) per contender and round, "
+           f"{settings['rounds']} rounds, one torch thread. MAPPO, HAPPO and HATRPO at HARL's MaMuJoCo defaults "
+           f"(rollouts of {settings['configs']['happo']['n_steps']} steps of each copy, networks "
+           f"{settings['configs']['happo']['hidden'].replace(',', '-')}); {reference} as the learning benchmark runs "
+           f"it (n_steps {ppo['n_steps']} per slot, minibatches of {ppo['batch_size']}, {ppo['n_epochs']} epochs). "
+           "A rate is the median over rounds; a ratio the median of the ratios within a round (range in brackets).")
+    rows = [[name, f"{rate:.0f}", "1" if name == reference else times(ratios[name])]
+            for name, rate in data["rates"].items()]
+    verdict = "Targets: " + "; ".join(f"{name.upper()} ≥ {target:g}× {reference} (**{times(ratios[name])}**: "
+                                      f"{met(ratios[name]['median'], target)})" for name, target in targets.items()) + "."
+    return "\n\n".join([paragraph(how), table(["learner", "env steps/s", f"× {reference}"], rows, "lrr"),
+                          paragraph(verdict)])
 
 
 def render_soak(record: dict) -> str:
@@ -388,6 +407,7 @@ RENDERERS: dict[str, Callable[[dict], str]] = {
     "soccer_offpolicy": render_soccer_offpolicy,
     "soak": render_soak,
     "maac_throughput": render_maac_throughput,
+    "onpolicy_throughput": render_onpolicy_throughput,
 }
 
 

@@ -299,5 +299,20 @@ def test_maac_throughput_renders_the_work_and_says_which_target_is_below_it():
     assert "| maac 8x1 | 8 | 210.0 | 10.20 |" in text
     prose = " ".join(text.split())
     assert "is 2.48× and 2.50× respectively" in prose
-    assert "the target maac 4x2 / maddpg 4x2 ≤ 1.5× asks for less time than that work ratio" in prose
+    assert "The target maac 4x2 / maddpg 4x2 ≤ 1.5× asks for less time than that work ratio" in prose
     assert "maac 8x1 / maac 2x4 ≤ 3× asks" not in prose
+
+
+def test_onpolicy_throughput_renders_rates_ratios_and_targets():
+    text = render_results.render("onpolicy_throughput", record("onpolicy_throughput", {
+        "settings": {"partition": "4x2", "preset": "PAPER_R2", "copies": 4, "steps": 16000, "rounds": 3,
+                     "ppo": {"n_steps": 256, "batch_size": 512, "n_epochs": 10},
+                     "configs": {"happo": {"n_steps": 200, "hidden": "128,128,128"}}},
+        "rates": {"SB3 PPO shared": 1000.0, "mappo": 900.0, "happo": 500.0, "hatrpo": 450.0},
+        "ratios": {"mappo": ratio(0.9), "happo": ratio(0.5), "hatrpo": ratio(0.45)},
+        "reference": "SB3 PPO shared", "targets": {"happo": 0.6, "mappo": 0.8}, "rounds": []}))
+    assert "| happo | 500 | 0.50× (0.45–0.55) |" in text and "| SB3 PPO shared | 1000 | 1 |" in text
+    prose = " ".join(text.split())
+    assert "HAPPO ≥ 0.6× SB3 PPO shared (**0.50× (0.45–0.55)**: **not met**)" in prose
+    assert "MAPPO ≥ 0.8× SB3 PPO shared (**0.90× (0.85–0.95)**: met)" in prose
+    assert "networks 128-128-128" in prose
