@@ -1,5 +1,6 @@
-"""Learning benchmark on faulty ant 4x2 ``PAPER_R2``: PPO (shared), MADDPG, MQF (and MAAC with
-``--algos ... maac``) vs random actions.
+"""Learning benchmark on faulty ant ``PAPER_R2`` (4x2, or ``--partition``): PPO (shared), MADDPG,
+MQF (and with ``--algos``: MAAC, MQF with the QMIX mixer ``mqf_qmix``, MAPPO, HAPPO, HATRPO) vs
+random actions.
 
 For each algorithm and seed, trains the ``baselines`` learner for ``--env-steps`` env steps
 (steps of one env copy; the slot counters count ``4 ×`` as many, one per agent), then reports,
@@ -11,7 +12,8 @@ over seeds, mean ± spread (standard deviation) of
 next to a uniformly random policy's return on the same env and seeds, the training steps/s, and
 writes each algorithm's learning curve over seeds (``<algo>_learning_curve.png`` in ``--out``).
 MADDPG and MQF take one gradient update per step of the 4 copies (batch 256, hidden 64-64);
-MADDPG's critics read the env's state (``--maddpg-critic obs``: all observations).
+MADDPG's critics read the env's state (``--maddpg-critic obs``: all observations). MAAC, MAPPO,
+HAPPO and HATRPO run at their defaults (the official code's, HARL's MaMuJoCo configs).
 
 ``--jobs N`` trains N (algorithm, seed) runs at once, each a process with one torch thread (the
 training rates are then measured with N runs sharing the machine). ``--reuse`` takes a finished
@@ -20,7 +22,8 @@ would train (same learner config, env, steps, seed) instead of training it again
 can be added to an earlier run; the result lists which runs were reused.
 
 Writes ``result.json`` into ``--out`` and the result file ``benchmarks/results/learning.json``
-(``learning_maddpg_obs.json`` with ``--maddpg-critic obs``) that ``render_results.py`` renders.
+(``learning_maddpg_obs.json`` with ``--maddpg-critic obs``, ``learning_8x1.json`` with
+``--partition 8x1``; ``--name`` chooses) that ``render_results.py`` renders.
 
 Usage: ``python benchmarks/learning.py [--algos ppo maddpg mqf] [--env-steps 200000] [--seeds 0 1 2]
 [--jobs 1] [--reuse]``
@@ -38,7 +41,7 @@ import time
 import numpy as np
 
 import pz_faultyrobots
-from baselines import maac, maddpg, mqf, ppo
+from baselines import happo, hatrpo, maac, maddpg, mappo, mqf, ppo
 from baselines.common.config import EnvConfig, RunConfig
 from baselines.common.off_runner import train_off_policy
 from baselines.common.plots import learning_curve
@@ -47,17 +50,23 @@ from pz_faultyrobots.faulty_ant_v0 import PAPER_R2
 from results import write_result
 
 
-def random_returns(seeds, episodes: int) -> list[float]:
+ALGOS = ("ppo", "maddpg", "mqf", "maac", "mqf_qmix", "mappo", "happo", "hatrpo")
+#: the learners of the package's own loop, and their modules
+MODULES = {"maddpg": maddpg, "mqf": mqf, "maac": maac, "mqf_qmix": mqf, "mappo": mappo, "happo": happo,
+           "hatrpo": hatrpo}
+
+
+def random_returns(seeds, episodes: int, partition: str = "4x2") -> list[float]:
     """Mean-over-agents return of uniformly random actions, ``episodes`` per seed."""
     returns = []
     for seed in seeds:
-        env = pz_faultyrobots.make("faulty_ant-v0", partition="4x2", **PAPER_R2)
+        env = pz_faultyrobots.make("faulty_ant-v0", partition=partition, **PAPER_R2)
         rng = np.random.default_rng(seed)
         env.reset(seed=seed)
         for _ in range(episodes):
             total = 0.0
             while env.agents:
-                actions = {a: rng.uniform(-1, 1, 2) for a in env.agents}
+                actions = {a: rng.uniform(-1, 1, env.action_space(a).shape) for a in env.agents}
                 _, rewards, _, _, _ = env.step(actions)
                 total += float(np.mean(list(rewards.values())))
             returns.append(total)
@@ -73,12 +82,15 @@ def algo_config(algo: str, args):
         return maddpg.MADDPGConfig(batch_size=256, buffer_size=200_000, critic_input=args.maddpg_critic)
     if algo == "maac":  # the official defaults (batch 1024, 4 updates every 100 env steps)
         return maac.MAACConfig(buffer_size=200_000)
-    return mqf.MQFConfig(batch_size=256, buffer_size=200_000)
+    if algo in ("mappo", "happo", "hatrpo"):  # HARL's MaMuJoCo defaults
+        return {"mappo": mappo.MAPPOConfig, "happo": happo.HAPPOConfig, "hatrpo": hatrpo.HATRPOConfig}[algo]()
+    return mqf.MQFConfig(batch_size=256, buffer_size=200_000, mixer="qmix" if algo == "mqf_qmix" else "vdn")
 
 
 def run_configs(algo: str, seed: int, args):
     """The (learner, env, run) configs of one training run of this benchmark."""
-    env = EnvConfig(env_id="faulty_ant-v0", preset="PAPER_R2", env_kwargs={"partition": "4x2"}, n_envs=args.n_envs)
+    env = EnvConfig(env_id="faulty_ant-v0", preset="PAPER_R2", env_kwargs={"partition": args.partition},
+                    n_envs=args.n_envs)
     run = RunConfig(total_timesteps=args.env_steps, seed=seed, runs_dir=args.out, progress=False,
                     eval_episodes=args.eval_episodes)
     return algo_config(algo, args), env, run
@@ -91,7 +103,7 @@ def train_one(algo: str, seed: int, args) -> tuple[str, float]:
     if algo == "ppo":
         run_dir = ppo.train(config, env, run)
     else:
-        run_dir = train_off_policy(algo, {"maddpg": maddpg, "mqf": mqf, "maac": maac}[algo], config, env, run)
+        run_dir = train_off_policy(algo.split("_")[0], MODULES[algo], config, env, run)
     return run_dir, time.time() - start
 
 
@@ -100,6 +112,7 @@ def finished_run(algo: str, seed: int, args) -> str | None:
     configuration of ``algo`` and ``seed``, or None."""
     configs = run_configs(algo, seed, args)
     expected = {type(c).__name__: dataclasses.asdict(c) for c in configs}
+    algo = algo.split("_")[0]  # mqf_qmix runs are mqf runs
     # a field the saved run predates had its default value then
     defaults = {type(c).__name__: dataclasses.asdict(type(c)()) for c in configs}
     if not os.path.isdir(args.out):
@@ -121,7 +134,8 @@ def finished_run(algo: str, seed: int, args) -> str | None:
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--algos", nargs="+", default=["ppo", "maddpg", "mqf"], choices=["ppo", "maddpg", "mqf", "maac"])
+    parser.add_argument("--algos", nargs="+", default=["ppo", "maddpg", "mqf"], choices=ALGOS)
+    parser.add_argument("--partition", default="4x2", choices=["2x4", "2x4d", "4x2", "8x1"])
     parser.add_argument("--env-steps", type=int, default=200_000)
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument("--n-envs", type=int, default=4)
@@ -138,7 +152,7 @@ def main(argv=None):
     args = parser.parse_args(argv)
     os.makedirs(args.out, exist_ok=True)
     load_before = os.getloadavg()[0]
-    agents = 4
+    agents = len(pz_faultyrobots.make("faulty_ant-v0", partition=args.partition).possible_agents)
     if args.jobs < 1:
         parser.error("--jobs must be at least 1")
     trials = [(algo, seed) for algo in args.algos for seed in args.seeds]
@@ -188,18 +202,20 @@ def main(argv=None):
             "env_steps_per_s_per_seed": rates, "wall_s": times,
             "curve": curve, "runs": run_dirs,
         }
-    random = random_returns(args.seeds, args.eval_episodes)
+    random = random_returns(args.seeds, args.eval_episodes, args.partition)
     results["random"] = {"mean": float(np.mean(random)), "std": float(np.std(random)), "episodes": len(random)}
     with open(os.path.join(args.out, "result.json"), "w") as f:
         json.dump({"env_steps": args.env_steps, "seeds": args.seeds, **results}, f, indent=2)
     settings = {
-        "env": "faulty_ant-v0", "partition": "4x2", "preset": "PAPER_R2", "agents": agents,
+        "env": "faulty_ant-v0", "partition": args.partition, "preset": "PAPER_R2", "agents": agents,
         "env_steps": args.env_steps, "seeds": args.seeds, "n_envs": args.n_envs,
         "eval_episodes": args.eval_episodes, "maddpg_critic": args.maddpg_critic, "jobs": args.jobs,
         "reused_runs": reused,
         "configs": {algo: dataclasses.asdict(algo_config(algo, args)) for algo in args.algos},
     }
     name = args.name or ("learning" if args.maddpg_critic == "state" else f"learning_maddpg_{args.maddpg_critic}")
+    if args.partition != "4x2" and not args.name:
+        name += f"_{args.partition}"
     if args.results_dir != "":
         kwargs = {} if args.results_dir is None else {"results_dir": args.results_dir}
         path = write_result(name, {"settings": settings,

@@ -271,7 +271,17 @@ def render_soak(record: dict) -> str:
 
 
 #: algorithm keys as ``learning.py`` writes them -> the README's row names
-POLICIES = {"ppo": "PPO, shared", "mqf": "MQF, VDN", "maac": "MAAC, attention critics"}
+POLICIES = {"ppo": "PPO, shared", "mqf": "MQF, VDN", "mqf_qmix": "MQF, QMIX", "maac": "MAAC, attention critics",
+            "mappo": "MAPPO, an actor per agent", "happo": "HAPPO", "hatrpo": "HATRPO"}
+
+
+def short_name(algo: str, settings: dict) -> str:
+    """A learner's name in running text: ``MADDPG``, ``MQF`` (``MQF (VDN)`` beside ``MQF (QMIX)``)."""
+    if algo == "mqf_qmix":
+        return "MQF (QMIX)"
+    if algo == "mqf":
+        return "MQF (VDN)" if "mqf_qmix" in settings.get("configs", {}) else "MQF"
+    return policy_name(algo, settings).split(",")[0]
 
 
 def policy_name(algo: str, settings: dict) -> str:
@@ -315,7 +325,7 @@ def render_learning(record: dict) -> str:
            "episode (mean over agents, which share the reward); mean ± standard deviation over seeds and the "
            "95% confidence interval of the mean (Student's t), the seeds' values in parentheses. Env steps/s is "
            "the mean over seeds of a run's training rate.")
-    known = ("maddpg", "mqf", "maac", "ppo")
+    known = ("maddpg", "mqf", "mqf_qmix", "maac", "mappo", "happo", "hatrpo", "ppo")
     order = [a for a in known if a in algos] + [a for a in algos if a not in known]
     rows = []
     for algo in order:
@@ -338,15 +348,21 @@ def render_learning(record: dict) -> str:
         said.append(f"MAAC batch {c['batch_size']}, actors {c['hidden'].replace(',', '-')}, critics {c['critic_hidden']} "
                     f"with {c['attend_heads']} heads, {c['updates_per_step']} updates every {c['update_every']} env "
                     f"steps, temperature {c['alpha']:g}")
-    for algo in ("maddpg", "mqf"):
+    for algo in ("maddpg", "mqf", "mqf_qmix"):
         if algo in configs:
             c = configs[algo]
-            said.append(f"{algo.upper()} batch {c['batch_size']}, hidden {c['hidden'].replace(',', '-')}, "
+            said.append(f"{short_name(algo, settings)} batch {c['batch_size']}, hidden {c['hidden'].replace(',', '-')}, "
                         f"{c['updates_per_step']} gradient update per step of the {settings['n_envs']} copies, "
                         f"{c['learning_starts']} steps of random actions first"
                         + (f", {c['n_samples']} sampled actions per bootstrap target in "
                            f"{c['target_sample_sets']} sets, coefficient scaling {c['coefficient_scaling']:g}"
-                           if algo == "mqf" else ""))
+                           if algo.startswith("mqf") else ""))
+    onpolicy = [a for a in ("mappo", "happo", "hatrpo") if a in configs]
+    if onpolicy:
+        c = configs[onpolicy[0]]
+        said.append(f"{', '.join(a.upper() for a in onpolicy)} at HARL's MaMuJoCo defaults: rollouts of "
+                    f"{c['n_steps']} steps of each copy, networks {c['hidden'].replace(',', '-')}"
+                    + (f", HATRPO's KL bound {configs['hatrpo']['kl_threshold']:g}" if "hatrpo" in configs else ""))
     if said:
         parts.append(paragraph("Settings: " + "; ".join(said) + "; the rest as the learners' defaults "
                                "(`benchmarks/results/learning.json` lists them all)."))
@@ -356,12 +372,12 @@ def render_learning(record: dict) -> str:
         fastest = max(order, key=lambda a: algos[a]["env_steps_per_s"])
         others = [a for a in order if a != fastest]
         rates = ", ".join(f"{algos[fastest]['env_steps_per_s'] / algos[a]['env_steps_per_s']:.1f}× "
-                          f"{policy_name(a, settings).split(',')[0]}'s" for a in others)
+                          f"{short_name(a, settings)}'s" for a in others)
         parts.append(paragraph(
             "At this budget, ranked by the return of the last 10% of training: "
-            + ", ".join(policy_name(a, settings).split(",")[0] for a in by_return)
-            + "; by deterministic evaluation: " + ", ".join(policy_name(a, settings).split(",")[0] for a in by_eval)
-            + f". {policy_name(fastest, settings).split(',')[0]} trains at the highest rate ({rates} env steps/s)."))
+            + ", ".join(short_name(a, settings) for a in by_return)
+            + "; by deterministic evaluation: " + ", ".join(short_name(a, settings) for a in by_eval)
+            + f". {short_name(fastest, settings)} trains at the highest rate ({rates} env steps/s)."))
     return "\n\n".join(parts)
 
 
@@ -403,6 +419,7 @@ RENDERERS: dict[str, Callable[[dict], str]] = {
     "learning": render_learning,
     "learning_maddpg_obs": render_learning,
     "learning_maac": render_learning,
+    "learning_8x1": render_learning,
     "soccer_offpolicy_rays": render_soccer_offpolicy,
     "soccer_offpolicy": render_soccer_offpolicy,
     "soak": render_soak,

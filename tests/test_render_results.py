@@ -316,3 +316,22 @@ def test_onpolicy_throughput_renders_rates_ratios_and_targets():
     assert "HAPPO ≥ 0.6× SB3 PPO shared (**0.50× (0.45–0.55)**: **not met**)" in prose
     assert "MAPPO ≥ 0.8× SB3 PPO shared (**0.90× (0.85–0.95)**: met)" in prose
     assert "networks 128-128-128" in prose
+
+
+def test_learning_names_the_mixers_and_the_on_policy_learners():
+    import copy
+
+    rec = copy.deepcopy(LEARNING_RECORD)
+    mqf = rec["data"]["settings"]["configs"]["mqf"]
+    rec["data"]["settings"]["configs"].update({"mqf_qmix": {**mqf, "mixer": "qmix"},
+                                               "happo": {"n_steps": 200, "hidden": "128,128,128"},
+                                               "hatrpo": {"n_steps": 200, "hidden": "128,128,128", "kl_threshold": 0.005}})
+    rec["data"]["algos"].update({"mqf_qmix": learning_algo([90.0, 92.0], [95.0, 99.0], 700.0),
+                                 "happo": learning_algo([80.0, 70.0], [75.0, 65.0], 900.0),
+                                 "hatrpo": learning_algo([85.0, 75.0], [70.0, 60.0], 600.0)})
+    text = render_results.render("learning", rec)
+    assert "| MQF, QMIX (seeds: 90.0, 92.0) |" in text and "| HAPPO (seeds: 80.0, 70.0) |" in text
+    prose = " ".join(text.split())
+    assert "ranked by the return of the last 10% of training: MQF (VDN), MQF (QMIX), HATRPO, HAPPO, PPO" in prose
+    assert "HAPPO, HATRPO at HARL's MaMuJoCo defaults: rollouts of 200 steps of each copy, networks 128-128-128, " \
+           "HATRPO's KL bound 0.005" in prose
