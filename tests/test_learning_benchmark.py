@@ -31,3 +31,22 @@ def test_runs_in_parallel_then_reuses_only_runs_of_the_same_configuration(tmp_pa
     learning.main(common[:3] + ["1000"] + common[4:] + ["--seeds", "1", "--reuse"])
     assert "reusing" not in capsys.readouterr().out
     assert len(run_dirs(out)) == 4
+
+
+def test_a_run_saved_before_a_config_field_existed_counts_as_its_default(tmp_path, capsys):
+    out = str(tmp_path / "runs")
+    common = ["--algos", "maddpg", "--env-steps", "400", "--eval-episodes", "1", "--out", out, "--results-dir", "",
+              "--seeds", "0"]
+    learning.main(common)
+    run_dir = os.path.join(out, run_dirs(out)[0])
+    path = os.path.join(run_dir, "config.json")
+    config = json.load(open(path))
+    del config["RunConfig"]["torch_threads"]  # as runs of an earlier version were saved
+    json.dump(config, open(path, "w"))
+    capsys.readouterr()
+    learning.main(common + ["--reuse"])
+    assert f"maddpg seed 0: reusing {run_dir}" in capsys.readouterr().out
+    config["MADDPGConfig"]["tau"] = 0.5  # a different value is another configuration
+    json.dump(config, open(path, "w"))
+    learning.main(common + ["--reuse"])
+    assert "reusing" not in capsys.readouterr().out
