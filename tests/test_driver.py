@@ -333,3 +333,14 @@ def test_mqf_evaluation_of_a_condition_does_not_depend_on_what_came_before(tmp_p
     evaluate(LearnerPolicy(learner), make, parse_conditions(["none"]), 1, seed=3)
     assert learner.get_state()["rng"] == before["rng"]
     assert (learner.get_state()["generator"] == before["generator"]).all()
+
+
+def test_training_flushes_denormal_floats(tmp_path, capsys):
+    """Denormals (below 1.2e-38) cost several times normal floats on x86: runs flush them."""
+    import torch
+
+    torch.set_flush_denormal(False)
+    tiny = torch.tensor([1e-39], dtype=torch.float32)
+    assert (tiny * 1.0).item() != 0.0
+    train(capsys, "--algo", "maddpg", *ANT, *ALGO_ARGS["maddpg"], "--total-timesteps", "40", "--runs-dir", str(tmp_path))
+    assert (tiny * 1.0).item() == 0.0

@@ -189,11 +189,16 @@ class RunConfig:
 _RUN_NAME = re.compile(r"[A-Za-z0-9_\-][A-Za-z0-9._\-]*")
 
 
-def set_torch_threads(threads: int) -> None:
-    """Give torch ``threads`` CPU threads (0: leave torch's default)."""
-    if threads:
-        import torch
+def configure_torch(threads: int) -> None:
+    """Set up torch for a training process: ``threads`` CPU threads (0: leave torch's default),
+    and denormal floats flushed to zero (``torch.set_flush_denormal``). Values below 1.2e-38
+    (attention weights far out in a softmax's tail, say) are computed several times slower than
+    normal ones on x86 CPUs: a MAAC run on faulty ant slowed from 280 to 25 env steps/s as they
+    appeared (measured: 1233 ms per update against 183 ms with them flushed)."""
+    import torch
 
+    torch.set_flush_denormal(True)
+    if threads:
         torch.set_num_threads(threads)
 
 

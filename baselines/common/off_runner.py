@@ -16,7 +16,7 @@ import contextlib
 import numpy as np
 
 from baselines.common.checkpoint import check_spaces, resume
-from baselines.common.config import EnvConfig, RunConfig, set_torch_threads
+from baselines.common.config import EnvConfig, RunConfig, configure_torch
 from baselines.common.driver import Checkpointer, RunDriver
 from baselines.common.offpolicy import run_off_policy
 
@@ -87,7 +87,7 @@ def train_off_policy(algo_name: str, module, algo_cfg, env_cfg: EnvConfig, run_c
     if selfplay.self_play and not getattr(module, "HAS_ACTOR", False):
         raise ValueError(f"self-play plays snapshots of the learner's actors: {algo_name} has none (ppo, a2c, maddpg "
                          "maac, mappo, happo and hatrpo have)")
-    set_torch_threads(run_cfg.torch_threads)
+    configure_torch(run_cfg.torch_threads)
     pool = None
     if selfplay.self_play:
         learners, opponents = split_teams(pz_faultyrobots.make(env_cfg.env_id, **env_cfg.make_kwargs()).possible_agents)

@@ -326,8 +326,10 @@ def train_learner(module, config, env_fns, total_steps: int, seed: int = 0, devi
     """``module``'s learner (``venv_state``, ``make_learner``) trained for ``total_steps`` steps of
     each env copy made by ``env_fns``; returns the learner and the episode returns (the library
     entry point of every off-policy learner; the CLI's runs use the run driver)."""
+    from baselines.common.config import configure_torch
     from pz_faultyrobots.wrappers.sb3 import PettingZooVecEnv
 
+    configure_torch(0)  # denormals flushed; the caller's threads
     venv = PettingZooVecEnv(env_fns, state=module.venv_state(config))
     learner = module.make_learner(config, venv, seed, device)
     try:

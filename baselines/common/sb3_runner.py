@@ -16,7 +16,7 @@ import dataclasses
 
 import pz_faultyrobots
 from baselines.common.checkpoint import check_spaces, resume
-from baselines.common.config import EnvConfig, RunConfig, set_torch_threads
+from baselines.common.config import EnvConfig, RunConfig, configure_torch
 from baselines.common.driver import Checkpointer, RunDriver, sb3_callback, sb3_logger
 
 
@@ -89,7 +89,7 @@ def train_sb3(algo_cls, algo_name: str, algo_cfg, env_cfg: EnvConfig, run_cfg: R
     if selfplay.self_play and run_cfg.mode != "shared":
         raise ValueError("self-play trains one shared policy: use --mode shared")
     hyper = _algo_kwargs(algo_cfg)
-    set_torch_threads(run_cfg.torch_threads)
+    configure_torch(run_cfg.torch_threads)
     set_random_seed(run_cfg.seed)
 
     pool = None
