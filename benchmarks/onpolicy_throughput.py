@@ -79,6 +79,7 @@ def main(argv=None):
     parser.add_argument("--steps", type=int, default=16_000, help="env steps (all copies) per contender and round")
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--copies", type=int, default=4)
+    parser.add_argument("--warmup", type=int, default=2048, help="env steps of each contender before timing")
     parser.add_argument("--results-dir", default=None, help="where onpolicy_throughput.json goes ('' to skip writing it)")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
@@ -86,8 +87,8 @@ def main(argv=None):
     contenders = {PPO: sb3_ppo(args.copies)}
     contenders.update({name: ours(name, args.copies) for name in LEARNERS})
     try:
-        for run, _ in contenders.values():  # warm-up: one rollout and update of each
-            run(2 * 1024)
+        for run, _ in contenders.values():  # warm-up: a rollout and an update of each
+            run(args.warmup)
         rounds = []
         for _ in range(args.rounds):
             rounds.append({name: run(args.steps) for name, (run, _) in contenders.items()})
