@@ -21,8 +21,8 @@ import pytest
 torch = pytest.importorskip("torch")
 
 from torch.distributions import Normal, kl_divergence  # noqa: E402
-from toy_envs import (EpisodeSchedule, InvestOrCashState, OppositeTargets, greedy_return,  # noqa: E402
-                      invest_or_cash_return)
+from toy_envs import (EpisodeSchedule, InvestOrCashDiscreteState, InvestOrCashState, OppositeTargets,  # noqa: E402
+                      greedy_return, invest_or_cash_return)
 
 from baselines import happo, hatrpo, mappo  # noqa: E402
 from baselines.common.offpolicy import LearnerSpec, run_off_policy  # noqa: E402
@@ -287,6 +287,17 @@ def test_learns_to_invest_across_truncations(name):
     config = CONFIGS[name](n_steps=25, hidden="32,32", critic_lr=3e-3, gamma=0.99, feature_norm=False, **extra)
     learner, returns = MODULES[name].train(config, [INVEST] * 4, 1500, seed=0)
     assert invest_or_cash_return(learner) >= 0.9  # optimum 1.0, cashing out 0.6
+
+
+@pytest.mark.parametrize("name", ["happo", "hatrpo"])
+def test_discrete_choices_learn_to_invest_across_truncations(name):
+    """The same task with three choices (invest nothing, half or all): categorical actors."""
+    env = functools.partial(InvestOrCashDiscreteState, cash=0.6, payoff=1.0, truncate_prob=0.6)
+    extra = {"kl_threshold": 0.02} if name == "hatrpo" else {"lr": 3e-3}
+    config = CONFIGS[name](n_steps=25, hidden="32,32", critic_lr=3e-3, gamma=0.99, feature_norm=False, **extra)
+    learner, _ = MODULES[name].train(config, [env] * 4, 1500, seed=0)
+    assert learner.branches == [3]
+    assert invest_or_cash_return(learner) >= 0.9
 
 
 def test_heterogeneous_agents_need_their_own_policies():

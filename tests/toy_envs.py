@@ -333,6 +333,16 @@ class InvestOrCashState(InvestOrCash):
         return self.obs.copy()
 
 
+class InvestOrCashDiscreteState(InvestOrCashDiscrete):
+    """:class:`InvestOrCashDiscrete` with a global ``state()`` (what everyone sees)."""
+
+    metadata = {"name": "invest_or_cash_discrete_state_v0", "render_modes": [], "is_parallelizable": True}
+    state_space = InvestOrCashState.state_space
+
+    def state(self):
+        return self.obs.copy()
+
+
 class OppositeTargets(ParallelEnv):
     """Heterogeneous agents: the same observations, opposite meanings of the same action.
 
