@@ -243,7 +243,7 @@ def render_onpolicy_throughput(record: dict) -> str:
            f"{settings['configs']['happo']['hidden'].replace(',', '-')}); {reference} as the learning benchmark runs "
            f"it (n_steps {ppo['n_steps']} per slot, minibatches of {ppo['batch_size']}, {ppo['n_epochs']} epochs). "
            "A rate is the median over rounds; a ratio the median of the ratios within a round (range in brackets).")
-    rows = [[name, f"{rate:.0f}", "1" if name == reference else times(ratios[name])]
+    rows = [[name if name == reference else name.upper(), f"{rate:.0f}", "1" if name == reference else times(ratios[name])]
             for name, rate in data["rates"].items()]
     verdict = "Targets: " + "; ".join(f"{name.upper()} ≥ {target:g}× {reference} (**{times(ratios[name])}**: "
                                       f"{met(ratios[name]['median'], target)})" for name, target in targets.items()) + "."
@@ -325,6 +325,14 @@ def render_learning(record: dict) -> str:
            "episode (mean over agents, which share the reward); mean ± standard deviation over seeds and the "
            "95% confidence interval of the mean (Student's t), the seeds' values in parentheses. Env steps/s is "
            "the mean over seeds of a run's training rate.")
+    reused = settings.get("reused_runs") or []
+    if reused:
+        stamps = sorted(re.search(r"__(\d{8}-\d{6})", os.path.basename(r.rstrip("/"))).group(1) for r in reused)
+        when = lambda stamp: f"{stamp[:4]}-{stamp[4:6]}-{stamp[6:8]} {stamp[9:11]}:{stamp[11:13]}"  # noqa: E731
+        total = sum(len(a.get("runs", [])) for a in algos.values())
+        how += (f" {len(reused)} of the {total} runs were trained by earlier invocations with the same configuration "
+                f"and taken as they were (`--reuse`), started between {when(stamps[0])} and {when(stamps[-1])}, "
+                "often beside another run on the 2 cores: their rates are indicative.")
     known = ("maddpg", "mqf", "mqf_qmix", "maac", "mappo", "happo", "hatrpo", "ppo")
     order = [a for a in known if a in algos] + [a for a in algos if a not in known]
     rows = []

@@ -311,7 +311,7 @@ def test_onpolicy_throughput_renders_rates_ratios_and_targets():
         "rates": {"SB3 PPO shared": 1000.0, "mappo": 900.0, "happo": 500.0, "hatrpo": 450.0},
         "ratios": {"mappo": ratio(0.9), "happo": ratio(0.5), "hatrpo": ratio(0.45)},
         "reference": "SB3 PPO shared", "targets": {"happo": 0.6, "mappo": 0.8}, "rounds": []}))
-    assert "| happo | 500 | 0.50× (0.45–0.55) |" in text and "| SB3 PPO shared | 1000 | 1 |" in text
+    assert "| HAPPO | 500 | 0.50× (0.45–0.55) |" in text and "| SB3 PPO shared | 1000 | 1 |" in text
     prose = " ".join(text.split())
     assert "HAPPO ≥ 0.6× SB3 PPO shared (**0.50× (0.45–0.55)**: **not met**)" in prose
     assert "MAPPO ≥ 0.8× SB3 PPO shared (**0.90× (0.85–0.95)**: met)" in prose
@@ -335,3 +335,18 @@ def test_learning_names_the_mixers_and_the_on_policy_learners():
     assert "ranked by the return of the last 10% of training: MQF (VDN), MQF (QMIX), HATRPO, HAPPO, PPO" in prose
     assert "HAPPO, HATRPO at HARL's MaMuJoCo defaults: rollouts of 200 steps of each copy, networks 128-128-128, " \
            "HATRPO's KL bound 0.005" in prose
+
+
+def test_learning_says_which_runs_were_reused():
+    import copy
+
+    rec = copy.deepcopy(LEARNING_RECORD)
+    for algo, runs in (("ppo", ["out/faulty_ant-v0__ppo__0__20261214-231543", "out/faulty_ant-v0__ppo__1__20261215-020349"]),
+                       ("mqf", ["out/faulty_ant-v0__mqf__0__20261215-001159", "out/faulty_ant-v0__mqf__1__20261215-030000"])):
+        rec["data"]["algos"][algo]["runs"] = runs
+    rec["data"]["settings"]["reused_runs"] = ["out/faulty_ant-v0__ppo__0__20261214-231543",
+                                              "out/faulty_ant-v0__mqf__0__20261215-001159",
+                                              "out/faulty_ant-v0__ppo__1__20261215-020349"]
+    prose = " ".join(render_results.render("learning", rec).split())
+    assert ("3 of the 4 runs were trained by earlier invocations with the same configuration and taken as they were "
+            "(`--reuse`), started between 2026-12-14 23:15 and 2026-12-15 02:03") in prose
