@@ -1,4 +1,5 @@
-"""One training run of an off-policy learner (MADDPG, MQF) through the run driver.
+"""One training run of one of the package's own learners (MADDPG, MQF, MAAC, and the on-policy
+MAPPO, HAPPO and HATRPO) through the run driver.
 
 The learner steps every env copy of one :class:`~pz_faultyrobots.wrappers.sb3.PettingZooVecEnv`
 in :func:`~baselines.common.offpolicy.run_off_policy`, which hands every step to the
@@ -85,7 +86,7 @@ def train_off_policy(algo_name: str, module, algo_cfg, env_cfg: EnvConfig, run_c
     if run_cfg.mode != "shared":
         raise ValueError(f"{algo_name} trains all agents jointly; --mode {run_cfg.mode!r} does not apply")
     if selfplay.self_play and not getattr(module, "HAS_ACTOR", False):
-        raise ValueError(f"self-play plays snapshots of the learner's actors: {algo_name} has none (ppo, a2c, maddpg "
+        raise ValueError(f"self-play plays snapshots of the learner's actors: {algo_name} has none (ppo, a2c, maddpg, "
                          "maac, mappo, happo and hatrpo have)")
     configure_torch(run_cfg.torch_threads)
     pool = None
