@@ -24,6 +24,8 @@ import os
 import sys
 import typing
 
+from baselines.common.training import OWN_LEARNERS
+
 ALGOS = {
     "ppo": ("baselines.ppo", "PPOConfig"),
     "a2c": ("baselines.a2c", "A2CConfig"),
@@ -35,7 +37,7 @@ ALGOS = {
     "hatrpo": ("baselines.hatrpo", "HATRPOConfig"),
 }
 #: our own learners, on the shared collection loop (the others are stable-baselines3's)
-OFF_POLICY = ("maddpg", "mqf", "maac", "mappo", "happo", "hatrpo")
+OFF_POLICY = OWN_LEARNERS
 EXTRA = "pip install torch==2.13.0 && pip install 'pz_faultyrobots[baselines]'"
 
 
@@ -227,11 +229,44 @@ def _main(argv) -> int:
     plot.add_argument("--metric", default="", help="return, length, goal_difference or win_rate "
                                                    "(default: goal_difference for soccer, else return)")
 
+    from baselines.experiment import ALGOS as EXPERIMENT_ALGOS
+    from baselines.experiment import BUDGETS, DEFAULT_ALGOS, DEFAULT_SEEDS, EXPERIMENTS
+
+    experiment = commands.add_parser(
+        "experiment", parents=[common], help="run one of report 001's experiments on Ray Tune (resumable)",
+        description="Run an experiment's trials (algorithm x condition x seed) on Ray Tune, skipping finished "
+                    "ones, then write its report. Trials are shared between experiments under one --root.")
+    experiment.add_argument("name", choices=EXPERIMENTS + ("all",), help="the experiment ('all': the five)")
+    experiment.add_argument("--budget", default="cpu", choices=sorted(BUDGETS),
+                            help="cpu (default): T=60k env steps, faults at 20k and 40k, transfer 20k; paper: "
+                                 "report 001's 3M steps before the fault")
+    experiment.add_argument("--algos", nargs="+", default=list(DEFAULT_ALGOS), choices=EXPERIMENT_ALGOS,
+                            metavar="ALGO", help=f"learners (default: {' '.join(DEFAULT_ALGOS)}; valid: "
+                                                 f"{', '.join(EXPERIMENT_ALGOS)})")
+    experiment.add_argument("--seeds", nargs="+", type=_parse_value(int, "--seeds"), default=list(DEFAULT_SEEDS))
+    experiment.add_argument("--steps", type=_parse_value(int, "--steps"), default=None,
+                            help="T instead of the budget's (faults at T/3 and 2T/3, transfer T/3)")
+    experiment.add_argument("--root", default="experiments", help="where trials and reports go (default: experiments)")
+    experiment.add_argument("--address", default="", help="a Ray cluster to run on (default: a local Ray)")
+    experiment.add_argument("--jobs", type=_parse_value(int, "--jobs"), default=0,
+                            help="trials at once on this machine (default: one per CPU core)")
+    experiment.add_argument("--no-report", dest="write_report", action="store_false",
+                            help="do not write the report at the end")
+
+    report = commands.add_parser("report", parents=[common], help="write an experiment's report.md and figures")
+    report.add_argument("dir", help="an experiment directory (<root>/<name>) or the root of several")
+    report.add_argument("--window", type=_parse_value(int, "--window"), default=40,
+                        help="episodes per window of the metrics (default: 40, 10 per env copy)")
+
     args = parser.parse_args(argv)
     if args.command == "train":
         return _train(args, fields)
     if args.command == "evaluate":
         return _evaluate(args)
+    if args.command == "experiment":
+        return _experiment(args)
+    if args.command == "report":
+        return _report(args.dir, args.window)
     from baselines.common.plots import default_metric, learning_curve
 
     for run in args.runs:
@@ -239,6 +274,50 @@ def _main(argv) -> int:
             raise UserError(f"{run} is not a run directory")
     metric = args.metric or default_metric(args.runs)
     print(f"wrote {learning_curve(args.runs, args.out, args.title, metric=metric)}")
+    return 0
+
+
+def _experiments_installed() -> None:
+    import importlib.util
+
+    missing = [m for m in ("ray", "rliable") if importlib.util.find_spec(m) is None]
+    if missing:
+        raise UserError(f"{' and '.join(missing)} not installed; the experiments need their extra: "
+                        "pip install 'pz_faultyrobots[experiments]'")
+
+
+def _experiment(args) -> int:
+    from baselines.experiment import BUDGETS, EXPERIMENTS, Budget, run_experiments
+
+    _experiments_installed()
+    if args.jobs < 0:
+        raise UserError("--jobs must be at least 0 (0: one per CPU core)")
+    seeds = list(dict.fromkeys(args.seeds))
+    if any(s < 0 for s in seeds):
+        raise UserError("--seeds must be non-negative")
+    budget = BUDGETS[args.budget]
+    if args.steps is not None:
+        budget = Budget.scaled(args.steps, budget.eval_episodes, name=f"{args.budget}, --steps {args.steps}")
+    names = list(EXPERIMENTS) if args.name == "all" else [args.name]
+    result = run_experiments(names, budget, list(dict.fromkeys(args.algos)), seeds, args.root, args.address,
+                             args.jobs)
+    code = 0
+    if result["failed"] or result["skipped"]:
+        print(f"{len(result['failed'])} trials failed, {len(result['skipped'])} skipped (their parent failed); run "
+              "the same command again to retry them", file=sys.stderr)
+        code = 1
+    if args.write_report:
+        _report(args.root if args.name == "all" else os.path.join(args.root, args.name), 40)
+    return code
+
+
+def _report(path: str, window: int) -> int:
+    from baselines.report import write_report
+
+    _experiments_installed()
+    if window < 1:
+        raise UserError("--window must be at least 1")
+    print(f"wrote {write_report(path, window=window)}")
     return 0
 
 
@@ -268,34 +347,13 @@ def _train(args, fields) -> int:
 
 
 def _evaluate(args) -> int:
-    from baselines.common.checkpoint import CheckpointError, read_checkpoint
     from baselines.common.config import EnvConfig, from_dict
     from baselines.common.sb3_runner import make_venv
-    from baselines.common.training import evaluate, parse_conditions
+    from baselines.common.training import evaluate, load_policy, parse_conditions
 
-    meta = read_checkpoint(args.checkpoint)
+    policy, meta = load_policy(args.checkpoint, device=args.device)
     config = {"algo": meta.get("algo"), "agents": meta.get("agents"), **meta.get("configs", {})}
-    if not config["algo"] or "EnvConfig" not in config:
-        raise CheckpointError(f"checkpoint {args.checkpoint} holds no run configuration (a checkpoint of an earlier "
-                              "version outside its run directory: put it back in <run>/checkpoints/)")
-    if config["algo"] not in ALGOS:
-        raise CheckpointError(f"checkpoint {args.checkpoint} holds a {config['algo']} model; evaluate knows "
-                              + ", ".join(ALGOS))
     env_cfg = from_dict(EnvConfig, config["EnvConfig"])
-    if config["algo"] in OFF_POLICY:
-        from baselines.common.off_runner import LearnerPolicy
-
-        module, _ = _module(config["algo"])
-        policy = LearnerPolicy(module.load_learner(args.checkpoint, device=args.device))
-    else:
-        import stable_baselines3
-
-        from baselines.common.independent import Team, is_team_checkpoint
-
-        algo_cls = getattr(stable_baselines3, config["algo"].upper())
-        loader = Team.load if is_team_checkpoint(args.checkpoint) else None
-        policy = (loader(algo_cls, args.checkpoint, device=args.device) if loader
-                  else algo_cls.load(args.checkpoint, device=args.device))
     agents = config.get("agents")
     all_agents = None
     if agents:

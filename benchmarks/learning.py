@@ -42,6 +42,7 @@ import numpy as np
 
 import pz_faultyrobots
 from baselines import happo, hatrpo, maac, maddpg, mappo, mqf, ppo
+from baselines.experiment import learner_config
 from baselines.common.config import EnvConfig, RunConfig
 from baselines.common.off_runner import train_off_policy
 from baselines.common.plots import learning_curve
@@ -75,16 +76,9 @@ def random_returns(seeds, episodes: int, partition: str = "4x2") -> list[float]:
 
 
 def algo_config(algo: str, args):
-    """The learner's config for ``algo`` (as this benchmark sets it)."""
-    if algo == "ppo":
-        return ppo.PPOConfig(n_steps=256, batch_size=512, n_epochs=10)
-    if algo == "maddpg":
-        return maddpg.MADDPGConfig(batch_size=256, buffer_size=200_000, critic_input=args.maddpg_critic)
-    if algo == "maac":  # the official defaults (batch 1024, 4 updates every 100 env steps)
-        return maac.MAACConfig(buffer_size=200_000)
-    if algo in ("mappo", "happo", "hatrpo"):  # HARL's MaMuJoCo defaults
-        return {"mappo": mappo.MAPPOConfig, "happo": happo.HAPPOConfig, "hatrpo": hatrpo.HATRPOConfig}[algo]()
-    return mqf.MQFConfig(batch_size=256, buffer_size=200_000, mixer="qmix" if algo == "mqf_qmix" else "vdn")
+    """The learner's config for ``algo``: the one the experiments train with
+    (:func:`baselines.experiment.learner_config`)."""
+    return learner_config(algo, args.maddpg_critic)
 
 
 def run_configs(algo: str, seed: int, args):

@@ -6,6 +6,7 @@
   episodes of all copies.
 * :func:`parse_conditions` — evaluation conditions from their one-line form.
 * :func:`evaluate` — deterministic episodes of a policy under given fault conditions.
+* :func:`load_policy` — the acting policy saved in any learner's checkpoint.
 """
 
 from __future__ import annotations
@@ -121,3 +122,39 @@ def evaluate(policy, make_venv, conditions, episodes: int, seed: int) -> list[di
                           goals_against=float(goals[:, 1].sum()))
         results.append(result)
     return results
+
+
+def load_policy(checkpoint: str, device: str = "cpu"):
+    """``(policy, meta)``: the policy saved in ``checkpoint`` — any learner's, ours or SB3's —
+    ready for ``policy.predict(slot_obs, deterministic=True)``, and the checkpoint's metadata
+    (algorithm, configs, agents). Raises :class:`~baselines.common.checkpoint.CheckpointError`
+    (one line) for a checkpoint that holds no run configuration or an unknown learner."""
+    import importlib
+
+    from baselines.common.checkpoint import CheckpointError, read_checkpoint
+    from baselines.common.off_runner import LearnerPolicy
+
+    meta = read_checkpoint(checkpoint)
+    algo = meta.get("algo")
+    if not algo or "EnvConfig" not in meta.get("configs", {}):
+        raise CheckpointError(f"checkpoint {checkpoint} holds no run configuration (a checkpoint of an earlier "
+                              "version outside its run directory: put it back in <run>/checkpoints/)")
+    if algo in OWN_LEARNERS:
+        module = importlib.import_module(f"baselines.{algo}")
+        return LearnerPolicy(module.load_learner(checkpoint, device=device)), meta
+    if algo not in SB3_LEARNERS:
+        raise CheckpointError(f"checkpoint {checkpoint} holds a {algo} model; known learners: "
+                              + ", ".join(SB3_LEARNERS + OWN_LEARNERS))
+    import stable_baselines3
+
+    from baselines.common.independent import Team, is_team_checkpoint
+
+    algo_cls = getattr(stable_baselines3, algo.upper())
+    if is_team_checkpoint(checkpoint):
+        return Team.load(algo_cls, checkpoint, device=device), meta
+    return algo_cls.load(checkpoint, device=device), meta
+
+
+#: stable-baselines3's learners, and the package's own (the modules ``baselines.<name>``)
+SB3_LEARNERS = ("ppo", "a2c")
+OWN_LEARNERS = ("maddpg", "mqf", "maac", "mappo", "happo", "hatrpo")

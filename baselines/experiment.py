@@ -1,0 +1,602 @@
+"""Report 001's experiments as one command each: ``python -m baselines experiment NAME``.
+
+Each experiment is a grid of *trials* — one (algorithm, condition, seed) each, an ordinary run
+directory of the run driver — run on **Ray Tune** (local by default, one CPU and one torch thread
+per trial; a cluster with ``--address``). The experiments (faulty ant ``PAPER_R2``, 4x2 unless
+named; a budget gives ``T`` env steps, fault times ``N`` and a transfer length ``L``):
+
+* ``malfunction`` — trained healthy, then ``dead(leg)`` from env step ``N`` on, to ``T``, for the
+  front-left leg (``leg_1``) and the back-left leg (``leg_2``) and every ``N`` of the budget; beside
+  it the healthy run itself and the same learner trained ``T`` steps with the leg dead from the
+  start. The faulty phase continues from the healthy run's checkpoint at ``N`` (learner, replay
+  buffer, random streams), so one healthy run serves every leg and fault time.
+* ``rewards`` — the healthy run under ``PAPER_R1`` beside ``PAPER_R2`` (report §5.4.1).
+* ``transfer`` — from the malfunction run (fault at the last ``N``) continue ``L`` steps with the
+  adjacent leg dead and the first leg repaired (after front-left: front-right ``leg_4``; after
+  back-left: back-right ``leg_3``), beside the same ``L`` steps from the healthy run's end and from
+  scratch (report 001 §5.5).
+* ``scaling`` — the healthy run on 2x4, 4x2 and 8x1.
+* ``sensors`` (report 001's future work) — like ``malfunction`` at the last ``N``, with
+  ``sensor_noise(leg_1)`` and ``sensor_dropout(leg_1)`` instead of a dead motor.
+
+Trials are identified by what they train (learner and its config, env, faults, the trial they
+continue from, steps), so experiments share them: the healthy 4x2 R2 run is the pre-training of
+``malfunction``, ``transfer`` and ``sensors`` and a run of ``rewards`` and ``scaling``. Every trial
+lives in ``<root>/trials/<trial id>/``; each experiment's plan (which trial plays which part) in
+``<root>/<experiment>/plan.json``. A trial is done when its ``trial.json`` exists (written after
+training and the trial's evaluation rollouts); an interrupted experiment, run again, skips done
+trials and continues a killed one from its newest checkpoint (a partial directory is kept as
+``<trial id>.part<k>`` and the continuation reads back into it).
+
+After training, every trial evaluates deterministic episodes (:func:`rollouts`) of its final
+policy under the faults in force at its end — return, forward distance, control cost actually
+applied, the torso's x–y path — and a trial that continues another also evaluates the policy it
+started from, before (its parent's faults) and right after the new fault. ``python -m baselines
+report <root>/<experiment>`` (:mod:`baselines.report`) turns it all into ``report.md``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import os
+import shutil
+import sys
+import time
+
+EXPERIMENTS = ("malfunction", "rewards", "transfer", "scaling", "sensors")
+ALGOS = ("ppo", "a2c", "maddpg", "mqf", "mqf_qmix", "maac", "mappo", "happo", "hatrpo")
+#: report 001's four learners
+DEFAULT_ALGOS = ("happo", "hatrpo", "maddpg", "mqf")
+DEFAULT_SEEDS = (0, 1, 2, 3, 4)
+#: report 001's legs: the malfunctioning one, and the adjacent one of the transfer experiment
+MALFUNCTION_LEGS = ("leg_1", "leg_2")
+ADJACENT = {"leg_1": "leg_4", "leg_2": "leg_3"}
+LEG_NAMES = {"leg_1": "front-left", "leg_2": "back-left", "leg_3": "back-right", "leg_4": "front-right"}
+SENSOR_FAULTS = ("sensor_noise", "sensor_dropout")
+PARTITIONS = ("2x4", "4x2", "8x1")
+N_ENVS = 4
+EPISODE_STEPS = 100  # PAPER_R1/R2's max_cycles
+#: fault times and lengths are whole episodes of all copies: multiples of this many env steps
+STEP_UNIT = N_ENVS * EPISODE_STEPS
+#: estimated seconds per 1,000 env steps on one core, faulty ant 4x2 (the learning benchmark's
+#: runs, two at once on 2 cores); only for the ETA, which corrects itself from finished trials
+COST = {"ppo": 1.0, "a2c": 0.9, "maddpg": 3.8, "mqf": 3.3, "mqf_qmix": 3.6, "maac": 5.7, "mappo": 1.0,
+        "happo": 0.9, "hatrpo": 2.2}
+
+
+@dataclasses.dataclass(frozen=True)
+class Budget:
+    """How long the trials train. ``steps`` (``T``): env steps of a run from the start, and the
+    step a continued run ends at; ``fault_steps`` (``N``): when the malfunction begins;
+    ``transfer_steps`` (``L``): the length of a transfer run; ``eval_episodes``: deterministic
+    episodes of each evaluation rollout."""
+
+    name: str
+    steps: int
+    fault_steps: tuple
+    transfer_steps: int
+    eval_episodes: int = 10
+
+    def __post_init__(self):
+        for name, value in (("steps", self.steps), ("transfer_steps", self.transfer_steps),
+                            *(("fault_steps", n) for n in self.fault_steps)):
+            if value < STEP_UNIT or value % STEP_UNIT:
+                raise ValueError(f"{name} must be a positive multiple of {STEP_UNIT} env steps (whole episodes "
+                                 f"of the {N_ENVS} copies), got {value}")
+        if not self.fault_steps or max(self.fault_steps) >= self.steps:
+            raise ValueError(f"fault_steps must be non-empty and below steps ({self.steps}), got {self.fault_steps}")
+
+    @classmethod
+    def scaled(cls, steps: int, eval_episodes: int = 10, name: str = "custom") -> "Budget":
+        """``T = steps`` with faults at T/3 and 2T/3 and transfer runs of T/3 (rounded to whole
+        episodes of the copies), the shape of the ``cpu`` budget."""
+        third = max(STEP_UNIT, round(steps / 3 / STEP_UNIT) * STEP_UNIT)
+        return cls(name, 3 * third, (third, 2 * third), third, eval_episodes)
+
+    @property
+    def checkpoint_every(self) -> int:
+        """Every trial checkpoints at multiples of the fault times' gcd (the continued trials
+        start there; a killed trial continues from its newest one)."""
+        return math.gcd(*self.fault_steps)
+
+
+#: ``cpu``: the five experiments, 5 seeds, the default learners in about 5–6 hours on 2 cores;
+#: ``paper``: report 001's 3M env steps (30,000 episodes of 100 steps) before the (later) fault
+BUDGETS = {
+    "cpu": Budget("cpu", 60_000, (20_000, 40_000), 20_000, 10),
+    "paper": Budget("paper", 4_500_000, (1_500_000, 3_000_000), 1_500_000, 20),
+}
+
+
+def learner_config(algo: str, maddpg_critic: str = "state"):
+    """The learner config every experiment (and ``benchmarks/learning.py``) trains ``algo`` with:
+    PPO 256 steps × 512 batch × 10 epochs; MADDPG and MQF one update per step of the copies,
+    batch 256, 200k buffer; MAAC, MAPPO, HAPPO, HATRPO at their reference defaults (MAAC's official
+    code, HARL's MaMuJoCo configs); ``mqf_qmix`` is MQF with the QMIX mixer."""
+    from baselines import a2c, happo, hatrpo, maac, maddpg, mappo, mqf, ppo
+
+    if algo not in ALGOS:
+        raise ValueError(f"Unknown algo {algo!r}; valid: {', '.join(ALGOS)}")
+    if algo == "ppo":
+        return ppo.PPOConfig(n_steps=256, batch_size=512, n_epochs=10)
+    if algo == "a2c":
+        return a2c.A2CConfig()
+    if algo == "maddpg":
+        return maddpg.MADDPGConfig(batch_size=256, buffer_size=200_000, critic_input=maddpg_critic)
+    if algo == "maac":
+        return maac.MAACConfig(buffer_size=200_000)
+    if algo in ("mappo", "happo", "hatrpo"):
+        return {"mappo": mappo.MAPPOConfig, "happo": happo.HAPPOConfig, "hatrpo": hatrpo.HATRPOConfig}[algo]()
+    return mqf.MQFConfig(batch_size=256, buffer_size=200_000, mixer="qmix" if algo == "mqf_qmix" else "vdn")
+
+
+@dataclasses.dataclass(frozen=True)
+class Trial:
+    """One training run of an experiment.
+
+    ``steps``: env steps this trial trains; ``faults``: trainer faults (``step=N:FAULT``) it fires;
+    ``parent``/``parent_checkpoint``: the trial and checkpoint (``step_N`` or ``final``) it continues
+    from (``""``: from scratch); ``repair``: the faults the parent ended with are repaired (else
+    they stay). ``checkpoint_every``: env steps between checkpoints.
+    """
+
+    algo: str
+    seed: int
+    steps: int
+    partition: str = "4x2"
+    preset: str = "PAPER_R2"
+    faults: tuple = ()
+    parent: str = ""
+    parent_checkpoint: str = ""
+    repair: bool = False
+    checkpoint_every: int = 0
+    eval_episodes: int = 10
+
+    def __post_init__(self):
+        object.__setattr__(self, "faults", tuple(self.faults))
+        if self.algo not in ALGOS:
+            raise ValueError(f"Unknown algo {self.algo!r}; valid: {', '.join(ALGOS)}")
+
+    @property
+    def id(self) -> str:
+        """A readable name plus a hash of everything that makes the run what it is."""
+        data = dataclasses.asdict(self)
+        data["learner"] = dataclasses.asdict(learner_config(self.algo))
+        digest = hashlib.sha1(json.dumps(data, sort_keys=True, default=str).encode()).hexdigest()[:8]
+        what = "+".join(f.split(":", 1)[1] for f in self.faults) or "healthy"
+        what = what.replace("(", "-").replace(")", "").replace(", ", "-").replace("=", "")
+        cont = "cont-" if self.parent else ""
+        return f"{self.algo}_{self.partition}_{self.preset}_{cont}{what}_s{self.seed}_{digest}"
+
+    @property
+    def label(self) -> str:
+        what = ", ".join(f.split(":", 1)[1] for f in self.faults) or "healthy"
+        return f"{self.algo} {self.partition} {self.preset} {what}{' (continued)' if self.parent else ''} seed {self.seed}"
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "Trial":
+        return cls(**{k: (tuple(v) if k == "faults" else v) for k, v in data.items()})
+
+
+# -- the grids ---------------------------------------------------------------------------------
+def _healthy(algo, seed, b: Budget, partition="4x2", preset="PAPER_R2") -> Trial:
+    return Trial(algo, seed, b.steps, partition, preset, checkpoint_every=b.checkpoint_every,
+                 eval_episodes=b.eval_episodes)
+
+
+def _fault_at(parent: Trial, fault: str, at: int, b: Budget) -> Trial:
+    """``parent`` continued from its checkpoint at env step ``at`` to ``T`` with ``fault``."""
+    return Trial(parent.algo, parent.seed, b.steps - at, parent.partition, parent.preset, (f"step={at}:{fault}",),
+                 parent.id, f"step_{at}", checkpoint_every=b.checkpoint_every, eval_episodes=b.eval_episodes)
+
+
+def _from_start(algo, seed, fault: str, steps: int, b: Budget) -> Trial:
+    return Trial(algo, seed, steps, faults=(f"step=0:{fault}",), checkpoint_every=b.checkpoint_every,
+                 eval_episodes=b.eval_episodes)
+
+
+def plan(name: str, budget: Budget, algos, seeds) -> dict:
+    """The trials of experiment ``name``: ``{"trials": {id: Trial}, "parts": [{...}]}`` where each
+    part names the role a trial plays (``arm``) and its coordinates (algo, seed, leg, fault step).
+    Trials a part continues from are in ``trials`` too, listed before it."""
+    if name not in EXPERIMENTS:
+        raise ValueError(f"Unknown experiment {name!r}; valid: {', '.join(EXPERIMENTS)} (or all)")
+    for algo in algos:
+        if algo not in ALGOS:
+            raise ValueError(f"Unknown algo {algo!r}; valid: {', '.join(ALGOS)}")
+    b = budget
+    trials: dict[str, Trial] = {}
+    parts: list[dict] = []
+
+    def add(trial: Trial, **part) -> Trial:
+        trials.setdefault(trial.id, trial)
+        if part:
+            parts.append({"trial": trial.id, "algo": trial.algo, "seed": trial.seed, **part})
+        return trial
+
+    last = max(b.fault_steps)
+    for algo in algos:
+        for seed in seeds:
+            healthy = _healthy(algo, seed, b)
+            if name == "malfunction":
+                add(healthy, arm="healthy")
+                for leg in MALFUNCTION_LEGS:
+                    for at in b.fault_steps:
+                        add(_fault_at(healthy, f"dead({leg})", at, b), arm="malfunction", leg=leg, fault_step=at)
+                    add(_from_start(algo, seed, f"dead({leg})", b.steps, b), arm="from_start", leg=leg)
+            elif name == "rewards":
+                add(healthy, arm="PAPER_R2")
+                add(_healthy(algo, seed, b, preset="PAPER_R1"), arm="PAPER_R1")
+            elif name == "scaling":
+                for partition in PARTITIONS:
+                    add(_healthy(algo, seed, b, partition=partition), arm=partition)
+            elif name == "sensors":
+                add(healthy, arm="healthy")
+                for kind in SENSOR_FAULTS:
+                    add(_fault_at(healthy, f"{kind}(leg_1)", last, b), arm=kind, leg="leg_1", fault_step=last)
+            elif name == "transfer":
+                add(healthy)
+                for leg, adjacent in ADJACENT.items():
+                    broken = add(_fault_at(healthy, f"dead({leg})", last, b))
+                    common = dict(leg=adjacent, after=leg)
+                    add(Trial(algo, seed, b.transfer_steps, faults=(f"step=0:dead({adjacent})",), parent=broken.id,
+                              parent_checkpoint="final", repair=True, checkpoint_every=b.checkpoint_every,
+                              eval_episodes=b.eval_episodes), arm="from_malfunction", **common)
+                    add(Trial(algo, seed, b.transfer_steps, faults=(f"step=0:dead({adjacent})",), parent=healthy.id,
+                              parent_checkpoint="final", checkpoint_every=b.checkpoint_every,
+                              eval_episodes=b.eval_episodes), arm="from_healthy", **common)
+                    add(_from_start(algo, seed, f"dead({adjacent})", b.transfer_steps, b), arm="scratch", **common)
+    return {"trials": trials, "parts": parts}
+
+
+def waves(trials: dict) -> list[list[Trial]]:
+    """The trials in dependency order: each wave's trials continue only trials of earlier waves."""
+    depth: dict[str, int] = {}
+
+    def level(tid: str) -> int:
+        if tid not in depth:
+            parent = trials[tid].parent
+            depth[tid] = 0 if not parent or parent not in trials else level(parent) + 1
+        return depth[tid]
+
+    out: dict[int, list[Trial]] = {}
+    for tid in trials:
+        out.setdefault(level(tid), []).append(trials[tid])
+    return [out[k] for k in sorted(out)]
+
+
+# -- one trial ---------------------------------------------------------------------------------
+def trial_dir(root: str, trial_id: str) -> str:
+    return os.path.join(root, "trials", trial_id)
+
+
+def is_done(root: str, trial_id: str) -> bool:
+    return os.path.exists(os.path.join(trial_dir(root, trial_id), "trial.json"))
+
+
+def _newest_checkpoint(run_dir: str) -> tuple[str, int] | None:
+    folder = os.path.join(run_dir, "checkpoints")
+    steps = []
+    for name in os.listdir(folder) if os.path.isdir(folder) else []:
+        if name.startswith("step_") and name.endswith(".zip"):
+            steps.append(int(name[5:-4]))
+    if not steps:
+        return None
+    return os.path.join(folder, f"step_{max(steps)}.zip"), max(steps)
+
+
+def train_trial(trial: Trial, root: str, parent_faults: list[str] | None = None, progress: bool = False) -> dict:
+    """Train ``trial`` into ``<root>/trials/<id>`` (continuing a killed attempt from its newest
+    checkpoint), then evaluate it; write and return ``trial.json``. ``parent_faults``: the faults
+    in force at the parent's end (its evaluation "before" condition)."""
+    from baselines.common.config import EnvConfig, RunConfig
+    from baselines.common.off_runner import train_off_policy
+    from baselines.common.run import write_json
+
+    root = os.path.abspath(root)
+    run_dir = trial_dir(root, trial.id)
+    if is_done(root, trial.id):
+        with open(os.path.join(run_dir, "trial.json")) as f:
+            return json.load(f)
+    start = time.time()
+    resume, attempts = "", []
+    if trial.parent:
+        resume = os.path.join(trial_dir(root, trial.parent), "checkpoints", f"{trial.parent_checkpoint}.zip")
+        if not os.path.exists(resume):
+            raise FileNotFoundError(f"trial {trial.id} continues {trial.parent}, whose checkpoint {resume} is missing")
+    steps = trial.steps
+    if os.path.isdir(run_dir):  # a killed attempt: keep it, continue from its newest checkpoint
+        k = 1
+        while os.path.exists(f"{run_dir}.part{k}"):
+            k += 1
+        os.rename(run_dir, f"{run_dir}.part{k}")
+        newest = _newest_checkpoint(f"{run_dir}.part{k}")
+        if newest is not None:
+            with open(os.path.join(f"{run_dir}.part{k}", "config.json")) as f:
+                begun = int(json.load(f).get("resumed_counters", {}).get("env_step", 0))
+            resume, at = newest
+            steps = trial.steps - (at - begun)
+            attempts.append(f"{run_dir}.part{k}")
+        else:
+            shutil.rmtree(f"{run_dir}.part{k}")
+    continuing_own = bool(attempts)
+    env = EnvConfig(env_id="faulty_ant-v0", preset=trial.preset, env_kwargs={"partition": trial.partition},
+                    n_envs=N_ENVS)
+    run = RunConfig(total_timesteps=max(1, steps), seed=trial.seed, runs_dir=os.path.join(root, "trials"),
+                    run_name=trial.id, progress=progress, trainer_faults=list(trial.faults),
+                    keep_fired_faults=continuing_own or not trial.repair, checkpoint_every=trial.checkpoint_every,
+                    resume=resume, eval_episodes=trial.eval_episodes)
+    config = learner_config(trial.algo)
+    if trial.algo in ("ppo", "a2c"):
+        import importlib
+
+        importlib.import_module(f"baselines.{trial.algo}").train(config, env, run)
+    else:
+        import importlib
+
+        base = trial.algo.split("_")[0]
+        train_off_policy(base, importlib.import_module(f"baselines.{base}"), config, env, run)
+    wall = time.time() - start
+    final = os.path.join(run_dir, "checkpoints", "final.zip")
+    end = _end_faults_list(trial, parent_faults)
+    evaluation = {"end": rollouts(final, trial.preset, trial.partition, end, trial.eval_episodes, seed=10_000 + trial.seed)}
+    if trial.parent:
+        parent_ckpt = os.path.join(trial_dir(root, trial.parent), "checkpoints", f"{trial.parent_checkpoint}.zip")
+        evaluation["before"] = rollouts(parent_ckpt, trial.preset, trial.partition, parent_faults or [],
+                                        trial.eval_episodes, seed=10_000 + trial.seed)
+        evaluation["after"] = rollouts(parent_ckpt, trial.preset, trial.partition, end, trial.eval_episodes,
+                                       seed=10_000 + trial.seed)
+    result = {"trial": trial.to_dict(), "id": trial.id, "run_dir": os.path.relpath(run_dir, root),
+              "attempts": [os.path.relpath(a, root) for a in attempts], "end_faults": end,
+              "parent_faults": parent_faults or [], "wall_s": wall, "train_wall_s": _summary_value(run_dir, "wall time"),
+              "env_steps_per_s": _summary_value(run_dir, "env steps/s"), "evaluation": evaluation}
+    write_json(os.path.join(run_dir, "trial.json"), result)
+    return result
+
+
+def _end_faults_list(trial: Trial, parent_faults) -> list[str]:
+    own = [f.split(":", 1)[1] for f in trial.faults]
+    if trial.parent and not trial.repair:
+        return list(parent_faults or []) + own
+    return own
+
+
+def _summary_value(run_dir: str, key: str) -> float | None:
+    import re
+
+    try:
+        text = open(os.path.join(run_dir, "summary.txt")).read()
+    except OSError:
+        return None
+    match = re.search(re.escape(key) + r": ([\d.]+)", text)
+    return float(match.group(1)) if match else None
+
+
+def rollouts(checkpoint: str, preset: str, partition: str, faults, episodes: int, seed: int,
+             paths: int = 1) -> dict:
+    """Deterministic episodes of the policy in ``checkpoint`` on faulty ant ``partition`` under
+    ``preset`` with ``faults``: per episode the return (under ``preset``'s reward), the forward
+    distance (torso x at the end minus at the start), the control cost actually applied
+    (``0.5 · Σ applied²``, Ant-v5's weighting, whatever the preset's), and for the first ``paths``
+    episodes the torso's x–y path. The env runs with Ant-v5's control-cost weight so that its
+    ``reward_ctrl`` term reports the applied control; the return takes the preset's weight back."""
+    import contextlib
+
+    import numpy as np
+
+    from baselines.common.config import EnvConfig
+    from baselines.common.sb3_runner import make_venv
+    from baselines.common.training import load_policy
+    from pz_faultyrobots.ant import faulty_ant
+
+    weight = 0.5
+    preset_weight = getattr(faulty_ant, preset).get("ctrl_cost_weight", weight)
+    policy, _ = load_policy(checkpoint)
+    env_cfg = EnvConfig(env_id="faulty_ant-v0", preset=preset,
+                        env_kwargs={"partition": partition, "ctrl_cost_weight": weight}, n_envs=1)
+    venv = make_venv(env_cfg, list(faults), n_envs=1, processes=False,
+                     monitor=False)
+    venv.seed(seed)
+    obs = venv.reset()
+    out = {"faults": list(faults), "returns": [], "distances": [], "ctrl_costs": [], "paths": []}
+    ret = ctrl = 0.0
+    first = venv.reset_infos[0]
+    path = [[float(first["x_position"]), float(first["y_position"])]]
+    context = policy.evaluation(seed) if hasattr(policy, "evaluation") else contextlib.nullcontext()
+    with context:
+        while len(out["returns"]) < episodes:
+            actions, _ = policy.predict(obs, deterministic=True)
+            obs, rewards, dones, infos = venv.step(actions)
+            info = infos[0]  # every slot carries the copy's shared terms
+            term_ctrl = float(info["reward_ctrl"])  # −weight · Σ applied²
+            ret += float(np.mean(rewards)) - term_ctrl * (1.0 - preset_weight / weight)
+            ctrl -= term_ctrl
+            path.append([float(info["x_position"]), float(info["y_position"])])
+            if "reset_info" in info:  # the copy's episode ended; the next one began in the same step
+                out["returns"].append(ret)
+                out["ctrl_costs"].append(ctrl)
+                out["distances"].append(path[-1][0] - path[0][0])
+                if len(out["paths"]) < paths:
+                    out["paths"].append(path)
+                nxt = info["reset_info"]
+                ret = ctrl = 0.0
+                path = [[float(nxt["x_position"]), float(nxt["y_position"])]]
+    venv.close()
+    return out
+
+
+# -- the experiment: plans, Ray Tune, progress ---------------------------------------------------
+def _parent_faults(root: str, trial: Trial) -> list[str]:
+    if not trial.parent:
+        return []
+    with open(os.path.join(trial_dir(root, trial.parent), "trial.json")) as f:
+        return json.load(f)["end_faults"]
+
+
+def _tune_trial(config: dict) -> None:
+    """The Ray Tune trainable: one trial, in a Ray worker (one CPU, one torch thread)."""
+    from ray import tune
+
+    trial = Trial.from_dict(config["trial"])
+    result = train_trial(trial, config["root"], _parent_faults(config["root"], trial))
+    end = result["evaluation"]["end"]
+    tune.report({"eval_return": float(sum(end["returns"]) / len(end["returns"])), "wall_s": result["wall_s"],
+                 "train_wall_s": result["train_wall_s"] or 0.0})
+
+
+class Progress:
+    """Trials done / running / left and an ETA, one line per start, end or failure.
+
+    The ETA is the work left (env steps × :data:`COST` of each learner, × agents/4) over the rate
+    of this invocation's finished trials (before the first finishes: :data:`COST` itself, on
+    ``jobs`` trials at once)."""
+
+    def __init__(self, trials: dict, done: set, jobs: int, out=sys.stdout):
+        self.trials, self.done, self.jobs, self.out = trials, set(done), max(1, jobs), out
+        self.running: set[str] = set()
+        self.failed: set[str] = set()
+        self.start = time.time()
+        self.finished_cost = 0.0
+        self.finished_time = 0.0
+
+    @staticmethod
+    def cost(trial: Trial) -> float:
+        agents = {"2x4": 2, "2x4d": 2, "4x2": 4, "8x1": 8}[trial.partition]
+        scale = 1.0 if trial.algo in ("ppo", "a2c") else 0.5 + 0.5 * agents / 4
+        return trial.steps / 1000 * COST[trial.algo] * scale
+
+    def eta(self) -> float:
+        left = sum(self.cost(t) for i, t in self.trials.items() if i not in self.done and i not in self.failed)
+        elapsed = time.time() - self.start
+        if self.finished_cost > 0:
+            return left / (self.finished_cost / elapsed)
+        return left / self.jobs
+
+    def line(self, what: str) -> str:
+        left = len(self.trials) - len(self.done) - len(self.running) - len(self.failed)
+        eta = time.strftime("%H:%M:%S", time.gmtime(self.eta()))
+        failed = f", {len(self.failed)} failed" if self.failed else ""
+        return (f"[{len(self.done)}/{len(self.trials)} done, {len(self.running)} running, {left} left{failed}; "
+                f"ETA {eta}] {what}")
+
+    def started(self, tid: str) -> None:
+        self.running.add(tid)
+        print(self.line(f"started {self.trials[tid].label}"), file=self.out, flush=True)
+
+    def ended(self, tid: str, ok: bool, error: str = "") -> None:
+        self.running.discard(tid)
+        if ok:
+            self.done.add(tid)
+            self.finished_cost += self.cost(self.trials[tid])
+            print(self.line(f"finished {self.trials[tid].label}"), file=self.out, flush=True)
+        else:
+            self.failed.add(tid)
+            print(self.line(f"FAILED {self.trials[tid].label}: {error}"), file=self.out, flush=True)
+
+
+def _callback(progress: Progress):
+    from ray import tune
+
+    def tid(trial) -> str:
+        return Trial.from_dict(trial.config["trial"]).id
+
+    class Callback(tune.Callback):
+        def on_trial_start(self, iteration, trials, trial, **info):
+            progress.started(tid(trial))
+
+        def on_trial_complete(self, iteration, trials, trial, **info):
+            progress.ended(tid(trial), True)
+
+        def on_trial_error(self, iteration, trials, trial, **info):
+            error = _last_error_line(trial)
+            progress.ended(tid(trial), False, error)
+
+    return Callback()
+
+
+def _last_error_line(trial) -> str:
+    """The last line of a failed Tune trial's error (its exception), or where to look."""
+    path = getattr(trial, "error_file", None) or ""
+    try:
+        lines = [l for l in open(path).read().strip().splitlines() if l.strip()]
+        return lines[-1].strip() if lines else path
+    except OSError:
+        return f"see {path}" if path else "see the trial's error file"
+
+
+def experiment_plan(names, budget: Budget, algos, seeds) -> tuple[dict, dict]:
+    """``(trials, plans)``: every trial of the named experiments (shared ones once) and each
+    experiment's plan."""
+    trials: dict[str, Trial] = {}
+    plans = {}
+    for name in names:
+        p = plan(name, budget, algos, seeds)
+        trials.update(p["trials"])
+        plans[name] = p
+    return trials, plans
+
+
+def run_experiments(names, budget: Budget, algos=DEFAULT_ALGOS, seeds=DEFAULT_SEEDS, root: str = "experiments",
+                    address: str = "", jobs: int = 0, out=sys.stdout) -> dict:
+    """Run the named experiments' trials that are not done yet on Ray Tune; write each
+    experiment's ``plan.json``. Returns ``{"done": [...], "failed": [...], "skipped": [...]}``
+    (skipped: trials whose parent failed). ``jobs``: trials at once on the local machine (0: its
+    CPU count); with ``address``, the cluster's CPUs decide (the root must be a path every node
+    sees)."""
+    from baselines.common.run import write_json
+
+    root = os.path.abspath(root)
+    trials, plans = experiment_plan(names, budget, algos, seeds)
+    for name, p in plans.items():
+        os.makedirs(os.path.join(root, name), exist_ok=True)
+        write_json(os.path.join(root, name, "plan.json"), {
+            "experiment": name, "budget": dataclasses.asdict(budget), "algos": list(algos), "seeds": list(seeds),
+            "trials": {tid: t.to_dict() for tid, t in p["trials"].items()}, "parts": p["parts"]})
+    done = {tid for tid in trials if is_done(root, tid)}
+    todo = {tid: t for tid, t in trials.items() if tid not in done}
+    jobs = jobs or os.cpu_count() or 1
+    progress = Progress(trials, done, jobs if not address else max(jobs, 1), out)
+    print(f"{len(trials)} trials ({', '.join(names)}; budget {budget.name}: T={budget.steps}, "
+          f"N={list(budget.fault_steps)}, L={budget.transfer_steps}): {len(done)} done, {len(todo)} to run",
+          file=out, flush=True)
+    if not todo:
+        return {"done": sorted(done), "failed": [], "skipped": []}
+    import ray
+    from ray import tune
+
+    os.environ.setdefault("RAY_AIR_NEW_OUTPUT", "0")
+    if not ray.is_initialized():
+        if address:
+            ray.init(address=address, log_to_driver=False, configure_logging=False)
+        else:
+            ray.init(num_cpus=jobs, include_dashboard=False, log_to_driver=False, configure_logging=False)
+    skipped = []
+    for number, wave in enumerate(waves(todo)):
+        runnable = []
+        for t in wave:
+            if t.parent and not is_done(root, t.parent):
+                skipped.append(t.id)
+                progress.failed.add(t.id)
+                print(progress.line(f"skipped {t.label}: the trial it continues did not finish"), file=out, flush=True)
+            else:
+                runnable.append(t)
+        if not runnable:
+            continue
+        tuner = tune.Tuner(
+            tune.with_resources(_tune_trial, {"cpu": 1}),
+            param_space={"trial": tune.grid_search([t.to_dict() for t in runnable]), "root": root},
+            tune_config=tune.TuneConfig(max_concurrent_trials=jobs if not address else None),
+            run_config=tune.RunConfig(name=f"wave{number}_{time.strftime('%Y%m%d-%H%M%S')}",
+                                      storage_path=os.path.join(root, ".ray"), verbose=0,
+                                      callbacks=[_callback(progress)],
+                                      failure_config=tune.FailureConfig(max_failures=0)),
+        )
+        tuner.fit()
+    failed = sorted(progress.failed - set(skipped))
+    return {"done": sorted(progress.done), "failed": failed, "skipped": skipped}

@@ -1,0 +1,776 @@
+"""``python -m baselines report DIR``: an experiment's ``report.md``, its figures and its verdicts.
+
+``DIR`` is an experiment's directory (``<root>/<experiment>/``, with the ``plan.json`` that
+``python -m baselines experiment`` wrote) or the root holding several. For each experiment the
+report reads its trials (training episodes, chained through the trials they continue, and the
+evaluation rollouts of :func:`baselines.experiment.rollouts`), computes the metrics below per
+trial, and aggregates them over seeds with **rliable** (Agarwal et al. 2021): interquartile mean
+(IQM) with 95% stratified-bootstrap confidence intervals, probabilities of improvement, and
+performance profiles.
+
+Metrics (pure functions, on per-episode training returns in the order the episodes ended):
+
+* :func:`fault_metrics` — pre-fault return (mean of the last ``window`` episodes before the
+  fault), the drop right after (pre minus the mean of the first ``window`` after), the recovery
+  time (episodes after the fault until the mean of the last ``window`` episodes first reaches
+  ``fraction`` × pre; ``None``: never), the final/pre-fault ratio;
+* :func:`episodes_to_threshold` — episodes until the mean of the last ``window`` reaches a
+  threshold (``None``: never); :func:`jumpstart` — mean of the first ``window`` episodes of one
+  curve minus another's;
+* from the rollouts: forward distance travelled and control cost actually applied
+  (``0.5 · Σ applied²`` per episode), torso x–y paths.
+
+A "never" recovery counts as the number of episodes the trial had after its fault (a censored
+value) in the IQM, and the share of seeds that recovered is given beside it. Verdicts on the
+report's claims follow one rule: a probability of improvement whose 95% interval lies above 0.5
+supports the claim, below 0.5 contradicts it, and an interval containing 0.5 leaves it undecided
+at this budget; fewer than :data:`MIN_SEEDS` paired seeds decide nothing.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import re
+
+import numpy as np
+
+WINDOW = 40  # episodes: 10 per env copy
+RECOVERY_FRACTION = 0.9
+TRANSFER_FRACTION = 0.8
+REPS = 2000  # bootstrap samples of a table entry
+CURVE_REPS = 200  # of a curve point
+BINS = 30
+
+
+# -- metrics ---------------------------------------------------------------------------------------
+def _mean(values) -> float:
+    values = np.asarray(values, dtype=float)
+    if values.size == 0:
+        raise ValueError("a window of no episodes has no mean")
+    return float(values.mean())
+
+
+def rolling_reach(returns, threshold: float, window: int) -> int | None:
+    """Episodes until the mean of the last ``window`` returns first reaches ``threshold``: the
+    smallest ``j + 1`` with ``mean(returns[j - window + 1 : j + 1]) >= threshold`` (``j >= window -
+    1``); ``None`` if it never does."""
+    returns = np.asarray(returns, dtype=float)
+    if returns.size < window:
+        return None
+    means = np.convolve(returns, np.ones(window) / window, mode="valid")
+    hits = np.flatnonzero(means >= threshold - 1e-12)
+    return int(hits[0] + window) if hits.size else None
+
+
+def fault_metrics(before, after, window: int = WINDOW, fraction: float = RECOVERY_FRACTION) -> dict:
+    """Pre-fault return, drop, recovery time (episodes; ``None``: never, or undefined when the
+    pre-fault return is not positive), final return and final/pre ratio (``None`` when pre ≤ 0)."""
+    before, after = np.asarray(before, dtype=float), np.asarray(after, dtype=float)
+    if before.size < window or after.size < window:
+        raise ValueError(f"fault metrics need at least {window} episodes on each side of the fault, "
+                         f"got {before.size} before and {after.size} after")
+    pre = _mean(before[-window:])
+    first = _mean(after[:window])
+    final = _mean(after[-window:])
+    positive = pre > 0
+    return {"pre": pre, "drop": pre - first, "first": first, "final": final,
+            "recovery": rolling_reach(after, fraction * pre, window) if positive else None,
+            "recovery_defined": bool(positive), "episodes_after": int(after.size),
+            "final_ratio": final / pre if positive else None}
+
+
+def episodes_to_threshold(returns, threshold: float, window: int = WINDOW) -> int | None:
+    """Episodes until the mean of the last ``window`` episodes reaches ``threshold``."""
+    return rolling_reach(returns, threshold, window)
+
+
+def jumpstart(curve, reference, window: int = WINDOW) -> float:
+    """Mean of ``curve``'s first ``window`` episodes minus ``reference``'s."""
+    return _mean(np.asarray(curve, dtype=float)[:window]) - _mean(np.asarray(reference, dtype=float)[:window])
+
+
+# -- reading trials --------------------------------------------------------------------------------
+def _read_rows(run_dir: str) -> list[dict]:
+    with open(os.path.join(run_dir, "episodes.csv"), newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def _locate(root: str, checkpoint: str) -> str:
+    """The run directory of ``checkpoint`` (``.../<run>/checkpoints/x.zip``), under ``root``'s
+    ``trials/`` if the experiment moved since."""
+    run = os.path.dirname(os.path.dirname(checkpoint))
+    if os.path.isdir(run):
+        return run
+    return os.path.join(root, "trials", os.path.basename(run))
+
+
+def history(root: str, run_dir: str) -> tuple[np.ndarray, np.ndarray]:
+    """``(env_steps, returns)`` of every training episode that led to ``run_dir``'s policy: the
+    episodes of the runs it continues (up to the step it continued from), then its own."""
+    with open(os.path.join(run_dir, "config.json")) as f:
+        config = json.load(f)
+    steps, returns = [], []
+    if config.get("resumed_from"):
+        start = int(config.get("resumed_counters", {}).get("env_step", 0))
+        s, r = history(root, _locate(root, config["resumed_from"]))
+        keep = s <= start
+        steps, returns = list(s[keep]), list(r[keep])
+    for row in _read_rows(run_dir):
+        steps.append(int(row["env_step"]))
+        returns.append(float(row["return"]))
+    return np.asarray(steps, dtype=float), np.asarray(returns, dtype=float)
+
+
+def fault_step(run_dir: str) -> int | None:
+    """The env step at which the run's own (last) trainer fault fired."""
+    path = os.path.join(run_dir, "trainer_faults.csv")
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    with open(os.path.join(run_dir, "config.json")) as f:
+        begun = int(json.load(f).get("resumed_counters", {}).get("env_step", 0))
+    own = [int(r["env_step"]) for r in rows if int(r["env_step"]) >= begun]
+    return own[-1] if own else None
+
+
+class Experiment:
+    """An experiment directory, read: its plan, and per part the trial's result and curves."""
+
+    def __init__(self, path: str):
+        self.path = os.path.abspath(path)
+        self.root = os.path.dirname(self.path)
+        with open(os.path.join(self.path, "plan.json")) as f:
+            self.plan = json.load(f)
+        self.name = self.plan["experiment"]
+        self.budget = self.plan["budget"]
+        self.algos = self.plan["algos"]
+        self.seeds = self.plan["seeds"]
+        self.results: dict[str, dict] = {}
+        self.missing: list[str] = []
+        for tid in self.plan["trials"]:
+            path = os.path.join(self.root, "trials", tid, "trial.json")
+            if os.path.exists(path):
+                with open(path) as f:
+                    self.results[tid] = json.load(f)
+            else:
+                self.missing.append(tid)
+        self._history: dict[str, tuple] = {}
+
+    def parts(self, **where) -> list[dict]:
+        return [p for p in self.plan["parts"] if p["trial"] in self.results
+                and all(p.get(k) == v for k, v in where.items())]
+
+    def run_dir(self, tid: str) -> str:
+        return os.path.join(self.root, "trials", tid)
+
+    def history(self, tid: str):
+        if tid not in self._history:
+            self._history[tid] = history(self.root, self.run_dir(tid))
+        return self._history[tid]
+
+    def begun(self, tid: str) -> int:
+        """The env step the trial started at: 0 from scratch, else the step of the checkpoint its
+        first attempt continued from (a killed attempt's continuation continues the attempt)."""
+        run = self.run_dir(tid)
+        while True:
+            with open(os.path.join(run, "config.json")) as f:
+                config = json.load(f)
+            if not config.get("resumed_from"):
+                return 0
+            previous = _locate(self.root, config["resumed_from"])
+            if not os.path.basename(previous).startswith(tid + ".part"):
+                return int(config.get("resumed_counters", {}).get("env_step", 0))
+            run = previous
+
+    def own_curve(self, tid: str) -> tuple[np.ndarray, np.ndarray]:
+        """``(env steps since the trial began, returns)`` of the trial's own episodes."""
+        steps, returns = self.history(tid)
+        begun = self.begun(tid)
+        keep = steps > begun
+        return steps[keep] - begun, returns[keep]
+
+    def own_returns(self, tid: str) -> np.ndarray:
+        """The trial's own episodes' returns (after the step it continued from)."""
+        return self.own_curve(tid)[1]
+
+
+# -- statistics ------------------------------------------------------------------------------------
+def _quiet():
+    """arch (rliable's bootstrap) warns that the ``RandomState`` rliable hands it is deprecated."""
+    import warnings
+
+    warnings.filterwarnings("ignore", message="random_state is deprecated", category=FutureWarning)
+
+
+def iqm(scores) -> float:
+    """rliable's interquartile mean (``metrics.aggregate_iqm``: scipy's 25% trimmed mean over all
+    entries), computed without scipy's per-call overhead — the bootstrap calls it thousands of times."""
+    values = np.sort(np.asarray(scores, dtype=float).ravel())
+    cut = int(0.25 * values.size)
+    return float(values[cut:values.size - cut].mean())
+
+
+def poi(x, y) -> float:
+    """rliable's probability of improvement for one task (``metrics.probability_of_improvement``:
+    the Mann–Whitney U statistic over ``len(x) · len(y)``, ties counting half), vectorised."""
+    x, y = np.asarray(x, dtype=float).ravel(), np.asarray(y, dtype=float).ravel()
+    greater = (x[:, None] > y[None, :]).mean()
+    ties = (x[:, None] == y[None, :]).mean()
+    return float(greater + 0.5 * ties)
+
+
+def iqm_ci(values, reps: int = REPS, seed: int = 0) -> tuple[float, float, float]:
+    """IQM over seeds and its 95% stratified-bootstrap interval (rliable's bootstrap)."""
+    from rliable import library as rly
+
+    _quiet()
+    scores = np.asarray(values, dtype=float).reshape(-1, 1)
+    point, interval = rly.get_interval_estimates(
+        {"x": scores}, lambda s: np.array([iqm(s)]), reps=reps, random_state=np.random.RandomState(seed))
+    return float(point["x"][0]), float(interval["x"][0, 0]), float(interval["x"][1, 0])
+
+
+def improvement(x, y, reps: int = REPS, seed: int = 0) -> tuple[float, float, float]:
+    """P(X > Y) over seeds (ties count half) and its 95% interval (rliable's bootstrap)."""
+    from rliable import library as rly
+
+    _quiet()
+    x, y = np.asarray(x, dtype=float).reshape(-1, 1), np.asarray(y, dtype=float).reshape(-1, 1)
+    point, interval = rly.get_interval_estimates({"p": (x, y)}, lambda a, b: np.array([poi(a, b)]), reps=reps,
+                                                 random_state=np.random.RandomState(seed))
+    low, high = np.asarray(interval["p"], dtype=float).ravel()
+    return float(np.asarray(point["p"]).ravel()[0]), float(low), float(high)
+
+
+#: fewer paired seeds than this decide nothing (a bootstrap over 2 seeds gives [1, 1] for any win)
+MIN_SEEDS = 5
+
+
+def verdict(p: tuple[float, float, float], n: int | None = None) -> str:
+    """The rule of the module docstring; ``n``: paired seeds behind ``p``."""
+    if n is not None and n < MIN_SEEDS:
+        return f"too few seeds to decide ({n} < {MIN_SEEDS})"
+    low, high = p[1], p[2]
+    if low > 0.5:
+        return "supported"
+    if high < 0.5:
+        return "contradicted"
+    return "undecided at this budget"
+
+
+def fmt(stat) -> str:
+    if stat is None:
+        return "n/a"
+    point, low, high = stat
+    if low is None:
+        return f"{point:.2f} (one seed)"
+    return f"{point:.2f} [{low:.2f}, {high:.2f}]"
+
+
+def binned_curves(curves, end: int, bins: int = BINS):
+    """Per seed the mean return of the episodes in each of ``bins`` equal env-step bins up to
+    ``end``; returns ``(bin centres, array seeds × bins)`` (NaN-free: an empty bin takes the
+    previous bin's value)."""
+    edges = np.linspace(0, end, bins + 1)
+    out = np.zeros((len(curves), bins))
+    for i, (steps, returns) in enumerate(curves):
+        idx = np.clip(np.searchsorted(edges, steps, side="left") - 1, 0, bins - 1)
+        for b in range(bins):
+            sel = returns[idx == b]
+            out[i, b] = sel.mean() if sel.size else (out[i, b - 1] if b else (returns[0] if returns.size else 0.0))
+    return (edges[:-1] + edges[1:]) / 2, out
+
+
+def curve_band(matrix, reps: int = CURVE_REPS, seed: int = 0):
+    """IQM per column and its 95% interval (rliable), for a seeds × points matrix."""
+    import scipy.stats
+    from rliable import library as rly
+
+    _quiet()
+    # per column the statistic of rliable's ``aggregate_iqm`` (a 25% trimmed mean), in one call
+    point, interval = rly.get_interval_estimates(
+        {"c": matrix}, lambda s: scipy.stats.trim_mean(s, proportiontocut=0.25, axis=0),
+        reps=reps, random_state=np.random.RandomState(seed))
+    return point["c"], interval["c"][0], interval["c"][1]
+
+
+# -- figures ---------------------------------------------------------------------------------------
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _curves_figure(path: str, title: str, groups: list[tuple[str, list]], end: int, fault_steps=(),
+                   start: int = 0) -> str:
+    """Learning curves: per group the IQM over seeds of binned training returns and its 95% band."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    for label, curves in groups:
+        if not curves:
+            continue
+        shifted = [(s - start, r) for s, r in curves]
+        x, matrix = binned_curves(shifted, end - start)
+        mid, low, high = curve_band(matrix)
+        ax.plot(x + start, mid, label=f"{label} (n={len(curves)})")
+        ax.fill_between(x + start, low, high, alpha=0.2)
+    for n in fault_steps:
+        ax.axvline(n, color="k", linestyle="--", linewidth=1)
+    if fault_steps:
+        ax.text(fault_steps[0], ax.get_ylim()[1], " fault", va="top", fontsize=8)
+    ax.set_xlabel("env steps (one per env copy per step)")
+    ax.set_ylabel("training episode return (IQM over seeds, 95% CI)")
+    ax.set_title(title)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _paths_figure(path: str, title: str, panels: list[tuple[str, list[tuple[str, list]]]]) -> str:
+    """Torso x–y paths: one panel per entry, each with labelled paths."""
+    plt = _plt()
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.5 * len(panels), 4), squeeze=False)
+    for ax, (name, paths) in zip(axes[0], panels):
+        for label, xy in paths:
+            if xy:
+                xy = np.asarray(xy)
+                ax.plot(xy[:, 0], xy[:, 1], label=label)
+                ax.plot(xy[-1, 0], xy[-1, 1], "o", color=ax.lines[-1].get_color(), markersize=3)
+        ax.plot(0, 0, "k+")
+        ax.set_title(name, fontsize=9)
+        ax.set_xlabel("torso x (m)")
+        ax.set_ylabel("torso y (m)")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.legend(fontsize=7)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _bars_figure(path: str, title: str, ylabel: str, groups: dict[str, dict[str, tuple]]) -> str:
+    """Grouped bars with 95% intervals: ``groups[algo][category] = (point, low, high)``."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(8, 4))
+    algos = list(groups)
+    cats = sorted({c for g in groups.values() for c in g})
+    width = 0.8 / max(1, len(cats))
+    for k, cat in enumerate(cats):
+        xs, ys, err = [], [], [[], []]
+        for i, algo in enumerate(algos):
+            if cat in groups[algo]:
+                point, low, high = groups[algo][cat]
+                xs.append(i + k * width)
+                ys.append(point)
+                err[0].append(point - low)
+                err[1].append(high - point)
+        ax.bar(xs, ys, width, yerr=err, capsize=3, label=cat)
+    ax.set_xticks([i + width * (len(cats) - 1) / 2 for i in range(len(algos))], algos)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _profile_figure(path: str, title: str, scores: dict[str, np.ndarray]) -> str:
+    """rliable performance profiles of raw returns (runs × arms per learner)."""
+    from rliable import library as rly
+    from rliable import plot_utils
+
+    plt = _plt()
+    everything = np.concatenate([s.ravel() for s in scores.values()])
+    taus = np.linspace(everything.min(), everything.max(), 50)
+    profiles, cis = rly.create_performance_profile(scores, taus, reps=CURVE_REPS)
+    fig, ax = plt.subplots(figsize=(7, 4))
+    plot_utils.plot_performance_profiles(profiles, taus, performance_profile_cis=cis, ax=ax,
+                                         xlabel="episode return τ", ylabel="fraction of runs with return > τ")
+    ax.legend(list(scores), fontsize=8)
+    ax.set_title(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _table(header: list[str], rows: list[list]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def _img(path: str, base: str, alt: str) -> str:
+    return f"![{alt}]({os.path.relpath(path, base)})"
+
+
+# -- the sections ----------------------------------------------------------------------------------
+def _by_seed(exp: Experiment, **where) -> dict[int, str]:
+    return {p["seed"]: p["trial"] for p in exp.parts(**where)}
+
+
+def _eval(exp: Experiment, tid: str, key: str = "end") -> dict:
+    return exp.results[tid]["evaluation"].get(key, {})
+
+
+def _paired(a: dict, b: dict) -> list[int]:
+    return sorted(set(a) & set(b))
+
+
+def _stat_or_none(values):
+    """IQM and interval of the values given (``None`` entries left out), the value alone for one
+    seed (no interval), ``None`` for none."""
+    values = [v for v in values if v is not None]
+    if len(values) == 1:
+        return (float(values[0]), None, None)
+    return iqm_ci(values) if values else None
+
+
+def _recovery_cell(metrics: list[dict]) -> str:
+    defined = [m for m in metrics if m["recovery_defined"]]
+    if not defined:
+        return "n/a"
+    censored = [m["recovery"] if m["recovery"] is not None else m["episodes_after"] for m in defined]
+    recovered = sum(m["recovery"] is not None for m in defined)
+    return f"{fmt(_stat_or_none(censored))} ({recovered}/{len(defined)} recovered)"
+
+
+def malfunction_section(exp: Experiment, window: int = WINDOW) -> tuple[str, dict]:
+    out, claims = [], {}
+    T = exp.budget["steps"]
+    fault_steps = exp.budget["fault_steps"]
+    rows, finals = [], {}
+    ratio = {}  # (algo, leg, N) -> {seed: final_ratio}
+    for algo in exp.algos:
+        healthy = _by_seed(exp, arm="healthy", algo=algo)
+        groups = [("healthy", [exp.history(t) for t in healthy.values()])]
+        for leg in ("leg_1", "leg_2"):
+            start = _by_seed(exp, arm="from_start", algo=algo, leg=leg)
+            for at in fault_steps:
+                trials = _by_seed(exp, arm="malfunction", algo=algo, leg=leg, fault_step=at)
+                metrics = {}
+                for seed, tid in trials.items():
+                    steps, returns = exp.history(tid)
+                    try:
+                        metrics[seed] = fault_metrics(returns[steps <= at], returns[steps > at], window)
+                    except ValueError:
+                        continue
+                ratio[(algo, leg, at)] = {s: m["final_ratio"] for s, m in metrics.items()}
+                finals[(algo, leg, at)] = {s: m["final"] for s, m in metrics.items()}
+                groups.append((f"dead({leg}) at {at}", [exp.history(t) for t in trials.values()]))
+                ms = list(metrics.values())
+                rows.append([algo, f"{leg} ({_leg_name(leg)})", at, fmt(_stat_or_none([m["pre"] for m in ms])),
+                             fmt(_stat_or_none([m["drop"] for m in ms])), _recovery_cell(ms),
+                             fmt(_stat_or_none([m["final_ratio"] for m in ms])),
+                             fmt(_stat_or_none([np.mean(_eval(exp, t)["distances"]) for t in trials.values()])),
+                             fmt(_stat_or_none([np.mean(_eval(exp, t)["ctrl_costs"]) for t in trials.values()]))])
+            from_start = {s: float(np.mean(exp.own_returns(t)[-window:])) for s, t in start.items()}
+            finals[(algo, leg, "from_start")] = from_start
+            groups.append((f"dead({leg}) from the start", [exp.history(t) for t in start.values()]))
+            rows.append([algo, f"{leg} ({_leg_name(leg)})", "start", "", "", "", "",
+                         fmt(_stat_or_none([np.mean(_eval(exp, t)["distances"]) for t in start.values()])),
+                         fmt(_stat_or_none([np.mean(_eval(exp, t)["ctrl_costs"]) for t in start.values()]))])
+        if any(c for _, c in groups):
+            fig = _curves_figure(os.path.join(exp.path, f"curves_{algo}.png"),
+                                 f"malfunction: {algo}, faulty ant 4x2", groups, T, fault_steps)
+            out.append(_img(fig, exp.path, f"malfunction curves {algo}"))
+        paths = []
+        for leg in ("leg_1", "leg_2"):
+            trials = _by_seed(exp, arm="malfunction", algo=algo, leg=leg, fault_step=max(fault_steps))
+            if trials:
+                tid = trials[min(trials)]
+                ev = exp.results[tid]["evaluation"]
+                h = healthy.get(min(trials))
+                panel = [("before the fault (healthy)", (ev.get("before", {}).get("paths") or [None])[0]),
+                         ("right after (same policy, faulty)", (ev.get("after", {}).get("paths") or [None])[0]),
+                         ("end (faulty)", (ev["end"].get("paths") or [None])[0])]
+                if h is not None:
+                    panel.append(("healthy run's end", (_eval(exp, h).get("paths") or [None])[0]))
+                paths.append((f"dead({leg}) at {max(fault_steps)}, seed {min(trials)}", panel))
+        if paths:
+            fig = _paths_figure(os.path.join(exp.path, f"paths_{algo}.png"), f"torso paths: {algo}", paths)
+            out.append(_img(fig, exp.path, f"torso paths {algo}"))
+    table = _table(["algo", "dead leg", "fault at (env step)", "pre-fault return", "drop right after",
+                    f"recovery (episodes to {RECOVERY_FRACTION:.0%} of pre)", "final / pre",
+                    "distance (m, eval)", "control cost applied (eval)"], rows)
+    scores = {algo: np.array([[finals.get((algo, leg, at), {}).get(s, np.nan) for leg in ("leg_1", "leg_2")
+                               for at in fault_steps] for s in exp.seeds]) for algo in exp.algos}
+    scores = {a: s[~np.isnan(s).any(axis=1)] for a, s in scores.items()}
+    scores = {a: s for a, s in scores.items() if len(s)}
+    if scores:
+        fig = _profile_figure(os.path.join(exp.path, "profile_final.png"),
+                              "final training return after the malfunction (all legs and fault times)", scores)
+        out.append(_img(fig, exp.path, "performance profile"))
+    # claims: the front-left malfunction is worse than the hind leg's; fault time
+    lines = []
+    last = max(fault_steps)
+    for algo in exp.algos:
+        # both legs' runs continue the same healthy checkpoint: their final returns compare directly
+        a, b = finals.get((algo, "leg_2", last), {}), finals.get((algo, "leg_1", last), {})
+        seeds = _paired(a, b)
+        if len(seeds) >= 2:
+            p = improvement([a[s] for s in seeds], [b[s] for s in seeds])
+            claims[f"front-left worse than hind leg ({algo})"] = (p, verdict(p, len(seeds)))
+            lines.append(f"- **{algo}**: P(final return after the back-left fault > after the front-left fault, "
+                         f"both from the same healthy model) = {fmt(p)} over {len(seeds)} seeds: {verdict(p, len(seeds))}.")
+        if len(fault_steps) > 1:
+            early, late = min(fault_steps), max(fault_steps)
+            for leg in ("leg_1", "leg_2"):
+                x, y = ratio.get((algo, leg, late), {}), ratio.get((algo, leg, early), {})
+                seeds = [s for s in _paired(x, y) if x[s] is not None and y[s] is not None]
+                if len(seeds) >= 2:
+                    p = improvement([x[s] for s in seeds], [y[s] for s in seeds])
+                    claims[f"later fault adapts better ({algo}, {leg})"] = (p, verdict(p, len(seeds)))
+                    lines.append(f"- **{algo}**, dead {leg}: P(final/pre with the fault at {late} > at {early}) = "
+                                 f"{fmt(p)}: longer healthy training {_help_word(p, len(seeds))} adaptation "
+                                 f"({verdict(p, len(seeds))}).")
+            for leg in ("leg_1", "leg_2"):
+                x, y = finals.get((algo, leg, last), {}), finals.get((algo, leg, "from_start"), {})
+                seeds = _paired(x, y)
+                if len(seeds) >= 2:
+                    p = improvement([x[s] for s in seeds], [y[s] for s in seeds])
+                    claims[f"healthy pre-training beats training with the fault ({algo}, {leg})"] = (p, verdict(p, len(seeds)))
+                    lines.append(f"- **{algo}**, dead {leg}: P(final return, fault at {last} > fault from the start)"
+                                 f" = {fmt(p)} ({verdict(p, len(seeds))}).")
+    text = [f"## Malfunction\n\nFaulty ant 4x2 `PAPER_R2`, {T} env steps per run; the leg's motors die "
+            f"(`dead`) at env step {', '.join(map(str, fault_steps))} (episode {', '.join(str(n // 100) for n in fault_steps)} of "
+            f"all copies) and the run continues to {T}; beside it the healthy run and the leg dead from the "
+            f"start. Returns are training returns (exploring policies), IQM over seeds with 95% bootstrap "
+            f"intervals; windows of {window} episodes. Distance and control cost: {exp.budget['eval_episodes']} "
+            f"deterministic evaluation episodes of the final policy under its faults.\n", table, "",
+            "### Claims and open questions\n", *lines, "", *out]
+    return "\n".join(text) + "\n", claims
+
+
+def _help_word(p, n: int) -> str:
+    return {"supported": "helps", "contradicted": "hurts"}.get(verdict(p, n), "neither clearly helps nor hurts")
+
+
+def _leg_name(leg: str) -> str:
+    from baselines.experiment import LEG_NAMES
+
+    return LEG_NAMES.get(leg, leg)
+
+
+#: a policy whose torso moves less than this far forward in an episode of 100 steps (5 s) is
+#: standing still (random actions: about 0 ± 0.5 m)
+STANDING_STILL_M = 1.0
+
+
+def rewards_section(exp: Experiment, window: int = WINDOW) -> tuple[str, dict]:
+    rows, claims, lines, figs = [], {}, [], []
+    T = exp.budget["steps"]
+    for algo in exp.algos:
+        arms = {preset: _by_seed(exp, arm=preset, algo=algo) for preset in ("PAPER_R1", "PAPER_R2")}
+        dist = {p: {s: float(np.mean(_eval(exp, t)["distances"])) for s, t in arms[p].items()} for p in arms}
+        for preset, trials in arms.items():
+            evs = [_eval(exp, t) for t in trials.values()]
+            rows.append([algo, preset, fmt(_stat_or_none([np.mean(exp.own_returns(t)[-window:]) for t in trials.values()])),
+                         fmt(_stat_or_none([np.mean(e["returns"]) for e in evs])),
+                         fmt(_stat_or_none([np.mean(e["distances"]) for e in evs])),
+                         fmt(_stat_or_none([np.mean(e["ctrl_costs"]) for e in evs]))])
+        seeds = _paired(dist["PAPER_R2"], dist["PAPER_R1"])
+        if len(seeds) >= 2:
+            p = improvement([dist["PAPER_R2"][s] for s in seeds], [dist["PAPER_R1"][s] for s in seeds])
+            moving = iqm_ci(list(dist["PAPER_R2"].values()))
+            claims[f"R2 moves farther than R1 ({algo})"] = (p, verdict(p, len(seeds)))
+            moves = ("moves" if moving[1] > STANDING_STILL_M else
+                     "stands still" if moving[2] < STANDING_STILL_M else "undecided between moving and standing still")
+            lines.append(f"- **{algo}**: P(distance under R2 > under R1) = {fmt(p)} ({verdict(p, len(seeds))}); under R2 the "
+                         f"torso travels {fmt(moving)} m per episode: it {moves} (threshold {STANDING_STILL_M} m).")
+        groups = [(preset, [exp.history(t) for t in arms[preset].values()]) for preset in arms]
+        if any(c for _, c in groups):
+            figs.append(_img(_curves_figure(os.path.join(exp.path, f"curves_{algo}.png"),
+                                            f"rewards: {algo} (each under its own reward)", groups, T),
+                             exp.path, f"curves {algo}"))
+        panel = []
+        for preset in arms:
+            if arms[preset]:
+                tid = arms[preset][min(arms[preset])]
+                panel.append((preset, (_eval(exp, tid).get("paths") or [None])[0]))
+        if panel:
+            figs.append(_img(_paths_figure(os.path.join(exp.path, f"paths_{algo}.png"),
+                                           f"torso paths, R1 vs R2: {algo} (seed {min(arms['PAPER_R2'] or arms['PAPER_R1'])})",
+                                           [("final policy", panel)]), exp.path, f"paths {algo}"))
+    table = _table(["algo", "reward", "final training return", "eval return", "distance (m)",
+                    "control cost applied"], rows)
+    text = ["## Rewards\n\nReport §5.4.1's two reward settings, healthy 4x2, "
+            f"{T} env steps: `PAPER_R1` (contact forces in the observation and their cost) and `PAPER_R2` "
+            "(no contact forces, healthy reward 0.1). Returns are each under its own reward (not comparable "
+            "across the two); distance and applied control cost are.\n", table, "", "### Claims\n", *lines, "", *figs]
+    return "\n".join(text) + "\n", claims
+
+
+def transfer_section(exp: Experiment, window: int = WINDOW) -> tuple[str, dict]:
+    rows, claims, lines, figs = [], {}, [], []
+    L = exp.budget["transfer_steps"]
+    for algo in exp.algos:
+        for after, leg in (("leg_1", "leg_4"), ("leg_2", "leg_3")):
+            arms = {arm: _by_seed(exp, arm=arm, algo=algo, leg=leg) for arm in ("from_malfunction", "from_healthy", "scratch")}
+            own = {arm: {s: exp.own_returns(t) for s, t in trials.items()} for arm, trials in arms.items()}
+            if not own["scratch"]:
+                continue
+            scratch_final = iqm_ci([np.mean(r[-window:]) for r in own["scratch"].values()])[0] \
+                if len(own["scratch"]) >= 2 else np.mean([np.mean(r[-window:]) for r in own["scratch"].values()])
+            threshold = TRANSFER_FRACTION * scratch_final
+            first = {arm: {s: float(np.mean(r[:window])) for s, r in o.items()} for arm, o in own.items()}
+            for arm, o in own.items():
+                jump = [jumpstart(r, own["scratch"][s], window) for s, r in o.items() if s in own["scratch"]]
+                reach = [episodes_to_threshold(r, threshold, window) for r in o.values()]
+                reached = sum(x is not None for x in reach)
+                censored = [x if x is not None else len(r) for x, r in zip(reach, o.values())]
+                rows.append([algo, f"{leg} after {after}", arm.replace("_", " "), fmt(_stat_or_none(jump)) if arm != "scratch" else "0",
+                             f"{fmt(_stat_or_none(censored))} ({reached}/{len(reach)} reached)",
+                             fmt(_stat_or_none([np.mean(r[-window:]) for r in o.values()]))])
+            for other in ("scratch", "from_healthy"):
+                seeds = _paired(first["from_malfunction"], first[other])
+                if len(seeds) >= 2:
+                    p = improvement([first["from_malfunction"][s] for s in seeds], [first[other][s] for s in seeds])
+                    claims[f"malfunction experience helps transfer vs {other.replace('_', ' ')} ({algo}, {leg})"] = (p, verdict(p, len(seeds)))
+                    lines.append(f"- **{algo}**, {leg} dead after {after}: P(first-{window}-episode return from the "
+                                 f"malfunction model > {other.replace('_', ' ')}) = {fmt(p)} ({verdict(p, len(seeds))}).")
+            figs.append(_img(_curves_figure(os.path.join(exp.path, f"curves_{algo}_{leg}.png"),
+                                            f"transfer: {algo}, dead {leg} (after {after})",
+                                            [(arm.replace("_", " "), [exp.own_curve(t) for t in trials.values()])
+                                             for arm, trials in arms.items()], int(L)),
+                             exp.path, f"transfer {algo} {leg}"))
+    table = _table(["algo", "dead leg", "start", "jumpstart vs scratch", f"episodes to {TRANSFER_FRACTION:.0%} of scratch's final",
+                    "final return"], rows)
+    text = [f"## Transfer\n\n{L} env steps with the adjacent leg dead (front-right after front-left, back-right "
+            "after back-left; the first leg repaired), starting from the malfunction run's final model, from the "
+            "healthy run's final model, or from scratch. Jumpstart: mean return of the first "
+            f"{window} episodes minus scratch's (same seed).\n", table, "", "### Claims\n", *lines, "", *figs]
+    return "\n".join(text) + "\n", claims
+
+
+def scaling_section(exp: Experiment, window: int = WINDOW) -> tuple[str, dict]:
+    from baselines.experiment import PARTITIONS
+
+    rows, claims, lines = [], {}, []
+    T = exp.budget["steps"]
+    bars = {"final": {}, "sps": {}}
+    finals = {}
+    for algo in exp.algos:
+        for part in PARTITIONS:
+            trials = _by_seed(exp, arm=part, algo=algo)
+            if not trials:
+                continue
+            final = {s: float(np.mean(exp.own_returns(t)[-window:])) for s, t in trials.items()}
+            finals[(algo, part)] = final
+            efficiency = [float(np.mean(exp.own_returns(t))) for t in trials.values()]
+            sps = [exp.results[t]["env_steps_per_s"] or 0.0 for t in trials.values()]
+            stat = _stat_or_none(list(final.values()))
+            if stat and stat[1] is not None:
+                bars["final"].setdefault(algo, {})[part] = stat
+            rows.append([algo, part, fmt(stat), fmt(_stat_or_none(efficiency)), f"{np.mean(sps):.0f}"])
+        for a, b in (("4x2", "2x4"), ("8x1", "4x2")):
+            x, y = finals.get((algo, a), {}), finals.get((algo, b), {})
+            seeds = _paired(x, y)
+            if len(seeds) >= 2:
+                p = improvement([x[s] for s in seeds], [y[s] for s in seeds])
+                claims[f"{a} beats {b} ({algo})"] = (p, verdict(p, len(seeds)))
+                lines.append(f"- **{algo}**: P(final return on {a} > on {b}) = {fmt(p)} ({verdict(p, len(seeds))}).")
+    figs = []
+    if bars["final"]:
+        figs.append(_img(_bars_figure(os.path.join(exp.path, "scaling_final.png"), f"scaling: final return at {T} env steps",
+                                      "final training return (IQM, 95% CI)", bars["final"]), exp.path, "scaling bars"))
+    table = _table(["algo", "partition", "final return", "sample efficiency (mean return over training)",
+                    "env steps/s (one core)"], rows)
+    text = [f"## Scaling\n\nHealthy `PAPER_R2` runs of {T} env steps on 2x4 (2 agents), 4x2 (4) and 8x1 (8). "
+            "Env steps/s: each trial's own rate, with the other trials of the experiment sharing the machine.\n",
+            table, "", "### How each learner scales\n", *lines, "", *figs]
+    return "\n".join(text) + "\n", claims
+
+
+def sensors_section(exp: Experiment, window: int = WINDOW) -> tuple[str, dict]:
+    from baselines.experiment import SENSOR_FAULTS
+
+    rows, claims, lines, figs = [], {}, [], []
+    T = exp.budget["steps"]
+    at = max(exp.budget["fault_steps"])
+    for algo in exp.algos:
+        healthy = _by_seed(exp, arm="healthy", algo=algo)
+        groups = [("healthy", [exp.history(t) for t in healthy.values()])]
+        drops = {}
+        for kind in SENSOR_FAULTS:
+            trials = _by_seed(exp, arm=kind, algo=algo)
+            ms = {}
+            for s, t in trials.items():
+                steps, returns = exp.history(t)
+                try:
+                    ms[s] = fault_metrics(returns[steps <= at], returns[steps > at], window)
+                except ValueError:
+                    continue
+            drops[kind] = {s: m["drop"] for s, m in ms.items()}
+            rows.append([algo, f"{kind}(leg_1)", fmt(_stat_or_none([m["pre"] for m in ms.values()])),
+                         fmt(_stat_or_none([m["drop"] for m in ms.values()])), _recovery_cell(list(ms.values())),
+                         fmt(_stat_or_none([m["final_ratio"] for m in ms.values()]))])
+            groups.append((f"{kind}(leg_1) at {at}", [exp.history(t) for t in trials.values()]))
+        x, y = drops.get("sensor_dropout", {}), drops.get("sensor_noise", {})
+        seeds = _paired(x, y)
+        if len(seeds) >= 2:
+            p = improvement([x[s] for s in seeds], [y[s] for s in seeds])
+            claims[f"dropout hurts more than noise ({algo})"] = (p, verdict(p, len(seeds)))
+            lines.append(f"- **{algo}**: P(drop after sensor dropout > after sensor noise) = {fmt(p)} ({verdict(p, len(seeds))}).")
+        if any(c for _, c in groups):
+            figs.append(_img(_curves_figure(os.path.join(exp.path, f"curves_{algo}.png"), f"sensors: {algo}", groups,
+                                            T, (at,)), exp.path, f"sensor curves {algo}"))
+    table = _table(["algo", "fault", "pre-fault return", "drop right after",
+                    f"recovery (episodes to {RECOVERY_FRACTION:.0%} of pre)", "final / pre"], rows)
+    text = [f"## Sensors\n\nThe front-left leg's readings go noisy (`sensor_noise`, σ = 0.1) or dark "
+            f"(`sensor_dropout`, read 0) at env step {at} of {T}, healthy before; metrics as the malfunction's.\n",
+            table, "", "### Findings\n", *lines, "", *figs]
+    return "\n".join(text) + "\n", claims
+
+
+SECTIONS = {"malfunction": malfunction_section, "rewards": rewards_section, "transfer": transfer_section,
+            "scaling": scaling_section, "sensors": sensors_section}
+
+
+def write_report(path: str, window: int = WINDOW) -> str:
+    """Write ``report.md`` (and its figures) for the experiment(s) at ``path`` (metrics over windows
+    of ``window`` episodes); return its path (the root's, for several)."""
+    from baselines.experiment import EXPERIMENTS
+
+    path = os.path.abspath(path)
+    if os.path.exists(os.path.join(path, "plan.json")):
+        dirs = [path]
+    else:
+        dirs = [os.path.join(path, n) for n in EXPERIMENTS if os.path.exists(os.path.join(path, n, "plan.json"))]
+    if not dirs:
+        raise FileNotFoundError(f"{path} holds no experiment (no plan.json in it or in any of "
+                                f"{', '.join(EXPERIMENTS)}): run `python -m baselines experiment NAME` first")
+    parts, verdicts = [], []
+    for d in dirs:
+        exp = Experiment(d)
+        budget = exp.budget
+        head = (f"<!-- written by `python -m baselines report`; do not edit by hand -->\n"
+                f"Budget `{budget['name']}`: T = {budget['steps']} env steps, faults at "
+                f"{', '.join(map(str, budget['fault_steps']))}, transfer runs of {budget['transfer_steps']}; "
+                f"learners {', '.join(exp.algos)}; seeds {', '.join(map(str, exp.seeds))}. "
+                f"{len(exp.results)} of {len(exp.plan['trials'])} trials done"
+                + (f" (missing: {len(exp.missing)}; their parts are left out)" if exp.missing else "") + ".\n")
+        text, claims = SECTIONS[exp.name](exp, window)
+        section = text.replace("\n", "\n" + head, 1) if text.startswith("## ") else head + text
+        parts.append(section)
+        target = os.path.join(d, "report.md")
+        for claim, (p, v) in claims.items():
+            verdicts.append([exp.name, claim, fmt(p), v])
+        with open(os.path.join(d, "report.md"), "w") as f:
+            f.write(f"# Experiment: {exp.name}\n\n{section}")
+    if len(dirs) > 1:
+        target = os.path.join(path, "report.md")
+        summary = _table(["experiment", "claim", "P(improvement) [95% CI]", "verdict"], verdicts)
+        with open(target, "w") as f:
+            f.write("# Report 001's experiments\n\n## Verdicts\n\n" + summary + "\n\n"
+                    + "\n".join(re.sub(r"(!\[[^\]]*\]\()", r"\g<1>" + os.path.basename(d) + "/", p)
+                                for d, p in zip(dirs, parts)))
+    return target

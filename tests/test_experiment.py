@@ -1,0 +1,269 @@
+"""Report 001's experiments: the grids, the metrics, the rollouts, and a run end to end on local
+Ray (interrupted and resumed), with its report."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from baselines import experiment as E
+from baselines import report as R
+
+ray = pytest.importorskip("ray", reason="the experiments extra (ray[tune]) is not installed")
+pytest.importorskip("rliable", reason="the experiments extra (rliable) is not installed")
+
+CPU = E.BUDGETS["cpu"]
+
+
+# -- grids -------------------------------------------------------------------------------------
+def test_malfunction_grid_expands_to_its_trials():
+    plan = E.plan("malfunction", CPU, ["happo", "maddpg"], [0, 1])
+    # per (algo, seed): healthy, 2 legs x 2 fault times, 2 legs from the start
+    assert len(plan["trials"]) == 2 * 2 * 7 == len(plan["parts"])
+    healthy = {(p["algo"], p["seed"]): p["trial"] for p in plan["parts"] if p["arm"] == "healthy"}
+    broken = [p for p in plan["parts"] if p["arm"] == "malfunction"]
+    assert len(broken) == 2 * 2 * 2 * 2
+    for part in broken:
+        t = plan["trials"][part["trial"]]
+        n = part["fault_step"]
+        assert n in (20_000, 40_000) and part["leg"] in ("leg_1", "leg_2")
+        assert t.parent == healthy[(part["algo"], part["seed"])] and t.parent_checkpoint == f"step_{n}"
+        assert t.steps == 60_000 - n and t.faults == (f"step={n}:dead({part['leg']})",)
+    start = [plan["trials"][p["trial"]] for p in plan["parts"] if p["arm"] == "from_start"]
+    assert all(t.steps == 60_000 and not t.parent and t.faults[0].startswith("step=0:dead(") for t in start)
+    # the healthy run checkpoints where the faulty runs start
+    assert all(plan["trials"][h].checkpoint_every == 20_000 for h in healthy.values())
+
+
+def test_experiments_share_their_common_trials():
+    trials, plans = E.experiment_plan(list(E.EXPERIMENTS), CPU, ["mqf"], [3])
+    healthy = plans["malfunction"]["parts"][0]["trial"]
+    for name in E.EXPERIMENTS:  # the healthy 4x2 R2 run is in every experiment
+        assert healthy in plans[name]["trials"], name
+    # transfer continues the malfunction runs with the fault at the last N
+    last = [p["trial"] for p in plans["malfunction"]["parts"] if p.get("fault_step") == 40_000]
+    parents = {trials[p["trial"]].parent for p in plans["transfer"]["parts"] if p["arm"] == "from_malfunction"}
+    assert parents == set(last)
+    # healthy 1, malfunction 4, from the start 2, R1 1, 2x4 and 8x1 2, sensors 2, transfer 3 arms x 2 legs
+    assert len(trials) == 1 + 4 + 2 + 1 + 2 + 2 + 6
+    order = E.waves(trials)
+    assert [len(w) for w in order] == [1 + 2 + 1 + 2 + 2, 4 + 2 + 2, 2]
+    assert all(trials[t.parent].id in {u.id for w in order[:k] for u in w}
+               for k, w in enumerate(order) for t in w if t.parent)
+
+
+def test_transfer_arms_repair_the_first_leg_and_kill_the_adjacent_one():
+    plan = E.plan("transfer", CPU, ["ppo"], [0])
+    arms = {(p["arm"], p["leg"]): plan["trials"][p["trial"]] for p in plan["parts"]}
+    assert set(arms) == {(a, leg) for a in ("from_malfunction", "from_healthy", "scratch") for leg in ("leg_4", "leg_3")}
+    first = arms[("from_malfunction", "leg_4")]
+    assert first.repair and plan["trials"][first.parent].faults == ("step=40000:dead(leg_1)",)
+    assert arms[("from_malfunction", "leg_3")].faults == ("step=0:dead(leg_3)",)
+    assert all(t.steps == CPU.transfer_steps for t in arms.values())
+    assert not arms[("scratch", "leg_4")].parent and arms[("from_healthy", "leg_4")].parent_checkpoint == "final"
+
+
+def test_trial_ids_change_with_what_is_trained():
+    a = E.Trial("happo", 0, 1200)
+    assert a.id == E.Trial("happo", 0, 1200).id
+    assert len({a.id, E.Trial("happo", 1, 1200).id, E.Trial("happo", 0, 1600).id,
+                E.Trial("happo", 0, 1200, faults=("step=0:dead(leg_1)",)).id}) == 4
+
+
+def test_budgets_validate_and_scale():
+    assert E.Budget.scaled(60_000) == E.Budget("custom", 60_000, (20_000, 40_000), 20_000)
+    with pytest.raises(ValueError, match="multiple of 400"):
+        E.Budget("x", 1000, (400,), 400)
+    with pytest.raises(ValueError, match="below steps"):
+        E.Budget("x", 800, (800,), 400)
+    with pytest.raises(ValueError, match="Unknown experiment"):
+        E.plan("malfuction", CPU, ["ppo"], [0])
+    with pytest.raises(ValueError, match="Unknown algo"):
+        E.plan("rewards", CPU, ["dqn"], [0])
+    paper = E.BUDGETS["paper"]
+    assert max(paper.fault_steps) == 3_000_000  # 30,000 episodes of 100 steps, as report 001
+
+
+# -- metrics against hand-made curves --------------------------------------------------------------
+def test_fault_metrics_on_a_hand_made_curve():
+    before = [0.0] * 10 + [10.0] * 8
+    after = [2.0] * 6 + [8.0, 9.0, 10.0, 10.0, 10.0, 10.0]
+    m = R.fault_metrics(before, after, window=4, fraction=0.9)
+    assert m["pre"] == 10.0 and m["first"] == 2.0 and m["drop"] == 8.0 and m["final"] == 10.0
+    # rolling means of 4 after the fault: 2, 2, 2.0+... the first >= 9: [9, 10, 10, 10] ends at episode 10
+    assert m["recovery"] == 10
+    assert m["final_ratio"] == 1.0
+    never = R.fault_metrics(before, [1.0] * 12, window=4)
+    assert never["recovery"] is None and never["final_ratio"] == 0.1
+    bad = R.fault_metrics([-1.0] * 4, [0.0] * 4, window=4)
+    assert bad["recovery"] is None and not bad["recovery_defined"] and bad["final_ratio"] is None
+    with pytest.raises(ValueError, match="at least 4 episodes"):
+        R.fault_metrics([1.0] * 3, [1.0] * 4, window=4)
+
+
+def test_threshold_and_jumpstart_on_hand_made_curves():
+    curve = [0, 0, 0, 4, 4, 4, 4, 8]
+    assert R.episodes_to_threshold(curve, 3.0, window=2) == 5  # mean(4, 4) at episodes 4-5
+    assert R.episodes_to_threshold(curve, 4.0, window=3) == 6
+    assert R.episodes_to_threshold(curve, 9.0, window=2) is None
+    assert R.jumpstart([5, 7, 100], [1, 3, -100], window=2) == 4.0
+
+
+def test_statistics_are_rliables():
+    from rliable import metrics
+
+    rng = np.random.default_rng(0)
+    for n in (4, 5, 7, 10):
+        x, y = rng.normal(size=n), rng.normal(size=n).round(0)
+        assert R.iqm(x) == pytest.approx(metrics.aggregate_iqm(x.reshape(-1, 1)))
+        assert R.poi(x, y) == pytest.approx(metrics.probability_of_improvement(x.reshape(-1, 1), y.reshape(-1, 1)))
+    point, low, high = R.iqm_ci([1.0, 2.0, 3.0, 4.0, 100.0], reps=500)
+    assert point == pytest.approx(3.0) and low <= point <= high < 100
+    p = R.improvement([10, 11, 12, 13, 14], [0, 1, 2, 3, 4], reps=500)
+    assert p[0] == 1.0 and R.verdict(p, 5) == "supported" and R.verdict(p, 2).startswith("too few seeds")
+    assert R.verdict((0.5, 0.2, 0.8), 5) == "undecided at this budget"
+    assert R.verdict((0.1, 0.0, 0.3), 5) == "contradicted"
+
+
+# -- end to end on local Ray -----------------------------------------------------------------------
+def _cli(*args, cwd):
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "RAY_DEDUP_LOGS": "0"}
+    return subprocess.Popen([sys.executable, "-m", "baselines", *args], cwd=cwd, env=env, text=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True)
+
+
+@pytest.fixture(scope="module")
+def sensors_run(tmp_path_factory):
+    """``experiment sensors`` for MAPPO, one seed, T = 1200: the healthy run, then two runs that
+    continue its checkpoint at 800 with a sensor fault — killed once, then run again."""
+    root = tmp_path_factory.mktemp("experiments")
+    args = ("experiment", "sensors", "--algos", "mappo", "--seeds", "0", "--steps", "1200", "--root", str(root),
+            "--jobs", "1", "--no-report")
+    first = _cli(*args, cwd=root)
+    healthy = None
+    deadline = time.time() + 240
+    while time.time() < deadline and first.poll() is None:  # kill it once the healthy trial is done
+        done = [d for d in os.listdir(root / "trials")] if (root / "trials").exists() else []
+        healthy = next((d for d in done if "healthy" in d and (root / "trials" / d / "trial.json").exists()), None)
+        if healthy:
+            os.killpg(first.pid, signal.SIGKILL)
+            break
+        time.sleep(0.2)
+    first.wait()
+    assert healthy, first.stdout.read()
+    stamp = os.stat(root / "trials" / healthy / "trial.json").st_mtime_ns
+    second = _cli(*args[:-1], cwd=root)  # now with the report
+    out, _ = second.communicate(timeout=400)
+    assert second.returncode == 0, out
+    return root, healthy, stamp, out
+
+
+def test_an_interrupted_experiment_resumes_without_redoing_finished_trials(sensors_run):
+    root, healthy, stamp, out = sensors_run
+    assert "3 trials" in out and "1 done, 2 to run" in out
+    assert os.stat(root / "trials" / healthy / "trial.json").st_mtime_ns == stamp
+    results = {}
+    for name in os.listdir(root / "trials"):
+        if (root / "trials" / name / "trial.json").exists():
+            results[name] = json.loads((root / "trials" / name / "trial.json").read_text())
+    assert len(results) == 3
+    for name, result in results.items():
+        if name == healthy:
+            continue
+        assert result["end_faults"][0].startswith(("sensor_noise(leg_1", "sensor_dropout(leg_1"))
+        # continued from the healthy run at env step 800: its history is the healthy run's first 800
+        # env steps (8 episodes: 2 of each of the 4 copies), then its own 400 (4 episodes)
+        steps, returns = R.history(str(root), str(root / "trials" / name))
+        assert len(steps) == 12 and np.all(np.diff(steps) >= 0) and steps[-1] == 1200
+        hs, hr = R.history(str(root), str(root / "trials" / healthy))
+        np.testing.assert_array_equal(returns[:8], hr[:8])
+        assert not np.array_equal(returns[8:], hr[8:])  # its own episodes, under the sensor fault
+        assert set(result["evaluation"]) == {"end", "before", "after"}
+        assert result["evaluation"]["before"]["faults"] == [] and result["evaluation"]["after"]["faults"]
+    assert "ETA" in out and "finished mappo 4x2 PAPER_R2 sensor_noise" in out
+
+
+def test_rollouts_measure_distance_and_applied_control(sensors_run):
+    """Return under PAPER_R2 is 20 × distance + 10 (forward reward x-velocity over dt = 0.05 s,
+    healthy reward 0.1 × 100 steps); the applied control cost is 0.5 Σ clip(action)² over the live
+    motors, computed here by hand from the policy's actions."""
+    import pz_faultyrobots
+    from baselines.common.training import load_policy
+
+    root, healthy, _, _ = sensors_run
+    checkpoint = str(root / "trials" / healthy / "checkpoints" / "final.zip")
+    for faults, dead in (([], []), (["dead(leg_1)"], [0])):
+        out = E.rollouts(checkpoint, "PAPER_R2", "4x2", faults, episodes=2, seed=5)
+        np.testing.assert_allclose(out["returns"], 20 * np.array(out["distances"]) + 10, rtol=1e-4, atol=1e-3)
+        policy, _ = load_policy(checkpoint)
+        env = pz_faultyrobots.make("faulty_ant-v0", partition="4x2", **{**E_PAPER_R2(), "faults": faults})
+        obs, _ = env.reset(seed=5)
+        cost = 0.0
+        with policy.evaluation(5):
+            while env.agents:
+                actions, _ = policy.predict(np.stack([obs[a] for a in env.possible_agents]), deterministic=True)
+                applied = np.clip(actions, -1, 1)
+                applied[dead] = 0.0
+                cost += 0.5 * float((applied ** 2).sum())
+                obs, _, _, _, _ = env.step({a: actions[i] for i, a in enumerate(env.possible_agents)})
+        assert out["ctrl_costs"][0] == pytest.approx(cost, rel=1e-4)
+        assert len(out["paths"]) == 1 and len(out["paths"][0]) == 101
+
+
+def E_PAPER_R2():
+    from pz_faultyrobots.faulty_ant_v0 import PAPER_R2
+
+    return dict(PAPER_R2)
+
+
+def test_the_report_renders(sensors_run):
+    root, _, _, out = sensors_run
+    report = (root / "sensors" / "report.md").read_text()
+    assert "## Sensors" in report and "| mappo | sensor_noise(leg_1) |" in report
+    assert "3 of 3 trials done" in report
+    assert (root / "sensors" / "curves_mappo.png").stat().st_size > 10_000
+    # and again from the command, with a window that fits this tiny run
+    proc = _cli("report", str(root / "sensors"), "--window", "4", cwd=root)
+    text, _ = proc.communicate(timeout=200)
+    assert proc.returncode == 0 and "wrote" in text, text
+    report = (root / "sensors" / "report.md").read_text()
+    row = next(line for line in report.splitlines() if line.startswith("| mappo | sensor_noise"))
+    assert "n/a" not in row.split("|")[3]  # the pre-fault return is measured with 4-episode windows
+
+
+def test_cli_errors_are_one_line(tmp_path):
+    from baselines.__main__ import main
+
+    assert main(["report", str(tmp_path)]) == 2
+    assert main(["experiment", "sensors", "--jobs", "-1", "--root", str(tmp_path)]) == 2
+    assert main(["experiment", "malfuction"]) == 2
+
+
+def test_a_killed_trial_continues_from_its_newest_checkpoint(sensors_run, tmp_path):
+    """A trial directory without ``trial.json`` (its process was killed after the checkpoint at
+    env step 400) is kept as ``.part1``; the trial continues from that checkpoint, and its history
+    has the episodes of one whole run: those before the checkpoint once, then the continuation's."""
+    import shutil
+
+    root, healthy, _, _ = sensors_run
+    done = json.loads((root / "trials" / healthy / "trial.json").read_text())
+    trial = E.Trial.from_dict(done["trial"])
+    killed = tmp_path / "trials" / healthy
+    shutil.copytree(root / "trials" / healthy, killed)
+    for name in ("trial.json", "summary.txt", "checkpoints/final.zip", "checkpoints/step_800.zip",
+                 "checkpoints/step_1200.zip"):
+        if (killed / name).exists():
+            os.remove(killed / name)
+    result = E.train_trial(trial, str(tmp_path))
+    assert result["attempts"] == [f"trials/{healthy}.part1"]
+    config = json.loads((killed / "config.json").read_text())
+    assert config["resumed_from"].endswith(f"{healthy}.part1/checkpoints/step_400.zip")
+    steps, returns = R.history(str(tmp_path), str(killed))
+    full_steps, full_returns = R.history(str(root), str(root / "trials" / healthy))
+    np.testing.assert_array_equal(steps, full_steps)  # the killed attempt's episodes after 400 are dropped
+    np.testing.assert_allclose(returns, full_returns, rtol=1e-9)  # and the continuation is exact
