@@ -558,18 +558,25 @@ def run_experiments(names, budget: Budget, algos=DEFAULT_ALGOS, seeds=DEFAULT_SE
         write_json(os.path.join(root, name, "plan.json"), {
             "experiment": name, "budget": dataclasses.asdict(budget), "algos": list(algos), "seeds": list(seeds),
             "trials": {tid: t.to_dict() for tid, t in p["trials"].items()}, "parts": p["parts"]})
-    done = {tid for tid in trials if is_done(root, tid)}
-    todo = {tid: t for tid, t in trials.items() if tid not in done}
-    jobs = jobs or os.cpu_count() or 1
-    progress = Progress(trials, done, jobs if not address else max(jobs, 1), out)
     print(f"{len(trials)} trials ({', '.join(names)}; budget {budget.name}: T={budget.steps}, "
-          f"N={list(budget.fault_steps)}, L={budget.transfer_steps}): {len(done)} done, {len(todo)} to run",
-          file=out, flush=True)
-    if not todo:
-        return {"done": sorted(done), "failed": [], "skipped": []}
+          f"N={list(budget.fault_steps)}, L={budget.transfer_steps}): ", end="", file=out)
+    return run_trials(trials, root, address, jobs, out)
+
+
+def run_trials(trials: dict, root: str, address: str = "", jobs: int = 0, out=sys.stdout) -> dict:
+    """Run the ``trials`` (``{id: Trial}``) not done yet under ``root`` on Ray Tune, in
+    dependency waves; see :func:`run_experiments`."""
     import ray
     from ray import tune
 
+    root = os.path.abspath(root)
+    done = {tid for tid in trials if is_done(root, tid)}
+    todo = {tid: t for tid, t in trials.items() if tid not in done}
+    jobs = jobs or os.cpu_count() or 1
+    progress = Progress(trials, done, jobs, out)
+    print(f"{len(done)} done, {len(todo)} to run", file=out, flush=True)
+    if not todo:
+        return {"done": sorted(done), "failed": [], "skipped": []}
     os.environ.setdefault("RAY_AIR_NEW_OUTPUT", "0")
     if not ray.is_initialized():
         if address:
@@ -591,7 +598,7 @@ def run_experiments(names, budget: Budget, algos=DEFAULT_ALGOS, seeds=DEFAULT_SE
         tuner = tune.Tuner(
             tune.with_resources(_tune_trial, {"cpu": 1}),
             param_space={"trial": tune.grid_search([t.to_dict() for t in runnable]), "root": root},
-            tune_config=tune.TuneConfig(max_concurrent_trials=jobs if not address else None),
+            tune_config=tune.TuneConfig(max_concurrent_trials=jobs if not address else None, reuse_actors=True),
             run_config=tune.RunConfig(name=f"wave{number}_{time.strftime('%Y%m%d-%H%M%S')}",
                                       storage_path=os.path.join(root, ".ray"), verbose=0,
                                       callbacks=[_callback(progress)],

@@ -419,6 +419,22 @@ def render_soccer_offpolicy(record: dict) -> str:
 
 
 #: benchmark name -> its rendering (for the README block and the docs section)
+def render_experiment_throughput(record: dict) -> str:
+    data, settings = record["data"], record["data"]["settings"]
+    how = (f"{measured(record)}: {settings['trials']} experiment trials per setting, each a healthy faulty ant "
+           f"{settings['partition']} `{settings['preset']}` run of {settings['steps']} env steps of "
+           f"{settings['algo'].upper()} ({settings['n_envs']} copies) plus its {settings['eval_episodes']} evaluation "
+           "episodes, as Ray Tune trials (one CPU and one torch thread each, workers reused) on a local Ray started once "
+           f"({data['ray_init_s']:.1f} s, not counted).")
+    rows = [[f"{k} at once", f"{r['wall_s']:.0f}", f"{r['trials_per_hour']:.1f}",
+             f"{sum(r['trial_wall_s']) / len(r['trial_wall_s']):.1f}"] for k, r in data["rows"].items()]
+    verdict = (f"Two trials at once give **{data['ratio']:.2f}×** the trial throughput of one at a time (target ≥ "
+               f"{data['target']:g}×: {met(data['ratio'], data['target'])}). Ray's overhead per trial (wall time per "
+               f"trial one at a time, minus the time inside the trial): **{data['overhead_per_trial_s']:.1f} s**.")
+    return "\n\n".join([paragraph(how), table(["trials", "wall time (s)", "trials per hour",
+                                                "inside a trial (s)"], rows, "lrrr"), paragraph(verdict)])
+
+
 RENDERERS: dict[str, Callable[[dict], str]] = {
     "env_throughput": render_env_throughput,
     "soccer_throughput": render_soccer_throughput,
@@ -433,6 +449,7 @@ RENDERERS: dict[str, Callable[[dict], str]] = {
     "soak": render_soak,
     "maac_throughput": render_maac_throughput,
     "onpolicy_throughput": render_onpolicy_throughput,
+    "experiment_throughput": render_experiment_throughput,
 }
 
 
