@@ -357,7 +357,25 @@ def train_trial(trial: Trial, root: str, parent_faults: list[str] | None = None,
               "parent_faults": parent_faults or [], "wall_s": wall, "train_wall_s": _summary_value(run_dir, "wall time"),
               "env_steps_per_s": _summary_value(run_dir, "env steps/s"), "evaluation": evaluation}
     write_json(os.path.join(run_dir, "trial.json"), result)
+    if not _continued_at_fault_times(trial):
+        _prune(run_dir)
     return result
+
+
+def _continued_at_fault_times(trial: Trial) -> bool:
+    """Whether the grids continue ``trial`` from its intermediate checkpoints: the healthy 4x2
+    ``PAPER_R2`` run, at the fault times."""
+    return not trial.faults and not trial.parent and trial.partition == "4x2" and trial.preset == "PAPER_R2"
+
+
+def _prune(run_dir: str) -> None:
+    """Delete a finished trial's intermediate checkpoints (``step_N``): they exist to continue a
+    killed attempt. Only the healthy 4x2 run keeps them, which other trials continue from at the
+    fault times; with replay buffers, an off-policy learner's checkpoint at 60k env steps is ~75 MB."""
+    folder = os.path.join(run_dir, "checkpoints")
+    for name in os.listdir(folder):
+        if name.startswith("step_") and name.endswith(".zip"):
+            os.remove(os.path.join(folder, name))
 
 
 def _end_faults_list(trial: Trial, parent_faults) -> list[str]:

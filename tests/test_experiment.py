@@ -184,7 +184,10 @@ def test_an_interrupted_experiment_resumes_without_redoing_finished_trials(senso
         np.testing.assert_array_equal(returns[:8], hr[:8])
         assert not np.array_equal(returns[8:], hr[8:])  # its own episodes, under the sensor fault
         assert set(result["evaluation"]) == {"end", "before", "after"}
+        # a finished faulty trial keeps only its final checkpoint; the healthy run keeps its fault times'
+        assert os.listdir(root / "trials" / name / "checkpoints") == ["final.zip"]
         assert result["evaluation"]["before"]["faults"] == [] and result["evaluation"]["after"]["faults"]
+    assert {"step_400.zip", "step_800.zip", "final.zip"} <= set(os.listdir(root / "trials" / healthy / "checkpoints"))
     assert "ETA" in out and "finished mappo 4x2 PAPER_R2 sensor_noise" in out
 
 
