@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import importlib
 import json
 import math
 import os
@@ -280,6 +281,23 @@ def is_done(root: str, trial_id: str) -> bool:
     return os.path.exists(os.path.join(trial_dir(root, trial_id), "trial.json"))
 
 
+def trial_start(root: str, run_dir: str, trial_id: str) -> int:
+    """The env step trial ``trial_id`` began at, read from one of its run directories: 0 from
+    scratch, else the step of the checkpoint its first attempt continued (an attempt that continues
+    a killed one, ``<id>.part<k>``, continues that attempt)."""
+    while True:
+        with open(os.path.join(run_dir, "config.json")) as f:
+            config = json.load(f)
+        if not config.get("resumed_from"):
+            return 0
+        previous = os.path.dirname(os.path.dirname(config["resumed_from"]))
+        if not os.path.isdir(previous):  # the experiment moved: the same name under this root
+            previous = os.path.join(root, "trials", os.path.basename(previous))
+        if not os.path.basename(previous).startswith(trial_id + ".part"):
+            return int(config.get("resumed_counters", {}).get("env_step", 0))
+        run_dir = previous
+
+
 def _newest_checkpoint(run_dir: str) -> tuple[str, int] | None:
     folder = os.path.join(run_dir, "checkpoints")
     steps = []
@@ -311,20 +329,20 @@ def train_trial(trial: Trial, root: str, parent_faults: list[str] | None = None,
         if not os.path.exists(resume):
             raise FileNotFoundError(f"trial {trial.id} continues {trial.parent}, whose checkpoint {resume} is missing")
     steps = trial.steps
-    if os.path.isdir(run_dir):  # a killed attempt: keep it, continue from its newest checkpoint
+    trained = all(os.path.exists(os.path.join(run_dir, f)) for f in ("summary.txt", "checkpoints/final.zip"))
+    if os.path.isdir(run_dir) and not trained:  # a killed attempt: keep it, continue from the newest checkpoint of any attempt
         k = 1
         while os.path.exists(f"{run_dir}.part{k}"):
             k += 1
         os.rename(run_dir, f"{run_dir}.part{k}")
-        newest = _newest_checkpoint(f"{run_dir}.part{k}")
+        newest = max((c for c in (_newest_checkpoint(f"{run_dir}.part{j}") for j in range(1, k + 1)) if c),
+                     key=lambda c: c[1], default=None)
+        if not _newest_checkpoint(f"{run_dir}.part{k}"):
+            shutil.rmtree(f"{run_dir}.part{k}")  # it never saved: nothing of it is kept
         if newest is not None:
-            with open(os.path.join(f"{run_dir}.part{k}", "config.json")) as f:
-                begun = int(json.load(f).get("resumed_counters", {}).get("env_step", 0))
             resume, at = newest
-            steps = trial.steps - (at - begun)
-            attempts.append(f"{run_dir}.part{k}")
-        else:
-            shutil.rmtree(f"{run_dir}.part{k}")
+            steps = trial.steps - (at - trial_start(root, os.path.dirname(os.path.dirname(resume)), trial.id))
+            attempts.append(os.path.dirname(os.path.dirname(resume)))
     continuing_own = bool(attempts)
     env = EnvConfig(env_id="faulty_ant-v0", preset=trial.preset, env_kwargs={"partition": trial.partition},
                     n_envs=N_ENVS)
@@ -333,13 +351,11 @@ def train_trial(trial: Trial, root: str, parent_faults: list[str] | None = None,
                     keep_fired_faults=continuing_own or not trial.repair, checkpoint_every=trial.checkpoint_every,
                     resume=resume, eval_episodes=trial.eval_episodes)
     config = learner_config(trial.algo)
-    if trial.algo in ("ppo", "a2c"):
-        import importlib
-
+    if trained:
+        pass  # killed during its evaluation: the training is whole, evaluate it again
+    elif trial.algo in ("ppo", "a2c"):
         importlib.import_module(f"baselines.{trial.algo}").train(config, env, run)
     else:
-        import importlib
-
         base = trial.algo.split("_")[0]
         train_off_policy(base, importlib.import_module(f"baselines.{base}"), config, env, run)
     wall = time.time() - start

@@ -170,18 +170,10 @@ class Experiment:
         return self._history[tid]
 
     def begun(self, tid: str) -> int:
-        """The env step the trial started at: 0 from scratch, else the step of the checkpoint its
-        first attempt continued from (a killed attempt's continuation continues the attempt)."""
-        run = self.run_dir(tid)
-        while True:
-            with open(os.path.join(run, "config.json")) as f:
-                config = json.load(f)
-            if not config.get("resumed_from"):
-                return 0
-            previous = _locate(self.root, config["resumed_from"])
-            if not os.path.basename(previous).startswith(tid + ".part"):
-                return int(config.get("resumed_counters", {}).get("env_step", 0))
-            run = previous
+        """The env step the trial started at (:func:`baselines.experiment.trial_start`)."""
+        from baselines.experiment import trial_start
+
+        return trial_start(self.root, self.run_dir(tid), tid)
 
     def own_curve(self, tid: str) -> tuple[np.ndarray, np.ndarray]:
         """``(env steps since the trial began, returns)`` of the trial's own episodes."""

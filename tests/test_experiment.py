@@ -270,3 +270,21 @@ def test_a_killed_trial_continues_from_its_newest_checkpoint(sensors_run, tmp_pa
     full_steps, full_returns = R.history(str(root), str(root / "trials" / healthy))
     np.testing.assert_array_equal(steps, full_steps)  # the killed attempt's episodes after 400 are dropped
     np.testing.assert_allclose(returns, full_returns, rtol=1e-9)  # and the continuation is exact
+
+    # killed again, after its checkpoint at 800: the new attempt continues that one
+    for name in ("trial.json", "summary.txt", "checkpoints/final.zip", "checkpoints/step_1200.zip"):
+        if (killed / name).exists():
+            os.remove(killed / name)
+    result = E.train_trial(trial, str(tmp_path))
+    assert result["attempts"] == [f"trials/{healthy}.part2"]
+    assert E.trial_start(str(tmp_path), str(killed), trial.id) == 0
+    steps, returns = R.history(str(tmp_path), str(killed))
+    np.testing.assert_array_equal(steps, full_steps)
+    np.testing.assert_allclose(returns, full_returns, rtol=1e-9)
+
+    # killed during its evaluation rollouts: the training is whole and is not repeated
+    os.remove(killed / "trial.json")
+    stamp = os.stat(killed / "checkpoints" / "final.zip").st_mtime_ns
+    E.train_trial(trial, str(tmp_path))
+    assert os.stat(killed / "checkpoints" / "final.zip").st_mtime_ns == stamp
+    assert not (tmp_path / "trials" / f"{healthy}.part3").exists()
