@@ -1,4 +1,5 @@
-"""Command line: ``python -m baselines train|evaluate|plot ...`` (console script ``faultyrobots``).
+"""Command line: ``python -m baselines train|evaluate|plot|experiment|report ...`` (console script
+``faultyrobots``).
 
 Examples::
 
@@ -10,6 +11,8 @@ Examples::
     python -m baselines evaluate runs/<run>/checkpoints/final.zip --episodes 10 --faults "dead(leg_1)"
     python -m baselines plot runs/<run seed 0> runs/<run seed 1> --out curve.png
     python -m baselines train --algo ppo --env-id soccer_twos-v0 --self-play --save-steps 20000
+    python -m baselines experiment malfunction --algos happo mqf --seeds 0 1 2 3 4   # on Ray Tune
+    python -m baselines report experiments/malfunction
 
 A mistake in the options prints one line saying what is valid; ``--debug`` shows the traceback.
 """

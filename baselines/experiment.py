@@ -94,7 +94,10 @@ class Budget:
     def scaled(cls, steps: int, eval_episodes: int = 10, name: str = "custom") -> "Budget":
         """``T = steps`` with faults at T/3 and 2T/3 and transfer runs of T/3 (rounded to whole
         episodes of the copies), the shape of the ``cpu`` budget."""
-        third = max(STEP_UNIT, round(steps / 3 / STEP_UNIT) * STEP_UNIT)
+        if steps < 3 * STEP_UNIT:
+            raise ValueError(f"steps must be at least {3 * STEP_UNIT} (three parts of whole episodes of the "
+                             f"{N_ENVS} copies), got {steps}")
+        third = round(steps / 3 / STEP_UNIT) * STEP_UNIT
         return cls(name, 3 * third, (third, 2 * third), third, eval_episodes)
 
     @property

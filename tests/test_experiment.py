@@ -77,6 +77,9 @@ def test_trial_ids_change_with_what_is_trained():
 
 def test_budgets_validate_and_scale():
     assert E.Budget.scaled(60_000) == E.Budget("custom", 60_000, (20_000, 40_000), 20_000)
+    assert E.Budget.scaled(50_000).steps == 50_400  # whole episodes of the copies
+    with pytest.raises(ValueError, match="at least 1200"):
+        E.Budget.scaled(1000)
     with pytest.raises(ValueError, match="multiple of 400"):
         E.Budget("x", 1000, (400,), 400)
     with pytest.raises(ValueError, match="below steps"):
