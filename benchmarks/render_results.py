@@ -426,11 +426,17 @@ def render_experiment_throughput(record: dict) -> str:
            f"{settings['algo'].upper()} ({settings['n_envs']} copies) plus its {settings['eval_episodes']} evaluation "
            "episodes, as Ray Tune trials (one CPU and one torch thread each, workers reused) on a local Ray started once "
            f"({data['ray_init_s']:.1f} s, not counted).")
-    rows = [[f"{k} at once", f"{r['wall_s']:.0f}", f"{r['trials_per_hour']:.1f}",
+    rows = [[f"Ray Tune, {k} at once", f"{r['wall_s']:.0f}", f"{r['trials_per_hour']:.1f}",
              f"{sum(r['trial_wall_s']) / len(r['trial_wall_s']):.1f}"] for k, r in data["rows"].items()]
-    verdict = (f"Two trials at once give **{data['ratio']:.2f}×** the trial throughput of one at a time (target ≥ "
-               f"{data['target']:g}×: {met(data['ratio'], data['target'])}). Ray's overhead per trial (wall time per "
-               f"trial one at a time, minus the time inside the trial): **{data['overhead_per_trial_s']:.1f} s**.")
+    rows += [[f"plain processes, {k} at once", f"{r['wall_s']:.0f}", f"{r['trials_per_hour']:.1f}",
+              f"{sum(r['trial_wall_s']) / len(r['trial_wall_s']):.1f}"] for k, r in data.get("plain", {}).items()]
+    verdict = (f"Two trials at once give **{data['ratio']:.2f}×** the trial throughput of one at a time on Ray "
+               f"(target ≥ {data['target']:g}×: {met(data['ratio'], data['target'])})")
+    if "plain_ratio" in data:
+        verdict += (f"; the same trials in plain processes without Ray give {data['plain_ratio']:.2f}×, what this "
+                    "machine itself gives two processes at once")
+    verdict += (f". Ray's overhead per trial (wall time per trial one at a time, minus the time inside the trial): "
+                f"**{data['overhead_per_trial_s']:.1f} s**.")
     return "\n\n".join([paragraph(how), table(["trials", "wall time (s)", "trials per hour",
                                                 "inside a trial (s)"], rows, "lrrr"), paragraph(verdict)])
 
