@@ -107,7 +107,7 @@ class Budget:
         return math.gcd(*self.fault_steps)
 
 
-#: ``cpu``: the five experiments, 5 seeds, the default learners in about 5–6 hours on 2 cores;
+#: ``cpu``: the five experiments, 5 seeds, the default learners in a few sittings on 2 cores;
 #: ``paper``: report 001's 3M env steps (30,000 episodes of 100 steps) before the (later) fault
 BUDGETS = {
     "cpu": Budget("cpu", 60_000, (20_000, 40_000), 20_000, 10),
@@ -582,18 +582,31 @@ def experiment_plan(names, budget: Budget, algos, seeds) -> tuple[dict, dict]:
 def run_experiments(names, budget: Budget, algos=DEFAULT_ALGOS, seeds=DEFAULT_SEEDS, root: str = "experiments",
                     address: str = "", jobs: int = 0, out=sys.stdout) -> dict:
     """Run the named experiments' trials that are not done yet on Ray Tune; write each
-    experiment's ``plan.json``. Returns ``{"done": [...], "failed": [...], "skipped": [...]}``
+    experiment's ``plan.json`` (with the learners and seeds of earlier runs of the same budget, so
+    its report covers them all). Returns ``{"done": [...], "failed": [...], "skipped": [...]}``
     (skipped: trials whose parent failed). ``jobs``: trials at once on the local machine (0: its
     CPU count); with ``address``, the cluster's CPUs decide (the root must be a path every node
     sees)."""
     from baselines.common.run import write_json
 
     root = os.path.abspath(root)
-    trials, plans = experiment_plan(names, budget, algos, seeds)
-    for name, p in plans.items():
+    trials, _ = experiment_plan(names, budget, algos, seeds)
+    for name in names:
+        # the plan (what the report covers) keeps the learners and seeds of earlier runs of this budget
+        path, known_algos, known_seeds = os.path.join(root, name, "plan.json"), list(algos), list(seeds)
+        if os.path.exists(path):
+            with open(path) as f:
+                old = json.load(f)
+            if old.get("budget") == json.loads(json.dumps(dataclasses.asdict(budget))):
+                known_algos = list(dict.fromkeys(old["algos"] + known_algos))
+                known_seeds = list(dict.fromkeys(old["seeds"] + known_seeds))
+            else:
+                print(f"{name}: a plan of another budget ({old.get('budget', {}).get('name')}) is replaced; its trials "
+                      "stay in trials/", file=out)
+        p = plan(name, budget, known_algos, known_seeds)
         os.makedirs(os.path.join(root, name), exist_ok=True)
-        write_json(os.path.join(root, name, "plan.json"), {
-            "experiment": name, "budget": dataclasses.asdict(budget), "algos": list(algos), "seeds": list(seeds),
+        write_json(path, {
+            "experiment": name, "budget": dataclasses.asdict(budget), "algos": known_algos, "seeds": known_seeds,
             "trials": {tid: t.to_dict() for tid, t in p["trials"].items()}, "parts": p["parts"]})
     print(f"{len(trials)} trials ({', '.join(names)}; budget {budget.name}: T={budget.steps}, "
           f"N={list(budget.fault_steps)}, L={budget.transfer_steps}): ", end="", file=out)

@@ -291,3 +291,16 @@ def test_a_killed_trial_continues_from_its_newest_checkpoint(sensors_run, tmp_pa
     E.train_trial(trial, str(tmp_path))
     assert os.stat(killed / "checkpoints" / "final.zip").st_mtime_ns == stamp
     assert not (tmp_path / "trials" / f"{healthy}.part3").exists()
+
+
+def test_plans_keep_the_learners_and_seeds_of_earlier_runs(tmp_path, monkeypatch):
+    ran = []
+    monkeypatch.setattr(E, "run_trials", lambda trials, *a, **k: ran.append(set(trials)) or {})
+    budget = E.Budget.scaled(1200)
+    E.run_experiments(["rewards"], budget, ["happo"], [0], str(tmp_path))
+    E.run_experiments(["rewards"], budget, ["mqf"], [1], str(tmp_path))
+    plan = json.loads((tmp_path / "rewards" / "plan.json").read_text())
+    assert plan["algos"] == ["happo", "mqf"] and plan["seeds"] == [0, 1] and len(plan["trials"]) == 2 * 2 * 2
+    assert len(ran[1]) == 2 and all(t.startswith("mqf_") and "_s1_" in t for t in ran[1])  # only what was asked
+    E.run_experiments(["rewards"], E.Budget.scaled(2400), ["ppo"], [0], str(tmp_path))
+    assert json.loads((tmp_path / "rewards" / "plan.json").read_text())["algos"] == ["ppo"]
