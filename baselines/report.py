@@ -435,6 +435,17 @@ def _recovery_cell(metrics: list[dict]) -> str:
     return f"{fmt(_stat_or_none(censored))} ({recovered}/{len(defined)} recovered)"
 
 
+def _fault_metrics_by_seed(exp: Experiment, trials: dict, at: int, window: int) -> dict:
+    """:func:`fault_metrics` of each seed's trial, split at env step ``at``; a trial with fewer
+    than ``window`` episodes on a side (a tiny budget) is left out."""
+    out = {}
+    for seed, tid in trials.items():
+        steps, returns = exp.history(tid)
+        if (steps <= at).sum() >= window and (steps > at).sum() >= window:
+            out[seed] = fault_metrics(returns[steps <= at], returns[steps > at], window)
+    return out
+
+
 def malfunction_section(exp: Experiment, window: int = WINDOW) -> tuple[str, dict]:
     out, claims = [], {}
     T = exp.budget["steps"]
@@ -448,13 +459,7 @@ def malfunction_section(exp: Experiment, window: int = WINDOW) -> tuple[str, dic
             start = _by_seed(exp, arm="from_start", algo=algo, leg=leg)
             for at in fault_steps:
                 trials = _by_seed(exp, arm="malfunction", algo=algo, leg=leg, fault_step=at)
-                metrics = {}
-                for seed, tid in trials.items():
-                    steps, returns = exp.history(tid)
-                    try:
-                        metrics[seed] = fault_metrics(returns[steps <= at], returns[steps > at], window)
-                    except ValueError:
-                        continue
+                metrics = _fault_metrics_by_seed(exp, trials, at, window)
                 ratio[(algo, leg, at)] = {s: m["final_ratio"] for s, m in metrics.items()}
                 finals[(algo, leg, at)] = {s: m["final"] for s, m in metrics.items()}
                 groups.append((f"dead({leg}) at {at}", [exp.history(t) for t in trials.values()]))
@@ -694,13 +699,7 @@ def sensors_section(exp: Experiment, window: int = WINDOW) -> tuple[str, dict]:
         drops = {}
         for kind in SENSOR_FAULTS:
             trials = _by_seed(exp, arm=kind, algo=algo)
-            ms = {}
-            for s, t in trials.items():
-                steps, returns = exp.history(t)
-                try:
-                    ms[s] = fault_metrics(returns[steps <= at], returns[steps > at], window)
-                except ValueError:
-                    continue
+            ms = _fault_metrics_by_seed(exp, trials, at, window)
             drops[kind] = {s: m["drop"] for s, m in ms.items()}
             rows.append([algo, f"{kind}(leg_1)", fmt(_stat_or_none([m["pre"] for m in ms.values()])),
                          fmt(_stat_or_none([m["drop"] for m in ms.values()])), _recovery_cell(list(ms.values())),
