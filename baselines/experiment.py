@@ -301,6 +301,16 @@ def trial_start(root: str, run_dir: str, trial_id: str) -> int:
         run_dir = previous
 
 
+def _trained(run_dir: str) -> bool:
+    """Whether the run in ``run_dir`` finished its training (final checkpoint and a summary that
+    records no failure)."""
+    try:
+        summary = open(os.path.join(run_dir, "summary.txt")).read()
+    except OSError:
+        return False
+    return os.path.exists(os.path.join(run_dir, "checkpoints", "final.zip")) and "FAILED:" not in summary
+
+
 def _newest_checkpoint(run_dir: str) -> tuple[str, int] | None:
     folder = os.path.join(run_dir, "checkpoints")
     steps = []
@@ -332,8 +342,8 @@ def train_trial(trial: Trial, root: str, parent_faults: list[str] | None = None,
         if not os.path.exists(resume):
             raise FileNotFoundError(f"trial {trial.id} continues {trial.parent}, whose checkpoint {resume} is missing")
     steps = trial.steps
-    trained = all(os.path.exists(os.path.join(run_dir, f)) for f in ("summary.txt", "checkpoints/final.zip"))
-    if os.path.isdir(run_dir) and not trained:  # a killed attempt: keep it, continue from the newest checkpoint of any attempt
+    trained = _trained(run_dir)
+    if os.path.isdir(run_dir) and not trained:  # a killed attempt: continue the newest checkpoint of any attempt
         k = 1
         while os.path.exists(f"{run_dir}.part{k}"):
             k += 1
