@@ -304,3 +304,17 @@ def test_plans_keep_the_learners_and_seeds_of_earlier_runs(tmp_path, monkeypatch
     assert len(ran[1]) == 2 and all(t.startswith("mqf_") and "_s1_" in t for t in ran[1])  # only what was asked
     E.run_experiments(["rewards"], E.Budget.scaled(2400), ["ppo"], [0], str(tmp_path))
     assert json.loads((tmp_path / "rewards" / "plan.json").read_text())["algos"] == ["ppo"]
+
+
+def test_rewards_scaling_and_sensor_grids():
+    rewards = E.plan("rewards", CPU, ["maddpg"], [0, 1, 2])
+    arms = sorted((p["arm"], rewards["trials"][p["trial"]].preset) for p in rewards["parts"])
+    assert arms == [("PAPER_R1", "PAPER_R1")] * 3 + [("PAPER_R2", "PAPER_R2")] * 3
+    scaling = E.plan("scaling", CPU, ["happo"], [0])
+    assert sorted(scaling["trials"][p["trial"]].partition for p in scaling["parts"]) == ["2x4", "4x2", "8x1"]
+    assert all(t.steps == CPU.steps and not t.faults for t in scaling["trials"].values())
+    sensors = E.plan("sensors", CPU, ["happo"], [0])
+    faults = sorted(sensors["trials"][p["trial"]].faults for p in sensors["parts"] if p["arm"] != "healthy")
+    assert faults == [("step=40000:sensor_dropout(leg_1)",), ("step=40000:sensor_noise(leg_1)",)]
+    assert all(sensors["trials"][p["trial"]].parent_checkpoint == "step_40000"
+               for p in sensors["parts"] if p["arm"] != "healthy")
