@@ -1,0 +1,274 @@
+"""Soccer twos tournaments: every pair of teams plays seeded games on both sides.
+
+A *team* plays both players of one side (blue or purple) of :mod:`soccer twos
+<pz_faultyrobots.soccer.soccer_twos>`:
+
+* ``scripted`` — the striker and goalkeeper heuristics of :mod:`pz_faultyrobots.soccer.scripted`;
+* ``random`` — uniformly random actions (seeded);
+* a learner's checkpoint (or run directory, for its ``checkpoints/final.zip``) — its policy acts
+  for both players in one batched call, on the same slot observations it trained on (observations
+  are team-relative, so a policy trained as blue plays purple too).
+
+:func:`play_games` plays a list of seeded games and :func:`tally` turns them into the pairings'
+records: wins, draws and losses of the first team against the second (both sides pooled), the win
+rate over decided games with its Wilson 95% interval (:func:`wilson`), and goals. :func:`ratings`
+rates the teams with OpenSkill's Plackett–Luce model (Joshi 2023; Weng & Lin 2011), replaying the
+games in their seeded order: a maintained library (TrueSkill's Python package has had no release
+since 2018), and it rates draws, which Elo's usual implementations leave out.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+
+import numpy as np
+
+SIDES = ("blue", "purple")
+BUILT_IN = ("scripted", "random")
+
+
+def wilson(successes: int, trials: int, z: float = 1.959963984540054) -> tuple[float, float]:
+    """Wilson score interval (Wilson 1927) of a proportion; ``(0, 1)`` when there are no trials."""
+    if trials < 0 or not 0 <= successes <= trials:
+        raise ValueError(f"need 0 <= successes <= trials, got {successes} of {trials}")
+    if trials == 0:
+        return 0.0, 1.0
+    p = successes / trials
+    centre = (p + z * z / (2 * trials)) / (1 + z * z / trials)
+    half = z * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / (1 + z * z / trials)
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+@dataclasses.dataclass(frozen=True)
+class Game:
+    """One game's result: ``blue`` and ``purple`` name the teams, goals from each side's view."""
+
+    blue: str
+    purple: str
+    seed: int
+    goals_blue: int
+    goals_purple: int
+    steps: int = 0
+
+    @property
+    def winner(self) -> str | None:
+        if self.goals_blue == self.goals_purple:
+            return None
+        return self.blue if self.goals_blue > self.goals_purple else self.purple
+
+
+@dataclasses.dataclass
+class Record:
+    """``a``'s record against ``b`` over every game they played, on either side."""
+
+    a: str
+    b: str
+    wins: int = 0
+    draws: int = 0
+    losses: int = 0
+    goals_for: int = 0
+    goals_against: int = 0
+
+    @property
+    def games(self) -> int:
+        return self.wins + self.draws + self.losses
+
+    @property
+    def decided(self) -> int:
+        return self.wins + self.losses
+
+    @property
+    def win_rate(self) -> float | None:
+        """Wins over decided games (``None``: every game a draw)."""
+        return self.wins / self.decided if self.decided else None
+
+    @property
+    def win_rate_ci(self) -> tuple[float, float]:
+        return wilson(self.wins, self.decided)
+
+    def share_ci(self, kind: str) -> tuple[float, float]:
+        """Wilson interval of the share of all games that were ``kind`` (wins, draws or losses)."""
+        return wilson(getattr(self, kind), self.games)
+
+
+def tally(games) -> dict[tuple[str, str], Record]:
+    """Every ordered pair's :class:`Record`; ``(a, b)`` and ``(b, a)`` are mirror images."""
+    out: dict[tuple[str, str], Record] = {}
+    for g in games:
+        for me, other, mine, theirs in ((g.blue, g.purple, g.goals_blue, g.goals_purple),
+                                        (g.purple, g.blue, g.goals_purple, g.goals_blue)):
+            r = out.setdefault((me, other), Record(me, other))
+            r.goals_for += mine
+            r.goals_against += theirs
+            if mine > theirs:
+                r.wins += 1
+            elif mine < theirs:
+                r.losses += 1
+            else:
+                r.draws += 1
+    return out
+
+
+def ratings(games, names) -> dict[str, dict]:
+    """OpenSkill Plackett–Luce ratings after the games in order: ``mu``, ``sigma`` and the
+    conservative ``ordinal`` (mu − 3 sigma), per team."""
+    from openskill.models import PlackettLuce
+
+    model = PlackettLuce()
+    rated = {n: model.rating(name=n) for n in names}
+    for g in games:
+        ranks = [0, 0] if g.winner is None else ([0, 1] if g.winner == g.blue else [1, 0])
+        [[rated[g.blue]], [rated[g.purple]]] = model.rate([[rated[g.blue]], [rated[g.purple]]], ranks=ranks)
+    return {n: {"mu": r.mu, "sigma": r.sigma, "ordinal": r.ordinal()} for n, r in rated.items()}
+
+
+def schedule(names, games: int, seed: int = 0) -> list[tuple[str, str, int]]:
+    """Every pair plays ``games`` games with each on the blue side: ``(blue, purple, seed)``,
+    the seeds distinct and fixed by ``seed``."""
+    if games < 1:
+        raise ValueError(f"games must be at least 1, got {games}")
+    names = list(names)
+    if len(set(names)) != len(names) or len(names) < 2:
+        raise ValueError(f"a tournament needs at least two distinct teams, got {names}")
+    out, k = [], 0
+    for i, a in enumerate(names):
+        for b in names[i + 1:]:
+            for blue, purple in ((a, b), (b, a)):
+                for _ in range(games):
+                    out.append((blue, purple, seed * 1_000_003 + k))
+                    k += 1
+    return out
+
+
+# -- teams -----------------------------------------------------------------------------------------
+class ScriptedTeam:
+    """The scripted striker and goalkeeper of ``side``."""
+
+    def __init__(self, env, side: str):
+        from pz_faultyrobots.soccer.scripted import GoalkeeperHeuristic, StrikerHeuristic
+
+        self.players = {f"{side}_striker": StrikerHeuristic(env, f"{side}_striker"),
+                        f"{side}_goalie": GoalkeeperHeuristic(env, f"{side}_goalie")}
+
+    def act(self, observations: dict) -> dict:
+        return {a: p(observations.get(a)) for a, p in self.players.items() if a in observations}
+
+
+class RandomTeam:
+    """Uniformly random actions for both players of ``side``, seeded."""
+
+    def __init__(self, env, side: str, seed: int = 0):
+        from pz_faultyrobots.soccer.scripted import RandomPlayer
+
+        self.players = {f"{side}_{role}": RandomPlayer(env, f"{side}_{role}", seed=seed + k)
+                        for k, role in enumerate(("striker", "goalie"))}
+
+    def act(self, observations: dict) -> dict:
+        return {a: p(observations.get(a)) for a, p in self.players.items() if a in observations}
+
+
+class PolicyTeam:
+    """A trained policy playing both players of ``side``: one deterministic ``predict`` for the
+    two, on the slot observations of the adapter it trained through."""
+
+    def __init__(self, policy, env, side: str, agent_indicator: bool = False):
+        from pz_faultyrobots.wrappers.sb3 import SlotLayout
+
+        self.policy = policy
+        self.layout = SlotLayout(env, [f"{side}_striker", f"{side}_goalie"], agent_indicator)
+
+    def act(self, observations: dict) -> dict:
+        alive = [a in observations for a in self.layout.agents]
+        rows = self.layout.observations(observations, alive)
+        actions, _ = self.policy.predict(rows, deterministic=True)
+        return {a: self.layout.action(i, actions[i]) for i, a in enumerate(self.layout.agents) if alive[i]}
+
+
+def resolve(spec: str) -> str:
+    """A team name as given: ``scripted``, ``random``, a checkpoint ``.zip``, or a run directory
+    (its ``checkpoints/final.zip``); raises ``FileNotFoundError``/``ValueError`` naming the choices."""
+    if spec in BUILT_IN:
+        return spec
+    if os.path.isdir(spec):
+        path = os.path.join(spec, "checkpoints", "final.zip")
+        if not os.path.exists(path):
+            raise FileNotFoundError(f"{spec} is a directory without checkpoints/final.zip (a run directory?)")
+        return path
+    if os.path.exists(spec):
+        return spec
+    raise ValueError(f"unknown team {spec!r}: give {' or '.join(BUILT_IN)}, a checkpoint .zip or a run directory")
+
+
+def make_team(spec: str, env, side: str, seed: int = 0, loaded: dict | None = None):
+    """The team ``spec`` (see :func:`resolve`) on ``side`` of ``env``; ``loaded`` caches policies."""
+    if spec == "scripted":
+        return ScriptedTeam(env, side)
+    if spec == "random":
+        return RandomTeam(env, side, seed)
+    from baselines.common.training import load_policy
+
+    loaded = {} if loaded is None else loaded
+    if spec not in loaded:
+        loaded[spec] = load_policy(spec)
+    policy, meta = loaded[spec]
+    indicator = bool(meta.get("configs", {}).get("EnvConfig", {}).get("agent_indicator", False))
+    return PolicyTeam(policy, env, side, indicator)
+
+
+def play(env, blue, purple, seed: int, names: tuple[str, str]) -> Game:
+    """One game of ``blue`` against ``purple`` (teams with ``act``) from ``env.reset(seed=seed)``."""
+    observations, _ = env.reset(seed=seed)
+    steps = 0
+    while env.agents:
+        actions = {**blue.act(observations), **purple.act(observations)}
+        observations, _, _, _, _ = env.step(actions)
+        steps += 1
+    score = env.unwrapped.score
+    return Game(names[0], names[1], seed, int(score["blue"]), int(score["purple"]), steps)
+
+
+def play_games(matches, env_kwargs: dict | None = None, faults=None) -> list[Game]:
+    """Play ``matches`` (``(blue spec, purple spec, seed)``, as :func:`schedule` gives) on one env
+    built with ``env_kwargs`` (and ``faults``: a player's drive dying, say)."""
+    import pz_faultyrobots
+
+    kwargs = dict(env_kwargs or {})
+    if faults:
+        kwargs["faults"] = list(faults)
+    env = pz_faultyrobots.make("soccer_twos-v0", **kwargs)
+    loaded: dict = {}
+    games = []
+    for blue, purple, seed in matches:
+        games.append(play(env, make_team(resolve(blue), env, "blue", seed, loaded),
+                          make_team(resolve(purple), env, "purple", seed + 1, loaded), seed, (blue, purple)))
+    env.close()
+    return games
+
+
+def standings(games, names) -> list[dict]:
+    """Per team, over all its games: wins, draws, losses, win rate over decided games and its Wilson
+    interval — report 002's Table 1, with intervals — best first."""
+    rows = []
+    records = tally(games)
+    for n in names:
+        mine = [r for (a, _), r in records.items() if a == n]
+        wins, draws, losses = (sum(getattr(r, k) for r in mine) for k in ("wins", "draws", "losses"))
+        decided = wins + losses
+        rows.append({"team": n, "games": wins + draws + losses, "wins": wins, "draws": draws, "losses": losses,
+                     "win_rate": wins / decided if decided else None, "win_rate_ci": wilson(wins, decided)})
+    return sorted(rows, key=lambda r: (-1 if r["win_rate"] is None else r["win_rate"], r["wins"]), reverse=True)
+
+
+def win_matrix(games, names) -> np.ndarray:
+    """``M[i, j]``: team i's win rate over decided games against team j (NaN-free: −1 where every
+    game was a draw, for the heatmap to grey out; the diagonal −1 too)."""
+    records = tally(games)
+    m = -np.ones((len(names), len(names)))
+    for i, a in enumerate(names):
+        for j, b in enumerate(names):
+            r = records.get((a, b))
+            if r is not None and r.win_rate is not None:
+                m[i, j] = r.win_rate
+    return m
