@@ -1,4 +1,4 @@
-"""Command line: ``python -m baselines train|evaluate|plot|experiment|report ...`` (console script
+"""Command line: ``python -m baselines train|evaluate|plot|experiment|report|tournament ...`` (console script
 ``faultyrobots``).
 
 Examples::
@@ -13,6 +13,7 @@ Examples::
     python -m baselines train --algo ppo --env-id soccer_twos-v0 --self-play --save-steps 20000
     python -m baselines experiment malfunction --algos happo mqf --seeds 0 1 2 3 4   # on Ray Tune
     python -m baselines report experiments/malfunction
+    python -m baselines tournament scripted random runs/<soccer run> --games 20
 
 A mistake in the options prints one line saying what is valid; ``--debug`` shows the traceback.
 """
@@ -261,7 +262,27 @@ def _main(argv) -> int:
     report.add_argument("--window", type=_parse_value(int, "--window"), default=40,
                         help="episodes per window of the metrics (default: 40, 10 per env copy)")
 
+    tournament = commands.add_parser(
+        "tournament", parents=[common], help="soccer twos: every pair of teams plays seeded games on both sides",
+        description="Teams: scripted, random, checkpoints (.zip) or run directories (their final checkpoint). "
+                    "Writes games.csv, tournament.md (standings with Wilson intervals, pairings, OpenSkill "
+                    "ratings), win_rates.png and a video of each pairing's first game.")
+    tournament.add_argument("teams", nargs="+", help="two or more teams")
+    tournament.add_argument("--games", type=_parse_value(int, "--games"), default=10,
+                            help="games per pairing and side (default: 10)")
+    tournament.add_argument("--seed", type=_parse_value(int, "--seed"), default=0)
+    tournament.add_argument("--max-cycles", type=_parse_value(int, "--max-cycles"), default=400,
+                            help="decisions per game before it is a draw (default: 400)")
+    tournament.add_argument("--faults", action="append", default=None,
+                            help="faults in every game, e.g. 'dead(blue_striker)' (each team plays both sides)")
+    tournament.add_argument("--jobs", type=_parse_value(int, "--jobs"), default=0,
+                            help="processes playing games (default: one per CPU core)")
+    tournament.add_argument("--out", default="", help="output directory (default: runs/tournament__<time>)")
+    tournament.add_argument("--no-video", dest="video", action="store_false")
+
     args = parser.parse_args(argv)
+    if args.command == "tournament":
+        return _tournament(args)
     if args.command == "train":
         return _train(args, fields)
     if args.command == "evaluate":
@@ -312,6 +333,28 @@ def _experiment(args) -> int:
     if args.write_report:
         _report(args.root if args.name == "all" else os.path.join(args.root, args.name), 40)
     return code
+
+
+def _tournament(args) -> int:
+    import time
+
+    from baselines.tournament import run_tournament
+    from pz_faultyrobots.faults import parse_faults
+
+    if args.games < 1 or args.max_cycles < 1 or args.jobs < 0:
+        raise UserError("--games and --max-cycles must be at least 1, --jobs at least 0")
+    faults = [str(f) for f in parse_faults(args.faults)] if args.faults else None
+    out = args.out or os.path.join("runs", f"tournament__{time.strftime('%Y%m%d-%H%M%S')}")
+    if os.path.exists(os.path.join(out, "tournament.md")):
+        raise UserError(f"{out} already holds a tournament; choose another --out")
+    summary = run_tournament(args.teams, args.games, out, seed=args.seed, max_cycles=args.max_cycles, faults=faults,
+                             jobs=args.jobs or os.cpu_count() or 1, video=args.video)
+    for row in summary["standings"]:
+        rate = "n/a" if row["win_rate"] is None else f"{row['win_rate']:.2f} [{row['win_rate_ci'][0]:.2f}, " \
+                                                      f"{row['win_rate_ci'][1]:.2f}]"
+        print(f"{row['team']}: {row['wins']}-{row['draws']}-{row['losses']}, win rate over decided games {rate}")
+    print(f"wrote {os.path.join(out, 'tournament.md')}")
+    return 0
 
 
 def _report(path: str, window: int) -> int:

@@ -272,3 +272,206 @@ def win_matrix(games, names) -> np.ndarray:
             if r is not None and r.win_rate is not None:
                 m[i, j] = r.win_rate
     return m
+
+
+# -- a whole tournament ----------------------------------------------------------------------------
+#: env options that change what a policy sees or sends: contestants must agree on them
+SPACE_OPTIONS = ("action_type", "obs_type", "frame_stack", "ray_length", "fault_observation")
+
+
+def team_names(specs) -> list[str]:
+    """Short unique names: built-in teams as they are, a run directory's or checkpoint's name."""
+    names = []
+    for spec in specs:
+        if spec in BUILT_IN:
+            name = spec
+        else:
+            path = os.path.normpath(spec)
+            name = os.path.basename(path)
+            if name.endswith(".zip"):
+                run = os.path.basename(os.path.dirname(os.path.dirname(path)))
+                name = f"{run}/{name[:-4]}" if run else name[:-4]
+        base, k = name, 2
+        while name in names:
+            name, k = f"{base} ({k})", k + 1
+        names.append(name)
+    return names
+
+
+def env_options(specs, max_cycles: int) -> dict:
+    """The soccer env every game is played on: the learned contestants' observation and action
+    options (which must agree), ``max_cycles``, and ``terminate_on_goal`` (a game is won by the
+    first goal, as in training)."""
+    from baselines.common.checkpoint import read_checkpoint
+
+    options, source = {}, None
+    for spec in specs:
+        if spec in BUILT_IN:
+            continue
+        configs = read_checkpoint(resolve(spec)).get("configs", {})
+        env_cfg = configs.get("EnvConfig", {})
+        if env_cfg.get("env_id", "soccer_twos-v0") != "soccer_twos-v0":
+            raise ValueError(f"{spec} was trained on {env_cfg.get('env_id')}, not soccer_twos-v0")
+        mine = {k: v for k, v in env_cfg.get("env_kwargs", {}).items() if k in SPACE_OPTIONS}
+        if source is not None and mine != options:
+            raise ValueError(f"{spec} and {source} were trained on different soccer observations or actions "
+                             f"({mine} vs {options}): they cannot meet in one game")
+        options, source = mine, spec
+    return {**options, "max_cycles": max_cycles}
+
+
+def _play_chunk(args):
+    matches, env_kwargs, faults = args
+    import torch
+
+    torch.set_num_threads(1)
+    return play_games(matches, env_kwargs, faults)
+
+
+def run_tournament(specs, games: int, out_dir: str, seed: int = 0, max_cycles: int = 400, faults=None,
+                   jobs: int = 1, video: bool = True) -> dict:
+    """Every pair of ``specs`` plays ``games`` seeded games on each side (in ``jobs`` processes);
+    writes into ``out_dir``: ``games.csv``, ``tournament.md`` (standings in report 002's Table 1
+    form with Wilson intervals, every pairing's record, OpenSkill ratings), ``win_rates.png`` (the
+    heatmap), ``tournament.json``, and with ``video`` an mp4 of each pairing's first game."""
+    import concurrent.futures
+    import csv
+    import json
+    import multiprocessing
+
+    names = team_names(specs)
+    by_name = dict(zip(names, specs))
+    env_kwargs = env_options(specs, max_cycles)
+    matches = schedule(names, games, seed)
+    spec_matches = [(by_name[b], by_name[p], s) for b, p, s in matches]
+    jobs = max(1, min(jobs, len(matches)))
+    if jobs == 1:
+        played = play_games(spec_matches, env_kwargs, faults)
+    else:
+        chunks = [spec_matches[k::jobs] for k in range(jobs)]
+        with concurrent.futures.ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
+            parts = list(pool.map(_play_chunk, [(c, env_kwargs, faults) for c in chunks]))
+        played = [None] * len(matches)
+        for k, part in enumerate(parts):
+            played[k::jobs] = part
+    name_of = {spec: name for name, spec in by_name.items()}
+    results = [dataclasses.replace(g, blue=name_of[g.blue], purple=name_of[g.purple]) for g in played]
+    os.makedirs(out_dir, exist_ok=True)
+    with open(os.path.join(out_dir, "games.csv"), "w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(["blue", "purple", "seed", "goals_blue", "goals_purple", "steps"])
+        for g in results:
+            writer.writerow([g.blue, g.purple, g.seed, g.goals_blue, g.goals_purple, g.steps])
+    table = standings(results, names)
+    rated = ratings(results, names)
+    records = tally(results)
+    heatmap = _heatmap(os.path.join(out_dir, "win_rates.png"), win_matrix(results, names), names)
+    videos = {}
+    if video:
+        first = {}
+        for (b, p, s), spec_match in zip(matches, spec_matches):
+            key = tuple(sorted((b, p), key=names.index))
+            first.setdefault(key, (spec_match, (b, p)))
+        for (a, b), (spec_match, pair) in first.items():
+            videos[f"{a} vs {b}"] = _video(os.path.join(out_dir, "videos", _slug(f"{pair[0]}_vs_{pair[1]}")),
+                                           spec_match, env_kwargs, faults)
+    summary = {"teams": dict(zip(names, specs)), "games_per_side": games, "seed": seed, "env": env_kwargs,
+               "faults": list(faults or []), "standings": table, "ratings": rated,
+               "records": {f"{a} vs {b}": dataclasses.asdict(r) for (a, b), r in records.items()},
+               "heatmap": heatmap, "videos": videos}
+    with open(os.path.join(out_dir, "tournament.json"), "w") as f:
+        json.dump(summary, f, indent=2)
+    with open(os.path.join(out_dir, "tournament.md"), "w") as f:
+        f.write(_markdown(summary, records, names))
+    return summary
+
+
+def _slug(text: str) -> str:
+    import re
+
+    return re.sub(r"[^A-Za-z0-9._-]+", "_", text)
+
+
+def _pct(ci) -> str:
+    return f"[{ci[0]:.2f}, {ci[1]:.2f}]"
+
+
+def _markdown(summary: dict, records: dict, names) -> str:
+    lines = [f"# Tournament\n\n{summary['games_per_side']} games per pairing and side (seed {summary['seed']}), "
+             f"env {summary['env']}" + (f", faults {summary['faults']}" if summary["faults"] else "") + ".\n",
+             "## Standings (report 002's Table 1 form)\n",
+             "| team | games | wins | draws | losses | win rate over decided games [95% Wilson] |", "|---|---:|---:|---:|---:|---|"]
+    for r in summary["standings"]:
+        rate = "n/a (no decided game)" if r["win_rate"] is None else f"{r['win_rate']:.2f} {_pct(r['win_rate_ci'])}"
+        lines.append(f"| {r['team']} | {r['games']} | {r['wins']} | {r['draws']} | {r['losses']} | {rate} |")
+    lines += ["", "## Pairings\n", "| team | opponent | W–D–L | win rate over decided [95% Wilson] | goals |",
+              "|---|---|---|---|---|"]
+    for i, a in enumerate(names):
+        for b in names[i + 1:]:
+            r = records[(a, b)]
+            rate = "n/a" if r.win_rate is None else f"{r.win_rate:.2f} {_pct(r.win_rate_ci)}"
+            lines.append(f"| {a} | {b} | {r.wins}–{r.draws}–{r.losses} | {rate} | {r.goals_for}:{r.goals_against} |")
+    lines += ["", "## Ratings (OpenSkill, Plackett–Luce; ordinal = mu − 3 sigma)\n", "| team | mu | sigma | ordinal |",
+              "|---|---:|---:|---:|"]
+    for n, r in sorted(summary["ratings"].items(), key=lambda kv: -kv[1]["ordinal"]):
+        lines.append(f"| {n} | {r['mu']:.2f} | {r['sigma']:.2f} | {r['ordinal']:.2f} |")
+    lines += ["", f"![win rates]({os.path.basename(summary['heatmap'])})", ""]
+    for pairing, path in summary["videos"].items():
+        lines.append(f"- first game of {pairing}: `{os.path.relpath(path, os.path.dirname(summary['heatmap']))}`")
+    return "\n".join(lines) + "\n"
+
+
+def _heatmap(path: str, matrix: np.ndarray, names) -> str:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(1.2 * len(names) + 2, 1.0 * len(names) + 1.5))
+    shown = np.ma.masked_less(matrix, 0)
+    image = ax.imshow(shown, vmin=0, vmax=1, cmap="RdYlGn")
+    for i in range(len(names)):
+        for j in range(len(names)):
+            ax.text(j, i, "—" if matrix[i, j] < 0 else f"{matrix[i, j]:.2f}", ha="center", va="center", fontsize=8)
+    ax.set_xticks(range(len(names)), names, rotation=30, ha="right", fontsize=8)
+    ax.set_yticks(range(len(names)), names, fontsize=8)
+    ax.set_xlabel("opponent")
+    ax.set_ylabel("team")
+    ax.set_title("win rate over decided games")
+    fig.colorbar(image, ax=ax)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _video(stem: str, match, env_kwargs: dict, faults) -> str:
+    """One game rendered (broadcast camera) to ``stem.mp4`` (``.gif`` without imageio-ffmpeg)."""
+    import imageio.v2 as imageio
+
+    import pz_faultyrobots
+
+    blue, purple, seed = match
+    kwargs = {**env_kwargs, "render_mode": "rgb_array", "width": 480, "height": 360}
+    if faults:
+        kwargs["faults"] = list(faults)
+    env = pz_faultyrobots.make("soccer_twos-v0", **kwargs)
+    loaded: dict = {}
+    teams = (make_team(resolve(blue), env, "blue", seed, loaded), make_team(resolve(purple), env, "purple", seed + 1, loaded))
+    observations, _ = env.reset(seed=seed)
+    frames = [env.render()]
+    while env.agents:
+        observations, _, _, _, _ = env.step({**teams[0].act(observations), **teams[1].act(observations)})
+        frames.append(env.render())
+    fps = env.metadata["render_fps"]
+    env.close()
+    os.makedirs(os.path.dirname(stem), exist_ok=True)
+    import importlib.util
+
+    if importlib.util.find_spec("imageio_ffmpeg") is not None:
+        path = stem + ".mp4"
+        imageio.mimwrite(path, frames, fps=fps, macro_block_size=8)
+    else:
+        path = stem + ".gif"
+        imageio.mimwrite(path, frames[::2], duration=2 / fps)
+    return path

@@ -90,3 +90,24 @@ def test_a_policy_team_acts_for_its_side_in_one_call():
     np.testing.assert_allclose(stub.seen[0][0, :obs["purple_striker"].size], obs["purple_striker"].ravel())
     with pytest.raises(ValueError, match="unknown team"):
         T.resolve("no-such-team")
+
+
+def test_the_tournament_command_writes_its_table_heatmap_ratings_and_videos(tmp_path):
+    import json
+
+    from baselines.__main__ import main
+
+    out = tmp_path / "t"
+    assert main(["tournament", "scripted", "random", "--games", "1", "--max-cycles", "60", "--jobs", "1",
+                 "--out", str(out), "--faults", "dead(blue_goalie)"]) == 0
+    summary = json.loads((out / "tournament.json").read_text())
+    assert summary["faults"] == ["dead(blue_goalie)"] and summary["env"]["max_cycles"] == 60
+    assert sum(r["games"] for r in summary["standings"]) == 2 * 2
+    text = (out / "tournament.md").read_text()
+    assert "| scripted | random |" in text and "OpenSkill" in text
+    assert (out / "win_rates.png").stat().st_size > 5_000
+    assert list((out / "videos").iterdir())[0].stat().st_size > 1_000
+    assert len((out / "games.csv").read_text().splitlines()) == 1 + 2
+    assert main(["tournament", "scripted", "--out", str(tmp_path / "u")]) == 2  # one team is no tournament
+    assert main(["tournament", "scripted", "nowhere.zip", "--out", str(tmp_path / "v")]) == 2
+    assert main(["tournament", "scripted", "random", "--out", str(out)]) == 2  # never overwritten
