@@ -110,6 +110,8 @@ def test_a_resumed_self_play_run_continues_exactly(tmp_path, capsys, algo):
     assert_same_weights(algo, final(whole), final(second))
     summary = open(os.path.join(whole, "summary.txt")).read()
     assert "self-play: pool of 9 snapshot(s) (window 10), 16 opponent draw(s)" in summary  # 320 blue slot steps
+    elo = [open(os.path.join(r, "summary.txt")).read().split("Elo ")[1].split()[0] for r in (whole, second)]
+    assert elo[0] == elo[1]  # the ratings resume with the pool
 
 
 def test_self_play_needs_an_actor(tmp_path, capsys):

@@ -163,6 +163,8 @@ class RunDriver:
         self.checkpointer: Checkpointer | None = None
         #: Called after every accounted step (e.g. self-play's snapshots and draws).
         self.step_hooks: list = []
+        #: Called with each finished episode's row of ``episodes.csv`` (e.g. self-play's Elo).
+        self.episode_hooks: list = []
         self.results: list[dict] = []
         self.final_checkpoint = ""
         self._bar = None
@@ -269,11 +271,18 @@ class RunDriver:
             w.add_scalar("charts/goals_against", goals_against, step)
             w.add_scalar("charts/result", result, step)
         self.episodes_csv.write(**row)
+        for hook in self.episode_hooks:
+            hook(row)
         self._recent.append(episode_return)
         self._returns[c] = 0.0
         self._lengths[c] = 0
 
     # -- faults ----------------------------------------------------------------------------
+    def track_elo(self, pool) -> None:
+        """Rate every finished game against the self-play ``pool``'s opponent: ``self_play/elo``."""
+        self.episode_hooks.append(lambda row: self.writer.add_scalar("self_play/elo", pool.record(row["result"]),
+                                                                     row["env_step"]))
+
     def current_faults(self):
         """The env faults in force now: the env's own plus every trainer fault fired so far."""
         return self.base_faults + tuple(f for t, _, _ in self.fired for f in t.faults)

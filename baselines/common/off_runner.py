@@ -117,6 +117,7 @@ def train_off_policy(algo_name: str, module, algo_cfg, env_cfg: EnvConfig, run_c
         driver.start(LearnerCheckpointer(learner, run_cfg.save_buffer, pool))
         if pool is not None:  # snapshots and draws on the learner's slot steps, as SB3's callback
             driver.step_hooks.append(lambda: pool.step(driver.slot_step))
+            driver.track_elo(pool)
         start_step = driver.env_step // venv.n_copies
         learn_from = algo_cfg.learning_starts
         if run_cfg.resume and len(learner.buffer) == 0:
@@ -129,7 +130,7 @@ def train_off_policy(algo_name: str, module, algo_cfg, env_cfg: EnvConfig, run_c
                        learn_from=learn_from)
         if pool is not None:
             driver.notes.append(f"self-play: pool of {len(pool.snapshots)} snapshot(s) (window {selfplay.window}), "
-                                f"{pool.draws} opponent draw(s)")
+                                f"{pool.draws} opponent draw(s), Elo {pool.elo:.1f}")
         return driver.finish(updates=learner.updates)
     except BaseException as error:
         driver.fail(error)

@@ -140,6 +140,7 @@ def train_sb3(algo_cls, algo_name: str, algo_cfg, env_cfg: EnvConfig, run_cfg: R
             pool.attach(model)
             if run_cfg.resume:
                 checkpointer.restore_pool()
+            driver.track_elo(pool)
         callback = sb3_callback(driver, joint_result)
         if run_cfg.mode == "shared":
             from stable_baselines3.common.callbacks import CallbackList
@@ -159,7 +160,7 @@ def train_sb3(algo_cls, algo_name: str, algo_cfg, env_cfg: EnvConfig, run_cfg: R
                                reset_num_timesteps=not run_cfg.resume)
         if pool is not None:
             driver.notes.append(f"self-play: pool of {len(pool.snapshots)} snapshot(s) (window {selfplay.window}), "
-                                f"{pool.draws} opponent draw(s)")
+                                f"{pool.draws} opponent draw(s), Elo {pool.elo:.1f}")
         return driver.finish()
     except BaseException as error:
         driver.fail(error)

@@ -8,6 +8,14 @@ uniformly from the pool. The learner plays the blue team; soccer twos' observati
 team-relative and its pitch symmetric under a half turn, so the policy learns to play either
 side (ML-Agents swaps sides for the same reason).
 
+Progress is tracked as ML-Agents does, by an Elo rating (:meth:`OpponentPool.record`): the learner
+starts at ``initial_elo`` (ML-Agents' 1200); after each of its games the rating moves by
+``elo_k · (result − expected)`` (result 1 / 0.5 / 0 for a win, draw or loss; expected
+``1 / (1 + 10^((opponent − learner) / 400))``; ML-Agents' ghost trainer moves it by the bare
+difference, a K of 1) and the snapshot it played moves by the opposite; a snapshot enters the pool
+with the learner's rating at that moment, and a game against the current policy itself changes
+nothing (ML-Agents' two changes cancel). The driver logs it as ``self_play/elo``.
+
 The opponents act in one batch: ``PettingZooVecEnv(..., opponents=purple_agents,
 opponent_policy=opponent_policy(pool))`` formats their observations like the learner's slots
 (padding, agent indicator) and asks :meth:`OpponentPool.act_batch` once per step for every
@@ -34,7 +42,7 @@ from stable_baselines3.common.distributions import (
 )
 from stable_baselines3.common.policies import ActorCriticPolicy
 
-from baselines.common.config import option
+from baselines.common.config import option, validate
 from baselines.common.training import LEARNER_TEAM
 
 
@@ -47,8 +55,12 @@ class SelfPlayConfig:
     swap_steps: int = option(5_000, "learner steps between opponent draws")
     window: int = option(10, "how many of the latest snapshots the pool keeps")
     play_latest_ratio: float = option(0.5, "chance that a draw makes the current policy the opponent")
+    initial_elo: float = option(1200.0, "the learner's Elo rating at the start (ML-Agents' default)")
+    elo_k: float = option(1.0, "Elo change per game: elo_k x (result - expected); ML-Agents moves it by the "
+                          "bare difference, 1", low=0.0, low_open=True)
 
     def __post_init__(self):
+        validate(self)
         if min(self.save_steps, self.swap_steps, self.window) < 1:
             raise ValueError("save_steps, swap_steps and window must be >= 1")
         if not 0.0 <= self.play_latest_ratio <= 1.0:
@@ -66,6 +78,8 @@ class OpponentPool:
         self.frozen = None  # a policy object that holds the drawn snapshot's weights
         self.current: int | None = None  # index of the drawn snapshot; None: the latest policy
         self.draws = 0
+        self.elo = float(config.initial_elo)  # the learner's rating
+        self.snapshot_elos: deque = deque(maxlen=config.window)  # each snapshot's rating
 
     def attach(self, model) -> None:
         """Play snapshots of ``model``: an SB3 model (its ``policy``) or one of this package's
@@ -85,6 +99,20 @@ class OpponentPool:
     def snapshot(self) -> None:
         """Add the learner's current weights to the pool."""
         self.snapshots.append({k: v.detach().clone() for k, v in self._live().state_dict().items()})
+        self.snapshot_elos.append(self.elo)
+
+    def record(self, result: float) -> float:
+        """Rate one finished game of the learner against the opponent drawn now (``result``: +1
+        won, 0 drew, −1 lost, from the learner's side); return the learner's new rating."""
+        if self.current is None:  # the current policy against itself: ML-Agents' changes cancel
+            return self.elo
+        score = 0.5 * (float(np.sign(result)) + 1.0)
+        opponent = self.snapshot_elos[self.current]
+        expected = 1.0 / (1.0 + 10.0 ** ((opponent - self.elo) / 400.0))
+        change = self.config.elo_k * (score - expected)
+        self.elo += change
+        self.snapshot_elos[self.current] = opponent - change
+        return self.elo
 
     def draw(self) -> None:
         """Choose the opponent until the next draw."""
@@ -98,13 +126,18 @@ class OpponentPool:
     def state_dict(self) -> dict:
         """What resuming needs: the snapshots, the drawn opponent, the draw count, the rng's state."""
         return {"snapshots": list(self.snapshots), "current": self.current, "draws": self.draws,
-                "rng": copy.deepcopy(self.rng.bit_generator.state)}
+                "rng": copy.deepcopy(self.rng.bit_generator.state), "elo": self.elo,
+                "snapshot_elos": list(self.snapshot_elos)}
 
     def load_state_dict(self, state: dict) -> None:
         """Restore :meth:`state_dict` (after :meth:`attach`): the same opponent and later draws."""
         self.snapshots = deque(state["snapshots"], maxlen=self.config.window)
         self.current, self.draws = state["current"], state["draws"]
         self.rng.bit_generator.state = state["rng"]
+        # checkpoints from before the ratings: every snapshot at the initial rating
+        self.elo = float(state.get("elo", self.config.initial_elo))
+        self.snapshot_elos = deque(state.get("snapshot_elos", [self.config.initial_elo] * len(self.snapshots)),
+                                   maxlen=self.config.window)
         if self.current is not None:
             self.frozen.load_state_dict(self.snapshots[self.current])
 
