@@ -297,6 +297,13 @@ def _plt():
     return plt
 
 
+def _save(fig, path: str) -> str:
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    _plt().close(fig)
+    return path
+
+
 def _curves_figure(path: str, title: str, groups: list[tuple[str, list]], end: int, fault_steps=(),
                    start: int = 0) -> str:
     """Learning curves: per group the IQM over seeds of binned training returns and its 95% band."""
@@ -318,10 +325,7 @@ def _curves_figure(path: str, title: str, groups: list[tuple[str, list]], end: i
     ax.set_ylabel("training episode return (IQM over seeds, 95% CI)")
     ax.set_title(title)
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def _paths_figure(path: str, title: str, panels: list[tuple[str, list[tuple[str, list]]]]) -> str:
@@ -341,10 +345,7 @@ def _paths_figure(path: str, title: str, panels: list[tuple[str, list[tuple[str,
         ax.set_aspect("equal", adjustable="datalim")
         ax.legend(fontsize=7)
     fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def _bars_figure(path: str, title: str, ylabel: str, groups: dict[str, dict[str, tuple]]) -> str:
@@ -368,10 +369,7 @@ def _bars_figure(path: str, title: str, ylabel: str, groups: dict[str, dict[str,
     ax.set_ylabel(ylabel)
     ax.set_title(title)
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def _profile_figure(path: str, title: str, scores: dict[str, np.ndarray]) -> str:
@@ -388,10 +386,7 @@ def _profile_figure(path: str, title: str, scores: dict[str, np.ndarray]) -> str
                                          xlabel="episode return τ", ylabel="fraction of runs with return > τ")
     ax.legend(list(scores), fontsize=8)
     ax.set_title(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def _table(header: list[str], rows: list[list]) -> str:
