@@ -408,8 +408,15 @@ def _eval(exp: Experiment, tid: str, key: str = "end") -> dict:
     return exp.results[tid]["evaluation"].get(key, {})
 
 
-def _paired(a: dict, b: dict) -> list[int]:
-    return sorted(set(a) & set(b))
+def _claim(claims: dict, name: str, x: dict, y: dict):
+    """P(X > Y) over the seeds both ``{seed: value}`` have (``None`` values left out), entered in
+    ``claims`` under ``name`` with its verdict; ``(p, verdict text, seeds)``, or ``None`` below 2 seeds."""
+    seeds = sorted(s for s in set(x) & set(y) if x[s] is not None and y[s] is not None)
+    if len(seeds) < 2:
+        return None
+    p = improvement([x[s] for s in seeds], [y[s] for s in seeds])
+    claims[name] = (p, verdict(p, len(seeds)))
+    return p, claims[name][1], len(seeds)
 
 
 def _stat_or_none(values):
@@ -506,32 +513,26 @@ def malfunction_section(exp: Experiment, window: int = WINDOW) -> tuple[str, dic
     last = max(fault_steps)
     for algo in exp.algos:
         # both legs' runs continue the same healthy checkpoint: their final returns compare directly
-        a, b = finals.get((algo, "leg_2", last), {}), finals.get((algo, "leg_1", last), {})
-        seeds = _paired(a, b)
-        if len(seeds) >= 2:
-            p = improvement([a[s] for s in seeds], [b[s] for s in seeds])
-            claims[f"front-left worse than hind leg ({algo})"] = (p, verdict(p, len(seeds)))
+        c = _claim(claims, f"front-left worse than hind leg ({algo})", finals.get((algo, "leg_2", last), {}),
+                   finals.get((algo, "leg_1", last), {}))
+        if c:
             lines.append(f"- **{algo}**: P(final return after the back-left fault > after the front-left fault, "
-                         f"both from the same healthy model) = {fmt(p)} over {len(seeds)} seeds: {verdict(p, len(seeds))}.")
+                         f"both from the same healthy model) = {fmt(c[0])} over {c[2]} seeds: {c[1]}.")
         if len(fault_steps) > 1:
             early, late = min(fault_steps), max(fault_steps)
             for leg in ("leg_1", "leg_2"):
-                x, y = ratio.get((algo, leg, late), {}), ratio.get((algo, leg, early), {})
-                seeds = [s for s in _paired(x, y) if x[s] is not None and y[s] is not None]
-                if len(seeds) >= 2:
-                    p = improvement([x[s] for s in seeds], [y[s] for s in seeds])
-                    claims[f"later fault adapts better ({algo}, {leg})"] = (p, verdict(p, len(seeds)))
+                c = _claim(claims, f"later fault adapts better ({algo}, {leg})", ratio.get((algo, leg, late), {}),
+                           ratio.get((algo, leg, early), {}))
+                if c:
+                    help_word = {"supported": "helps", "contradicted": "hurts"}.get(c[1], "neither clearly helps nor hurts")
                     lines.append(f"- **{algo}**, dead {leg}: P(final/pre with the fault at {late} > at {early}) = "
-                                 f"{fmt(p)}: longer healthy training {_help_word(p, len(seeds))} adaptation "
-                                 f"({verdict(p, len(seeds))}).")
-            for leg in ("leg_1", "leg_2"):
-                x, y = finals.get((algo, leg, last), {}), finals.get((algo, leg, "from_start"), {})
-                seeds = _paired(x, y)
-                if len(seeds) >= 2:
-                    p = improvement([x[s] for s in seeds], [y[s] for s in seeds])
-                    claims[f"healthy pre-training beats training with the fault ({algo}, {leg})"] = (p, verdict(p, len(seeds)))
-                    lines.append(f"- **{algo}**, dead {leg}: P(final return, fault at {last} > fault from the start)"
-                                 f" = {fmt(p)} ({verdict(p, len(seeds))}).")
+                                 f"{fmt(c[0])}: longer healthy training {help_word} adaptation ({c[1]}).")
+        for leg in ("leg_1", "leg_2"):
+            c = _claim(claims, f"healthy pre-training beats training with the fault ({algo}, {leg})",
+                       finals.get((algo, leg, last), {}), finals.get((algo, leg, "from_start"), {}))
+            if c:
+                lines.append(f"- **{algo}**, dead {leg}: P(final return, fault at {last} > fault from the start)"
+                             f" = {fmt(c[0])} ({c[1]}).")
     text = [f"## Malfunction\n\nFaulty ant 4x2 `PAPER_R2`, {T} env steps per run; the leg's motors die "
             f"(`dead`) at env step {', '.join(map(str, fault_steps))} (episode {', '.join(str(n // 100) for n in fault_steps)} of "
             f"all copies) and the run continues to {T}; beside it the healthy run and the leg dead from the "
@@ -540,10 +541,6 @@ def malfunction_section(exp: Experiment, window: int = WINDOW) -> tuple[str, dic
             f"deterministic evaluation episodes of the final policy under its faults.\n", table, "",
             "### Claims and open questions\n", *lines, "", *out]
     return "\n".join(text) + "\n", claims
-
-
-def _help_word(p, n: int) -> str:
-    return {"supported": "helps", "contradicted": "hurts"}.get(verdict(p, n), "neither clearly helps nor hurts")
 
 
 def _leg_name(leg: str) -> str:
@@ -569,14 +566,12 @@ def rewards_section(exp: Experiment, window: int = WINDOW) -> tuple[str, dict]:
                          fmt(_stat_or_none([np.mean(e["returns"]) for e in evs])),
                          fmt(_stat_or_none([np.mean(e["distances"]) for e in evs])),
                          fmt(_stat_or_none([np.mean(e["ctrl_costs"]) for e in evs]))])
-        seeds = _paired(dist["PAPER_R2"], dist["PAPER_R1"])
-        if len(seeds) >= 2:
-            p = improvement([dist["PAPER_R2"][s] for s in seeds], [dist["PAPER_R1"][s] for s in seeds])
+        c = _claim(claims, f"R2 moves farther than R1 ({algo})", dist["PAPER_R2"], dist["PAPER_R1"])
+        if c:
             moving = iqm_ci(list(dist["PAPER_R2"].values()))
-            claims[f"R2 moves farther than R1 ({algo})"] = (p, verdict(p, len(seeds)))
             moves = ("moves" if moving[1] > STANDING_STILL_M else
                      "stands still" if moving[2] < STANDING_STILL_M else "undecided between moving and standing still")
-            lines.append(f"- **{algo}**: P(distance under R2 > under R1) = {fmt(p)} ({verdict(p, len(seeds))}); under R2 the "
+            lines.append(f"- **{algo}**: P(distance under R2 > under R1) = {fmt(c[0])} ({c[1]}); under R2 the "
                          f"torso travels {fmt(moving)} m per episode: it {moves} (threshold {STANDING_STILL_M} m).")
         groups = [(preset, [exp.history(t) for t in arms[preset].values()]) for preset in arms]
         if any(c for _, c in groups):
@@ -623,12 +618,11 @@ def transfer_section(exp: Experiment, window: int = WINDOW) -> tuple[str, dict]:
                              f"{fmt(_stat_or_none(censored))} ({reached}/{len(reach)} reached)",
                              fmt(_stat_or_none([np.mean(r[-window:]) for r in o.values()]))])
             for other in ("scratch", "from_healthy"):
-                seeds = _paired(first["from_malfunction"], first[other])
-                if len(seeds) >= 2:
-                    p = improvement([first["from_malfunction"][s] for s in seeds], [first[other][s] for s in seeds])
-                    claims[f"malfunction experience helps transfer vs {other.replace('_', ' ')} ({algo}, {leg})"] = (p, verdict(p, len(seeds)))
+                c = _claim(claims, f"malfunction experience helps transfer vs {other.replace('_', ' ')} ({algo}, {leg})",
+                           first["from_malfunction"], first[other])
+                if c:
                     lines.append(f"- **{algo}**, {leg} dead after {after}: P(first-{window}-episode return from the "
-                                 f"malfunction model > {other.replace('_', ' ')}) = {fmt(p)} ({verdict(p, len(seeds))}).")
+                                 f"malfunction model > {other.replace('_', ' ')}) = {fmt(c[0])} ({c[1]}).")
             figs.append(_img(_curves_figure(os.path.join(exp.path, f"curves_{algo}_{leg}.png"),
                                             f"transfer: {algo}, dead {leg} (after {after})",
                                             [(arm.replace("_", " "), [exp.own_curve(t) for t in trials.values()])
@@ -664,12 +658,9 @@ def scaling_section(exp: Experiment, window: int = WINDOW) -> tuple[str, dict]:
                 bars["final"].setdefault(algo, {})[part] = stat
             rows.append([algo, part, fmt(stat), fmt(_stat_or_none(efficiency)), f"{np.mean(sps):.0f}"])
         for a, b in (("4x2", "2x4"), ("8x1", "4x2")):
-            x, y = finals.get((algo, a), {}), finals.get((algo, b), {})
-            seeds = _paired(x, y)
-            if len(seeds) >= 2:
-                p = improvement([x[s] for s in seeds], [y[s] for s in seeds])
-                claims[f"{a} beats {b} ({algo})"] = (p, verdict(p, len(seeds)))
-                lines.append(f"- **{algo}**: P(final return on {a} > on {b}) = {fmt(p)} ({verdict(p, len(seeds))}).")
+            c = _claim(claims, f"{a} beats {b} ({algo})", finals.get((algo, a), {}), finals.get((algo, b), {}))
+            if c:
+                lines.append(f"- **{algo}**: P(final return on {a} > on {b}) = {fmt(c[0])} ({c[1]}).")
     figs = []
     if bars["final"]:
         figs.append(_img(_bars_figure(os.path.join(exp.path, "scaling_final.png"), f"scaling: final return at {T} env steps",
@@ -700,12 +691,10 @@ def sensors_section(exp: Experiment, window: int = WINDOW) -> tuple[str, dict]:
                          fmt(_stat_or_none([m["drop"] for m in ms.values()])), _recovery_cell(list(ms.values())),
                          fmt(_stat_or_none([m["final_ratio"] for m in ms.values()]))])
             groups.append((f"{kind}(leg_1) at {at}", [exp.history(t) for t in trials.values()]))
-        x, y = drops.get("sensor_dropout", {}), drops.get("sensor_noise", {})
-        seeds = _paired(x, y)
-        if len(seeds) >= 2:
-            p = improvement([x[s] for s in seeds], [y[s] for s in seeds])
-            claims[f"dropout hurts more than noise ({algo})"] = (p, verdict(p, len(seeds)))
-            lines.append(f"- **{algo}**: P(drop after sensor dropout > after sensor noise) = {fmt(p)} ({verdict(p, len(seeds))}).")
+        c = _claim(claims, f"dropout hurts more than noise ({algo})", drops.get("sensor_dropout", {}),
+                   drops.get("sensor_noise", {}))
+        if c:
+            lines.append(f"- **{algo}**: P(drop after sensor dropout > after sensor noise) = {fmt(c[0])} ({c[1]}).")
         if any(c for _, c in groups):
             figs.append(_img(_curves_figure(os.path.join(exp.path, f"curves_{algo}.png"), f"sensors: {algo}", groups,
                                             T, (at,)), exp.path, f"sensor curves {algo}"))

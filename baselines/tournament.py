@@ -217,14 +217,19 @@ def make_team(spec: str, env, side: str, seed: int = 0, loaded: dict | None = No
     return PolicyTeam(policy, env, side, indicator)
 
 
-def play(env, blue, purple, seed: int, names: tuple[str, str]) -> Game:
-    """One game of ``blue`` against ``purple`` (teams with ``act``) from ``env.reset(seed=seed)``."""
+def play(env, blue, purple, seed: int, names: tuple[str, str], frames: list | None = None) -> Game:
+    """One game of ``blue`` against ``purple`` (teams with ``act``) from ``env.reset(seed=seed)``;
+    ``frames``: a list to append every rendered frame to (an env with ``render_mode="rgb_array"``)."""
     observations, _ = env.reset(seed=seed)
+    if frames is not None:
+        frames.append(env.render())
     steps = 0
     while env.agents:
         actions = {**blue.act(observations), **purple.act(observations)}
         observations, _, _, _, _ = env.step(actions)
         steps += 1
+        if frames is not None:
+            frames.append(env.render())
     score = env.unwrapped.score
     return Game(names[0], names[1], seed, int(score["blue"]), int(score["purple"]), steps)
 
@@ -457,12 +462,9 @@ def _video(stem: str, match, env_kwargs: dict, faults) -> str:
         kwargs["faults"] = list(faults)
     env = pz_faultyrobots.make("soccer_twos-v0", **kwargs)
     loaded: dict = {}
-    teams = (make_team(resolve(blue), env, "blue", seed, loaded), make_team(resolve(purple), env, "purple", seed + 1, loaded))
-    observations, _ = env.reset(seed=seed)
-    frames = [env.render()]
-    while env.agents:
-        observations, _, _, _, _ = env.step({**teams[0].act(observations), **teams[1].act(observations)})
-        frames.append(env.render())
+    frames: list = []
+    play(env, make_team(resolve(blue), env, "blue", seed, loaded), make_team(resolve(purple), env, "purple", seed + 1, loaded),
+         seed, (blue, purple), frames)
     fps = env.metadata["render_fps"]
     env.close()
     os.makedirs(os.path.dirname(stem), exist_ok=True)
