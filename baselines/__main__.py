@@ -170,7 +170,8 @@ def _train_parser(commands, parents, chosen: str | None):
                         only={f.name for f in dataclasses.fields(config_cls) if owners[f.name] == name})
     _add_config(train.add_argument_group("env"), EnvConfig)
     _add_config(train.add_argument_group("run"), RunConfig)
-    _add_config(train.add_argument_group("self-play (soccer; ppo and a2c)"), SelfPlayConfig)
+    _add_config(train.add_argument_group("soccer: self-play (every learner with actors) and the kickoff curriculum"),
+                SelfPlayConfig)
     return train, fields
 
 

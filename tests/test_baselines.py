@@ -204,8 +204,6 @@ def test_soccer_self_play_run(tmp_path):
     assert draws >= 5
     rows = read_csv(os.path.join(run_dir, "episodes.csv"))
     assert rows and all(1 <= int(r["length"]) <= 30 for r in rows)  # a goal or the 30-step limit
-    with pytest.raises(ValueError, match="self-play trains one shared policy"):
-        ppo.train(ppo.PPOConfig(), env, RunConfig(mode="independent", runs_dir=str(tmp_path)), selfplay)
 
 
 @pytest.mark.parametrize("algo", ["maddpg", "mqf", "maac"])

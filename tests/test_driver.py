@@ -241,6 +241,8 @@ def test_soccer_episodes_log_team_returns_roles_goals_and_the_result(tmp_path):
         if t == 2:
             infos = [{"score_own": own, "score_opponent": opp, "reset_info": {}}
                      for own, opp in ((1.0, 0.0), (1.0, 0.0), (0.0, 1.0), (0.0, 1.0))]
+        for k, info in enumerate(infos):  # shaping terms: 0.01 * (t + 1) for the strikers, 0.5 for purple's goalie
+            info["reward_ball_to_goal"] = 0.01 * (t + 1) if k in (0, 2) else 0.5 * (k == 3)
         driver.on_step(rewards, np.full(4, t == 2), infos)
     driver.finish()
     venv.close()
@@ -250,6 +252,9 @@ def test_soccer_episodes_log_team_returns_roles_goals_and_the_result(tmp_path):
     assert float(row["return"]) == pytest.approx((1.0 + 0.1) / 2)  # blue's players
     assert float(row["return_purple"]) == pytest.approx((-0.1 - 1.0) / 2)
     assert (row["goals_for"], row["goals_against"], row["result"], row["length"]) == ("1.0", "0.0", "1", "3")
+    # each term: summed over the episode, averaged over blue's two players; absent terms are 0
+    assert float(row["reward_ball_to_goal"]) == pytest.approx((0.01 + 0.02 + 0.03) / 2)
+    assert float(row["reward_face_ball"]) == 0.0
     (evaluation,) = read_csv(os.path.join(driver.run_dir, "evaluations.csv"))
     assert evaluation["win_rate"] == "0.0"  # the idle policy never scores in its evaluation game
 

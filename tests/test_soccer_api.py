@@ -16,15 +16,20 @@ def test_rgb_frames(camera):
     env.close()
 
 
-@pytest.mark.parametrize("kwargs", [dict(), dict(shaping=("ball_seen", "face_ball"), reward_mode="team")])
+TERMS = ("reward_goal", "reward_existential", "reward_ball_seen", "reward_face_ball", "reward_ball_to_goal",
+         "reward_approach_ball")
+
+
+@pytest.mark.parametrize("kwargs", [dict(), dict(shaping=("ball_seen", "face_ball"), reward_mode="team"),
+                                    dict(shaping=("ball_to_goal", "approach_ball", "face_ball"),
+                                         shaping_roles=("striker", "goalie"), terminate_on_goal=False)])
 def test_reward_terms_sum_to_the_reward(kwargs):
     env = soccer_twos_v0.parallel_env(max_cycles=200, **kwargs)
     env.reset(seed=0)
     while env.agents:
         _, rewards, _, _, infos = env.step({a: env.action_space(a).sample() for a in env.agents})
         for agent, info in infos.items():
-            terms = info["reward_goal"] + info["reward_existential"] + info["reward_ball_seen"] + info["reward_face_ball"]
-            assert rewards[agent] == pytest.approx(terms, abs=1e-12)
+            assert rewards[agent] == pytest.approx(sum(info[t] for t in TERMS), abs=1e-12)
 
 
 def test_registry_and_metadata():

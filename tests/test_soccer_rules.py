@@ -317,3 +317,84 @@ def test_no_ray_sees_a_wall_and_a_goal_at_the_same_distance():
                 nearest = hits.min()
                 ties += int((np.abs(hits - nearest) < 1e-9).sum() > 1)
     assert ties == 0
+
+
+def _distances(env):
+    """Each player's distance to the ball, and the ball's to blue's and purple's opponent goals,
+    from the raw state (qpos: ball free joint first, then x, y, yaw per player)."""
+    q = env.state()
+    ball = q[:2]
+    players = q[7:19].reshape(4, 3)[:, :2]
+    to_ball = np.linalg.norm(players - ball, axis=1)
+    to_goal = {"blue": np.hypot(PITCH_HALF_LENGTH - ball[0], ball[1]),
+               "purple": np.hypot(-PITCH_HALF_LENGTH - ball[0], ball[1])}
+    return to_ball, to_goal
+
+
+def test_dense_shaping_pays_the_change_of_distance():
+    weights = {"ball_to_goal": 0.05, "approach_ball": 0.02}
+    env = soccer_twos_v0.parallel_env(kickoff_jitter=0.0, shaping=("ball_to_goal", "approach_ball"),
+                                      shaping_roles=("striker", "goalie"), shaping_weights=weights)
+    # the ball rolls towards purple's goal; the blue striker drives at it, the others stand still
+    scene(env, ball=(2.0, 1.0, 1.5, 0.0), blue_striker=(-3.0, 1.0, 0.0))
+    players = env.possible_agents
+    before_ball, before_goal = _distances(env)
+    forward = {a: np.array([1 if a == "blue_striker" else 0, 0, 0]) for a in players}
+    for _ in range(8):
+        _, rewards, _, _, infos = env.step(forward)
+        after_ball, after_goal = _distances(env)
+        for i, agent in enumerate(players):
+            team = agent.split("_")[0]
+            assert infos[agent]["reward_ball_to_goal"] == pytest.approx(
+                0.05 * (before_goal[team] - after_goal[team]), abs=1e-12)
+            assert infos[agent]["reward_approach_ball"] == pytest.approx(
+                0.02 * (before_ball[i] - after_ball[i]), abs=1e-12)
+        before_ball, before_goal = after_ball, after_goal
+    info = infos["blue_striker"]
+    assert info["reward_ball_to_goal"] > 0 > infos["purple_goalie"]["reward_ball_to_goal"]
+    assert info["reward_approach_ball"] > 0  # it gains on the ball
+
+
+def test_dense_shaping_sums_to_the_change_of_potential():
+    """Potential-based: over an episode, the terms add up to w * (first distance - last)."""
+    env = soccer_twos_v0.parallel_env(shaping=("ball_to_goal", "approach_ball"), max_cycles=150)
+    env.reset(seed=3)
+    first_ball, first_goal = _distances(env)
+    rng = np.random.default_rng(0)
+    total = {a: np.zeros(2) for a in env.possible_agents}
+    while env.agents:
+        _, _, _, _, infos = env.step({a: rng.integers(0, 3, 3) for a in env.agents})
+        for a in infos:
+            total[a] += (infos[a]["reward_ball_to_goal"], infos[a]["reward_approach_ball"])
+    last_ball, last_goal = _distances(env)
+    striker = total["blue_striker"]
+    assert striker[0] == pytest.approx(0.01 * (first_goal["blue"] - last_goal["blue"]), abs=1e-9)
+    assert striker[1] == pytest.approx(0.01 * (first_ball[0] - last_ball[0]), abs=1e-9)
+    assert total["purple_striker"][0] == pytest.approx(0.01 * (first_goal["purple"] - last_goal["purple"]), abs=1e-9)
+    assert not total["blue_goalie"].any()  # strikers only, by default
+
+
+def test_ball_advance_moves_the_kickoff_ball():
+    env = soccer_twos_v0.parallel_env()
+    xs = []
+    for seed in range(20):
+        env.reset(seed=seed, options={"ball_advance": 8.0})
+        xs.append(env.physics.ball()[0])
+    assert 8.0 - 2.5 <= min(xs) and max(xs) <= 8.0 + 2.5 and np.std(xs) > 0.3  # the jitter stays
+    env.reset(seed=0, options={"ball_advance": -13.0})
+    assert env.physics.ball()[0] >= -(PITCH_HALF_LENGTH - 1.0) - 1e-9  # kept inside the goal line
+    env.default_reset_options = {"ball_advance": 6.0}
+    env.reset(seed=1)
+    assert env.physics.ball()[0] >= 3.5
+    for bad in (14.0, float("nan"), "far", True):
+        with pytest.raises(ValueError, match="ball_advance"):
+            env.reset(seed=0, options={"ball_advance": bad})
+
+
+def test_shaping_weights_are_checked():
+    with pytest.raises(ValueError, match="valid: ball_to_goal, approach_ball"):
+        soccer_twos_v0.parallel_env(shaping_weights={"ball_seen": 1.0})
+    with pytest.raises(ValueError, match="finite"):
+        soccer_twos_v0.parallel_env(shaping_weights={"ball_to_goal": float("inf")})
+    with pytest.raises(ValueError, match="valid: ball_seen, face_ball, ball_to_goal, approach_ball"):
+        soccer_twos_v0.parallel_env(shaping=("goals",))

@@ -47,7 +47,7 @@ import torch
 
 from baselines.common.checkpoint import read_checkpoint, read_resume, write_checkpoint
 from baselines.common.config import to_dict
-from baselines.common.run import EPISODE_COLUMNS, EVAL_COLUMNS, FAULT_COLUMNS, TEAM_COLUMNS, CsvLog, make_run_dir, \
+from baselines.common.run import EPISODE_COLUMNS, EVAL_COLUMNS, FAULT_COLUMNS, REWARD_TERMS, TEAM_COLUMNS, CsvLog, make_run_dir, \
     write_json
 from baselines.common.training import TrainerFault, evaluate, learner_slots, parse_conditions
 from pz_faultyrobots.faults import parse_faults
@@ -160,6 +160,8 @@ class RunDriver:
                     self._roles[role] = slots[0]
         else:
             self._learner_slots = list(range(self.n_agents))
+        # Soccer: each reward term summed over the episode and the learner's players, per copy.
+        self._terms = np.zeros((self.n_copies, len(REWARD_TERMS)))
         self.checkpointer: Checkpointer | None = None
         #: Called after every accounted step (e.g. self-play's snapshots and draws).
         self.step_hooks: list = []
@@ -207,6 +209,12 @@ class RunDriver:
         self._returns += np.asarray(rewards, dtype=np.float64).reshape(self.n_copies, self.n_agents)
         self._lengths += 1
         n = self.n_agents
+        if self.team:
+            terms = self._terms
+            for c in range(self.n_copies):
+                for i in self._learner_slots:
+                    info = infos[c * n + i]
+                    terms[c] += [info.get(term, 0.0) for term in REWARD_TERMS]
         for c in range(self.n_copies):
             if "reset_info" in infos[c * n]:
                 self._end_episode(c, infos[c * n:(c + 1) * n])
@@ -263,6 +271,10 @@ class RunDriver:
                        return_goalie=float(returns[self._roles["goalie"]]) if "goalie" in self._roles else "",
                        return_purple=float(returns[others].mean()) if others else "",
                        goals_for=goals_for, goals_against=goals_against, result=result)
+            for term, total in zip(REWARD_TERMS, self._terms[c] / len(self._learner_slots)):
+                row[term] = float(total)
+                w.add_scalar(f"charts/{term}", float(total), step)
+            self._terms[c] = 0.0
             for role in self._roles:
                 w.add_scalar(f"charts/return_{role}", row[f"return_{role}"], step)
             if others:

@@ -77,6 +77,7 @@ def train_off_policy(algo_name: str, module, algo_cfg, env_cfg: EnvConfig, run_c
     of its own actors, drawn from the opponent pool the SB3 learners use, played in one batch."""
     import pz_faultyrobots
     from baselines.common.sb3_runner import make_venv
+    from baselines.common.curriculum import from_config as curriculum_from_config
     from baselines.common.selfplay import OpponentPool, SelfPlayConfig, opponent_policy, split_teams
 
     selfplay = selfplay or SelfPlayConfig()
@@ -88,6 +89,7 @@ def train_off_policy(algo_name: str, module, algo_cfg, env_cfg: EnvConfig, run_c
     if selfplay.self_play and not getattr(module, "HAS_ACTOR", False):
         raise ValueError(f"self-play plays snapshots of the learner's actors: {algo_name} has none (ppo, a2c, maddpg, "
                          "maac, mappo, happo and hatrpo have)")
+    curriculum = curriculum_from_config(selfplay, env_cfg.env_id)
     configure_torch(run_cfg.torch_threads)
     pool = None
     if selfplay.self_play:
@@ -107,7 +109,7 @@ def train_off_policy(algo_name: str, module, algo_cfg, env_cfg: EnvConfig, run_c
         if pool is not None:
             pool.attach(learner)
         loop_steps = -(-run_cfg.total_timesteps // venv.n_copies)
-        configs = [algo_cfg, env_cfg, run_cfg] + ([selfplay] if selfplay.self_play else [])
+        configs = [algo_cfg, env_cfg, run_cfg] + ([selfplay] if selfplay.saved else [])
         driver = RunDriver(algo_name, configs, env_cfg, run_cfg, venv, loop_steps * venv.n_copies,
                            resumed=run_cfg.resume)
     except BaseException:
@@ -118,6 +120,8 @@ def train_off_policy(algo_name: str, module, algo_cfg, env_cfg: EnvConfig, run_c
         if pool is not None:  # snapshots and draws on the learner's slot steps, as SB3's callback
             driver.step_hooks.append(lambda: pool.step(driver.slot_step))
             driver.track_elo(pool)
+        if curriculum is not None:
+            curriculum.attach(driver)
         start_step = driver.env_step // venv.n_copies
         learn_from = algo_cfg.learning_starts
         if run_cfg.resume and len(learner.buffer) == 0:

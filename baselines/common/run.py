@@ -28,7 +28,10 @@ import time
 
 EPISODE_COLUMNS = ("env_step", "slot_step", "episode", "copy", "return", "length", "fault_active", "trainer_faults",
                    "time")
-TEAM_COLUMNS = ("return_striker", "return_goalie", "return_purple", "goals_for", "goals_against", "result")
+#: Soccer twos' reward terms (``info``), each an episode column: the mean over the learner's players.
+REWARD_TERMS = ("reward_goal", "reward_existential", "reward_ball_seen", "reward_face_ball", "reward_ball_to_goal",
+                "reward_approach_ball")
+TEAM_COLUMNS = ("return_striker", "return_goalie", "return_purple", "goals_for", "goals_against", "result") + REWARD_TERMS
 EVAL_COLUMNS = ("env_step", "episode", "condition", "mean_return", "std_return", "episodes")
 FAULT_COLUMNS = ("env_step", "episode", "fault")
 

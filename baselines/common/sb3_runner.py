@@ -5,7 +5,9 @@ The env copies become one :class:`~pz_faultyrobots.wrappers.sb3.PettingZooVecEnv
 agent; in ``independent`` mode each agent has its own model, trained side by side on its own
 slots (:mod:`baselines.common.independent`). With self-play (soccer) the blue team's players are
 the slots and the purple team acts through the opponent pool, all opponent slots of all copies
-in one batched forward per step. The run directory, counters, trainer faults, evaluation,
+in one batched forward per step; ``independent`` then means **per-role** policies: a striker model
+and a goalie model, each on its role's slots, and a snapshot's striker plays purple's striker, its
+goalie purple's goalie. A kickoff curriculum (``curriculum_advance``) follows the driver's env step. The run directory, counters, trainer faults, evaluation,
 checkpoints and logs are the :class:`~baselines.common.driver.RunDriver`'s.
 """
 
@@ -80,27 +82,27 @@ def train_sb3(algo_cls, algo_name: str, algo_cfg, env_cfg: EnvConfig, run_cfg: R
     """
     from stable_baselines3.common.utils import set_random_seed
 
+    from baselines.common.curriculum import from_config as curriculum_from_config
     from baselines.common.selfplay import OpponentPool, SelfPlayCallback, SelfPlayConfig, opponent_policy, split_teams
 
     selfplay = selfplay or SelfPlayConfig()
     meta = None
     if run_cfg.resume:
         (algo_cfg, env_cfg, run_cfg, selfplay), meta = resume(algo_name, [algo_cfg, env_cfg, run_cfg, selfplay], given)
-    if selfplay.self_play and run_cfg.mode != "shared":
-        raise ValueError("self-play trains one shared policy: use --mode shared")
+    curriculum = curriculum_from_config(selfplay, env_cfg.env_id)
     hyper = _algo_kwargs(algo_cfg)
     configure_torch(run_cfg.torch_threads)
     set_random_seed(run_cfg.seed)
 
     pool = None
+    teams = {}
+    if selfplay.self_play:
+        agents = pz_faultyrobots.make(env_cfg.env_id, **env_cfg.make_kwargs()).possible_agents
+        learners, opponents = split_teams(agents)
+        pool = OpponentPool(selfplay, run_cfg.seed)
+        teams = dict(agents=learners, opponents=opponents, opponent_policy=opponent_policy(pool))
     if run_cfg.mode == "shared":
-        if selfplay.self_play:
-            agents = pz_faultyrobots.make(env_cfg.env_id, **env_cfg.make_kwargs()).possible_agents
-            learners, opponents = split_teams(agents)
-            pool = OpponentPool(selfplay, run_cfg.seed)
-            venv = make_venv(env_cfg, agents=learners, opponents=opponents, opponent_policy=opponent_policy(pool))
-        else:
-            venv = make_venv(env_cfg)
+        venv = make_venv(env_cfg, **teams)
         base = venv.venv
         if run_cfg.resume:
             _check_spaces(meta, base, venv)
@@ -114,7 +116,7 @@ def train_sb3(algo_cls, algo_name: str, algo_cfg, env_cfg: EnvConfig, run_cfg: R
 
         from baselines.common.independent import AgentView, Lockstep, Team
 
-        base = make_venv(env_cfg, monitor=False)
+        base = make_venv(env_cfg, monitor=False, **teams)
         venv = base
         lockstep = Lockstep(base)
         views = [VecMonitor(AgentView(lockstep, i)) for i in range(base.n_agents)]
@@ -127,7 +129,7 @@ def train_sb3(algo_cls, algo_name: str, algo_cfg, env_cfg: EnvConfig, run_cfg: R
         joint_result = lambda: lockstep.result  # noqa: E731  (model 0's callback reads the joint step)
     rollout = hyper.get("n_steps", 1) * base.n_copies  # SB3 collects whole rollouts
     planned = -(-run_cfg.total_timesteps // rollout) * rollout
-    configs = [algo_cfg, env_cfg, run_cfg] + ([selfplay] if selfplay.self_play else [])
+    configs = [algo_cfg, env_cfg, run_cfg] + ([selfplay] if selfplay.saved else [])
     try:
         driver = RunDriver(algo_name, configs, env_cfg, run_cfg, base, planned, resumed=run_cfg.resume)
     except BaseException:
@@ -141,6 +143,10 @@ def train_sb3(algo_cls, algo_name: str, algo_cfg, env_cfg: EnvConfig, run_cfg: R
             if run_cfg.resume:
                 checkpointer.restore_pool()
             driver.track_elo(pool)
+            if run_cfg.mode != "shared":  # snapshots and draws on the team's slot steps (the callback's count)
+                driver.step_hooks.append(lambda: pool.step(driver.slot_step))
+        if curriculum is not None:
+            curriculum.attach(driver)
         callback = sb3_callback(driver, joint_result)
         if run_cfg.mode == "shared":
             from stable_baselines3.common.callbacks import CallbackList

@@ -48,7 +48,8 @@ from baselines.common.training import LEARNER_TEAM
 
 @dataclasses.dataclass
 class SelfPlayConfig:
-    """Self-play settings (soccer twos only)."""
+    """Soccer twos training settings: self-play, and the kickoff curriculum
+    (:class:`~baselines.common.curriculum.KickoffCurriculum`)."""
 
     self_play: bool = option(False, "soccer: train the blue team against a pool of its own snapshots")
     save_steps: int = option(20_000, "learner steps (all its slots) between snapshots added to the pool")
@@ -58,6 +59,17 @@ class SelfPlayConfig:
     initial_elo: float = option(1200.0, "the learner's Elo rating at the start (ML-Agents' default)")
     elo_k: float = option(1.0, "Elo change per game: elo_k x (result - expected); ML-Agents moves it by the "
                           "bare difference, 1", low=0.0, low_open=True)
+    curriculum_advance: float = option(0.0, "kickoff curriculum: the ball starts this many metres towards the opponent "
+                                       "goal (0: off; at most 13), moving back to the centre", low=0.0, high=13.0)
+    curriculum_steps: int = option(1_000_000, "env steps over which the curriculum's kickoff ball moves back to the "
+                                   "centre", low=1)
+    curriculum_stages: int = option(8, "steps of the curriculum's staircase (the ball moves back in this many stages)",
+                                    low=1)
+
+    @property
+    def saved(self) -> bool:
+        """Whether a run's configs record these settings (self-play or a curriculum is on)."""
+        return bool(self.self_play or self.curriculum_advance)
 
     def __post_init__(self):
         validate(self)
@@ -82,19 +94,28 @@ class OpponentPool:
         self.snapshot_elos: deque = deque(maxlen=config.window)  # each snapshot's rating
 
     def attach(self, model) -> None:
-        """Play snapshots of ``model``: an SB3 model (its ``policy``) or one of this package's
-        off-policy learners (its ``actor``; :class:`LearnerOpponents` acts with it)."""
+        """Play snapshots of ``model``: an SB3 model (its ``policy``), a per-role
+        :class:`~baselines.common.independent.Team` of SB3 models (its models' policies;
+        :class:`TeamOpponents` acts with them, each opponent with its role's policy) or one of
+        this package's learners (its ``actor``; :class:`LearnerOpponents` acts with it)."""
         self.model = model
         if hasattr(model, "policy"):
             self.frozen = copy.deepcopy(model.policy)
             self.frozen.set_training_mode(False)
+        elif hasattr(model, "models"):
+            self.frozen = TeamOpponents(copy.deepcopy(self._live()))
+            self.frozen.policies.train(False)
         else:
             self.frozen = LearnerOpponents(model, copy.deepcopy(model.actor))
         self.snapshot()
 
     def _live(self):
         """The module whose weights the snapshots copy."""
-        return self.model.policy if hasattr(self.model, "policy") else self.model.actor
+        if hasattr(self.model, "policy"):
+            return self.model.policy
+        if hasattr(self.model, "models"):  # the live policies themselves, not copies
+            return torch.nn.ModuleList([m.policy for m in self.model.models])
+        return self.model.actor
 
     def snapshot(self) -> None:
         """Add the learner's current weights to the pool."""
@@ -146,6 +167,8 @@ class OpponentPool:
         """The policy the opponents play now: the learner's own or the drawn snapshot."""
         if hasattr(self.model, "policy"):
             return self.model.policy if self.current is None else self.frozen
+        if hasattr(self.model, "models"):
+            return TeamOpponents(self._live()) if self.current is None else self.frozen
         return LearnerOpponents(self.model, self.model.actor) if self.current is None else self.frozen
 
     def step(self, steps: int) -> bool:
@@ -173,14 +196,39 @@ class OpponentPool:
         """Stochastic actions of the drawn opponent for a batch of slot-formatted observations
         (one forward for every opponent of every copy); shaped and clipped like ``predict``'s."""
         policy = self.policy
-        if isinstance(policy, LearnerOpponents):
+        if isinstance(policy, (LearnerOpponents, TeamOpponents)):
             return policy(observations)
-        actions = sample_actions(policy, torch.as_tensor(observations, device=policy.device)).cpu().numpy()
-        space = policy.action_space
-        actions = actions.reshape((-1, *space.shape))
-        if isinstance(space, gymnasium.spaces.Box):  # as predict: tanh-squashed policies rescale, others clip
-            squashed = policy.squash_output
-            actions = policy.unscale_action(actions) if squashed else np.clip(actions, space.low, space.high)
+        return policy_actions(policy, observations)
+
+
+def policy_actions(policy: ActorCriticPolicy, observations: np.ndarray) -> np.ndarray:
+    """Stochastic actions of an SB3 policy for a batch, shaped and clipped as ``predict``'s."""
+    actions = sample_actions(policy, torch.as_tensor(observations, device=policy.device)).cpu().numpy()
+    space = policy.action_space
+    actions = actions.reshape((-1, *space.shape))
+    if isinstance(space, gymnasium.spaces.Box):  # as predict: tanh-squashed policies rescale, others clip
+        squashed = policy.squash_output
+        actions = policy.unscale_action(actions) if squashed else np.clip(actions, space.low, space.high)
+    return actions
+
+
+class TeamOpponents:
+    """Per-role SB3 policies playing the opponents: rows ``(copies * opponents, obs)`` are read as
+    ``(copies, opponents, obs)``, and opponent ``j`` (the striker, then the goalie) acts with
+    policy ``j``, the learner's model for the same role; one forward per role for all copies."""
+
+    def __init__(self, policies: torch.nn.ModuleList):
+        self.policies = policies
+
+    def load_state_dict(self, state: dict) -> None:
+        self.policies.load_state_dict(state)
+
+    def __call__(self, observations: np.ndarray) -> np.ndarray:
+        n = len(self.policies)
+        parts = [policy_actions(p, observations[j::n]) for j, p in enumerate(self.policies)]
+        actions = np.empty((len(observations), *parts[0].shape[1:]), dtype=parts[0].dtype)
+        for j, part in enumerate(parts):
+            actions[j::n] = part
         return actions
 
 

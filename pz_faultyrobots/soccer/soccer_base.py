@@ -28,6 +28,10 @@ VECTOR_SIZE = 27
 #: Per-role rewards of report 002: (goal scored by own team, goal conceded, per step).
 ROLE_REWARDS = {"striker": (1.0, -0.1, -0.001), "goalie": (0.1, -1.0, 0.001)}
 SHAPING_REWARD = 0.0002  # report 002's ball_seen / face_ball: + when seen, - when not
+#: Default weights (reward per metre) of the potential-based dense terms (Ng et al. 1999):
+#: ``ball_to_goal`` pays the decrease of the ball's distance to the opponent goal's centre,
+#: ``approach_ball`` the decrease of the player's distance to the ball.
+DENSE_SHAPING = {"ball_to_goal": 0.01, "approach_ball": 0.01}
 
 
 class SoccerPhysics:
@@ -157,22 +161,38 @@ class SoccerPhysics:
         b, bv = self.ball_qpos, self.ball_qvel
         return np.array([q[b], q[b + 1], v[bv], v[bv + 1]])
 
+    def distances(self) -> tuple[np.ndarray, np.ndarray]:
+        """(4,) each player's distance to the ball and (4,) the ball's distance to that player's
+        opponent goal centre (metres, in the plane)."""
+        q = self.data.qpos
+        b = self.ball_qpos
+        bx, by = q[b], q[b + 1]
+        pose = q[self.player_qpos]
+        to_ball = np.hypot(pose[:, 0] - bx, pose[:, 1] - by)
+        to_goal = np.hypot(self.attack_sign * self.spec.half_length - bx, by)
+        return to_ball, to_goal
+
     def state(self) -> np.ndarray:
         """Positions and velocities of everything (qpos then qvel), world frame."""
         return np.concatenate((self.data.qpos, self.data.qvel))
 
     # -- reset -------------------------------------------------------------------------------
-    def reset(self, rng: np.random.Generator, jitter: float, ball=None, players=None) -> None:
+    def reset(self, rng: np.random.Generator, jitter: float, ball=None, players=None, ball_advance: float = 0.0) -> None:
         """Kickoff positions plus uniform jitter; ``ball``/``players`` place bodies exactly.
 
         Jitter (scaled by ``jitter``): ball ±2.5 m in x and y, players ±1 m in x, ±2.5 m in y,
-        ±10 degrees of heading. Draws that overlap bodies are redrawn.
+        ±10 degrees of heading. ``ball_advance`` moves the jittered ball that many metres along
+        +x (towards purple's goal; negative: towards blue's), kept 1 m inside the goal lines.
+        Draws that overlap bodies are redrawn.
         """
         model, data = self.model, self.data
         mujoco.mj_resetDataKeyframe(model, data, 0)
         players = players or {}
         for _attempt in range(100):
             ball_xy = rng.uniform(-2.5, 2.5, 2) * jitter
+            if ball_advance:
+                limit = self.spec.half_length - 1.0
+                ball_xy[0] = min(max(ball_xy[0] + ball_advance, -limit), limit)
             spread = np.array([1.0, 2.5, math.radians(10.0)]) * jitter
             pose = self._kickoff + rng.uniform(-1.0, 1.0, (4, 3)) * spread
             if ball is not None:

@@ -75,11 +75,19 @@ the whole scene (ball free joint, then each player's x, y, yaw) in the world fra
 `reward_mode="team"` (Unity SoccerTwos): the scoring team's players get `1 − t / max_cycles`
 (`t` the steps taken), the conceding team's −1; nothing per step.
 
-Optional shaping, `shaping=("ball_seen", "face_ball")`, for the roles in `shaping_roles`
-(strikers by default, as in the report): `ball_seen` +0.0002 when any of the player's rays sees
-the ball, −0.0002 when none does; `face_ball` ±0.0002 when the centre ray does / does not.
+Optional shaping, any of `shaping=("ball_seen", "face_ball", "ball_to_goal", "approach_ball")`,
+for the roles in `shaping_roles` (strikers by default, as in the report): `ball_seen` +0.0002 when
+any of the player's rays sees the ball, −0.0002 when none does; `face_ball` ±0.0002 when the
+centre ray does / does not (report 002's two terms). Two dense terms, potential-based (Ng et al.
+1999: a step pays `w · (Φ(s) − Φ(s'))` of a distance Φ, so an episode's sum depends only on where
+it starts and ends and the best policies stay the best): `ball_to_goal` pays the decrease of the
+ball's distance to the player's opponent goal centre, `approach_ball` the decrease of the player's
+distance to the ball; `w` is reward per metre, 0.01 for both unless `shaping_weights` (e.g.
+`{"ball_to_goal": 0.05}`) says otherwise. A kickoff after a goal (`terminate_on_goal=False`)
+restarts the potentials, without paying for the jump.
 `info[agent]` itemises `reward_goal`, `reward_existential`, `reward_ball_seen`,
-`reward_face_ball` (they sum to the reward) and holds `score_own`, `score_opponent`, `goal` (+1
+`reward_face_ball`, `reward_ball_to_goal`, `reward_approach_ball` (they sum to the reward) and
+holds `score_own`, `score_opponent`, `goal` (+1
 when the player's team scored this step, −1 when it conceded), `winner` (at the end of the game:
 +1 the player's team won, −1 lost, 0 drawn; 0 before), `physics_unstable` (0/1) and `fault_mask`
 (3 drives). The same numeric keys are present at reset and at every step.
@@ -93,8 +101,13 @@ places the ball at the centre and the players at their positions with uniform ji
 `kickoff_jitter` (ball ±2.5 m, players ±1 m along and ±2.5 m across the pitch, ±10° heading),
 drawn from `reset(seed=...)`. `reset(options={...})` places bodies exactly (tests, curricula):
 `{"ball": (x, y[, vx, vy]), "players": {name: (x, y, yaw[, vx, vy, yaw_rate])}}` in world
-coordinates; bodies not named keep the jittered kickoff. `env.score` and `env.end_reason` describe
-the game.
+coordinates; bodies not named keep the jittered kickoff. `{"ball_advance": a}` moves the jittered
+kickoff ball `a` metres towards purple's goal (blue's attack; negative: towards blue's goal,
+|a| ≤ 13), kept 1 m inside the goal lines: a kickoff curriculum
+(`baselines.common.curriculum.KickoffCurriculum`) starts the ball near the opponent goal and moves
+it back. A reset without `options` uses `env.default_reset_options` (None unless set, e.g. by
+`VecEnv.set_attr` during training), so automatic resets follow a curriculum too. `env.score` and
+`env.end_reason` describe the game.
 
 A numerical blow-up (a MuJoCo divergence warning, a non-finite or implausibly fast state, a body
 far outside the arena: `pz_faultyrobots.stability`) ends the episode for everyone as terminated,
@@ -114,7 +127,7 @@ within [0, 1]: noise saturates).
 ```python
 soccer_twos_v0.parallel_env(
     action_type="discrete", obs_type="rays", frame_stack=3, reward_mode="roles", shaping=(),
-    shaping_roles=("striker",), terminate_on_goal=True, max_cycles=1000, kickoff_jitter=1.0,
+    shaping_roles=("striker",), shaping_weights=None, terminate_on_goal=True, max_cycles=1000, kickoff_jitter=1.0,
     kick_speed=6.0, ray_length=20.0, faults=None, fault_observation=False, render_mode=None,
     width=640, height=480, camera="broadcast",
 )
@@ -126,8 +139,9 @@ soccer_twos_v0.parallel_env(
 | `obs_type` | str | `"rays"` | `"rays"` or `"vector"` |
 | `frame_stack` | int ≥ 1 | `3` | frames per observation |
 | `reward_mode` | str | `"roles"` | `"roles"` or `"team"` |
-| `shaping` | tuple of str | `()` | any of `"ball_seen"`, `"face_ball"` |
+| `shaping` | tuple of str | `()` | any of `"ball_seen"`, `"face_ball"`, `"ball_to_goal"`, `"approach_ball"` |
 | `shaping_roles` | tuple of str | `("striker",)` | roles that get the shaping terms |
+| `shaping_weights` | dict | `None` | reward per metre of the dense terms (default 0.01 each) |
 | `terminate_on_goal` | bool | `True` | end on a goal, or kick off again |
 | `max_cycles` | int ≥ 1 | `1000` | decisions (of 0.1 s) before truncation |
 | `kickoff_jitter` | float ≥ 0 | `1.0` | scale of the random kickoff placement |
@@ -157,6 +171,7 @@ from pz_faultyrobots.faults import FaultInjector, FaultTarget
 from pz_faultyrobots.soccer.arena import DRIVES, PLAYERS, TEAMS
 from pz_faultyrobots.soccer.soccer_base import (
     CENTRE_RAY,
+    DENSE_SHAPING,
     RAY_TAGS,
     ROLE_REWARDS,
     SHAPING_REWARD,
@@ -172,7 +187,10 @@ _CHOICES = {
     "obs_type": ("rays", "vector"),
     "reward_mode": ("roles", "team"),
 }
-_SHAPING = ("ball_seen", "face_ball")
+_SHAPING = ("ball_seen", "face_ball", "ball_to_goal", "approach_ball")
+_DENSE = tuple(DENSE_SHAPING)
+_RESET_OPTIONS = ("ball", "players", "ball_advance")
+_MAX_ADVANCE = 13.0
 _ROLES = ("striker", "goalie")
 #: Discrete choice -> drive command, per branch: 0 none, 1 positive, 2 negative.
 _LEVELS = np.array([0.0, 1.0, -1.0])
@@ -190,7 +208,7 @@ class SoccerTwosEnv(FaultyParallelEnv):
         "render_fps": 10,
         "is_parallelizable": True,
     }
-    _RUNTIME_ATTRS = FaultyParallelEnv._RUNTIME_ATTRS + ("score", "_frames")  # what a pickled copy carries
+    _RUNTIME_ATTRS = FaultyParallelEnv._RUNTIME_ATTRS + ("score", "_frames", "_distances", "default_reset_options")  # what a pickled copy carries
 
     def __init__(
         self,
@@ -200,6 +218,7 @@ class SoccerTwosEnv(FaultyParallelEnv):
         reward_mode: str = "roles",
         shaping: tuple[str, ...] = (),
         shaping_roles: tuple[str, ...] = ("striker",),
+        shaping_weights: dict | None = None,
         terminate_on_goal: bool = True,
         max_cycles: int = 1000,
         kickoff_jitter: float = 1.0,
@@ -220,6 +239,7 @@ class SoccerTwosEnv(FaultyParallelEnv):
             reward_mode=reward_mode,
             shaping=shaping,
             shaping_roles=shaping_roles,
+            shaping_weights=shaping_weights,
             terminate_on_goal=terminate_on_goal,
             max_cycles=max_cycles,
             kickoff_jitter=kickoff_jitter,
@@ -246,6 +266,16 @@ class SoccerTwosEnv(FaultyParallelEnv):
         for role in shaping_roles:
             if role not in _ROLES:
                 raise ValueError(f"Unknown role {role!r} in shaping_roles; valid: {', '.join(_ROLES)}")
+        weights = dict(DENSE_SHAPING)
+        if shaping_weights is not None:
+            if not isinstance(shaping_weights, dict):
+                raise TypeError(f"shaping_weights must be a dict of term -> weight, got {type(shaping_weights).__name__}")
+            for term, weight in shaping_weights.items():
+                if term not in _DENSE:
+                    raise ValueError(f"Unknown dense shaping term {term!r} in shaping_weights; valid: {', '.join(_DENSE)}")
+                if isinstance(weight, bool) or not isinstance(weight, (int, float, np.number)) or not np.isfinite(weight):
+                    raise ValueError(f"shaping_weights[{term!r}] must be a finite number, got {weight!r}")
+                weights[term] = float(weight)
         if isinstance(frame_stack, bool) or not isinstance(frame_stack, (int, np.integer)) or frame_stack < 1:
             raise ValueError(f"frame_stack must be an int >= 1, got {frame_stack!r}")
         for name, value in (("kickoff_jitter", kickoff_jitter), ("kick_speed", kick_speed)):
@@ -256,6 +286,10 @@ class SoccerTwosEnv(FaultyParallelEnv):
         self.action_type, self.obs_type, self.reward_mode = action_type, obs_type, reward_mode
         self.frame_stack = int(frame_stack)
         self.shaping = tuple(shaping)
+        self.shaping_weights = weights
+        self._dense = [term in self.shaping for term in _DENSE]  # ball_to_goal, approach_ball on?
+        #: The options of a reset called without any (automatic resets, a curriculum's kickoffs).
+        self.default_reset_options: dict | None = None
         self.terminate_on_goal = bool(terminate_on_goal)
         self.kickoff_jitter = float(kickoff_jitter)
         self.fault_observation = bool(fault_observation)
@@ -277,6 +311,7 @@ class SoccerTwosEnv(FaultyParallelEnv):
         }
         self._existential = table[:, 2].tolist() if reward_mode == "roles" else [0.0] * 4
         self._shaped = np.isin(roles, shaping_roles)
+        self._dense_weights = [np.where(self._shaped, weights[term], 0.0) for term in _DENSE]
         self._frame_size = physics.n_rays * VALUES_PER_RAY if obs_type == "rays" else VECTOR_SIZE
         size = self._frame_size * self.frame_stack + 3 * self.fault_observation
         high = 1.0 if obs_type == "rays" else np.inf
@@ -296,6 +331,7 @@ class SoccerTwosEnv(FaultyParallelEnv):
         # never written to afterwards, so an observation is one concatenation.
         self._frames = collections.deque(maxlen=self.frame_stack)
         self.score = {"blue": 0, "purple": 0}
+        self._distances = None  # (to ball, ball to goal) of the last step, when dense terms are on
 
     def _fault_targets(self) -> dict[str, FaultTarget]:
         frame = self._frame_size
@@ -315,14 +351,15 @@ class SoccerTwosEnv(FaultyParallelEnv):
     # -- PettingZoo API --------------------------------------------------------------------
     def reset(self, seed: int | None = None, options: dict | None = None):
         """Kick off a new game. ``options`` may place the ball and players (see the docs)."""
-        ball, players = self._placement(options)
+        ball, players, advance = self._placement(self.default_reset_options if options is None else options)
         self._begin_episode(seed)
-        self.physics.reset(self._np_random, self.kickoff_jitter, ball, players)
+        self.physics.reset(self._np_random, self.kickoff_jitter, ball, players, advance)
+        self._distances = self.physics.distances() if any(self._dense) else None
         self.score = {"blue": 0, "purple": 0}
         frames, _ = self._perceive()
         self._frames.extend([frames] * self.frame_stack)
         observations = self._observe()
-        infos = self._infos(_ZEROS, _ZEROS, _ZEROS, _ZEROS, goal=0, over=False)
+        infos = self._infos(_ZEROS, _ZEROS, _ZEROS, _ZEROS, _ZEROS, _ZEROS, goal=0, over=False)
         if self.render_mode == "human":
             self.render()
         return observations, infos
@@ -330,12 +367,18 @@ class SoccerTwosEnv(FaultyParallelEnv):
     @staticmethod
     def _placement(options):
         if options is None:
-            return None, None
+            return None, None, 0.0
         if not isinstance(options, dict):
             raise TypeError(f"reset options must be a dict, got {type(options).__name__}")
-        unknown = set(options) - {"ball", "players"}
+        unknown = set(options) - set(_RESET_OPTIONS)
         if unknown:  # a warning, not an error: generic callers (PettingZoo's API test) pass others
-            warnings.warn(f"Ignoring unknown reset options {sorted(unknown)}; valid: ball, players", stacklevel=3)
+            warnings.warn(f"Ignoring unknown reset options {sorted(unknown)}; valid: {', '.join(_RESET_OPTIONS)}",
+                          stacklevel=3)
+        advance = options.get("ball_advance", 0.0)
+        if isinstance(advance, bool) or not isinstance(advance, (int, float, np.number)) or not (
+                np.isfinite(advance) and abs(advance) <= _MAX_ADVANCE):
+            raise ValueError(f"options['ball_advance'] must be a number in [-{_MAX_ADVANCE:g}, {_MAX_ADVANCE:g}] "
+                             f"(metres towards purple's goal), got {advance!r}")
         ball = options.get("ball")
         if ball is not None:
             ball = np.asarray(ball, dtype=np.float64)
@@ -350,7 +393,7 @@ class SoccerTwosEnv(FaultyParallelEnv):
             if pose.shape not in ((3,), (6,)) or not np.isfinite(pose).all():
                 raise ValueError(f"options['players'][{name!r}] must be (x, y, yaw) or with 3 velocities")
             checked[name] = pose
-        return ball, checked
+        return ball, checked, float(advance)
 
     def step(self, actions: dict):
         """Apply every player's action for one decision (0.1 s)."""
@@ -374,11 +417,21 @@ class SoccerTwosEnv(FaultyParallelEnv):
             ball_seen = np.where(self._shaped, np.where(seen.any(axis=1), SHAPING_REWARD, -SHAPING_REWARD), 0.0).tolist()
         if "face_ball" in self.shaping:
             face_ball = np.where(self._shaped, np.where(seen[:, CENTRE_RAY], SHAPING_REWARD, -SHAPING_REWARD), 0.0).tolist()
-        if reward_goal is _ZEROS and ball_seen is _ZEROS and face_ball is _ZEROS:
+        to_goal = to_ball = _ZEROS
+        if self._distances is not None:  # potential-based: w * (distance before - distance after)
+            before = self._distances
+            self._distances = after = self.physics.distances()
+            if not unstable:  # nothing is paid for a blown-up state
+                if self._dense[0]:
+                    to_goal = (self._dense_weights[0] * (before[1] - after[1])).tolist()
+                if self._dense[1]:
+                    to_ball = (self._dense_weights[1] * (before[0] - after[0])).tolist()
+        if reward_goal is _ZEROS and ball_seen is _ZEROS and face_ball is _ZEROS and self._distances is None:
             rewards = dict(zip(PLAYERS, existential))  # the usual step: only the per-step term
         else:
             rewards = {
-                player: reward_goal[i] + existential[i] + ball_seen[i] + face_ball[i] for i, player in enumerate(PLAYERS)
+                player: reward_goal[i] + existential[i] + ball_seen[i] + face_ball[i] + to_goal[i] + to_ball[i]
+                for i, player in enumerate(PLAYERS)
             }
 
         terminated = unstable
@@ -387,13 +440,17 @@ class SoccerTwosEnv(FaultyParallelEnv):
             if self.terminate_on_goal:
                 terminated = True
             else:  # kick off again; the perceived frames show the new kickoff
-                self.physics.reset(self._np_random, self.kickoff_jitter)
+                _, _, advance = self._placement(self.default_reset_options)
+                self.physics.reset(self._np_random, self.kickoff_jitter, ball_advance=advance)
+                if self._distances is not None:  # the potentials restart at the kickoff
+                    self._distances = self.physics.distances()
                 frames, _ = self._perceive()
         truncated = t >= self._max_cycles
         over = terminated or truncated
         self._frames.append(frames)
         observations = self._observe()
-        infos = self._infos(reward_goal, existential, ball_seen, face_ball, goal=goal, over=over, unstable=unstable)
+        infos = self._infos(reward_goal, existential, ball_seen, face_ball, to_goal, to_ball, goal=goal, over=over,
+                            unstable=unstable)
         terminations = dict.fromkeys(PLAYERS, terminated)
         truncations = dict.fromkeys(PLAYERS, truncated)
         if over:
@@ -477,7 +534,7 @@ class SoccerTwosEnv(FaultyParallelEnv):
             parts = [*parts, health.reshape(4, 3).astype(np.float32)]
         return dict(zip(PLAYERS, np.concatenate(parts, axis=1)))
 
-    def _infos(self, reward_goal, existential, ball_seen, face_ball, goal: int, over: bool,
+    def _infos(self, reward_goal, existential, ball_seen, face_ball, to_goal, to_ball, goal: int, over: bool,
                unstable: bool = False) -> dict:
         mask = self._fault_mask().reshape(4, 3)
         blue, purple = float(self.score["blue"]), float(self.score["purple"])
@@ -492,6 +549,8 @@ class SoccerTwosEnv(FaultyParallelEnv):
                 "reward_existential": existential[i],
                 "reward_ball_seen": ball_seen[i],
                 "reward_face_ball": face_ball[i],
+                "reward_ball_to_goal": to_goal[i],
+                "reward_approach_ball": to_ball[i],
                 "score_own": own,
                 "score_opponent": opponent,
                 "goal": goal * side,
