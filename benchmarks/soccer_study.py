@@ -1,0 +1,406 @@
+"""Report 002's soccer study on one laptop: PPO, A2C, MADDPG and MAAC trained by self-play on
+soccer twos, then a tournament, and the verdict on the report's ranking.
+
+Report 002 trained PPO, A2C, MADDPG and MAAC by self-play for about 10,000 episodes and ranked
+them by win rate (its Table 1: A2C 0.54, MAAC 0.28, PPO 0.12, MADDPG 0.03). Here every learner
+trains ``--seeds`` seeds (3) with the package's own commands (``baselines.ppo.train``,
+``baselines.a2c.train``, ``train_off_policy``), each run within its ``--minutes`` budget of one
+core (30; the env-step budget of each learner, :data:`BUDGETS`, was chosen so that a run fits it
+with two runs sharing this 2-core machine: ``--jobs 2``), in one of the :data:`VARIANTS`:
+
+* ``main`` — the recipe: per-role policies (a striker and a goalie network: PPO and A2C with
+  ``--mode independent``; MADDPG and MAAC always have one actor per agent), Unity's team rewards,
+  the dense potential-based shaping terms ``ball_to_goal`` (0.05 per metre) and ``approach_ball``
+  (0.01 per metre) for both roles, and a kickoff curriculum (ball 10 m towards the opponent goal,
+  back to the centre in 8 stages over the first half of training);
+* ``shared`` — PPO and A2C with one policy for both roles (``--mode shared`` with the agent
+  indicator): what per-role policies change;
+* ``sparse`` — no dense shaping and no curriculum (the goal rewards alone): what shaping changes.
+
+Then every ``main`` run, the scripted team and the random team meet in one tournament
+(:func:`baselines.tournament.run_tournament`: ``--games`` seeded games per pair and side, first
+goal wins, 400 steps at most), and every ablation run plays the random and the scripted team.
+
+Finished runs (a ``summary.txt`` in ``runs/soccer_study/<learner>__<variant>__s<seed>``) are
+reused: the study resumes across sittings (``--reuse`` is the default; a killed run starts
+again). Writes ``benchmarks/results/soccer_study.json`` and renders it into
+``docs/results/soccer_tournament.md`` (``--render`` renders an existing result only).
+
+Usage: ``python benchmarks/soccer_study.py [--learners ppo a2c maddpg maac] [--variants main shared sparse]
+[--seeds 0 1 2] [--jobs 2] [--games 10] [--render]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
+import re
+import shutil
+import time
+
+import numpy as np
+
+LEARNERS = ("ppo", "a2c", "maddpg", "maac")
+VARIANTS = ("main", "shared", "sparse")
+#: env steps per run: each fits 30 minutes of one core with two runs at once on this machine
+BUDGETS = {"ppo": 1_500_000, "a2c": 1_500_000, "maddpg": 500_000, "maac": 200_000}
+#: report 002's Table 1 (win rates by self-play)
+REPORT_002 = {"a2c": 0.54, "maac": 0.28, "ppo": 0.12, "maddpg": 0.03}
+NAMES = {"ppo": "PPO", "a2c": "A2C", "maddpg": "MADDPG", "maac": "MAAC"}
+
+MAX_CYCLES = 400  # training episodes and tournament games (first goal wins)
+DENSE = {"shaping": ["ball_to_goal", "approach_ball"], "shaping_roles": ["striker", "goalie"],
+         "shaping_weights": {"ball_to_goal": 0.05, "approach_ball": 0.01}}
+
+
+def env_kwargs(variant: str) -> dict:
+    kwargs = {"obs_type": "vector", "reward_mode": "team", "max_cycles": MAX_CYCLES}
+    if variant != "sparse":
+        kwargs.update(DENSE)
+    return kwargs
+
+
+def configs(learner: str, variant: str, seed: int, args):
+    """(learner config, EnvConfig, RunConfig, SelfPlayConfig) of one run."""
+    from baselines import a2c, maac, maddpg, ppo
+    from baselines.common.config import EnvConfig, RunConfig
+    from baselines.common.selfplay import SelfPlayConfig
+
+    steps = args.steps or BUDGETS[learner]
+    on_policy = learner in ("ppo", "a2c")
+    n_envs = 8 if on_policy else 4
+    if learner == "ppo":  # shorter rollouts than SB3's 2048: more updates in a CPU budget
+        config = ppo.PPOConfig(n_steps=128, batch_size=512, n_epochs=5, ent_coef=0.005, net_arch="128,128")
+    elif learner == "a2c":
+        config = a2c.A2CConfig(ent_coef=0.005, net_arch="128,128")
+    elif learner == "maddpg":
+        config = maddpg.MADDPGConfig(batch_size=256, buffer_size=200_000, hidden="128,128")
+    else:
+        config = maac.MAACConfig(buffer_size=200_000)
+    env = EnvConfig(env_id="soccer_twos-v0", env_kwargs=env_kwargs(variant), n_envs=n_envs,
+                    agent_indicator=on_policy)
+    mode = "independent" if on_policy and variant != "shared" else "shared"
+    run = RunConfig(total_timesteps=steps, mode=mode, seed=seed, runs_dir=args.out, progress=False,
+                    run_name=run_name(learner, variant, seed), eval_every=steps // args.evals if args.evals else 0,
+                    eval_episodes=args.eval_episodes)
+    curriculum = {} if variant == "sparse" else {"curriculum_advance": 10.0, "curriculum_steps": steps // 2}
+    selfplay = SelfPlayConfig(self_play=True, save_steps=20_000, swap_steps=5_000, window=10, **curriculum)
+    return config, env, run, selfplay
+
+
+def run_name(learner: str, variant: str, seed: int) -> str:
+    return f"{learner}__{variant}__s{seed}"
+
+
+def applies(learner: str, variant: str) -> bool:
+    """Per-role vs shared is a choice only SB3's learners have (the others have per-agent actors)."""
+    return variant != "shared" or learner in ("ppo", "a2c")
+
+
+def finished(learner: str, variant: str, seed: int, args) -> str | None:
+    """The run's directory if it finished with this study's configuration, else None (a partial
+    or differently configured directory is removed)."""
+    run_dir = os.path.join(args.out, run_name(learner, variant, seed))
+    if not os.path.isdir(run_dir):
+        return None
+    expected = {type(c).__name__: dataclasses.asdict(c) for c in configs(learner, variant, seed, args)}
+    try:
+        with open(os.path.join(run_dir, "config.json")) as f:
+            saved = json.load(f)
+        done = os.path.exists(os.path.join(run_dir, "summary.txt"))
+    except (OSError, ValueError):
+        saved, done = {}, False
+    if done and all(saved.get(k) == v for k, v in expected.items()):
+        return run_dir
+    shutil.rmtree(run_dir)
+    return None
+
+
+def train_one(learner: str, variant: str, seed: int, args) -> tuple[str, float]:
+    import importlib
+
+    from baselines.common.off_runner import train_off_policy
+
+    config, env, run, selfplay = configs(learner, variant, seed, args)
+    start = time.time()
+    if learner in ("ppo", "a2c"):
+        run_dir = importlib.import_module(f"baselines.{learner}").train(config, env, run, selfplay)
+    else:
+        run_dir = train_off_policy(learner, importlib.import_module(f"baselines.{learner}"), config, env, run,
+                                   selfplay=selfplay)
+    return run_dir, time.time() - start
+
+
+def summary_of(run_dir: str) -> dict:
+    """Wall time, env steps/s, episodes and the final Elo of a finished run."""
+    text = open(os.path.join(run_dir, "summary.txt")).read()
+    elo = re.search(r"Elo (-?[\d.]+)", text)
+    return {"wall_s": float(re.search(r"wall time: ([\d.]+) s", text).group(1)),
+            "env_steps_per_s": float(re.search(r"env steps/s: (\d+)", text).group(1)),
+            "episodes": int(re.search(r"episodes: (\d+)", text).group(1)),
+            "elo": float(elo.group(1)) if elo else None}
+
+
+def matches_against(run_dirs: dict, opponents, games: int, seed: int, jobs: int) -> list:
+    """Every run in ``run_dirs`` (name -> directory) against each of ``opponents``, ``games`` seeded
+    games per side; the played games."""
+    import concurrent.futures
+    import multiprocessing
+
+    from baselines.tournament import _play_chunk, env_options, play_games
+
+    specs = list(run_dirs.values())
+    env = env_options(specs, MAX_CYCLES)
+    matches = []
+    for spec in specs:
+        for opponent in opponents:
+            for k in range(games):
+                matches += [(spec, opponent, seed + k), (opponent, spec, seed + k)]
+    chunks = [(matches[k::jobs], env, None) for k in range(jobs)]
+    if jobs == 1:
+        parts = [play_games(*chunks[0])]
+    else:
+        with concurrent.futures.ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
+            parts = list(pool.map(_play_chunk, chunks))
+    played = [None] * len(matches)
+    for k, part in enumerate(parts):
+        played[k::jobs] = part
+    name_of = {v: k for k, v in run_dirs.items()}
+    return [dataclasses.replace(g, blue=name_of.get(g.blue, g.blue), purple=name_of.get(g.purple, g.purple))
+            for g in played]
+
+
+def record(games, team: str, opponent_of) -> dict:
+    """Wins, draws, losses of ``team`` over ``games`` against opponents for which ``opponent_of``
+    is true, with the win rate over decided games and its Wilson interval."""
+    from baselines.tournament import wilson
+
+    w = d = l = 0
+    for g in games:
+        if g.blue == team and opponent_of(g.purple):
+            mine, theirs = g.goals_blue, g.goals_purple
+        elif g.purple == team and opponent_of(g.blue):
+            mine, theirs = g.goals_purple, g.goals_blue
+        else:
+            continue
+        w, d, l = w + (mine > theirs), d + (mine == theirs), l + (mine < theirs)
+    decided = w + l
+    return {"won": w, "drawn": d, "lost": l, "win_rate": w / decided if decided else None,
+            "win_rate_ci": list(wilson(w, decided))}
+
+
+def pooled(records: list[dict]) -> dict:
+    from baselines.tournament import wilson
+
+    w, d, l = (sum(r[k] for r in records) for k in ("won", "drawn", "lost"))
+    return {"won": w, "drawn": d, "lost": l, "win_rate": w / (w + l) if w + l else None,
+            "win_rate_ci": list(wilson(w, w + l))}
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--learners", nargs="+", default=list(LEARNERS), choices=LEARNERS)
+    parser.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=VARIANTS)
+    parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
+    parser.add_argument("--steps", type=int, default=0, help="env steps per run (0: each learner's budget)")
+    parser.add_argument("--games", type=int, default=10, help="games per pair and side")
+    parser.add_argument("--jobs", type=int, default=2, help="runs (and game processes) at once")
+    parser.add_argument("--out", default="runs/soccer_study")
+    parser.add_argument("--train-only", action="store_true", help="train what is missing, then stop")
+    parser.add_argument("--no-video", action="store_true", help="no match videos")
+    parser.add_argument("--evals", type=int, default=10, help="evaluations against the random team during a run")
+    parser.add_argument("--eval-episodes", type=int, default=10, help="games per evaluation")
+    parser.add_argument("--render", action="store_true", help="render the existing result file only")
+    parser.add_argument("--results-dir", default=None)
+    parser.add_argument("--doc", default="docs/results/soccer_tournament.md")
+    args = parser.parse_args(argv)
+    from results import RESULTS_DIR, write_result
+
+    results_dir = args.results_dir or RESULTS_DIR
+    if args.render:
+        with open(os.path.join(results_dir, "soccer_study.json")) as f:
+            render(json.load(f), args.doc)
+        print(f"wrote {args.doc}")
+        return
+    os.makedirs(args.out, exist_ok=True)
+    runs = [(l, v, s) for v in args.variants for l in args.learners for s in args.seeds if applies(l, v)]
+    done = {}
+    for run in runs:
+        run_dir = finished(*run, args)
+        if run_dir:
+            done[run] = run_dir
+            print(f"{run_name(*run)}: reusing {run_dir}", flush=True)
+    todo = [r for r in runs if r not in done]
+    if args.jobs == 1:
+        for run in todo:
+            done[run], elapsed = train_one(*run, args)
+            print(f"{run_name(*run)}: {elapsed:.0f} s ({done[run]})", flush=True)
+    elif todo:
+        import concurrent.futures
+        import multiprocessing
+
+        with concurrent.futures.ProcessPoolExecutor(args.jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
+            futures = {pool.submit(train_one, *r, args): r for r in todo}
+            for future in concurrent.futures.as_completed(futures):
+                run = futures[future]
+                done[run], elapsed = future.result()
+                print(f"{run_name(*run)}: {elapsed:.0f} s ({done[run]})", flush=True)
+    if args.train_only:
+        return
+    from baselines.tournament import run_tournament
+
+    main_runs = {run_name(*r): done[r] for r in runs if r[1] == "main"}
+    out = os.path.join(args.out, "tournament")
+    summary = run_tournament(list(main_runs.values()) + ["scripted", "random"], args.games, out,
+                             max_cycles=MAX_CYCLES, jobs=args.jobs, video=not args.no_video)
+    names = list(summary["teams"])
+    team_of = dict(zip(main_runs, names))  # run name -> tournament name
+    from baselines.tournament import Game
+
+    games = [Game(**row) for row in _read_games(os.path.join(out, "games.csv"))]
+    ablations = {run_name(*r): done[r] for r in runs if r[1] != "main"}
+    ablation_games = matches_against(ablations, ["random", "scripted"], args.games, 10_000, args.jobs) if ablations else []
+    per_run = {}
+    for r in runs:
+        name = run_name(*r)
+        team = team_of.get(name, name)
+        pool = games if r[1] == "main" else ablation_games
+        learner = r[0]
+        per_run[name] = {
+            "learner": learner, "variant": r[1], "seed": r[2], "run_dir": done[r], **summary_of(done[r]),
+            "vs_random": record(pool, team, lambda o: o == "random"),
+            "vs_scripted": record(pool, team, lambda o: o == "scripted"),
+            "vs_learners": record(pool, team, lambda o, lrn=learner: o not in ("random", "scripted")
+                                  and not o.startswith(f"{lrn}__")) if r[1] == "main" else None,
+            "rating": summary["ratings"].get(team) if r[1] == "main" else None,
+        }
+    learners = {}
+    for learner in args.learners:
+        for variant in args.variants:
+            mine = [v for v in per_run.values() if v["learner"] == learner and v["variant"] == variant]
+            if not mine:
+                continue
+            learners[f"{learner}__{variant}"] = {
+                "learner": learner, "variant": variant, "seeds": [v["seed"] for v in mine],
+                "vs_random": pooled([v["vs_random"] for v in mine]),
+                "vs_scripted": pooled([v["vs_scripted"] for v in mine]),
+                "vs_learners": pooled([v["vs_learners"] for v in mine]) if variant == "main" else None,
+                "wall_s_max": max(v["wall_s"] for v in mine), "env_steps": configs(learner, variant, 0, args)[2].total_timesteps,
+            }
+    data = {"settings": {"learners": args.learners, "variants": args.variants, "seeds": args.seeds,
+                         "games_per_side": args.games, "max_cycles": MAX_CYCLES, "jobs": args.jobs,
+                         "budgets": {l: args.steps or BUDGETS[l] for l in args.learners},
+                         "env_kwargs": {v: env_kwargs(v) for v in args.variants}},
+            "runs": per_run, "learners": learners, "tournament": {k: summary[k] for k in
+                                                                 ("standings", "ratings", "heatmap", "videos")},
+            "report_002": REPORT_002}
+    path = write_result("soccer_study", data, results_dir=results_dir)
+    with open(path) as f:
+        render(json.load(f), args.doc)
+    print(f"wrote {path} and {args.doc}")
+
+
+def _read_games(path: str):
+    import csv
+
+    with open(path) as f:
+        for row in csv.DictReader(f):
+            yield {"blue": row["blue"], "purple": row["purple"], "seed": int(row["seed"]),
+                   "goals_blue": int(row["goals_blue"]), "goals_purple": int(row["goals_purple"]),
+                   "steps": int(row["steps"])}
+
+
+def _rate(rec: dict | None) -> str:
+    if rec is None or rec["win_rate"] is None:
+        return "–"
+    lo, hi = rec["win_rate_ci"]
+    return f"{rec['win_rate']:.2f} [{lo:.2f}, {hi:.2f}]"
+
+
+def _wdl(rec: dict | None) -> str:
+    return "–" if rec is None else f"{rec['won']}–{rec['drawn']}–{rec['lost']}"
+
+
+def verdict(learners: dict) -> list[str]:
+    """Plain sentences on report 002's ranking and the targets, from the pooled records."""
+    lines = []
+    main = {v["learner"]: v for v in learners.values() if v["variant"] == "main"}
+    order = sorted(main, key=lambda l: -(main[l]["vs_learners"]["win_rate"] or 0.0))
+    lines.append("Ranking by win rate over decided games against the other learners' teams: "
+                 + " > ".join(NAMES[l] for l in order) + "; report 002: A2C > MAAC > PPO > MADDPG.")
+    pairs = []
+    ranked = sorted(REPORT_002, key=lambda l: -REPORT_002[l])
+    for i, a in enumerate(ranked):
+        for b in ranked[i + 1:]:
+            if a not in main or b not in main:
+                continue
+            ra, rb = main[a]["vs_learners"], main[b]["vs_learners"]
+            if ra["win_rate"] is None or rb["win_rate"] is None:
+                pairs.append(f"{NAMES[a]} vs {NAMES[b]}: no decided games")
+            elif ra["win_rate_ci"][0] > rb["win_rate_ci"][1]:
+                pairs.append(f"{NAMES[a]} > {NAMES[b]}: supported (intervals apart)")
+            elif rb["win_rate_ci"][0] > ra["win_rate_ci"][1]:
+                pairs.append(f"{NAMES[a]} > {NAMES[b]}: contradicted ({NAMES[b]} is ahead, intervals apart)")
+            else:
+                pairs.append(f"{NAMES[a]} > {NAMES[b]}: not decided (intervals overlap)")
+    lines += [f"- {p}" for p in pairs]
+    for learner, v in main.items():
+        r = v["vs_random"]
+        ok = r["win_rate"] is not None and r["win_rate"] >= 0.9
+        lines.append(f"Target ≥ 0.90 of decided games against the random team, {NAMES[learner]}: "
+                     f"{_rate(r)} — {'met' if ok else 'not met'}.")
+    best = max((v["vs_scripted"]["win_rate"] or 0.0, l) for l, v in main.items()) if main else (0.0, None)
+    if best[1] is not None:
+        lines.append(f"Target ≥ 0.50 against the scripted team for the best learner ({NAMES[best[1]]}, "
+                     f"{best[0]:.2f}): {'met' if best[0] >= 0.5 else 'not met'}.")
+    return lines
+
+
+def render(result: dict, doc: str) -> None:
+    data = result["data"]
+    s = data["settings"]
+    out = [
+        "# Soccer twos: report 002's self-play study, on a laptop",
+        "",
+        f"Written by `benchmarks/soccer_study.py` from `benchmarks/results/soccer_study.json` "
+        f"(measured {result['date'][:10]}, `{result['command']}`, on {result['machine'].get('cpu', 'this machine')}).",
+        "",
+        f"Each learner trained {len(s['seeds'])} seeds by self-play (ML-Agents-style opponent pool), "
+        f"{s['jobs']} runs at a time on 2 cores; env steps per run: "
+        + ", ".join(f"{NAMES[l]} {n:,}" for l, n in s["budgets"].items())
+        + f". Games: first goal wins, {s['max_cycles']} steps at most, {s['games_per_side']} seeded games per pair "
+        "and side. Intervals are Wilson 95% intervals of the win rate over decided games.",
+        "",
+        "## Table 1, again",
+        "",
+        "| learner | variant | vs random (W–D–L) | win rate vs random | vs scripted (W–D–L) | win rate vs scripted "
+        "| vs other learners (W–D–L) | win rate vs learners | report 002 | longest run (min) |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for v in data["learners"].values():
+        out.append(f"| {NAMES[v['learner']]} | {v['variant']} | {_wdl(v['vs_random'])} | {_rate(v['vs_random'])} | "
+                   f"{_wdl(v['vs_scripted'])} | {_rate(v['vs_scripted'])} | {_wdl(v['vs_learners'])} | "
+                   f"{_rate(v['vs_learners'])} | {REPORT_002[v['learner']] if v['variant'] == 'main' else ''} | "
+                   f"{v['wall_s_max'] / 60:.1f} |")
+    out += ["", "## Verdict", ""] + verdict(data["learners"]) + [""]
+    out += ["## Runs", "", "| run | env steps/s | wall (min) | episodes | final Elo | vs random | vs scripted | rating (μ) |",
+            "|---|---:|---:|---:|---:|---:|---:|---:|"]
+    for name, r in data["runs"].items():
+        rating = "" if not r.get("rating") else f"{r['rating']['mu']:.1f}"
+        elo = "" if r["elo"] is None else f"{r['elo']:.0f}"
+        out.append(f"| {name} | {r['env_steps_per_s']:.0f} | {r['wall_s'] / 60:.1f} | {r['episodes']} | {elo} | "
+                   f"{_wdl(r['vs_random'])} | {_wdl(r['vs_scripted'])} | {rating} |")
+    os.makedirs(os.path.dirname(doc) or ".", exist_ok=True)
+    heatmap = data["tournament"].get("heatmap")
+    if heatmap and os.path.exists(heatmap):  # the figure goes beside the page, to be committed with it
+        figure = os.path.splitext(doc)[0] + "_win_rates.png"
+        shutil.copyfile(heatmap, figure)
+        out += ["", "## Tournament", "", f"![win rates of every pairing]({os.path.basename(figure)})", ""]
+    with open(doc, "w") as f:
+        f.write("\n".join(out) + "\n")
+
+
+if __name__ == "__main__":
+    main()

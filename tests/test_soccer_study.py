@@ -1,0 +1,72 @@
+"""The soccer study's bookkeeping and verdicts against hand-made games, and a tiny run end to end."""
+
+import json
+import os
+import sys
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "benchmarks"))
+
+import soccer_study  # noqa: E402
+from baselines.tournament import Game, wilson  # noqa: E402
+
+
+def test_records_count_both_sides_and_only_the_chosen_opponents():
+    games = [Game("a", "random", 0, 2, 0, 10), Game("random", "a", 0, 0, 1, 10),  # two wins
+             Game("a", "random", 1, 0, 0, 400), Game("scripted", "a", 1, 1, 0, 30),  # a draw; a loss elsewhere
+             Game("random", "a", 2, 1, 0, 20)]  # a loss
+    record = soccer_study.record(games, "a", lambda o: o == "random")
+    assert (record["won"], record["drawn"], record["lost"]) == (2, 1, 1)
+    assert record["win_rate"] == 2 / 3 and record["win_rate_ci"] == list(wilson(2, 3))
+    assert soccer_study.record(games, "a", lambda o: o == "scripted")["lost"] == 1
+    pooled = soccer_study.pooled([record, {"won": 1, "drawn": 0, "lost": 0}])
+    assert (pooled["won"], pooled["lost"], pooled["win_rate"]) == (3, 1, 0.75)
+
+
+def _learner(name, vs_learners, vs_random=(9, 1), vs_scripted=(0, 5)):
+    def rec(won, lost):
+        return {"won": won, "drawn": 0, "lost": lost, "win_rate": won / (won + lost),
+                "win_rate_ci": list(wilson(won, won + lost))}
+    return {"learner": name, "variant": "main", "vs_learners": rec(*vs_learners), "vs_random": rec(*vs_random),
+            "vs_scripted": rec(*vs_scripted)}
+
+
+def test_verdicts_follow_the_intervals():
+    learners = {"a2c__main": _learner("a2c", (90, 10)), "maac__main": _learner("maac", (10, 90)),
+                "ppo__main": _learner("ppo", (52, 48), vs_random=(95, 5), vs_scripted=(6, 4)),
+                "maddpg__main": _learner("maddpg", (48, 52))}
+    text = "\n".join(soccer_study.verdict(learners))
+    assert "A2C > PPO > MADDPG > MAAC" in text
+    assert "A2C > MAAC: supported" in text and "MAAC > PPO: contradicted" in text
+    assert "PPO > MADDPG: not decided" in text
+    assert "random team, PPO: 0.95" in text and "— met" in text  # 95 of 100 decided
+    assert "random team, A2C: 0.90" in text  # 9 of 10: the target is met at 0.90
+    assert "scripted team for the best learner (PPO, 0.60): met" in text
+
+
+def test_a_tiny_study_trains_plays_and_renders(tmp_path):
+    out, doc = tmp_path / "runs", tmp_path / "docs" / "soccer.md"
+    common = ["--learners", "ppo", "--seeds", "0", "--steps", "200", "--games", "1", "--jobs", "1",
+              "--out", str(out), "--results-dir", str(tmp_path), "--doc", str(doc), "--no-video",
+              "--evals", "0", "--eval-episodes", "1"]
+    soccer_study.main(common + ["--variants", "main", "sparse"])
+    data = json.load(open(tmp_path / "soccer_study.json"))["data"]
+    assert set(data["runs"]) == {"ppo__main__s0", "ppo__sparse__s0"}
+    main = data["runs"]["ppo__main__s0"]
+    # the tournament: ppo, scripted, random; one game per side against each of the other two
+    assert sum(main["vs_random"][k] for k in ("won", "drawn", "lost")) == 2
+    assert sum(data["runs"]["ppo__sparse__s0"]["vs_scripted"][k] for k in ("won", "drawn", "lost")) == 2
+    config = json.load(open(os.path.join(main["run_dir"], "config.json")))
+    assert config["RunConfig"]["mode"] == "independent"  # per-role
+    assert config["SelfPlayConfig"]["curriculum_advance"] == 10.0
+    assert "ball_to_goal" in config["EnvConfig"]["env_kwargs"]["shaping"]
+    sparse = json.load(open(os.path.join(data["runs"]["ppo__sparse__s0"]["run_dir"], "config.json")))
+    assert "shaping" not in sparse["EnvConfig"]["env_kwargs"] and sparse["SelfPlayConfig"]["curriculum_advance"] == 0
+    text = doc.read_text()
+    assert "## Table 1, again" in text and "| PPO | main |" in text and "## Verdict" in text
+    assert (tmp_path / "docs" / "soccer_win_rates.png").exists()
+    # finished runs are reused; a run of another budget is not
+    mtime = os.path.getmtime(os.path.join(main["run_dir"], "summary.txt"))
+    soccer_study.main(common + ["--variants", "main", "--train-only"])
+    assert os.path.getmtime(os.path.join(main["run_dir"], "summary.txt")) == mtime
+    soccer_study.main([*common[:5], "300", *common[6:], "--variants", "main", "--train-only"])
+    assert os.path.getmtime(os.path.join(main["run_dir"], "summary.txt")) != mtime
