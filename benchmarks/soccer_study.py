@@ -40,7 +40,6 @@ import re
 import shutil
 import time
 
-import numpy as np
 
 LEARNERS = ("ppo", "a2c", "maddpg", "maac")
 VARIANTS = ("main", "shared", "sparse")
