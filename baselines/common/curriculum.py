@@ -27,8 +27,8 @@ class KickoffCurriculum:
         if steps < 1 or stages < 1:
             raise ValueError(f"curriculum steps and stages must be >= 1, got {steps} and {stages}")
         self.advance, self.steps, self.stages = float(advance), int(steps), int(stages)
-        self.venv = None
-        self.current: float | None = None
+        self.driver = None  # the run it follows, once attached
+        self.current: float | None = None  # the advance the copies were last sent
 
     def stage(self, env_step: int) -> int:
         """The stage in force at ``env_step``: 0 first, ``stages`` (the real kickoff) at the end."""

@@ -47,8 +47,8 @@ import torch
 
 from baselines.common.checkpoint import read_checkpoint, read_resume, write_checkpoint
 from baselines.common.config import to_dict
-from baselines.common.run import EPISODE_COLUMNS, EVAL_COLUMNS, FAULT_COLUMNS, REWARD_TERMS, TEAM_COLUMNS, CsvLog, make_run_dir, \
-    write_json
+from baselines.common.run import EPISODE_COLUMNS, EVAL_COLUMNS, FAULT_COLUMNS, REWARD_TERMS, TEAM_COLUMNS, CsvLog, \
+    make_run_dir, write_json
 from baselines.common.training import TrainerFault, evaluate, learner_slots, parse_conditions
 from pz_faultyrobots.faults import parse_faults
 
@@ -209,12 +209,11 @@ class RunDriver:
         self._returns += np.asarray(rewards, dtype=np.float64).reshape(self.n_copies, self.n_agents)
         self._lengths += 1
         n = self.n_agents
-        if self.team:
-            terms = self._terms
-            for c in range(self.n_copies):
-                for i in self._learner_slots:
-                    info = infos[c * n + i]
-                    terms[c] += [info.get(term, 0.0) for term in REWARD_TERMS]
+        if self.team:  # one array of every copy's learner slots' terms
+            slots = self._learner_slots
+            parts = [[infos[c * n + i].get(term, 0.0) for term in REWARD_TERMS] for c in range(self.n_copies)
+                     for i in slots]
+            self._terms += np.reshape(parts, (self.n_copies, len(slots), len(REWARD_TERMS))).sum(axis=1)
         for c in range(self.n_copies):
             if "reset_info" in infos[c * n]:
                 self._end_episode(c, infos[c * n:(c + 1) * n])

@@ -7,8 +7,9 @@ slots (:mod:`baselines.common.independent`). With self-play (soccer) the blue te
 the slots and the purple team acts through the opponent pool, all opponent slots of all copies
 in one batched forward per step; ``independent`` then means **per-role** policies: a striker model
 and a goalie model, each on its role's slots, and a snapshot's striker plays purple's striker, its
-goalie purple's goalie. A kickoff curriculum (``curriculum_advance``) follows the driver's env step. The run directory, counters, trainer faults, evaluation,
-checkpoints and logs are the :class:`~baselines.common.driver.RunDriver`'s.
+goalie purple's goalie. A kickoff curriculum (``curriculum_advance``) follows the driver's env
+step. The run directory, counters, trainer faults, evaluation, checkpoints and logs are the
+:class:`~baselines.common.driver.RunDriver`'s.
 """
 
 from __future__ import annotations

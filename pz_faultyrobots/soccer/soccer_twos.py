@@ -208,7 +208,8 @@ class SoccerTwosEnv(FaultyParallelEnv):
         "render_fps": 10,
         "is_parallelizable": True,
     }
-    _RUNTIME_ATTRS = FaultyParallelEnv._RUNTIME_ATTRS + ("score", "_frames", "_distances", "default_reset_options")  # what a pickled copy carries
+    # what a pickled copy carries
+    _RUNTIME_ATTRS = FaultyParallelEnv._RUNTIME_ATTRS + ("score", "_frames", "_distances", "default_reset_options")
 
     def __init__(
         self,
