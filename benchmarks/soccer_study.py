@@ -354,7 +354,29 @@ def verdict(learners: dict) -> list[str]:
     if best[1] is not None:
         lines.append(f"Target ≥ 0.50 against the scripted team for the best learner ({NAMES[best[1]]}, "
                      f"{best[0]:.2f}): {'met' if best[0] >= 0.5 else 'not met'}.")
+    for variant, what in (("shared", "one shared policy instead of per-role policies"),
+                          ("sparse", "no dense shaping and no curriculum")):
+        for learner, base in main.items():
+            other = learners.get(f"{learner}__{variant}")
+            if other is None:
+                continue
+            parts = [f"{opponent} {_compare(base[f'vs_{opponent}'], other[f'vs_{opponent}'])}"
+                     for opponent in ("random", "scripted")]
+            lines.append(f"{NAMES[learner]} with {what}: against " + "; against ".join(parts) + ".")
     return lines
+
+
+def _compare(main: dict, other: dict) -> str:
+    """How the ablation's win rate over decided games stands to the recipe's."""
+    if main["win_rate"] is None or other["win_rate"] is None:
+        return f"{_rate(other)} vs the recipe's {_rate(main)} (too few decided games to compare)"
+    if other["win_rate_ci"][1] < main["win_rate_ci"][0]:
+        change = "worse (intervals apart)"
+    elif other["win_rate_ci"][0] > main["win_rate_ci"][1]:
+        change = "better (intervals apart)"
+    else:
+        change = "no difference the intervals can show"
+    return f"{_rate(other)} vs the recipe's {_rate(main)}: {change}"
 
 
 def render(result: dict, doc: str) -> None:
@@ -366,8 +388,8 @@ def render(result: dict, doc: str) -> None:
         f"Written by `benchmarks/soccer_study.py` from `benchmarks/results/soccer_study.json` "
         f"(measured {result['date'][:10]}, `{result['command']}`, on {result['machine'].get('cpu', 'this machine')}).",
         "",
-        f"Each learner trained {len(s['seeds'])} seeds by self-play (ML-Agents-style opponent pool), "
-        f"{s['jobs']} runs at a time on 2 cores; env steps per run: "
+        f"Each learner trained seeds {', '.join(map(str, s['seeds']))} by self-play (an ML-Agents-style opponent "
+        f"pool), {s['jobs']} run(s) at a time on this 2-core machine; env steps per run: "
         + ", ".join(f"{NAMES[l]} {n:,}" for l, n in s["budgets"].items())
         + f". Games: first goal wins, {s['max_cycles']} steps at most, {s['games_per_side']} seeded games per pair "
         "and side. Intervals are Wilson 95% intervals of the win rate over decided games.",
@@ -383,7 +405,8 @@ def render(result: dict, doc: str) -> None:
                    f"{_wdl(v['vs_scripted'])} | {_rate(v['vs_scripted'])} | {_wdl(v['vs_learners'])} | "
                    f"{_rate(v['vs_learners'])} | {REPORT_002[v['learner']] if v['variant'] == 'main' else ''} | "
                    f"{v['wall_s_max'] / 60:.1f} |")
-    out += ["", "## Verdict", ""] + verdict(data["learners"]) + [""]
+    out += ["", "## Verdict", ""] + [line if line.startswith("- ") else f"{line}\n" for line in verdict(data["learners"])]
+    out += [""]
     out += ["## Runs", "", "| run | env steps/s | wall (min) | episodes | final Elo | vs random | vs scripted | rating (μ) |",
             "|---|---:|---:|---:|---:|---:|---:|---:|"]
     for name, r in data["runs"].items():

@@ -41,6 +41,11 @@ def test_verdicts_follow_the_intervals():
     assert "random team, PPO: 0.95" in text and "— met" in text  # 95 of 100 decided
     assert "random team, A2C: 0.90" in text  # 9 of 10: the target is met at 0.90
     assert "scripted team for the best learner (PPO, 0.60): met" in text
+    learners["ppo__sparse"] = {**_learner("ppo", (50, 50), vs_random=(5, 5), vs_scripted=(5, 5)), "variant": "sparse"}
+    text = "\n".join(soccer_study.verdict(learners))
+    assert "PPO with no dense shaping and no curriculum: against random 0.50" in text
+    assert "against random 0.50 [0.24, 0.76] vs the recipe's 0.95 [0.89, 0.98]: worse (intervals apart)" in text
+    assert "against scripted 0.50 [0.24, 0.76] vs the recipe's 0.60 [0.31, 0.83]: no difference" in text
 
 
 def test_a_tiny_study_trains_plays_and_renders(tmp_path):
