@@ -80,7 +80,13 @@ def assert_same_weights(algo, a, b):
     if algo == "ppo":
         from stable_baselines3 import PPO
 
-        pairs = zip(PPO.load(a).policy.parameters(), PPO.load(b).policy.parameters())
+        from baselines.common.independent import Team, is_team_checkpoint
+
+        if is_team_checkpoint(a):
+            pairs = [(p, q) for x, y in zip(Team.load(PPO, a).models, Team.load(PPO, b).models)
+                     for p, q in zip(x.policy.parameters(), y.policy.parameters())]
+        else:
+            pairs = zip(PPO.load(a).policy.parameters(), PPO.load(b).policy.parameters())
     else:
         module = MODULES[algo]
         x, y = module.load_learner(a), module.load_learner(b)
@@ -96,12 +102,16 @@ SELF_PLAY_ARGS = {"ppo": ["--algo-n-steps", "20", "--algo-batch-size", "40"],
                   "happo": ["--algo-n-steps", "15", "--algo-hidden", "16,16"]}
 
 
-@pytest.mark.parametrize("algo", ["ppo", "maac", "happo"])
-def test_a_resumed_self_play_run_continues_exactly(tmp_path, capsys, algo):
+@pytest.mark.parametrize("algo, extra", [("ppo", []), ("maac", []), ("happo", []),
+                                         ("ppo", ["--mode", "independent"]),
+                                         ("ppo", ["--curriculum-advance", "8", "--curriculum-steps", "120"])],
+                         ids=["ppo", "maac", "happo", "ppo-roles", "ppo-curriculum"])
+def test_a_resumed_self_play_run_continues_exactly(tmp_path, capsys, algo, extra):
     """The opponent pool (snapshots, drawn opponent, its stream) resumes with the learner, for SB3
-    learners and for the package's off-policy ones (whose actors the opponents play)."""
+    learners (one shared model, or per-role models with a kickoff curriculum) and for the
+    package's own learners (whose actors the opponents play)."""
     common = ["--algo", algo, "--env-id", "soccer_twos-v0", "--env-kwargs", '{"obs_type": "vector", "max_cycles": 20}',
-              "--n-envs", "2", "--self-play", "--save-steps", "40", "--swap-steps", "20", *SELF_PLAY_ARGS[algo]]
+              "--n-envs", "2", "--self-play", "--save-steps", "40", "--swap-steps", "20", *SELF_PLAY_ARGS[algo], *extra]
     whole = train(capsys, *common, "--total-timesteps", "160", "--runs-dir", str(tmp_path / "whole"))
     first = train(capsys, *common, "--total-timesteps", "80", "--runs-dir", str(tmp_path / "first"))
     second = train(capsys, "--algo", algo, "--resume", final(first), "--total-timesteps", "80",
@@ -351,3 +361,18 @@ def test_training_flushes_denormal_floats(tmp_path, capsys):
     assert (tiny * 1.0).item() != 0.0
     train(capsys, "--algo", "maddpg", *ANT, *ALGO_ARGS["maddpg"], "--total-timesteps", "40", "--runs-dir", str(tmp_path))
     assert (tiny * 1.0).item() == 0.0
+
+
+def test_independent_models_resume_exactly(tmp_path, capsys):
+    """One model per agent, in threads that take turns: SB3 draws from the global generators, so
+    only a fixed order makes runs reproducible and a resumed run equal the uninterrupted one."""
+    common = ["--algo", "ppo", *ANT, *ALGO_ARGS["ppo"], "--mode", "independent"]
+    whole = train(capsys, *common, "--total-timesteps", "400", "--runs-dir", str(tmp_path / "whole"))
+    again = train(capsys, *common, "--total-timesteps", "400", "--runs-dir", str(tmp_path / "again"))
+    first = train(capsys, *common, "--total-timesteps", "200", "--runs-dir", str(tmp_path / "first"))
+    second = train(capsys, "--algo", "ppo", "--resume", final(first), "--total-timesteps", "200",
+                   "--runs-dir", str(tmp_path / "second"))
+    assert episodes(whole) == episodes(again)
+    assert episodes(first) + episodes(second) == episodes(whole)
+    assert_same_weights("ppo", final(whole), final(again))
+    assert_same_weights("ppo", final(whole), final(second))

@@ -2,10 +2,17 @@
 
 Each model runs SB3's own ``learn`` loop (rollout collection, updates, logging) in a thread of
 its own, on an :class:`AgentView` — a ``VecEnv`` whose slots are that agent's slots of every
-copy. The views meet at a barrier on every ``reset`` and ``step``: once every model has chosen its
-actions, one joint step of the underlying :class:`~pz_faultyrobots.wrappers.sb3.PettingZooVecEnv`
-is taken and each view gets its agent's share. All models must use the same rollout length, so
-they reach each step together; results do not depend on thread timing.
+copy. The views meet on every ``reset`` and ``step``: once every model has chosen its actions,
+one joint step of the underlying :class:`~pz_faultyrobots.wrappers.sb3.PettingZooVecEnv` is taken
+and each view gets its agent's share. All models must use the same rollout length, so they reach
+each step together.
+
+The threads take turns (:class:`Lockstep` passes a baton): model 0 computes until it reaches the
+env, then model 1, ..., and the last one takes the joint step; only the baton holder runs.
+SB3 samples actions and shuffles minibatches from torch's and NumPy's global generators, so
+threads running at once would draw from them in an order set by thread timing; taking turns
+makes a run reproducible, and a resumed run continue exactly as the uninterrupted one (the GIL
+left no parallelism to lose).
 
 :class:`Team` bundles the models for evaluation (``predict`` on all slots), checkpoints (one zip
 holding every model) and loading.
@@ -22,7 +29,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
 
 class Lockstep:
-    """The shared env and the barrier where the agents' views meet."""
+    """The shared env, where the agents' views meet, and the baton their threads pass on."""
 
     def __init__(self, venv):
         self.venv = venv
@@ -31,12 +38,14 @@ class Lockstep:
         self.actions: list = [None] * self.n_agents
         self.pending = None
         self.result = None
-        self.barrier = threading.Barrier(self.n_agents, action=self._run)
+        self.turn = 0  # the agent whose thread may run now
+        self.steps = 0  # joint resets and steps taken
+        self.aborted = False
+        self._cond = threading.Condition()
 
     def _run(self) -> None:
-        # Exactly one thread runs this once all agents have arrived.
-        kind = self.pending
-        if kind == "reset":
+        # The last agent's thread runs this, once every agent has given its actions.
+        if self.pending == "reset":
             self.result = self.venv.reset()
         else:
             sample = np.asarray(self.actions[0])
@@ -45,18 +54,38 @@ class Lockstep:
                 joint[i::self.n_agents] = actions  # slot c * n_agents + i is agent i of copy c
             self.result = self.venv.step(joint)
 
+    def wait_turn(self, agent: int, after: int = -1) -> None:
+        """Block until ``agent`` holds the baton (and more than ``after`` joint steps were taken)."""
+        with self._cond:
+            self._cond.wait_for(lambda: self.aborted or (self.turn == agent and self.steps > after))
+            if self.aborted:
+                raise RuntimeError("another agent's training thread failed")
+
+    def pass_turn(self, agent: int) -> None:
+        """Hand the baton from ``agent`` to the next one."""
+        with self._cond:
+            self.turn = (agent + 1) % self.n_agents
+            self._cond.notify_all()
+
     def meet(self, kind: str, agent: int, actions=None):
+        """``agent`` (holding the baton) gives its actions and waits for the joint result and its
+        next turn; the last agent takes the joint step."""
         self.pending = kind
         if actions is not None:
             self.actions[agent] = actions
-        try:
-            self.barrier.wait()
-        except threading.BrokenBarrierError:
-            raise RuntimeError("another agent's training thread failed") from None
+        taken = self.steps
+        if agent == self.n_agents - 1:
+            self._run()
+            with self._cond:
+                self.steps += 1
+        self.pass_turn(agent)
+        self.wait_turn(agent, after=taken)
         return self.result
 
     def abort(self) -> None:
-        self.barrier.abort()
+        with self._cond:
+            self.aborted = True
+            self._cond.notify_all()
 
 
 class AgentView(VecEnv):
@@ -151,14 +180,17 @@ def learn_side_by_side(models: list, lockstep: Lockstep, total_timesteps: int, c
     """Run every model's ``learn`` in its own thread until each has ``total_timesteps``."""
     errors: list[BaseException] = []
 
-    def work(model, callback):
+    def work(agent, model, callback):
         try:
+            lockstep.wait_turn(agent)  # the threads take turns from the start (see the module docstring)
             model.learn(total_timesteps=total_timesteps, callback=callback, reset_num_timesteps=reset_num_timesteps)
+            lockstep.pass_turn(agent)
         except BaseException as error:  # noqa: BLE001  (re-raised in the caller)
             errors.append(error)
             lockstep.abort()
 
-    threads = [threading.Thread(target=work, args=(m, c), daemon=True) for m, c in zip(models, callbacks)]
+    threads = [threading.Thread(target=work, args=(i, m, c), daemon=True)
+               for i, (m, c) in enumerate(zip(models, callbacks))]
     for thread in threads:
         thread.start()
     for thread in threads:
