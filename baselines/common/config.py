@@ -141,7 +141,7 @@ class RunConfig:
     total_timesteps: int = option(100_000, "env steps to train for in this run, all copies together (one per copy "
                                   "per step, in which every agent acts)", low=1)
     mode: str = option("shared", "'shared': one policy for every agent; 'independent': one model per agent "
-                       "(SB3 learners)", choices=MODES)
+                       "(SB3 learners; with --self-play one per role, striker and goalie)", choices=MODES)
     seed: int = option(0, "seed of the networks, the env copies and the fault draws", low=0)
     runs_dir: str = option("runs", "parent folder of the run directory")
     run_name: str = option("", "run directory name (default: <env>__<algo>__<seed>__<time>)")
