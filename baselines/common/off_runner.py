@@ -76,8 +76,8 @@ def train_off_policy(algo_name: str, module, algo_cfg, env_cfg: EnvConfig, run_c
     run directory. ``selfplay`` (soccer twos): the learner trains the blue team against snapshots
     of its own actors, drawn from the opponent pool the SB3 learners use, played in one batch."""
     import pz_faultyrobots
-    from baselines.common.sb3_runner import make_venv
     from baselines.common.curriculum import from_config as curriculum_from_config
+    from baselines.common.sb3_runner import make_venv
     from baselines.common.selfplay import OpponentPool, SelfPlayConfig, opponent_policy, split_teams
 
     selfplay = selfplay or SelfPlayConfig()
