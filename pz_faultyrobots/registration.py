@@ -1,4 +1,5 @@
-"""Registration of every env in PettingZoo's registry, and the Gymnasium-style ``make``."""
+"""Registration of every env in PettingZoo's registry (and the single-agent ones in Gymnasium's),
+and the Gymnasium-style ``make``."""
 
 from __future__ import annotations
 
@@ -10,6 +11,10 @@ NAMESPACE = "faultyrobots"
 ENVS = {
     "faulty_ant-v0": ("pz_faultyrobots.faulty_ant_v0", "MuJoCo Ant split into 2/4/8 agents, with faults"),
     "soccer_twos-v0": ("pz_faultyrobots.soccer_twos_v0", "2v2 MuJoCo soccer (striker + goalie), ray perception"),
+}
+#: Gymnasium (single-agent) envs: name -> (entry point, one-line description)
+GYM_ENVS = {
+    "FaultyAnt-v0": ("pz_faultyrobots.faulty_ant_gym:FaultyAntGymEnv", "the whole faulty ant as one Gymnasium agent"),
 }
 
 
@@ -40,6 +45,12 @@ def register_envs() -> None:
             pettingzoo.register("parallel", env_id, entry_point=f"{module}:parallel_env")
         if env_id not in pettingzoo.aec_registry:
             pettingzoo.register("aec", env_id, entry_point=f"{module}:env")
+    import gymnasium
+
+    for name, (entry_point, _doc) in GYM_ENVS.items():
+        env_id = f"{NAMESPACE}/{name}"
+        if env_id not in gymnasium.registry:
+            gymnasium.register(env_id, entry_point=entry_point)
 
 
 def make(env_id: str, **kwargs):
@@ -51,3 +62,5 @@ def pprint_registry() -> None:
     """Print the ids of this package's envs with a line on each."""
     for name, (_module, doc) in ENVS.items():
         print(f"{NAMESPACE}/{name:<20} {doc}")
+    for name, (_entry, doc) in GYM_ENVS.items():
+        print(f"{NAMESPACE}/{name:<20} {doc} (gymnasium.make)")
