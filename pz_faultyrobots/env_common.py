@@ -19,6 +19,36 @@ from gymnasium.utils import EzPickle, seeding
 from pettingzoo import ParallelEnv
 
 
+#: The observation dtypes an env can give (``observation_dtype``).
+OBSERVATION_DTYPES = ("float32", "float64")
+
+
+def observation_dtype(value) -> np.dtype:
+    """``value`` ("float32", "float64" or the NumPy types) as a dtype; a ``ValueError`` naming the
+    choices otherwise."""
+    try:
+        dtype = None if value is None else np.dtype(value)  # np.dtype(None) would be float64
+    except TypeError:
+        dtype = None
+    if dtype is None or dtype.name not in OBSERVATION_DTYPES:
+        raise ValueError(f"Unknown observation_dtype {value!r}; valid: {', '.join(OBSERVATION_DTYPES)}")
+    return dtype
+
+
+def agent_groups_of(keys: dict) -> dict[str, list[str]]:
+    """Agents grouped by ``keys[agent] = (name, spec)``: agents with the same name and spec share a
+    group named ``name`` (``name_2``, ... when one name has several specs)."""
+    groups: dict[str, list[str]] = {}
+    names: dict = {}
+    for agent, (name, spec) in keys.items():
+        key = (name, spec)
+        if key not in names:
+            taken = sum(1 for n, _ in names if n == name)
+            names[key] = name if not taken else f"{name}_{taken + 1}"
+        groups.setdefault(names[key], []).append(agent)
+    return groups
+
+
 class FaultyParallelEnv(ParallelEnv, EzPickle):
     """Base of the package's ``ParallelEnv``s (the subclass's docstring documents the env)."""
 

@@ -35,6 +35,8 @@ ANT = {
         faults=["weak(hip_1|hip_2, magnitude=0.3, probability=0.5)", "delay(agent_5, magnitude=2)",
                 "sensor_stuck(leg_4, start_step=3)", "sensor_dropout(ankle_1)", "stuck(hip_3)", "inverted(leg_2)"],
     ),
+    "8x1-padded-float32": dict(partition="8x1", pad_observations=True, observation_dtype="float32",
+                               fault_observation=True, faults=["dead(leg_1, start_step=5)"]),
 }
 SOCCER = {
     "discrete-rays": dict(),
@@ -42,6 +44,8 @@ SOCCER = {
     "discrete-vector": dict(obs_type="vector", frame_stack=1),
     "continuous-vector-team": dict(action_type="continuous", obs_type="vector", reward_mode="team"),
     "shaping-no-terminate": dict(shaping=("ball_seen", "face_ball"), terminate_on_goal=False),
+    "flat-float64-dense": dict(action_type="discrete_flat", observation_dtype="float64", obs_type="vector",
+                               shaping=("ball_to_goal", "approach_ball"), terminate_on_goal=False),
     "faults": dict(
         fault_observation=True,
         faults=["dead(blue_striker, start_step=3)", "noisy(purple, magnitude=0.3)",
@@ -165,7 +169,8 @@ def test_info_keys_same_at_reset_and_every_step(config):
             for agent, info in infos.items():
                 assert set(info) == keys[agent]
                 assert all(numeric(v) for v in info.values()), info
-                assert info["fault_mask"].shape == env.action_space(agent).shape
+                space = env.action_space(agent)  # Discrete(27): one choice of 3 drives
+                assert info["fault_mask"].shape == ((3,) if space.shape == () else space.shape)
             actions = {agent: env.action_space(agent).sample() for agent in env.agents}
             _, _, _, _, infos = env.step(actions)
         for agent, info in infos.items():

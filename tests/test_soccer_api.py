@@ -50,7 +50,7 @@ def test_registry_and_metadata():
 @pytest.mark.parametrize(
     "kwargs, message",
     [
-        (dict(action_type="joystick"), "valid: discrete, continuous"),
+        (dict(action_type="joystick"), "valid: discrete, discrete_flat, continuous"),
         (dict(obs_type="pixels"), "valid: rays, vector"),
         (dict(reward_mode="sparse"), "valid: roles, team"),
         (dict(shaping=("dribble",)), "valid: ball_seen, face_ball"),

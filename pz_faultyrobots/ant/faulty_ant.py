@@ -11,7 +11,7 @@
 | Action Shape         | `(actuators of the agent,)`: 4, 2 or 1                                 |
 | Action Values        | [-1, 1] (finite values outside are clipped; NaN/inf raise `ValueError`) |
 | Observation Shape    | per agent, see the table below (42 for `4x2`, `obsk=1`)               |
-| Observation Values   | (-inf, inf), float64                                                   |
+| Observation Values   | (-inf, inf), float64 (or float32: `observation_dtype`)                 |
 | State Shape          | (105,): the Ant-v5 observation (27 without contact forces)             |
 
 Gymnasium's MuJoCo **Ant** (`Ant-v5`: same `ant.xml`, `frame_skip` 5, same reward terms and
@@ -118,12 +118,16 @@ Episodes are counted per env instance across resets. `env.active_faults` lists w
 candidate draws, noise) comes from `reset(seed=...)` on its own stream, so adding faults does not
 change the initial states of a seeded run.
 
+`env.agent_groups` names the agents of one kind (the same actuator kinds and spaces): one group
+for 2x4, 2x4d and 4x2, `hip` and `ankle` for 8x1 — the group maps TorchRL and BenchMARL ask for.
+
 ### Arguments
 
 ```python
 faulty_ant_v0.parallel_env(
     partition="4x2", obsk=1, local_categories=None, global_categories=("qpos", "qvel"),
-    faults=None, fault_observation=False, max_cycles=1000, render_mode=None,
+    faults=None, fault_observation=False, pad_observations=False, observation_dtype="float64",
+    max_cycles=1000, render_mode=None,
     xml_file="ant.xml", frame_skip=5, forward_reward_weight=1.0, ctrl_cost_weight=0.5,
     contact_cost_weight=5e-4, healthy_reward=1.0, main_body=1, terminate_when_unhealthy=True,
     healthy_z_range=(0.2, 1.0), contact_force_range=(-1.0, 1.0), reset_noise_scale=0.1,
@@ -140,6 +144,8 @@ faulty_ant_v0.parallel_env(
 | `global_categories` | tuple of str | `("qpos", "qvel")` | torso readings appended to every agent's vector |
 | `faults` | list of `Fault`/str | `None` | the fault schedule |
 | `fault_observation` | bool | `False` | append one health value per own actuator to each observation |
+| `pad_observations` | bool | `False` | zero-pad every observation to the largest agent's size (as SuperSuit's `pad_observations_v0`; 8x1's hips see 29 values, its ankles 32) |
+| `observation_dtype` | str | `"float64"` | `"float64"` or `"float32"` (for torch clients) |
 | `max_cycles` | int ≥ 1 | `1000` | steps before truncation (Ant-v5's `max_episode_steps`) |
 | `render_mode` | str | `None` | `"rgb_array"` (frames from `render()`) or `"human"` (a viewer; needs a display) |
 | the Ant-v5 kwargs | | Ant-v5's | as `gymnasium.make("Ant-v5", ...)`, meanings unchanged |
@@ -169,7 +175,8 @@ from pz_faultyrobots.ant.layout import (
     resolve_partition,
     validate_categories,
 )
-from pz_faultyrobots.env_common import FaultyParallelEnv
+from pz_faultyrobots.env_common import FaultyParallelEnv, agent_groups_of
+from pz_faultyrobots.env_common import observation_dtype as observation_dtype_of
 from pz_faultyrobots.faults import FaultInjector, FaultTarget
 
 __all__ = ["FaultyAntEnv", "PAPER_R1", "PAPER_R2"]
@@ -206,6 +213,8 @@ class FaultyAntEnv(FaultyParallelEnv):
         global_categories: tuple[str, ...] = ("qpos", "qvel"),
         faults=None,
         fault_observation: bool = False,
+        pad_observations: bool = False,
+        observation_dtype="float64",
         max_cycles: int = 1000,
         render_mode: str | None = None,
         xml_file: str = "ant.xml",
@@ -250,6 +259,8 @@ class FaultyAntEnv(FaultyParallelEnv):
             global_categories=global_categories,
             faults=faults,
             fault_observation=fault_observation,
+            pad_observations=pad_observations,
+            observation_dtype=observation_dtype,
             max_cycles=max_cycles,
             render_mode=render_mode,
             width=width,
@@ -278,6 +289,8 @@ class FaultyAntEnv(FaultyParallelEnv):
             local_categories, global_categories, self.obsk, include_cfrc_ext_in_observation
         )
         self.fault_observation = bool(fault_observation)
+        self.pad_observations = bool(pad_observations)
+        self.observation_dtype = observation_dtype_of(observation_dtype)
 
         # -- agents, action and observation index tables (computed once) ------------------
         self.partition = resolve_partition(partition)
@@ -298,6 +311,11 @@ class FaultyAntEnv(FaultyParallelEnv):
             if self.fault_observation:  # health values live after the readings in the source
                 index = np.concatenate((index, n_readings + ctrl_index))
             tables.append(index)
+        self._pad_index = None
+        if self.pad_observations:  # gather zeros from one slot past the readings (and health values)
+            self._pad_index = n_readings + (len(physics.ctrl_low) if self.fault_observation else 0)
+            width = max(len(t) for t in tables)
+            tables = [np.concatenate((t, np.full(width - len(t), self._pad_index, dtype=np.intp))) for t in tables]
         sizes = {len(t) for t in tables}
         if len(sizes) == 1:  # homogeneous agents: one 2-D gather, rows are the observations
             self._obs_table = np.stack(tables)
@@ -309,9 +327,15 @@ class FaultyAntEnv(FaultyParallelEnv):
         self._mask_index = act_index
 
         self.observation_spaces = {
-            agent: gymnasium.spaces.Box(-np.inf, np.inf, shape=(len(t),), dtype=np.float64)
+            agent: gymnasium.spaces.Box(-np.inf, np.inf, shape=(len(t),), dtype=self.observation_dtype)
             for agent, t in zip(self.possible_agents, tables)
         }
+        #: Agents of the same kind (actuator kinds and spaces), e.g. 8x1's hips and ankles: the
+        #: group maps of TorchRL and BenchMARL.
+        self.agent_groups = agent_groups_of({
+            agent: ("_".join(dict.fromkeys(name.split("_")[0] for name in group)),
+                    (self.observation_spaces[agent].shape, len(group)))
+            for agent, group in zip(self.possible_agents, self.partition)})
         low = physics.ctrl_low.astype(np.float32)
         high = physics.ctrl_high.astype(np.float32)
         self.action_spaces = {
@@ -430,7 +454,11 @@ class FaultyAntEnv(FaultyParallelEnv):
         if self.fault_observation:
             _, health = self.injector.mask_and_health(self._t)
             readings = np.concatenate((readings, health))
+        if self._pad_index is not None:
+            readings = np.append(readings, 0.0)
         gathered = readings[self._obs_table]
+        if self.observation_dtype != gathered.dtype:
+            gathered = gathered.astype(self.observation_dtype)
         if self._obs_slices is None:
             return dict(zip(self.possible_agents, gathered))
         return {a: gathered[s] for a, s in zip(self.possible_agents, self._obs_slices)}

@@ -39,6 +39,8 @@ class RandomPlayer:
     def __call__(self, observation=None):
         if hasattr(self.space, "nvec"):
             return self.rng.integers(0, self.space.nvec)
+        if hasattr(self.space, "n"):  # Discrete(27): one choice
+            return int(self.rng.integers(0, self.space.n))
         return self.rng.uniform(self.space.low, self.space.high).astype(np.float32)
 
 
@@ -56,7 +58,8 @@ class _Heuristic:
         self.sign = float(physics.attack_sign[self.index])
         self.opponent_goal = np.array([self.sign * spec.half_length, 0.0])
         self.own_goal = -self.opponent_goal
-        self.discrete = self.env.action_type == "discrete"
+        self.discrete = self.env.action_type != "continuous"
+        self.flat = self.env.action_type == "discrete_flat"
 
     def _pose(self):
         physics = self.env.physics
@@ -88,6 +91,8 @@ class _Heuristic:
         choice = np.zeros(3, dtype=np.int64)
         choice[command > DEADBAND] = 1
         choice[command < -DEADBAND] = 2
+        if self.flat:
+            return int(choice[0] * 9 + choice[1] * 3 + choice[2])
         return choice
 
     def _attack(self, me, yaw, ball):

@@ -5,7 +5,7 @@
 | Creation             | `pz_faultyrobots.make("soccer_twos-v0")`                                  |
 |----------------------|----------------------------------------------------------------------------|
 | Also                 | `pettingzoo.make("parallel", "faultyrobots/soccer_twos-v0")`, `soccer_twos_v0.parallel_env()` / `.env()` |
-| Actions              | Discrete (`MultiDiscrete([3, 3, 3])`) or continuous (`Box(-1, 1, (3,))`)   |
+| Actions              | Discrete (`MultiDiscrete([3, 3, 3])`, or `Discrete(27)`) or continuous (`Box(-1, 1, (3,))`) |
 | Parallel API         | Yes (AEC through `soccer_twos_v0.env()`)                                   |
 | Agents               | `blue_striker`, `blue_goalie`, `purple_striker`, `purple_goalie`           |
 | Observation Shape    | `rays`: (336,) = 3 frames × 14 rays × 8; `vector`: (81,) = 3 frames × 27   |
@@ -25,7 +25,9 @@ can play either side (the pitch seen by purple is blue's turned by half a turn).
 
 `action_type="discrete"` (default): three branches of three choices, as Unity:
 `[forward/back, left/right, rotate]` with `0` = none, `1` = forward / left / counter-clockwise,
-`2` = back / right / clockwise. `action_type="continuous"`: `[forward, left, ccw]` in [-1, 1]
+`2` = back / right / clockwise. `action_type="discrete_flat"`: the same 27 combinations as one
+`Discrete(27)` choice `9·a₀ + 3·a₁ + a₂` (for libraries whose discrete path expects one
+categorical action, e.g. BenchMARL). `action_type="continuous"`: `[forward, left, ccw]` in [-1, 1]
 (finite values outside are clipped). Full forward drives 3 m/s, full sideways 2 m/s, full turn
 3 rad/s (top speeds, reached with a 0.25 s time constant).
 
@@ -57,6 +59,8 @@ forward, y left): ball position and velocity (0–3), teammate position and velo
 opponents' striker (8–11) and goalie (12–15), own goal centre (16, 17), opponent goal centre (18,
 19), own velocity (20, 21), own yaw rate (22), own position on the pitch in the team's frame
 (23, 24: x towards the opponent goal), cos and sin of the heading in that frame (25, 26).
+
+`env.agent_groups` is `{"blue": [...], "purple": [...]}`, the teams.
 
 With `fault_observation=True` each observation ends with 3 health values (forward, lateral,
 rotate drive: 1 healthy, 0 faulty, `magnitude` for `weak`). `state()` is `qpos` then `qvel` of
@@ -128,14 +132,16 @@ within [0, 1]: noise saturates).
 soccer_twos_v0.parallel_env(
     action_type="discrete", obs_type="rays", frame_stack=3, reward_mode="roles", shaping=(),
     shaping_roles=("striker",), shaping_weights=None, terminate_on_goal=True, max_cycles=1000, kickoff_jitter=1.0,
-    kick_speed=6.0, ray_length=20.0, faults=None, fault_observation=False, render_mode=None,
+    kick_speed=6.0, ray_length=20.0, faults=None, fault_observation=False, observation_dtype="float32",
+    render_mode=None,
     width=640, height=480, camera="broadcast",
 )
 ```
 
 | Parameter | Type | Default | Description |
 |-----------|------|---------|-------------|
-| `action_type` | str | `"discrete"` | `"discrete"` or `"continuous"` |
+| `action_type` | str | `"discrete"` | `"discrete"`, `"discrete_flat"` or `"continuous"` |
+| `observation_dtype` | str | `"float32"` | `"float32"` or `"float64"` |
 | `obs_type` | str | `"rays"` | `"rays"` or `"vector"` |
 | `frame_stack` | int ≥ 1 | `3` | frames per observation |
 | `reward_mode` | str | `"roles"` | `"roles"` or `"team"` |
@@ -167,6 +173,7 @@ import numpy as np
 from gymnasium.utils import EzPickle
 
 from pz_faultyrobots.env_common import FaultyParallelEnv
+from pz_faultyrobots.env_common import observation_dtype as observation_dtype_of
 from pz_faultyrobots.faults import FaultInjector, FaultTarget
 from pz_faultyrobots.soccer.arena import DRIVES, PLAYERS, TEAMS
 from pz_faultyrobots.soccer.soccer_base import (
@@ -183,7 +190,7 @@ from pz_faultyrobots.soccer.soccer_base import (
 __all__ = ["SoccerTwosEnv"]
 
 _CHOICES = {
-    "action_type": ("discrete", "continuous"),
+    "action_type": ("discrete", "discrete_flat", "continuous"),
     "obs_type": ("rays", "vector"),
     "reward_mode": ("roles", "team"),
 }
@@ -195,6 +202,9 @@ _ROLES = ("striker", "goalie")
 #: Discrete choice -> drive command, per branch: 0 none, 1 positive, 2 negative.
 _LEVELS = np.array([0.0, 1.0, -1.0])
 _LEVEL_OF = dict(enumerate(_LEVELS.tolist()))
+#: Discrete(27) choice -> the 3 drive commands of its (a0, a1, a2) = divmod choices.
+_FLAT_CHOICES = np.array([[k // 9, k // 3 % 3, k % 3] for k in range(27)])
+_FLAT_LEVELS = _LEVELS[_FLAT_CHOICES]
 _ZEROS = [0.0, 0.0, 0.0, 0.0]
 _BALL = RAY_TAGS.index("ball")
 
@@ -227,6 +237,7 @@ class SoccerTwosEnv(FaultyParallelEnv):
         ray_length: float = 20.0,
         faults=None,
         fault_observation: bool = False,
+        observation_dtype="float32",
         render_mode: str | None = None,
         width: int = 640,
         height: int = 480,
@@ -248,6 +259,7 @@ class SoccerTwosEnv(FaultyParallelEnv):
             ray_length=ray_length,
             faults=faults,
             fault_observation=fault_observation,
+            observation_dtype=observation_dtype,
             render_mode=render_mode,
             width=width,
             height=height,
@@ -294,6 +306,7 @@ class SoccerTwosEnv(FaultyParallelEnv):
         self.terminate_on_goal = bool(terminate_on_goal)
         self.kickoff_jitter = float(kickoff_jitter)
         self.fault_observation = bool(fault_observation)
+        self.observation_dtype = observation_dtype_of(observation_dtype)
         self.physics = SoccerPhysics(ray_length=ray_length, kick_speed=kick_speed)
         physics = self.physics
         camera_id = mujoco.mj_name2id(physics.model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
@@ -317,11 +330,14 @@ class SoccerTwosEnv(FaultyParallelEnv):
         size = self._frame_size * self.frame_stack + 3 * self.fault_observation
         high = 1.0 if obs_type == "rays" else np.inf
         self.observation_spaces = {
-            p: gymnasium.spaces.Box(-high if obs_type == "vector" else 0.0, high, (size,), dtype=np.float32)
+            p: gymnasium.spaces.Box(-high if obs_type == "vector" else 0.0, high, (size,), dtype=self.observation_dtype)
             for p in PLAYERS
         }
+        self.agent_groups = {team: [p for p in PLAYERS if p.startswith(team + "_")] for team in TEAMS}
         if action_type == "discrete":
             self.action_spaces = {p: gymnasium.spaces.MultiDiscrete([3, 3, 3]) for p in PLAYERS}
+        elif action_type == "discrete_flat":
+            self.action_spaces = {p: gymnasium.spaces.Discrete(27) for p in PLAYERS}
         else:
             self.action_spaces = {p: gymnasium.spaces.Box(-1.0, 1.0, (3,), dtype=np.float32) for p in PLAYERS}
         n_state = physics.model.nq + physics.model.nv
@@ -473,6 +489,8 @@ class SoccerTwosEnv(FaultyParallelEnv):
     def _command(self, actions) -> np.ndarray:
         """Validate the actions and lay them out as the 12 drive commands, in [-1, 1]."""
         parts = self._check_actions(actions)
+        if self.action_type == "discrete_flat":
+            return self._flat_command(parts)
         if self.action_type == "discrete":
             try:  # the usual case, integer arrays of 3 choices: plain Python is the quickest path
                 levels = _LEVEL_OF
@@ -514,6 +532,16 @@ class SoccerTwosEnv(FaultyParallelEnv):
             raise ValueError(f"actions of {bad} contain NaN or inf")
         return np.clip(command, -1.0, 1.0)
 
+    def _flat_command(self, parts) -> np.ndarray:
+        """Discrete(27) choices (integers, or integer arrays of one element) as the 12 commands."""
+        choices = []
+        for agent, part in zip(PLAYERS, parts):
+            choice = self._real_array(agent, part, "iu")
+            if choice.size != 1 or not 0 <= int(choice.reshape(-1)[0]) < 27:
+                raise ValueError(f"action of {agent} must be one integer in [0, 27) (Discrete(27)), got {part!r}")
+            choices.append(int(choice.reshape(-1)[0]))
+        return _FLAT_LEVELS[choices].reshape(-1)
+
     def _perceive(self) -> tuple[np.ndarray, np.ndarray]:
         """This step's frames as the players perceive them (faults applied), and ball sightings."""
         physics = self.physics
@@ -533,7 +561,8 @@ class SoccerTwosEnv(FaultyParallelEnv):
         if self.fault_observation:
             _, health = self.injector.mask_and_health(self._t)
             parts = [*parts, health.reshape(4, 3).astype(np.float32)]
-        return dict(zip(PLAYERS, np.concatenate(parts, axis=1)))
+        rows = np.concatenate(parts, axis=1, dtype=self.observation_dtype)
+        return dict(zip(PLAYERS, rows))
 
     def _infos(self, reward_goal, existential, ball_seen, face_ball, to_goal, to_ball, goal: int, over: bool,
                unstable: bool = False) -> dict:
