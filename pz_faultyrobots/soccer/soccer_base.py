@@ -121,6 +121,9 @@ class SoccerPhysics:
             for i in range(4)
         ]
         self._player_qpos_list = [tuple(int(i) for i in row) for row in self.player_qpos]
+        # MuJoCo 3.5 added mj_multiRay's `normal` output (before the ray count); older versions
+        # take the same call without it.
+        self._multiray_normal = _multiray_takes_normal(self.model, self.data)
         # Ray rows by (player, geom): the team-relative one-hot tag, or the no-hit flag for
         # "no geom" (id -1); the distance column is filled in per step.
         codes = np.eye(len(RAY_TAGS) + 1, VALUES_PER_RAY, dtype=np.float32)
@@ -295,8 +298,12 @@ class SoccerPhysics:
             heading[:] = rows[:, 0] + 1j * rows[:, 3]
         np.multiply(heading[:, None], self._ray_fan, out=self._ray_xy)
         group, n, length = self._geomgroup, self.n_rays, self.ray_length
-        for point, directions, hit_geom, hit_dist, exclude in self._ray_calls:
-            mujoco.mj_multiRay(model, data, point, directions, group, 1, exclude, hit_geom, hit_dist, None, n, length)
+        if self._multiray_normal:
+            for point, directions, hit_geom, hit_dist, exclude in self._ray_calls:
+                mujoco.mj_multiRay(model, data, point, directions, group, 1, exclude, hit_geom, hit_dist, None, n, length)
+        else:  # MuJoCo < 3.5
+            for point, directions, hit_geom, hit_dist, exclude in self._ray_calls:
+                mujoco.mj_multiRay(model, data, point, directions, group, 1, exclude, hit_geom, hit_dist, n, length)
         dist, geomid = self._dist, self._geomid
         # mj_multiRay's cutoff only culls by bounding sphere: hits past the length are no hits
         # (there are some at almost every step: the far walls).
@@ -335,3 +342,14 @@ class SoccerPhysics:
         out[:, 26] = np.sin(team_yaw)
         points[:, 4:6] = 0.0
         return out.astype(np.float32)
+
+
+def _multiray_takes_normal(model, data) -> bool:
+    """Whether this MuJoCo's ``mj_multiRay`` has the ``normal`` argument (3.5 and later)."""
+    geomid, dist = np.zeros(1, dtype=np.int32), np.zeros(1)
+    point, direction = np.zeros(3), np.array([1.0, 0.0, 0.0])
+    try:
+        mujoco.mj_multiRay(model, data, point, direction, None, 1, -1, geomid, dist, None, 1, 1.0)
+    except TypeError:
+        return False
+    return True
