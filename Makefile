@@ -8,7 +8,7 @@ PIP := $(PY) -m pip
 TORCH ?= torch==2.13.0
 export MUJOCO_GL ?= egl
 
-.PHONY: venv install install-test install-bench install-all demo soccer-demo test bench clean
+.PHONY: venv install install-test install-bench install-all demo soccer-demo test test-min bench clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -48,10 +48,21 @@ soccer-demo: $(PY)
 test: install-test
 	$(PY) -m pytest -n 2 -q tests
 
+# The envs on the lowest versions setup.cfg declares (the baselines and the test extras need
+# newer ones: gymnasium-robotics wants gymnasium >= 1.2), in a virtual environment of their own.
+MIN_VENV ?= .venv-min
+MIN_PINS ?= numpy==1.24.4 mujoco==3.1.6 "gymnasium[mujoco]==1.0.0" pettingzoo==1.27.0
+MIN_TESTS ?= tests/test_ant_env.py tests/test_client_options.py tests/test_fault_spec.py tests/test_gym_ant.py \
+	tests/test_pettingzoo_api.py tests/test_soccer_api.py tests/test_soccer_rules.py
+test-min:
+	test -x $(MIN_VENV)/bin/python || $(PYTHON) -m venv $(MIN_VENV)
+	$(MIN_VENV)/bin/python -m pip install $(MIN_PINS) pytest pytest-xdist -e .
+	$(MIN_VENV)/bin/python -m pytest -n 2 -q -p no:cacheprovider $(MIN_TESTS)
+
 bench: install-bench
 	$(PY) benchmarks/env_throughput.py
 	$(PY) benchmarks/soccer_throughput.py
 	$(PY) benchmarks/render_results.py
 
 clean:
-	rm -rf $(VENV) build dist *.egg-info
+	rm -rf $(VENV) $(MIN_VENV) build dist *.egg-info
