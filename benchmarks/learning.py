@@ -48,7 +48,7 @@ from baselines.common.off_runner import train_off_policy
 from baselines.common.plots import learning_curve
 from baselines.common.run import read_csv
 from pz_faultyrobots.faulty_ant_v0 import PAPER_R2
-from results import write_result
+from results import run_all, write_result
 
 
 ALGOS = ("ppo", "maddpg", "mqf", "maac", "mqf_qmix", "mappo", "happo", "hatrpo")
@@ -157,20 +157,12 @@ def main(argv=None):
             done[trial] = (run_dir, None)
             reused.append(run_dir)
             print(f"{trial[0]} seed {trial[1]}: reusing {run_dir}", flush=True)
-    todo = [t for t in trials if t not in done]
-    if args.jobs == 1:
-        for trial in todo:
-            done[trial] = train_one(*trial, args)
-            print(f"{trial[0]} seed {trial[1]}: {done[trial][1]:.0f} s ({done[trial][0]})", flush=True)
-    elif todo:
-        import concurrent.futures
-        import multiprocessing
-        with concurrent.futures.ProcessPoolExecutor(args.jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
-            futures = {pool.submit(train_one, *trial, args): trial for trial in todo}
-            for future in concurrent.futures.as_completed(futures):
-                trial = futures[future]
-                done[trial] = future.result()
-                print(f"{trial[0]} seed {trial[1]}: {done[trial][1]:.0f} s ({done[trial][0]})", flush=True)
+    def trained(task, result):
+        trial = task[:2]
+        done[trial] = result
+        print(f"{trial[0]} seed {trial[1]}: {result[1]:.0f} s ({result[0]})", flush=True)
+
+    run_all(train_one, [(*t, args) for t in trials if t not in done], args.jobs, trained)
     results = {}
     for algo in args.algos:
         run_dirs, final, evals, rates, times = [], [], [], [], []

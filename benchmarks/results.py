@@ -79,3 +79,21 @@ def write_result(name: str, data: dict, results_dir: str = RESULTS_DIR) -> str:
         f.write("\n")
     os.replace(tmp, path)
     return path
+
+
+def run_all(fn, tasks, jobs: int, report) -> None:
+    """``fn(*task)`` for every task in ``tasks``: in this process with ``jobs == 1``, else ``jobs``
+    at a time in spawned processes; ``report(task, result)`` as each one finishes."""
+    if jobs == 1:
+        for task in tasks:
+            report(task, fn(*task))
+        return
+    if not tasks:
+        return
+    import concurrent.futures
+    import multiprocessing
+
+    with concurrent.futures.ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
+        futures = {pool.submit(fn, *task): task for task in tasks}
+        for future in concurrent.futures.as_completed(futures):
+            report(futures[future], future.result())

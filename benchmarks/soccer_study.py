@@ -215,7 +215,7 @@ def main(argv=None):
     parser.add_argument("--results-dir", default=None)
     parser.add_argument("--doc", default="docs/results/soccer_tournament.md")
     args = parser.parse_args(argv)
-    from results import RESULTS_DIR, write_result
+    from results import RESULTS_DIR, run_all, write_result
 
     results_dir = args.results_dir or RESULTS_DIR
     if args.render:
@@ -231,21 +231,12 @@ def main(argv=None):
         if run_dir:
             done[run] = run_dir
             print(f"{run_name(*run)}: reusing {run_dir}", flush=True)
-    todo = [r for r in runs if r not in done]
-    if args.jobs == 1:
-        for run in todo:
-            done[run], elapsed = train_one(*run, args)
-            print(f"{run_name(*run)}: {elapsed:.0f} s ({done[run]})", flush=True)
-    elif todo:
-        import concurrent.futures
-        import multiprocessing
+    def trained(task, result):
+        run = task[:3]
+        done[run], elapsed = result
+        print(f"{run_name(*run)}: {elapsed:.0f} s ({done[run]})", flush=True)
 
-        with concurrent.futures.ProcessPoolExecutor(args.jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
-            futures = {pool.submit(train_one, *r, args): r for r in todo}
-            for future in concurrent.futures.as_completed(futures):
-                run = futures[future]
-                done[run], elapsed = future.result()
-                print(f"{run_name(*run)}: {elapsed:.0f} s ({done[run]})", flush=True)
+    run_all(train_one, [(*r, args) for r in runs if r not in done], args.jobs, trained)
     if args.train_only:
         return
     from baselines.tournament import run_tournament

@@ -8,10 +8,11 @@ import pytest
 from baselines.common import selfplay
 from baselines.common.config import EnvConfig, RunConfig
 from baselines.common.curriculum import KickoffCurriculum, from_config
-from baselines.common.driver import Checkpointer, RunDriver
+from baselines.common.driver import RunDriver
 from baselines.common.run import read_csv
 from baselines.common.sb3_runner import make_venv
 from baselines.common.selfplay import SelfPlayConfig, TeamOpponents
+from test_driver import _Nothing  # an idle learner's checkpointer
 
 JITTER = 2.5  # the kickoff ball's jitter, metres (the env's documented placement)
 
@@ -27,18 +28,6 @@ def test_the_schedule_is_a_staircase_down_to_the_real_kickoff():
     assert from_config(SelfPlayConfig(), "soccer_twos-v0") is None
     with pytest.raises(ValueError, match="soccer"):
         from_config(SelfPlayConfig(curriculum_advance=5.0), "faulty_ant-v0")
-
-
-class _Nothing(Checkpointer):
-    def save(self, path):
-        pass
-
-    @property
-    def policy(self):
-        class Idle:
-            def predict(self, obs, deterministic=True):
-                return np.zeros((len(obs), 3), dtype=np.int64), None
-        return Idle()
 
 
 def test_kickoffs_follow_the_schedule_through_automatic_resets(tmp_path):
