@@ -26,7 +26,9 @@ Slots are ordered copy-major: slot ``c * n_agents + i`` is agent ``agents[i]`` o
 * **Other agents**: ``agents=[...]`` exposes only some agents as slots; every other agent then
   is either an *opponent* or has a policy in ``others={agent: callable(observation) -> action}``
   (scripted players, frozen teammates; called once per agent and copy with the env's raw
-  observation).
+  observation). ``others`` may also be a factory ``others(env) -> {agent: policy}``, called once
+  for each copy with that copy's env (in its worker with ``processes=True``): for players that
+  read their own copy, such as soccer's scripted heuristics.
 * **Opponents** (self-play): ``opponents=[...]`` with ``opponent_policy=callable(observations)
   -> actions`` are agents driven by one batched policy, typically a snapshot of the slots' own
   policy. Their observations are formatted exactly like slot observations (same padding and
@@ -188,10 +190,10 @@ class _CopyRunner:
     ``reset`` and ``step`` return the slots' results and the opponents' formatted observations.
     """
 
-    def __init__(self, env, layout: SlotLayout, others: Mapping[str, Callable], state: bool = False):
+    def __init__(self, env, layout: SlotLayout, others, state: bool = False):
         self.env = env
         self.layout = layout
-        self.others = dict(others)
+        self.others = dict(others(env) if callable(others) else others)
         self.state = bool(state)
         driven = [a for a in self.others if a in layout.agents or a in layout.opponents]
         if driven:
@@ -349,7 +351,8 @@ class PettingZooVecEnv(VecEnv):
     :param env_fns: one factory per env copy, each returning a new ``ParallelEnv``.
     :param agents: the agents that become slots (default: all ``possible_agents``).
     :param others: per-agent policies for agents that are neither slots nor opponents,
-        ``{agent: raw env observation -> action}``, called once per agent and copy.
+        ``{agent: raw env observation -> action}``, called once per agent and copy; or a factory
+        ``env -> {agent: policy}`` called once per copy with its env.
     :param opponents: agents driven by ``opponent_policy`` (e.g. self-play's other team). Their
         observations are formatted like slot observations; with ``agent_indicator`` opponent
         ``i`` gets slot ``i``'s one-hot.
@@ -376,7 +379,7 @@ class PettingZooVecEnv(VecEnv):
         self,
         env_fns: Sequence[Callable[[], Any]],
         agents: Sequence[str] | None = None,
-        others: Mapping[str, Callable] | None = None,
+        others: Mapping[str, Callable] | Callable[[Any], Mapping[str, Callable]] | None = None,
         opponents: Sequence[str] | None = None,
         opponent_policy: Callable[[np.ndarray], np.ndarray] | None = None,
         agent_indicator: bool = False,
@@ -390,7 +393,7 @@ class PettingZooVecEnv(VecEnv):
         env_fns = list(env_fns)
         if not env_fns:
             raise ValueError("env_fns must hold at least one env factory")
-        others = dict(others or {})
+        others = others if callable(others) else dict(others or {})
         opponents = list(opponents or ())
         if bool(opponents) != (opponent_policy is not None):
             raise ValueError("opponents and opponent_policy go together: give both or neither")
