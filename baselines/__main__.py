@@ -1,4 +1,4 @@
-"""Command line: ``python -m baselines train|evaluate|plot|experiment|report|tournament ...`` (console script
+"""Command line: ``python -m baselines train|evaluate|watch|plot|experiment|report|tournament ...`` (console script
 ``faultyrobots``).
 
 Examples::
@@ -9,6 +9,7 @@ Examples::
     python -m baselines train --algo=mqf --algo-batch-size 128 --preset PAPER_R2
     python -m baselines train --algo mqf --help         # the options of one algorithm
     python -m baselines evaluate runs/<run>/checkpoints/final.zip --episodes 10 --faults "dead(leg_1)"
+    python -m baselines watch runs/<run>/checkpoints/final.zip --faults none --faults "dead(leg_1)"
     python -m baselines plot runs/<run seed 0> runs/<run seed 1> --out curve.png
     python -m baselines train --algo ppo --env-id soccer_twos-v0 --self-play --save-steps 20000
     python -m baselines experiment malfunction --algos happo mqf --seeds 0 1 2 3 4   # on Ray Tune
@@ -226,6 +227,16 @@ def _main(argv) -> int:
     evaluate.add_argument("--seed", type=_parse_value(int, "--seed"), default=0)
     evaluate.add_argument("--device", default="cpu", help="torch device: cpu, cuda or auto")
 
+    watch = commands.add_parser("watch", parents=[common], help="write a video of a checkpoint's policy, healthy "
+                                                                 "and under faults")
+    watch.add_argument("checkpoint", help="a checkpoint .zip from a run's checkpoints/")
+    watch.add_argument("--faults", action="append", default=None,
+                       help="a ';'-separated fault list per video, 'none' for healthy (repeatable; default: none)")
+    watch.add_argument("--steps", type=_parse_value(int, "--steps"), default=300, help="steps per video at most")
+    watch.add_argument("--seed", type=_parse_value(int, "--seed"), default=0)
+    watch.add_argument("--size", type=_parse_value(int, "--size"), nargs=2, default=[480, 360], metavar=("W", "H"))
+    watch.add_argument("--out", default="", help="output directory (default: runs/watch__<time>)")
+
     plot = commands.add_parser("plot", parents=[common], help="learning curves (mean and spread per algorithm, "
                                                                "faults marked)")
     plot.add_argument("runs", nargs="+", help="run directories (e.g. one per seed and algorithm)")
@@ -288,6 +299,8 @@ def _main(argv) -> int:
         return _train(args, fields)
     if args.command == "evaluate":
         return _evaluate(args)
+    if args.command == "watch":
+        return _watch(args)
     if args.command == "experiment":
         return _experiment(args)
     if args.command == "report":
@@ -418,6 +431,49 @@ def _evaluate(args) -> int:
         if "win_rate" in r:
             line += f"; won {r['wins']}, drew {r['draws']}, lost {r['losses']}; goals {r['goals_for']:.0f}:{r['goals_against']:.0f}"
         print(line)
+    return 0
+
+
+def _watch(args) -> int:
+    """One episode of the checkpoint's policy (deterministic) per fault condition, as a video; a
+    self-play team plays the random team, as in evaluation."""
+    import time
+
+    import numpy as np
+
+    import pz_faultyrobots
+    from baselines.common.config import EnvConfig, from_dict
+    from baselines.common.plots import write_video
+    from baselines.common.sb3_runner import make_venv
+    from baselines.common.training import load_policy, parse_conditions
+
+    if args.steps < 1 or min(args.size) < 16:
+        raise UserError("--steps must be at least 1 and --size at least 16 16")
+    policy, meta = load_policy(args.checkpoint)
+    saved = from_dict(EnvConfig, meta.get("configs", {})["EnvConfig"])
+    env_cfg = EnvConfig(**{**dataclasses.asdict(saved), "env_kwargs": {
+        **saved.env_kwargs, "render_mode": "rgb_array", "width": args.size[0], "height": args.size[1]}})
+    agents = meta.get("agents")
+    partial = bool(agents) and len(agents) < len(pz_faultyrobots.make(saved.env_id, **saved.make_kwargs()).possible_agents)
+    out = args.out or os.path.join("runs", "watch__" + time.strftime("%Y%m%d-%H%M%S"))
+    for name, faults in parse_conditions(args.faults or ["none"]):
+        venv = make_venv(env_cfg, faults, n_envs=1, processes=False, monitor=False,
+                         agents=agents if partial else None, opponents="random" if partial else None)
+        env = venv.runners[0].env
+        venv.seed(args.seed)
+        obs = venv.reset()
+        frames, total = [env.render()], 0.0
+        for _ in range(args.steps):
+            actions, _ = policy.predict(obs, deterministic=True)
+            obs, rewards, _, infos = venv.step(actions)
+            total += float(np.mean(rewards))
+            if "reset_info" in infos[0]:  # the episode ended (the copy has already started the next)
+                break
+            frames.append(env.render())
+        path = write_video(os.path.join(out, "".join(c if c.isalnum() else "_" for c in name).strip("_") or "none"),
+                           frames, env.metadata["render_fps"])
+        venv.close()
+        print(f"[{name}] {len(frames)} frames, return {total:.2f}: {path}")
     return 0
 
 

@@ -452,9 +452,8 @@ def _heatmap(path: str, matrix: np.ndarray, names) -> str:
 
 def _video(stem: str, match, env_kwargs: dict, faults) -> str:
     """One game rendered (broadcast camera) to ``stem.mp4`` (``.gif`` without imageio-ffmpeg)."""
-    import imageio.v2 as imageio
-
     import pz_faultyrobots
+    from baselines.common.plots import write_video
 
     blue, purple, seed = match
     kwargs = {**env_kwargs, "render_mode": "rgb_array", "width": 480, "height": 360}
@@ -467,13 +466,4 @@ def _video(stem: str, match, env_kwargs: dict, faults) -> str:
          seed, (blue, purple), frames)
     fps = env.metadata["render_fps"]
     env.close()
-    os.makedirs(os.path.dirname(stem), exist_ok=True)
-    import importlib.util
-
-    if importlib.util.find_spec("imageio_ffmpeg") is not None:
-        path = stem + ".mp4"
-        imageio.mimwrite(path, frames, fps=fps, macro_block_size=8)
-    else:
-        path = stem + ".gif"
-        imageio.mimwrite(path, frames[::2], duration=2 / fps)
-    return path
+    return write_video(stem, frames, fps)

@@ -4,9 +4,10 @@ soccer twos, then a tournament, and the verdict on the report's ranking.
 Report 002 trained PPO, A2C, MADDPG and MAAC by self-play for about 10,000 episodes and ranked
 them by win rate (its Table 1: A2C 0.54, MAAC 0.28, PPO 0.12, MADDPG 0.03). Here every learner
 trains ``--seeds`` seeds (3) with the package's own commands (``baselines.ppo.train``,
-``baselines.a2c.train``, ``train_off_policy``), each run within its ``--minutes`` budget of one
-core (30; the env-step budget of each learner, :data:`BUDGETS`, was chosen so that a run fits it
-with two runs sharing this 2-core machine: ``--jobs 2``), in one of the :data:`VARIANTS`:
+``baselines.a2c.train``, ``train_off_policy``), each for its learner's env-step budget
+(:data:`BUDGETS`, meant to fit issue 14's 30 minutes of one core with two runs at once,
+``--jobs 2``; estimated from rates measured beside other work: the result records every run's
+wall time, and the rendered page states the longest), in one of the :data:`VARIANTS`:
 
 * ``main`` — the recipe: per-role policies (a striker and a goalie network: PPO and A2C with
   ``--mode independent``; MADDPG and MAAC always have one actor per agent), Unity's team rewards,
@@ -43,7 +44,8 @@ import time
 
 LEARNERS = ("ppo", "a2c", "maddpg", "maac")
 VARIANTS = ("main", "shared", "sparse")
-#: env steps per run: each fits 30 minutes of one core with two runs at once on this machine
+#: env steps per run, meant to fit 30 minutes of one core with two runs at once (estimates: a
+#: PPO pilot of 1.5M took 43 minutes beside three other processes, 586 env steps/s)
 BUDGETS = {"ppo": 1_500_000, "a2c": 1_500_000, "maddpg": 500_000, "maac": 200_000}
 #: report 002's Table 1 (win rates by self-play)
 REPORT_002 = {"a2c": 0.54, "maac": 0.28, "ppo": 0.12, "maddpg": 0.03}

@@ -223,3 +223,20 @@ def learning_curve(run_dirs: list[str], path: str, title: str = "", metric: str 
 
     plt.close(fig)
     return path
+
+
+def write_video(stem: str, frames: list, fps: float) -> str:
+    """``frames`` (RGB arrays) to ``stem.mp4``, or ``stem.gif`` (every other frame) where
+    imageio-ffmpeg is not installed; the path written."""
+    import importlib.util
+
+    import imageio.v2 as imageio
+
+    os.makedirs(os.path.dirname(stem) or ".", exist_ok=True)
+    if importlib.util.find_spec("imageio_ffmpeg") is not None:
+        path = stem + ".mp4"
+        imageio.mimwrite(path, frames, fps=fps, macro_block_size=8)
+    else:
+        path = stem + ".gif"
+        imageio.mimwrite(path, frames[::2], duration=2 / fps)
+    return path
