@@ -415,12 +415,7 @@ def _evaluate(args) -> int:
     config = {"algo": meta.get("algo"), "agents": meta.get("agents"), **meta.get("configs", {})}
     env_cfg = from_dict(EnvConfig, config["EnvConfig"])
     agents = config.get("agents")
-    all_agents = None
-    if agents:
-        import pz_faultyrobots
-
-        all_agents = pz_faultyrobots.make(env_cfg.env_id, **env_cfg.make_kwargs()).possible_agents
-    partial = bool(agents) and len(agents) < len(all_agents)  # a self-play team: it plays the random team
+    partial = _partial_team(env_cfg, agents)
     conditions = parse_conditions(args.faults or ["none"])
     results = evaluate(policy, lambda f: make_venv(env_cfg, f, n_envs=1, processes=False, monitor=False,
                                                    agents=agents if partial else None,
@@ -434,6 +429,14 @@ def _evaluate(args) -> int:
     return 0
 
 
+def _partial_team(env_cfg, agents) -> bool:
+    """Whether a checkpoint's ``agents`` are only some of its env's (a self-play team, which then
+    plays the random team)."""
+    import pz_faultyrobots
+
+    return bool(agents) and len(agents) < len(pz_faultyrobots.make(env_cfg.env_id, **env_cfg.make_kwargs()).possible_agents)
+
+
 def _watch(args) -> int:
     """One episode of the checkpoint's policy (deterministic) per fault condition, as a video; a
     self-play team plays the random team, as in evaluation."""
@@ -441,7 +444,6 @@ def _watch(args) -> int:
 
     import numpy as np
 
-    import pz_faultyrobots
     from baselines.common.config import EnvConfig, from_dict
     from baselines.common.plots import write_video
     from baselines.common.sb3_runner import make_venv
@@ -454,7 +456,7 @@ def _watch(args) -> int:
     env_cfg = EnvConfig(**{**dataclasses.asdict(saved), "env_kwargs": {
         **saved.env_kwargs, "render_mode": "rgb_array", "width": args.size[0], "height": args.size[1]}})
     agents = meta.get("agents")
-    partial = bool(agents) and len(agents) < len(pz_faultyrobots.make(saved.env_id, **saved.make_kwargs()).possible_agents)
+    partial = _partial_team(saved, agents)
     out = args.out or os.path.join("runs", "watch__" + time.strftime("%Y%m%d-%H%M%S"))
     for name, faults in parse_conditions(args.faults or ["none"]):
         venv = make_venv(env_cfg, faults, n_envs=1, processes=False, monitor=False,
