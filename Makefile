@@ -8,7 +8,7 @@ PIP := $(PY) -m pip
 TORCH ?= torch==2.13.0
 export MUJOCO_GL ?= egl
 
-.PHONY: venv install install-test install-bench install-all demo soccer-demo test test-min bench clean
+.PHONY: venv install install-test install-bench install-all demo soccer-demo test test-min test-rllib bench clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -46,7 +46,15 @@ soccer-demo: $(PY)
 	$(PY) examples/soccer_match.py --purple scripted-dead
 
 test: install-test
-	$(PY) -m pytest -n 2 -q tests
+	$(PY) -m pytest -n 2 -q -m "not rllib" tests
+
+# RLlib pins gymnasium (1.2.2 for ray 2.6x): its example's tests run in an environment of their own.
+RLLIB_VENV ?= .venv-rllib
+test-rllib:
+	test -x $(RLLIB_VENV)/bin/python || $(PYTHON) -m venv $(RLLIB_VENV)
+	$(RLLIB_VENV)/bin/python -m pip install "$(TORCH)"
+	$(RLLIB_VENV)/bin/python -m pip install "ray[rllib]" pytest -e .
+	$(RLLIB_VENV)/bin/python -m pytest -q -p no:cacheprovider -m rllib tests/test_rllib.py
 
 # The envs on the lowest versions setup.cfg declares (the baselines and the test extras need
 # newer ones: gymnasium-robotics wants gymnasium >= 1.2), in a virtual environment of their own.

@@ -187,10 +187,15 @@ class PolicyTeam:
 
 
 def resolve(spec: str) -> str:
-    """A team name as given: ``scripted``, ``random``, a checkpoint ``.zip``, or a run directory
-    (its ``checkpoints/final.zip``); raises ``FileNotFoundError``/``ValueError`` naming the choices."""
+    """A team name as given: ``scripted``, ``random``, a checkpoint ``.zip``, ``pretrained:<name>``
+    or a run directory (its ``checkpoints/final.zip``); raises ``FileNotFoundError``/``ValueError``
+    naming the choices."""
     if spec in BUILT_IN:
         return spec
+    if spec.startswith("pretrained:"):
+        from baselines import pretrained
+
+        return pretrained.resolve(spec)
     if os.path.isdir(spec):
         path = os.path.join(spec, "checkpoints", "final.zip")
         if not os.path.exists(path):
@@ -198,7 +203,8 @@ def resolve(spec: str) -> str:
         return path
     if os.path.exists(spec):
         return spec
-    raise ValueError(f"unknown team {spec!r}: give {' or '.join(BUILT_IN)}, a checkpoint .zip or a run directory")
+    raise ValueError(f"unknown team {spec!r}: give {' or '.join(BUILT_IN)}, a checkpoint .zip, pretrained:<name> "
+                     "or a run directory")
 
 
 def make_team(spec: str, env, side: str, seed: int = 0, loaded: dict | None = None):

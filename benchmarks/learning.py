@@ -21,6 +21,11 @@ run directory already under ``--out`` whose saved configuration equals the one t
 would train (same learner config, env, steps, seed) instead of training it again, so that seeds
 can be added to an earlier run; the result lists which runs were reused.
 
+``--archive FILE`` (a ``.tar.gz``) carries finished runs between machines or sittings: it is
+rewritten after every finished run with the small files of every finished run under ``--out``
+(configuration, CSVs, summary; no checkpoints or TensorBoard events), and read back into ``--out``
+before ``--reuse`` looks for runs — commit it, and a later invocation elsewhere reuses its runs.
+
 Writes ``result.json`` into ``--out`` and the result file ``benchmarks/results/learning.json``
 (``learning_maddpg_obs.json`` with ``--maddpg-critic obs``, ``learning_8x1.json`` with
 ``--partition 8x1``; ``--name`` chooses) that ``render_results.py`` renders.
@@ -126,6 +131,42 @@ def finished_run(algo: str, seed: int, args) -> str | None:
     return None
 
 
+#: the files of a run directory that ``--reuse`` and the result need
+RUN_FILES = ("config.json", "summary.txt", "evaluations.csv", "episodes.csv", "trainer_faults.csv")
+
+
+def write_archive(path: str, out: str) -> int:
+    """Rewrite ``path`` with :data:`RUN_FILES` of every finished run under ``out``; the runs written."""
+    import tarfile
+
+    runs = sorted(d for d in os.listdir(out) if os.path.exists(os.path.join(out, d, "summary.txt")))
+    tmp = path + ".tmp"
+    with tarfile.open(tmp, "w:gz") as archive:
+        for run in runs:
+            for name in RUN_FILES:
+                file = os.path.join(out, run, name)
+                if os.path.exists(file):
+                    archive.add(file, arcname=f"{run}/{name}")
+    os.replace(tmp, path)
+    return len(runs)
+
+
+def read_archive(path: str, out: str) -> int:
+    """Unpack the runs of ``path`` that ``out`` does not hold yet; how many."""
+    import tarfile
+
+    added = 0
+    with tarfile.open(path) as archive:
+        members = [m for m in archive.getmembers() if m.isfile() and m.name.count("/") == 1
+                   and m.name.split("/")[1] in RUN_FILES and ".." not in m.name]
+        for run in sorted({m.name.split("/")[0] for m in members}):
+            if os.path.exists(os.path.join(out, run)):
+                continue
+            archive.extractall(out, members=[m for m in members if m.name.startswith(run + "/")], filter="data")
+            added += 1
+    return added
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--algos", nargs="+", default=["ppo", "maddpg", "mqf"], choices=ALGOS)
@@ -140,6 +181,8 @@ def main(argv=None):
     parser.add_argument("--jobs", type=int, default=1, help="runs trained at once (one process each)")
     parser.add_argument("--reuse", action="store_true",
                         help="take finished runs under --out with this benchmark's configuration instead of retraining")
+    parser.add_argument("--archive", default="",
+                        help="a .tar.gz of the finished runs' small files: read into --out first, rewritten as runs finish")
     parser.add_argument("--results-dir", default=None, help="where the result file goes ('' to skip writing it)")
     parser.add_argument("--name", default="",
                         help="result file name in benchmarks/results/ (default: learning, or learning_maddpg_<critic>)")
@@ -150,6 +193,8 @@ def main(argv=None):
     if args.jobs < 1:
         parser.error("--jobs must be at least 1")
     trials = [(algo, seed) for algo in args.algos for seed in args.seeds]
+    if args.archive and os.path.exists(args.archive):
+        print(f"{read_archive(args.archive, args.out)} runs unpacked from {args.archive}", flush=True)
     done, reused = {}, []
     for trial in trials:
         run_dir = finished_run(*trial, args) if args.reuse else None
@@ -161,6 +206,8 @@ def main(argv=None):
         trial = task[:2]
         done[trial] = result
         print(f"{trial[0]} seed {trial[1]}: {result[1]:.0f} s ({result[0]})", flush=True)
+        if args.archive:
+            write_archive(args.archive, args.out)
 
     run_all(train_one, [(*t, args) for t in trials if t not in done], args.jobs, trained)
     results = {}

@@ -389,6 +389,31 @@ def render_learning(record: dict) -> str:
     return "\n\n".join(parts)
 
 
+def render_pretrained(record: dict) -> str:
+    data, settings = record["data"], record["data"]["settings"]
+    random = data["random"]
+    rows = []
+    for name, entry in data["policies"].items():
+        ev = entry["evaluation"]
+        rows.append([f"`pretrained:{name}`", entry["description"],
+                     f"{ev['none']['mean_return']:.1f} ± {ev['none']['std_return']:.1f} "
+                     f"({ev['none']['mean_return'] / random['mean']:.1f}× random)",
+                     f"{ev['dead(leg_1)']['mean_return']:.1f} ± {ev['dead(leg_1)']['std_return']:.1f}",
+                     f"{entry['bytes'] / 1e3:.0f} kB"])
+    rows.append(["random actions", "uniform in [-1, 1]", f"{random['mean']:.1f} ± {random['std']:.1f}", "", ""])
+    header = ["policy", "what", "return, healthy", "return, `dead(leg_1)`", "file"]
+    commands = sorted({entry["command"] for entry in data["policies"].values()})
+    return "\n\n".join([
+        paragraph(f"{measured(record)}: deterministic evaluation, {settings['episodes']} episodes of "
+                  f"{settings['env']} per condition from seed {settings['evaluation_seed']} (mean ± standard "
+                  f"deviation over episodes); a uniformly random policy on the same env as the peer. Built in "
+                  f"{data['wall_s'] / 60:.0f} minutes."),
+        table(header, rows, "llrrr"),
+        paragraph("Trained by " + "; ".join(f"`{c}`" for c in commands) + " (one run: the healthy policy is its "
+                  "checkpoint at the fault, the other its end)."),
+    ])
+
+
 SOCCER_TEAMS = {"maddpg": "MADDPG, discrete (critics on the state)", "mqf": "MQF, continuous (VDN)",
                 "maac": "MAAC, discrete (attention critics)",
                 "random": "random", "scripted": "scripted striker + goalkeeper"}
@@ -456,6 +481,7 @@ RENDERERS: dict[str, Callable[[dict], str]] = {
     "maac_throughput": render_maac_throughput,
     "onpolicy_throughput": render_onpolicy_throughput,
     "experiment_throughput": render_experiment_throughput,
+    "pretrained": render_pretrained,
 }
 
 

@@ -73,7 +73,7 @@ class FaultyAntGymEnv(gymnasium.Env):
         self.metadata = {**self.metadata, "render_fps": self.ant.metadata["render_fps"]}
         self.action_space = self.ant.action_space(_AGENT)
         n = self.ant.state_space.shape[0] + (len(CTRL_ORDER) if self.ant.fault_observation else 0)
-        self.observation_space = gymnasium.spaces.Box(-np.inf, np.inf, (n,), dtype=np.float64)
+        self.observation_space = gymnasium.spaces.Box(-np.inf, np.inf, (n,), dtype=self.ant.observation_dtype)
 
     def _observe(self, observations: dict) -> np.ndarray:
         state = self.ant.state()

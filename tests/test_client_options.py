@@ -1,6 +1,7 @@
 """Env options for other libraries' clients: padded observations, the observation dtype, agent
 groups, and soccer's one-choice discrete actions. Each is checked against the plain env."""
 
+import gymnasium
 import numpy as np
 import pytest
 
@@ -49,6 +50,27 @@ def test_float32_observations_are_the_float64_ones_rounded():
     for bad in ("float16", "int32", "double-ish", None):
         with pytest.raises(ValueError, match="valid: float32, float64"):
             pz_faultyrobots.make("faulty_ant-v0", observation_dtype=bad)
+
+
+def test_the_state_comes_in_the_observation_dtype():
+    """A torch client reading ``state()`` for a critic gets the dtype it asked for (BenchMARL's
+    MAPPO critic failed on a float64 state), rounded from the same numbers."""
+    plain = pz_faultyrobots.make("faulty_ant-v0")
+    single = pz_faultyrobots.make("faulty_ant-v0", observation_dtype="float32")
+    plain.reset(seed=2), single.reset(seed=2)
+    for _ in zip(_steps(plain, np.random.default_rng(2)), _steps(single, np.random.default_rng(2))):
+        assert single.state().dtype == single.state_space.dtype == np.float32
+        np.testing.assert_array_equal(single.state(), plain.state().astype(np.float32))
+    assert plain.state().dtype == plain.state_space.dtype == np.float64
+    for dtype in ("float32", "float64"):
+        soccer = pz_faultyrobots.make("soccer_twos-v0", observation_dtype=dtype)
+        soccer.reset(seed=0)
+        assert soccer.state().dtype == soccer.state_space.dtype == np.dtype(dtype)
+        np.testing.assert_array_equal(
+            soccer.state(), np.concatenate((soccer.physics.data.qpos, soccer.physics.data.qvel)).astype(dtype))
+    gym_env = gymnasium.make("faultyrobots/FaultyAnt-v0", observation_dtype="float32")
+    obs, _ = gym_env.reset(seed=0)
+    assert obs.dtype == gym_env.observation_space.dtype == np.float32
 
 
 @pytest.mark.parametrize("partition", list(PARTITIONS))

@@ -50,3 +50,25 @@ def test_a_run_saved_before_a_config_field_existed_counts_as_its_default(tmp_pat
     json.dump(config, open(path, "w"))
     learning.main(common + ["--reuse"])
     assert "reusing" not in capsys.readouterr().out
+
+
+def test_an_archive_carries_finished_runs_to_a_fresh_machine(tmp_path, capsys):
+    import shutil
+    import tarfile
+
+    out, archive = str(tmp_path / "runs"), str(tmp_path / "runs.tar.gz")
+    common = ["--algos", "maddpg", "--env-steps", "400", "--eval-episodes", "1", "--out", out, "--results-dir", "",
+              "--seeds", "0", "--archive", archive]
+    first = learning.main(common)
+    with tarfile.open(archive) as tar:
+        names = tar.getnames()
+    assert sorted(os.path.basename(n) for n in names) == sorted(
+        f for f in learning.RUN_FILES if os.path.exists(os.path.join(first["maddpg"]["runs"][0], f)))
+    assert not any("checkpoints" in n or "tfevents" in n for n in names)
+    shutil.rmtree(out)  # a fresh clone: only the committed archive is left
+    capsys.readouterr()
+    second = learning.main(common + ["--reuse"])
+    printed = capsys.readouterr().out
+    assert "1 runs unpacked" in printed and "maddpg seed 0: reusing" in printed
+    assert second["maddpg"]["eval"] == first["maddpg"]["eval"]
+    assert second["maddpg"]["last10"] == first["maddpg"]["last10"]

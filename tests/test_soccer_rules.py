@@ -321,8 +321,8 @@ def test_no_ray_sees_a_wall_and_a_goal_at_the_same_distance():
 
 def _distances(env):
     """Each player's distance to the ball, and the ball's to blue's and purple's opponent goals,
-    from the raw state (qpos: ball free joint first, then x, y, yaw per player)."""
-    q = env.state()
+    from the simulator's qpos in float64 (ball free joint first, then x, y, yaw per player)."""
+    q = env.physics.data.qpos
     ball = q[:2]
     players = q[7:19].reshape(4, 3)[:, :2]
     to_ball = np.linalg.norm(players - ball, axis=1)

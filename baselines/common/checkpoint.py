@@ -111,6 +111,9 @@ def check_resume(algo: str, env_cfg, run_cfg) -> dict:
     """The metadata of ``run_cfg.resume``, after checking that a run of ``algo`` on ``env_cfg``
     in ``run_cfg.mode`` can continue from it."""
     meta = read_checkpoint(run_cfg.resume, algo, env_cfg.env_id, dict(env_cfg.env_kwargs))
+    if meta.get("policy_only"):
+        raise CheckpointError(f"checkpoint {run_cfg.resume} is a policy-only export (a pretrained policy): it holds "
+                              "no optimiser or resume state; resume from its run's own checkpoint")
     mode = meta.get("configs", {}).get("RunConfig", {}).get("mode")
     if mode and mode != run_cfg.mode:
         raise CheckpointError(f"checkpoint {run_cfg.resume} was trained in --mode {mode}, not {run_cfg.mode}")

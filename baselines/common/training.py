@@ -127,12 +127,16 @@ def evaluate(policy, make_venv, conditions, episodes: int, seed: int) -> list[di
 def load_policy(checkpoint: str, device: str = "cpu"):
     """``(policy, meta)``: the policy saved in ``checkpoint`` — any learner's, ours or SB3's —
     ready for ``policy.predict(slot_obs, deterministic=True)``, and the checkpoint's metadata
-    (algorithm, configs, agents). Raises :class:`~baselines.common.checkpoint.CheckpointError`
+    (algorithm, configs, agents). ``checkpoint`` may be ``pretrained:<name>``
+    (:mod:`baselines.pretrained`). Raises :class:`~baselines.common.checkpoint.CheckpointError`
     (one line) for a checkpoint that holds no run configuration or an unknown learner."""
     import importlib
 
     from baselines.common.checkpoint import CheckpointError, read_checkpoint
     from baselines.common.off_runner import LearnerPolicy
+    from baselines.pretrained import resolve
+
+    checkpoint = resolve(checkpoint)
 
     meta = read_checkpoint(checkpoint)
     algo = meta.get("algo")

@@ -342,7 +342,7 @@ class FaultyAntEnv(FaultyParallelEnv):
             agent: gymnasium.spaces.Box(low[idx], high[idx], dtype=np.float32)
             for agent, idx in zip(self.possible_agents, act_index)
         }
-        self.state_space = gymnasium.spaces.Box(-np.inf, np.inf, shape=(n_readings,), dtype=np.float64)
+        self.state_space = gymnasium.spaces.Box(-np.inf, np.inf, shape=(n_readings,), dtype=self.observation_dtype)
 
         # -- faults -------------------------------------------------------------------------
         self.injector = FaultInjector(
@@ -472,8 +472,9 @@ class FaultyAntEnv(FaultyParallelEnv):
         }
 
     def state(self) -> np.ndarray:
-        """The true global state: the Ant-v5 observation, never touched by sensor faults."""
-        return self._state.copy()
+        """The true global state: the Ant-v5 observation, never touched by sensor faults (in
+        ``observation_dtype``)."""
+        return self._state.astype(self.observation_dtype)
 
     # -- rendering -------------------------------------------------------------------------
     def _render_camera(self):

@@ -341,7 +341,7 @@ class SoccerTwosEnv(FaultyParallelEnv):
         else:
             self.action_spaces = {p: gymnasium.spaces.Box(-1.0, 1.0, (3,), dtype=np.float32) for p in PLAYERS}
         n_state = physics.model.nq + physics.model.nv
-        self.state_space = gymnasium.spaces.Box(-np.inf, np.inf, (n_state,), dtype=np.float64)
+        self.state_space = gymnasium.spaces.Box(-np.inf, np.inf, (n_state,), dtype=self.observation_dtype)
 
         self.injector = FaultInjector(self._fault_targets(), -np.ones(12), np.ones(12), faults)
         # The last frame_stack frames, oldest first: (4, frame) arrays made fresh each step and
@@ -591,8 +591,9 @@ class SoccerTwosEnv(FaultyParallelEnv):
         return infos
 
     def state(self) -> np.ndarray:
-        """Positions and velocities of the ball and every player (world frame)."""
-        return self.physics.state()
+        """Positions and velocities of the ball and every player (world frame), in
+        ``observation_dtype``."""
+        return self.physics.state().astype(self.observation_dtype, copy=False)
 
     def _render_camera(self):
         return self._camera_id

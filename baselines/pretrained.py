@@ -1,0 +1,200 @@
+"""Pretrained policies shipped with the package, loadable by name: ``pretrained:<name>``.
+
+Every command that takes a checkpoint (``evaluate``, ``watch``, ``tournament``,
+:func:`baselines.common.training.load_policy`) also takes ``pretrained:<name>``, as
+rl-baselines3-zoo does for its trained agents::
+
+    python -m baselines evaluate pretrained:mappo-ant-4x2 --faults none --faults "dead(leg_1)"
+    python -m baselines watch pretrained:mappo-ant-4x2-leg1-dead --faults "dead(leg_1)"
+
+The policies are *policy-only exports* (:func:`export`) of checkpoints that the package's own
+``train`` command wrote: the learner's weights without optimiser moments or replay/rollout data,
+a few hundred kB each; they act, evaluate and play, but do not resume training. Each entry of
+:data:`PRETRAINED` names the command that trained it; ``python -m baselines.pretrained build``
+runs those commands, exports their checkpoints into ``baselines/pretrained/`` and records each
+one's deterministic evaluation (healthy and with the front-left leg dead) in ``index.json``,
+which ``python -m baselines.pretrained list`` prints.
+"""
+
+from __future__ import annotations
+
+import argparse
+import io
+import json
+import os
+import shlex
+import subprocess
+import sys
+import zipfile
+
+PREFIX = "pretrained:"
+FOLDER = os.path.join(os.path.dirname(os.path.abspath(__file__)), "pretrained")
+INDEX = os.path.join(FOLDER, "index.json")
+_ANT = "--preset PAPER_R2 --env-kwargs '{\"partition\": \"4x2\"}' --n-envs 4 --seed 0 --eval-episodes 10"
+#: name -> what it is, the ``python -m baselines train`` arguments that make it, and the
+#: checkpoint of that run to export (``final``, or the env step of a ``--checkpoint-every`` one)
+PRETRAINED = {
+    "mappo-ant-4x2": {
+        "description": "MAPPO on faulty ant 4x2 (PAPER_R2), healthy: 300k env steps",
+        "train": f"--algo mappo {_ANT} --total-timesteps 600000 --trainer-faults 'step=300000:dead(leg_1)' "
+                 "--checkpoint-every 300000",
+        "checkpoint": 300000,
+    },
+    "mappo-ant-4x2-leg1-dead": {
+        "description": "the same run, 300k env steps more with the front-left leg (leg_1) dead",
+        "train": f"--algo mappo {_ANT} --total-timesteps 600000 --trainer-faults 'step=300000:dead(leg_1)' "
+                 "--checkpoint-every 300000",
+        "checkpoint": "final",
+    },
+}
+
+
+def names() -> list[str]:
+    """The pretrained policies present in this installation."""
+    return sorted(n for n in PRETRAINED if os.path.exists(path(n, check=False)))
+
+
+def path(name: str, check: bool = True) -> str:
+    """The file of pretrained policy ``name``; ``ValueError`` naming the valid names if unknown."""
+    if name not in PRETRAINED:
+        raise ValueError(f"unknown pretrained policy {name!r}; valid: {', '.join(sorted(PRETRAINED))}")
+    file = os.path.join(FOLDER, f"{name}.zip")
+    if check and not os.path.exists(file):
+        raise ValueError(f"pretrained policy {name!r} is not in this installation ({file}); build it with "
+                         "python -m baselines.pretrained build")
+    return file
+
+
+def resolve(checkpoint: str) -> str:
+    """``checkpoint`` itself, or the file of ``pretrained:<name>``."""
+    checkpoint = str(checkpoint)
+    if checkpoint.startswith(PREFIX):
+        return path(checkpoint[len(PREFIX):])
+    return checkpoint
+
+
+def _strip_optimisers(state):
+    """``state`` with every optimiser state dict's per-parameter moments dropped (its
+    ``param_groups`` kept, so it still loads; torch's optimisers start their moments afresh)."""
+    if isinstance(state, dict):
+        if set(state) == {"state", "param_groups"}:
+            return {"state": {}, "param_groups": state["param_groups"]}
+        return {k: _strip_optimisers(v) for k, v in state.items()}
+    return state
+
+
+def export(checkpoint: str, out: str) -> str:
+    """Write a policy-only copy of one of the package's own learners' ``checkpoint`` at ``out``:
+    its weights and metadata (marked ``policy_only``), without optimiser moments, rollout or
+    replay data, or resume state, compressed. It loads wherever a checkpoint is read for acting
+    (:func:`baselines.common.training.load_policy`); ``--resume`` refuses it."""
+    import torch
+
+    from baselines.common.checkpoint import META, read_checkpoint
+    from baselines.common.training import OWN_LEARNERS
+
+    meta = read_checkpoint(checkpoint)
+    if meta.get("algo") not in OWN_LEARNERS:
+        raise ValueError(f"checkpoint {checkpoint} holds a {meta.get('algo')} model; export takes the package's "
+                         f"own learners: {', '.join(OWN_LEARNERS)}")
+    with zipfile.ZipFile(checkpoint) as archive:
+        learner = torch.load(io.BytesIO(archive.read("learner.pt")), weights_only=False)
+        saved = json.loads(archive.read(META))
+    learner = _strip_optimisers(learner)
+    if "buffer" in learner:
+        learner["buffer"] = None  # replay or rollout data: the loader skips a missing one
+    saved.update(policy_only=True, exported_from=os.path.basename(os.path.dirname(os.path.dirname(
+        os.path.abspath(checkpoint)))) + "/" + os.path.basename(checkpoint))
+    buffer = io.BytesIO()
+    torch.save(learner, buffer)
+    os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
+    tmp = out + ".tmp"
+    with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED) as archive:
+        archive.writestr("learner.pt", buffer.getvalue())
+        archive.writestr(META, json.dumps(saved, indent=2, default=str))
+    os.replace(tmp, out)
+    return out
+
+
+def _evaluate(file: str, episodes: int) -> dict:
+    """Deterministic evaluation of ``file``: mean return, healthy and with leg_1 dead."""
+    from baselines.common.config import EnvConfig, from_dict
+    from baselines.common.sb3_runner import make_venv
+    from baselines.common.training import evaluate, load_policy, parse_conditions
+
+    policy, meta = load_policy(file)
+    env_cfg = from_dict(EnvConfig, meta["configs"]["EnvConfig"])
+    results = evaluate(policy, lambda f: make_venv(env_cfg, f, n_envs=1, processes=False, monitor=False),
+                       parse_conditions(["none", "dead(leg_1)"]), episodes, 1000)
+    return {r["condition"]: {"mean_return": r["mean_return"], "std_return": r["std_return"],
+                             "episodes": r["episodes"]} for r in results}
+
+
+def _checkpoint_of(run_dir: str, which) -> str:
+    """``final`` or the first ``step_<n>`` checkpoint at or after env step ``which``."""
+    folder = os.path.join(run_dir, "checkpoints")
+    if which == "final":
+        return os.path.join(folder, "final.zip")
+    steps = sorted(int(f[5:-4]) for f in os.listdir(folder) if f.startswith("step_") and f.endswith(".zip"))
+    at = [s for s in steps if s >= which]
+    if not at:
+        raise FileNotFoundError(f"{folder} holds no checkpoint at or after env step {which} (steps: {steps})")
+    return os.path.join(folder, f"step_{at[0]}.zip")
+
+
+def build(selected, runs_dir: str, episodes: int) -> dict:
+    """Train (each distinct command once), export and evaluate the ``selected`` policies; their
+    index entries."""
+    import glob
+
+    index = json.load(open(INDEX)) if os.path.exists(INDEX) else {}
+    runs = {}
+    for name in selected:
+        spec = PRETRAINED[name]
+        if spec["train"] not in runs:
+            before = set(glob.glob(os.path.join(runs_dir, "*")))
+            command = [sys.executable, "-m", "baselines", "train", *shlex.split(spec["train"]), "--runs-dir",
+                       runs_dir, "--run-name", ""]
+            print("$", " ".join(shlex.quote(c) for c in command), flush=True)
+            subprocess.run(command, check=True)
+            runs[spec["train"]] = max(set(glob.glob(os.path.join(runs_dir, "*"))) - before, key=os.path.getmtime)
+        checkpoint = _checkpoint_of(runs[spec["train"]], spec["checkpoint"])
+        file = export(checkpoint, path(name, check=False))
+        index[name] = {"description": spec["description"],
+                       "command": f"python -m baselines train {spec['train']}",
+                       "checkpoint": spec["checkpoint"], "bytes": os.path.getsize(file),
+                       "evaluation": _evaluate(file, episodes)}
+        print(f"{name}: {file} ({index[name]['bytes']} bytes); {index[name]['evaluation']}", flush=True)
+        with open(INDEX, "w") as f:
+            json.dump(index, f, indent=2)
+    return index
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m baselines.pretrained", description=__doc__.split("\n\n")[0])
+    commands = parser.add_subparsers(dest="command", required=True)
+    commands.add_parser("list", help="the pretrained policies and their evaluations")
+    build_cmd = commands.add_parser("build", help="train, export and evaluate pretrained policies")
+    build_cmd.add_argument("names", nargs="*", help=f"default: all ({', '.join(PRETRAINED)})")
+    build_cmd.add_argument("--runs-dir", default="runs/pretrained")
+    build_cmd.add_argument("--episodes", type=int, default=20)
+    args = parser.parse_args(argv)
+    if args.command == "build":
+        unknown = [n for n in args.names if n not in PRETRAINED]
+        if unknown:
+            parser.error(f"unknown pretrained policy {unknown[0]!r}; valid: {', '.join(PRETRAINED)}")
+        build(args.names or list(PRETRAINED), args.runs_dir, args.episodes)
+        return 0
+    index = json.load(open(INDEX)) if os.path.exists(INDEX) else {}
+    for name in PRETRAINED:
+        entry = index.get(name)
+        where = f"{entry['bytes'] / 1e3:.0f} kB" if entry and name in names() else "not built"
+        print(f"pretrained:{name} ({where}): {PRETRAINED[name]['description']}")
+        for condition, result in (entry or {}).get("evaluation", {}).items():
+            print(f"    [{condition}] {result['mean_return']:.1f} ± {result['std_return']:.1f} over "
+                  f"{result['episodes']} episodes")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
