@@ -266,6 +266,9 @@ def _main(argv) -> int:
     experiment.add_argument("--address", default="", help="a Ray cluster to run on (default: a local Ray)")
     experiment.add_argument("--jobs", type=_parse_value(int, "--jobs"), default=0,
                             help="trials at once on this machine (default: one per CPU core)")
+    experiment.add_argument("--archive", default="",
+                            help="a .tar.gz of the done trials' records, read into --root first and rewritten as "
+                                 "trials finish: carries an experiment to another machine or sitting")
     experiment.add_argument("--no-report", dest="write_report", action="store_false",
                             help="do not write the report at the end")
 
@@ -338,7 +341,7 @@ def _experiment(args) -> int:
         budget = Budget.scaled(args.steps, budget.eval_episodes, name=f"{args.budget}, --steps {args.steps}")
     names = list(EXPERIMENTS) if args.name == "all" else [args.name]
     result = run_experiments(names, budget, list(dict.fromkeys(args.algos)), seeds, args.root, args.address,
-                             args.jobs)
+                             args.jobs, archive=args.archive)
     code = 0
     if result["failed"] or result["skipped"]:
         print(f"{len(result['failed'])} trials failed, {len(result['skipped'])} skipped (their parent failed); run "

@@ -28,6 +28,13 @@ training and the trial's evaluation rollouts); an interrupted experiment, run ag
 trials and continues a killed one from its newest checkpoint (a partial directory is kept as
 ``<trial id>.part<k>`` and the continuation reads back into it).
 
+``--archive FILE`` (a ``.tar.gz``) carries an experiment between machines or sittings whose disks
+are not kept: it is rewritten after every finished trial with the small files of every done trial
+(``trial.json``, configuration, CSVs, summary; no checkpoints or TensorBoard events) and the
+plans, and read back into the root before anything runs. A trial that continues an archived one
+needs its checkpoint, which the archive does not hold: that parent is trained again (seeded, so
+exactly as before) before it.
+
 After training, every trial evaluates deterministic episodes (:func:`rollouts`) of its final
 policy under the faults in force at its end — return, forward distance, control cost actually
 applied, the torso's x–y path — and a trial that continues another also evaluates the policy it
@@ -391,6 +398,75 @@ def train_trial(trial: Trial, root: str, parent_faults: list[str] | None = None,
     return result
 
 
+#: the files of a done trial that an archive keeps: its record, what the report reads
+ARCHIVED_FILES = ("trial.json", "config.json", "episodes.csv", "evaluations.csv", "summary.txt", "trainer_faults.csv")
+
+
+def write_archive(root: str, path: str) -> int:
+    """Rewrite ``path`` (``.tar.gz``) with every plan and the :data:`ARCHIVED_FILES` of every done
+    trial under ``root``, and of the killed attempts (``<id>.part<k>``) done trials continue;
+    the number of trials written."""
+    import tarfile
+
+    trials = os.path.join(root, "trials")
+    names = sorted(os.listdir(trials)) if os.path.isdir(trials) else []
+    done = {n for n in names if is_done(root, n)}
+    keep = done | {n for n in names if ".part" in n and n.split(".part")[0] in done}
+    tmp = path + ".tmp"
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    with tarfile.open(tmp, "w:gz") as archive:
+        for name in sorted(os.listdir(root)):
+            plan_file = os.path.join(root, name, "plan.json")
+            if name != "trials" and os.path.exists(plan_file):
+                archive.add(plan_file, arcname=f"{name}/plan.json")
+        for name in sorted(keep):
+            for file in ARCHIVED_FILES:
+                full = os.path.join(trials, name, file)
+                if os.path.exists(full):
+                    archive.add(full, arcname=f"trials/{name}/{file}")
+    os.replace(tmp, path)
+    return len(done)
+
+
+def read_archive(path: str, root: str) -> int:
+    """Unpack into ``root`` the trials of archive ``path`` that it does not hold (and plans it
+    lacks); the number of trials unpacked."""
+    import tarfile
+
+    added = set()
+    with tarfile.open(path) as archive:
+        for member in archive.getmembers():
+            parts = member.name.split("/")
+            if not member.isfile() or ".." in parts:
+                continue
+            if len(parts) == 3 and parts[0] == "trials" and parts[2] in ARCHIVED_FILES:
+                if os.path.isdir(os.path.join(root, "trials", parts[1])) and parts[1] not in added:
+                    continue
+                added.add(parts[1])
+            elif not (len(parts) == 2 and parts[1] == "plan.json" and not os.path.exists(os.path.join(root, member.name))):
+                continue
+            archive.extract(member, root, filter="data")
+    return len([t for t in added if ".part" not in t])
+
+
+def _reopen_archived_parents(root: str, trials: dict) -> list[str]:
+    """Trials done without the checkpoint a trial still to run continues (unpacked from an
+    archive): their directories are removed so that they train again, first; their ids."""
+    reopened = []
+    changed = True
+    while changed:
+        changed = False
+        for trial in trials.values():
+            if not trial.parent or is_done(root, trial.id) or not is_done(root, trial.parent):
+                continue
+            checkpoint = os.path.join(trial_dir(root, trial.parent), "checkpoints", f"{trial.parent_checkpoint}.zip")
+            if not os.path.exists(checkpoint):
+                shutil.rmtree(trial_dir(root, trial.parent))
+                reopened.append(trial.parent)
+                changed = True
+    return reopened
+
+
 def _continued_at_fault_times(trial: Trial) -> bool:
     """Whether the grids continue ``trial`` from its intermediate checkpoints: the healthy 4x2
     ``PAPER_R2`` run, at the fault times."""
@@ -511,6 +587,7 @@ class Progress:
         self.start = time.time()
         self.finished_cost = 0.0
         self.finished_time = 0.0
+        self.on_done = None  # called after each trial that finishes
 
     @staticmethod
     def cost(trial: Trial) -> float:
@@ -542,6 +619,8 @@ class Progress:
             self.done.add(tid)
             self.finished_cost += self.cost(self.trials[tid])
             print(self.line(f"finished {self.trials[tid].label}"), file=self.out, flush=True)
+            if self.on_done is not None:
+                self.on_done()
         else:
             self.failed.add(tid)
             print(self.line(f"FAILED {self.trials[tid].label}: {error}"), file=self.out, flush=True)
@@ -590,7 +669,7 @@ def experiment_plan(names, budget: Budget, algos, seeds) -> tuple[dict, dict]:
 
 
 def run_experiments(names, budget: Budget, algos=DEFAULT_ALGOS, seeds=DEFAULT_SEEDS, root: str = "experiments",
-                    address: str = "", jobs: int = 0, out=sys.stdout) -> dict:
+                    address: str = "", jobs: int = 0, out=sys.stdout, archive: str = "") -> dict:
     """Run the named experiments' trials that are not done yet on Ray Tune; write each
     experiment's ``plan.json`` (with the learners and seeds of earlier runs of the same budget, so
     its report covers them all). Returns ``{"done": [...], "failed": [...], "skipped": [...]}``
@@ -600,6 +679,8 @@ def run_experiments(names, budget: Budget, algos=DEFAULT_ALGOS, seeds=DEFAULT_SE
     from baselines.common.run import write_json
 
     root = os.path.abspath(root)
+    if archive and os.path.exists(archive):  # earlier sittings' plans and trials, before this one's plans
+        print(f"{read_archive(archive, root)} trials unpacked from {archive}", file=out, flush=True)
     trials, _ = experiment_plan(names, budget, algos, seeds)
     for name in names:
         # the plan (what the report covers) keeps the learners and seeds of earlier runs of this budget
@@ -620,20 +701,27 @@ def run_experiments(names, budget: Budget, algos=DEFAULT_ALGOS, seeds=DEFAULT_SE
             "trials": {tid: t.to_dict() for tid, t in p["trials"].items()}, "parts": p["parts"]})
     print(f"{len(trials)} trials ({', '.join(names)}; budget {budget.name}: T={budget.steps}, "
           f"N={list(budget.fault_steps)}, L={budget.transfer_steps}): ", end="", file=out)
-    return run_trials(trials, root, address, jobs, out)
+    return run_trials(trials, root, address, jobs, out, archive)
 
 
-def run_trials(trials: dict, root: str, address: str = "", jobs: int = 0, out=sys.stdout) -> dict:
+def run_trials(trials: dict, root: str, address: str = "", jobs: int = 0, out=sys.stdout, archive: str = "") -> dict:
     """Run the ``trials`` (``{id: Trial}``) not done yet under ``root`` on Ray Tune, in
-    dependency waves; see :func:`run_experiments`."""
+    dependency waves; see :func:`run_experiments` (and the module for ``archive``)."""
     import ray
     from ray import tune
 
     root = os.path.abspath(root)
+    if archive and os.path.exists(archive):
+        print(f"{read_archive(archive, root)} trials unpacked from {archive}", file=out, flush=True)
+    reopened = _reopen_archived_parents(root, trials)
+    if reopened:
+        print(f"{len(reopened)} archived trials train again for the checkpoints their continuations need", file=out)
     done = {tid for tid in trials if is_done(root, tid)}
     todo = {tid: t for tid, t in trials.items() if tid not in done}
     jobs = jobs or os.cpu_count() or 1
     progress = Progress(trials, done, jobs, out)
+    if archive:
+        progress.on_done = lambda: write_archive(root, archive)
     print(f"{len(done)} done, {len(todo)} to run", file=out, flush=True)
     if not todo:
         return {"done": sorted(done), "failed": [], "skipped": []}

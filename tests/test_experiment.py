@@ -3,6 +3,7 @@ Ray (interrupted and resumed), with its report."""
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -160,7 +161,7 @@ def sensors_run(tmp_path_factory):
     first.wait()
     assert healthy, first.stdout.read()
     stamp = os.stat(root / "trials" / healthy / "trial.json").st_mtime_ns
-    second = _cli(*args[:-1], cwd=root)  # now with the report
+    second = _cli(*args[:-1], "--archive", str(root / "archive.tar.gz"), cwd=root)  # now with the report
     out, _ = second.communicate(timeout=400)
     assert second.returncode == 0, out
     return root, healthy, stamp, out
@@ -192,6 +193,10 @@ def test_an_interrupted_experiment_resumes_without_redoing_finished_trials(senso
         assert result["evaluation"]["before"]["faults"] == [] and result["evaluation"]["after"]["faults"]
     assert {"step_400.zip", "step_800.zip", "final.zip"} <= set(os.listdir(root / "trials" / healthy / "checkpoints"))
     assert "ETA" in out and "finished mappo 4x2 PAPER_R2 sensor_noise" in out
+    import tarfile
+
+    with tarfile.open(root / "archive.tar.gz") as tar:  # rewritten after each trial: all three are in it
+        assert {n.split("/")[1] for n in tar.getnames() if n.endswith("trial.json")} == set(results)
 
 
 def test_rollouts_measure_distance_and_applied_control(sensors_run):
@@ -291,6 +296,40 @@ def test_a_killed_trial_continues_from_its_newest_checkpoint(sensors_run, tmp_pa
     E.train_trial(trial, str(tmp_path))
     assert os.stat(killed / "checkpoints" / "final.zip").st_mtime_ns == stamp
     assert not (tmp_path / "trials" / f"{healthy}.part3").exists()
+
+
+def test_an_archive_carries_the_experiment_and_reopens_parents_it_has_no_checkpoint_of(sensors_run, tmp_path):
+    """The archive holds the done trials' records (no checkpoints); unpacked elsewhere they are
+    done and their histories whole; a trial left to run makes its archived parent train again,
+    exactly as before."""
+    import tarfile
+
+    root, healthy, _, _ = sensors_run
+    archive = str(tmp_path / "sensors.tar.gz")
+    assert E.write_archive(str(root), archive) == 3
+    with tarfile.open(archive) as tar:
+        names = tar.getnames()
+    assert "sensors/plan.json" in names and f"trials/{healthy}/trial.json" in names
+    assert not any("checkpoints" in n or "tfevents" in n for n in names)
+
+    fresh = tmp_path / "fresh"
+    assert E.read_archive(archive, str(fresh)) == 3
+    assert E.read_archive(archive, str(fresh)) == 0  # what is there is kept
+    trials, _ = E.experiment_plan(["sensors"], E.Budget.scaled(1200, E.BUDGETS["cpu"].eval_episodes), ["mappo"], [0])
+    assert all(E.is_done(str(fresh), tid) for tid in trials)
+    for tid in trials:
+        np.testing.assert_array_equal(R.history(str(fresh), str(fresh / "trials" / tid))[1],
+                                      R.history(str(root), str(root / "trials" / tid))[1])
+    assert E._reopen_archived_parents(str(fresh), trials) == []  # nothing left to run needs a checkpoint
+
+    child = next(tid for tid in trials if tid != healthy)
+    shutil.rmtree(fresh / "trials" / child)  # a continuation still to run, after an archived parent
+    assert E._reopen_archived_parents(str(fresh), trials) == [healthy]
+    assert not (fresh / "trials" / healthy).exists()
+    again = E.train_trial(trials[healthy], str(fresh))
+    before = json.loads((root / "trials" / healthy / "trial.json").read_text())
+    assert again["evaluation"]["end"]["returns"] == before["evaluation"]["end"]["returns"]
+    assert (fresh / "trials" / healthy / "checkpoints" / f"{trials[child].parent_checkpoint}.zip").exists()
 
 
 def test_plans_keep_the_learners_and_seeds_of_earlier_runs(tmp_path, monkeypatch):
