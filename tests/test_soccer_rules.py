@@ -355,6 +355,38 @@ def test_dense_shaping_pays_the_change_of_distance():
     assert info["reward_approach_ball"] > 0  # it gains on the ball
 
 
+def test_behind_ball_pays_the_approach_to_the_point_behind_the_ball():
+    """The point lies on the ball's line to the player's opponent goal, player and ball radii
+    plus 0.3 m behind the ball's centre (computed here from qpos and the arena's sizes)."""
+    env = soccer_twos_v0.parallel_env(kickoff_jitter=0.0, shaping=("behind_ball",), shaping_roles=("striker", "goalie"),
+                                      shaping_weights={"behind_ball": 0.1})
+    scene(env, ball=(2.0, 1.5, 0.0, 0.0), blue_striker=(-3.0, 1.0, 0.0))
+    spec = env.physics.spec
+    back = spec.player_radius + spec.ball_radius + 0.3
+
+    def behind_distances():
+        q = env.physics.data.qpos
+        ball = q[:2]
+        players = q[7:19].reshape(4, 3)[:, :2]
+        out = []
+        for i, player in enumerate(players):
+            goal = np.array([PITCH_HALF_LENGTH if i < 2 else -PITCH_HALF_LENGTH, 0.0])
+            aim = (goal - ball) / np.linalg.norm(goal - ball)
+            out.append(np.linalg.norm(player - (ball - back * aim)))
+        return np.array(out)
+
+    before = behind_distances()
+    forward = {a: np.array([1 if a == "blue_striker" else 0, 0, 0]) for a in env.possible_agents}
+    for _ in range(6):
+        _, rewards, _, _, infos = env.step(forward)
+        after = behind_distances()
+        for i, agent in enumerate(env.possible_agents):
+            assert infos[agent]["reward_behind_ball"] == pytest.approx(0.1 * (before[i] - after[i]), abs=1e-12)
+            assert rewards[agent] == pytest.approx(sum(v for k, v in infos[agent].items() if k.startswith("reward_")))
+        before = after
+    assert infos["blue_striker"]["reward_behind_ball"] > 0  # it drives towards the point behind the ball
+
+
 def test_dense_shaping_sums_to_the_change_of_potential():
     """Potential-based: over an episode, the terms add up to w * (first distance - last)."""
     env = soccer_twos_v0.parallel_env(shaping=("ball_to_goal", "approach_ball"), max_cycles=150)
@@ -392,9 +424,9 @@ def test_ball_advance_moves_the_kickoff_ball():
 
 
 def test_shaping_weights_are_checked():
-    with pytest.raises(ValueError, match="valid: ball_to_goal, approach_ball"):
-        soccer_twos_v0.parallel_env(shaping_weights={"ball_seen": 1.0})
+    with pytest.raises(ValueError, match="valid: ball_to_goal, approach_ball, behind_ball"):
+        soccer_twos_v0.parallel_env(shaping_weights={"ball_seen": 1.0})  # valid: ..., behind_ball
     with pytest.raises(ValueError, match="finite"):
         soccer_twos_v0.parallel_env(shaping_weights={"ball_to_goal": float("inf")})
-    with pytest.raises(ValueError, match="valid: ball_seen, face_ball, ball_to_goal, approach_ball"):
+    with pytest.raises(ValueError, match="valid: ball_seen, face_ball, ball_to_goal, approach_ball, behind_ball"):
         soccer_twos_v0.parallel_env(shaping=("goals",))

@@ -30,8 +30,11 @@ ROLE_REWARDS = {"striker": (1.0, -0.1, -0.001), "goalie": (0.1, -1.0, 0.001)}
 SHAPING_REWARD = 0.0002  # report 002's ball_seen / face_ball: + when seen, - when not
 #: Default weights (reward per metre) of the potential-based dense terms (Ng et al. 1999):
 #: ``ball_to_goal`` pays the decrease of the ball's distance to the opponent goal's centre,
-#: ``approach_ball`` the decrease of the player's distance to the ball.
-DENSE_SHAPING = {"ball_to_goal": 0.01, "approach_ball": 0.01}
+#: ``approach_ball`` the decrease of the player's distance to the ball, ``behind_ball`` the decrease
+#: of the player's distance to the point behind the ball on its line to the opponent goal.
+DENSE_SHAPING = {"ball_to_goal": 0.01, "approach_ball": 0.01, "behind_ball": 0.01}
+#: how far behind the ball's centre the ``behind_ball`` point lies, beyond player and ball touching
+BEHIND_GAP = 0.3
 
 
 class SoccerPhysics:
@@ -164,16 +167,21 @@ class SoccerPhysics:
         b, bv = self.ball_qpos, self.ball_qvel
         return np.array([q[b], q[b + 1], v[bv], v[bv + 1]])
 
-    def distances(self) -> tuple[np.ndarray, np.ndarray]:
-        """(4,) each player's distance to the ball and (4,) the ball's distance to that player's
-        opponent goal centre (metres, in the plane)."""
+    def distances(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(4,) each player's distance to the ball, (4,) the ball's distance to that player's
+        opponent goal centre, and (4,) the player's distance to the point behind the ball on that
+        line, ``player_radius + ball_radius + BEHIND_GAP`` from the ball's centre — where a
+        striker stands to push the ball at the goal (metres, in the plane)."""
         q = self.data.qpos
         b = self.ball_qpos
         bx, by = q[b], q[b + 1]
         pose = q[self.player_qpos]
         to_ball = np.hypot(pose[:, 0] - bx, pose[:, 1] - by)
-        to_goal = np.hypot(self.attack_sign * self.spec.half_length - bx, by)
-        return to_ball, to_goal
+        gx = self.attack_sign * self.spec.half_length - bx  # ball -> goal, per player
+        to_goal = np.hypot(gx, by)
+        back = (self.spec.player_radius + self.spec.ball_radius + BEHIND_GAP) / np.maximum(to_goal, 1e-9)
+        to_behind = np.hypot(pose[:, 0] - (bx - gx * back), pose[:, 1] - (by + by * back))
+        return to_ball, to_goal, to_behind
 
     def state(self) -> np.ndarray:
         """Positions and velocities of everything (qpos then qvel), world frame."""

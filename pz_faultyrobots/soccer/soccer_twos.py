@@ -79,18 +79,22 @@ the whole scene (ball free joint, then each player's x, y, yaw) in the world fra
 `reward_mode="team"` (Unity SoccerTwos): the scoring team's players get `1 − t / max_cycles`
 (`t` the steps taken), the conceding team's −1; nothing per step.
 
-Optional shaping, any of `shaping=("ball_seen", "face_ball", "ball_to_goal", "approach_ball")`,
+Optional shaping, any of `shaping=("ball_seen", "face_ball", "ball_to_goal", "approach_ball",
+"behind_ball")`,
 for the roles in `shaping_roles` (strikers by default, as in the report): `ball_seen` +0.0002 when
 any of the player's rays sees the ball, −0.0002 when none does; `face_ball` ±0.0002 when the
-centre ray does / does not (report 002's two terms). Two dense terms, potential-based (Ng et al.
-1999: a step pays `w · (Φ(s) − Φ(s'))` of a distance Φ, so an episode's sum depends only on where
-it starts and ends and the best policies stay the best): `ball_to_goal` pays the decrease of the
-ball's distance to the player's opponent goal centre, `approach_ball` the decrease of the player's
-distance to the ball; `w` is reward per metre, 0.01 for both unless `shaping_weights` (e.g.
-`{"ball_to_goal": 0.05}`) says otherwise. A kickoff after a goal (`terminate_on_goal=False`)
-restarts the potentials, without paying for the jump.
+centre ray does / does not (report 002's two terms). Three dense terms, potential-based (Ng et
+al. 1999: a step pays `w · (Φ(s) − Φ(s'))` of a distance Φ, so an episode's sum depends only on
+where it starts and ends and the best policies stay the best): `ball_to_goal` pays the decrease
+of the ball's distance to the player's opponent goal centre, `approach_ball` the decrease of the
+player's distance to the ball, `behind_ball` the decrease of the player's distance to the point
+behind the ball on its line to the opponent goal (0.3 m beyond touching it: where the scripted
+striker lines up before it drives through the ball); `w` is reward per metre, 0.01 for each
+unless `shaping_weights` (e.g. `{"ball_to_goal": 0.05}`) says otherwise. A kickoff after a goal
+(`terminate_on_goal=False`) restarts the potentials, without paying for the jump.
 `info[agent]` itemises `reward_goal`, `reward_existential`, `reward_ball_seen`,
-`reward_face_ball`, `reward_ball_to_goal`, `reward_approach_ball` (they sum to the reward) and
+`reward_face_ball`, `reward_ball_to_goal`, `reward_approach_ball`, `reward_behind_ball` (they sum
+to the reward) and
 holds `score_own`, `score_opponent`, `goal` (+1
 when the player's team scored this step, −1 when it conceded), `winner` (at the end of the game:
 +1 the player's team won, −1 lost, 0 drawn; 0 before), `physics_unstable` (0/1) and `fault_mask`
@@ -145,7 +149,7 @@ soccer_twos_v0.parallel_env(
 | `obs_type` | str | `"rays"` | `"rays"` or `"vector"` |
 | `frame_stack` | int ≥ 1 | `3` | frames per observation |
 | `reward_mode` | str | `"roles"` | `"roles"` or `"team"` |
-| `shaping` | tuple of str | `()` | any of `"ball_seen"`, `"face_ball"`, `"ball_to_goal"`, `"approach_ball"` |
+| `shaping` | tuple of str | `()` | any of `"ball_seen"`, `"face_ball"`, `"ball_to_goal"`, `"approach_ball"`, `"behind_ball"` |
 | `shaping_roles` | tuple of str | `("striker",)` | roles that get the shaping terms |
 | `shaping_weights` | dict | `None` | reward per metre of the dense terms (default 0.01 each) |
 | `terminate_on_goal` | bool | `True` | end on a goal, or kick off again |
@@ -194,7 +198,7 @@ _CHOICES = {
     "obs_type": ("rays", "vector"),
     "reward_mode": ("roles", "team"),
 }
-_SHAPING = ("ball_seen", "face_ball", "ball_to_goal", "approach_ball")
+_SHAPING = ("ball_seen", "face_ball", "ball_to_goal", "approach_ball", "behind_ball")
 _DENSE = tuple(DENSE_SHAPING)
 _RESET_OPTIONS = ("ball", "players", "ball_advance")
 _MAX_ADVANCE = 13.0
@@ -300,7 +304,7 @@ class SoccerTwosEnv(FaultyParallelEnv):
         self.frame_stack = int(frame_stack)
         self.shaping = tuple(shaping)
         self.shaping_weights = weights
-        self._dense = [term in self.shaping for term in _DENSE]  # ball_to_goal, approach_ball on?
+        self._dense = [term in self.shaping for term in _DENSE]  # ball_to_goal, approach_ball, behind_ball on?
         #: The options of a reset called without any (automatic resets, a curriculum's kickoffs).
         self.default_reset_options: dict | None = None
         self.terminate_on_goal = bool(terminate_on_goal)
@@ -348,7 +352,7 @@ class SoccerTwosEnv(FaultyParallelEnv):
         # never written to afterwards, so an observation is one concatenation.
         self._frames = collections.deque(maxlen=self.frame_stack)
         self.score = {"blue": 0, "purple": 0}
-        self._distances = None  # (to ball, ball to goal) of the last step, when dense terms are on
+        self._distances = None  # (to ball, ball to goal, to behind the ball) of the last step, when dense terms are on
 
     def _fault_targets(self) -> dict[str, FaultTarget]:
         frame = self._frame_size
@@ -376,7 +380,7 @@ class SoccerTwosEnv(FaultyParallelEnv):
         frames, _ = self._perceive()
         self._frames.extend([frames] * self.frame_stack)
         observations = self._observe()
-        infos = self._infos(_ZEROS, _ZEROS, _ZEROS, _ZEROS, _ZEROS, _ZEROS, goal=0, over=False)
+        infos = self._infos(_ZEROS, _ZEROS, _ZEROS, _ZEROS, _ZEROS, _ZEROS, _ZEROS, goal=0, over=False)
         if self.render_mode == "human":
             self.render()
         return observations, infos
@@ -434,7 +438,7 @@ class SoccerTwosEnv(FaultyParallelEnv):
             ball_seen = np.where(self._shaped, np.where(seen.any(axis=1), SHAPING_REWARD, -SHAPING_REWARD), 0.0).tolist()
         if "face_ball" in self.shaping:
             face_ball = np.where(self._shaped, np.where(seen[:, CENTRE_RAY], SHAPING_REWARD, -SHAPING_REWARD), 0.0).tolist()
-        to_goal = to_ball = _ZEROS
+        to_goal = to_ball = to_behind = _ZEROS
         if self._distances is not None:  # potential-based: w * (distance before - distance after)
             before = self._distances
             self._distances = after = self.physics.distances()
@@ -443,11 +447,14 @@ class SoccerTwosEnv(FaultyParallelEnv):
                     to_goal = (self._dense_weights[0] * (before[1] - after[1])).tolist()
                 if self._dense[1]:
                     to_ball = (self._dense_weights[1] * (before[0] - after[0])).tolist()
+                if self._dense[2]:
+                    to_behind = (self._dense_weights[2] * (before[2] - after[2])).tolist()
         if reward_goal is _ZEROS and ball_seen is _ZEROS and face_ball is _ZEROS and self._distances is None:
             rewards = dict(zip(PLAYERS, existential))  # the usual step: only the per-step term
         else:
             rewards = {
                 player: reward_goal[i] + existential[i] + ball_seen[i] + face_ball[i] + to_goal[i] + to_ball[i]
+                + to_behind[i]
                 for i, player in enumerate(PLAYERS)
             }
 
@@ -466,8 +473,8 @@ class SoccerTwosEnv(FaultyParallelEnv):
         over = terminated or truncated
         self._frames.append(frames)
         observations = self._observe()
-        infos = self._infos(reward_goal, existential, ball_seen, face_ball, to_goal, to_ball, goal=goal, over=over,
-                            unstable=unstable)
+        infos = self._infos(reward_goal, existential, ball_seen, face_ball, to_goal, to_ball, to_behind, goal=goal,
+                            over=over, unstable=unstable)
         terminations = dict.fromkeys(PLAYERS, terminated)
         truncations = dict.fromkeys(PLAYERS, truncated)
         if over:
@@ -564,8 +571,8 @@ class SoccerTwosEnv(FaultyParallelEnv):
         rows = np.concatenate(parts, axis=1, dtype=self.observation_dtype)
         return dict(zip(PLAYERS, rows))
 
-    def _infos(self, reward_goal, existential, ball_seen, face_ball, to_goal, to_ball, goal: int, over: bool,
-               unstable: bool = False) -> dict:
+    def _infos(self, reward_goal, existential, ball_seen, face_ball, to_goal, to_ball, to_behind, goal: int,
+               over: bool, unstable: bool = False) -> dict:
         mask = self._fault_mask().reshape(4, 3)
         blue, purple = float(self.score["blue"]), float(self.score["purple"])
         winner = float((blue > purple) - (blue < purple)) if over else 0.0  # blue's view
@@ -581,6 +588,7 @@ class SoccerTwosEnv(FaultyParallelEnv):
                 "reward_face_ball": face_ball[i],
                 "reward_ball_to_goal": to_goal[i],
                 "reward_approach_ball": to_ball[i],
+                "reward_behind_ball": to_behind[i],
                 "score_own": own,
                 "score_opponent": opponent,
                 "goal": goal * side,
