@@ -191,6 +191,52 @@ def test_opponent_pool_draws_and_window():
         SelfPlayConfig(play_latest_ratio=1.5)
 
 
+def test_the_random_team_as_a_drawn_opponent():
+    """With ``random_ratio`` a draw may make the random team the opponent: uniform actions in the
+    opponents' space from the pool's generator (restored on resume), and no rating change."""
+    import gymnasium
+    from stable_baselines3 import PPO
+
+    from baselines.common.selfplay import RANDOM, OpponentPool, SelfPlayConfig
+    from pz_faultyrobots.wrappers.sb3 import PettingZooVecEnv
+
+    venv = PettingZooVecEnv([lambda: __import__("pz_faultyrobots").make("soccer_twos-v0", obs_type="vector")])
+    model = PPO("MlpPolicy", venv, n_steps=8, batch_size=8, device="cpu", seed=0)
+    space = gymnasium.spaces.MultiDiscrete([3, 3, 3])
+    pool = OpponentPool(SelfPlayConfig(random_ratio=1.0, play_latest_ratio=0.0), seed=0, action_space=space)
+    pool.attach(model)
+    pool.draw()
+    assert pool.current == RANDOM
+    rows = np.zeros((3000, venv.observation_space.shape[0]), dtype=np.float32)
+    actions = pool.act_batch(rows)
+    assert actions.shape == (3000, 3) and all(space.contains(a) for a in actions[:50])
+    for branch in range(3):  # uniform: each choice about a third of the time
+        counts = np.bincount(actions[:, branch], minlength=3) / len(actions)
+        assert np.all(np.abs(counts - 1 / 3) < 0.04)
+    assert pool.record(1.0) == pool.elo == 1200.0  # not rated
+    state = pool.state_dict()
+    after = pool.act_batch(rows[:10])
+    restored = OpponentPool(SelfPlayConfig(random_ratio=1.0, play_latest_ratio=0.0), seed=7, action_space=space)
+    restored.attach(model)
+    restored.load_state_dict(state)
+    np.testing.assert_array_equal(restored.act_batch(rows[:10]), after)
+    box = OpponentPool(SelfPlayConfig(random_ratio=1.0), seed=0, action_space=gymnasium.spaces.Box(-1, 1, (3,)))
+    box.attach(model)
+    box.draw()
+    assert np.abs(box.act_batch(rows[:100])).max() <= 1.0 and box.act_batch(rows[:100]).std() > 0.4
+    half = OpponentPool(SelfPlayConfig(random_ratio=0.5, play_latest_ratio=1.0), seed=0, action_space=space)
+    half.attach(model)
+    drawn = []
+    for _ in range(400):
+        half.draw()
+        drawn.append(half.current)
+    assert set(drawn) == {RANDOM, None} and 0.4 < drawn.count(RANDOM) / 400 < 0.6
+    with pytest.raises(ValueError, match="random_ratio"):
+        SelfPlayConfig(random_ratio=1.5)
+    with pytest.raises(ValueError, match="action_space"):
+        OpponentPool(SelfPlayConfig(random_ratio=0.5), seed=0)
+
+
 def test_soccer_self_play_run(tmp_path):
     from baselines.common.selfplay import SelfPlayConfig
 
@@ -204,6 +250,29 @@ def test_soccer_self_play_run(tmp_path):
     assert draws >= 5
     rows = read_csv(os.path.join(run_dir, "episodes.csv"))
     assert rows and all(1 <= int(r["length"]) <= 30 for r in rows)  # a goal or the 30-step limit
+
+
+@pytest.mark.parametrize("algo, mode", [("ppo", "independent"), ("maddpg", "shared")])
+def test_self_play_against_the_random_team_runs(tmp_path, algo, mode):
+    """``random_ratio=1``: every draw is the random team, for SB3's per-role policies and for the
+    package's own learners (the opponents' actions come from the pool, batched)."""
+    from baselines.common.off_runner import train_off_policy
+    from baselines.common.selfplay import SelfPlayConfig
+
+    env = EnvConfig(env_id="soccer_twos-v0", env_kwargs={"max_cycles": 30, "obs_type": "vector"}, n_envs=2,
+                    agent_indicator=algo == "ppo")
+    run_cfg = RunConfig(total_timesteps=400, runs_dir=str(tmp_path), progress=False, eval_episodes=1, mode=mode)
+    selfplay = SelfPlayConfig(self_play=True, save_steps=200, swap_steps=100, window=2, random_ratio=1.0)
+    if algo == "ppo":
+        run_dir = ppo.train(ppo.PPOConfig(n_steps=32, batch_size=64, n_epochs=1), env, run_cfg, selfplay)
+    else:
+        from baselines import maddpg
+
+        run_dir = train_off_policy("maddpg", maddpg, maddpg.MADDPGConfig(learning_starts=50, batch_size=32), env,
+                                   run_cfg, selfplay=selfplay)
+    summary = open(os.path.join(run_dir, "summary.txt")).read()
+    assert "self-play: pool of" in summary
+    assert json.load(open(os.path.join(run_dir, "config.json")))["SelfPlayConfig"]["random_ratio"] == 1.0
 
 
 @pytest.mark.parametrize("algo", ["maddpg", "mqf", "maac"])

@@ -93,8 +93,9 @@ def train_off_policy(algo_name: str, module, algo_cfg, env_cfg: EnvConfig, run_c
     configure_torch(run_cfg.torch_threads)
     pool = None
     if selfplay.self_play:
-        learners, opponents = split_teams(pz_faultyrobots.make(env_cfg.env_id, **env_cfg.make_kwargs()).possible_agents)
-        pool = OpponentPool(selfplay, run_cfg.seed)
+        probe = pz_faultyrobots.make(env_cfg.env_id, **env_cfg.make_kwargs())
+        learners, opponents = split_teams(probe.possible_agents)
+        pool = OpponentPool(selfplay, run_cfg.seed, action_space=probe.action_space(opponents[0]))
         venv = make_venv(env_cfg, state=module.venv_state(algo_cfg), monitor=False, agents=learners,
                          opponents=opponents, opponent_policy=opponent_policy(pool))
     else:

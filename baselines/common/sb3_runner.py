@@ -98,9 +98,9 @@ def train_sb3(algo_cls, algo_name: str, algo_cfg, env_cfg: EnvConfig, run_cfg: R
     pool = None
     teams = {}
     if selfplay.self_play:
-        agents = pz_faultyrobots.make(env_cfg.env_id, **env_cfg.make_kwargs()).possible_agents
-        learners, opponents = split_teams(agents)
-        pool = OpponentPool(selfplay, run_cfg.seed)
+        probe = pz_faultyrobots.make(env_cfg.env_id, **env_cfg.make_kwargs())
+        learners, opponents = split_teams(probe.possible_agents)
+        pool = OpponentPool(selfplay, run_cfg.seed, action_space=probe.action_space(opponents[0]))
         teams = dict(agents=learners, opponents=opponents, opponent_policy=opponent_policy(pool))
     if run_cfg.mode == "shared":
         venv = make_venv(env_cfg, **teams)

@@ -56,6 +56,9 @@ class SelfPlayConfig:
     swap_steps: int = option(5_000, "learner steps between opponent draws")
     window: int = option(10, "how many of the latest snapshots the pool keeps")
     play_latest_ratio: float = option(0.5, "chance that a draw makes the current policy the opponent")
+    random_ratio: float = option(0.0, "chance that a draw makes the random team the opponent (uniform actions; before "
+                                 "play_latest_ratio's draw): easy games that reach goals early in training",
+                                 low=0.0, high=1.0)
     initial_elo: float = option(1200.0, "the learner's Elo rating at the start (ML-Agents' default)")
     elo_k: float = option(1.0, "Elo change per game: elo_k x (result - expected); ML-Agents moves it by the "
                           "bare difference, 1", low=0.0, low_open=True)
@@ -79,12 +82,38 @@ class SelfPlayConfig:
             raise ValueError(f"play_latest_ratio must be in [0, 1], got {self.play_latest_ratio}")
 
 
-class OpponentPool:
-    """Snapshots of the learner's policy and the opponent currently drawn from them."""
+#: ``OpponentPool.current`` while the random team is the opponent
+RANDOM = "random"
 
-    def __init__(self, config: SelfPlayConfig, seed: int):
+
+class RandomOpponents:
+    """The random team as a drawn opponent: uniform actions of ``space`` (the opponents' action
+    space, in the env's form) for every row of a batch, from the pool's generator."""
+
+    def __init__(self, space, rng: np.random.Generator):
+        self.space, self.rng = space, rng
+
+    def __call__(self, observations: np.ndarray) -> np.ndarray:
+        n, space = len(observations), self.space
+        if isinstance(space, gymnasium.spaces.MultiDiscrete):
+            return self.rng.integers(0, space.nvec, size=(n, *space.nvec.shape)).astype(space.dtype)
+        if isinstance(space, gymnasium.spaces.Discrete):
+            return (space.start + self.rng.integers(0, space.n, size=n)).astype(space.dtype)
+        if isinstance(space, gymnasium.spaces.Box):
+            return self.rng.uniform(space.low, space.high, size=(n, *space.shape)).astype(space.dtype)
+        raise TypeError(f"random opponents need a Discrete, MultiDiscrete or Box action space, not {space}")
+
+
+class OpponentPool:
+    """Snapshots of the learner's policy and the opponent currently drawn from them (or the
+    random team, with ``random_ratio``; ``action_space``: the opponents' action space)."""
+
+    def __init__(self, config: SelfPlayConfig, seed: int, action_space=None):
         self.config = config
         self.rng = np.random.default_rng(seed)
+        if config.random_ratio > 0 and action_space is None:
+            raise ValueError("random_ratio > 0 needs the opponents' action_space")
+        self.random_team = RandomOpponents(action_space, self.rng) if action_space is not None else None
         self.model = None  # the learner, set once it exists
         self.snapshots: deque = deque(maxlen=config.window)
         self.frozen = None  # a policy object that holds the drawn snapshot's weights
@@ -127,6 +156,8 @@ class OpponentPool:
         won, 0 drew, −1 lost, from the learner's side); return the learner's new rating."""
         if self.current is None:  # the current policy against itself: ML-Agents' changes cancel
             return self.elo
+        if self.current == RANDOM:  # the random team is not rated
+            return self.elo
         score = 0.5 * (float(np.sign(result)) + 1.0)
         opponent = self.snapshot_elos[self.current]
         expected = 1.0 / (1.0 + 10.0 ** ((opponent - self.elo) / 400.0))
@@ -138,6 +169,10 @@ class OpponentPool:
     def draw(self) -> None:
         """Choose the opponent until the next draw."""
         self.draws += 1
+        # drawn only when on: runs without it keep their random streams
+        if self.config.random_ratio > 0 and self.rng.random() < self.config.random_ratio:
+            self.current = RANDOM
+            return
         if self.rng.random() < self.config.play_latest_ratio or not self.snapshots:
             self.current = None
             return
@@ -159,12 +194,15 @@ class OpponentPool:
         self.elo = float(state.get("elo", self.config.initial_elo))
         self.snapshot_elos = deque(state.get("snapshot_elos", [self.config.initial_elo] * len(self.snapshots)),
                                    maxlen=self.config.window)
-        if self.current is not None:
+        if self.current is not None and self.current != RANDOM:
             self.frozen.load_state_dict(self.snapshots[self.current])
 
     @property
     def policy(self):
-        """The policy the opponents play now: the learner's own or the drawn snapshot."""
+        """The policy the opponents play now: the learner's own, the drawn snapshot, or the
+        random team (:class:`RandomOpponents`)."""
+        if self.current == RANDOM:
+            return self.random_team
         if hasattr(self.model, "policy"):
             return self.model.policy if self.current is None else self.frozen
         if hasattr(self.model, "models"):
@@ -189,6 +227,8 @@ class OpponentPool:
         return drew
 
     def act(self, observation: np.ndarray):
+        if self.current == RANDOM:
+            return self.random_team(np.asarray(observation)[None])[0]
         action, _ = self.policy.predict(observation[None], deterministic=False)
         return action[0]
 
@@ -196,7 +236,7 @@ class OpponentPool:
         """Stochastic actions of the drawn opponent for a batch of slot-formatted observations
         (one forward for every opponent of every copy); shaped and clipped like ``predict``'s."""
         policy = self.policy
-        if isinstance(policy, (LearnerOpponents, TeamOpponents)):
+        if isinstance(policy, (LearnerOpponents, TeamOpponents, RandomOpponents)):
             return policy(observations)
         return policy_actions(policy, observations)
 
