@@ -406,25 +406,15 @@ def write_archive(root: str, path: str) -> int:
     """Rewrite ``path`` (``.tar.gz``) with every plan and the :data:`ARCHIVED_FILES` of every done
     trial under ``root``, and of the killed attempts (``<id>.part<k>``) done trials continue;
     the number of trials written."""
-    import tarfile
+    from baselines.common.run import write_tar
 
     trials = os.path.join(root, "trials")
     names = sorted(os.listdir(trials)) if os.path.isdir(trials) else []
     done = {n for n in names if is_done(root, n)}
     keep = done | {n for n in names if ".part" in n and n.split(".part")[0] in done}
-    tmp = path + ".tmp"
-    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
-    with tarfile.open(tmp, "w:gz") as archive:
-        for name in sorted(os.listdir(root)):
-            plan_file = os.path.join(root, name, "plan.json")
-            if name != "trials" and os.path.exists(plan_file):
-                archive.add(plan_file, arcname=f"{name}/plan.json")
-        for name in sorted(keep):
-            for file in ARCHIVED_FILES:
-                full = os.path.join(trials, name, file)
-                if os.path.exists(full):
-                    archive.add(full, arcname=f"trials/{name}/{file}")
-    os.replace(tmp, path)
+    plans = [(os.path.join(root, n, "plan.json"), f"{n}/plan.json") for n in sorted(os.listdir(root)) if n != "trials"]
+    write_tar(path, plans + [(os.path.join(trials, name, file), f"trials/{name}/{file}")
+                             for name in sorted(keep) for file in ARCHIVED_FILES])
     return len(done)
 
 

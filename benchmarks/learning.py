@@ -137,17 +137,10 @@ RUN_FILES = ("config.json", "summary.txt", "evaluations.csv", "episodes.csv", "t
 
 def write_archive(path: str, out: str) -> int:
     """Rewrite ``path`` with :data:`RUN_FILES` of every finished run under ``out``; the runs written."""
-    import tarfile
+    from baselines.common.run import write_tar
 
     runs = sorted(d for d in os.listdir(out) if os.path.exists(os.path.join(out, d, "summary.txt")))
-    tmp = path + ".tmp"
-    with tarfile.open(tmp, "w:gz") as archive:
-        for run in runs:
-            for name in RUN_FILES:
-                file = os.path.join(out, run, name)
-                if os.path.exists(file):
-                    archive.add(file, arcname=f"{run}/{name}")
-    os.replace(tmp, path)
+    write_tar(path, [(os.path.join(out, run, name), f"{run}/{name}") for run in runs for name in RUN_FILES])
     return len(runs)
 
 

@@ -62,6 +62,20 @@ def write_json(path: str, data) -> None:
     os.replace(tmp, path)
 
 
+def write_tar(path: str, files) -> None:
+    """Write the ``.tar.gz`` ``path`` atomically from ``(file, name in the archive)`` pairs; files
+    that do not exist are left out."""
+    import tarfile
+
+    tmp = path + ".tmp"
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    with tarfile.open(tmp, "w:gz") as archive:
+        for file, name in files:
+            if os.path.exists(file):
+                archive.add(file, arcname=name)
+    os.replace(tmp, path)
+
+
 class CsvLog:
     """Append-only CSV with a fixed header; every row is appended and flushed on its own."""
 
