@@ -31,6 +31,17 @@ PREFIX = "pretrained:"
 FOLDER = os.path.join(os.path.dirname(os.path.abspath(__file__)), "pretrained")
 INDEX = os.path.join(FOLDER, "index.json")
 _ANT = "--preset PAPER_R2 --env-kwargs '{\"partition\": \"4x2\"}' --n-envs 4 --seed 0 --eval-episodes 10"
+#: the soccer study's per-role PPO recipe (benchmarks/soccer_study.py): team rewards, the three
+#: dense terms for both roles, a kickoff curriculum over the first half, self-play whose draws are
+#: the random team half of the time
+_SOCCER = ("--algo ppo --env-id soccer_twos-v0 --env-kwargs '" + json.dumps({
+    "obs_type": "vector", "reward_mode": "team", "max_cycles": 400,
+    "shaping": ["ball_to_goal", "approach_ball", "behind_ball"], "shaping_roles": ["striker", "goalie"],
+    "shaping_weights": {"ball_to_goal": 0.05, "approach_ball": 0.01, "behind_ball": 0.05}}) + "' --n-envs 8 "
+    "--agent-indicator --mode independent --self-play --save-steps 20000 --swap-steps 5000 --window 10 "
+    "--random-ratio 0.5 --curriculum-advance 10 --curriculum-steps 750000 --algo-n-steps 128 --algo-batch-size 512 "
+    "--algo-n-epochs 5 --algo-ent-coef 0.005 --algo-net-arch 128,128 --total-timesteps 1500000 --seed 0 "
+    "--eval-episodes 10")
 #: name -> what it is, the ``python -m baselines train`` arguments that make it, and the
 #: checkpoint of that run to export (``final``, or the env step of a ``--checkpoint-every`` one)
 PRETRAINED = {
@@ -44,6 +55,11 @@ PRETRAINED = {
         "description": "the same run, 300k env steps more with the front-left leg (leg_1) dead",
         "train": f"--algo mappo {_ANT} --total-timesteps 600000 --trainer-faults 'step=300000:dead(leg_1)' "
                  "--checkpoint-every 300000",
+        "checkpoint": "final",
+    },
+    "ppo-soccer-team": {
+        "description": "per-role PPO (a striker and a goalie network), self-play on soccer twos: 1.5M env steps",
+        "train": _SOCCER,
         "checkpoint": "final",
     },
 }
@@ -84,46 +100,68 @@ def _strip_optimisers(state):
 
 
 def export(checkpoint: str, out: str) -> str:
-    """Write a policy-only copy of one of the package's own learners' ``checkpoint`` at ``out``:
-    its weights and metadata (marked ``policy_only``), without optimiser moments, rollout or
-    replay data, or resume state, compressed. It loads wherever a checkpoint is read for acting
-    (:func:`baselines.common.training.load_policy`); ``--resume`` refuses it."""
+    """Write a policy-only copy of ``checkpoint`` at ``out``: its weights and metadata (marked
+    ``policy_only``) without resume state, compressed. The package's own learners also lose
+    their optimiser moments and rollout or replay data; SB3's models (PPO, A2C, a per-role team)
+    keep their zips whole, since SB3's loader requires the optimiser. It loads wherever a
+    checkpoint is read for acting (:func:`baselines.common.training.load_policy`); ``--resume``
+    refuses it."""
     import torch
 
-    from baselines.common.checkpoint import META, read_checkpoint
-    from baselines.common.training import OWN_LEARNERS
+    from baselines.common.checkpoint import META, RESUME, read_checkpoint
+    from baselines.common.training import OWN_LEARNERS, SB3_LEARNERS
 
     meta = read_checkpoint(checkpoint)
-    if meta.get("algo") not in OWN_LEARNERS:
-        raise ValueError(f"checkpoint {checkpoint} holds a {meta.get('algo')} model; export takes the package's "
-                         f"own learners: {', '.join(OWN_LEARNERS)}")
+    algo = meta.get("algo")
+    if algo not in OWN_LEARNERS + SB3_LEARNERS:
+        raise ValueError(f"checkpoint {checkpoint} holds a {algo} model; export takes "
+                         f"{', '.join(OWN_LEARNERS + SB3_LEARNERS)}")
+    entries = {}
     with zipfile.ZipFile(checkpoint) as archive:
-        learner = torch.load(io.BytesIO(archive.read("learner.pt")), weights_only=False)
-        saved = json.loads(archive.read(META))
-    learner = _strip_optimisers(learner)
-    if "buffer" in learner:
-        learner["buffer"] = None  # replay or rollout data: the loader skips a missing one
+        for name in archive.namelist():
+            if name != RESUME:
+                entries[name] = archive.read(name)
+    saved = json.loads(entries[META])
+    if algo in OWN_LEARNERS:
+        learner = _strip_optimisers(torch.load(io.BytesIO(entries["learner.pt"]), weights_only=False))
+        if "buffer" in learner:
+            learner["buffer"] = None  # replay or rollout data: the loader skips a missing one
+        buffer = io.BytesIO()
+        torch.save(learner, buffer)
+        entries["learner.pt"] = buffer.getvalue()
     saved.update(policy_only=True, exported_from=os.path.basename(os.path.dirname(os.path.dirname(
         os.path.abspath(checkpoint)))) + "/" + os.path.basename(checkpoint))
-    buffer = io.BytesIO()
-    torch.save(learner, buffer)
+    entries[META] = json.dumps(saved, indent=2, default=str).encode()
     os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
     tmp = out + ".tmp"
     with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED) as archive:
-        archive.writestr("learner.pt", buffer.getvalue())
-        archive.writestr(META, json.dumps(saved, indent=2, default=str))
+        for name, data in entries.items():
+            archive.writestr(name, data)
     os.replace(tmp, out)
     return out
 
 
 def _evaluate(file: str, episodes: int) -> dict:
-    """Deterministic evaluation of ``file``: mean return, healthy and with leg_1 dead."""
+    """Deterministic evaluation of ``file``: faulty ant's mean return, healthy and with leg_1
+    dead; a soccer team's games against the random and the scripted team (``episodes`` on each
+    side, first goal wins, 400 steps at most)."""
     from baselines.common.config import EnvConfig, from_dict
     from baselines.common.sb3_runner import make_venv
     from baselines.common.training import evaluate, load_policy, parse_conditions
 
     policy, meta = load_policy(file)
     env_cfg = from_dict(EnvConfig, meta["configs"]["EnvConfig"])
+    if env_cfg.env_id == "soccer_twos-v0":
+        from baselines import tournament
+
+        options = tournament.env_options([file], 400)
+        out = {}
+        for other in ("random", "scripted"):
+            games = tournament.play_games(tournament.schedule([file, other], episodes, seed=1000), options)
+            mine = [(g.goals_blue, g.goals_purple) if g.blue == file else (g.goals_purple, g.goals_blue) for g in games]
+            won, lost = sum(a > b for a, b in mine), sum(a < b for a, b in mine)
+            out[f"vs {other}"] = {"won": won, "drawn": len(mine) - won - lost, "lost": lost, "games": len(mine)}
+        return out
     results = evaluate(policy, lambda f: make_venv(env_cfg, f, n_envs=1, processes=False, monitor=False),
                        parse_conditions(["none", "dead(leg_1)"]), episodes, 1000)
     return {r["condition"]: {"mean_return": r["mean_return"], "std_return": r["std_return"],

@@ -392,26 +392,43 @@ def render_learning(record: dict) -> str:
 def render_pretrained(record: dict) -> str:
     data, settings = record["data"], record["data"]["settings"]
     random = data["random"]
-    rows = []
+    ants = {n: e for n, e in data["policies"].items() if "none" in e["evaluation"]}
+    teams = {n: e for n, e in data["policies"].items() if "vs random" in e["evaluation"]}
+    parts = [paragraph(
+        f"{measured(record)}: deterministic evaluation. Faulty ant: {settings['episodes']} episodes of "
+        f"{settings['env']} per condition from seed {settings['evaluation_seed']} (mean ± standard deviation over "
+        "episodes), a uniformly random policy on the same env as the peer. Soccer: "
+        f"{settings['episodes']} games on each side against the random and the scripted team (first goal wins, "
+        "400 steps at most), won–drawn–lost and the win rate over decided games.")]
+    if ants:
+        rows = []
+        for name, entry in ants.items():
+            ev = entry["evaluation"]
+            rows.append([f"`pretrained:{name}`", entry["description"],
+                         f"{ev['none']['mean_return']:.1f} ± {ev['none']['std_return']:.1f} "
+                         f"({ev['none']['mean_return'] / random['mean']:.1f}× random)",
+                         f"{ev['dead(leg_1)']['mean_return']:.1f} ± {ev['dead(leg_1)']['std_return']:.1f}",
+                         f"{entry['bytes'] / 1e3:.0f} kB"])
+        rows.append(["random actions", "uniform in [-1, 1]", f"{random['mean']:.1f} ± {random['std']:.1f}", "", ""])
+        parts.append(table(["policy", "what", "return, healthy", "return, `dead(leg_1)`", "file"], rows, "llrrr"))
+    if teams:
+        def record_of(r):
+            decided = r["won"] + r["lost"]
+            rate = f", {r['won'] / decided:.0%} of decided" if decided else ""
+            return f"{r['won']}–{r['drawn']}–{r['lost']}{rate}"
+
+        rows = [[f"`pretrained:{name}`", entry["description"], record_of(entry["evaluation"]["vs random"]),
+                 record_of(entry["evaluation"]["vs scripted"]), f"{entry['bytes'] / 1e3:.0f} kB"]
+                for name, entry in teams.items()]
+        parts.append(table(["team", "what", "vs the random team", "vs the scripted team", "file"], rows, "llrrr"))
+    by_command: dict[str, list[str]] = {}
     for name, entry in data["policies"].items():
-        ev = entry["evaluation"]
-        rows.append([f"`pretrained:{name}`", entry["description"],
-                     f"{ev['none']['mean_return']:.1f} ± {ev['none']['std_return']:.1f} "
-                     f"({ev['none']['mean_return'] / random['mean']:.1f}× random)",
-                     f"{ev['dead(leg_1)']['mean_return']:.1f} ± {ev['dead(leg_1)']['std_return']:.1f}",
-                     f"{entry['bytes'] / 1e3:.0f} kB"])
-    rows.append(["random actions", "uniform in [-1, 1]", f"{random['mean']:.1f} ± {random['std']:.1f}", "", ""])
-    header = ["policy", "what", "return, healthy", "return, `dead(leg_1)`", "file"]
-    commands = sorted({entry["command"] for entry in data["policies"].values()})
-    return "\n\n".join([
-        paragraph(f"{measured(record)}: deterministic evaluation, {settings['episodes']} episodes of "
-                  f"{settings['env']} per condition from seed {settings['evaluation_seed']} (mean ± standard "
-                  f"deviation over episodes); a uniformly random policy on the same env as the peer. Built in "
-                  f"{data['wall_s'] / 60:.0f} minutes."),
-        table(header, rows, "llrrr"),
-        paragraph("Trained by " + "; ".join(f"`{c}`" for c in commands) + " (one run: the healthy policy is its "
-                  "checkpoint at the fault, the other its end)."),
-    ])
+        by_command.setdefault(entry["command"], []).append(f"`{name}`")
+    commands = [f"{' and '.join(names)}: `{command}`" for command, names in by_command.items()]
+    parts.append(paragraph("Trained by the package's own commands — " + "; ".join(commands) + " (policies of one "
+                           "command are one run: the healthy faulty ant is its checkpoint at the fault, the other its "
+                           "end)."))
+    return "\n\n".join(parts)
 
 
 SOCCER_TEAMS = {"maddpg": "MADDPG, discrete (critics on the state)", "mqf": "MQF, continuous (VDN)",

@@ -53,18 +53,29 @@ def test_an_unknown_name_is_one_line_naming_the_valid_ones(capsys):
     assert pretrained.resolve("runs/x/checkpoints/final.zip") == "runs/x/checkpoints/final.zip"
 
 
-def test_the_export_refuses_a_checkpoint_it_cannot_strip(tmp_path, capsys):
-    ppo = _train(tmp_path, capsys, "--algo", "ppo", "--env-kwargs", '{"partition": "4x2", "max_cycles": 30}',
-                 "--n-envs", "1", "--total-timesteps", "64", "--algo-n-steps", "32", "--algo-batch-size", "32")
-    with pytest.raises(ValueError, match="export takes the package's own learners"):
-        pretrained.export(ppo, str(tmp_path / "ppo.zip"))
+def test_an_sb3_team_exports_without_its_resume_state_and_plays_the_same(tmp_path, capsys):
+    """A per-role PPO self-play team: the export drops the pool's snapshots (resume state) and
+    keeps SB3's zips, so the team acts exactly as before."""
+    team = _train(tmp_path, capsys, "--algo", "ppo", "--env-id", "soccer_twos-v0", "--env-kwargs",
+                  '{"obs_type": "vector", "max_cycles": 20}', "--n-envs", "1", "--self-play", "--mode", "independent",
+                  "--agent-indicator", "--total-timesteps", "40", "--algo-n-steps", "20", "--algo-batch-size", "20")
+    out = pretrained.export(team, str(tmp_path / "team.zip"))
+    with zipfile.ZipFile(out) as archive:
+        assert sorted(archive.namelist()) == ["agent_0.zip", "agent_1.zip", "pz_faultyrobots/checkpoint.json"]
+    original, _ = load_policy(team)
+    exported, meta = load_policy(out)
+    assert meta["policy_only"] and meta["algo"] == "ppo"
+    obs = np.random.default_rng(0).normal(size=(2, original.models[0].observation_space.shape[0])).astype(np.float32)
+    np.testing.assert_array_equal(exported.predict(obs, deterministic=True)[0], original.predict(obs, deterministic=True)[0])
 
 
 SHIPPED = pretrained.names()
+ANTS = [n for n in SHIPPED if "ant" in n]
+TEAMS = [n for n in SHIPPED if "soccer" in n]
 
 
-@pytest.mark.skipif(not SHIPPED, reason="no pretrained policy in this installation (python -m baselines.pretrained build)")
-@pytest.mark.parametrize("name", SHIPPED)
+@pytest.mark.skipif(not ANTS, reason="no pretrained ant policy in this installation (python -m baselines.pretrained build)")
+@pytest.mark.parametrize("name", ANTS)
 def test_a_shipped_policy_walks_and_is_small(name, capsys):
     """Each shipped policy is a few hundred kB and walks: its healthy return is far above a
     random policy's (about 10 on 4x2 PAPER_R2, benchmarks/results/learning.json)."""
