@@ -11,9 +11,11 @@ wall time, and the rendered page states the longest), in one of the :data:`VARIA
 
 * ``main`` — the recipe: per-role policies (a striker and a goalie network: PPO and A2C with
   ``--mode independent``; MADDPG and MAAC always have one actor per agent), Unity's team rewards,
-  the dense potential-based shaping terms ``ball_to_goal`` (0.05 per metre) and ``approach_ball``
-  (0.01 per metre) for both roles, and a kickoff curriculum (ball 10 m towards the opponent goal,
-  back to the centre in 8 stages over the first half of training);
+  the dense potential-based shaping terms ``ball_to_goal`` (0.05 per metre), ``approach_ball``
+  (0.01 per metre) and ``behind_ball`` (0.05 per metre) for both roles, a kickoff curriculum (ball
+  10 m towards the opponent goal, back to the centre in 8 stages over the first half of
+  training); in every variant, opponent draws are the random team half of the time
+  (``random_ratio`` 0.5: easy games that reach goals early);
 * ``shared`` — PPO and A2C with one policy for both roles (``--mode shared`` with the agent
   indicator): what per-role policies change;
 * ``sparse`` — no dense shaping and no curriculum (the goal rewards alone): what shaping changes.
@@ -52,8 +54,10 @@ REPORT_002 = {"a2c": 0.54, "maac": 0.28, "ppo": 0.12, "maddpg": 0.03}
 NAMES = {"ppo": "PPO", "a2c": "A2C", "maddpg": "MADDPG", "maac": "MAAC"}
 
 MAX_CYCLES = 400  # training episodes and tournament games (first goal wins)
-DENSE = {"shaping": ["ball_to_goal", "approach_ball"], "shaping_roles": ["striker", "goalie"],
-         "shaping_weights": {"ball_to_goal": 0.05, "approach_ball": 0.01}}
+DENSE = {"shaping": ["ball_to_goal", "approach_ball", "behind_ball"], "shaping_roles": ["striker", "goalie"],
+         "shaping_weights": {"ball_to_goal": 0.05, "approach_ball": 0.01, "behind_ball": 0.05}}
+#: opponent draws that are the random team (``SelfPlayConfig.random_ratio``), every variant
+RANDOM_RATIO = 0.5
 
 
 def env_kwargs(variant: str) -> dict:
@@ -87,7 +91,8 @@ def configs(learner: str, variant: str, seed: int, args):
                     run_name=run_name(learner, variant, seed), eval_every=steps // args.evals if args.evals else 0,
                     eval_episodes=args.eval_episodes)
     curriculum = {} if variant == "sparse" else {"curriculum_advance": 10.0, "curriculum_steps": steps // 2}
-    selfplay = SelfPlayConfig(self_play=True, save_steps=20_000, swap_steps=5_000, window=10, **curriculum)
+    selfplay = SelfPlayConfig(self_play=True, save_steps=20_000, swap_steps=5_000, window=10,
+                              random_ratio=RANDOM_RATIO, **curriculum)
     return config, env, run, selfplay
 
 

@@ -62,8 +62,8 @@ def test_a_tiny_study_trains_plays_and_renders(tmp_path):
     assert sum(data["runs"]["ppo__sparse__s0"]["vs_scripted"][k] for k in ("won", "drawn", "lost")) == 2
     config = json.load(open(os.path.join(main["run_dir"], "config.json")))
     assert config["RunConfig"]["mode"] == "independent"  # per-role
-    assert config["SelfPlayConfig"]["curriculum_advance"] == 10.0
-    assert "ball_to_goal" in config["EnvConfig"]["env_kwargs"]["shaping"]
+    assert config["SelfPlayConfig"]["curriculum_advance"] == 10.0 and config["SelfPlayConfig"]["random_ratio"] == 0.5
+    assert config["EnvConfig"]["env_kwargs"]["shaping"] == ["ball_to_goal", "approach_ball", "behind_ball"]
     sparse = json.load(open(os.path.join(data["runs"]["ppo__sparse__s0"]["run_dir"], "config.json")))
     assert "shaping" not in sparse["EnvConfig"]["env_kwargs"] and sparse["SelfPlayConfig"]["curriculum_advance"] == 0
     text = doc.read_text()
