@@ -701,8 +701,9 @@ def run_trials(trials: dict, root: str, address: str = "", jobs: int = 0, out=sy
     from ray import tune
 
     root = os.path.abspath(root)
-    if archive and os.path.exists(archive):
-        print(f"{read_archive(archive, root)} trials unpacked from {archive}", file=out, flush=True)
+    unpacked = read_archive(archive, root) if archive and os.path.exists(archive) else 0
+    if unpacked:  # run_experiments unpacks first; a direct call unpacks here
+        print(f"{unpacked} trials unpacked from {archive}", file=out, flush=True)
     reopened = _reopen_archived_parents(root, trials)
     if reopened:
         print(f"{len(reopened)} archived trials train again for the checkpoints their continuations need", file=out)

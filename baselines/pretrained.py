@@ -12,8 +12,9 @@ The policies are *policy-only exports* (:func:`export`) of checkpoints that the 
 a few hundred kB each; they act, evaluate and play, but do not resume training. Each entry of
 :data:`PRETRAINED` names the command that trained it; ``python -m baselines.pretrained build``
 runs those commands, exports their checkpoints into ``baselines/pretrained/`` and records each
-one's deterministic evaluation (healthy and with the front-left leg dead) in ``index.json``,
-which ``python -m baselines.pretrained list`` prints.
+one's deterministic evaluation in ``index.json`` (faulty ant: healthy and with the front-left
+leg dead; a soccer team: games against the random and the scripted team), which
+``python -m baselines.pretrained list`` prints.
 """
 
 from __future__ import annotations
@@ -30,7 +31,10 @@ import zipfile
 PREFIX = "pretrained:"
 FOLDER = os.path.join(os.path.dirname(os.path.abspath(__file__)), "pretrained")
 INDEX = os.path.join(FOLDER, "index.json")
-_ANT = "--preset PAPER_R2 --env-kwargs '{\"partition\": \"4x2\"}' --n-envs 4 --seed 0 --eval-episodes 10"
+#: one MAPPO run on faulty ant 4x2: healthy to 300k env steps, then the front-left leg dead to 600k
+_ANT = ("--algo mappo --preset PAPER_R2 --env-kwargs '{\"partition\": \"4x2\"}' --n-envs 4 --seed 0 "
+        "--eval-episodes 10 --total-timesteps 600000 --trainer-faults 'step=300000:dead(leg_1)' "
+        "--checkpoint-every 300000")
 #: the soccer study's per-role PPO recipe (benchmarks/soccer_study.py): team rewards, the three
 #: dense terms for both roles, a kickoff curriculum over the first half, self-play whose draws are
 #: the random team half of the time
@@ -47,14 +51,12 @@ _SOCCER = ("--algo ppo --env-id soccer_twos-v0 --env-kwargs '" + json.dumps({
 PRETRAINED = {
     "mappo-ant-4x2": {
         "description": "MAPPO on faulty ant 4x2 (PAPER_R2), healthy: 300k env steps",
-        "train": f"--algo mappo {_ANT} --total-timesteps 600000 --trainer-faults 'step=300000:dead(leg_1)' "
-                 "--checkpoint-every 300000",
+        "train": _ANT,
         "checkpoint": 300000,
     },
     "mappo-ant-4x2-leg1-dead": {
         "description": "the same run, 300k env steps more with the front-left leg (leg_1) dead",
-        "train": f"--algo mappo {_ANT} --total-timesteps 600000 --trainer-faults 'step=300000:dead(leg_1)' "
-                 "--checkpoint-every 300000",
+        "train": _ANT,
         "checkpoint": "final",
     },
     "ppo-soccer-team": {
