@@ -10,9 +10,11 @@ counted per env instance). After training the policy is evaluated deterministica
 healthy ant and with the leg dead, and the training return is compared before and after the
 fault (``VecMonitor``'s episodes).
 
-The shared policy sees no agent indicator (as in the tutorial); the package's own adapter
-(``examples/sb3_adapter.py``, ``pz_faultyrobots.wrappers.sb3``) adds one, fixed opponents and
-the global state.
+The shared policy sees no agent indicator (as in the tutorial), and SuperSuit 3.11 does not mark
+truncations for SB3 (no ``info["TimeLimit.truncated"]``), so SB3 takes the 100-step time limit
+for a termination and does not bootstrap the last value. The package's own adapter
+(``examples/sb3_adapter.py``, ``pz_faultyrobots.wrappers.sb3``) marks them, and adds an agent
+indicator, fixed opponents and the global state.
 
 Usage::
 
