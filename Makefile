@@ -4,7 +4,8 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 PIP := $(PY) -m pip
 # torch is pinned first where an extra needs it: the pinned CPU build lies on this machine's
-# disk, while a bare `torch` requirement would pull a multi-GB CUDA build.
+# disk, while a bare `torch` requirement would pull a multi-GB CUDA build. It stays pinned in the
+# install of the extras too: BenchMARL wants torchvision, whose newest release would upgrade torch.
 TORCH ?= torch==2.13.0
 export MUJOCO_GL ?= egl
 
@@ -18,18 +19,18 @@ venv: $(PY)
 
 install: $(PY)
 	$(PIP) install "$(TORCH)"
-	$(PIP) install -e ".[baselines]"
+	$(PIP) install "$(TORCH)" -e ".[baselines]"
 
 install-test: $(PY)
 	$(PIP) install "$(TORCH)"
-	$(PIP) install -e ".[test]"
+	$(PIP) install "$(TORCH)" -e ".[test]"
 
 install-bench: $(PY)
 	$(PIP) install -e ".[bench]"
 
 install-all: $(PY)
 	$(PIP) install "$(TORCH)"
-	$(PIP) install -e ".[all]"
+	$(PIP) install "$(TORCH)" -e ".[all]"
 
 # The demo: a scripted gait losing a leg (seconds), then a short real PPO training on faulty ant
 # 4x2 (PAPER_R2) whose front-left leg dies halfway (a few minutes on 2 cores).
@@ -53,7 +54,7 @@ RLLIB_VENV ?= .venv-rllib
 test-rllib:
 	test -x $(RLLIB_VENV)/bin/python || $(PYTHON) -m venv $(RLLIB_VENV)
 	$(RLLIB_VENV)/bin/python -m pip install "$(TORCH)"
-	$(RLLIB_VENV)/bin/python -m pip install "ray[rllib]" pytest -e .
+	$(RLLIB_VENV)/bin/python -m pip install "$(TORCH)" "ray[rllib]" pytest -e .
 	$(RLLIB_VENV)/bin/python -m pytest -q -p no:cacheprovider -m rllib tests/test_rllib.py
 
 # The envs on the lowest versions setup.cfg declares (the baselines and the test extras need
