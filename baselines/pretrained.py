@@ -231,8 +231,11 @@ def main(argv=None) -> int:
         where = f"{entry['bytes'] / 1e3:.0f} kB" if entry and name in names() else "not built"
         print(f"pretrained:{name} ({where}): {PRETRAINED[name]['description']}")
         for condition, result in (entry or {}).get("evaluation", {}).items():
-            print(f"    [{condition}] {result['mean_return']:.1f} ± {result['std_return']:.1f} over "
-                  f"{result['episodes']} episodes")
+            if "won" in result:  # a soccer team's games
+                print(f"    [{condition}] won {result['won']}, drew {result['drawn']}, lost {result['lost']}")
+            else:
+                print(f"    [{condition}] {result['mean_return']:.1f} ± {result['std_return']:.1f} over "
+                      f"{result['episodes']} episodes")
     return 0
 
 

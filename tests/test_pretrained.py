@@ -88,3 +88,26 @@ def test_a_shipped_policy_walks_and_is_small(name, capsys):
     assert healthy > 40
     recorded = index[name]["evaluation"]
     assert set(recorded) == {"none", "dead(leg_1)"} and recorded["none"]["episodes"] == 20
+
+
+@pytest.mark.skipif(not TEAMS, reason="no pretrained soccer team in this installation (python -m baselines.pretrained build)")
+@pytest.mark.parametrize("name", TEAMS)
+def test_a_shipped_team_plays_and_never_lost_to_the_random_team(name, capsys):
+    index = json.load(open(pretrained.INDEX))
+    assert os.path.getsize(pretrained.path(name)) == index[name]["bytes"] < 2_000_000
+    recorded = index[name]["evaluation"]
+    assert set(recorded) == {"vs random", "vs scripted"} and recorded["vs random"]["games"] == 40
+    assert recorded["vs random"]["won"] > 0 and recorded["vs random"]["lost"] == 0
+    assert cli(["evaluate", f"pretrained:{name}", "--episodes", "2"]) == 0  # a self-play team plays the random team
+    assert "won " in capsys.readouterr().out
+
+
+def test_the_list_prints_every_policy_and_its_evaluation(capsys):
+    assert pretrained.main(["list"]) == 0
+    out = capsys.readouterr().out
+    for name in pretrained.PRETRAINED:
+        assert f"pretrained:{name} (" in out
+    if TEAMS:
+        assert "[vs random] won " in out
+    if ANTS:
+        assert "[dead(leg_1)] " in out
