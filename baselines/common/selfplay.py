@@ -154,9 +154,8 @@ class OpponentPool:
     def record(self, result: float) -> float:
         """Rate one finished game of the learner against the opponent drawn now (``result``: +1
         won, 0 drew, −1 lost, from the learner's side); return the learner's new rating."""
-        if self.current is None:  # the current policy against itself: ML-Agents' changes cancel
-            return self.elo
-        if self.current == RANDOM:  # the random team is not rated
+        # the current policy against itself (ML-Agents' changes cancel), or the unrated random team
+        if self.current is None or self.current == RANDOM:
             return self.elo
         score = 0.5 * (float(np.sign(result)) + 1.0)
         opponent = self.snapshot_elos[self.current]

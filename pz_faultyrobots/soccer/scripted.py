@@ -21,6 +21,7 @@ import math
 import numpy as np
 
 from pz_faultyrobots.soccer.arena import PLAYERS
+from pz_faultyrobots.soccer.soccer_base import BEHIND_GAP
 
 DEADBAND = 0.3  # continuous command below this magnitude -> "none" for discrete actions
 
@@ -100,7 +101,7 @@ class _Heuristic:
         to_goal = self.opponent_goal - ball
         aim = to_goal / max(float(np.hypot(*to_goal)), 1e-6)
         reach = self.spec.player_radius + self.spec.ball_radius
-        behind = ball - aim * (reach + 0.3)
+        behind = ball - aim * (reach + BEHIND_GAP)  # the point the env's behind_ball term measures
         rel = me - ball
         along = float(rel @ aim)  # < 0: on our side of the ball
         across = float(rel[0] * aim[1] - rel[1] * aim[0])
