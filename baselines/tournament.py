@@ -147,10 +147,9 @@ class ScriptedTeam:
     """The scripted striker and goalkeeper of ``side``."""
 
     def __init__(self, env, side: str):
-        from pz_faultyrobots.soccer.scripted import GoalkeeperHeuristic, StrikerHeuristic
+        from pz_faultyrobots.soccer.scripted import scripted_team
 
-        self.players = {f"{side}_striker": StrikerHeuristic(env, f"{side}_striker"),
-                        f"{side}_goalie": GoalkeeperHeuristic(env, f"{side}_goalie")}
+        self.players = scripted_team(env, [f"{side}_striker", f"{side}_goalie"])
 
     def act(self, observations: dict) -> dict:
         return {a: p(observations.get(a)) for a, p in self.players.items() if a in observations}

@@ -252,17 +252,23 @@ def test_soccer_self_play_run(tmp_path):
     assert rows and all(1 <= int(r["length"]) <= 30 for r in rows)  # a goal or the 30-step limit
 
 
+@pytest.mark.parametrize("team", ["random", "scripted"])
 @pytest.mark.parametrize("algo, mode", [("ppo", "independent"), ("maddpg", "shared")])
-def test_self_play_against_the_random_team_runs(tmp_path, algo, mode):
-    """``random_ratio=1``: every draw is the random team, for SB3's per-role policies and for the
-    package's own learners (the opponents' actions come from the pool, batched)."""
+def test_self_play_against_a_built_in_team_runs(tmp_path, algo, mode, team):
+    """``random_ratio=1`` / ``scripted_ratio=1``: every draw after the first swap is that team, for
+    SB3's per-role policies and for the package's own learners (the random team's actions come
+    from the pool, batched; the scripted team acts in the copies, on worker processes too), and
+    its games are logged as ``self_play/result_vs_<team>``, unrated."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
     from baselines.common.off_runner import train_off_policy
     from baselines.common.selfplay import SelfPlayConfig
 
     env = EnvConfig(env_id="soccer_twos-v0", env_kwargs={"max_cycles": 30, "obs_type": "vector"}, n_envs=2,
-                    agent_indicator=algo == "ppo")
+                    agent_indicator=algo == "ppo", processes=team == "scripted" and algo == "ppo")
     run_cfg = RunConfig(total_timesteps=400, runs_dir=str(tmp_path), progress=False, eval_episodes=1, mode=mode)
-    selfplay = SelfPlayConfig(self_play=True, save_steps=200, swap_steps=100, window=2, random_ratio=1.0)
+    selfplay = SelfPlayConfig(self_play=True, save_steps=200, swap_steps=60, window=2,
+                              **{f"{team}_ratio": 1.0})
     if algo == "ppo":
         run_dir = ppo.train(ppo.PPOConfig(n_steps=32, batch_size=64, n_epochs=1), env, run_cfg, selfplay)
     else:
@@ -271,8 +277,14 @@ def test_self_play_against_the_random_team_runs(tmp_path, algo, mode):
         run_dir = train_off_policy("maddpg", maddpg, maddpg.MADDPGConfig(learning_starts=50, batch_size=32), env,
                                    run_cfg, selfplay=selfplay)
     summary = open(os.path.join(run_dir, "summary.txt")).read()
-    assert "self-play: pool of" in summary
-    assert json.load(open(os.path.join(run_dir, "config.json")))["SelfPlayConfig"]["random_ratio"] == 1.0
+    assert "self-play: pool of" in summary and "Elo 1200.0" in summary
+    assert json.load(open(os.path.join(run_dir, "config.json")))["SelfPlayConfig"][f"{team}_ratio"] == 1.0
+    events = EventAccumulator(run_dir)
+    events.Reload()
+    games = read_csv(os.path.join(run_dir, "episodes.csv"))
+    against = events.Scalars(f"self_play/result_vs_{team}")
+    # every game that ended after the first draw (60 learner steps: 15 env steps of 2 copies x 2)
+    assert 0 < len(against) == sum(int(r["env_step"]) > 30 for r in games)
 
 
 @pytest.mark.parametrize("algo", ["maddpg", "mqf", "maac"])

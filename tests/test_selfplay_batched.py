@@ -366,3 +366,125 @@ def test_opponent_arguments_are_checked():
     venv.reset()
     with pytest.raises(ValueError, match="returned 1 actions for 2 opponents"):
         venv.step(np.zeros((2, 3), dtype=np.int64))
+
+
+def _reference_game(seed, steps, blue_actions, handed_over):
+    """One copy stepped by hand: blue plays ``blue_actions``; purple plays the heuristics built
+    directly on this env on the steps ``handed_over``, ``deterministic_actions`` otherwise."""
+    from pz_faultyrobots.soccer.scripted import GoalkeeperHeuristic, StrikerHeuristic
+
+    env = soccer()()
+    env.reset(seed=seed)
+    heuristics = {"purple_striker": StrikerHeuristic(env, "purple_striker"),
+                  "purple_goalie": GoalkeeperHeuristic(env, "purple_goalie")}
+    obs, _ = env.reset()
+    seen, scripted_moved = [], False
+    for t in range(steps):
+        joint = {a: blue_actions[t][i] for i, a in enumerate(BLUE)}
+        for agent in PURPLE:
+            if handed_over(t):
+                joint[agent] = heuristics[agent](obs[agent])
+                scripted_moved |= bool(np.any(joint[agent] != 0))
+            else:
+                joint[agent] = deterministic_actions(np.asarray(obs[agent])[None])[0]
+        obs, rewards, _, _, _ = env.step(joint)
+        seen.append((np.stack([obs[a] for a in BLUE]), np.array([rewards[a] for a in BLUE], dtype=np.float32)))
+        if not env.agents:
+            obs, _ = env.reset()
+            seen[-1] = (np.stack([obs[a] for a in BLUE]), seen[-1][1])
+    env.close()
+    return seen, scripted_moved
+
+
+@pytest.mark.parametrize("processes", [False, True])
+def test_scripted_opponents_act_on_the_steps_the_policy_hands_over(processes):
+    """``opponent_policy`` returning ``None`` hands the step to each copy's own scripted players
+    (built in the copy, reading its physics): the slots see exactly the game of a plain env whose
+    purple players are the heuristics on those steps and the batched policy on the others."""
+    import functools
+
+    from pz_faultyrobots.soccer.scripted import scripted_team
+
+    handed_over = lambda t: (t // 3) % 2 == 0  # noqa: E731  three steps scripted, three batched
+    calls = []
+
+    def policy(rows):
+        calls.append(len(rows))
+        return None if handed_over(len(calls) - 1) else deterministic_actions(rows[:, :81])
+
+    venv = PettingZooVecEnv([seeded(soccer(), 20 + c) for c in range(2)], agents=BLUE, opponents=PURPLE,
+                            opponent_policy=policy, processes=processes,
+                            scripted_opponents=functools.partial(scripted_team, agents=PURPLE))
+    rng = np.random.default_rng(4)
+    blue = rng.integers(0, 3, (15, venv.num_envs, 3))
+    venv.reset()
+    got = [venv.step(blue[t])[:2] for t in range(15)]
+    venv.close()
+    for c in range(2):
+        seen, moved = _reference_game(20 + c, 15, blue[:, 2 * c:2 * c + 2], handed_over)
+        assert moved
+        for t, (obs, rewards) in enumerate(seen):
+            np.testing.assert_array_equal(got[t][0][2 * c:2 * c + 2], obs)
+            np.testing.assert_array_equal(got[t][1][2 * c:2 * c + 2], rewards)
+    # the batched policy alone is not the same game: the scripted players really acted
+    plain = _reference_game(20, 15, blue[:, :2], lambda t: False)[0]
+    assert any(not np.array_equal(p[0], g[0][:2]) for p, g in zip(plain, got))
+
+
+def test_scripted_opponent_arguments_are_checked():
+    import functools
+
+    from pz_faultyrobots.soccer.scripted import scripted_team
+
+    with pytest.raises(ValueError, match="opponent_policy returned None"):
+        venv = PettingZooVecEnv([soccer()], agents=BLUE, opponents=PURPLE, opponent_policy=lambda rows: None)
+        venv.reset()
+        venv.step(np.zeros((2, 3), dtype=np.int64))
+    with pytest.raises(TypeError, match="factory"):
+        PettingZooVecEnv([soccer()], agents=BLUE, opponents=PURPLE, opponent_policy=deterministic_actions,
+                         scripted_opponents={"purple_striker": None})
+    with pytest.raises(ValueError, match="give opponents"):
+        PettingZooVecEnv([soccer()], scripted_opponents=functools.partial(scripted_team, agents=PURPLE))
+    with pytest.raises(ValueError, match="a player for each opponent"):
+        PettingZooVecEnv([soccer()], agents=BLUE, opponents=PURPLE, opponent_policy=deterministic_actions,
+                         scripted_opponents=functools.partial(scripted_team, agents=PURPLE[:1]))
+    with pytest.raises(ValueError, match="not a soccer player"):
+        scripted_team(soccer()(), ["agent_0"])
+
+
+def test_the_scripted_team_as_a_drawn_opponent():
+    """With ``scripted_ratio`` a draw may make the scripted team the opponent: the batched path
+    then answers ``None`` (the copies' scripted players act), the game is not rated, the draw is
+    restored on resume, and the shares of random, scripted and pool draws follow the ratios."""
+    import torch
+
+    from baselines.common.selfplay import RANDOM, SCRIPTED, scripted_opponents
+
+    space = gymnasium.spaces.MultiDiscrete([3, 3, 3])
+    model = PPO("MlpPolicy", PettingZooVecEnv([soccer()]), n_steps=8, batch_size=8, device="cpu", seed=0)
+    pool = OpponentPool(SelfPlayConfig(scripted_ratio=1.0), seed=0, action_space=space)
+    pool.attach(model)
+    pool.draw()
+    assert pool.current == SCRIPTED and pool.act_batch(np.zeros((4, 81), dtype=np.float32)) is None
+    assert pool.record(1.0) == pool.elo == 1200.0  # not rated
+    with pytest.raises(ValueError, match="batched path"):
+        pool.act(np.zeros(81, dtype=np.float32))
+    restored = OpponentPool(SelfPlayConfig(scripted_ratio=1.0), seed=9, action_space=space)
+    restored.attach(model)
+    restored.load_state_dict(torch.load(_saved(pool.state_dict()), weights_only=False))
+    assert restored.current == SCRIPTED
+    mixed = OpponentPool(SelfPlayConfig(random_ratio=0.2, scripted_ratio=0.3, play_latest_ratio=1.0), seed=1,
+                         action_space=space)
+    mixed.attach(model)
+    drawn = []
+    for _ in range(2000):
+        mixed.draw()
+        drawn.append(mixed.current)
+    assert set(drawn) == {RANDOM, SCRIPTED, None}
+    assert abs(drawn.count(RANDOM) / 2000 - 0.2) < 0.03 and abs(drawn.count(SCRIPTED) / 2000 - 0.3) < 0.03
+    assert scripted_opponents(pool, PURPLE)(soccer()()).keys() == set(PURPLE)
+    assert scripted_opponents(OpponentPool(SelfPlayConfig(), seed=0), PURPLE) is None
+    with pytest.raises(ValueError, match="at most 1"):
+        SelfPlayConfig(random_ratio=0.6, scripted_ratio=0.5)
+    with pytest.raises(ValueError, match="scripted_ratio"):
+        SelfPlayConfig(scripted_ratio=-0.1)

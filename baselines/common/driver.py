@@ -290,9 +290,17 @@ class RunDriver:
 
     # -- faults ----------------------------------------------------------------------------
     def track_elo(self, pool) -> None:
-        """Rate every finished game against the self-play ``pool``'s opponent: ``self_play/elo``."""
-        self.episode_hooks.append(lambda row: self.writer.add_scalar("self_play/elo", pool.record(row["result"]),
-                                                                     row["env_step"]))
+        """Rate every finished game against the self-play ``pool``'s opponent: ``self_play/elo``;
+        games against the unrated built-in teams log their result (+1/0/−1) as
+        ``self_play/result_vs_random`` and ``self_play/result_vs_scripted``."""
+        from baselines.common.selfplay import BUILT_IN_OPPONENTS
+
+        def rate(row):
+            if pool.current in BUILT_IN_OPPONENTS:
+                self.writer.add_scalar(f"self_play/result_vs_{pool.current}", row["result"], row["env_step"])
+            self.writer.add_scalar("self_play/elo", pool.record(row["result"]), row["env_step"])
+
+        self.episode_hooks.append(rate)
 
     def current_faults(self):
         """The env faults in force now: the env's own plus every trainer fault fired so far."""

@@ -78,7 +78,7 @@ def train_off_policy(algo_name: str, module, algo_cfg, env_cfg: EnvConfig, run_c
     import pz_faultyrobots
     from baselines.common.curriculum import from_config as curriculum_from_config
     from baselines.common.sb3_runner import make_venv
-    from baselines.common.selfplay import OpponentPool, SelfPlayConfig, opponent_policy, split_teams
+    from baselines.common.selfplay import OpponentPool, SelfPlayConfig, opponent_policy, scripted_opponents, split_teams
 
     selfplay = selfplay or SelfPlayConfig()
     meta = None
@@ -97,7 +97,8 @@ def train_off_policy(algo_name: str, module, algo_cfg, env_cfg: EnvConfig, run_c
         learners, opponents = split_teams(probe.possible_agents)
         pool = OpponentPool(selfplay, run_cfg.seed, action_space=probe.action_space(opponents[0]))
         venv = make_venv(env_cfg, state=module.venv_state(algo_cfg), monitor=False, agents=learners,
-                         opponents=opponents, opponent_policy=opponent_policy(pool))
+                         opponents=opponents, opponent_policy=opponent_policy(pool),
+                         scripted_opponents=scripted_opponents(pool, opponents))
     else:
         venv = make_venv(env_cfg, state=module.venv_state(algo_cfg), monitor=False)
     try:

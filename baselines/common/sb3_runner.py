@@ -24,13 +24,15 @@ from baselines.common.driver import Checkpointer, RunDriver, sb3_callback, sb3_l
 
 
 def make_venv(env_cfg: EnvConfig, faults=None, n_envs: int | None = None, processes: bool | None = None,
-              monitor: bool = True, agents=None, others=None, state=False, opponents=None, opponent_policy=None):
+              monitor: bool = True, agents=None, others=None, state=False, opponents=None, opponent_policy=None,
+              scripted_opponents=None):
     """The (monitored) slot VecEnv of ``env_cfg``, optionally with other faults or copy count.
 
     ``state``: the global state in the slot infos (see ``PettingZooVecEnv``); ``agents``: the
     agents that are slots, the others acting through ``others`` (per-agent callables) or
     ``opponent_policy`` (one batched call for all ``opponents``); ``opponents="random"``: the
-    other agents play uniformly random actions (evaluating a self-play team)."""
+    other agents play uniformly random actions (evaluating a self-play team); ``scripted_opponents``:
+    the copies' own players for the opponents on steps where ``opponent_policy`` returns ``None``."""
     from stable_baselines3.common.vec_env import VecMonitor
 
     from pz_faultyrobots.wrappers.sb3 import PettingZooVecEnv
@@ -50,7 +52,8 @@ def make_venv(env_cfg: EnvConfig, faults=None, n_envs: int | None = None, proces
         probe.close()
         opponents = None
     copies = env_cfg.n_envs if n_envs is None else n_envs
-    extra = {} if opponent_policy is None else {"opponents": opponents, "opponent_policy": opponent_policy}
+    extra = {} if opponent_policy is None else {"opponents": opponents, "opponent_policy": opponent_policy,
+                                                "scripted_opponents": scripted_opponents}
     venv = PettingZooVecEnv(
         [make] * copies,
         agents=agents,
@@ -84,7 +87,14 @@ def train_sb3(algo_cls, algo_name: str, algo_cfg, env_cfg: EnvConfig, run_cfg: R
     from stable_baselines3.common.utils import set_random_seed
 
     from baselines.common.curriculum import from_config as curriculum_from_config
-    from baselines.common.selfplay import OpponentPool, SelfPlayCallback, SelfPlayConfig, opponent_policy, split_teams
+    from baselines.common.selfplay import (
+        OpponentPool,
+        SelfPlayCallback,
+        SelfPlayConfig,
+        opponent_policy,
+        scripted_opponents,
+        split_teams,
+    )
 
     selfplay = selfplay or SelfPlayConfig()
     meta = None
@@ -101,7 +111,8 @@ def train_sb3(algo_cls, algo_name: str, algo_cfg, env_cfg: EnvConfig, run_cfg: R
         probe = pz_faultyrobots.make(env_cfg.env_id, **env_cfg.make_kwargs())
         learners, opponents = split_teams(probe.possible_agents)
         pool = OpponentPool(selfplay, run_cfg.seed, action_space=probe.action_space(opponents[0]))
-        teams = dict(agents=learners, opponents=opponents, opponent_policy=opponent_policy(pool))
+        teams = dict(agents=learners, opponents=opponents, opponent_policy=opponent_policy(pool),
+                     scripted_opponents=scripted_opponents(pool, opponents))
     if run_cfg.mode == "shared":
         venv = make_venv(env_cfg, **teams)
         base = venv.venv

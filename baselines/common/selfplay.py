@@ -4,7 +4,10 @@ Follows the scheme of Unity ML-Agents' self-play trainer (Juliani et al. 2018; p
 as its ``self_play`` section): every ``save_steps`` learner steps a snapshot of the policy joins
 a pool holding the latest ``window`` snapshots; every ``swap_steps`` a new opponent is drawn —
 the current policy itself with probability ``play_latest_ratio``, otherwise a snapshot drawn
-uniformly from the pool. The learner plays the blue team; soccer twos' observations are
+uniformly from the pool. Two built-in teams can be drawn too, before those: the random team with
+probability ``random_ratio`` (easy games that reach goals early) and the scripted team (the
+tournament's heuristic striker and goalkeeper) with probability ``scripted_ratio``, a fixed and
+stronger opponent; games against them are not rated but logged as ``self_play/result_vs_*``. The learner plays the blue team; soccer twos' observations are
 team-relative and its pitch symmetric under a half turn, so the policy learns to play either
 side (ML-Agents swaps sides for the same reason).
 
@@ -19,7 +22,9 @@ nothing (ML-Agents' two changes cancel). The driver logs it as ``self_play/elo``
 The opponents act in one batch: ``PettingZooVecEnv(..., opponents=purple_agents,
 opponent_policy=opponent_policy(pool))`` formats their observations like the learner's slots
 (padding, agent indicator) and asks :meth:`OpponentPool.act_batch` once per step for every
-opponent of every copy (in-process or with ``processes=True``). :class:`OpponentPlayer` is the
+opponent of every copy (in-process or with ``processes=True``); while the scripted team is drawn
+it answers ``None`` and every copy's scripted players (``scripted_opponents``, built in the copy,
+reading its physics) act instead. :class:`OpponentPlayer` is the
 older per-agent path (``others=``, one ``predict`` per opponent and copy on the raw
 observation, ``processes=False`` only).
 """
@@ -28,6 +33,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import functools
 from collections import deque
 from collections.abc import Callable
 
@@ -59,6 +65,10 @@ class SelfPlayConfig:
     random_ratio: float = option(0.0, "chance that a draw makes the random team the opponent (uniform actions; before "
                                  "play_latest_ratio's draw): easy games that reach goals early in training",
                                  low=0.0, high=1.0)
+    scripted_ratio: float = option(0.0, "chance that a draw makes the scripted team the opponent (the tournament's "
+                                   "heuristic striker and goalkeeper, acting in each env copy; after random_ratio's "
+                                   "draw, before play_latest_ratio's): a fixed, stronger opponent to learn to beat",
+                                   low=0.0, high=1.0)
     initial_elo: float = option(1200.0, "the learner's Elo rating at the start (ML-Agents' default)")
     elo_k: float = option(1.0, "Elo change per game: elo_k x (result - expected); ML-Agents moves it by the "
                           "bare difference, 1", low=0.0, low_open=True)
@@ -80,10 +90,17 @@ class SelfPlayConfig:
             raise ValueError("save_steps, swap_steps and window must be >= 1")
         if not 0.0 <= self.play_latest_ratio <= 1.0:
             raise ValueError(f"play_latest_ratio must be in [0, 1], got {self.play_latest_ratio}")
+        if self.random_ratio + self.scripted_ratio > 1.0:
+            raise ValueError(f"random_ratio + scripted_ratio must be at most 1, got {self.random_ratio} + "
+                             f"{self.scripted_ratio}")
 
 
 #: ``OpponentPool.current`` while the random team is the opponent
 RANDOM = "random"
+#: ``OpponentPool.current`` while the scripted team is the opponent (it acts inside each env copy)
+SCRIPTED = "scripted"
+#: the drawn opponents that are not snapshots: games against them are not rated
+BUILT_IN_OPPONENTS = (RANDOM, SCRIPTED)
 
 
 class RandomOpponents:
@@ -154,8 +171,8 @@ class OpponentPool:
     def record(self, result: float) -> float:
         """Rate one finished game of the learner against the opponent drawn now (``result``: +1
         won, 0 drew, −1 lost, from the learner's side); return the learner's new rating."""
-        # the current policy against itself (ML-Agents' changes cancel), or the unrated random team
-        if self.current is None or self.current == RANDOM:
+        # the current policy against itself (ML-Agents' changes cancel), or an unrated built-in team
+        if self.current is None or self.current in BUILT_IN_OPPONENTS:
             return self.elo
         score = 0.5 * (float(np.sign(result)) + 1.0)
         opponent = self.snapshot_elos[self.current]
@@ -168,10 +185,16 @@ class OpponentPool:
     def draw(self) -> None:
         """Choose the opponent until the next draw."""
         self.draws += 1
-        # drawn only when on: runs without it keep their random streams
+        # drawn only when on: runs without them keep their random streams
         if self.config.random_ratio > 0 and self.rng.random() < self.config.random_ratio:
             self.current = RANDOM
             return
+        if self.config.scripted_ratio > 0:
+            # of the draws left after random_ratio's, this share: scripted_ratio of all draws
+            share = self.config.scripted_ratio / (1.0 - self.config.random_ratio)
+            if self.rng.random() < share:
+                self.current = SCRIPTED
+                return
         if self.rng.random() < self.config.play_latest_ratio or not self.snapshots:
             self.current = None
             return
@@ -193,15 +216,18 @@ class OpponentPool:
         self.elo = float(state.get("elo", self.config.initial_elo))
         self.snapshot_elos = deque(state.get("snapshot_elos", [self.config.initial_elo] * len(self.snapshots)),
                                    maxlen=self.config.window)
-        if self.current is not None and self.current != RANDOM:
+        if self.current is not None and self.current not in BUILT_IN_OPPONENTS:
             self.frozen.load_state_dict(self.snapshots[self.current])
 
     @property
     def policy(self):
         """The policy the opponents play now: the learner's own, the drawn snapshot, or the
-        random team (:class:`RandomOpponents`)."""
+        random team (:class:`RandomOpponents`); ``None`` for the scripted team, which acts in the
+        env copies (``PettingZooVecEnv(scripted_opponents=...)``)."""
         if self.current == RANDOM:
             return self.random_team
+        if self.current == SCRIPTED:
+            return None
         if hasattr(self.model, "policy"):
             return self.model.policy if self.current is None else self.frozen
         if hasattr(self.model, "models"):
@@ -226,14 +252,20 @@ class OpponentPool:
         return drew
 
     def act(self, observation: np.ndarray):
+        if self.current == SCRIPTED:
+            raise ValueError("the scripted opponent reads its env copy: use the batched path "
+                             "(PettingZooVecEnv(opponents=..., scripted_opponents=...)), not OpponentPlayer")
         if self.current == RANDOM:
             return self.random_team(np.asarray(observation)[None])[0]
         action, _ = self.policy.predict(observation[None], deterministic=False)
         return action[0]
 
-    def act_batch(self, observations: np.ndarray) -> np.ndarray:
+    def act_batch(self, observations: np.ndarray) -> np.ndarray | None:
         """Stochastic actions of the drawn opponent for a batch of slot-formatted observations
-        (one forward for every opponent of every copy); shaped and clipped like ``predict``'s."""
+        (one forward for every opponent of every copy); shaped and clipped like ``predict``'s.
+        ``None`` while the scripted team is drawn: the env copies' scripted opponents act."""
+        if self.current == SCRIPTED:
+            return None
         policy = self.policy
         if isinstance(policy, (LearnerOpponents, TeamOpponents, RandomOpponents)):
             return policy(observations)
@@ -362,6 +394,16 @@ class SelfPlayCallback(BaseCallback):
             self.logger.record("selfplay/opponent", -1 if self.pool.current is None else self.pool.current)
             self.logger.record("selfplay/pool_size", len(self.pool.snapshots))
         return True
+
+
+def scripted_opponents(pool: OpponentPool, opponents):
+    """The ``scripted_opponents`` factory of ``PettingZooVecEnv`` for ``pool``: the scripted team
+    playing ``opponents`` in each copy when drawn, or ``None`` where ``scripted_ratio`` is 0."""
+    if not pool.config.scripted_ratio:
+        return None
+    from pz_faultyrobots.soccer.scripted import scripted_team
+
+    return functools.partial(scripted_team, agents=tuple(opponents))
 
 
 def split_teams(possible_agents) -> tuple[list[str], list[str]]:

@@ -11,6 +11,7 @@ policies an agent could run on its rays. Drive faults still reach them through t
 * :class:`GoalkeeperHeuristic` — holds a point just in front of its goal, between the ball and
   the goal centre, facing the ball; clears the ball like a striker when it comes close.
 
+:func:`scripted_team` builds a team of them by role.
 :func:`play_game` runs one game between any four such callables.
 """
 
@@ -139,6 +140,20 @@ class GoalkeeperHeuristic(_Heuristic):
         limit = self.spec.goal_half_width - self.spec.player_radius
         guard = np.array([self.own_goal[0] + self.sign * self.depth, np.clip(0.8 * ball[1], -limit, limit)])
         return self._drive(me, yaw, guard, ball)
+
+
+def scripted_team(env, agents) -> dict:
+    """The scripted players of ``agents`` on ``env``: a :class:`StrikerHeuristic` for each
+    ``*_striker``, a :class:`GoalkeeperHeuristic` for each ``*_goalie`` (the tournament's
+    ``scripted`` team; a self-play pool's scripted opponent, built in each env copy)."""
+    roles = {"striker": StrikerHeuristic, "goalie": GoalkeeperHeuristic}
+    team = {}
+    for agent in agents:
+        role = agent.rsplit("_", 1)[-1]
+        if role not in roles:
+            raise ValueError(f"{agent!r} is not a soccer player; valid: {', '.join(PLAYERS)}")
+        team[agent] = roles[role](env, agent)
+    return team
 
 
 def play_game(env, players: dict, seed: int | None = None) -> dict:

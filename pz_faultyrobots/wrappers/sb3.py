@@ -42,6 +42,10 @@ Slots are ordered copy-major: slot ``c * n_agents + i`` is agent ``agents[i]`` o
   current rows are ``venv.opponent_observations``. An opponent that has left its episode early
   gets a zero row and its action is ignored. Works in-process and with ``processes=True`` (the
   workers send the opponents' rows with every result; the policy runs in this process).
+  With ``scripted_opponents=factory(env) -> {opponent: player}`` (built once per copy, with that
+  copy's env, like an ``others`` factory), a step on which ``opponent_policy`` returns ``None``
+  lets every copy's opponents act with their own players instead (players that read their copy's
+  env, such as soccer's scripted team: a self-play pool that draws it as the opponent).
 * **Processes**: ``processes=True`` runs each copy in its own worker process (the env factories
   and ``others`` are sent with cloudpickle), otherwise all copies step in this process.
 * ``seed(s)`` seeds copy ``c`` with ``s + c * n_agents`` at the next reset.
@@ -190,10 +194,15 @@ class _CopyRunner:
     ``reset`` and ``step`` return the slots' results and the opponents' formatted observations.
     """
 
-    def __init__(self, env, layout: SlotLayout, others, state: bool = False):
+    def __init__(self, env, layout: SlotLayout, others, state: bool = False, scripted=None):
         self.env = env
         self.layout = layout
         self.others = dict(others(env) if callable(others) else others)
+        #: the opponents' own players, for steps without opponent actions (``scripted_opponents``)
+        self.scripted = dict(scripted(env)) if scripted is not None else {}
+        if scripted is not None and sorted(self.scripted) != sorted(layout.opponents):
+            raise ValueError(f"scripted_opponents must give a player for each opponent {layout.opponents}, "
+                             f"got {sorted(self.scripted)}")
         self.state = bool(state)
         driven = [a for a in self.others if a in layout.agents or a in layout.opponents]
         if driven:
@@ -226,9 +235,14 @@ class _CopyRunner:
         layout, env = self.layout, self.env
         live = set(env.agents)
         joint = {a: layout.action(i, actions[i]) for i, a in enumerate(layout.agents) if a in live}
-        for j, agent in enumerate(layout.opponents):
-            if agent in live:
-                joint[agent] = layout.opponent_action(j, opponent_actions[j])
+        if opponent_actions is None:  # the copy's own (scripted) opponents act
+            for agent, player in self.scripted.items():
+                if agent in live:
+                    joint[agent] = player(self.last_obs[agent])
+        else:
+            for j, agent in enumerate(layout.opponents):
+                if agent in live:
+                    joint[agent] = layout.opponent_action(j, opponent_actions[j])
         for agent, policy in self.others.items():
             if agent in live:
                 joint[agent] = policy(self.last_obs[agent])
@@ -301,9 +315,9 @@ def _worker(remote, parent_remote, payload: CloudpickleWrapper) -> None:
 
     env = None
     try:
-        env_fn, agents, opponents, indicator, others, state = payload.var
+        env_fn, agents, opponents, indicator, others, state, scripted = payload.var
         env = env_fn()
-        runner = _CopyRunner(env, SlotLayout(env, agents, indicator, opponents), others, state)
+        runner = _CopyRunner(env, SlotLayout(env, agents, indicator, opponents), others, state, scripted)
         remote.send(("ok", None))
     except Exception as error:  # noqa: BLE001 - reported to the parent, which raises it
         remote.send(failure(error))
@@ -358,7 +372,12 @@ class PettingZooVecEnv(VecEnv):
         ``i`` gets slot ``i``'s one-hot.
     :param opponent_policy: ``(n_copies * n_opponents, obs_size)`` observations (copy-major)
         -> as many slot-shaped actions; called once per step. May be replaced between steps
-        (the attribute of the same name).
+        (the attribute of the same name). It may return ``None`` where ``scripted_opponents``
+        is given: the copies' own opponent players act on that step.
+    :param scripted_opponents: a factory ``env -> {opponent: player(observation) -> action}``
+        called once per copy with its env (in its worker with ``processes=True``), whose players
+        act for the opponents on steps where ``opponent_policy`` returns ``None`` (actions in the
+        env's own form; e.g. :func:`pz_faultyrobots.soccer.scripted.scripted_team`).
     :param agent_indicator: append a one-hot agent id to every observation.
     :param processes: run each copy in a worker process. A script that uses them must start
         its work under ``if __name__ == "__main__":``: the workers' start methods (forkserver,
@@ -382,6 +401,7 @@ class PettingZooVecEnv(VecEnv):
         others: Mapping[str, Callable] | Callable[[Any], Mapping[str, Callable]] | None = None,
         opponents: Sequence[str] | None = None,
         opponent_policy: Callable[[np.ndarray], np.ndarray] | None = None,
+        scripted_opponents: Callable[[Any], Mapping[str, Callable]] | None = None,
         agent_indicator: bool = False,
         processes: bool = False,
         start_method: str | None = None,
@@ -397,6 +417,13 @@ class PettingZooVecEnv(VecEnv):
         opponents = list(opponents or ())
         if bool(opponents) != (opponent_policy is not None):
             raise ValueError("opponents and opponent_policy go together: give both or neither")
+        if scripted_opponents is not None:
+            if not callable(scripted_opponents):
+                raise TypeError("scripted_opponents must be a factory env -> {opponent: player}, "
+                                f"not {type(scripted_opponents).__name__}")
+            if not opponents:
+                raise ValueError("scripted_opponents act for opponents: give opponents and opponent_policy too")
+        self.scripted_opponents = scripted_opponents
         probe = env_fns[0]()
         self.layout = SlotLayout(probe, agents, agent_indicator, opponents)
         space = getattr(probe, "state_space", None)
@@ -436,7 +463,7 @@ class PettingZooVecEnv(VecEnv):
             try:
                 for (remote, work_remote), fn in zip(pipes, env_fns):
                     payload = CloudpickleWrapper((fn, self.layout.agents, opponents, agent_indicator, others,
-                                                  self.state))
+                                                  self.state, scripted_opponents))
                     worker = ctx.Process(target=_worker, args=(work_remote, remote, payload), daemon=True)
                     worker.start()
                     self.workers.append(worker)
@@ -452,7 +479,8 @@ class PettingZooVecEnv(VecEnv):
             if len({id(e) for e in envs}) != len(envs):
                 raise ValueError("each env factory must return a new env instance (not the same object)")
             self.runners = [
-                _CopyRunner(e, SlotLayout(e, self.layout.agents, agent_indicator, opponents), others, self.state)
+                _CopyRunner(e, SlotLayout(e, self.layout.agents, agent_indicator, opponents), others, self.state,
+                            scripted_opponents)
                 for e in envs
             ]
         super().__init__(self.n_copies * self.n_agents, self.layout.observation_space, self.layout.action_space)
@@ -578,13 +606,24 @@ class PettingZooVecEnv(VecEnv):
         if self.processes:
             n, m = self.n_agents, self.n_opponents
             for c in range(self.n_copies):
-                self._send(c, ("step", (actions[c * n:(c + 1) * n], self._opponent_actions[c * m:(c + 1) * m])))
+                self._send(c, ("step", (actions[c * n:(c + 1) * n], self._opponent_rows(c))))
 
-    def _act_for_opponents(self) -> np.ndarray:
-        """All opponents' actions from one call of ``opponent_policy`` (empty without opponents)."""
+    def _opponent_rows(self, c: int) -> np.ndarray | None:
+        """Copy ``c``'s opponents' actions (``None``: its scripted opponents act)."""
+        m, actions = self.n_opponents, self._opponent_actions
+        return None if actions is None else actions[c * m:(c + 1) * m]
+
+    def _act_for_opponents(self) -> np.ndarray | None:
+        """All opponents' actions from one call of ``opponent_policy`` (empty without opponents;
+        ``None`` when it hands this step to the scripted opponents)."""
         if not self.n_opponents:
             return np.empty((0,))
-        actions = np.asarray(self.opponent_policy(self.opponent_observations))
+        actions = self.opponent_policy(self.opponent_observations)
+        if actions is None:
+            if self.scripted_opponents is None:
+                raise ValueError("opponent_policy returned None, which needs scripted_opponents to act instead")
+            return None
+        actions = np.asarray(actions)
         if len(actions) != len(self.opponent_observations):
             expected = len(self.opponent_observations)
             raise ValueError(f"opponent_policy returned {len(actions)} actions for {expected} opponents")
@@ -595,11 +634,9 @@ class PettingZooVecEnv(VecEnv):
         if self.processes:
             results = self._gather_from_workers()
         else:
-            n, m, actions, opponent_actions = self.n_agents, self.n_opponents, self._actions, self._opponent_actions
-            results = [
-                runner.step(actions[c * n:(c + 1) * n], opponent_actions[c * m:(c + 1) * m])
-                for c, runner in enumerate(self.runners)
-            ]
+            n, actions = self.n_agents, self._actions
+            results = [runner.step(actions[c * n:(c + 1) * n], self._opponent_rows(c))
+                       for c, runner in enumerate(self.runners)]
         return self._gather(results)
 
     def close(self) -> None:
