@@ -604,7 +604,7 @@ class PettingZooVecEnv(VecEnv):
         self._actions = actions
         self._opponent_actions = self._act_for_opponents()
         if self.processes:
-            n, m = self.n_agents, self.n_opponents
+            n = self.n_agents
             for c in range(self.n_copies):
                 self._send(c, ("step", (actions[c * n:(c + 1) * n], self._opponent_rows(c))))
 
