@@ -423,6 +423,31 @@ def test_ball_advance_moves_the_kickoff_ball():
             env.reset(seed=0, options={"ball_advance": bad})
 
 
+def test_striker_advance_moves_blues_striker_only():
+    """``striker_advance`` moves blue's jittered striker along +x by exactly that much (the same
+    seed's kickoff otherwise), kept 1 m inside the goal line; nothing else moves."""
+    env = soccer_twos_v0.parallel_env()
+    compared = 0
+    for seed in range(5):
+        env.reset(seed=seed, options={"ball_advance": 9.0})
+        base_players, base_ball = env.physics.players().copy(), env.physics.ball().copy()
+        env.reset(seed=seed, options={"ball_advance": 9.0, "striker_advance": 9.0})
+        moved = env.physics.players()
+        if np.allclose(moved[1:], base_players[1:]):  # not redrawn for an overlap
+            np.testing.assert_allclose(moved[0], base_players[0] + [9.0, 0.0, 0.0], atol=1e-9)
+            np.testing.assert_allclose(env.physics.ball(), base_ball, atol=1e-9)
+            compared += 1
+    assert compared >= 3
+    env.reset(seed=0, options={"striker_advance": 13.0})
+    assert env.physics.players()[0, 0] <= PITCH_HALF_LENGTH - 1.0 + 1e-9
+    env.default_reset_options = {"striker_advance": -5.0}
+    env.reset(seed=2)
+    assert env.physics.players()[0, 0] < -8.0  # the kickoff's -4 m, moved back towards blue's goal
+    for bad in (14.0, float("nan"), "far", True):
+        with pytest.raises(ValueError, match="striker_advance"):
+            env.reset(seed=0, options={"striker_advance": bad})
+
+
 def test_shaping_weights_are_checked():
     with pytest.raises(ValueError, match="valid: ball_to_goal, approach_ball, behind_ball"):
         soccer_twos_v0.parallel_env(shaping_weights={"ball_seen": 1.0})  # valid: ..., behind_ball

@@ -22,6 +22,9 @@ def test_the_schedule_is_a_staircase_down_to_the_real_kickoff():
     assert [curriculum.advance_at(s) for s in (0, 199, 200, 399, 400, 600, 799, 800, 10_000)] == \
         [12.0, 12.0, 9.0, 9.0, 6.0, 3.0, 3.0, 0.0, 0.0]
     assert curriculum.options(0) == {"ball_advance": 12.0} and curriculum.options(800) is None
+    attack = KickoffCurriculum(12.0, steps=800, stages=4, striker=True)
+    assert attack.options(200) == {"ball_advance": 9.0, "striker_advance": 9.0} and attack.options(800) is None
+    assert from_config(SelfPlayConfig(curriculum_advance=6.0, curriculum_striker=True), "soccer_twos-v0").striker
     for bad in (dict(advance=14.0, steps=10), dict(advance=-1.0, steps=10), dict(advance=5.0, steps=0)):
         with pytest.raises(ValueError):
             KickoffCurriculum(**bad)

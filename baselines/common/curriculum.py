@@ -7,6 +7,10 @@ the learner's kickoffs with the ball ``advance`` metres towards the opponent goa
 training, and every evaluation, play from the centre. The schedule is a pure function of the env
 step, so a resumed run picks up the stage it stopped at. It follows the "start near the goal"
 curricula of reverse-curriculum generation (Florensa et al. 2017), with a fixed schedule.
+With ``striker=True`` the learner's striker moves forward with the ball (the env's
+``striker_advance``): moving the ball alone leaves the striker 15 m behind it, with the
+opponents' players nearer, so the first skill to learn is still the long run; moving both starts
+the attack where it finishes, and the schedule then moves the whole attack back.
 
 The stage in force reaches every env copy as ``env.default_reset_options`` (``VecEnv.set_attr``,
 only when the stage changes): automatic resets place the ball by it. Evaluation envs are built
@@ -21,12 +25,13 @@ import math
 class KickoffCurriculum:
     """The ball's kickoff advance (metres towards the opponent goal) as a function of env steps."""
 
-    def __init__(self, advance: float, steps: int, stages: int = 8):
+    def __init__(self, advance: float, steps: int, stages: int = 8, striker: bool = False):
         if not (math.isfinite(advance) and 0.0 <= advance <= 13.0):
             raise ValueError(f"curriculum advance must be in [0, 13] metres, got {advance!r}")
         if steps < 1 or stages < 1:
             raise ValueError(f"curriculum steps and stages must be >= 1, got {steps} and {stages}")
         self.advance, self.steps, self.stages = float(advance), int(steps), int(stages)
+        self.striker = bool(striker)
         self.driver = None  # the run it follows, once attached
         self.current: float | None = None  # the advance the copies were last sent
 
@@ -41,7 +46,9 @@ class KickoffCurriculum:
     def options(self, env_step: int) -> dict | None:
         """The reset options of ``env_step`` (None once the ball is back at the centre)."""
         advance = self.advance_at(env_step)
-        return {"ball_advance": advance} if advance else None
+        if not advance:
+            return None
+        return {"ball_advance": advance, "striker_advance": advance} if self.striker else {"ball_advance": advance}
 
     def attach(self, driver) -> None:
         """Follow ``driver``'s env step on its VecEnv's copies, from now on, and log the stage."""
@@ -67,4 +74,5 @@ def from_config(config, env_id: str) -> KickoffCurriculum | None:
     if "soccer" not in env_id:
         raise ValueError(f"the kickoff curriculum places soccer twos' ball; {env_id} has none "
                          "(leave --curriculum-advance out)")
-    return KickoffCurriculum(config.curriculum_advance, config.curriculum_steps, config.curriculum_stages)
+    return KickoffCurriculum(config.curriculum_advance, config.curriculum_steps, config.curriculum_stages,
+                             striker=getattr(config, "curriculum_striker", False))

@@ -78,6 +78,8 @@ class SelfPlayConfig:
                                    "centre", low=1)
     curriculum_stages: int = option(8, "steps of the curriculum's staircase (the ball moves back in this many stages)",
                                     low=1)
+    curriculum_striker: bool = option(False, "kickoff curriculum: the learner's striker moves forward with the ball "
+                                      "(the attack starts near the goal, not only the ball)")
 
     @property
     def saved(self) -> bool:

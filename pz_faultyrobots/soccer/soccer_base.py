@@ -188,13 +188,15 @@ class SoccerPhysics:
         return np.concatenate((self.data.qpos, self.data.qvel))
 
     # -- reset -------------------------------------------------------------------------------
-    def reset(self, rng: np.random.Generator, jitter: float, ball=None, players=None, ball_advance: float = 0.0) -> None:
+    def reset(self, rng: np.random.Generator, jitter: float, ball=None, players=None, ball_advance: float = 0.0,
+              striker_advance: float = 0.0) -> None:
         """Kickoff positions plus uniform jitter; ``ball``/``players`` place bodies exactly.
 
         Jitter (scaled by ``jitter``): ball ±2.5 m in x and y, players ±1 m in x, ±2.5 m in y,
         ±10 degrees of heading. ``ball_advance`` moves the jittered ball that many metres along
-        +x (towards purple's goal; negative: towards blue's), kept 1 m inside the goal lines.
-        Draws that overlap bodies are redrawn.
+        +x (towards purple's goal; negative: towards blue's), kept 1 m inside the goal lines;
+        ``striker_advance`` moves blue's jittered striker the same way. Draws that overlap bodies
+        are redrawn.
         """
         model, data = self.model, self.data
         mujoco.mj_resetDataKeyframe(model, data, 0)
@@ -206,6 +208,9 @@ class SoccerPhysics:
                 ball_xy[0] = min(max(ball_xy[0] + ball_advance, -limit), limit)
             spread = np.array([1.0, 2.5, math.radians(10.0)]) * jitter
             pose = self._kickoff + rng.uniform(-1.0, 1.0, (4, 3)) * spread
+            if striker_advance:
+                limit = self.spec.half_length - 1.0
+                pose[0, 0] = min(max(pose[0, 0] + striker_advance, -limit), limit)
             if ball is not None:
                 ball_xy = np.asarray(ball[:2], dtype=np.float64)
             for i, name in enumerate(PLAYERS):

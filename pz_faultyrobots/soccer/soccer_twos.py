@@ -113,7 +113,8 @@ coordinates; bodies not named keep the jittered kickoff. `{"ball_advance": a}` m
 kickoff ball `a` metres towards purple's goal (blue's attack; negative: towards blue's goal,
 |a| ≤ 13), kept 1 m inside the goal lines: a kickoff curriculum
 (`baselines.common.curriculum.KickoffCurriculum`) starts the ball near the opponent goal and moves
-it back. A reset without `options` uses `env.default_reset_options` (None unless set, e.g. by
+it back. `{"striker_advance": s}` moves blue's jittered striker `s` metres the same way (the
+curriculum's `striker=True`: the attack starts with the ball, not 15 m behind it). A reset without `options` uses `env.default_reset_options` (None unless set, e.g. by
 `VecEnv.set_attr` during training), so automatic resets follow a curriculum too. `env.score` and
 `env.end_reason` describe the game.
 
@@ -200,7 +201,7 @@ _CHOICES = {
 }
 _SHAPING = ("ball_seen", "face_ball", "ball_to_goal", "approach_ball", "behind_ball")
 _DENSE = tuple(DENSE_SHAPING)
-_RESET_OPTIONS = ("ball", "players", "ball_advance")
+_RESET_OPTIONS = ("ball", "players", "ball_advance", "striker_advance")
 _MAX_ADVANCE = 13.0
 _ROLES = ("striker", "goalie")
 #: Discrete choice -> drive command, per branch: 0 none, 1 positive, 2 negative.
@@ -372,9 +373,9 @@ class SoccerTwosEnv(FaultyParallelEnv):
     # -- PettingZoo API --------------------------------------------------------------------
     def reset(self, seed: int | None = None, options: dict | None = None):
         """Kick off a new game. ``options`` may place the ball and players (see the docs)."""
-        ball, players, advance = self._placement(self.default_reset_options if options is None else options)
+        ball, players, advance, striker = self._placement(self.default_reset_options if options is None else options)
         self._begin_episode(seed)
-        self.physics.reset(self._np_random, self.kickoff_jitter, ball, players, advance)
+        self.physics.reset(self._np_random, self.kickoff_jitter, ball, players, advance, striker)
         self._distances = self.physics.distances() if any(self._dense) else None
         self.score = {"blue": 0, "purple": 0}
         frames, _ = self._perceive()
@@ -388,18 +389,21 @@ class SoccerTwosEnv(FaultyParallelEnv):
     @staticmethod
     def _placement(options):
         if options is None:
-            return None, None, 0.0
+            return None, None, 0.0, 0.0
         if not isinstance(options, dict):
             raise TypeError(f"reset options must be a dict, got {type(options).__name__}")
         unknown = set(options) - set(_RESET_OPTIONS)
         if unknown:  # a warning, not an error: generic callers (PettingZoo's API test) pass others
             warnings.warn(f"Ignoring unknown reset options {sorted(unknown)}; valid: {', '.join(_RESET_OPTIONS)}",
                           stacklevel=3)
-        advance = options.get("ball_advance", 0.0)
-        if isinstance(advance, bool) or not isinstance(advance, (int, float, np.number)) or not (
-                np.isfinite(advance) and abs(advance) <= _MAX_ADVANCE):
-            raise ValueError(f"options['ball_advance'] must be a number in [-{_MAX_ADVANCE:g}, {_MAX_ADVANCE:g}] "
-                             f"(metres towards purple's goal), got {advance!r}")
+        advances = []
+        for key in ("ball_advance", "striker_advance"):
+            advance = options.get(key, 0.0)
+            if isinstance(advance, bool) or not isinstance(advance, (int, float, np.number)) or not (
+                    np.isfinite(advance) and abs(advance) <= _MAX_ADVANCE):
+                raise ValueError(f"options[{key!r}] must be a number in [-{_MAX_ADVANCE:g}, {_MAX_ADVANCE:g}] "
+                                 f"(metres towards purple's goal), got {advance!r}")
+            advances.append(float(advance))
         ball = options.get("ball")
         if ball is not None:
             ball = np.asarray(ball, dtype=np.float64)
@@ -414,7 +418,7 @@ class SoccerTwosEnv(FaultyParallelEnv):
             if pose.shape not in ((3,), (6,)) or not np.isfinite(pose).all():
                 raise ValueError(f"options['players'][{name!r}] must be (x, y, yaw) or with 3 velocities")
             checked[name] = pose
-        return ball, checked, float(advance)
+        return ball, checked, *advances
 
     def step(self, actions: dict):
         """Apply every player's action for one decision (0.1 s)."""
@@ -464,8 +468,9 @@ class SoccerTwosEnv(FaultyParallelEnv):
             if self.terminate_on_goal:
                 terminated = True
             else:  # kick off again; the perceived frames show the new kickoff
-                _, _, advance = self._placement(self.default_reset_options)
-                self.physics.reset(self._np_random, self.kickoff_jitter, ball_advance=advance)
+                _, _, advance, striker = self._placement(self.default_reset_options)
+                self.physics.reset(self._np_random, self.kickoff_jitter, ball_advance=advance,
+                                   striker_advance=striker)
                 if self._distances is not None:  # the potentials restart at the kickoff
                     self._distances = self.physics.distances()
                 frames, _ = self._perceive()
