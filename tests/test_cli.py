@@ -163,12 +163,12 @@ def test_self_play_with_agent_indicators_runs(tmp_path, capsys):
     assert "self-play: pool of" in out and "won " in out  # evaluated against the random team
     run_dir = out.split("run: ")[1].split("\n")[0]
     header = open(os.path.join(run_dir, "episodes.csv")).readline().strip().split(",")
-    assert header[-13:-7] == ["return_striker", "return_goalie", "return_purple", "goals_for", "goals_against",
+    assert header[-14:-8] == ["return_striker", "return_goalie", "return_purple", "goals_for", "goals_against",
                               "result"]
-    assert header[-7:] == ["reward_goal", "reward_existential", "reward_ball_seen", "reward_face_ball",
-                           "reward_ball_to_goal", "reward_approach_ball", "reward_behind_ball"]
+    assert header[-8:] == ["reward_goal", "reward_existential", "reward_ball_seen", "reward_face_ball",
+                           "reward_ball_to_goal", "reward_approach_ball", "reward_behind_ball", "reward_guard_goal"]
     rows = open(os.path.join(run_dir, "episodes.csv")).read().splitlines()[1:]
-    assert rows and all(row.split(",")[-11] == "" for row in rows)  # purple is not a slot in self-play
+    assert rows and all(row.split(",")[-12] == "" for row in rows)  # purple is not a slot in self-play
 
 
 def test_a_lower_bound_of_zero_is_a_bound():

@@ -387,6 +387,46 @@ def test_behind_ball_pays_the_approach_to_the_point_behind_the_ball():
     assert infos["blue_striker"]["reward_behind_ball"] > 0  # it drives towards the point behind the ball
 
 
+def test_guard_goal_pays_the_goalies_approach_to_the_guard_point_and_roles_get_their_own_weights():
+    """``guard_goal`` pays ``w`` times the decrease of the player's distance to its own goal's guard
+    point: 1.2 m in front of the goal line, across at 0.8 of the ball's y, kept 4 m − 0.4 m inside
+    the mouth (computed here from qpos and the arena's sizes). Per-role weights: the goalies get 0.1
+    per metre, the strikers (left out of the dict) nothing, though both roles are shaped."""
+    env = soccer_twos_v0.parallel_env(kickoff_jitter=0.0, shaping=("guard_goal",), shaping_roles=("striker", "goalie"),
+                                      shaping_weights={"guard_goal": {"goalie": 0.1}})
+    scene(env, ball=(-5.0, 6.0, 1.0, -3.0), blue_goalie=(-10.0, 4.0, 0.0), purple_goalie=(12.0, -2.0, 0.0),
+          blue_striker=(-3.0, 1.0, 0.0))
+
+    def guard_distances():
+        q = env.physics.data.qpos
+        ball_y = q[1]
+        players = q[7:19].reshape(4, 3)[:, :2]
+        across = np.clip(0.8 * ball_y, -(4.0 - PLAYER_RADIUS), 4.0 - PLAYER_RADIUS)
+        out = []
+        for i, player in enumerate(players):
+            own_line = -PITCH_HALF_LENGTH if i < 2 else PITCH_HALF_LENGTH
+            out.append(np.hypot(*(player - [own_line + np.sign(-own_line) * 1.2, across])))
+        return np.array(out)
+
+    before = guard_distances()
+    # both goalies face +x and back up: blue's towards its goal, purple's away from its own
+    back = {a: np.array([2 if a.endswith("goalie") else 0, 0, 0]) for a in env.possible_agents}
+    for _ in range(6):
+        _, rewards, _, _, infos = env.step(back)
+        after = guard_distances()
+        for i, agent in enumerate(env.possible_agents):
+            weight = 0.1 if agent.endswith("goalie") else 0.0
+            assert infos[agent]["reward_guard_goal"] == pytest.approx(weight * (before[i] - after[i]), abs=1e-12)
+            assert rewards[agent] == pytest.approx(sum(v for k, v in infos[agent].items() if k.startswith("reward_")))
+        before = after
+    assert infos["blue_goalie"]["reward_guard_goal"] > 0 > infos["purple_goalie"]["reward_guard_goal"]
+    assert infos["blue_striker"]["reward_guard_goal"] == 0.0
+    with pytest.raises(ValueError, match="Unknown role 'keeper'"):
+        soccer_twos_v0.parallel_env(shaping_weights={"guard_goal": {"keeper": 0.1}})
+    with pytest.raises(ValueError, match="dict of role"):
+        soccer_twos_v0.parallel_env(shaping_weights={"guard_goal": {"goalie": "high"}})
+
+
 def test_dense_shaping_sums_to_the_change_of_potential():
     """Potential-based: over an episode, the terms add up to w * (first distance - last)."""
     env = soccer_twos_v0.parallel_env(shaping=("ball_to_goal", "approach_ball"), max_cycles=150)
@@ -449,7 +489,7 @@ def test_striker_advance_moves_blues_striker_only():
 
 
 def test_shaping_weights_are_checked():
-    with pytest.raises(ValueError, match="valid: ball_to_goal, approach_ball, behind_ball"):
+    with pytest.raises(ValueError, match="valid: ball_to_goal, approach_ball, behind_ball, guard_goal"):
         soccer_twos_v0.parallel_env(shaping_weights={"ball_seen": 1.0})  # valid: ..., behind_ball
     with pytest.raises(ValueError, match="finite"):
         soccer_twos_v0.parallel_env(shaping_weights={"ball_to_goal": float("inf")})

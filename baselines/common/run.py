@@ -30,7 +30,7 @@ EPISODE_COLUMNS = ("env_step", "slot_step", "episode", "copy", "return", "length
                    "time")
 #: Soccer twos' reward terms (``info``), each an episode column: the mean over the learner's players.
 REWARD_TERMS = ("reward_goal", "reward_existential", "reward_ball_seen", "reward_face_ball", "reward_ball_to_goal",
-                "reward_approach_ball", "reward_behind_ball")
+                "reward_approach_ball", "reward_behind_ball", "reward_guard_goal")
 TEAM_COLUMNS = ("return_striker", "return_goalie", "return_purple", "goals_for", "goals_against", "result") + REWARD_TERMS
 EVAL_COLUMNS = ("env_step", "episode", "condition", "mean_return", "std_return", "episodes")
 FAULT_COLUMNS = ("env_step", "episode", "fault")

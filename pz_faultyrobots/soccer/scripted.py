@@ -22,7 +22,7 @@ import math
 import numpy as np
 
 from pz_faultyrobots.soccer.arena import PLAYERS
-from pz_faultyrobots.soccer.soccer_base import BEHIND_GAP
+from pz_faultyrobots.soccer.soccer_base import BEHIND_GAP, GUARD_DEPTH, GUARD_TRACK
 
 DEADBAND = 0.3  # continuous command below this magnitude -> "none" for discrete actions
 
@@ -128,7 +128,7 @@ class StrikerHeuristic(_Heuristic):
 class GoalkeeperHeuristic(_Heuristic):
     """Guards the goal mouth, facing the ball; clears balls that come within ``reach`` metres."""
 
-    def __init__(self, env, agent: str, reach: float = 4.0, depth: float = 1.2):
+    def __init__(self, env, agent: str, reach: float = 4.0, depth: float = GUARD_DEPTH):
         super().__init__(env, agent)
         self.reach = reach
         self.depth = depth
@@ -138,7 +138,7 @@ class GoalkeeperHeuristic(_Heuristic):
         if float(np.hypot(*(ball - self.own_goal))) < self.reach:
             return self._attack(me, yaw, ball)
         limit = self.spec.goal_half_width - self.spec.player_radius
-        guard = np.array([self.own_goal[0] + self.sign * self.depth, np.clip(0.8 * ball[1], -limit, limit)])
+        guard = np.array([self.own_goal[0] + self.sign * self.depth, np.clip(GUARD_TRACK * ball[1], -limit, limit)])
         return self._drive(me, yaw, guard, ball)
 
 

@@ -31,10 +31,16 @@ SHAPING_REWARD = 0.0002  # report 002's ball_seen / face_ball: + when seen, - wh
 #: Default weights (reward per metre) of the potential-based dense terms (Ng et al. 1999):
 #: ``ball_to_goal`` pays the decrease of the ball's distance to the opponent goal's centre,
 #: ``approach_ball`` the decrease of the player's distance to the ball, ``behind_ball`` the decrease
-#: of the player's distance to the point behind the ball on its line to the opponent goal.
-DENSE_SHAPING = {"ball_to_goal": 0.01, "approach_ball": 0.01, "behind_ball": 0.01}
+#: of the player's distance to the point behind the ball on its line to the opponent goal,
+#: ``guard_goal`` the decrease of the player's distance to its own goal's guard point.
+DENSE_SHAPING = {"ball_to_goal": 0.01, "approach_ball": 0.01, "behind_ball": 0.01, "guard_goal": 0.01}
 #: how far behind the ball's centre the ``behind_ball`` point lies, beyond player and ball touching
 BEHIND_GAP = 0.3
+#: the guard point of a goalkeeper (the scripted one's, and the ``guard_goal`` term's): this many
+#: metres in front of its own goal line, across at this fraction of the ball's y, kept inside the
+#: goal mouth (by a player's radius)
+GUARD_DEPTH = 1.2
+GUARD_TRACK = 0.8
 
 
 class SoccerPhysics:
@@ -167,11 +173,13 @@ class SoccerPhysics:
         b, bv = self.ball_qpos, self.ball_qvel
         return np.array([q[b], q[b + 1], v[bv], v[bv + 1]])
 
-    def distances(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def distances(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(4,) each player's distance to the ball, (4,) the ball's distance to that player's
-        opponent goal centre, and (4,) the player's distance to the point behind the ball on that
+        opponent goal centre, (4,) the player's distance to the point behind the ball on that
         line, ``player_radius + ball_radius + BEHIND_GAP`` from the ball's centre — where a
-        striker stands to push the ball at the goal (metres, in the plane)."""
+        striker stands to push the ball at the goal — and (4,) the player's distance to its own
+        goal's guard point (:data:`GUARD_DEPTH`, :data:`GUARD_TRACK`; where a goalkeeper stands),
+        metres, in the plane."""
         q = self.data.qpos
         b = self.ball_qpos
         bx, by = q[b], q[b + 1]
@@ -181,7 +189,11 @@ class SoccerPhysics:
         to_goal = np.hypot(gx, by)
         back = (self.spec.player_radius + self.spec.ball_radius + BEHIND_GAP) / np.maximum(to_goal, 1e-9)
         to_behind = np.hypot(pose[:, 0] - (bx - gx * back), pose[:, 1] - (by + by * back))
-        return to_ball, to_goal, to_behind
+        s = self.spec
+        guard_x = self.attack_sign * (GUARD_DEPTH - s.half_length)
+        limit = s.goal_half_width - s.player_radius
+        to_guard = np.hypot(pose[:, 0] - guard_x, pose[:, 1] - min(max(GUARD_TRACK * by, -limit), limit))
+        return to_ball, to_goal, to_behind, to_guard
 
     def state(self) -> np.ndarray:
         """Positions and velocities of everything (qpos then qvel), world frame."""

@@ -80,21 +80,24 @@ the whole scene (ball free joint, then each player's x, y, yaw) in the world fra
 (`t` the steps taken), the conceding team's −1; nothing per step.
 
 Optional shaping, any of `shaping=("ball_seen", "face_ball", "ball_to_goal", "approach_ball",
-"behind_ball")`,
+"behind_ball", "guard_goal")`,
 for the roles in `shaping_roles` (strikers by default, as in the report): `ball_seen` +0.0002 when
 any of the player's rays sees the ball, −0.0002 when none does; `face_ball` ±0.0002 when the
-centre ray does / does not (report 002's two terms). Three dense terms, potential-based (Ng et
+centre ray does / does not (report 002's two terms). Four dense terms, potential-based (Ng et
 al. 1999: a step pays `w · (Φ(s) − Φ(s'))` of a distance Φ, so an episode's sum depends only on
 where it starts and ends and the best policies stay the best): `ball_to_goal` pays the decrease
 of the ball's distance to the player's opponent goal centre, `approach_ball` the decrease of the
 player's distance to the ball, `behind_ball` the decrease of the player's distance to the point
 behind the ball on its line to the opponent goal (0.3 m beyond touching it: where the scripted
-striker lines up before it drives through the ball); `w` is reward per metre, 0.01 for each
-unless `shaping_weights` (e.g. `{"ball_to_goal": 0.05}`) says otherwise. A kickoff after a goal
+striker lines up before it drives through the ball), `guard_goal` the decrease of the player's
+distance to its own goal's guard point (1.2 m in front of the goal line, across at 0.8 of the
+ball's y, inside the mouth: where the scripted goalkeeper stands); `w` is reward per metre, 0.01
+for each unless `shaping_weights` (e.g. `{"ball_to_goal": 0.05}`) says otherwise; a weight may be
+a dict of role -> weight (`{"guard_goal": {"goalie": 0.05}}`; roles left out get 0). A kickoff after a goal
 (`terminate_on_goal=False`) restarts the potentials, without paying for the jump.
 `info[agent]` itemises `reward_goal`, `reward_existential`, `reward_ball_seen`,
-`reward_face_ball`, `reward_ball_to_goal`, `reward_approach_ball`, `reward_behind_ball` (they sum
-to the reward) and
+`reward_face_ball`, `reward_ball_to_goal`, `reward_approach_ball`, `reward_behind_ball`,
+`reward_guard_goal` (they sum to the reward) and
 holds `score_own`, `score_opponent`, `goal` (+1
 when the player's team scored this step, −1 when it conceded), `winner` (at the end of the game:
 +1 the player's team won, −1 lost, 0 drawn; 0 before), `physics_unstable` (0/1) and `fault_mask`
@@ -150,9 +153,9 @@ soccer_twos_v0.parallel_env(
 | `obs_type` | str | `"rays"` | `"rays"` or `"vector"` |
 | `frame_stack` | int ≥ 1 | `3` | frames per observation |
 | `reward_mode` | str | `"roles"` | `"roles"` or `"team"` |
-| `shaping` | tuple of str | `()` | any of `"ball_seen"`, `"face_ball"`, `"ball_to_goal"`, `"approach_ball"`, `"behind_ball"` |
+| `shaping` | tuple of str | `()` | any of `"ball_seen"`, `"face_ball"`, `"ball_to_goal"`, `"approach_ball"`, `"behind_ball"`, `"guard_goal"` |
 | `shaping_roles` | tuple of str | `("striker",)` | roles that get the shaping terms |
-| `shaping_weights` | dict | `None` | reward per metre of the dense terms (default 0.01 each) |
+| `shaping_weights` | dict | `None` | reward per metre of the dense terms (default 0.01 each), or per role: `{term: {role: w}}` |
 | `terminate_on_goal` | bool | `True` | end on a goal, or kick off again |
 | `max_cycles` | int ≥ 1 | `1000` | decisions (of 0.1 s) before truncation |
 | `kickoff_jitter` | float ≥ 0 | `1.0` | scale of the random kickoff placement |
@@ -199,8 +202,10 @@ _CHOICES = {
     "obs_type": ("rays", "vector"),
     "reward_mode": ("roles", "team"),
 }
-_SHAPING = ("ball_seen", "face_ball", "ball_to_goal", "approach_ball", "behind_ball")
+_SHAPING = ("ball_seen", "face_ball", "ball_to_goal", "approach_ball", "behind_ball", "guard_goal")
 _DENSE = tuple(DENSE_SHAPING)
+#: the index, in ``SoccerPhysics.distances()``, of each dense term's distance
+_DISTANCE_OF = {"ball_to_goal": 1, "approach_ball": 0, "behind_ball": 2, "guard_goal": 3}
 _RESET_OPTIONS = ("ball", "players", "ball_advance", "striker_advance")
 _MAX_ADVANCE = 13.0
 _ROLES = ("striker", "goalie")
@@ -291,9 +296,15 @@ class SoccerTwosEnv(FaultyParallelEnv):
             for term, weight in shaping_weights.items():
                 if term not in _DENSE:
                     raise ValueError(f"Unknown dense shaping term {term!r} in shaping_weights; valid: {', '.join(_DENSE)}")
-                if isinstance(weight, bool) or not isinstance(weight, (int, float, np.number)) or not np.isfinite(weight):
-                    raise ValueError(f"shaping_weights[{term!r}] must be a finite number, got {weight!r}")
-                weights[term] = float(weight)
+                per_role = weight if isinstance(weight, dict) else {None: weight}
+                for role, value in per_role.items():
+                    if role is not None and role not in _ROLES:
+                        raise ValueError(f"Unknown role {role!r} in shaping_weights[{term!r}]; valid: {', '.join(_ROLES)}")
+                    if isinstance(value, bool) or not isinstance(value, (int, float, np.number)) or not np.isfinite(value):
+                        raise ValueError(f"shaping_weights[{term!r}] must be a finite number or a dict of role -> "
+                                         f"finite number, got {weight!r}")
+                weights[term] = ({r: float(per_role.get(r, 0.0)) for r in _ROLES} if isinstance(weight, dict)
+                                 else float(weight))
         if isinstance(frame_stack, bool) or not isinstance(frame_stack, (int, np.integer)) or frame_stack < 1:
             raise ValueError(f"frame_stack must be an int >= 1, got {frame_stack!r}")
         for name, value in (("kickoff_jitter", kickoff_jitter), ("kick_speed", kick_speed)):
@@ -305,7 +316,7 @@ class SoccerTwosEnv(FaultyParallelEnv):
         self.frame_stack = int(frame_stack)
         self.shaping = tuple(shaping)
         self.shaping_weights = weights
-        self._dense = [term in self.shaping for term in _DENSE]  # ball_to_goal, approach_ball, behind_ball on?
+        self._dense = [term for term in _DENSE if term in self.shaping]  # the dense terms on
         #: The options of a reset called without any (automatic resets, a curriculum's kickoffs).
         self.default_reset_options: dict | None = None
         self.terminate_on_goal = bool(terminate_on_goal)
@@ -330,7 +341,11 @@ class SoccerTwosEnv(FaultyParallelEnv):
         }
         self._existential = table[:, 2].tolist() if reward_mode == "roles" else [0.0] * 4
         self._shaped = np.isin(roles, shaping_roles)
-        self._dense_weights = [np.where(self._shaped, weights[term], 0.0) for term in _DENSE]
+        # per player: its role's weight of each dense term, 0 outside shaping_roles
+        self._dense_weights = {
+            term: np.where(self._shaped, [w[r] for r in roles] if isinstance(w, dict) else w, 0.0)
+            for term, w in weights.items()
+        }
         self._frame_size = physics.n_rays * VALUES_PER_RAY if obs_type == "rays" else VECTOR_SIZE
         size = self._frame_size * self.frame_stack + 3 * self.fault_observation
         high = 1.0 if obs_type == "rays" else np.inf
@@ -353,7 +368,7 @@ class SoccerTwosEnv(FaultyParallelEnv):
         # never written to afterwards, so an observation is one concatenation.
         self._frames = collections.deque(maxlen=self.frame_stack)
         self.score = {"blue": 0, "purple": 0}
-        self._distances = None  # (to ball, ball to goal, to behind the ball) of the last step, when dense terms are on
+        self._distances = None  # SoccerPhysics.distances() of the last step, when dense terms are on
 
     def _fault_targets(self) -> dict[str, FaultTarget]:
         frame = self._frame_size
@@ -381,7 +396,7 @@ class SoccerTwosEnv(FaultyParallelEnv):
         frames, _ = self._perceive()
         self._frames.extend([frames] * self.frame_stack)
         observations = self._observe()
-        infos = self._infos(_ZEROS, _ZEROS, _ZEROS, _ZEROS, _ZEROS, _ZEROS, _ZEROS, goal=0, over=False)
+        infos = self._infos(_ZEROS, _ZEROS, _ZEROS, _ZEROS, {}, goal=0, over=False)
         if self.render_mode == "human":
             self.render()
         return observations, infos
@@ -442,25 +457,19 @@ class SoccerTwosEnv(FaultyParallelEnv):
             ball_seen = np.where(self._shaped, np.where(seen.any(axis=1), SHAPING_REWARD, -SHAPING_REWARD), 0.0).tolist()
         if "face_ball" in self.shaping:
             face_ball = np.where(self._shaped, np.where(seen[:, CENTRE_RAY], SHAPING_REWARD, -SHAPING_REWARD), 0.0).tolist()
-        to_goal = to_ball = to_behind = _ZEROS
+        dense = {}  # term -> per-player reward, for the dense terms that paid this step
         if self._distances is not None:  # potential-based: w * (distance before - distance after)
             before = self._distances
             self._distances = after = self.physics.distances()
             if not unstable:  # nothing is paid for a blown-up state
-                if self._dense[0]:
-                    to_goal = (self._dense_weights[0] * (before[1] - after[1])).tolist()
-                if self._dense[1]:
-                    to_ball = (self._dense_weights[1] * (before[0] - after[0])).tolist()
-                if self._dense[2]:
-                    to_behind = (self._dense_weights[2] * (before[2] - after[2])).tolist()
+                for term in self._dense:
+                    k = _DISTANCE_OF[term]
+                    dense[term] = (self._dense_weights[term] * (before[k] - after[k])).tolist()
         if reward_goal is _ZEROS and ball_seen is _ZEROS and face_ball is _ZEROS and self._distances is None:
             rewards = dict(zip(PLAYERS, existential))  # the usual step: only the per-step term
         else:
-            rewards = {
-                player: reward_goal[i] + existential[i] + ball_seen[i] + face_ball[i] + to_goal[i] + to_ball[i]
-                + to_behind[i]
-                for i, player in enumerate(PLAYERS)
-            }
+            terms = zip(reward_goal, existential, ball_seen, face_ball, *dense.values())
+            rewards = {player: sum(parts) for player, parts in zip(PLAYERS, terms)}
 
         terminated = unstable
         if goal:
@@ -478,7 +487,7 @@ class SoccerTwosEnv(FaultyParallelEnv):
         over = terminated or truncated
         self._frames.append(frames)
         observations = self._observe()
-        infos = self._infos(reward_goal, existential, ball_seen, face_ball, to_goal, to_ball, to_behind, goal=goal,
+        infos = self._infos(reward_goal, existential, ball_seen, face_ball, dense, goal=goal,
                             over=over, unstable=unstable)
         terminations = dict.fromkeys(PLAYERS, terminated)
         truncations = dict.fromkeys(PLAYERS, truncated)
@@ -576,7 +585,7 @@ class SoccerTwosEnv(FaultyParallelEnv):
         rows = np.concatenate(parts, axis=1, dtype=self.observation_dtype)
         return dict(zip(PLAYERS, rows))
 
-    def _infos(self, reward_goal, existential, ball_seen, face_ball, to_goal, to_ball, to_behind, goal: int,
+    def _infos(self, reward_goal, existential, ball_seen, face_ball, dense: dict, goal: int,
                over: bool, unstable: bool = False) -> dict:
         mask = self._fault_mask().reshape(4, 3)
         blue, purple = float(self.score["blue"]), float(self.score["purple"])
@@ -591,9 +600,10 @@ class SoccerTwosEnv(FaultyParallelEnv):
                 "reward_existential": existential[i],
                 "reward_ball_seen": ball_seen[i],
                 "reward_face_ball": face_ball[i],
-                "reward_ball_to_goal": to_goal[i],
-                "reward_approach_ball": to_ball[i],
-                "reward_behind_ball": to_behind[i],
+                "reward_ball_to_goal": dense.get("ball_to_goal", _ZEROS)[i],
+                "reward_approach_ball": dense.get("approach_ball", _ZEROS)[i],
+                "reward_behind_ball": dense.get("behind_ball", _ZEROS)[i],
+                "reward_guard_goal": dense.get("guard_goal", _ZEROS)[i],
                 "score_own": own,
                 "score_opponent": opponent,
                 "goal": goal * side,
