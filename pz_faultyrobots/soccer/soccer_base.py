@@ -80,6 +80,7 @@ class SoccerPhysics:
         self.opponents = np.array([[2, 3], [2, 3], [0, 1], [0, 1]])  # striker first
         # Team-relative frame: blue attacks +x, purple attacks -x (a half-turn of the pitch).
         self.attack_sign = np.where(self.team == 0, 1.0, -1.0)
+        self._signs = self.attack_sign.tolist()
 
         # Geom -> tag index, per observing team; column 0 stands for "no geom" (id -1).
         tags = np.full((2, model.ngeom + 1), len(RAY_TAGS), dtype=np.intp)
@@ -173,27 +174,32 @@ class SoccerPhysics:
         b, bv = self.ball_qpos, self.ball_qvel
         return np.array([q[b], q[b + 1], v[bv], v[bv + 1]])
 
-    def distances(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(4,) each player's distance to the ball, (4,) the ball's distance to that player's
-        opponent goal centre, (4,) the player's distance to the point behind the ball on that
-        line, ``player_radius + ball_radius + BEHIND_GAP`` from the ball's centre — where a
-        striker stands to push the ball at the goal — and (4,) the player's distance to its own
-        goal's guard point (:data:`GUARD_DEPTH`, :data:`GUARD_TRACK`; where a goalkeeper stands),
-        metres, in the plane."""
+    def distances(self) -> np.ndarray:
+        """(4, 4): per row, for each player, its distance to the ball; the ball's distance to that
+        player's opponent goal centre; the player's distance to the point behind the ball on that
+        line, ``player_radius + ball_radius + BEHIND_GAP`` from the ball's centre (where a striker
+        stands to push the ball at the goal); and its distance to its own goal's guard point
+        (:data:`GUARD_DEPTH`, :data:`GUARD_TRACK`; where a goalkeeper stands). Metres, in the
+        plane; plain floats per player (four players: cheaper than array arithmetic)."""
         q = self.data.qpos
         b = self.ball_qpos
-        bx, by = q[b], q[b + 1]
-        pose = q[self.player_qpos]
-        to_ball = np.hypot(pose[:, 0] - bx, pose[:, 1] - by)
-        gx = self.attack_sign * self.spec.half_length - bx  # ball -> goal, per player
-        to_goal = np.hypot(gx, by)
-        back = (self.spec.player_radius + self.spec.ball_radius + BEHIND_GAP) / np.maximum(to_goal, 1e-9)
-        to_behind = np.hypot(pose[:, 0] - (bx - gx * back), pose[:, 1] - (by + by * back))
+        bx, by = float(q[b]), float(q[b + 1])
         s = self.spec
-        guard_x = self.attack_sign * (GUARD_DEPTH - s.half_length)
+        hl = s.half_length
+        reach = s.player_radius + s.ball_radius + BEHIND_GAP
         limit = s.goal_half_width - s.player_radius
-        to_guard = np.hypot(pose[:, 0] - guard_x, pose[:, 1] - min(max(GUARD_TRACK * by, -limit), limit))
-        return to_ball, to_goal, to_behind, to_guard
+        guard_y = min(max(GUARD_TRACK * by, -limit), limit)
+        hypot = math.hypot
+        to_ball, to_goal, to_behind, to_guard = [], [], [], []
+        for (x, y, _), sign in zip(q[self.player_qpos].tolist(), self._signs):
+            gx = sign * hl - bx  # ball -> the player's opponent goal
+            goal = hypot(gx, by)
+            back = reach / max(goal, 1e-9)
+            to_ball.append(hypot(x - bx, y - by))
+            to_goal.append(goal)
+            to_behind.append(hypot(x - (bx - gx * back), y - (by + by * back)))
+            to_guard.append(hypot(x - sign * (GUARD_DEPTH - hl), y - guard_y))
+        return np.array((to_ball, to_goal, to_behind, to_guard))
 
     def state(self) -> np.ndarray:
         """Positions and velocities of everything (qpos then qvel), world frame."""

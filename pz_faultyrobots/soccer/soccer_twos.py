@@ -468,8 +468,10 @@ class SoccerTwosEnv(FaultyParallelEnv):
         if reward_goal is _ZEROS and ball_seen is _ZEROS and face_ball is _ZEROS and self._distances is None:
             rewards = dict(zip(PLAYERS, existential))  # the usual step: only the per-step term
         else:
-            terms = zip(reward_goal, existential, ball_seen, face_ball, *dense.values())
-            rewards = {player: sum(parts) for player, parts in zip(PLAYERS, terms)}
+            total = [g + e + s + f for g, e, s, f in zip(reward_goal, existential, ball_seen, face_ball)]
+            for paid in dense.values():  # summed in the order of the info items
+                total = [t + p for t, p in zip(total, paid)]
+            rewards = dict(zip(PLAYERS, total))
 
         terminated = unstable
         if goal:
@@ -592,6 +594,7 @@ class SoccerTwosEnv(FaultyParallelEnv):
         winner = float((blue > purple) - (blue < purple)) if over else 0.0  # blue's view
         goal = float(goal)
         views = ((blue, purple, 1.0), (purple, blue, -1.0))  # (own, opponent, sign) per team
+        to_goal, to_ball, to_behind, to_guard = (dense.get(term, _ZEROS) for term in _DENSE)
         infos = {}
         for i, player in enumerate(PLAYERS):
             own, opponent, side = views[i >> 1]
@@ -600,10 +603,10 @@ class SoccerTwosEnv(FaultyParallelEnv):
                 "reward_existential": existential[i],
                 "reward_ball_seen": ball_seen[i],
                 "reward_face_ball": face_ball[i],
-                "reward_ball_to_goal": dense.get("ball_to_goal", _ZEROS)[i],
-                "reward_approach_ball": dense.get("approach_ball", _ZEROS)[i],
-                "reward_behind_ball": dense.get("behind_ball", _ZEROS)[i],
-                "reward_guard_goal": dense.get("guard_goal", _ZEROS)[i],
+                "reward_ball_to_goal": to_goal[i],
+                "reward_approach_ball": to_ball[i],
+                "reward_behind_ball": to_behind[i],
+                "reward_guard_goal": to_guard[i],
                 "score_own": own,
                 "score_opponent": opponent,
                 "goal": goal * side,
