@@ -75,4 +75,4 @@ def from_config(config, env_id: str) -> KickoffCurriculum | None:
         raise ValueError(f"the kickoff curriculum places soccer twos' ball; {env_id} has none "
                          "(leave --curriculum-advance out)")
     return KickoffCurriculum(config.curriculum_advance, config.curriculum_steps, config.curriculum_stages,
-                             striker=getattr(config, "curriculum_striker", False))
+                             striker=config.curriculum_striker)

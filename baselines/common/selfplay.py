@@ -7,9 +7,10 @@ the current policy itself with probability ``play_latest_ratio``, otherwise a sn
 uniformly from the pool. Two built-in teams can be drawn too, before those: the random team with
 probability ``random_ratio`` (easy games that reach goals early) and the scripted team (the
 tournament's heuristic striker and goalkeeper) with probability ``scripted_ratio``, a fixed and
-stronger opponent; games against them are not rated but logged as ``self_play/result_vs_*``. The learner plays the blue team; soccer twos' observations are
-team-relative and its pitch symmetric under a half turn, so the policy learns to play either
-side (ML-Agents swaps sides for the same reason).
+stronger opponent; games against them are not rated but logged as ``self_play/result_vs_*``.
+The learner plays the blue team; soccer twos' observations are team-relative and its pitch
+symmetric under a half turn, so the policy learns to play either side (ML-Agents swaps sides for
+the same reason).
 
 Progress is tracked as ML-Agents does, by an Elo rating (:meth:`OpponentPool.record`): the learner
 starts at ``initial_elo`` (ML-Agents' 1200); after each of its games the rating moves by

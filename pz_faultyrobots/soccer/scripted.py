@@ -1,4 +1,5 @@
-"""Scripted soccer players for evaluation: random, a ball-chasing striker, a goalkeeper.
+"""Scripted soccer players, for evaluation and as a self-play opponent: random, a ball-chasing
+striker, a goalkeeper.
 
 Each is a callable ``player(observation) -> action`` for one agent of a soccer-twos env, giving
 actions in the env's own action type. The heuristics read the true positions from the env

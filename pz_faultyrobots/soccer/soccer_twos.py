@@ -93,8 +93,8 @@ striker lines up before it drives through the ball), `guard_goal` the decrease o
 distance to its own goal's guard point (1.2 m in front of the goal line, across at 0.8 of the
 ball's y, inside the mouth: where the scripted goalkeeper stands); `w` is reward per metre, 0.01
 for each unless `shaping_weights` (e.g. `{"ball_to_goal": 0.05}`) says otherwise; a weight may be
-a dict of role -> weight (`{"guard_goal": {"goalie": 0.05}}`; roles left out get 0). A kickoff after a goal
-(`terminate_on_goal=False`) restarts the potentials, without paying for the jump.
+a dict of role -> weight (`{"guard_goal": {"goalie": 0.05}}`; roles left out get 0). A kickoff
+after a goal (`terminate_on_goal=False`) restarts the potentials, without paying for the jump.
 `info[agent]` itemises `reward_goal`, `reward_existential`, `reward_ball_seen`,
 `reward_face_ball`, `reward_ball_to_goal`, `reward_approach_ball`, `reward_behind_ball`,
 `reward_guard_goal` (they sum to the reward) and
@@ -117,8 +117,9 @@ kickoff ball `a` metres towards purple's goal (blue's attack; negative: towards 
 |a| ≤ 13), kept 1 m inside the goal lines: a kickoff curriculum
 (`baselines.common.curriculum.KickoffCurriculum`) starts the ball near the opponent goal and moves
 it back. `{"striker_advance": s}` moves blue's jittered striker `s` metres the same way (the
-curriculum's `striker=True`: the attack starts with the ball, not 15 m behind it). A reset without `options` uses `env.default_reset_options` (None unless set, e.g. by
-`VecEnv.set_attr` during training), so automatic resets follow a curriculum too. `env.score` and
+curriculum's `striker=True`: the attack starts with the ball, not 15 m behind it). A reset
+without `options` uses `env.default_reset_options` (None unless set, e.g. by `VecEnv.set_attr`
+during training), so automatic resets follow a curriculum too. `env.score` and
 `env.end_reason` describe the game.
 
 A numerical blow-up (a MuJoCo divergence warning, a non-finite or implausibly fast state, a body
@@ -391,7 +392,7 @@ class SoccerTwosEnv(FaultyParallelEnv):
         ball, players, advance, striker = self._placement(self.default_reset_options if options is None else options)
         self._begin_episode(seed)
         self.physics.reset(self._np_random, self.kickoff_jitter, ball, players, advance, striker)
-        self._distances = self.physics.distances() if any(self._dense) else None
+        self._distances = self.physics.distances() if self._dense else None
         self.score = {"blue": 0, "purple": 0}
         frames, _ = self._perceive()
         self._frames.extend([frames] * self.frame_stack)
