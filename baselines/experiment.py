@@ -185,7 +185,9 @@ class Trial:
     @property
     def label(self) -> str:
         what = ", ".join(f.split(":", 1)[1] for f in self.faults) or "healthy"
-        return f"{self.algo} {self.partition} {self.preset} {what}{' (continued)' if self.parent else ''} seed {self.seed}"
+        # a continuation names the checkpoint it starts from: the fault times differ by it
+        cont = f" (continued from env step {self.parent_checkpoint.split('_')[-1]})" if self.parent else ""
+        return f"{self.algo} {self.partition} {self.preset} {what}{cont} seed {self.seed}"
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
