@@ -33,18 +33,21 @@ def test_the_schedule_is_a_staircase_down_to_the_real_kickoff():
         from_config(SelfPlayConfig(curriculum_advance=5.0), "faulty_ant-v0")
 
 
-def test_kickoffs_follow_the_schedule_through_automatic_resets(tmp_path):
+@pytest.mark.parametrize("striker", [False, True])
+def test_kickoffs_follow_the_schedule_through_automatic_resets(tmp_path, striker):
     """Every episode a copy starts (automatic resets included) places the ball by the stage in
-    force when it starts: advance 10 m, then 5 m, then the centre."""
+    force when it starts: advance 10 m, then 5 m, then the centre; with ``striker=True`` blue's
+    striker (kickoff x −4 ± 1 m) moves forward as far, else it stays."""
     env_cfg = EnvConfig(env_id="soccer_twos-v0", env_kwargs={"obs_type": "vector", "max_cycles": 10}, n_envs=2)
     run_cfg = RunConfig(runs_dir=str(tmp_path), progress=False, eval_episodes=1)
     venv = make_venv(env_cfg, monitor=False)
     driver = RunDriver("ppo", [env_cfg, run_cfg], env_cfg, run_cfg, venv, 300)
     driver.start(_Nothing())
-    curriculum = KickoffCurriculum(10.0, steps=200, stages=2)
+    curriculum = KickoffCurriculum(10.0, steps=200, stages=2, striker=striker)
     curriculum.attach(driver)
     venv.reset()
     starts = [(0, venv.runners[c].env.physics.ball()[0]) for c in range(2)]
+    strikers = [(0, venv.runners[c].env.physics.players()[0, 0]) for c in range(2)]
     rng = np.random.default_rng(0)
     while driver.env_step < 300:
         step_before = driver.env_step
@@ -52,6 +55,7 @@ def test_kickoffs_follow_the_schedule_through_automatic_resets(tmp_path):
         for c in range(2):
             if "reset_info" in infos[c * venv.n_agents]:
                 starts.append((step_before, venv.runners[c].env.physics.ball()[0]))
+                strikers.append((step_before, venv.runners[c].env.physics.players()[0, 0]))
         driver.on_step(rewards, dones, infos)
     driver.finish()
     venv.close()
@@ -60,6 +64,9 @@ def test_kickoffs_follow_the_schedule_through_automatic_resets(tmp_path):
         expected = 10.0 if step < 100 else 5.0 if step < 200 else 0.0
         assert expected - JITTER <= x <= expected + JITTER, (step, x)
     assert np.mean([x for s, x in starts if s >= 200]) == pytest.approx(0.0, abs=1.0)
+    for step, x in strikers:
+        expected = -4.0 + (0.0 if not striker else 10.0 if step < 100 else 5.0 if step < 200 else 0.0)
+        assert expected - 1.0 <= x <= expected + 1.0, (step, x)
 
 
 def test_team_opponents_route_each_role_to_its_policy(monkeypatch):
