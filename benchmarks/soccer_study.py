@@ -18,7 +18,12 @@ wall time, and the rendered page states the longest), in one of the :data:`VARIA
   (``random_ratio`` 0.5: easy games that reach goals early);
 * ``shared`` — PPO and A2C with one policy for both roles (``--mode shared`` with the agent
   indicator): what per-role policies change;
-* ``sparse`` — no dense shaping and no curriculum (the goal rewards alone): what shaping changes.
+* ``sparse`` — no dense shaping and no curriculum (the goal rewards alone): what shaping changes;
+* ``guard`` (on request) — the goalie's shaping is ``guard_goal`` (its approach to the scripted
+  keeper's guard point, 0.05 per metre) and ``ball_to_goal`` instead of the attacking terms:
+  per-role shaping for a goalie that stays home;
+* ``scripted`` (on request) — opponent draws are also the scripted team a quarter of the time
+  (``scripted_ratio`` 0.25): training against the opponent of the second target.
 
 Then every ``main`` run, the scripted team and the random team meet in one tournament
 (:func:`baselines.tournament.run_tournament`: ``--games`` seeded games per pair and side, first
@@ -29,7 +34,7 @@ reused: the study resumes across sittings (``--reuse`` is the default; a killed 
 again). Writes ``benchmarks/results/soccer_study.json`` and renders it into
 ``docs/results/soccer_tournament.md`` (``--render`` renders an existing result only).
 
-Usage: ``python benchmarks/soccer_study.py [--learners ppo a2c maddpg maac] [--variants main shared sparse]
+Usage: ``python benchmarks/soccer_study.py [--learners ppo a2c maddpg maac] [--variants main shared sparse guard scripted]
 [--seeds 0 1 2] [--jobs 2] [--games 10] [--render]``
 """
 
@@ -46,6 +51,12 @@ import time
 
 LEARNERS = ("ppo", "a2c", "maddpg", "maac")
 VARIANTS = ("main", "shared", "sparse")
+#: variants run only when named (``--variants``): what each changes from the recipe
+EXTRA_VARIANTS = ("guard", "scripted")
+ABLATIONS = {"shared": "one shared policy instead of per-role policies",
+             "sparse": "no dense shaping and no curriculum",
+             "guard": "the goalie shaped to guard its goal (guard_goal) instead of attacking",
+             "scripted": "the scripted team drawn as the opponent a quarter of the time"}
 #: env steps per run, meant to fit 30 minutes of one core with two runs at once (estimates: a
 #: PPO pilot of 1.5M took 43 minutes beside three other processes, 586 env steps/s)
 BUDGETS = {"ppo": 1_500_000, "a2c": 1_500_000, "maddpg": 500_000, "maac": 200_000}
@@ -56,14 +67,21 @@ NAMES = {"ppo": "PPO", "a2c": "A2C", "maddpg": "MADDPG", "maac": "MAAC"}
 MAX_CYCLES = 400  # training episodes and tournament games (first goal wins)
 DENSE = {"shaping": ["ball_to_goal", "approach_ball", "behind_ball"], "shaping_roles": ["striker", "goalie"],
          "shaping_weights": {"ball_to_goal": 0.05, "approach_ball": 0.01, "behind_ball": 0.05}}
+#: the ``guard`` variant's weights: the striker's attacking terms, the goalie's guard point
+GUARD = {"shaping": ["ball_to_goal", "approach_ball", "behind_ball", "guard_goal"],
+         "shaping_roles": ["striker", "goalie"],
+         "shaping_weights": {"ball_to_goal": 0.05, "approach_ball": {"striker": 0.01},
+                             "behind_ball": {"striker": 0.05}, "guard_goal": {"goalie": 0.05}}}
 #: opponent draws that are the random team (``SelfPlayConfig.random_ratio``), every variant
 RANDOM_RATIO = 0.5
+#: the ``scripted`` variant's draws of the scripted team (``SelfPlayConfig.scripted_ratio``)
+SCRIPTED_RATIO = 0.25
 
 
 def env_kwargs(variant: str) -> dict:
     kwargs = {"obs_type": "vector", "reward_mode": "team", "max_cycles": MAX_CYCLES}
     if variant != "sparse":
-        kwargs.update(DENSE)
+        kwargs.update(GUARD if variant == "guard" else DENSE)
     return kwargs
 
 
@@ -92,7 +110,8 @@ def configs(learner: str, variant: str, seed: int, args):
                     eval_episodes=args.eval_episodes)
     curriculum = {} if variant == "sparse" else {"curriculum_advance": 10.0, "curriculum_steps": steps // 2}
     selfplay = SelfPlayConfig(self_play=True, save_steps=20_000, swap_steps=5_000, window=10,
-                              random_ratio=RANDOM_RATIO, **curriculum)
+                              random_ratio=RANDOM_RATIO, scripted_ratio=SCRIPTED_RATIO if variant == "scripted" else 0.0,
+                              **curriculum)
     return config, env, run, selfplay
 
 
@@ -208,7 +227,7 @@ def pooled(records: list[dict]) -> dict:
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--learners", nargs="+", default=list(LEARNERS), choices=LEARNERS)
-    parser.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=VARIANTS)
+    parser.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=VARIANTS + EXTRA_VARIANTS)
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
     parser.add_argument("--steps", type=int, default=0, help="env steps per run (0: each learner's budget)")
     parser.add_argument("--games", type=int, default=10, help="games per pair and side")
@@ -352,8 +371,7 @@ def verdict(learners: dict) -> list[str]:
     if best[1] is not None:
         lines.append(f"Target ≥ 0.50 against the scripted team for the best learner ({NAMES[best[1]]}, "
                      f"{best[0]:.2f}): {'met' if best[0] >= 0.5 else 'not met'}.")
-    for variant, what in (("shared", "one shared policy instead of per-role policies"),
-                          ("sparse", "no dense shaping and no curriculum")):
+    for variant, what in ABLATIONS.items():
         for learner, base in main.items():
             other = learners.get(f"{learner}__{variant}")
             if other is None:

@@ -75,3 +75,29 @@ def test_a_tiny_study_trains_plays_and_renders(tmp_path):
     assert os.path.getmtime(os.path.join(main["run_dir"], "summary.txt")) == mtime
     soccer_study.main([*common[:5], "300", *common[6:], "--variants", "main", "--train-only"])
     assert os.path.getmtime(os.path.join(main["run_dir"], "summary.txt")) != mtime
+
+
+def test_the_guard_and_scripted_variants_change_only_their_lever():
+    """The on-request variants: ``guard`` gives the goalie the guard point and the striker the
+    attacking terms (per-role weights); ``scripted`` adds scripted draws; all else is the recipe's."""
+    import argparse
+    import dataclasses
+
+    args = argparse.Namespace(steps=1000, out="unused", evals=0, eval_episodes=1)
+    main = [dataclasses.asdict(c) for c in soccer_study.configs("ppo", "main", 0, args)]
+    guard = [dataclasses.asdict(c) for c in soccer_study.configs("ppo", "guard", 0, args)]
+    scripted = [dataclasses.asdict(c) for c in soccer_study.configs("ppo", "scripted", 0, args)]
+    kwargs = guard[1]["env_kwargs"]
+    assert kwargs["shaping"] == ["ball_to_goal", "approach_ball", "behind_ball", "guard_goal"]
+    assert kwargs["shaping_weights"]["guard_goal"] == {"goalie": 0.05}
+    assert kwargs["shaping_weights"]["behind_ball"] == {"striker": 0.05}
+    assert {k: v for k, v in kwargs.items() if not k.startswith("shaping")} == \
+        {k: v for k, v in main[1]["env_kwargs"].items() if not k.startswith("shaping")}
+    assert guard[3] == main[3] and guard[0] == main[0]
+    assert scripted[3]["scripted_ratio"] == 0.25 and main[3]["scripted_ratio"] == 0.0
+    assert {**scripted[3], "scripted_ratio": 0.0} == main[3] and scripted[1] == main[1]
+    import pz_faultyrobots
+
+    env = pz_faultyrobots.make("soccer_twos-v0", **kwargs)  # the env takes the per-role weights
+    _, infos = env.reset(seed=0)
+    assert "reward_guard_goal" in infos["blue_goalie"]
