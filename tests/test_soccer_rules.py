@@ -495,3 +495,24 @@ def test_shaping_weights_are_checked():
         soccer_twos_v0.parallel_env(shaping_weights={"ball_to_goal": float("inf")})
     with pytest.raises(ValueError, match="valid: ball_seen, face_ball, ball_to_goal, approach_ball, behind_ball"):
         soccer_twos_v0.parallel_env(shaping=("goals",))
+
+
+def test_vector_scale_gives_the_vector_observation_in_pitch_units():
+    """``vector_scale=True``: the same state's vector frame with positions / 16 m, velocities /
+    3 m/s, the yaw rate / 3 rad/s (columns as the env docs list them), cos/sin unchanged."""
+    placement = {"ball": (8.0, 2.0, 3.0, -1.0), "players": {"blue_striker": (5.0, -1.0, 0.3, 1.0, 0.5, 0.8)}}
+    raw_env = soccer_twos_v0.parallel_env(obs_type="vector", kickoff_jitter=0.0)
+    scaled_env = soccer_twos_v0.parallel_env(obs_type="vector", kickoff_jitter=0.0, vector_scale=True)
+    raw, _ = raw_env.reset(seed=0, options=placement)
+    scaled, _ = scaled_env.reset(seed=0, options=placement)
+    scale = np.ones(27)
+    scale[[0, 1, 4, 5, 8, 9, 12, 13, 16, 17, 18, 19, 23, 24]] = 1 / 16
+    scale[[2, 3, 6, 7, 10, 11, 14, 15, 20, 21]] = 1 / 3
+    scale[22] = 1 / 3
+    for agent in raw_env.possible_agents:
+        np.testing.assert_allclose(scaled[agent], raw[agent] * np.tile(scale, 3), rtol=1e-6)
+    assert np.abs(scaled["blue_striker"]).max() < 2.1 < np.abs(raw["blue_striker"]).max()
+    with pytest.raises(ValueError, match="obs_type='vector'"):
+        soccer_twos_v0.parallel_env(vector_scale=True)
+    with pytest.raises(TypeError, match="vector_scale"):
+        soccer_twos_v0.parallel_env(obs_type="vector", vector_scale="yes")

@@ -142,7 +142,7 @@ soccer_twos_v0.parallel_env(
     action_type="discrete", obs_type="rays", frame_stack=3, reward_mode="roles", shaping=(),
     shaping_roles=("striker",), shaping_weights=None, terminate_on_goal=True, max_cycles=1000, kickoff_jitter=1.0,
     kick_speed=6.0, ray_length=20.0, faults=None, fault_observation=False, observation_dtype="float32",
-    render_mode=None,
+    vector_scale=False, render_mode=None,
     width=640, height=480, camera="broadcast",
 )
 ```
@@ -163,6 +163,7 @@ soccer_twos_v0.parallel_env(
 | `kick_speed` | float ≥ 0 | `6.0` | m/s of a kick (0: contact only) |
 | `ray_length` | float > 0 | `20.0` | metres |
 | `faults`, `fault_observation` | | | as the faulty ant |
+| `vector_scale` | bool | `False` | `obs_type="vector"` in pitch units: positions / 16 m, velocities / 3 m/s, yaw rate / 3 rad/s |
 | `render_mode` | str | `None` | `"rgb_array"` or `"human"` (needs a display) |
 | `width`, `height`, `camera` | | `640`, `480`, `"broadcast"` | frame size; camera `"broadcast"` or `"top"` |
 
@@ -249,6 +250,7 @@ class SoccerTwosEnv(FaultyParallelEnv):
         faults=None,
         fault_observation: bool = False,
         observation_dtype="float32",
+        vector_scale: bool = False,
         render_mode: str | None = None,
         width: int = 640,
         height: int = 480,
@@ -271,6 +273,7 @@ class SoccerTwosEnv(FaultyParallelEnv):
             faults=faults,
             fault_observation=fault_observation,
             observation_dtype=observation_dtype,
+            vector_scale=vector_scale,
             render_mode=render_mode,
             width=width,
             height=height,
@@ -324,8 +327,14 @@ class SoccerTwosEnv(FaultyParallelEnv):
         self.kickoff_jitter = float(kickoff_jitter)
         self.fault_observation = bool(fault_observation)
         self.observation_dtype = observation_dtype_of(observation_dtype)
+        if not isinstance(vector_scale, (bool, np.bool_)):
+            raise TypeError(f"vector_scale must be True or False, got {vector_scale!r}")
+        if vector_scale and obs_type != "vector":
+            raise ValueError(f"vector_scale scales obs_type='vector'; obs_type is {obs_type!r}")
+        self.vector_scale = bool(vector_scale)
         self.physics = SoccerPhysics(ray_length=ray_length, kick_speed=kick_speed)
         physics = self.physics
+        self._vector_scale = self._scales(physics) if self.vector_scale else None
         camera_id = mujoco.mj_name2id(physics.model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
         if camera_id < 0:
             raise ValueError(f"Unknown camera {camera!r}; valid: broadcast, top")
@@ -370,6 +379,17 @@ class SoccerTwosEnv(FaultyParallelEnv):
         self._frames = collections.deque(maxlen=self.frame_stack)
         self.score = {"blue": 0, "purple": 0}
         self._distances = None  # SoccerPhysics.distances() of the last step, when dense terms are on
+
+    @staticmethod
+    def _scales(physics) -> np.ndarray:
+        """Per value of the four players' vector frames: 1 / the pitch's half-length for positions,
+        1 / the players' top forward speed for velocities, 1 / the top turn rate for the yaw rate."""
+        spec = physics.spec
+        row = np.ones(VECTOR_SIZE)
+        row[np.concatenate(physics._pos_cols)] = row[[23, 24]] = 1.0 / spec.half_length
+        row[np.concatenate(physics._vel_cols)] = spec.player_damping / spec.forward_force
+        row[22] = spec.yaw_damping / spec.yaw_torque
+        return np.tile(row, 4).astype(np.float32)
 
     def _fault_targets(self) -> dict[str, FaultTarget]:
         frame = self._frame_size
@@ -578,6 +598,8 @@ class SoccerTwosEnv(FaultyParallelEnv):
         perceived = self.injector.apply_readings(frames, self._t)
         if perceived is not frames and self.obs_type == "rays":
             np.clip(perceived, 0.0, 1.0, out=perceived)  # a ray reads within [0, 1], noisy or not
+        if self._vector_scale is not None:  # after the faults: their noise is in metres and m/s
+            perceived = perceived * self._vector_scale
         return perceived.reshape(4, -1), seen
 
     def _observe(self) -> dict:
