@@ -286,7 +286,18 @@ def win_matrix(games, names) -> np.ndarray:
 
 # -- a whole tournament ----------------------------------------------------------------------------
 #: env options that change what a policy sees or sends: contestants must agree on them
-SPACE_OPTIONS = ("action_type", "obs_type", "frame_stack", "ray_length", "fault_observation")
+SPACE_OPTIONS = ("action_type", "obs_type", "frame_stack", "ray_length", "fault_observation", "vector_scale")
+
+
+def _space_options(env_kwargs: dict) -> dict:
+    """The options among ``env_kwargs`` that shape observations or actions, those at the env's
+    defaults left out (a run that spelled a default out meets one that did not)."""
+    import inspect
+
+    from pz_faultyrobots.soccer.soccer_twos import SoccerTwosEnv
+
+    defaults = {k: p.default for k, p in inspect.signature(SoccerTwosEnv.__init__).parameters.items()}
+    return {k: v for k, v in env_kwargs.items() if k in SPACE_OPTIONS and v != defaults.get(k)}
 
 
 def team_names(specs) -> list[str]:
@@ -322,7 +333,7 @@ def env_options(specs, max_cycles: int) -> dict:
         env_cfg = configs.get("EnvConfig", {})
         if env_cfg.get("env_id", "soccer_twos-v0") != "soccer_twos-v0":
             raise ValueError(f"{spec} was trained on {env_cfg.get('env_id')}, not soccer_twos-v0")
-        mine = {k: v for k, v in env_cfg.get("env_kwargs", {}).items() if k in SPACE_OPTIONS}
+        mine = _space_options(env_cfg.get("env_kwargs", {}))
         if source is not None and mine != options:
             raise ValueError(f"{spec} and {source} were trained on different soccer observations or actions "
                              f"({mine} vs {options}): they cannot meet in one game")

@@ -111,3 +111,23 @@ def test_the_tournament_command_writes_its_table_heatmap_ratings_and_videos(tmp_
     assert main(["tournament", "scripted", "--out", str(tmp_path / "u")]) == 2  # one team is no tournament
     assert main(["tournament", "scripted", "nowhere.zip", "--out", str(tmp_path / "v")]) == 2
     assert main(["tournament", "scripted", "random", "--out", str(out)]) == 2  # never overwritten
+
+
+def test_teams_meet_only_on_the_observations_they_trained_on(monkeypatch):
+    """``env_options`` takes the contestants' observation and action options; a team trained in
+    pitch units (``vector_scale``) cannot meet one trained in metres, while an option spelled out
+    at its default (``frame_stack=3``) is the same as left out."""
+    import baselines.common.checkpoint as checkpoint
+    from baselines import tournament
+
+    kwargs = {"a": {"obs_type": "vector", "frame_stack": 3, "reward_mode": "team"},
+              "b": {"obs_type": "vector"},
+              "c": {"obs_type": "vector", "vector_scale": True}}
+    monkeypatch.setattr(tournament, "resolve", lambda spec: spec)
+    monkeypatch.setattr(checkpoint, "read_checkpoint",
+                        lambda path: {"configs": {"EnvConfig": {"env_id": "soccer_twos-v0", "env_kwargs": kwargs[path]}}})
+    assert tournament.env_options(["a", "b", "scripted"], 400) == {"obs_type": "vector", "max_cycles": 400}
+    assert tournament.env_options(["c", "random"], 300) == {"obs_type": "vector", "vector_scale": True,
+                                                           "max_cycles": 300}
+    with pytest.raises(ValueError, match="different soccer observations"):
+        tournament.env_options(["a", "c"], 400)
