@@ -386,7 +386,8 @@ class SoccerTwosEnv(FaultyParallelEnv):
         1 / the players' top forward speed for velocities, 1 / the top turn rate for the yaw rate."""
         spec = physics.spec
         row = np.ones(VECTOR_SIZE)
-        row[np.concatenate(physics._pos_cols)] = row[[23, 24]] = 1.0 / spec.half_length
+        row[np.concatenate(physics._pos_cols)] = 1.0 / spec.half_length
+        row[[23, 24]] = 1.0 / spec.half_length  # the player's own place on the pitch
         row[np.concatenate(physics._vel_cols)] = spec.player_damping / spec.forward_force
         row[22] = spec.yaw_damping / spec.yaw_torque
         return np.tile(row, 4).astype(np.float32)
