@@ -186,7 +186,9 @@ class Trial:
     def label(self) -> str:
         what = ", ".join(f.split(":", 1)[1] for f in self.faults) or "healthy"
         # a continuation names the checkpoint it starts from: the fault times differ by it
-        cont = f" (continued from env step {self.parent_checkpoint.split('_')[-1]})" if self.parent else ""
+        start = self.parent_checkpoint
+        start = f"env step {start[5:]}" if start.startswith("step_") else f"its parent's {start} checkpoint"
+        cont = f" (continued from {start})" if self.parent else ""
         return f"{self.algo} {self.partition} {self.preset} {what}{cont} seed {self.seed}"
 
     def to_dict(self) -> dict:
