@@ -29,13 +29,22 @@ Then every ``main`` run, the scripted team and the random team meet in one tourn
 (:func:`baselines.tournament.run_tournament`: ``--games`` seeded games per pair and side, first
 goal wins, 400 steps at most), and every ablation run plays the random and the scripted team.
 
-Finished runs (a ``summary.txt`` in ``runs/soccer_study/<learner>__<variant>__s<seed>``) are
-reused: the study resumes across sittings (``--reuse`` is the default; a killed run starts
-again). Writes ``benchmarks/results/soccer_study.json`` and renders it into
+The study resumes across sittings. A finished run (``runs/soccer_study/<learner>__<variant>__s<seed>``
+with its ``study.json``: the configuration it was trained with and its training wall time) is
+reused while its configuration is this invocation's. Every run checkpoints :data:`CHECKPOINTS`
+times, and a killed one continues from its newest checkpoint (the killed attempt is kept as
+``<run>.part<k>``; off-policy learners checkpoint without their replay buffer, which the
+continuation refills with random steps, as ``--no-save-buffer``); its wall time is the sum of
+its attempts' up to the checkpoints they were continued from (the work kept). ``--archive``
+(``benchmarks/archives/soccer_study``) carries finished runs to a fresh machine: every finished
+run's small files and a policy-only export of its final checkpoint
+(:func:`baselines.pretrained.export`) are written there as it finishes, one directory a run that
+is itself a run directory, and runs missing from ``--out`` are copied back from it first.
+Writes ``benchmarks/results/soccer_study.json`` and renders it into
 ``docs/results/soccer_tournament.md`` (``--render`` renders an existing result only).
 
 Usage: ``python benchmarks/soccer_study.py [--learners ppo a2c maddpg maac] [--variants main shared sparse guard scripted]
-[--seeds 0 1 2] [--jobs 2] [--games 10] [--render]``
+[--seeds 0 1 2] [--jobs 2] [--games 10] [--archive DIR] [--render]``
 """
 
 from __future__ import annotations
@@ -46,7 +55,6 @@ import json
 import os
 import re
 import shutil
-import time
 
 
 LEARNERS = ("ppo", "a2c", "maddpg", "maac")
@@ -76,6 +84,12 @@ GUARD = {"shaping": ["ball_to_goal", "approach_ball", "behind_ball", "guard_goal
 RANDOM_RATIO = 0.5
 #: the ``scripted`` variant's draws of the scripted team (``SelfPlayConfig.scripted_ratio``)
 SCRIPTED_RATIO = 0.25
+#: checkpoints a run writes (every ``steps // CHECKPOINTS`` env steps): where a killed run continues
+CHECKPOINTS = 10
+#: a finished run's record: the configuration it trained with and its wall time over attempts
+STUDY_FILE = "study.json"
+#: the files of a finished run that ``--archive`` keeps (beside its policy-only final checkpoint)
+ARCHIVED_FILES = (STUDY_FILE, "config.json", "summary.txt", "evaluations.csv")
 
 
 def env_kwargs(variant: str) -> dict:
@@ -107,7 +121,8 @@ def configs(learner: str, variant: str, seed: int, args):
     mode = "independent" if on_policy and variant != "shared" else "shared"
     run = RunConfig(total_timesteps=steps, mode=mode, seed=seed, runs_dir=args.out, progress=False,
                     run_name=run_name(learner, variant, seed), eval_every=steps // args.evals if args.evals else 0,
-                    eval_episodes=args.eval_episodes)
+                    eval_episodes=args.eval_episodes, checkpoint_every=max(1, steps // CHECKPOINTS),
+                    save_buffer=on_policy)
     curriculum = {} if variant == "sparse" else {"curriculum_advance": 10.0, "curriculum_steps": steps // 2}
     selfplay = SelfPlayConfig(self_play=True, save_steps=20_000, swap_steps=5_000, window=10,
                               random_ratio=RANDOM_RATIO, scripted_ratio=SCRIPTED_RATIO if variant == "scripted" else 0.0,
@@ -124,45 +139,172 @@ def applies(learner: str, variant: str) -> bool:
     return variant != "shared" or learner in ("ppo", "a2c")
 
 
+def expected_configs(learner: str, variant: str, seed: int, args) -> dict:
+    """The configuration a run of the study trains with, as its ``study.json`` records it (where
+    its directory lies, ``runs_dir``, left out: archived runs move)."""
+    saved = {type(c).__name__: dataclasses.asdict(c) for c in configs(learner, variant, seed, args)}
+    saved["RunConfig"].pop("runs_dir")
+    return saved
+
+
+#: run options a continued attempt sets afresh (the steps left, the checkpoint it resumes)
+_PER_ATTEMPT = ("total_timesteps", "resume")
+
+
+def _same_start(saved: dict, expected: dict) -> bool:
+    """Whether a killed attempt's saved configuration is the one this study would train (its
+    steps and resume path aside: a continued attempt has its own)."""
+    def strip(configs):
+        run = {k: v for k, v in configs.get("RunConfig", {}).items() if k not in _PER_ATTEMPT + ("runs_dir",)}
+        return {**configs, "RunConfig": run}
+    return all(strip(saved).get(k) == v for k, v in strip(expected).items())
+
+
+def _parts(run_dir: str) -> list[str]:
+    k, parts = 1, []
+    while os.path.isdir(f"{run_dir}.part{k}"):
+        parts.append(f"{run_dir}.part{k}")
+        k += 1
+    return parts
+
+
+def _remove(run_dir: str) -> None:
+    for path in [run_dir] + _parts(run_dir):
+        shutil.rmtree(path, ignore_errors=True)
+
+
 def finished(learner: str, variant: str, seed: int, args) -> str | None:
-    """The run's directory if it finished with this study's configuration, else None (a partial
-    or differently configured directory is removed)."""
+    """The run's directory if it finished with this study's configuration, else None. A
+    differently configured directory is removed with its killed attempts; a killed attempt of
+    this configuration is left for :func:`train_one` to continue."""
     run_dir = os.path.join(args.out, run_name(learner, variant, seed))
     if not os.path.isdir(run_dir):
         return None
-    expected = {type(c).__name__: dataclasses.asdict(c) for c in configs(learner, variant, seed, args)}
+    expected = expected_configs(learner, variant, seed, args)
+    try:
+        with open(os.path.join(run_dir, STUDY_FILE)) as f:
+            record = json.load(f)
+    except (OSError, ValueError):
+        record = None
+    if record is not None:
+        if record.get("configs") == expected and os.path.exists(os.path.join(run_dir, "checkpoints", "final.zip")):
+            return run_dir
+        _remove(run_dir)
+        return None
     try:
         with open(os.path.join(run_dir, "config.json")) as f:
             saved = json.load(f)
-        done = os.path.exists(os.path.join(run_dir, "summary.txt"))
     except (OSError, ValueError):
-        saved, done = {}, False
-    if done and all(saved.get(k) == v for k, v in expected.items()):
-        return run_dir
-    shutil.rmtree(run_dir)
+        saved = {}
+    if not _same_start(saved, expected):
+        _remove(run_dir)
     return None
 
 
+def _newest_checkpoint(run_dir: str) -> tuple[str, int] | None:
+    folder = os.path.join(run_dir, "checkpoints")
+    steps = [int(n[5:-4]) for n in (os.listdir(folder) if os.path.isdir(folder) else [])
+             if n.startswith("step_") and n.endswith(".zip")]
+    return (os.path.join(folder, f"step_{max(steps)}.zip"), max(steps)) if steps else None
+
+
+def _kept_seconds(part: str) -> float:
+    """The training time of a killed attempt that its continuation kept: from its start (its
+    ``config.json``) to its newest checkpoint."""
+    newest = _newest_checkpoint(part)
+    return os.path.getmtime(newest[0]) - os.path.getmtime(os.path.join(part, "config.json")) if newest else 0.0
+
+
 def train_one(learner: str, variant: str, seed: int, args) -> tuple[str, float]:
+    """Train one run (continuing a killed attempt from its newest checkpoint) and write its
+    ``study.json``; the run directory and its training wall time over attempts."""
     import importlib
 
     from baselines.common.off_runner import train_off_policy
+    from baselines.common.run import write_json
 
+    expected = expected_configs(learner, variant, seed, args)
     config, env, run, selfplay = configs(learner, variant, seed, args)
-    start = time.time()
+    path = os.path.join(args.out, run.run_name)
+    if os.path.isdir(path):  # a killed attempt (finished() removed any other kind): keep it aside
+        os.rename(path, f"{path}.part{len(_parts(path)) + 1}")
+    parts = _parts(path)
+    for part in parts:
+        if not _newest_checkpoint(part):
+            shutil.rmtree(part)  # it never saved: nothing of it is kept
+    parts = [p for p in parts if os.path.isdir(p)]
+    newest = max((c for c in map(_newest_checkpoint, parts) if c), key=lambda c: c[1], default=None)
+    if newest is not None:
+        run = dataclasses.replace(run, resume=newest[0], total_timesteps=max(1, run.total_timesteps - newest[1]))
     if learner in ("ppo", "a2c"):
         run_dir = importlib.import_module(f"baselines.{learner}").train(config, env, run, selfplay)
     else:
         run_dir = train_off_policy(learner, importlib.import_module(f"baselines.{learner}"), config, env, run,
                                    selfplay=selfplay)
-    return run_dir, time.time() - start
+    with open(os.path.join(run_dir, "summary.txt")) as f:
+        wall = float(re.search(r"wall time: ([\d.]+) s", f.read()).group(1))  # this attempt's training
+    wall += sum(_kept_seconds(p) for p in parts)
+    write_json(os.path.join(run_dir, STUDY_FILE), {"configs": expected, "wall_s": wall,
+                                                    "attempts": [os.path.basename(p) for p in parts],
+                                                    "continued_from": newest[0] if newest else None})
+    return run_dir, wall
+
+
+def archive_run(run_dir: str, archive: str) -> str:
+    """Copy a finished run's :data:`ARCHIVED_FILES` and a policy-only export of its final
+    checkpoint into ``<archive>/<run>`` (itself a run directory the tournament reads)."""
+    from baselines.pretrained import export
+
+    target = os.path.join(archive, os.path.basename(os.path.normpath(run_dir)))
+    tmp = target + ".tmp"
+    shutil.rmtree(tmp, ignore_errors=True)
+    os.makedirs(os.path.join(tmp, "checkpoints"))
+    for name in ARCHIVED_FILES:
+        if os.path.exists(os.path.join(run_dir, name)):
+            shutil.copyfile(os.path.join(run_dir, name), os.path.join(tmp, name))
+    export(os.path.join(run_dir, "checkpoints", "final.zip"), os.path.join(tmp, "checkpoints", "final.zip"))
+    shutil.rmtree(target, ignore_errors=True)
+    os.replace(tmp, target)
+    return target
+
+
+def _archived(run_dir: str, archive: str) -> bool:
+    """Whether ``archive`` holds this finished run (the same ``study.json``)."""
+    try:
+        with open(os.path.join(run_dir, STUDY_FILE)) as a, \
+                open(os.path.join(archive, os.path.basename(os.path.normpath(run_dir)), STUDY_FILE)) as b:
+            return a.read() == b.read()
+    except OSError:
+        return False
+
+
+def restore_archive(archive: str, out: str) -> int:
+    """Copy the archived runs that ``out`` does not hold into it; how many."""
+    if not os.path.isdir(archive):
+        return 0
+    count = 0
+    for name in sorted(os.listdir(archive)):
+        source = os.path.join(archive, name)
+        if name.endswith(".tmp") or not os.path.exists(os.path.join(source, STUDY_FILE)):
+            continue
+        target = os.path.join(out, name)
+        if os.path.exists(os.path.join(target, STUDY_FILE)):
+            continue
+        _remove(target)
+        shutil.copytree(source, target)
+        count += 1
+    return count
 
 
 def summary_of(run_dir: str) -> dict:
     """Wall time, env steps/s, episodes and the final Elo of a finished run."""
     text = open(os.path.join(run_dir, "summary.txt")).read()
     elo = re.search(r"Elo (-?[\d.]+)", text)
-    return {"wall_s": float(re.search(r"wall time: ([\d.]+) s", text).group(1)),
+    wall = float(re.search(r"wall time: ([\d.]+) s", text).group(1))
+    if os.path.exists(os.path.join(run_dir, STUDY_FILE)):  # over every attempt of a continued run
+        with open(os.path.join(run_dir, STUDY_FILE)) as f:
+            wall = json.load(f)["wall_s"]
+    return {"wall_s": wall,
             "env_steps_per_s": float(re.search(r"env steps/s: (\d+)", text).group(1)),
             "episodes": int(re.search(r"episodes: (\d+)", text).group(1)),
             "elo": float(elo.group(1)) if elo else None}
@@ -233,6 +375,9 @@ def main(argv=None):
     parser.add_argument("--games", type=int, default=10, help="games per pair and side")
     parser.add_argument("--jobs", type=int, default=2, help="runs (and game processes) at once")
     parser.add_argument("--out", default="runs/soccer_study")
+    parser.add_argument("--archive", default="benchmarks/archives/soccer_study",
+                        help="directory of finished runs (small files, policy-only final checkpoint): read into "
+                             "--out first, added to as runs finish ('' for none)")
     parser.add_argument("--train-only", action="store_true", help="train what is missing, then stop")
     parser.add_argument("--no-video", action="store_true", help="no match videos")
     parser.add_argument("--evals", type=int, default=10, help="evaluations against the random team during a run")
@@ -250,6 +395,8 @@ def main(argv=None):
         print(f"wrote {args.doc}")
         return
     os.makedirs(args.out, exist_ok=True)
+    if args.archive:
+        print(f"{restore_archive(args.archive, args.out)} runs copied from {args.archive}", flush=True)
     runs = [(l, v, s) for v in args.variants for l in args.learners for s in args.seeds if applies(l, v)]
     done = {}
     for run in runs:
@@ -257,10 +404,15 @@ def main(argv=None):
         if run_dir:
             done[run] = run_dir
             print(f"{run_name(*run)}: reusing {run_dir}", flush=True)
+            if args.archive and not _archived(run_dir, args.archive):
+                archive_run(run_dir, args.archive)
+
     def trained(task, result):
         run = task[:3]
         done[run], elapsed = result
         print(f"{run_name(*run)}: {elapsed:.0f} s ({done[run]})", flush=True)
+        if args.archive:
+            archive_run(done[run], args.archive)
 
     run_all(train_one, [(*r, args) for r in runs if r not in done], args.jobs, trained)
     if args.train_only:

@@ -52,7 +52,7 @@ def test_a_tiny_study_trains_plays_and_renders(tmp_path):
     out, doc = tmp_path / "runs", tmp_path / "docs" / "soccer.md"
     common = ["--learners", "ppo", "--seeds", "0", "--steps", "200", "--games", "1", "--jobs", "1",
               "--out", str(out), "--results-dir", str(tmp_path), "--doc", str(doc), "--no-video",
-              "--evals", "0", "--eval-episodes", "1"]
+              "--evals", "0", "--eval-episodes", "1", "--archive", ""]
     soccer_study.main(common + ["--variants", "main", "sparse"])
     data = json.load(open(tmp_path / "soccer_study.json"))["data"]
     assert set(data["runs"]) == {"ppo__main__s0", "ppo__sparse__s0"}
@@ -101,3 +101,46 @@ def test_the_guard_and_scripted_variants_change_only_their_lever():
     env = pz_faultyrobots.make("soccer_twos-v0", **kwargs)  # the env takes the per-role weights
     _, infos = env.reset(seed=0)
     assert "reward_guard_goal" in infos["blue_goalie"]
+
+
+def test_a_killed_run_continues_and_archived_runs_come_back(tmp_path):
+    """A run killed after a checkpoint continues from it (the attempt kept as ``.part1``, the
+    wall time summed); a finished run's archive copy is a run directory that a fresh ``--out``
+    reuses instead of training again, and plays from its policy-only checkpoint."""
+    import glob
+
+    from baselines.common.checkpoint import read_checkpoint
+
+    out, archive = tmp_path / "runs", tmp_path / "archive"
+    common = ["--learners", "ppo", "--seeds", "0", "--steps", "3000", "--jobs", "1", "--results-dir", str(tmp_path),
+              "--evals", "0", "--eval-episodes", "1", "--variants", "main", "--train-only"]
+    soccer_study.main(common + ["--out", str(out), "--archive", ""])
+    run_dir = out / "ppo__main__s0"
+    steps = sorted(int(os.path.basename(c)[5:-4]) for c in glob.glob(str(run_dir / "checkpoints" / "step_*.zip")))
+    assert len(steps) >= 9 and steps[-1] >= 3000  # every 300 env steps
+    killed_at = steps[len(steps) // 2]
+    for name in ("study.json", "summary.txt", "checkpoints/final.zip"):  # as a kill leaves it
+        os.remove(run_dir / name)
+    for step in steps:
+        if step > killed_at:
+            os.remove(run_dir / "checkpoints" / f"step_{step}.zip")
+    soccer_study.main(common + ["--out", str(out), "--archive", str(archive)])
+    record = json.load(open(run_dir / "study.json"))
+    assert record["attempts"] == ["ppo__main__s0.part1"] and (out / "ppo__main__s0.part1").is_dir()
+    assert record["continued_from"].endswith(f"ppo__main__s0.part1/checkpoints/step_{killed_at}.zip")
+    summary = open(run_dir / "summary.txt").read()
+    this_run = int(summary.split("(this run: ")[1].split(";")[0])
+    total = int(summary.split("env steps: ")[1].split(" ")[0])
+    assert total == killed_at + this_run and killed_at + this_run >= 3000 and this_run < 3000
+    attempt = float(summary.split("wall time: ")[1].split(" s")[0])
+    assert record["wall_s"] > attempt  # the killed attempt's kept time is added
+    # the archive: small files and a policy-only final checkpoint, reused by a fresh --out
+    kept = archive / "ppo__main__s0"
+    assert read_checkpoint(str(kept / "checkpoints" / "final.zip"))["policy_only"]
+    fresh = tmp_path / "fresh"
+    soccer_study.main(common + ["--out", str(fresh), "--archive", str(archive)])
+    assert json.load(open(fresh / "ppo__main__s0" / "study.json")) == record
+    assert open(fresh / "ppo__main__s0" / "summary.txt").read() == summary  # not trained again
+    assert soccer_study.summary_of(str(fresh / "ppo__main__s0"))["wall_s"] == record["wall_s"]
+    games = soccer_study.matches_against({"ppo": str(fresh / "ppo__main__s0")}, ["random"], 1, 0, 1)
+    assert len(games) == 2
