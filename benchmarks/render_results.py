@@ -372,8 +372,9 @@ def render_learning(record: dict) -> str:
                     f"{c['n_steps']} steps of each copy, networks {c['hidden'].replace(',', '-')}"
                     + (f", HATRPO's KL bound {configs['hatrpo']['kl_threshold']:g}" if "hatrpo" in configs else ""))
     if said:
+        source = f"benchmarks/results/{record.get('benchmark', 'learning')}.json"
         parts.append(paragraph("Settings: " + "; ".join(said) + "; the rest as the learners' defaults "
-                               "(`benchmarks/results/learning.json` lists them all)."))
+                               f"(`{source}` lists them all)."))
     if len(order) > 1:
         by_return = sorted(order, key=lambda a: -algos[a]["last10_mean"])
         by_eval = sorted(order, key=lambda a: -algos[a]["eval_mean"])

@@ -89,6 +89,9 @@ def train_off_policy(algo_name: str, module, algo_cfg, env_cfg: EnvConfig, run_c
     if selfplay.self_play and not getattr(module, "HAS_ACTOR", False):
         raise ValueError(f"self-play plays snapshots of the learner's actors: {algo_name} has none (ppo, a2c, maddpg, "
                          "maac, mappo, happo and hatrpo have)")
+    if selfplay.demo_games:
+        raise ValueError(f"demo_games (behaviour cloning of the scripted team) warm-starts SB3's PPO and A2C; "
+                         f"{algo_name}'s actors are not cloned yet: set demo_games 0")
     curriculum = curriculum_from_config(selfplay, env_cfg.env_id)
     configure_torch(run_cfg.torch_threads)
     pool = None

@@ -139,6 +139,13 @@ def train_sb3(algo_cls, algo_name: str, algo_cfg, env_cfg: EnvConfig, run_cfg: R
             model = Team([algo_cls("MlpPolicy", views[i], seed=run_cfg.seed + 1000 * i, device=run_cfg.device,
                                    policy_kwargs=policy_kwargs, verbose=0, **hyper) for i in range(base.n_agents)])
         joint_result = lambda: lockstep.result  # noqa: E731  (model 0's callback reads the joint step)
+    demo_note = None
+    if selfplay.demo_games and not run_cfg.resume:  # before the pool's first snapshot: it is the clone
+        try:
+            demo_note = _warm_start(model, env_cfg, run_cfg, selfplay, teams)
+        except BaseException:
+            venv.close()
+            raise
     rollout = hyper.get("n_steps", 1) * base.n_copies  # SB3 collects whole rollouts
     planned = -(-run_cfg.total_timesteps // rollout) * rollout
     configs = [algo_cfg, env_cfg, run_cfg] + ([selfplay] if selfplay.saved else [])
@@ -148,6 +155,8 @@ def train_sb3(algo_cls, algo_name: str, algo_cfg, env_cfg: EnvConfig, run_cfg: R
         venv.close()
         raise
     checkpointer = _SB3Checkpointer(model, pool)
+    if demo_note:
+        driver.notes.append(demo_note)
     try:
         driver.start(checkpointer)
         if pool is not None:
@@ -185,6 +194,24 @@ def train_sb3(algo_cls, algo_name: str, algo_cfg, env_cfg: EnvConfig, run_cfg: R
         raise
     finally:
         venv.close()
+
+
+def _warm_start(model, env_cfg: EnvConfig, run_cfg: RunConfig, selfplay, teams: dict) -> str:
+    """Behaviour-clone the scripted soccer team into ``model`` (``SelfPlayConfig.demo_games``)."""
+    from baselines.common.demonstrations import warm_start
+
+    if not env_cfg.env_id.startswith("soccer"):
+        raise ValueError(f"demo_games clones the scripted soccer team; env {env_cfg.env_id!r} has none "
+                         "(use soccer_twos-v0 or set demo_games 0)")
+    agents, opponents = teams.get("agents"), teams.get("opponents", [])
+    if agents is None:
+        probe = pz_faultyrobots.make(env_cfg.env_id, **env_cfg.make_kwargs())
+        agents = list(probe.possible_agents)
+        probe.close()
+    models = [model] if run_cfg.mode == "shared" else model.models
+    return warm_start(models, run_cfg.mode == "shared", env_cfg.env_id, env_cfg.make_kwargs(), agents, opponents,
+                      env_cfg.agent_indicator, selfplay.demo_games, selfplay.demo_noise, selfplay.demo_epochs,
+                      run_cfg.seed)
 
 
 def _check_spaces(meta, base, venv) -> None:

@@ -81,11 +81,16 @@ class SelfPlayConfig:
                                     low=1)
     curriculum_striker: bool = option(False, "kickoff curriculum: the learner's striker moves forward with the ball "
                                       "(the attack starts near the goal, not only the ball)")
+    demo_games: int = option(0, "PPO/A2C on soccer: before training, behaviour-clone the scripted team from this many "
+                             "games of it (0: off; a warm start, see baselines.common.demonstrations)", low=0)
+    demo_noise: float = option(0.2, "demonstrations: chance that a scripted player's executed action is random (its "
+                               "label stays its own; DART's noise injection)", low=0.0, high=1.0)
+    demo_epochs: int = option(30, "demonstrations: passes of behaviour cloning over them", low=1)
 
     @property
     def saved(self) -> bool:
         """Whether a run's configs record these settings (self-play or a curriculum is on)."""
-        return bool(self.self_play or self.curriculum_advance)
+        return bool(self.self_play or self.curriculum_advance or self.demo_games)
 
     def __post_init__(self):
         validate(self)

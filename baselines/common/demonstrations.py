@@ -1,0 +1,151 @@
+"""Behaviour cloning of the scripted soccer team: demonstrations, and a policy warm start.
+
+A self-play run on soccer twos can start from a policy that imitates the tournament's scripted
+team (:func:`pz_faultyrobots.soccer.scripted.scripted_team`) instead of from random weights
+(``SelfPlayConfig.demo_games``). The scripted players read the true positions from the physics;
+the clone sees only its slot's observation, so it learns a policy it can run, and reinforcement
+learning then takes it from there. This is the warm start of AlphaStar's and AlphaGo's
+supervised stage and of "learning by cheating" (Chen et al. 2019, a privileged teacher, a
+student on observations), here with the scripted heuristics as the teacher.
+
+* :func:`collect` plays ``games`` games with the learner's agents played by the scripted team,
+  against the scripted team (every other game) and the random team, and records each scripted
+  player's observation as its slot sees it (:class:`~pz_faultyrobots.wrappers.sb3.SlotLayout`:
+  padding, agent indicator) with the action it chose. The opponents' scripted players are
+  demonstrations too (team-relative observations: purple's striker is a striker), laid out like
+  the slot of their role. With ``noise`` ε every player's executed action is a uniformly random
+  one with probability ε while its label stays the teacher's: DART's noise injection (Laskey et
+  al. 2017), so the data covers the states a slightly wrong clone drifts into.
+* :func:`clone` fits an SB3 policy's action distribution to them (maximum likelihood, Adam, the
+  value network untouched).
+* :func:`warm_start` does both for an SB3 model or a per-role team and returns a line for the
+  run's summary.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: minibatch size and learning rate of :func:`clone` (Adam)
+BATCH_SIZE = 256
+LEARNING_RATE = 1e-3
+
+
+def _role(agent: str) -> str:
+    return agent.rsplit("_", 1)[-1]
+
+
+def collect(env_id: str, env_kwargs: dict, agents, opponents, agent_indicator: bool, games: int, noise: float,
+            seed: int) -> dict:
+    """Demonstrations of the scripted team; ``{"obs": (N, obs_size), "actions": (N, ...),
+    "slot": (N,), "game": (N,), "games": games}`` with ``slot`` the index in ``agents`` whose
+    policy a row teaches (an opponent's row teaches the slot of its role) and ``game`` the game
+    it comes from."""
+    import pz_faultyrobots
+    from pz_faultyrobots.soccer.scripted import RandomPlayer, scripted_team
+    from pz_faultyrobots.wrappers.sb3 import SlotLayout
+
+    if games < 1:
+        raise ValueError(f"games must be >= 1, got {games}")
+    if not 0.0 <= noise <= 1.0:
+        raise ValueError(f"noise must be in [0, 1], got {noise}")
+    env = pz_faultyrobots.make(env_id, **env_kwargs)
+    agents, opponents = list(agents), list(opponents)
+    layout = SlotLayout(env, agents, agent_indicator, opponents)
+    slot_of_role = {_role(a): i for i, a in enumerate(agents)}
+    # an opponent teaches the slot of its role (and only if the slot's layout has room for it)
+    taught = [slot_of_role.get(_role(o)) for o in opponents]
+    if agent_indicator:  # opponent j wears slot j's one-hot: only where slot j has its role
+        taught = [j if j < len(agents) and _role(agents[j]) == _role(o) else None for j, o in enumerate(opponents)]
+    rng = np.random.default_rng(seed)
+    obs_rows, actions, slots, game_of = [], [], [], []
+    try:
+        for game in range(games):
+            observations, _ = env.reset(seed=int(rng.integers(2**31)))
+            players = scripted_team(env, agents)
+            scripted = game % 2 == 0
+            if scripted:
+                players.update(scripted_team(env, opponents))
+            else:
+                players.update({o: RandomPlayer(env, o, seed=int(rng.integers(2**31))) for o in opponents})
+            noisy = {a: RandomPlayer(env, a, seed=int(rng.integers(2**31))) for a in agents + opponents}
+            while env.agents:
+                alive = [a in observations for a in agents]
+                rows = layout.observations(observations, alive)
+                labels = {a: players[a](observations[a]) for a in env.agents}
+                for i, agent in enumerate(agents):
+                    if alive[i]:
+                        obs_rows.append(rows[i])
+                        actions.append(np.asarray(labels[agent]))
+                        slots.append(i)
+                        game_of.append(game)
+                if scripted:
+                    seen = [o in observations for o in opponents]
+                    rows = layout.opponent_observations(observations, seen)
+                    for j, opponent in enumerate(opponents):
+                        if seen[j] and taught[j] is not None:
+                            obs_rows.append(rows[j])
+                            actions.append(np.asarray(labels[opponent]))
+                            slots.append(taught[j])
+                            game_of.append(game)
+                executed = {}
+                for a in env.agents:
+                    executed[a] = noisy[a]() if (a in agents or scripted) and rng.random() < noise else labels[a]
+                observations, *_ = env.step(executed)
+    finally:
+        env.close()
+    return {"obs": np.asarray(obs_rows, dtype=np.float32), "actions": np.asarray(actions), "slot": np.asarray(slots),
+            "game": np.asarray(game_of), "games": games}
+
+
+def clone(policy, obs: np.ndarray, actions: np.ndarray, epochs: int, seed: int) -> dict:
+    """Fit ``policy``'s (an SB3 ``ActorCriticPolicy``) action distribution to the demonstrations
+    by maximum likelihood: ``epochs`` passes of Adam over minibatches; the value network and
+    its optimiser are left as they are. Returns the final mean negative log-likelihood and, for
+    discrete actions, the share of rows whose most likely action is the teacher's."""
+    import torch
+
+    if len(obs) == 0:
+        raise ValueError("no demonstrations to clone")
+    device = policy.device
+    x = torch.as_tensor(obs, dtype=torch.float32, device=device)
+    y = torch.as_tensor(actions, device=device)
+    value_params = {id(p) for p in list(policy.value_net.parameters()) + list(policy.mlp_extractor.value_net.parameters())}
+    params = [p for p in policy.parameters() if id(p) not in value_params]
+    optimiser = torch.optim.Adam(params, lr=LEARNING_RATE)
+    generator = torch.Generator().manual_seed(seed)
+    n = len(x)
+    policy.set_training_mode(True)
+    for _ in range(epochs):
+        order = torch.randperm(n, generator=generator).to(device)
+        for k in range(0, n, BATCH_SIZE):
+            batch = order[k:k + BATCH_SIZE]
+            _, log_prob, _ = policy.evaluate_actions(x[batch], y[batch])
+            loss = -log_prob.mean()
+            optimiser.zero_grad()
+            loss.backward()
+            optimiser.step()
+    policy.set_training_mode(False)
+    with torch.no_grad():
+        _, log_prob, _ = policy.evaluate_actions(x, y)
+        result = {"nll": float(-log_prob.mean()), "samples": n}
+        if y.dtype in (torch.int64, torch.int32):
+            chosen = policy.get_distribution(x).mode()
+            result["accuracy"] = float((chosen.reshape(y.shape) == y).reshape(n, -1).all(dim=1).float().mean())
+    return result
+
+
+def warm_start(models, shared: bool, env_id: str, env_kwargs: dict, agents, opponents, agent_indicator: bool,
+               games: int, noise: float, epochs: int, seed: int) -> str:
+    """Behaviour-clone the scripted team into ``models`` (one SB3 model for every slot with
+    ``shared``, else one per slot, in ``agents`` order); the summary line."""
+    data = collect(env_id, env_kwargs, agents, opponents, agent_indicator, games, noise, seed)
+    fits = []
+    for i, model in enumerate(models):
+        rows = slice(None) if shared else data["slot"] == i
+        fit = clone(model.policy, data["obs"][rows], data["actions"][rows], epochs, seed + i)
+        name = "shared policy" if shared else agents[i]
+        accuracy = f", teacher's action {fit['accuracy']:.1%}" if "accuracy" in fit else ""
+        fits.append(f"{name}: {fit['samples']} samples, NLL {fit['nll']:.3f}{accuracy}")
+    return (f"demonstrations: {games} games of the scripted team (noise {noise:g}), cloned for {epochs} epochs; "
+            + "; ".join(fits))

@@ -1,0 +1,170 @@
+"""Behaviour cloning of the scripted soccer team: the demonstrations are the scripted players'
+own games (replayed here with the tournament's ``play_game`` loop), noise changes what is played
+and not what is taught, the clone fits its teacher, and a run starts from the clone."""
+
+import json
+import os
+
+import numpy as np
+import pytest
+
+import pz_faultyrobots
+from baselines.common import demonstrations
+from pz_faultyrobots.soccer.scripted import scripted_team
+from pz_faultyrobots.wrappers.sb3 import SlotLayout
+
+KWARGS = {"obs_type": "vector", "reward_mode": "team", "max_cycles": 60}
+BLUE, PURPLE = ["blue_striker", "blue_goalie"], ["purple_striker", "purple_goalie"]
+
+
+def _replay(seed: int, indicator: bool):
+    """Game 0 of :func:`demonstrations.collect` without noise, played by hand: scripted vs
+    scripted from the first reset seed its generator draws; every player's (row, action)."""
+    env = pz_faultyrobots.make("soccer_twos-v0", **KWARGS)
+    layout = SlotLayout(env, BLUE, indicator, PURPLE)
+    players = scripted_team(env, BLUE + PURPLE)
+    obs, _ = env.reset(seed=int(np.random.default_rng(seed).integers(2**31)))
+    rows = {a: [] for a in BLUE + PURPLE}
+    while env.agents:
+        blue = layout.observations(obs, [True, True])
+        purple = layout.opponent_observations(obs, [True, True])
+        actions = {a: players[a](obs[a]) for a in env.agents}
+        for i, a in enumerate(BLUE):
+            rows[a].append((blue[i], actions[a]))
+        for j, a in enumerate(PURPLE):
+            rows[a].append((purple[j], actions[a]))
+        obs, *_ = env.step(actions)
+    return rows
+
+
+@pytest.mark.parametrize("indicator", [False, True])
+def test_the_demonstrations_are_the_scripted_players_games(indicator):
+    data = demonstrations.collect("soccer_twos-v0", KWARGS, BLUE, PURPLE, indicator, games=1, noise=0.0, seed=3)
+    rows = _replay(3, indicator)
+    steps = len(rows["blue_striker"])
+    assert steps == 60 and len(data["obs"]) == 4 * steps  # both teams taught, every step
+    assert data["obs"].shape[1] == 81 + (2 if indicator else 0)
+    for slot, (blue, purple) in enumerate(zip(BLUE, PURPLE)):
+        mine = data["slot"] == slot
+        expected = rows[blue] + rows[purple]  # per step: blue's row, then purple's of the same role
+        got_obs, got_actions = data["obs"][mine], data["actions"][mine]
+        order = [2 * t for t in range(steps)] + [2 * t + 1 for t in range(steps)]
+        for k, (obs, action) in zip(order, expected):
+            np.testing.assert_allclose(got_obs[k], obs, rtol=0, atol=1e-6)
+            np.testing.assert_array_equal(got_actions[k], action)
+    if indicator:  # purple's striker wears the striker slot's one-hot
+        assert (data["obs"][data["slot"] == 0][:, 81:] == [1, 0]).all()
+
+
+def test_noise_changes_the_game_not_the_labels():
+    clean = demonstrations.collect("soccer_twos-v0", KWARGS, BLUE, PURPLE, False, games=1, noise=0.0, seed=3)
+    noisy = demonstrations.collect("soccer_twos-v0", KWARGS, BLUE, PURPLE, False, games=1, noise=1.0, seed=3)
+    # the first step is the same state: the same observations, the same (teacher's) labels
+    np.testing.assert_array_equal(noisy["obs"][:4], clean["obs"][:4])
+    np.testing.assert_array_equal(noisy["actions"][:4], clean["actions"][:4])
+    # then the random executed actions take the game elsewhere
+    assert not np.allclose(noisy["obs"][40:], clean["obs"][40:])
+    replay = _replay(3, False)
+    assert len(noisy["obs"]) == len(clean["obs"]) and len(replay["blue_goalie"]) == 60
+
+
+def test_random_opponents_are_not_taught():
+    data = demonstrations.collect("soccer_twos-v0", KWARGS, BLUE, PURPLE, False, games=2, noise=0.0, seed=0)
+    played = [np.count_nonzero(data["game"] == g) for g in (0, 1)]
+    steps = [len(_replay(0, False)["blue_striker"]), played[1] // 2]
+    assert played == [4 * steps[0], 2 * steps[1]] and steps[1] > 0  # game 1: the random team is not taught
+    assert (data["slot"][data["game"] == 1] == np.tile([0, 1], steps[1])).all()
+    with pytest.raises(ValueError, match="noise"):
+        demonstrations.collect("soccer_twos-v0", KWARGS, BLUE, PURPLE, False, games=1, noise=1.5, seed=0)
+
+
+def test_clone_fits_a_teacher_and_leaves_the_value_network():
+    import gymnasium
+    import torch
+    from stable_baselines3.common.policies import ActorCriticPolicy
+
+    torch.manual_seed(0)
+    space = gymnasium.spaces.Box(-1, 1, (6,), dtype=np.float32)
+    policy = ActorCriticPolicy(space, gymnasium.spaces.MultiDiscrete([3, 3, 3]), lambda _: 3e-4, net_arch=[64, 64])
+    obs = np.random.default_rng(0).uniform(-1, 1, (3000, 6)).astype(np.float32)
+    # the teacher: each branch is 0, 1 or 2 by thirds of one feature
+    actions = np.digitize(obs[:, :3], [-1 / 3, 1 / 3]).astype(np.int64)
+    value = [p.detach().clone() for p in policy.value_net.parameters()] + \
+        [p.detach().clone() for p in policy.mlp_extractor.value_net.parameters()]
+    with torch.no_grad():
+        start = float((policy.get_distribution(torch.as_tensor(obs)).mode().numpy() == actions).all(1).mean())
+    fit = demonstrations.clone(policy, obs, actions, epochs=30, seed=0)
+    assert start < 0.2 and fit["accuracy"] > 0.9 and fit["samples"] == 3000
+    with torch.no_grad():
+        chosen = policy.get_distribution(torch.as_tensor(obs)).mode().numpy()
+    assert fit["accuracy"] == pytest.approx(float((chosen == actions).all(1).mean()))
+    after = list(policy.value_net.parameters()) + list(policy.mlp_extractor.value_net.parameters())
+    assert all(torch.equal(a, b) for a, b in zip(value, after))
+
+
+def _run(tmp_path, mode, **selfplay):
+    from baselines import ppo
+    from baselines.common.config import EnvConfig, RunConfig
+    from baselines.common.selfplay import SelfPlayConfig
+
+    env = EnvConfig(env_id="soccer_twos-v0", env_kwargs=KWARGS, n_envs=2, agent_indicator=True)
+    run = RunConfig(total_timesteps=64, mode=mode, seed=0, runs_dir=str(tmp_path), run_name=f"{mode}", progress=False,
+                    eval_episodes=1, checkpoint_every=32)
+    config = ppo.PPOConfig(n_steps=16, batch_size=32, n_epochs=1, learning_rate=1e-12)  # the run keeps the clone
+    return ppo.train(config, env, run, SelfPlayConfig(self_play=True, **selfplay))
+
+
+@pytest.mark.parametrize("mode", ["independent", "shared"])
+def test_a_run_starts_from_the_clone(tmp_path, mode):
+    from baselines.common.training import load_policy
+
+    run_dir = _run(tmp_path, mode, demo_games=2, demo_noise=0.0, demo_epochs=20)
+    summary = open(os.path.join(run_dir, "summary.txt")).read()
+    assert "demonstrations: 2 games of the scripted team (noise 0), cloned for 20 epochs" in summary
+    assert ("blue_striker:" in summary) == (mode == "independent")
+    assert json.load(open(os.path.join(run_dir, "config.json")))["SelfPlayConfig"]["demo_games"] == 2
+    # at a learning rate of 1e-12 the final policy is the clone: on a game it has not seen it plays
+    # the teacher's striker far more often than the same run without demonstrations
+    data = demonstrations.collect("soccer_twos-v0", KWARGS, BLUE, PURPLE, True, games=1, noise=0.0, seed=99)
+    obs, teacher = data["obs"][data["slot"] == 0], data["actions"][data["slot"] == 0]
+
+    def agreement(run_dir):
+        policy, _ = load_policy(os.path.join(run_dir, "checkpoints", "final.zip"))
+        model = policy if mode == "shared" else policy.models[0]
+        return float((np.asarray(model.predict(obs, deterministic=True)[0]) == teacher).all(1).mean())
+
+    untrained = agreement(_run(tmp_path / "plain", mode))
+    assert agreement(run_dir) > max(0.15, 5 * untrained)
+
+
+def test_a_resumed_run_does_not_clone_again(tmp_path):
+    from baselines import ppo
+    from baselines.common.config import EnvConfig, RunConfig
+    from baselines.common.selfplay import SelfPlayConfig
+
+    first = _run(tmp_path, "independent", demo_games=1, demo_epochs=1)
+    env = EnvConfig(env_id="soccer_twos-v0", env_kwargs=KWARGS, n_envs=2, agent_indicator=True)
+    run = RunConfig(total_timesteps=32, mode="independent", seed=0, runs_dir=str(tmp_path), run_name="resumed",
+                    progress=False, eval_episodes=1, resume=os.path.join(first, "checkpoints", "step_32.zip"))
+    resumed = ppo.train(ppo.PPOConfig(n_steps=16, batch_size=32, n_epochs=1), env, run,
+                        SelfPlayConfig(self_play=True, demo_games=1, demo_epochs=1))
+    assert "demonstrations:" not in open(os.path.join(resumed, "summary.txt")).read()
+
+
+def test_demonstrations_need_the_scripted_soccer_team_and_an_sb3_learner(tmp_path):
+    from baselines import maddpg, ppo
+    from baselines.common.config import EnvConfig, RunConfig
+    from baselines.common.off_runner import train_off_policy
+    from baselines.common.selfplay import SelfPlayConfig
+
+    run = RunConfig(total_timesteps=32, seed=0, runs_dir=str(tmp_path), progress=False)
+    with pytest.raises(ValueError, match="scripted soccer team"):
+        ppo.train(ppo.PPOConfig(n_steps=16, batch_size=16), EnvConfig(env_id="faulty_ant-v0", n_envs=1), run,
+                  SelfPlayConfig(demo_games=1))
+    soccer = EnvConfig(env_id="soccer_twos-v0", env_kwargs=KWARGS, n_envs=1)
+    with pytest.raises(ValueError, match="PPO and A2C"):
+        train_off_policy("maddpg", maddpg, maddpg.MADDPGConfig(), soccer, run,
+                         selfplay=SelfPlayConfig(self_play=True, demo_games=1))
+    with pytest.raises(ValueError):
+        SelfPlayConfig(demo_games=-1)
+    assert not os.listdir(tmp_path)  # nothing was left behind
