@@ -24,6 +24,9 @@ wall time, and the rendered page states the longest), in one of the :data:`VARIA
   per-role shaping for a goalie that stays home;
 * ``scripted`` (on request) — opponent draws are also the scripted team a quarter of the time
   (``scripted_ratio`` 0.25): training against the opponent of the second target.
+* ``demos`` (on request; PPO and A2C) — training starts from a behaviour clone of the scripted
+  team (``demo_games`` 120, :mod:`baselines.common.demonstrations`): what a warm start from the
+  heuristics changes. Its wall time includes the cloning.
 
 Then every ``main`` run, the scripted team and the random team meet in one tournament
 (:func:`baselines.tournament.run_tournament`: ``--games`` seeded games per pair and side, first
@@ -43,7 +46,7 @@ is itself a run directory, and runs missing from ``--out`` are copied back from 
 Writes ``benchmarks/results/soccer_study.json`` and renders it into
 ``docs/results/soccer_tournament.md`` (``--render`` renders an existing result only).
 
-Usage: ``python benchmarks/soccer_study.py [--learners ppo a2c maddpg maac] [--variants main shared sparse guard scripted]
+Usage: ``python benchmarks/soccer_study.py [--learners ppo a2c maddpg maac] [--variants main shared sparse guard scripted demos]
 [--seeds 0 1 2] [--jobs 2] [--games 10] [--archive DIR] [--render]``
 """
 
@@ -60,11 +63,12 @@ import shutil
 LEARNERS = ("ppo", "a2c", "maddpg", "maac")
 VARIANTS = ("main", "shared", "sparse")
 #: variants run only when named (``--variants``): what each changes from the recipe
-EXTRA_VARIANTS = ("guard", "scripted")
+EXTRA_VARIANTS = ("guard", "scripted", "demos")
 ABLATIONS = {"shared": "one shared policy instead of per-role policies",
              "sparse": "no dense shaping and no curriculum",
              "guard": "the goalie shaped to guard its goal (guard_goal) instead of attacking",
-             "scripted": "the scripted team drawn as the opponent a quarter of the time"}
+             "scripted": "the scripted team drawn as the opponent a quarter of the time",
+             "demos": "a warm start from a behaviour clone of the scripted team"}
 #: env steps per run, meant to fit 30 minutes of one core with two runs at once (estimates: a
 #: PPO pilot of 1.5M took 43 minutes beside three other processes, 586 env steps/s)
 BUDGETS = {"ppo": 1_500_000, "a2c": 1_500_000, "maddpg": 500_000, "maac": 200_000}
@@ -84,6 +88,8 @@ GUARD = {"shaping": ["ball_to_goal", "approach_ball", "behind_ball", "guard_goal
 RANDOM_RATIO = 0.5
 #: the ``scripted`` variant's draws of the scripted team (``SelfPlayConfig.scripted_ratio``)
 SCRIPTED_RATIO = 0.25
+#: the ``demos`` variant's games of the scripted team to clone (``SelfPlayConfig.demo_games``)
+DEMO_GAMES = 120
 #: checkpoints a run writes (every ``steps // CHECKPOINTS`` env steps): where a killed run continues
 CHECKPOINTS = 10
 #: a finished run's record: the configuration it trained with and its wall time over attempts
@@ -126,7 +132,7 @@ def configs(learner: str, variant: str, seed: int, args):
     curriculum = {} if variant == "sparse" else {"curriculum_advance": 10.0, "curriculum_steps": steps // 2}
     selfplay = SelfPlayConfig(self_play=True, save_steps=20_000, swap_steps=5_000, window=10,
                               random_ratio=RANDOM_RATIO, scripted_ratio=SCRIPTED_RATIO if variant == "scripted" else 0.0,
-                              **curriculum)
+                              demo_games=DEMO_GAMES if variant == "demos" else 0, **curriculum)
     return config, env, run, selfplay
 
 
@@ -135,8 +141,9 @@ def run_name(learner: str, variant: str, seed: int) -> str:
 
 
 def applies(learner: str, variant: str) -> bool:
-    """Per-role vs shared is a choice only SB3's learners have (the others have per-agent actors)."""
-    return variant != "shared" or learner in ("ppo", "a2c")
+    """Per-role vs shared is a choice only SB3's learners have (the others have per-agent actors);
+    demonstrations warm-start only SB3's learners so far."""
+    return variant not in ("shared", "demos") or learner in ("ppo", "a2c")
 
 
 def expected_configs(learner: str, variant: str, seed: int, args) -> dict:
@@ -242,8 +249,10 @@ def train_one(learner: str, variant: str, seed: int, args) -> tuple[str, float]:
         run_dir = train_off_policy(learner, importlib.import_module(f"baselines.{learner}"), config, env, run,
                                    selfplay=selfplay)
     with open(os.path.join(run_dir, "summary.txt")) as f:
-        wall = float(re.search(r"wall time: ([\d.]+) s", f.read()).group(1))  # this attempt's training
-    wall += sum(_kept_seconds(p) for p in parts)
+        text = f.read()
+    wall = float(re.search(r"wall time: ([\d.]+) s", text).group(1))  # this attempt's training
+    demos = re.search(r"^demonstrations: .*took ([\d.]+) s", text, re.M)  # the warm start, before it
+    wall += sum(_kept_seconds(p) for p in parts) + (float(demos.group(1)) if demos else 0.0)
     write_json(os.path.join(run_dir, STUDY_FILE), {"configs": expected, "wall_s": wall,
                                                     "attempts": [os.path.basename(p) for p in parts],
                                                     "continued_from": newest[0] if newest else None})
@@ -523,6 +532,13 @@ def verdict(learners: dict) -> list[str]:
     if best[1] is not None:
         lines.append(f"Target ≥ 0.50 against the scripted team for the best learner ({NAMES[best[1]]}, "
                      f"{best[0]:.2f}): {'met' if best[0] >= 0.5 else 'not met'}.")
+    others = [(v["vs_scripted"]["win_rate"] or 0.0, v["learner"], v["variant"]) for v in learners.values()
+              if v["variant"] != "main"]
+    if others and max(others)[0] > best[0]:
+        rate, learner, variant = max(others)
+        lines.append(f"With {ABLATIONS[variant]}, {NAMES[learner]} wins {rate:.2f} of its decided games against the "
+                     f"scripted team ({_rate(learners[f'{learner}__{variant}']['vs_scripted'])}): the 0.50 target is "
+                     f"{'met' if rate >= 0.5 else 'not met'} in that variant.")
     for variant, what in ABLATIONS.items():
         for learner, base in main.items():
             other = learners.get(f"{learner}__{variant}")

@@ -46,6 +46,11 @@ def test_verdicts_follow_the_intervals():
     assert "PPO with no dense shaping and no curriculum: against random 0.50" in text
     assert "against random 0.50 [0.24, 0.76] vs the recipe's 0.95 [0.89, 0.98]: worse (intervals apart)" in text
     assert "against scripted 0.50 [0.24, 0.76] vs the recipe's 0.60 [0.31, 0.83]: no difference" in text
+    assert "With a warm start" not in text  # no variant beats the recipe's best against the scripted team
+    learners["ppo__demos"] = {**_learner("ppo", (50, 50), vs_random=(9, 0), vs_scripted=(14, 6)), "variant": "demos"}
+    text = "\n".join(soccer_study.verdict(learners))
+    assert ("With a warm start from a behaviour clone of the scripted team, PPO wins 0.70 of its decided games "
+            "against the scripted team (0.70 [0.48, 0.85]): the 0.50 target is met in that variant.") in text
 
 
 def test_a_tiny_study_trains_plays_and_renders(tmp_path):
@@ -96,6 +101,10 @@ def test_the_guard_and_scripted_variants_change_only_their_lever():
     assert guard[3] == main[3] and guard[0] == main[0]
     assert scripted[3]["scripted_ratio"] == 0.25 and main[3]["scripted_ratio"] == 0.0
     assert {**scripted[3], "scripted_ratio": 0.0} == main[3] and scripted[1] == main[1]
+    demos = [dataclasses.asdict(c) for c in soccer_study.configs("ppo", "demos", 0, args)]
+    assert demos[3]["demo_games"] == 120 and main[3]["demo_games"] == 0
+    assert {**demos[3], "demo_games": 0} == main[3] and demos[1] == main[1] and demos[0] == main[0]
+    assert soccer_study.applies("a2c", "demos") and not soccer_study.applies("maddpg", "demos")
     import pz_faultyrobots
 
     env = pz_faultyrobots.make("soccer_twos-v0", **kwargs)  # the env takes the per-role weights

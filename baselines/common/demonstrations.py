@@ -19,7 +19,8 @@ student on observations), here with the scripted heuristics as the teacher.
 * :func:`clone` fits an SB3 policy's action distribution to them (maximum likelihood, Adam, the
   value network untouched).
 * :func:`warm_start` does both for an SB3 model or a per-role team and returns a line for the
-  run's summary.
+  run's summary (with the seconds it took, which the run's own wall time, counted from its first
+  step, leaves out).
 """
 
 from __future__ import annotations
@@ -139,6 +140,9 @@ def warm_start(models, shared: bool, env_id: str, env_kwargs: dict, agents, oppo
                games: int, noise: float, epochs: int, seed: int) -> str:
     """Behaviour-clone the scripted team into ``models`` (one SB3 model for every slot with
     ``shared``, else one per slot, in ``agents`` order); the summary line."""
+    import time
+
+    start = time.time()
     data = collect(env_id, env_kwargs, agents, opponents, agent_indicator, games, noise, seed)
     fits = []
     for i, model in enumerate(models):
@@ -148,4 +152,4 @@ def warm_start(models, shared: bool, env_id: str, env_kwargs: dict, agents, oppo
         accuracy = f", teacher's action {fit['accuracy']:.1%}" if "accuracy" in fit else ""
         fits.append(f"{name}: {fit['samples']} samples, NLL {fit['nll']:.3f}{accuracy}")
     return (f"demonstrations: {games} games of the scripted team (noise {noise:g}), cloned for {epochs} epochs; "
-            + "; ".join(fits))
+            + "; ".join(fits) + f"; took {time.time() - start:.1f} s (before the run's wall time)")
