@@ -320,6 +320,23 @@ class MAAC(OffPolicyLearner):
         log_prob = (-0.5 * z.square() - log_std - 0.5 * math.log(2 * math.pi)).sum(-1, keepdim=True)
         return log_prob - torch.log1p(-clipped.square()).sum(-1, keepdim=True)
 
+    def demo_log_prob(self, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        """``(agents, batch)`` log-likelihoods of the env actions ``actions`` (each branch's choice,
+        or the env's box) under every agent's policy, for behaviour cloning
+        (:mod:`baselines.common.demonstrations`); the input normalisation learns the demonstrations'
+        statistics on the way (training mode)."""
+        out = self.actor(obs)
+        if self.continuous:
+            low, high = (torch.as_tensor(b, dtype=out.dtype, device=out.device)
+                         for b in (self.spec.action_low, self.spec.action_high))
+            squashed = (actions.to(out.dtype) - low) / (high - low) * 2.0 - 1.0
+            return self.log_prob(out, squashed).squeeze(-1)
+        choices = actions.long().reshape(*actions.shape[:2], -1)
+        index = torch.zeros(choices.shape[:2], dtype=torch.long, device=out.device)
+        for k, n in enumerate(self.branches):  # row-major joint index, as env_actions' unravel_index
+            index = index * n + choices[..., k]
+        return self._distribution(out).gather(-1, index.unsqueeze(-1)).squeeze(-1)
+
     @torch.no_grad()
     def act(self, obs: np.ndarray, noise: float = 0.0) -> np.ndarray:
         """Actions for ``obs`` ``(copies, agents, obs_dim)``: a sample of every policy when

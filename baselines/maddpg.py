@@ -121,6 +121,21 @@ class MADDPG(OffPolicyLearner):
             actions = actions + self.rng.normal(0.0, noise, actions.shape)
         return np.clip(actions, -1.0, 1.0)
 
+    def demo_log_prob(self, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        """``(agents, batch)`` log-likelihoods of the env actions ``actions`` (``(agents, batch,
+        branches)`` choices) under each actor's per-branch softmax, for behaviour cloning
+        (:mod:`baselines.common.demonstrations`). Continuous actors are deterministic: the negative
+        squared error of the tanh output from the action rescaled to [-1, 1] stands in."""
+        out = self.actor(obs)
+        if self.branches is None:
+            low, high = (torch.as_tensor(b, dtype=out.dtype, device=out.device)
+                         for b in (self.spec.action_low, self.spec.action_high))
+            target = (actions.to(out.dtype) - low) / (high - low) * 2.0 - 1.0
+            return -(out - target).square().sum(-1)
+        choices = actions.long().reshape(*actions.shape[:2], -1)
+        parts = torch.split(out, self.branches, dim=-1)
+        return sum(torch.log_softmax(p, -1).gather(-1, choices[..., k:k + 1]).squeeze(-1) for k, p in enumerate(parts))
+
     def random_actions(self, shape) -> np.ndarray:
         """Uniformly random actions in the learner's action form, ``shape = (copies, agents)``."""
         if self.branches is None:

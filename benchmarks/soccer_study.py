@@ -24,7 +24,7 @@ wall time, and the rendered page states the longest), in one of the :data:`VARIA
   per-role shaping for a goalie that stays home;
 * ``scripted`` (on request) — opponent draws are also the scripted team a quarter of the time
   (``scripted_ratio`` 0.25): training against the opponent of the second target.
-* ``demos`` (on request; PPO and A2C) — training starts from a behaviour clone of the scripted
+* ``demos`` (on request) — training starts from a behaviour clone of the scripted
   team (``demo_games`` 120, :mod:`baselines.common.demonstrations`): what a warm start from the
   heuristics changes. Its wall time includes the cloning.
 
@@ -141,9 +141,8 @@ def run_name(learner: str, variant: str, seed: int) -> str:
 
 
 def applies(learner: str, variant: str) -> bool:
-    """Per-role vs shared is a choice only SB3's learners have (the others have per-agent actors);
-    demonstrations warm-start only SB3's learners so far."""
-    return variant not in ("shared", "demos") or learner in ("ppo", "a2c")
+    """Per-role vs shared is a choice only SB3's learners have (the others have per-agent actors)."""
+    return variant != "shared" or learner in ("ppo", "a2c")
 
 
 def expected_configs(learner: str, variant: str, seed: int, args) -> dict:

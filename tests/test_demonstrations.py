@@ -152,7 +152,7 @@ def test_a_resumed_run_does_not_clone_again(tmp_path):
 
 
 def test_demonstrations_need_the_scripted_soccer_team_and_an_sb3_learner(tmp_path):
-    from baselines import maddpg, ppo
+    from baselines import maddpg, mappo, ppo
     from baselines.common.config import EnvConfig, RunConfig
     from baselines.common.off_runner import train_off_policy
     from baselines.common.selfplay import SelfPlayConfig
@@ -162,9 +162,77 @@ def test_demonstrations_need_the_scripted_soccer_team_and_an_sb3_learner(tmp_pat
         ppo.train(ppo.PPOConfig(n_steps=16, batch_size=16), EnvConfig(env_id="faulty_ant-v0", n_envs=1), run,
                   SelfPlayConfig(demo_games=1))
     soccer = EnvConfig(env_id="soccer_twos-v0", env_kwargs=KWARGS, n_envs=1)
-    with pytest.raises(ValueError, match="PPO and A2C"):
-        train_off_policy("maddpg", maddpg, maddpg.MADDPGConfig(), soccer, run,
+    with pytest.raises(ValueError, match="PPO, A2C, MADDPG and MAAC"):
+        train_off_policy("mappo", mappo, mappo.MAPPOConfig(), soccer, run,
                          selfplay=SelfPlayConfig(self_play=True, demo_games=1))
+    with pytest.raises(ValueError, match="scripted soccer team"):
+        train_off_policy("maddpg", maddpg, maddpg.MADDPGConfig(), EnvConfig(env_id="faulty_ant-v0", n_envs=1), run,
+                         selfplay=SelfPlayConfig(demo_games=1))
     with pytest.raises(ValueError):
         SelfPlayConfig(demo_games=-1)
     assert not os.listdir(tmp_path)  # nothing was left behind
+
+
+@pytest.mark.parametrize("name", ["maddpg", "maac"])
+def test_the_off_policy_actors_log_likelihood_by_hand(name):
+    """MADDPG: the sum over branches of each branch's log-softmax at the choice; MAAC: the
+    log-softmax of the joint categorical at the row-major index of the three choices."""
+    import importlib
+
+    import torch
+
+    from baselines.common.offpolicy import LearnerSpec
+
+    module = importlib.import_module(f"baselines.{name}")
+    cls = module.MADDPG if name == "maddpg" else module.MAAC
+    learner = cls(cls.CONFIG(), LearnerSpec(n_agents=2, obs_dim=5, branches=(3, 3, 3)), seed=0)
+    obs = torch.randn(2, 7, 5)
+    actions = torch.as_tensor(np.random.default_rng(0).integers(0, 3, (2, 7, 3)))
+    got = learner.demo_log_prob(obs, actions).detach()
+    out = learner.actor(obs).detach()
+    for i in range(2):
+        for b in range(7):
+            a = actions[i, b].tolist()
+            if name == "maddpg":
+                expected = sum(torch.log_softmax(out[i, b, 3 * k:3 * k + 3], -1)[a[k]] for k in range(3))
+            else:
+                expected = torch.log_softmax(out[i, b], -1)[a[0] * 9 + a[1] * 3 + a[2]]
+            assert float(got[i, b]) == pytest.approx(float(expected), abs=1e-5)
+    # and the env action the most likely joint choice maps to is that choice (MAAC's unravel)
+    best = out.argmax(-1) if name == "maac" else None
+    if best is not None:
+        one_hot = torch.nn.functional.one_hot(best, 27).numpy()
+        choices = learner.env_actions(one_hot)
+        assert (choices[..., 0] * 9 + choices[..., 1] * 3 + choices[..., 2] == best.numpy()).all()
+
+
+@pytest.mark.parametrize("name", ["maddpg", "maac"])
+def test_a_soccer_run_of_an_off_policy_learner_starts_from_the_clone(tmp_path, name):
+    import importlib
+
+    from baselines.common.config import EnvConfig, RunConfig
+    from baselines.common.off_runner import train_off_policy
+    from baselines.common.selfplay import SelfPlayConfig
+    from baselines.common.training import load_policy
+
+    module = importlib.import_module(f"baselines.{name}")
+    config = (module.MADDPGConfig if name == "maddpg" else module.MAACConfig)(learning_starts=10_000)
+    env = EnvConfig(env_id="soccer_twos-v0", env_kwargs=KWARGS, n_envs=2)
+
+    def run(label, **demos):
+        run_cfg = RunConfig(total_timesteps=40, seed=0, runs_dir=str(tmp_path), run_name=label, progress=False,
+                            eval_episodes=1)
+        return train_off_policy(name, module, config, env, run_cfg, selfplay=SelfPlayConfig(self_play=True, **demos))
+
+    cloned = run("cloned", demo_games=2, demo_noise=0.0, demo_epochs=20)
+    summary = open(os.path.join(cloned, "summary.txt")).read()
+    assert "demonstrations: 2 games of the scripted team (noise 0), cloned for 20 epochs; blue_striker:" in summary
+    data = demonstrations.collect("soccer_twos-v0", KWARGS, BLUE, PURPLE, False, games=1, noise=0.0, seed=99)
+    rows = np.stack([np.flatnonzero(data["slot"] == i)[:60] for i in range(2)], axis=1)  # (60, agents)
+
+    def agreement(run_dir):  # learning never started (learning_starts): the final actors are the start's
+        policy, _ = load_policy(os.path.join(run_dir, "checkpoints", "final.zip"))
+        chosen = policy.learner.env_actions(policy.learner.act(data["obs"][rows]))
+        return float((chosen == data["actions"][rows]).all(-1).mean())
+
+    assert agreement(cloned) > max(0.15, 5 * agreement(run("plain")))

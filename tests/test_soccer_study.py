@@ -104,7 +104,7 @@ def test_the_guard_and_scripted_variants_change_only_their_lever():
     demos = [dataclasses.asdict(c) for c in soccer_study.configs("ppo", "demos", 0, args)]
     assert demos[3]["demo_games"] == 120 and main[3]["demo_games"] == 0
     assert {**demos[3], "demo_games": 0} == main[3] and demos[1] == main[1] and demos[0] == main[0]
-    assert soccer_study.applies("a2c", "demos") and not soccer_study.applies("maddpg", "demos")
+    assert soccer_study.applies("maac", "demos") and not soccer_study.applies("maddpg", "shared")
     import pz_faultyrobots
 
     env = pz_faultyrobots.make("soccer_twos-v0", **kwargs)  # the env takes the per-role weights

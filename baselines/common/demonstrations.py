@@ -17,7 +17,8 @@ student on observations), here with the scripted heuristics as the teacher.
   one with probability ε while its label stays the teacher's: DART's noise injection (Laskey et
   al. 2017), so the data covers the states a slightly wrong clone drifts into.
 * :func:`clone` fits an SB3 policy's action distribution to them (maximum likelihood, Adam, the
-  value network untouched).
+  value network untouched); :func:`clone_learner` fits the actors of MADDPG or MAAC (their
+  ``demo_log_prob``) and copies them into the target actors, the critics untouched.
 * :func:`warm_start` does both for an SB3 model or a per-role team and returns a line for the
   run's summary (with the seconds it took, which the run's own wall time, counted from its first
   step, leaves out).
@@ -136,20 +137,71 @@ def clone(policy, obs: np.ndarray, actions: np.ndarray, epochs: int, seed: int) 
     return result
 
 
+def clone_learner(learner, data: dict, epochs: int, seed: int) -> list[dict]:
+    """Fit the actors of one of the package's learners (MADDPG, MAAC: a ``demo_log_prob(obs,
+    actions)`` over all agents at once) to ``data`` (:func:`collect`, every slot one agent) by
+    maximum likelihood, then copy them into their targets; per agent, as :func:`clone`."""
+    import torch
+
+    if not hasattr(learner, "demo_log_prob"):
+        raise ValueError(f"{type(learner).__name__}'s actors cannot be cloned (MADDPG's and MAAC's can)")
+    n_agents = learner.n_agents
+    rows = [np.flatnonzero(data["slot"] == i) for i in range(n_agents)]
+    n = min(len(r) for r in rows)
+    if n == 0:
+        raise ValueError("no demonstrations to clone")
+    rows = np.stack([r[:n] for r in rows])  # every agent's first n rows
+    x = torch.as_tensor(data["obs"][rows], dtype=torch.float32, device=learner.device)  # (agents, n, obs)
+    y = torch.as_tensor(data["actions"][rows], device=learner.device)
+    optimiser = torch.optim.Adam(learner.actor.parameters(), lr=LEARNING_RATE)
+    generator = torch.Generator().manual_seed(seed)
+    learner.actor.train()
+    for _ in range(epochs):
+        order = torch.randperm(n, generator=generator).to(learner.device)
+        for k in range(0, n, BATCH_SIZE):
+            batch = order[k:k + BATCH_SIZE]
+            loss = -learner.demo_log_prob(x[:, batch], y[:, batch]).mean()
+            optimiser.zero_grad()
+            loss.backward()
+            optimiser.step()
+    learner.actor_target.load_state_dict(learner.actor.state_dict())
+    learner.actor.eval()
+    with torch.no_grad():
+        nll = -learner.demo_log_prob(x, y).mean(dim=1)
+    learner.actor.train()
+    fits = [{"nll": float(v), "samples": n} for v in nll]
+    if y.dtype in (torch.int64, torch.int32):
+        chosen = learner.env_actions(learner.act(x.transpose(0, 1).cpu().numpy()))  # (n, agents, ...)
+        taught = data["actions"][rows].swapaxes(0, 1)
+        for i, fit in enumerate(fits):
+            fit["accuracy"] = float((chosen[:, i].reshape(n, -1) == taught[:, i].reshape(n, -1)).all(1).mean())
+    return fits
+
+
+def _line(games: int, noise: float, epochs: int, names, fits, seconds: float) -> str:
+    parts = [f"{name}: {fit['samples']} samples, NLL {fit['nll']:.3f}"
+             + (f", teacher's action {fit['accuracy']:.1%}" if "accuracy" in fit else "") for name, fit in zip(names, fits)]
+    return (f"demonstrations: {games} games of the scripted team (noise {noise:g}), cloned for {epochs} epochs; "
+            + "; ".join(parts) + f"; took {seconds:.1f} s (before the run's wall time)")
+
+
 def warm_start(models, shared: bool, env_id: str, env_kwargs: dict, agents, opponents, agent_indicator: bool,
                games: int, noise: float, epochs: int, seed: int) -> str:
-    """Behaviour-clone the scripted team into ``models`` (one SB3 model for every slot with
-    ``shared``, else one per slot, in ``agents`` order); the summary line."""
+    """Behaviour-clone the scripted team into ``models``: SB3 models (one for every slot with
+    ``shared``, else one per slot, in ``agents`` order), or one of the package's learners
+    (``models`` that learner alone, see :func:`clone_learner`); the summary line."""
     import time
 
+    if not env_id.startswith("soccer"):
+        raise ValueError(f"demo_games clones the scripted soccer team; env {env_id!r} has none "
+                         "(use soccer_twos-v0 or set demo_games 0)")
     start = time.time()
     data = collect(env_id, env_kwargs, agents, opponents, agent_indicator, games, noise, seed)
+    if not isinstance(models, (list, tuple)):
+        return _line(games, noise, epochs, agents, clone_learner(models, data, epochs, seed), time.time() - start)
     fits = []
     for i, model in enumerate(models):
         rows = slice(None) if shared else data["slot"] == i
-        fit = clone(model.policy, data["obs"][rows], data["actions"][rows], epochs, seed + i)
-        name = "shared policy" if shared else agents[i]
-        accuracy = f", teacher's action {fit['accuracy']:.1%}" if "accuracy" in fit else ""
-        fits.append(f"{name}: {fit['samples']} samples, NLL {fit['nll']:.3f}{accuracy}")
-    return (f"demonstrations: {games} games of the scripted team (noise {noise:g}), cloned for {epochs} epochs; "
-            + "; ".join(fits) + f"; took {time.time() - start:.1f} s (before the run's wall time)")
+        fits.append(clone(model.policy, data["obs"][rows], data["actions"][rows], epochs, seed + i))
+    names = ["shared policy"] if shared else agents
+    return _line(games, noise, epochs, names, fits, time.time() - start)

@@ -21,6 +21,9 @@ from baselines.common.config import EnvConfig, RunConfig, configure_torch
 from baselines.common.driver import Checkpointer, RunDriver
 from baselines.common.offpolicy import run_off_policy
 
+#: the learners here whose actors ``SelfPlayConfig.demo_games`` clones (their ``demo_log_prob``)
+DEMO_LEARNERS = ("maddpg", "maac")
+
 
 class LearnerPolicy:
     """An off-policy learner acting on slot observations ``(copies * agents, obs_dim)`` — what
@@ -70,6 +73,15 @@ class LearnerCheckpointer(Checkpointer):
         return LearnerPolicy(self.learner)
 
 
+def _warm_start(learner, env_cfg: EnvConfig, run_cfg: RunConfig, selfplay, venv) -> str:
+    """Behaviour-clone the scripted soccer team into ``learner``'s actors (``demo_games``)."""
+    from baselines.common.demonstrations import warm_start
+
+    layout = venv.layout
+    return warm_start(learner, False, env_cfg.env_id, env_cfg.make_kwargs(), layout.agents, layout.opponents,
+                      layout.indicator, selfplay.demo_games, selfplay.demo_noise, selfplay.demo_epochs, run_cfg.seed)
+
+
 def train_off_policy(algo_name: str, module, algo_cfg, env_cfg: EnvConfig, run_cfg: RunConfig,
                      given: set[str] | None = None, selfplay=None) -> str:
     """Train ``module``'s learner (``venv_state``, ``make_learner``, ``load_learner``); return the
@@ -89,9 +101,10 @@ def train_off_policy(algo_name: str, module, algo_cfg, env_cfg: EnvConfig, run_c
     if selfplay.self_play and not getattr(module, "HAS_ACTOR", False):
         raise ValueError(f"self-play plays snapshots of the learner's actors: {algo_name} has none (ppo, a2c, maddpg, "
                          "maac, mappo, happo and hatrpo have)")
-    if selfplay.demo_games:
-        raise ValueError(f"demo_games (behaviour cloning of the scripted team) warm-starts SB3's PPO and A2C; "
-                         f"{algo_name}'s actors are not cloned yet: set demo_games 0")
+    if selfplay.demo_games and algo_name not in DEMO_LEARNERS:
+        raise ValueError(f"demo_games (behaviour cloning of the scripted team) warm-starts PPO, A2C, "
+                         f"{' and '.join(a.upper() for a in DEMO_LEARNERS)}; {algo_name}'s actors are not cloned: "
+                         "set demo_games 0")
     curriculum = curriculum_from_config(selfplay, env_cfg.env_id)
     configure_torch(run_cfg.torch_threads)
     pool = None
@@ -111,12 +124,17 @@ def train_off_policy(algo_name: str, module, algo_cfg, env_cfg: EnvConfig, run_c
             learner.apply_config(algo_cfg)
         else:
             learner = module.make_learner(algo_cfg, venv, seed=run_cfg.seed, device=run_cfg.device)
+        demo_note = None
+        if selfplay.demo_games and not run_cfg.resume:  # before the pool's first snapshot: it is the clone
+            demo_note = _warm_start(learner, env_cfg, run_cfg, selfplay, venv)
         if pool is not None:
             pool.attach(learner)
         loop_steps = -(-run_cfg.total_timesteps // venv.n_copies)
         configs = [algo_cfg, env_cfg, run_cfg] + ([selfplay] if selfplay.saved else [])
         driver = RunDriver(algo_name, configs, env_cfg, run_cfg, venv, loop_steps * venv.n_copies,
                            resumed=run_cfg.resume)
+        if demo_note:
+            driver.notes.append(demo_note)
     except BaseException:
         venv.close()
         raise

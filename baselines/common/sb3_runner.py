@@ -142,7 +142,7 @@ def train_sb3(algo_cls, algo_name: str, algo_cfg, env_cfg: EnvConfig, run_cfg: R
     demo_note = None
     if selfplay.demo_games and not run_cfg.resume:  # before the pool's first snapshot: it is the clone
         try:
-            demo_note = _warm_start(model, env_cfg, run_cfg, selfplay, teams)
+            demo_note = _warm_start(model, env_cfg, run_cfg, selfplay, base)
         except BaseException:
             venv.close()
             raise
@@ -196,22 +196,15 @@ def train_sb3(algo_cls, algo_name: str, algo_cfg, env_cfg: EnvConfig, run_cfg: R
         venv.close()
 
 
-def _warm_start(model, env_cfg: EnvConfig, run_cfg: RunConfig, selfplay, teams: dict) -> str:
+def _warm_start(model, env_cfg: EnvConfig, run_cfg: RunConfig, selfplay, base) -> str:
     """Behaviour-clone the scripted soccer team into ``model`` (``SelfPlayConfig.demo_games``)."""
     from baselines.common.demonstrations import warm_start
 
-    if not env_cfg.env_id.startswith("soccer"):
-        raise ValueError(f"demo_games clones the scripted soccer team; env {env_cfg.env_id!r} has none "
-                         "(use soccer_twos-v0 or set demo_games 0)")
-    agents, opponents = teams.get("agents"), teams.get("opponents", [])
-    if agents is None:
-        probe = pz_faultyrobots.make(env_cfg.env_id, **env_cfg.make_kwargs())
-        agents = list(probe.possible_agents)
-        probe.close()
+    layout = base.layout
     models = [model] if run_cfg.mode == "shared" else model.models
-    return warm_start(models, run_cfg.mode == "shared", env_cfg.env_id, env_cfg.make_kwargs(), agents, opponents,
-                      env_cfg.agent_indicator, selfplay.demo_games, selfplay.demo_noise, selfplay.demo_epochs,
-                      run_cfg.seed)
+    return warm_start(models, run_cfg.mode == "shared", env_cfg.env_id, env_cfg.make_kwargs(), layout.agents,
+                      layout.opponents, layout.indicator, selfplay.demo_games, selfplay.demo_noise,
+                      selfplay.demo_epochs, run_cfg.seed)
 
 
 def _check_spaces(meta, base, venv) -> None:

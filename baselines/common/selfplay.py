@@ -81,7 +81,7 @@ class SelfPlayConfig:
                                     low=1)
     curriculum_striker: bool = option(False, "kickoff curriculum: the learner's striker moves forward with the ball "
                                       "(the attack starts near the goal, not only the ball)")
-    demo_games: int = option(0, "PPO/A2C on soccer: before training, behaviour-clone the scripted team from this many "
+    demo_games: int = option(0, "soccer (PPO, A2C, MADDPG, MAAC): before training, behaviour-clone the scripted team from this many "
                              "games of it (0: off; a warm start, see baselines.common.demonstrations)", low=0)
     demo_noise: float = option(0.2, "demonstrations: chance that a scripted player's executed action is random (its "
                                "label stays its own; DART's noise injection)", low=0.0, high=1.0)
