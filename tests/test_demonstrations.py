@@ -17,6 +17,35 @@ KWARGS = {"obs_type": "vector", "reward_mode": "team", "max_cycles": 60}
 BLUE, PURPLE = ["blue_striker", "blue_goalie"], ["purple_striker", "purple_goalie"]
 
 
+SHAPED = {**KWARGS, "shaping": ["ball_to_goal", "approach_ball"], "shaping_roles": ["striker", "goalie"]}
+
+
+def _replay_rewards(seed: int):
+    """Every player's rewards along game 0 of :func:`demonstrations.collect` without noise."""
+    env = pz_faultyrobots.make("soccer_twos-v0", **SHAPED)
+    players = scripted_team(env, BLUE + PURPLE)
+    obs, _ = env.reset(seed=int(np.random.default_rng(seed).integers(2**31)))
+    rewards = {a: [] for a in BLUE + PURPLE}
+    while env.agents:
+        obs, reward, *_ = env.step({a: players[a](obs[a]) for a in env.agents})
+        for a in rewards:
+            rewards[a].append(reward[a])
+    return rewards
+
+
+def test_returns_are_each_players_discounted_rewards_to_the_end_of_its_game():
+    data = demonstrations.collect("soccer_twos-v0", SHAPED, BLUE, PURPLE, False, games=1, noise=0.0, seed=3)
+    returns = demonstrations.discounted_returns(data, 0.9)
+    rewards = _replay_rewards(3)
+    steps = len(rewards["blue_striker"])
+    for k, player in enumerate(BLUE + PURPLE):  # rows per step: blue striker, blue goalie, purple's two
+        r = np.asarray(rewards[player])
+        expected = [sum(0.9 ** j * r[t + j] for j in range(steps - t)) for t in range(steps)]
+        np.testing.assert_allclose(data["reward"][k::4], r, rtol=1e-6, atol=1e-9)
+        np.testing.assert_allclose(returns[k::4], expected, rtol=1e-6, atol=1e-9)
+    assert np.abs(returns).max() > 0.01  # the shaping pays along the way
+
+
 def _replay(seed: int, indicator: bool):
     """Game 0 of :func:`demonstrations.collect` without noise, played by hand: scripted vs
     scripted from the first reset seed its generator draws; every player's (row, action)."""
@@ -100,6 +129,13 @@ def test_clone_fits_a_teacher_and_leaves_the_value_network():
     assert fit["accuracy"] == pytest.approx(float((chosen == actions).all(1).mean()))
     after = list(policy.value_net.parameters()) + list(policy.mlp_extractor.value_net.parameters())
     assert all(torch.equal(a, b) for a, b in zip(value, after))
+    # with returns, the value network learns them (here a function of the observation)
+    returns = obs[:, 3] * 2.0 - obs[:, 4]
+    fit = demonstrations.clone(policy, obs, actions, epochs=30, seed=0, returns=returns)
+    assert fit["explained_variance"] > 0.9 and fit["accuracy"] > 0.9
+    with torch.no_grad():
+        values = policy.predict_values(torch.as_tensor(obs)).flatten().numpy()
+    assert fit["explained_variance"] == pytest.approx(1 - np.var(returns - values) / np.var(returns), abs=1e-3)
 
 
 def _run(tmp_path, mode, **selfplay):
@@ -122,6 +158,7 @@ def test_a_run_starts_from_the_clone(tmp_path, mode):
     summary = open(os.path.join(run_dir, "summary.txt")).read()
     assert "demonstrations: 2 games of the scripted team (noise 0), cloned for 20 epochs" in summary
     assert ("blue_striker:" in summary) == (mode == "independent")
+    assert "value explained variance" not in summary  # demo_value is off
     assert json.load(open(os.path.join(run_dir, "config.json")))["SelfPlayConfig"]["demo_games"] == 2
     # at a learning rate of 1e-12 the final policy is the clone: on a game it has not seen it plays
     # the teacher's striker far more often than the same run without demonstrations
@@ -168,6 +205,9 @@ def test_demonstrations_need_the_scripted_soccer_team_and_an_sb3_learner(tmp_pat
     with pytest.raises(ValueError, match="scripted soccer team"):
         train_off_policy("maddpg", maddpg, maddpg.MADDPGConfig(), EnvConfig(env_id="faulty_ant-v0", n_envs=1), run,
                          selfplay=SelfPlayConfig(demo_games=1))
+    with pytest.raises(ValueError, match="demo_value"):
+        train_off_policy("maddpg", maddpg, maddpg.MADDPGConfig(), soccer, run,
+                         selfplay=SelfPlayConfig(self_play=True, demo_games=1, demo_value=True))
     with pytest.raises(ValueError):
         SelfPlayConfig(demo_games=-1)
     assert not os.listdir(tmp_path)  # nothing was left behind
@@ -236,3 +276,9 @@ def test_a_soccer_run_of_an_off_policy_learner_starts_from_the_clone(tmp_path, n
         return float((chosen == data["actions"][rows]).all(-1).mean())
 
     assert agreement(cloned) > max(0.15, 5 * agreement(run("plain")))
+
+
+def test_demo_value_fits_the_critics_of_a_run(tmp_path):
+    run_dir = _run(tmp_path, "independent", demo_games=1, demo_epochs=5, demo_value=True)
+    summary = open(os.path.join(run_dir, "summary.txt")).read()
+    assert summary.count("value explained variance") == 2  # the striker's and the goalie's

@@ -28,6 +28,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from pz_faultyrobots.soccer.arena import PLAYERS
+
 #: minibatch size and learning rate of :func:`clone` (Adam)
 BATCH_SIZE = 256
 LEARNING_RATE = 1e-3
@@ -60,7 +62,7 @@ def collect(env_id: str, env_kwargs: dict, agents, opponents, agent_indicator: b
     if agent_indicator:  # opponent j wears slot j's one-hot: only where slot j has its role
         taught = [j if j < len(agents) and _role(agents[j]) == _role(o) else None for j, o in enumerate(opponents)]
     rng = np.random.default_rng(seed)
-    obs_rows, actions, slots, game_of = [], [], [], []
+    obs_rows, actions, slots, game_of, rewards, tracks = [], [], [], [], [], []
     try:
         for game in range(games):
             observations, _ = env.reset(seed=int(rng.integers(2**31)))
@@ -75,8 +77,10 @@ def collect(env_id: str, env_kwargs: dict, agents, opponents, agent_indicator: b
                 alive = [a in observations for a in agents]
                 rows = layout.observations(observations, alive)
                 labels = {a: players[a](observations[a]) for a in env.agents}
+                taken = []  # (row index, player) of this step: the player's reward comes after the step
                 for i, agent in enumerate(agents):
                     if alive[i]:
+                        taken.append((len(obs_rows), agent))
                         obs_rows.append(rows[i])
                         actions.append(np.asarray(labels[agent]))
                         slots.append(i)
@@ -86,6 +90,7 @@ def collect(env_id: str, env_kwargs: dict, agents, opponents, agent_indicator: b
                     rows = layout.opponent_observations(observations, seen)
                     for j, opponent in enumerate(opponents):
                         if seen[j] and taught[j] is not None:
+                            taken.append((len(obs_rows), opponent))
                             obs_rows.append(rows[j])
                             actions.append(np.asarray(labels[opponent]))
                             slots.append(taught[j])
@@ -93,18 +98,37 @@ def collect(env_id: str, env_kwargs: dict, agents, opponents, agent_indicator: b
                 executed = {}
                 for a in env.agents:
                     executed[a] = noisy[a]() if (a in agents or scripted) and rng.random() < noise else labels[a]
-                observations, *_ = env.step(executed)
+                observations, reward, *_ = env.step(executed)
+                for row, player in taken:
+                    rewards.append(float(reward.get(player, 0.0)))
+                    tracks.append(game * len(PLAYERS) + PLAYERS.index(player))
     finally:
         env.close()
     return {"obs": np.asarray(obs_rows, dtype=np.float32), "actions": np.asarray(actions), "slot": np.asarray(slots),
-            "game": np.asarray(game_of), "games": games}
+            "game": np.asarray(game_of), "reward": np.asarray(rewards), "track": np.asarray(tracks), "games": games}
 
 
-def clone(policy, obs: np.ndarray, actions: np.ndarray, epochs: int, seed: int) -> dict:
+def discounted_returns(data: dict, gamma: float) -> np.ndarray:
+    """Every row's discounted return ``sum_k gamma^k r_{t+k}`` along its player's game (a
+    ``track``, whose rows are in time order), to the game's end: a truncated game's value beyond
+    it is taken as 0."""
+    returns = np.zeros(len(data["reward"]))
+    running: dict[int, float] = {}
+    for k in range(len(returns) - 1, -1, -1):
+        track = int(data["track"][k])
+        running[track] = data["reward"][k] + gamma * running.get(track, 0.0)
+        returns[k] = running[track]
+    return returns
+
+
+def clone(policy, obs: np.ndarray, actions: np.ndarray, epochs: int, seed: int, returns: np.ndarray | None = None) -> dict:
     """Fit ``policy``'s (an SB3 ``ActorCriticPolicy``) action distribution to the demonstrations
-    by maximum likelihood: ``epochs`` passes of Adam over minibatches; the value network and
-    its optimiser are left as they are. Returns the final mean negative log-likelihood and, for
-    discrete actions, the share of rows whose most likely action is the teacher's."""
+    by maximum likelihood: ``epochs`` passes of Adam over minibatches. With ``returns``
+    (:func:`discounted_returns`) the value network is fitted to them on the same minibatches (mean
+    squared error, its own Adam), so the critic that starts training knows what the clone's games
+    are worth; else it is left as it is. Returns the final mean negative log-likelihood, for
+    discrete actions the share of rows whose most likely action is the teacher's, and with
+    ``returns`` the value's explained variance."""
     import torch
 
     if len(obs) == 0:
@@ -112,9 +136,11 @@ def clone(policy, obs: np.ndarray, actions: np.ndarray, epochs: int, seed: int) 
     device = policy.device
     x = torch.as_tensor(obs, dtype=torch.float32, device=device)
     y = torch.as_tensor(actions, device=device)
-    value_params = {id(p) for p in list(policy.value_net.parameters()) + list(policy.mlp_extractor.value_net.parameters())}
-    params = [p for p in policy.parameters() if id(p) not in value_params]
-    optimiser = torch.optim.Adam(params, lr=LEARNING_RATE)
+    target = None if returns is None else torch.as_tensor(returns, dtype=torch.float32, device=device)
+    value_params = list(policy.value_net.parameters()) + list(policy.mlp_extractor.value_net.parameters())
+    ids = {id(p) for p in value_params}
+    optimiser = torch.optim.Adam([p for p in policy.parameters() if id(p) not in ids], lr=LEARNING_RATE)
+    value_optimiser = torch.optim.Adam(value_params, lr=LEARNING_RATE) if target is not None else None
     generator = torch.Generator().manual_seed(seed)
     n = len(x)
     policy.set_training_mode(True)
@@ -122,18 +148,25 @@ def clone(policy, obs: np.ndarray, actions: np.ndarray, epochs: int, seed: int) 
         order = torch.randperm(n, generator=generator).to(device)
         for k in range(0, n, BATCH_SIZE):
             batch = order[k:k + BATCH_SIZE]
-            _, log_prob, _ = policy.evaluate_actions(x[batch], y[batch])
+            values, log_prob, _ = policy.evaluate_actions(x[batch], y[batch])
             loss = -log_prob.mean()
             optimiser.zero_grad()
+            if value_optimiser is not None:
+                value_optimiser.zero_grad()
+                loss = loss + torch.nn.functional.mse_loss(values.flatten(), target[batch])
             loss.backward()
             optimiser.step()
+            if value_optimiser is not None:
+                value_optimiser.step()
     policy.set_training_mode(False)
     with torch.no_grad():
-        _, log_prob, _ = policy.evaluate_actions(x, y)
+        values, log_prob, _ = policy.evaluate_actions(x, y)
         result = {"nll": float(-log_prob.mean()), "samples": n}
         if y.dtype in (torch.int64, torch.int32):
             chosen = policy.get_distribution(x).mode()
             result["accuracy"] = float((chosen.reshape(y.shape) == y).reshape(n, -1).all(dim=1).float().mean())
+        if target is not None:
+            result["explained_variance"] = float(1.0 - (target - values.flatten()).var() / target.var().clamp_min(1e-12))
     return result
 
 
@@ -180,15 +213,18 @@ def clone_learner(learner, data: dict, epochs: int, seed: int) -> list[dict]:
 
 def _line(games: int, noise: float, epochs: int, names, fits, seconds: float) -> str:
     parts = [f"{name}: {fit['samples']} samples, NLL {fit['nll']:.3f}"
-             + (f", teacher's action {fit['accuracy']:.1%}" if "accuracy" in fit else "") for name, fit in zip(names, fits)]
+             + (f", teacher's action {fit['accuracy']:.1%}" if "accuracy" in fit else "")
+             + (f", value explained variance {fit['explained_variance']:.2f}" if "explained_variance" in fit else "")
+             for name, fit in zip(names, fits)]
     return (f"demonstrations: {games} games of the scripted team (noise {noise:g}), cloned for {epochs} epochs; "
             + "; ".join(parts) + f"; took {seconds:.1f} s (before the run's wall time)")
 
 
 def warm_start(models, shared: bool, env_id: str, env_kwargs: dict, agents, opponents, agent_indicator: bool,
-               games: int, noise: float, epochs: int, seed: int) -> str:
+               games: int, noise: float, epochs: int, seed: int, value: bool = False) -> str:
     """Behaviour-clone the scripted team into ``models``: SB3 models (one for every slot with
-    ``shared``, else one per slot, in ``agents`` order), or one of the package's learners
+    ``shared``, else one per slot, in ``agents`` order; with ``value`` their value networks learn
+    the demonstrations' returns at the model's ``gamma``), or one of the package's learners
     (``models`` that learner alone, see :func:`clone_learner`); the summary line."""
     import time
 
@@ -202,6 +238,7 @@ def warm_start(models, shared: bool, env_id: str, env_kwargs: dict, agents, oppo
     fits = []
     for i, model in enumerate(models):
         rows = slice(None) if shared else data["slot"] == i
-        fits.append(clone(model.policy, data["obs"][rows], data["actions"][rows], epochs, seed + i))
+        returns = discounted_returns(data, model.gamma)[rows] if value else None
+        fits.append(clone(model.policy, data["obs"][rows], data["actions"][rows], epochs, seed + i, returns))
     names = ["shared policy"] if shared else agents
     return _line(games, noise, epochs, names, fits, time.time() - start)

@@ -101,6 +101,9 @@ def train_off_policy(algo_name: str, module, algo_cfg, env_cfg: EnvConfig, run_c
     if selfplay.self_play and not getattr(module, "HAS_ACTOR", False):
         raise ValueError(f"self-play plays snapshots of the learner's actors: {algo_name} has none (ppo, a2c, maddpg, "
                          "maac, mappo, happo and hatrpo have)")
+    if selfplay.demo_games and selfplay.demo_value:
+        raise ValueError(f"demo_value fits an SB3 policy's value network (PPO, A2C); {algo_name}'s critics are not "
+                         "fitted to the demonstrations: set demo_value false")
     if selfplay.demo_games and algo_name not in DEMO_LEARNERS:
         raise ValueError(f"demo_games (behaviour cloning of the scripted team) warm-starts PPO, A2C, "
                          f"{' and '.join(a.upper() for a in DEMO_LEARNERS)}; {algo_name}'s actors are not cloned: "

@@ -204,7 +204,7 @@ def _warm_start(model, env_cfg: EnvConfig, run_cfg: RunConfig, selfplay, base) -
     models = [model] if run_cfg.mode == "shared" else model.models
     return warm_start(models, run_cfg.mode == "shared", env_cfg.env_id, env_cfg.make_kwargs(), layout.agents,
                       layout.opponents, layout.indicator, selfplay.demo_games, selfplay.demo_noise,
-                      selfplay.demo_epochs, run_cfg.seed)
+                      selfplay.demo_epochs, run_cfg.seed, value=selfplay.demo_value)
 
 
 def _check_spaces(meta, base, venv) -> None:

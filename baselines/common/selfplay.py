@@ -86,6 +86,8 @@ class SelfPlayConfig:
     demo_noise: float = option(0.2, "demonstrations: chance that a scripted player's executed action is random (its "
                                "label stays its own; DART's noise injection)", low=0.0, high=1.0)
     demo_epochs: int = option(30, "demonstrations: passes of behaviour cloning over them", low=1)
+    demo_value: bool = option(False, "demonstrations, PPO/A2C: also fit the value network to their discounted "
+                              "returns (the run's rewards and gamma), so the critic starts knowing the clone's games")
 
     @property
     def saved(self) -> bool:
