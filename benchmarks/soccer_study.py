@@ -153,6 +153,25 @@ def expected_configs(learner: str, variant: str, seed: int, args) -> dict:
     return saved
 
 
+def _with_defaults(saved: dict, expected: dict) -> dict:
+    """``saved`` configs with the options it does not name at their defaults: an option added to
+    the package after a run trained (its default keeps the earlier behaviour) does not make the
+    run a different configuration."""
+    from baselines import a2c, maac, maddpg, ppo
+    from baselines.common.config import EnvConfig, RunConfig
+    from baselines.common.selfplay import SelfPlayConfig
+
+    classes = {c.__name__: c for c in (EnvConfig, RunConfig, SelfPlayConfig, ppo.PPOConfig, a2c.A2CConfig,
+                                       maddpg.MADDPGConfig, maac.MAACConfig)}
+    out = {}
+    for name, values in saved.items():
+        if name in classes and name in expected and isinstance(values, dict):
+            defaults = dataclasses.asdict(classes[name]())
+            values = {**{k: v for k, v in defaults.items() if k in expected[name]}, **values}
+        out[name] = values
+    return out
+
+
 #: run options a continued attempt sets afresh (the steps left, the checkpoint it resumes)
 _PER_ATTEMPT = ("total_timesteps", "resume")
 
@@ -163,6 +182,7 @@ def _same_start(saved: dict, expected: dict) -> bool:
     def strip(configs):
         run = {k: v for k, v in configs.get("RunConfig", {}).items() if k not in _PER_ATTEMPT + ("runs_dir",)}
         return {**configs, "RunConfig": run}
+    saved = _with_defaults(saved, expected)
     return all(strip(saved).get(k) == v for k, v in strip(expected).items())
 
 
@@ -193,7 +213,7 @@ def finished(learner: str, variant: str, seed: int, args) -> str | None:
     except (OSError, ValueError):
         record = None
     if record is not None:
-        if record.get("configs") == expected and os.path.exists(os.path.join(run_dir, "checkpoints", "final.zip")):
+        if _with_defaults(record.get("configs", {}), expected) == expected and os.path.exists(os.path.join(run_dir, "checkpoints", "final.zip")):
             return run_dir
         _remove(run_dir)
         return None

@@ -153,3 +153,26 @@ def test_a_killed_run_continues_and_archived_runs_come_back(tmp_path):
     assert soccer_study.summary_of(str(fresh / "ppo__main__s0"))["wall_s"] == record["wall_s"]
     games = soccer_study.matches_against({"ppo": str(fresh / "ppo__main__s0")}, ["random"], 1, 0, 1)
     assert len(games) == 2
+
+
+def test_a_run_from_before_an_option_existed_is_still_the_same_run(tmp_path):
+    """An option added after a run trained takes its default (the earlier behaviour) when the run's
+    record is compared; an option the run set differently makes it another run (removed)."""
+    import argparse
+
+    args = argparse.Namespace(steps=1000, out=str(tmp_path), evals=0, eval_episodes=1)
+    expected = soccer_study.expected_configs("ppo", "demos", 0, args)
+    run_dir = tmp_path / "ppo__demos__s0"
+
+    def write(configs):
+        (run_dir / "checkpoints").mkdir(parents=True, exist_ok=True)
+        (run_dir / "checkpoints" / "final.zip").write_bytes(b"")
+        (run_dir / "study.json").write_text(json.dumps({"configs": configs, "wall_s": 1.0}))
+
+    older = json.loads(json.dumps(expected))
+    del older["SelfPlayConfig"]["demo_value"]  # recorded before demo_value existed
+    write(older)
+    assert soccer_study.finished("ppo", "demos", 0, args) == str(run_dir)
+    older["SelfPlayConfig"]["demo_games"] = 60
+    write(older)
+    assert soccer_study.finished("ppo", "demos", 0, args) is None and not run_dir.exists()
