@@ -25,8 +25,9 @@ wall time, and the rendered page states the longest), in one of the :data:`VARIA
 * ``scripted`` (on request) — opponent draws are also the scripted team a quarter of the time
   (``scripted_ratio`` 0.25): training against the opponent of the second target.
 * ``demos`` (on request) — training starts from a behaviour clone of the scripted
-  team (``demo_games`` 120, :mod:`baselines.common.demonstrations`): what a warm start from the
-  heuristics changes. Its wall time includes the cloning.
+  team (``demo_games`` 120, :mod:`baselines.common.demonstrations`; PPO's and A2C's value
+  networks also fitted to the demonstrations' returns, ``demo_value``): what a warm start from
+  the heuristics changes. Its wall time includes the cloning.
 
 Then every ``main`` run, the scripted team and the random team meet in one tournament
 (:func:`baselines.tournament.run_tournament`: ``--games`` seeded games per pair and side, first
@@ -132,7 +133,8 @@ def configs(learner: str, variant: str, seed: int, args):
     curriculum = {} if variant == "sparse" else {"curriculum_advance": 10.0, "curriculum_steps": steps // 2}
     selfplay = SelfPlayConfig(self_play=True, save_steps=20_000, swap_steps=5_000, window=10,
                               random_ratio=RANDOM_RATIO, scripted_ratio=SCRIPTED_RATIO if variant == "scripted" else 0.0,
-                              demo_games=DEMO_GAMES if variant == "demos" else 0, **curriculum)
+                              demo_games=DEMO_GAMES if variant == "demos" else 0,
+                              demo_value=variant == "demos" and on_policy, **curriculum)
     return config, env, run, selfplay
 
 

@@ -102,8 +102,10 @@ def test_the_guard_and_scripted_variants_change_only_their_lever():
     assert scripted[3]["scripted_ratio"] == 0.25 and main[3]["scripted_ratio"] == 0.0
     assert {**scripted[3], "scripted_ratio": 0.0} == main[3] and scripted[1] == main[1]
     demos = [dataclasses.asdict(c) for c in soccer_study.configs("ppo", "demos", 0, args)]
-    assert demos[3]["demo_games"] == 120 and main[3]["demo_games"] == 0
-    assert {**demos[3], "demo_games": 0} == main[3] and demos[1] == main[1] and demos[0] == main[0]
+    assert demos[3]["demo_games"] == 120 and main[3]["demo_games"] == 0 and demos[3]["demo_value"]
+    assert {**demos[3], "demo_games": 0, "demo_value": False} == main[3] and demos[1] == main[1] and demos[0] == main[0]
+    off_policy = [dataclasses.asdict(c) for c in soccer_study.configs("maac", "demos", 0, args)]
+    assert off_policy[3]["demo_games"] == 120 and not off_policy[3]["demo_value"]  # MAAC's critic is not fitted
     assert soccer_study.applies("maac", "demos") and not soccer_study.applies("maddpg", "shared")
     import pz_faultyrobots
 
@@ -161,8 +163,8 @@ def test_a_run_from_before_an_option_existed_is_still_the_same_run(tmp_path):
     import argparse
 
     args = argparse.Namespace(steps=1000, out=str(tmp_path), evals=0, eval_episodes=1)
-    expected = soccer_study.expected_configs("ppo", "demos", 0, args)
-    run_dir = tmp_path / "ppo__demos__s0"
+    expected = soccer_study.expected_configs("ppo", "main", 0, args)
+    run_dir = tmp_path / "ppo__main__s0"
 
     def write(configs):
         (run_dir / "checkpoints").mkdir(parents=True, exist_ok=True)
@@ -172,7 +174,7 @@ def test_a_run_from_before_an_option_existed_is_still_the_same_run(tmp_path):
     older = json.loads(json.dumps(expected))
     del older["SelfPlayConfig"]["demo_value"]  # recorded before demo_value existed
     write(older)
-    assert soccer_study.finished("ppo", "demos", 0, args) == str(run_dir)
-    older["SelfPlayConfig"]["demo_games"] = 60
+    assert soccer_study.finished("ppo", "main", 0, args) == str(run_dir)
+    older["SelfPlayConfig"]["demo_games"] = 60  # set, unlike the recipe
     write(older)
-    assert soccer_study.finished("ppo", "demos", 0, args) is None and not run_dir.exists()
+    assert soccer_study.finished("ppo", "main", 0, args) is None and not run_dir.exists()
