@@ -220,6 +220,14 @@ def _line(games: int, noise: float, epochs: int, names, fits, seconds: float) ->
             + "; ".join(parts) + f"; took {seconds:.1f} s (before the run's wall time)")
 
 
+def warm_start_run(models, shared: bool, env_cfg, run_cfg, selfplay, layout) -> str:
+    """:func:`warm_start` as a run does it: its env, seed and ``SelfPlayConfig`` demonstration
+    options, its slot ``layout`` (the runner's ``PettingZooVecEnv.layout``)."""
+    return warm_start(models, shared, env_cfg.env_id, env_cfg.make_kwargs(), layout.agents, layout.opponents,
+                      layout.indicator, selfplay.demo_games, selfplay.demo_noise, selfplay.demo_epochs, run_cfg.seed,
+                      value=selfplay.demo_value)
+
+
 def warm_start(models, shared: bool, env_id: str, env_kwargs: dict, agents, opponents, agent_indicator: bool,
                games: int, noise: float, epochs: int, seed: int, value: bool = False) -> str:
     """Behaviour-clone the scripted team into ``models``: SB3 models (one for every slot with

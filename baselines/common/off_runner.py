@@ -73,15 +73,6 @@ class LearnerCheckpointer(Checkpointer):
         return LearnerPolicy(self.learner)
 
 
-def _warm_start(learner, env_cfg: EnvConfig, run_cfg: RunConfig, selfplay, venv) -> str:
-    """Behaviour-clone the scripted soccer team into ``learner``'s actors (``demo_games``)."""
-    from baselines.common.demonstrations import warm_start
-
-    layout = venv.layout
-    return warm_start(learner, False, env_cfg.env_id, env_cfg.make_kwargs(), layout.agents, layout.opponents,
-                      layout.indicator, selfplay.demo_games, selfplay.demo_noise, selfplay.demo_epochs, run_cfg.seed)
-
-
 def train_off_policy(algo_name: str, module, algo_cfg, env_cfg: EnvConfig, run_cfg: RunConfig,
                      given: set[str] | None = None, selfplay=None) -> str:
     """Train ``module``'s learner (``venv_state``, ``make_learner``, ``load_learner``); return the
@@ -129,7 +120,9 @@ def train_off_policy(algo_name: str, module, algo_cfg, env_cfg: EnvConfig, run_c
             learner = module.make_learner(algo_cfg, venv, seed=run_cfg.seed, device=run_cfg.device)
         demo_note = None
         if selfplay.demo_games and not run_cfg.resume:  # before the pool's first snapshot: it is the clone
-            demo_note = _warm_start(learner, env_cfg, run_cfg, selfplay, venv)
+            from baselines.common.demonstrations import warm_start_run
+
+            demo_note = warm_start_run(learner, False, env_cfg, run_cfg, selfplay, venv.layout)
         if pool is not None:
             pool.attach(learner)
         loop_steps = -(-run_cfg.total_timesteps // venv.n_copies)

@@ -141,8 +141,11 @@ def train_sb3(algo_cls, algo_name: str, algo_cfg, env_cfg: EnvConfig, run_cfg: R
         joint_result = lambda: lockstep.result  # noqa: E731  (model 0's callback reads the joint step)
     demo_note = None
     if selfplay.demo_games and not run_cfg.resume:  # before the pool's first snapshot: it is the clone
+        from baselines.common.demonstrations import warm_start_run
+
         try:
-            demo_note = _warm_start(model, env_cfg, run_cfg, selfplay, base)
+            models = [model] if run_cfg.mode == "shared" else model.models
+            demo_note = warm_start_run(models, run_cfg.mode == "shared", env_cfg, run_cfg, selfplay, base.layout)
         except BaseException:
             venv.close()
             raise
@@ -194,17 +197,6 @@ def train_sb3(algo_cls, algo_name: str, algo_cfg, env_cfg: EnvConfig, run_cfg: R
         raise
     finally:
         venv.close()
-
-
-def _warm_start(model, env_cfg: EnvConfig, run_cfg: RunConfig, selfplay, base) -> str:
-    """Behaviour-clone the scripted soccer team into ``model`` (``SelfPlayConfig.demo_games``)."""
-    from baselines.common.demonstrations import warm_start
-
-    layout = base.layout
-    models = [model] if run_cfg.mode == "shared" else model.models
-    return warm_start(models, run_cfg.mode == "shared", env_cfg.env_id, env_cfg.make_kwargs(), layout.agents,
-                      layout.opponents, layout.indicator, selfplay.demo_games, selfplay.demo_noise,
-                      selfplay.demo_epochs, run_cfg.seed, value=selfplay.demo_value)
 
 
 def _check_spaces(meta, base, venv) -> None:
