@@ -16,11 +16,11 @@ student on observations), here with the scripted heuristics as the teacher.
   the slot of their role. With ``noise`` ε every player's executed action is a uniformly random
   one with probability ε while its label stays the teacher's: DART's noise injection (Laskey et
   al. 2017), so the data covers the states a slightly wrong clone drifts into.
-* :func:`clone` fits an SB3 policy's action distribution to them (maximum likelihood, Adam, the
-  value network untouched); :func:`clone_learner` fits the actors of MADDPG or MAAC (their
+* :func:`clone` fits an SB3 policy's action distribution to them (maximum likelihood, Adam; the
+  value network too when given :func:`discounted_returns`, else untouched); :func:`clone_learner` fits the actors of MADDPG or MAAC (their
   ``demo_log_prob``) and copies them into the target actors, the critics untouched.
-* :func:`warm_start` does both for an SB3 model or a per-role team and returns a line for the
-  run's summary (with the seconds it took, which the run's own wall time, counted from its first
+* :func:`warm_start` (:func:`warm_start_run` from a run's configs) does both for an SB3 model, a
+  per-role team or one of the package's learners and returns a line for the run's summary (with the seconds it took, which the run's own wall time, counted from its first
   step, leaves out).
 """
 
