@@ -42,9 +42,10 @@ def _role(agent: str) -> str:
 def collect(env_id: str, env_kwargs: dict, agents, opponents, agent_indicator: bool, games: int, noise: float,
             seed: int) -> dict:
     """Demonstrations of the scripted team; ``{"obs": (N, obs_size), "actions": (N, ...),
-    "slot": (N,), "game": (N,), "games": games}`` with ``slot`` the index in ``agents`` whose
-    policy a row teaches (an opponent's row teaches the slot of its role) and ``game`` the game
-    it comes from."""
+    "slot": (N,), "game": (N,), "reward": (N,), "track": (N,), "games": games}`` with ``slot``
+    the index in ``agents`` whose policy a row teaches (an opponent's row teaches the slot of its
+    role), ``game`` the game it comes from, ``reward`` what its player received for the step and
+    ``track`` its player's game (for :func:`discounted_returns`)."""
     import pz_faultyrobots
     from pz_faultyrobots.soccer.scripted import RandomPlayer, scripted_team
     from pz_faultyrobots.wrappers.sb3 import SlotLayout
@@ -56,11 +57,11 @@ def collect(env_id: str, env_kwargs: dict, agents, opponents, agent_indicator: b
     env = pz_faultyrobots.make(env_id, **env_kwargs)
     agents, opponents = list(agents), list(opponents)
     layout = SlotLayout(env, agents, agent_indicator, opponents)
-    slot_of_role = {_role(a): i for i, a in enumerate(agents)}
-    # an opponent teaches the slot of its role (and only if the slot's layout has room for it)
-    taught = [slot_of_role.get(_role(o)) for o in opponents]
-    if agent_indicator:  # opponent j wears slot j's one-hot: only where slot j has its role
+    if agent_indicator:  # opponent j wears slot j's one-hot: it teaches slot j where that slot has its role
         taught = [j if j < len(agents) and _role(agents[j]) == _role(o) else None for j, o in enumerate(opponents)]
+    else:  # an opponent teaches the slot of its role
+        slot_of_role = {_role(a): i for i, a in enumerate(agents)}
+        taught = [slot_of_role.get(_role(o)) for o in opponents]
     rng = np.random.default_rng(seed)
     obs_rows, actions, slots, game_of, rewards, tracks = [], [], [], [], [], []
     try:
@@ -77,10 +78,10 @@ def collect(env_id: str, env_kwargs: dict, agents, opponents, agent_indicator: b
                 alive = [a in observations for a in agents]
                 rows = layout.observations(observations, alive)
                 labels = {a: players[a](observations[a]) for a in env.agents}
-                taken = []  # (row index, player) of this step: the player's reward comes after the step
+                taken = []  # this step's players, in row order: their rewards come after the step
                 for i, agent in enumerate(agents):
                     if alive[i]:
-                        taken.append((len(obs_rows), agent))
+                        taken.append(agent)
                         obs_rows.append(rows[i])
                         actions.append(np.asarray(labels[agent]))
                         slots.append(i)
@@ -90,7 +91,7 @@ def collect(env_id: str, env_kwargs: dict, agents, opponents, agent_indicator: b
                     rows = layout.opponent_observations(observations, seen)
                     for j, opponent in enumerate(opponents):
                         if seen[j] and taught[j] is not None:
-                            taken.append((len(obs_rows), opponent))
+                            taken.append(opponent)
                             obs_rows.append(rows[j])
                             actions.append(np.asarray(labels[opponent]))
                             slots.append(taught[j])
@@ -99,7 +100,7 @@ def collect(env_id: str, env_kwargs: dict, agents, opponents, agent_indicator: b
                 for a in env.agents:
                     executed[a] = noisy[a]() if (a in agents or scripted) and rng.random() < noise else labels[a]
                 observations, reward, *_ = env.step(executed)
-                for row, player in taken:
+                for player in taken:
                     rewards.append(float(reward.get(player, 0.0)))
                     tracks.append(game * len(PLAYERS) + PLAYERS.index(player))
     finally:
