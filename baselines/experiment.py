@@ -322,21 +322,11 @@ def _trained(run_dir: str) -> bool:
     return os.path.exists(os.path.join(run_dir, "checkpoints", "final.zip")) and "FAILED:" not in summary
 
 
-def _newest_checkpoint(run_dir: str) -> tuple[str, int] | None:
-    folder = os.path.join(run_dir, "checkpoints")
-    steps = []
-    for name in os.listdir(folder) if os.path.isdir(folder) else []:
-        if name.startswith("step_") and name.endswith(".zip"):
-            steps.append(int(name[5:-4]))
-    if not steps:
-        return None
-    return os.path.join(folder, f"step_{max(steps)}.zip"), max(steps)
-
-
 def train_trial(trial: Trial, root: str, parent_faults: list[str] | None = None, progress: bool = False) -> dict:
     """Train ``trial`` into ``<root>/trials/<id>`` (continuing a killed attempt from its newest
     checkpoint), then evaluate it; write and return ``trial.json``. ``parent_faults``: the faults
     in force at the parent's end (its evaluation "before" condition)."""
+    from baselines.common.checkpoint import newest_checkpoint
     from baselines.common.config import EnvConfig, RunConfig
     from baselines.common.off_runner import train_off_policy
     from baselines.common.run import write_json
@@ -359,9 +349,9 @@ def train_trial(trial: Trial, root: str, parent_faults: list[str] | None = None,
         while os.path.exists(f"{run_dir}.part{k}"):
             k += 1
         os.rename(run_dir, f"{run_dir}.part{k}")
-        newest = max((c for c in (_newest_checkpoint(f"{run_dir}.part{j}") for j in range(1, k + 1)) if c),
+        newest = max((c for c in (newest_checkpoint(f"{run_dir}.part{j}") for j in range(1, k + 1)) if c),
                      key=lambda c: c[1], default=None)
-        if not _newest_checkpoint(f"{run_dir}.part{k}"):
+        if not newest_checkpoint(f"{run_dir}.part{k}"):
             shutil.rmtree(f"{run_dir}.part{k}")  # it never saved: nothing of it is kept
         if newest is not None:
             resume, at = newest

@@ -229,17 +229,12 @@ def finished(learner: str, variant: str, seed: int, args) -> str | None:
     return None
 
 
-def _newest_checkpoint(run_dir: str) -> tuple[str, int] | None:
-    folder = os.path.join(run_dir, "checkpoints")
-    steps = [int(n[5:-4]) for n in (os.listdir(folder) if os.path.isdir(folder) else [])
-             if n.startswith("step_") and n.endswith(".zip")]
-    return (os.path.join(folder, f"step_{max(steps)}.zip"), max(steps)) if steps else None
-
-
 def _kept_seconds(part: str) -> float:
     """The training time of a killed attempt that its continuation kept: from its start (its
     ``config.json``) to its newest checkpoint."""
-    newest = _newest_checkpoint(part)
+    from baselines.common.checkpoint import newest_checkpoint
+
+    newest = newest_checkpoint(part)
     return os.path.getmtime(newest[0]) - os.path.getmtime(os.path.join(part, "config.json")) if newest else 0.0
 
 
@@ -248,6 +243,7 @@ def train_one(learner: str, variant: str, seed: int, args) -> tuple[str, float]:
     ``study.json``; the run directory and its training wall time over attempts."""
     import importlib
 
+    from baselines.common.checkpoint import newest_checkpoint
     from baselines.common.off_runner import train_off_policy
     from baselines.common.run import write_json
 
@@ -258,10 +254,10 @@ def train_one(learner: str, variant: str, seed: int, args) -> tuple[str, float]:
         os.rename(path, f"{path}.part{len(_parts(path)) + 1}")
     parts = _parts(path)
     for part in parts:
-        if not _newest_checkpoint(part):
+        if not newest_checkpoint(part):
             shutil.rmtree(part)  # it never saved: nothing of it is kept
     parts = [p for p in parts if os.path.isdir(p)]
-    newest = max((c for c in map(_newest_checkpoint, parts) if c), key=lambda c: c[1], default=None)
+    newest = max((c for c in map(newest_checkpoint, parts) if c), key=lambda c: c[1], default=None)
     if newest is not None:
         run = dataclasses.replace(run, resume=newest[0], total_timesteps=max(1, run.total_timesteps - newest[1]))
     if learner in ("ppo", "a2c"):

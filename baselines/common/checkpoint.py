@@ -174,3 +174,12 @@ def _legacy_meta(path: str) -> dict:
     configs = {k: v for k, v in config.items() if k[:1].isupper()}
     return {"format": 1, "algo": config.get("algo"), "configs": configs, "agents": config.get("agents"),
             "counters": counters}
+
+
+def newest_checkpoint(run_dir: str) -> tuple[str, int] | None:
+    """``(path, env step)`` of the newest ``--checkpoint-every`` checkpoint (``step_<N>.zip``) in
+    ``run_dir``'s ``checkpoints/``, or None: where a killed run continues."""
+    folder = os.path.join(run_dir, "checkpoints")
+    steps = [int(n[5:-4]) for n in (os.listdir(folder) if os.path.isdir(folder) else [])
+             if n.startswith("step_") and n.endswith(".zip")]
+    return (os.path.join(folder, f"step_{max(steps)}.zip"), max(steps)) if steps else None
