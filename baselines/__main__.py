@@ -276,6 +276,8 @@ def _main(argv) -> int:
     report.add_argument("dir", help="an experiment directory (<root>/<name>) or the root of several")
     report.add_argument("--window", type=_parse_value(int, "--window"), default=40,
                         help="episodes per window of the metrics (default: 40, 10 per env copy)")
+    report.add_argument("--out", default=None,
+                        help="also copy the report(s) and figures here, e.g. docs/results/experiments_cpu")
 
     tournament = commands.add_parser(
         "tournament", parents=[common], help="soccer twos: every pair of teams plays seeded games on both sides",
@@ -307,7 +309,7 @@ def _main(argv) -> int:
     if args.command == "experiment":
         return _experiment(args)
     if args.command == "report":
-        return _report(args.dir, args.window)
+        return _report(args.dir, args.window, args.out)
     from baselines.common.plots import default_metric, learning_curve
 
     for run in args.runs:
@@ -374,13 +376,13 @@ def _tournament(args) -> int:
     return 0
 
 
-def _report(path: str, window: int) -> int:
+def _report(path: str, window: int, out: str | None = None) -> int:
     from baselines.report import write_report
 
     _experiments_installed()
     if window < 1:
         raise UserError("--window must be at least 1")
-    print(f"wrote {write_report(path, window=window)}")
+    print(f"wrote {write_report(path, window=window, out=out)}" + (f" (copied to {out})" if out else ""))
     return 0
 
 

@@ -33,6 +33,7 @@ import csv
 import json
 import os
 import re
+import shutil
 
 import numpy as np
 
@@ -706,13 +707,39 @@ def sensors_section(exp: Experiment, window: int = WINDOW) -> tuple[str, dict]:
     return "\n".join(text) + "\n", claims
 
 
+def compute_section(exps: list[Experiment]) -> str:
+    """What the trials cost: per learner, its trials (shared trials once), their summed wall time
+    and mean per trial, and the training env steps/s, from each trial's ``trial.json``."""
+    trials = {}
+    for exp in exps:
+        trials.update(exp.results)
+    rows = []
+    for algo in dict.fromkeys(a for exp in exps for a in exp.algos):
+        mine = [r for r in trials.values() if r["trial"]["algo"] == algo]
+        if not mine:
+            continue
+        walls = np.array([r["wall_s"] for r in mine])
+        rates = [r["env_steps_per_s"] for r in mine if r.get("env_steps_per_s")]
+        rows.append([algo, len(mine), f"{walls.sum() / 3600:.2f}", f"{walls.mean() / 60:.1f}",
+                     f"{np.median(rates):.0f}" if rates else "n/a"])
+    total = sum(r["wall_s"] for r in trials.values()) / 3600
+    table = _table(["algo", "trials", "trial wall time (h, summed)", "per trial (min, mean)",
+                    "training env steps/s (median)"], rows)
+    return (f"## Compute\n\n{len(trials)} distinct trials (a trial shared between experiments counts once), "
+            f"{total:.2f} h of trial wall time in all: training, evaluation rollouts and checkpoints, one "
+            f"CPU and one torch thread a trial (two trials at once on a 2-core machine take about half "
+            f"that in elapsed time).\n\n{table}\n")
+
+
 SECTIONS = {"malfunction": malfunction_section, "rewards": rewards_section, "transfer": transfer_section,
             "scaling": scaling_section, "sensors": sensors_section}
 
 
-def write_report(path: str, window: int = WINDOW) -> str:
+def write_report(path: str, window: int = WINDOW, out: str | None = None) -> str:
     """Write ``report.md`` (and its figures) for the experiment(s) at ``path`` (metrics over windows
-    of ``window`` episodes); return its path (the root's, for several)."""
+    of ``window`` episodes); return its path (the root's, for several). With ``out``, the reports
+    and their figures are also copied there (``<out>/report.md``, ``<out>/<experiment>/``: e.g.
+    ``docs/results/``, to commit them without the trials)."""
     from baselines.experiment import EXPERIMENTS
 
     path = os.path.abspath(path)
@@ -723,9 +750,10 @@ def write_report(path: str, window: int = WINDOW) -> str:
     if not dirs:
         raise FileNotFoundError(f"{path} holds no experiment (no plan.json in it or in any of "
                                 f"{', '.join(EXPERIMENTS)}): run `python -m baselines experiment NAME` first")
-    parts, verdicts = [], []
+    parts, verdicts, exps = [], [], []
     for d in dirs:
         exp = Experiment(d)
+        exps.append(exp)
         budget = exp.budget
         head = (f"<!-- written by `python -m baselines report`; do not edit by hand -->\n"
                 f"Budget `{budget['name']}`: T = {budget['steps']} env steps, faults at "
@@ -740,12 +768,29 @@ def write_report(path: str, window: int = WINDOW) -> str:
         for claim, (p, v) in claims.items():
             verdicts.append([exp.name, claim, fmt(p), v])
         with open(os.path.join(d, "report.md"), "w") as f:
-            f.write(f"# Experiment: {exp.name}\n\n{section}")
+            f.write(f"# Experiment: {exp.name}\n\n{section}\n{compute_section([exp])}")
     if len(dirs) > 1:
         target = os.path.join(path, "report.md")
         summary = _table(["experiment", "claim", "P(improvement) [95% CI]", "verdict"], verdicts)
         with open(target, "w") as f:
             f.write("# Report 001's experiments\n\n## Verdicts\n\n" + summary + "\n\n"
                     + "\n".join(re.sub(r"(!\[[^\]]*\]\()", r"\g<1>" + os.path.basename(d) + "/", p)
-                                for d, p in zip(dirs, parts)))
+                                for d, p in zip(dirs, parts)) + "\n" + compute_section(exps))
+    if out:
+        _copy_report(path, dirs, out)
     return target
+
+
+def _copy_report(path: str, dirs: list[str], out: str) -> None:
+    """Copy the written reports and their figures under ``out``, laid out as under ``path``."""
+    out = os.path.abspath(out)
+    several = len(dirs) > 1
+    if several:
+        os.makedirs(out, exist_ok=True)
+        shutil.copyfile(os.path.join(path, "report.md"), os.path.join(out, "report.md"))
+    for d in dirs:
+        target = os.path.join(out, os.path.basename(d)) if several else out
+        os.makedirs(target, exist_ok=True)
+        for name in os.listdir(d):
+            if name == "report.md" or name.endswith(".png"):
+                shutil.copyfile(os.path.join(d, name), os.path.join(target, name))

@@ -238,13 +238,21 @@ def test_the_report_renders(sensors_run):
     assert "## Sensors" in report and "| mappo | sensor_noise(leg_1) |" in report
     assert "3 of 3 trials done" in report
     assert (root / "sensors" / "curves_mappo.png").stat().st_size > 10_000
-    # and again from the command, with a window that fits this tiny run
-    proc = _cli("report", str(root / "sensors"), "--window", "4", cwd=root)
+    # and again from the command, with a window that fits this tiny run, copied to a docs folder
+    proc = _cli("report", str(root / "sensors"), "--window", "4", "--out", str(root / "docs"), cwd=root)
     text, _ = proc.communicate(timeout=200)
-    assert proc.returncode == 0 and "wrote" in text, text
+    assert proc.returncode == 0 and "wrote" in text and "copied to" in text, text
     report = (root / "sensors" / "report.md").read_text()
     row = next(line for line in report.splitlines() if line.startswith("| mappo | sensor_noise"))
     assert "n/a" not in row.split("|")[3]  # the pre-fault return is measured with 4-episode windows
+    assert (root / "docs" / "report.md").read_text() == report
+    assert (root / "docs" / "curves_mappo.png").read_bytes() == (root / "sensors" / "curves_mappo.png").read_bytes()
+    # the compute section sums the three trials' own wall times
+    walls = [json.loads((root / "trials" / d / "trial.json").read_text())["wall_s"]
+             for d in os.listdir(root / "trials") if (root / "trials" / d / "trial.json").exists()]
+    row = next(line for line in report.splitlines() if line.startswith("| mappo | 3 |")).split("|")
+    assert float(row[3]) == pytest.approx(sum(walls) / 3600, abs=0.006)
+    assert float(row[4]) == pytest.approx(sum(walls) / 3 / 60, abs=0.06)
 
 
 def test_cli_errors_are_one_line(tmp_path):
