@@ -392,8 +392,9 @@ class MAAC(OffPolicyLearner):
             next_q = self._q_taken(out, next_actions)
             return rewards + self.config.gamma * not_done * (next_q - self.config.alpha * next_log_pi)
 
-    def update(self) -> dict:
-        """One step of the critics (summed loss), then of every actor; then the soft targets."""
+    def update(self, actors: bool = True) -> dict:
+        """One step of the critics (summed loss), then (``actors``) of every actor; then the soft
+        targets. ``actors=False`` trains the critics alone (a warm-started run's first steps)."""
         c, n = self.config, self.n_agents
         b = self.buffer.sample(c.batch_size, self.rng)
         obs = self._tensor(b.obs).transpose(0, 1)  # (agents, B, obs)
@@ -414,6 +415,10 @@ class MAAC(OffPolicyLearner):
                 p.grad.mul_(1.0 / n)
         torch.nn.utils.clip_grad_norm_(self.critic.parameters(), c.critic_grad_clip * n)
         self.critic_opt.step()
+        if not actors:
+            self._soft_update(actor=False)
+            self.updates += 1
+            return {"train/critic_loss": value_loss.item(), "train/attention_penalty": penalty.item()}
 
         # Actors: every agent's action sampled from its current policy, the critic's values
         # of them and the counterfactual baseline; likelihood-ratio gradient.
@@ -426,6 +431,9 @@ class MAAC(OffPolicyLearner):
         actor_loss = (log_pi * (c.alpha * log_pi.detach() - advantage)).mean(dim=(1, 2)).sum()
         if not self.continuous:
             actor_loss = actor_loss + c.logit_penalty * policy_out.square().mean(dim=(1, 2)).sum()
+        demo = self.demo_loss()  # a warm start's demonstrations, kept (None without)
+        if demo is not None:
+            actor_loss = actor_loss + n * demo  # per agent as in MADDPG: this actor loss sums over agents
         self.actor_opt.zero_grad()
         actor_loss.backward()
         clip_grad_norm_per_member(list(self.actor.parameters()), c.grad_clip, n)
@@ -456,9 +464,11 @@ class MAAC(OffPolicyLearner):
         return q, (self._distribution(policy_out).exp() * out).sum(-1, keepdim=True)
 
     @torch.no_grad()
-    def _soft_update(self) -> None:
-        """Polyak targets: weights, and the input normalisation's running statistics too."""
-        for target, source in ((self.critic_target, self.critic), (self.actor_target, self.actor)):
+    def _soft_update(self, actor: bool = True) -> None:
+        """Polyak targets: weights, and the input normalisation's running statistics too (the
+        actor's target only with ``actor``)."""
+        pairs = ((self.critic_target, self.critic),) + (((self.actor_target, self.actor),) if actor else ())
+        for target, source in pairs:
             polyak_update(target, source, self.config.tau)
             for t, b in zip(target.buffers(), source.buffers()):
                 t.lerp_(b, self.config.tau)

@@ -174,8 +174,9 @@ class MADDPG(OffPolicyLearner):
             target_q = self.critic_target(self._critic_input(self._context(next_obs, next_state), next_actions))
             return rewards + self.config.gamma * not_done * target_q
 
-    def update(self) -> dict:
-        """One gradient step of every critic and every actor; then the soft target update."""
+    def update(self, actors: bool = True) -> dict:
+        """One gradient step of every critic and (``actors``) every actor; then the soft target
+        update. ``actors=False`` trains the critics alone (a warm-started run's first steps)."""
         c = self.config
         b = self.buffer.sample(c.batch_size, self.rng)
         obs, actions = self._tensor(b.obs), self._tensor(b.actions)
@@ -190,6 +191,10 @@ class MADDPG(OffPolicyLearner):
         critic_loss.backward()
         torch.nn.utils.clip_grad_norm_(self.critic.parameters(), c.grad_clip)
         self.critic_opt.step()
+        if not actors:
+            polyak_update(self.critic_target, self.critic, c.tau)
+            self.updates += 1
+            return {"train/critic_loss": critic_loss.item()}
 
         # Actors: each agent i ascends Q_i with its own action from its actor and the others'
         # actions as stored (only mu_i's parameters get agent i's gradient).
@@ -207,6 +212,9 @@ class MADDPG(OffPolicyLearner):
         self.critic.requires_grad_(True)
         if self.branches is not None:
             actor_loss = actor_loss + 1e-3 * (logits**2).mean()  # the official code's logit penalty
+        demo = self.demo_loss()  # a warm start's demonstrations, kept (None without)
+        if demo is not None:
+            actor_loss = actor_loss + demo
         self.actor_opt.zero_grad()
         actor_loss.backward()
         torch.nn.utils.clip_grad_norm_(self.actor.parameters(), c.grad_clip)

@@ -2,6 +2,7 @@
 own games (replayed here with the tournament's ``play_game`` loop), noise changes what is played
 and not what is taught, the clone fits its teacher, and a run starts from the clone."""
 
+import dataclasses
 import json
 import os
 
@@ -217,6 +218,7 @@ def test_demonstrations_need_the_scripted_soccer_team_and_an_sb3_learner(tmp_pat
 def test_the_off_policy_actors_log_likelihood_by_hand(name):
     """MADDPG: the sum over branches of each branch's log-softmax at the choice; MAAC: the
     log-softmax of the joint categorical at the row-major index of the three choices."""
+    import copy
     import importlib
 
     import torch
@@ -277,8 +279,92 @@ def test_a_soccer_run_of_an_off_policy_learner_starts_from_the_clone(tmp_path, n
 
     assert agreement(cloned) > max(0.15, 5 * agreement(run("plain")))
 
+    # learning from the third step on: the critics alone while demo_critic_steps last, the clone intact
+    config = dataclasses.replace(config, learning_starts=3, batch_size=8, **({"update_every": 2} if name == "maac" else {}))
+    warm = run("warm", demo_games=2, demo_noise=0.0, demo_epochs=20, demo_critic_steps=1_000)
+    summary = open(os.path.join(warm, "summary.txt")).read()
+    assert "the critics learned alone for the first 1000 env steps" in summary and "gradient updates: 0" not in summary
+    assert agreement(warm) == agreement(cloned)
+    assert agreement(run("eager", demo_games=2, demo_noise=0.0, demo_epochs=20, demo_critic_steps=0)) != agreement(cloned)
+
 
 def test_demo_value_fits_the_critics_of_a_run(tmp_path):
     run_dir = _run(tmp_path, "independent", demo_games=1, demo_epochs=5, demo_value=True)
     summary = open(os.path.join(run_dir, "summary.txt")).read()
     assert summary.count("value explained variance") == 2  # the striker's and the goalie's
+
+
+@pytest.mark.parametrize("name", ["maddpg", "maac"])
+def test_kept_demonstrations_add_their_weighted_likelihood_to_the_actors_loss(name):
+    """``demo_loss`` is weight × the mean negative log-likelihood of a minibatch of the kept
+    demonstrations, computed here from the actors' logits by hand; and gradient steps on it
+    alone (a zero critic gradient) move the actors towards the teacher's actions."""
+    import copy
+    import importlib
+
+    import torch
+
+    from baselines.common.offpolicy import LearnerSpec
+
+    module = importlib.import_module(f"baselines.{name}")
+    env = pz_faultyrobots.make("soccer_twos-v0", **KWARGS)
+    spec = LearnerSpec(2, env.observation_space(BLUE[0]).shape[0], 0, tuple(env.action_space(BLUE[0]).nvec))
+    config = (module.MADDPGConfig if name == "maddpg" else module.MAACConfig)(batch_size=64)
+    learner = (module.MADDPG if name == "maddpg" else module.MAAC)(config, spec, seed=3)
+    data = demonstrations.collect("soccer_twos-v0", KWARGS, BLUE, PURPLE, False, games=2, noise=0.0, seed=5)
+    x, y, rows = demonstrations.learner_rows(learner, data)
+    assert learner.demo_loss() is None
+    learner.keep_demonstrations(x, y, 0.5)
+    state, weights = learner.generator.get_state(), copy.deepcopy(learner.actor.state_dict())
+    loss = learner.demo_loss()
+    learner.generator.set_state(state)
+    learner.actor.load_state_dict(weights)  # MAAC's input normalisation moved on the demonstrations
+    index = torch.randint(x.shape[1], (64,), generator=learner.generator)
+    with torch.no_grad():
+        out = learner.actor(x[:, index])
+        taken = y[:, index].long()
+        if name == "maddpg":  # a log-softmax per branch
+            nll, start = 0.0, 0
+            for branch, width in enumerate(spec.branches):
+                logits = out[..., start:start + width]
+                nll = nll - torch.log_softmax(logits, -1).gather(-1, taken[..., branch:branch + 1]).squeeze(-1)
+                start += width
+        else:  # MAAC: one softmax over the joint choices, numbered row-major (numpy's ravel_multi_index)
+            joint = np.ravel_multi_index(tuple(taken.numpy().reshape(-1, len(spec.branches)).T), spec.branches)
+            joint = torch.as_tensor(joint).view(*taken.shape[:2], 1)
+            nll = -torch.log_softmax(out, -1).gather(-1, joint).squeeze(-1)
+    assert float(loss.detach()) == pytest.approx(0.5 * float(nll.mean()), rel=1e-5)
+
+    def agreement():
+        chosen = learner.env_actions(learner.act(x.transpose(0, 1).numpy()))
+        return float((chosen == data["actions"][rows].swapaxes(0, 1)).all(-1).mean())
+
+    before = agreement()
+    for _ in range(100):
+        learner.actor_opt.zero_grad()
+        learner.demo_loss().backward()
+        learner.actor_opt.step()
+    assert agreement() > before + 0.2
+
+
+def test_a_resumed_off_policy_run_collects_its_demonstrations_again(tmp_path):
+    from baselines import maddpg
+    from baselines.common.config import EnvConfig, RunConfig
+    from baselines.common.off_runner import train_off_policy
+    from baselines.common.selfplay import SelfPlayConfig
+
+    env = EnvConfig(env_id="soccer_twos-v0", env_kwargs=KWARGS, n_envs=2)
+    config = maddpg.MADDPGConfig(learning_starts=3, batch_size=8)
+    selfplay = SelfPlayConfig(self_play=True, demo_games=1, demo_epochs=1, demo_critic_steps=10)
+
+    def run(label, resume=None):
+        cfg = RunConfig(total_timesteps=20, seed=0, runs_dir=str(tmp_path), run_name=label, progress=False,
+                        eval_episodes=1, checkpoint_every=20, resume=resume or "")
+        return open(os.path.join(train_off_policy("maddpg", maddpg, config, env, cfg, selfplay=selfplay),
+                                 "summary.txt")).read()
+
+    first = run("first")
+    assert "cloned for 1 epochs" in first and "kept in the actors' loss (weight 1" in first
+    resumed = run("resumed", os.path.join(tmp_path, "first", "checkpoints", "step_20.zip"))
+    assert "collected again for the actors' loss (weight 1)" in resumed and "cloned for" not in resumed
+    assert "critics learned alone" not in resumed  # past demo_critic_steps already

@@ -141,3 +141,78 @@ def test_reward_scale_scales_stored_rewards_not_returns():
             unscaled = stored
     np.testing.assert_allclose(stored, 10.0 * unscaled, rtol=1e-6)  # same seeded random actions
     assert returns[1.0] == returns[10.0]  # the logged returns are the env's
+
+
+# -- a warm-started learner: its own actions from the first step, the critics alone at first ---------
+def _schedule_venv():
+    import functools
+    import sys
+    import os
+
+    sys.path.insert(0, os.path.dirname(__file__))
+    from toy_envs import EpisodeSchedule
+    from pz_faultyrobots.wrappers.sb3 import PettingZooVecEnv
+
+    return PettingZooVecEnv([functools.partial(EpisodeSchedule)] * 2)
+
+
+@pytest.mark.parametrize("warm", [False, True])
+def test_the_loop_acts_randomly_then_learns_critics_alone_then_everything(warm):
+    """Cold: uniformly random actions until ``learning_starts``, then the policy and full updates.
+    Warm (a cloned actor): the policy acts from the first step and the updates before
+    ``actors_from`` train the critics alone."""
+    from baselines import maddpg
+    from baselines.common.offpolicy import run_off_policy
+
+    venv = _schedule_venv()
+    learner = maddpg.make_learner(maddpg.MADDPGConfig(learning_starts=3, hidden="8", batch_size=4), venv)
+    calls = []
+    act, random_actions, update = learner.act, learner.random_actions, learner.update
+    learner.act = lambda *a, **k: calls.append("act") or act(*a, **k)
+    learner.random_actions = lambda *a, **k: calls.append("random") or random_actions(*a, **k)
+    learner.update = lambda actors=True: calls.append("update" if actors else "critics") or update(actors=actors)
+    kwargs = {"random_until": 0, "actors_from": 6} if warm else {}
+    run_off_policy(learner, venv, 9, seed=0, **kwargs)
+    venv.close()
+    steps, step = [], []
+    for c in calls:  # one action call per loop step, then its updates
+        if c in ("act", "random") and step:
+            steps.append(step)
+            step = []
+        step.append(c)
+    steps.append(step)
+    if warm:
+        assert steps == [["act"]] * 3 + [["act", "critics"]] * 3 + [["act", "update"]] * 3
+    else:
+        assert steps == [["random"]] * 3 + [["act", "update"]] * 6
+
+
+@pytest.mark.parametrize("name", ["maddpg", "maac"])
+def test_a_critics_only_update_leaves_the_actors_and_their_targets(name):
+    import copy
+    import importlib
+
+    from baselines.common.offpolicy import run_off_policy
+
+    module = importlib.import_module(f"baselines.{name}")
+    config = (module.MADDPGConfig if name == "maddpg" else module.MAACConfig)(learning_starts=100, batch_size=8)
+    venv = _schedule_venv()
+    learner = module.make_learner(config, venv)
+    run_off_policy(learner, venv, 20, seed=0)  # fills the buffer, no update (learning_starts)
+    venv.close()
+
+    def snapshot():
+        return {k: copy.deepcopy(getattr(learner, k).state_dict())
+                for k in ("actor", "actor_target", "critic", "critic_target")}
+
+    def changed(a, b):
+        return any(not torch.equal(a[k], b[k]) for k in a if a[k].is_floating_point())
+
+    before = snapshot()
+    losses = learner.update(actors=False)
+    after = snapshot()
+    assert "train/critic_loss" in losses and "train/actor_loss" not in losses
+    assert not changed(before["actor"], after["actor"]) and not changed(before["actor_target"], after["actor_target"])
+    assert changed(before["critic"], after["critic"]) and changed(before["critic_target"], after["critic_target"])
+    learner.update()
+    assert changed(after["actor"], snapshot()["actor"])

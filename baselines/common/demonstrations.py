@@ -171,22 +171,31 @@ def clone(policy, obs: np.ndarray, actions: np.ndarray, epochs: int, seed: int, 
     return result
 
 
+def learner_rows(learner, data: dict):
+    """``(obs (agents, n, obs_size), actions (agents, n, ...), rows)``: every agent's first ``n``
+    demonstrations (``n`` the fewest any agent has) as tensors on the learner's device, and their
+    row indices in ``data``."""
+    import torch
+
+    if not hasattr(learner, "demo_log_prob"):
+        raise ValueError(f"{type(learner).__name__}'s actors cannot be cloned (MADDPG's and MAAC's can)")
+    rows = [np.flatnonzero(data["slot"] == i) for i in range(learner.n_agents)]
+    n = min(len(r) for r in rows)
+    if n == 0:
+        raise ValueError("no demonstrations to clone")
+    rows = np.stack([r[:n] for r in rows])  # every agent's first n rows
+    x = torch.as_tensor(data["obs"][rows], dtype=torch.float32, device=learner.device)  # (agents, n, obs)
+    return x, torch.as_tensor(data["actions"][rows], device=learner.device), rows
+
+
 def clone_learner(learner, data: dict, epochs: int, seed: int) -> list[dict]:
     """Fit the actors of one of the package's learners (MADDPG, MAAC: a ``demo_log_prob(obs,
     actions)`` over all agents at once) to ``data`` (:func:`collect`, every slot one agent) by
     maximum likelihood, then copy them into their targets; per agent, as :func:`clone`."""
     import torch
 
-    if not hasattr(learner, "demo_log_prob"):
-        raise ValueError(f"{type(learner).__name__}'s actors cannot be cloned (MADDPG's and MAAC's can)")
-    n_agents = learner.n_agents
-    rows = [np.flatnonzero(data["slot"] == i) for i in range(n_agents)]
-    n = min(len(r) for r in rows)
-    if n == 0:
-        raise ValueError("no demonstrations to clone")
-    rows = np.stack([r[:n] for r in rows])  # every agent's first n rows
-    x = torch.as_tensor(data["obs"][rows], dtype=torch.float32, device=learner.device)  # (agents, n, obs)
-    y = torch.as_tensor(data["actions"][rows], device=learner.device)
+    x, y, rows = learner_rows(learner, data)
+    n = x.shape[1]
     optimiser = torch.optim.Adam(learner.actor.parameters(), lr=LEARNING_RATE)
     generator = torch.Generator().manual_seed(seed)
     learner.actor.train()
@@ -221,20 +230,24 @@ def _line(games: int, noise: float, epochs: int, names, fits, seconds: float) ->
             + "; ".join(parts) + f"; took {seconds:.1f} s (before the run's wall time)")
 
 
-def warm_start_run(models, shared: bool, env_cfg, run_cfg, selfplay, layout) -> str:
+def warm_start_run(models, shared: bool, env_cfg, run_cfg, selfplay, layout, clone_actors: bool = True) -> str:
     """:func:`warm_start` as a run does it: its env, seed and ``SelfPlayConfig`` demonstration
-    options, its slot ``layout`` (the runner's ``PettingZooVecEnv.layout``)."""
+    options, its slot ``layout`` (the runner's ``PettingZooVecEnv.layout``). ``clone_actors=False``
+    (a resumed off-policy run) only collects the same demonstrations again for the actors' loss."""
     return warm_start(models, shared, env_cfg.env_id, env_cfg.make_kwargs(), layout.agents, layout.opponents,
                       layout.indicator, selfplay.demo_games, selfplay.demo_noise, selfplay.demo_epochs, run_cfg.seed,
-                      value=selfplay.demo_value)
+                      value=selfplay.demo_value, keep_weight=selfplay.demo_bc_weight, clone_actors=clone_actors)
 
 
 def warm_start(models, shared: bool, env_id: str, env_kwargs: dict, agents, opponents, agent_indicator: bool,
-               games: int, noise: float, epochs: int, seed: int, value: bool = False) -> str:
+               games: int, noise: float, epochs: int, seed: int, value: bool = False, keep_weight: float = 0.0,
+               clone_actors: bool = True) -> str:
     """Behaviour-clone the scripted team into ``models``: SB3 models (one for every slot with
     ``shared``, else one per slot, in ``agents`` order; with ``value`` their value networks learn
     the demonstrations' returns at the model's ``gamma``), or one of the package's learners
-    (``models`` that learner alone, see :func:`clone_learner`); the summary line."""
+    (``models`` that learner alone, see :func:`clone_learner`), which with ``keep_weight`` also
+    keeps the demonstrations for its actors' loss (``keep_demonstrations``; ``clone_actors=False``:
+    only that); the summary line."""
     import time
 
     if not env_id.startswith("soccer"):
@@ -243,7 +256,17 @@ def warm_start(models, shared: bool, env_id: str, env_kwargs: dict, agents, oppo
     start = time.time()
     data = collect(env_id, env_kwargs, agents, opponents, agent_indicator, games, noise, seed)
     if not isinstance(models, (list, tuple)):
-        return _line(games, noise, epochs, agents, clone_learner(models, data, epochs, seed), time.time() - start)
+        fits = clone_learner(models, data, epochs, seed) if clone_actors else None
+        kept = ""
+        if keep_weight:
+            x, y, _ = learner_rows(models, data)
+            models.keep_demonstrations(x, y, keep_weight)
+            kept = (f"; kept in the actors' loss (weight {keep_weight:g}, {x.shape[1]} per agent)")
+        if fits is None:
+            return (f"demonstrations: {games} games of the scripted team collected again for the actors' loss "
+                    f"(weight {keep_weight:g}); took {time.time() - start:.1f} s")
+        return _line(games, noise, epochs, agents, fits, time.time() - start).replace(
+            "; took", kept + "; took", 1)
     fits = []
     for i, model in enumerate(models):
         rows = slice(None) if shared else data["slot"] == i

@@ -119,10 +119,13 @@ def train_off_policy(algo_name: str, module, algo_cfg, env_cfg: EnvConfig, run_c
         else:
             learner = module.make_learner(algo_cfg, venv, seed=run_cfg.seed, device=run_cfg.device)
         demo_note = None
-        if selfplay.demo_games and not run_cfg.resume:  # before the pool's first snapshot: it is the clone
+        if selfplay.demo_games and (not run_cfg.resume or selfplay.demo_bc_weight):
             from baselines.common.demonstrations import warm_start_run
 
-            demo_note = warm_start_run(learner, False, env_cfg, run_cfg, selfplay, venv.layout)
+            # before the pool's first snapshot: it is the clone; a resumed run collects the same
+            # demonstrations again for its actors' loss (they are not in the checkpoint)
+            demo_note = warm_start_run(learner, False, env_cfg, run_cfg, selfplay, venv.layout,
+                                       clone_actors=not run_cfg.resume)
         if pool is not None:
             pool.attach(learner)
         loop_steps = -(-run_cfg.total_timesteps // venv.n_copies)
@@ -149,8 +152,15 @@ def train_off_policy(algo_name: str, module, algo_cfg, env_cfg: EnvConfig, run_c
                          "random actions")
         elif run_cfg.resume:
             driver.notes.append(f"replay buffer: {len(learner.buffer)} transitions restored from the checkpoint")
+        random_until, actors_from = None, 0
+        if selfplay.demo_games:  # the clone (or its continuation) acts from the first step
+            random_until = 0
+            actors_from = -(-selfplay.demo_critic_steps // venv.n_copies)
+            if actors_from > start_step:
+                driver.notes.append(f"demonstrations: the cloned actors acted from the first step; the critics learned "
+                                    f"alone for the first {actors_from * venv.n_copies} env steps")
         run_off_policy(learner, venv, loop_steps, run_cfg.seed, driver=driver, start_step=start_step,
-                       learn_from=learn_from)
+                       learn_from=learn_from, random_until=random_until, actors_from=actors_from)
         if pool is not None:
             driver.notes.append(f"self-play: pool of {len(pool.snapshots)} snapshot(s) (window {selfplay.window}), "
                                 f"{pool.draws} opponent draw(s), Elo {pool.elo:.1f}")

@@ -125,6 +125,24 @@ class OffPolicyLearner:
         self.generator = torch.Generator(device=self.device).manual_seed(self.seed)  # sampling inside torch
         self.updates = 0
 
+    # -- demonstrations ----------------------------------------------------------------------
+    def keep_demonstrations(self, obs: torch.Tensor, actions: torch.Tensor, weight: float) -> None:
+        """Keep ``(agents, n, ...)`` demonstrations (:func:`baselines.common.demonstrations.learner_rows`)
+        for :meth:`demo_loss`: the actors' loss gains ``weight`` × their negative log-likelihood."""
+        self.demonstrations = (obs, actions, float(weight))
+
+    def demo_loss(self) -> torch.Tensor | None:
+        """``weight`` × the actors' mean negative log-likelihood of a minibatch (``batch_size``) of
+        the kept demonstrations, or None without them: the demonstration-augmented actor loss of
+        DAPG (Rajeswaran et al. 2018) and TD3+BC (Fujimoto & Gu 2021), which keeps a cloned actor
+        near its teacher while the critics' gradient moves it."""
+        kept = getattr(self, "demonstrations", None)
+        if kept is None or not kept[2]:
+            return None
+        obs, actions, weight = kept
+        index = torch.randint(obs.shape[1], (self.config.batch_size,), generator=self.generator, device=self.device)
+        return -weight * self.demo_log_prob(obs[:, index], actions[:, index]).mean()
+
     def _make_buffer(self, act_dim: int) -> None:
         self.buffer = JointReplayBuffer(self.config.buffer_size, self.n_agents, self.obs_dim, act_dim,
                                         state_dim=self.state_dim)
@@ -256,11 +274,15 @@ def slot_actions(venv, actions: np.ndarray) -> np.ndarray:
 
 
 def run_off_policy(learner, venv, total_steps: int, seed: int = 0, driver=None, start_step: int = 0,
-                   learn_from: int | None = None) -> list[float]:
+                   learn_from: int | None = None, random_until: int | None = None,
+                   actors_from: int = 0) -> list[float]:
     """Collect and learn for ``total_steps`` steps of every copy; return the episode returns.
 
-    Until step ``learn_from`` (default: the config's ``learning_starts``) the actions are uniformly
-    random and nothing is learned. A transition's ``terminated`` is 1 only when an agent's episode
+    Until step ``learn_from`` (default: the config's ``learning_starts``) nothing is learned, and
+    until ``random_until`` (default: ``learn_from``; 0 for a warm-started learner, whose own
+    policy fills the buffer) the actions are uniformly random. Until step ``actors_from`` the
+    updates train the critics alone (``learner.update(actors=False)``: a warm-started actor
+    waits for a critic that knows its values). A transition's ``terminated`` is 1 only when an agent's episode
     ended by termination: a truncated episode (time limit) is bootstrapped from its true last
     observation (``terminal_observation``) and state. An episode's return is the mean over agents
     of their summed rewards. ``driver`` (the run driver) sees every step; without one the copies
@@ -269,6 +291,7 @@ def run_off_policy(learner, venv, total_steps: int, seed: int = 0, driver=None, 
     """
     n_agents = venv.n_agents
     learn_from = learner.config.learning_starts if learn_from is None else learn_from
+    random_until = learn_from if random_until is None else random_until
     if driver is None:
         venv.seed(seed)
     obs = joint(venv, venv.reset())
@@ -280,7 +303,7 @@ def run_off_policy(learner, venv, total_steps: int, seed: int = 0, driver=None, 
         state = copy_states(venv, base.reset_infos)
     returns, running = [], np.zeros(venv.n_copies)
     for step in range(start_step, start_step + total_steps):
-        if step < learn_from:
+        if step < random_until:
             actions = learner.random_actions((venv.n_copies, n_agents))
         else:
             actions = learner.act(obs, learner.noise(step))
@@ -316,7 +339,7 @@ def run_off_policy(learner, venv, total_steps: int, seed: int = 0, driver=None, 
         losses = None
         if step >= learn_from:
             for _ in range(learner.updates_due(step, venv.n_copies)):
-                losses = learner.update()
+                losses = learner.update() if step >= actors_from else learner.update(actors=False)
         if driver is not None:
             driver.on_step(rewards.reshape(-1), slot_dones, infos, losses)
     return returns
