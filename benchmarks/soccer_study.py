@@ -72,8 +72,8 @@ ABLATIONS = {"shared": "one shared policy instead of per-role policies",
              "demos": "a warm start from a behaviour clone of the scripted team"}
 #: env steps per run, meant to fit 30 minutes of one core with two runs at once (estimates: a
 #: PPO run of 1.5M with demonstrations took 63 minutes beside three other processes, 398 env steps/s;
-#: an A2C pilot ran 1,063 env steps/s, MADDPG 311 alone and 126 with demonstrations beside three others)
-BUDGETS = {"ppo": 1_000_000, "a2c": 1_200_000, "maddpg": 300_000, "maac": 200_000}
+#: an A2C pilot ran 1,063 env steps/s; with demonstrations beside three others MADDPG 126, MAAC 194)
+BUDGETS = {"ppo": 1_000_000, "a2c": 1_200_000, "maddpg": 300_000, "maac": 300_000}
 #: report 002's Table 1 (win rates by self-play)
 REPORT_002 = {"a2c": 0.54, "maac": 0.28, "ppo": 0.12, "maddpg": 0.03}
 NAMES = {"ppo": "PPO", "a2c": "A2C", "maddpg": "MADDPG", "maac": "MAAC"}
