@@ -221,13 +221,13 @@ def clone_learner(learner, data: dict, epochs: int, seed: int) -> list[dict]:
     return fits
 
 
-def _line(games: int, noise: float, epochs: int, names, fits, seconds: float) -> str:
+def _line(games: int, noise: float, epochs: int, names, fits, seconds: float, kept: str = "") -> str:
     parts = [f"{name}: {fit['samples']} samples, NLL {fit['nll']:.3f}"
              + (f", teacher's action {fit['accuracy']:.1%}" if "accuracy" in fit else "")
              + (f", value explained variance {fit['explained_variance']:.2f}" if "explained_variance" in fit else "")
              for name, fit in zip(names, fits)]
     return (f"demonstrations: {games} games of the scripted team (noise {noise:g}), cloned for {epochs} epochs; "
-            + "; ".join(parts) + f"; took {seconds:.1f} s (before the run's wall time)")
+            + "; ".join(parts) + kept + f"; took {seconds:.1f} s (before the run's wall time)")
 
 
 def warm_start_run(models, shared: bool, env_cfg, run_cfg, selfplay, layout, clone_actors: bool = True) -> str:
@@ -261,12 +261,11 @@ def warm_start(models, shared: bool, env_id: str, env_kwargs: dict, agents, oppo
         if keep_weight:
             x, y, _ = learner_rows(models, data)
             models.keep_demonstrations(x, y, keep_weight)
-            kept = (f"; kept in the actors' loss (weight {keep_weight:g}, {x.shape[1]} per agent)")
+            kept = f"; kept in the actors' loss (weight {keep_weight:g}, {x.shape[1]} per agent)"
         if fits is None:
             return (f"demonstrations: {games} games of the scripted team collected again for the actors' loss "
                     f"(weight {keep_weight:g}); took {time.time() - start:.1f} s")
-        return _line(games, noise, epochs, agents, fits, time.time() - start).replace(
-            "; took", kept + "; took", 1)
+        return _line(games, noise, epochs, agents, fits, time.time() - start, kept)
     fits = []
     for i, model in enumerate(models):
         rows = slice(None) if shared else data["slot"] == i

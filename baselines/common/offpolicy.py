@@ -124,6 +124,7 @@ class OffPolicyLearner:
         self.rng = np.random.default_rng([self.seed, stream])  # replay sampling and noise: not the envs'
         self.generator = torch.Generator(device=self.device).manual_seed(self.seed)  # sampling inside torch
         self.updates = 0
+        self.demonstrations = None  # (obs, actions, weight) of keep_demonstrations
 
     # -- demonstrations ----------------------------------------------------------------------
     def keep_demonstrations(self, obs: torch.Tensor, actions: torch.Tensor, weight: float) -> None:
@@ -136,10 +137,9 @@ class OffPolicyLearner:
         the kept demonstrations, or None without them: the demonstration-augmented actor loss of
         DAPG (Rajeswaran et al. 2018) and TD3+BC (Fujimoto & Gu 2021), which keeps a cloned actor
         near its teacher while the critics' gradient moves it."""
-        kept = getattr(self, "demonstrations", None)
-        if kept is None or not kept[2]:
+        if self.demonstrations is None or not self.demonstrations[2]:
             return None
-        obs, actions, weight = kept
+        obs, actions, weight = self.demonstrations
         index = torch.randint(obs.shape[1], (self.config.batch_size,), generator=self.generator, device=self.device)
         return -weight * self.demo_log_prob(obs[:, index], actions[:, index]).mean()
 
