@@ -146,10 +146,7 @@ def test_reward_scale_scales_stored_rewards_not_returns():
 # -- a warm-started learner: its own actions from the first step, the critics alone at first ---------
 def _schedule_venv():
     import functools
-    import sys
-    import os
 
-    sys.path.insert(0, os.path.dirname(__file__))
     from toy_envs import EpisodeSchedule
     from pz_faultyrobots.wrappers.sb3 import PettingZooVecEnv
 
