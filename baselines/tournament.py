@@ -350,11 +350,12 @@ def _play_chunk(args):
 
 
 def run_tournament(specs, games: int, out_dir: str, seed: int = 0, max_cycles: int = 400, faults=None,
-                   jobs: int = 1, video: bool = True) -> dict:
+                   jobs: int = 1, video: bool = True, video_teams=None) -> dict:
     """Every pair of ``specs`` plays ``games`` seeded games on each side (in ``jobs`` processes);
     writes into ``out_dir``: ``games.csv``, ``tournament.md`` (standings in report 002's Table 1
     form with Wilson intervals, every pairing's record, OpenSkill ratings), ``win_rates.png`` (the
-    heatmap), ``tournament.json``, and with ``video`` an mp4 of each pairing's first game."""
+    heatmap), ``tournament.json``, and with ``video`` an mp4 of each pairing's first game (only of
+    the pairings between two of ``video_teams``, team names as :func:`team_names` gives, if given)."""
     import concurrent.futures
     import csv
     import json
@@ -363,6 +364,8 @@ def run_tournament(specs, games: int, out_dir: str, seed: int = 0, max_cycles: i
     names = team_names(specs)
     by_name = dict(zip(names, specs))
     env_kwargs = env_options(specs, max_cycles)
+    if video_teams is not None and not set(video_teams) <= set(names):
+        raise ValueError(f"video_teams {sorted(set(video_teams) - set(names))} are not among the teams {names}")
     matches = schedule(names, games, seed)
     spec_matches = [(by_name[b], by_name[p], s) for b, p, s in matches]
     jobs = max(1, min(jobs, len(matches)))
@@ -375,8 +378,8 @@ def run_tournament(specs, games: int, out_dir: str, seed: int = 0, max_cycles: i
         played = [None] * len(matches)
         for k, part in enumerate(parts):
             played[k::jobs] = part
-    name_of = {spec: name for name, spec in by_name.items()}
-    results = [dataclasses.replace(g, blue=name_of[g.blue], purple=name_of[g.purple]) for g in played]
+    # named by the schedule, not by spec: one spec may enter twice (as "random" and "random (2)")
+    results = [dataclasses.replace(g, blue=b, purple=p) for g, (b, p, _) in zip(played, matches)]
     os.makedirs(out_dir, exist_ok=True)
     with open(os.path.join(out_dir, "games.csv"), "w", newline="") as f:
         writer = csv.writer(f)
@@ -392,6 +395,8 @@ def run_tournament(specs, games: int, out_dir: str, seed: int = 0, max_cycles: i
         first = {}
         for (b, p, s), spec_match in zip(matches, spec_matches):
             key = tuple(sorted((b, p), key=names.index))
+            if video_teams is not None and not (b in video_teams and p in video_teams):
+                continue
             first.setdefault(key, (spec_match, (b, p)))
         for (a, b), (spec_match, pair) in first.items():
             videos[f"{a} vs {b}"] = _video(os.path.join(out_dir, "videos", _slug(f"{pair[0]}_vs_{pair[1]}")),

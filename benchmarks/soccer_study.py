@@ -3,7 +3,8 @@ soccer twos, then a tournament, and the verdict on the report's ranking.
 
 Report 002 trained PPO, A2C, MADDPG and MAAC by self-play for about 10,000 episodes and ranked
 them by win rate (its Table 1: A2C 0.54, MAAC 0.28, PPO 0.12, MADDPG 0.03). Here every learner
-trains ``--seeds`` seeds (3) with the package's own commands (``baselines.ppo.train``,
+trains ``--seeds`` seeds (3) of each tournament variant (:data:`TOURNAMENT_VARIANTS`: ``main``
+and ``demos``) and ``--ablation-seeds`` (1) of each other variant, with the package's own commands (``baselines.ppo.train``,
 ``baselines.a2c.train``, ``train_off_policy``), each for its learner's env-step budget
 (:data:`BUDGETS`, meant to fit issue 14's 30 minutes of one core with two runs at once,
 ``--jobs 2``; estimated from rates measured beside other work: the result records every run's
@@ -24,14 +25,19 @@ wall time, and the rendered page states the longest), in one of the :data:`VARIA
   per-role shaping for a goalie that stays home;
 * ``scripted`` (on request) — opponent draws are also the scripted team a quarter of the time
   (``scripted_ratio`` 0.25): training against the opponent of the second target.
-* ``demos`` (on request) — training starts from a behaviour clone of the scripted
-  team (``demo_games`` 120, :mod:`baselines.common.demonstrations`; PPO's and A2C's value
-  networks also fitted to the demonstrations' returns, ``demo_value``): what a warm start from
-  the heuristics changes. Its wall time includes the cloning.
+* ``demos`` — training starts from a behaviour clone of the scripted team (``demo_games`` 120,
+  :mod:`baselines.common.demonstrations`; PPO's and A2C's value networks also fitted to the
+  demonstrations' returns, ``demo_value``; MADDPG's and MAAC's critics trained alone for
+  ``demo_critic_steps`` first, and the demonstrations kept in their actors' loss): what a warm
+  start from the heuristics changes. Its wall time includes the cloning.
 
-Then every ``main`` run, the scripted team and the random team meet in one tournament
-(:func:`baselines.tournament.run_tournament`: ``--games`` seeded games per pair and side, first
-goal wins, 400 steps at most), and every ablation run plays the random and the scripted team.
+Then each tournament variant's runs, the scripted team and the random team meet in a tournament
+of their own (:func:`baselines.tournament.run_tournament`: ``--games`` seeded games per pair and
+side, first goal wins, 400 steps at most; a video of each first game between first-seed runs and
+built-in teams), and every other variant's run plays the random and the scripted team. Last, the
+broken-teammate round: every tournament run, and the scripted team as the reference, plays both
+built-in teams (``--broken-games`` a side) with its own striker's, then its goalie's drive dead
+(``--broken``): how each learner's team copes with a broken teammate.
 
 The study resumes across sittings. A finished run (``runs/soccer_study/<learner>__<variant>__s<seed>``
 with its ``study.json``: the configuration it was trained with and its training wall time) is
@@ -47,8 +53,9 @@ is itself a run directory, and runs missing from ``--out`` are copied back from 
 Writes ``benchmarks/results/soccer_study.json`` and renders it into
 ``docs/results/soccer_tournament.md`` (``--render`` renders an existing result only).
 
-Usage: ``python benchmarks/soccer_study.py [--learners ppo a2c maddpg maac] [--variants main shared sparse guard scripted demos]
-[--seeds 0 1 2] [--jobs 2] [--games 10] [--archive DIR] [--render]``
+Usage: ``python benchmarks/soccer_study.py [--learners ppo a2c maddpg maac] [--variants main demos shared sparse guard scripted]
+[--seeds 0 1 2] [--ablation-seeds 0] [--tournament-variants main demos] [--broken striker goalie] [--jobs 2] [--games 10]
+[--archive DIR] [--render]``
 """
 
 from __future__ import annotations
@@ -62,9 +69,14 @@ import shutil
 
 
 LEARNERS = ("ppo", "a2c", "maddpg", "maac")
-VARIANTS = ("main", "shared", "sparse")
+VARIANTS = ("main", "demos", "shared", "sparse")
 #: variants run only when named (``--variants``): what each changes from the recipe
-EXTRA_VARIANTS = ("guard", "scripted", "demos")
+EXTRA_VARIANTS = ("guard", "scripted")
+#: variants whose runs (``--seeds`` each) meet in a tournament of their own with the built-in teams;
+#: the others' runs (``--ablation-seeds`` each) play the built-in teams only
+TOURNAMENT_VARIANTS = ("main", "demos")
+#: the roles whose drive dies in the broken-teammate round (``--broken``)
+BROKEN = ("striker", "goalie")
 ABLATIONS = {"shared": "one shared policy instead of per-role policies",
              "sparse": "no dense shaping and no curriculum",
              "guard": "the goalie shaped to guard its goal (guard_goal) instead of attacking",
@@ -337,33 +349,41 @@ def summary_of(run_dir: str) -> dict:
             "elo": float(elo.group(1)) if elo else None}
 
 
-def matches_against(run_dirs: dict, opponents, games: int, seed: int, jobs: int) -> list:
-    """Every run in ``run_dirs`` (name -> directory) against each of ``opponents``, ``games`` seeded
-    games per side; the played games."""
+def matches_against(run_dirs: dict, opponents, games: int, seed: int, jobs: int, broken: str | None = None) -> list:
+    """Every team in ``run_dirs`` (name -> run directory or built-in team) against each of
+    ``opponents``, ``games`` seeded games per side; the played games, named by ``run_dirs``'s keys.
+    ``broken``: a role (``striker`` or ``goalie``) whose drive is dead from the kickoff in the
+    ``run_dirs`` team, on whichever side it plays (its opponents stay healthy)."""
     import concurrent.futures
     import multiprocessing
 
     from baselines.tournament import _play_chunk, env_options, play_games
 
-    specs = list(run_dirs.values())
-    env = env_options(specs, MAX_CYCLES)
-    matches = []
-    for spec in specs:
+    env = env_options(list(run_dirs.values()), MAX_CYCLES)
+    matches, names, faults = [], [], []  # (blue spec, purple spec, seed), (blue name, purple name), faults
+    for name, spec in run_dirs.items():
         for opponent in opponents:
             for k in range(games):
-                matches += [(spec, opponent, seed + k), (opponent, spec, seed + k)]
-    chunks = [(matches[k::jobs], env, None) for k in range(jobs)]
+                for side, match, pair in (("blue", (spec, opponent, seed + k), (name, opponent)),
+                                          ("purple", (opponent, spec, seed + k), (opponent, name))):
+                    matches.append(match)
+                    names.append(pair)
+                    faults.append((f"dead({side}_{broken})",) if broken else ())
+    groups = {}  # games with the same faults play on one env: split each group into ``jobs`` chunks
+    for k, fault in enumerate(faults):
+        groups.setdefault(fault, []).append(k)
+    chunks = [(group[j::jobs], fault) for fault, group in groups.items() for j in range(jobs) if group[j::jobs]]
+    tasks = [([matches[k] for k in index], env, list(fault) or None) for index, fault in chunks]
     if jobs == 1:
-        parts = [play_games(*chunks[0])]
+        parts = [play_games(*task) for task in tasks]
     else:
         with concurrent.futures.ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
-            parts = list(pool.map(_play_chunk, chunks))
+            parts = list(pool.map(_play_chunk, tasks))
     played = [None] * len(matches)
-    for k, part in enumerate(parts):
-        played[k::jobs] = part
-    name_of = {v: k for k, v in run_dirs.items()}
-    return [dataclasses.replace(g, blue=name_of.get(g.blue, g.blue), purple=name_of.get(g.purple, g.purple))
-            for g in played]
+    for (index, _), part in zip(chunks, parts):
+        for k, game in zip(index, part):
+            played[k] = dataclasses.replace(game, blue=names[k][0], purple=names[k][1])
+    return played
 
 
 def record(games, team: str, opponent_of) -> dict:
@@ -397,7 +417,14 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--learners", nargs="+", default=list(LEARNERS), choices=LEARNERS)
     parser.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=VARIANTS + EXTRA_VARIANTS)
-    parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
+    parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2], help="seeds of the tournament variants' runs")
+    parser.add_argument("--ablation-seeds", nargs="+", type=int, default=[0], help="seeds of the other variants' runs")
+    parser.add_argument("--tournament-variants", nargs="*", default=list(TOURNAMENT_VARIANTS),
+                        choices=VARIANTS + EXTRA_VARIANTS,
+                        help="variants whose runs meet in a tournament of their own (those among --variants)")
+    parser.add_argument("--broken", nargs="*", default=list(BROKEN), choices=BROKEN,
+                        help="roles whose drive dies in the broken-teammate round (none: no such round)")
+    parser.add_argument("--broken-games", type=int, default=5, help="games per side in the broken-teammate round")
     parser.add_argument("--steps", type=int, default=0, help="env steps per run (0: each learner's budget)")
     parser.add_argument("--games", type=int, default=10, help="games per pair and side")
     parser.add_argument("--jobs", type=int, default=2, help="runs (and game processes) at once")
@@ -424,7 +451,9 @@ def main(argv=None):
     os.makedirs(args.out, exist_ok=True)
     if args.archive:
         print(f"{restore_archive(args.archive, args.out)} runs copied from {args.archive}", flush=True)
-    runs = [(l, v, s) for v in args.variants for l in args.learners for s in args.seeds if applies(l, v)]
+    ranked = [v for v in args.variants if v in args.tournament_variants]
+    runs = [(l, v, s) for v in args.variants for l in args.learners
+            for s in (args.seeds if v in ranked else args.ablation_seeds) if applies(l, v)]
     done = {}
     for run in runs:
         run_dir = finished(*run, args)
@@ -444,32 +473,41 @@ def main(argv=None):
     run_all(train_one, [(*r, args) for r in runs if r not in done], args.jobs, trained)
     if args.train_only:
         return
-    from baselines.tournament import run_tournament
+    from baselines.tournament import Game, run_tournament
 
-    main_runs = {run_name(*r): done[r] for r in runs if r[1] == "main"}
-    out = os.path.join(args.out, "tournament")
-    summary = run_tournament(list(main_runs.values()) + ["scripted", "random"], args.games, out,
-                             max_cycles=MAX_CYCLES, jobs=args.jobs, video=not args.no_video)
-    names = list(summary["teams"])
-    team_of = dict(zip(main_runs, names))  # run name -> tournament name
-    from baselines.tournament import Game
-
-    games = [Game(**row) for row in _read_games(os.path.join(out, "games.csv"))]
-    ablations = {run_name(*r): done[r] for r in runs if r[1] != "main"}
+    summaries, games_of, team_of = {}, {}, {}  # per tournament variant; run name -> tournament team name
+    for variant in ranked:
+        mine = {run_name(*r): done[r] for r in runs if r[1] == variant}
+        out = os.path.join(args.out, f"tournament_{variant}")
+        first_seed = {run_name(*r) for r in runs if r[1] == variant and r[2] == min(args.seeds)}
+        summary = run_tournament(list(mine.values()) + ["scripted", "random"], args.games, out,
+                                 max_cycles=MAX_CYCLES, jobs=args.jobs, video=not args.no_video,
+                                 video_teams=sorted(first_seed) + ["scripted", "random"])
+        summaries[variant] = summary
+        team_of.update(zip(mine, summary["teams"]))
+        games_of[variant] = [Game(**row) for row in _read_games(os.path.join(out, "games.csv"))]
+    ablations = {run_name(*r): done[r] for r in runs if r[1] not in ranked}
     ablation_games = matches_against(ablations, ["random", "scripted"], args.games, 10_000, args.jobs) if ablations else []
+    # the broken-teammate round: every tournament run, and the scripted team as the reference
+    ranked_runs = {run_name(*r): done[r] for r in runs if r[1] in ranked}
+    broken_games = {role: matches_against({**ranked_runs, "scripted (broken)": "scripted"}, ["random", "scripted"],
+                                          args.broken_games, 20_000, args.jobs, broken=role)
+                    for role in args.broken}
     per_run = {}
     for r in runs:
         name = run_name(*r)
         team = team_of.get(name, name)
-        pool = games if r[1] == "main" else ablation_games
+        pool = games_of[r[1]] if r[1] in ranked else ablation_games
         learner = r[0]
         per_run[name] = {
             "learner": learner, "variant": r[1], "seed": r[2], "run_dir": done[r], **summary_of(done[r]),
             "vs_random": record(pool, team, lambda o: o == "random"),
             "vs_scripted": record(pool, team, lambda o: o == "scripted"),
             "vs_learners": record(pool, team, lambda o, lrn=learner: o not in ("random", "scripted")
-                                  and not o.startswith(f"{lrn}__")) if r[1] == "main" else None,
-            "rating": summary["ratings"].get(team) if r[1] == "main" else None,
+                                  and not o.startswith(f"{lrn}__")) if r[1] in ranked else None,
+            "rating": summaries[r[1]]["ratings"].get(team) if r[1] in ranked else None,
+            "broken": {role: {f"vs_{o}": record(g, name, lambda x, o=o: x == o) for o in ("random", "scripted")}
+                       for role, g in broken_games.items()} if r[1] in ranked else None,
         }
     learners = {}
     for learner in args.learners:
@@ -481,15 +519,24 @@ def main(argv=None):
                 "learner": learner, "variant": variant, "seeds": [v["seed"] for v in mine],
                 "vs_random": pooled([v["vs_random"] for v in mine]),
                 "vs_scripted": pooled([v["vs_scripted"] for v in mine]),
-                "vs_learners": pooled([v["vs_learners"] for v in mine]) if variant == "main" else None,
+                "vs_learners": pooled([v["vs_learners"] for v in mine]) if variant in ranked else None,
+                "broken": {role: {o: pooled([v["broken"][role][o] for v in mine]) for o in ("vs_random", "vs_scripted")}
+                           for role in args.broken} if variant in ranked else None,
                 "wall_s_max": max(v["wall_s"] for v in mine), "env_steps": configs(learner, variant, 0, args)[2].total_timesteps,
             }
+    scripted_broken = {role: {f"vs_{o}": record(g, "scripted (broken)", lambda x, o=o: x == o)
+                              for o in ("random", "scripted")} for role, g in broken_games.items()}
+    scripted_healthy = {f"vs_{o}": record(games_of[ranked[0]], "scripted", lambda x, o=o: x == o)
+                        for o in ("random", "scripted")} if ranked else None
     data = {"settings": {"learners": args.learners, "variants": args.variants, "seeds": args.seeds,
+                         "ablation_seeds": args.ablation_seeds, "tournament_variants": ranked,
+                         "broken": args.broken, "broken_games_per_side": args.broken_games,
                          "games_per_side": args.games, "max_cycles": MAX_CYCLES, "jobs": args.jobs,
                          "budgets": {l: args.steps or BUDGETS[l] for l in args.learners},
                          "env_kwargs": {v: env_kwargs(v) for v in args.variants}},
-            "runs": per_run, "learners": learners, "tournament": {k: summary[k] for k in
-                                                                 ("standings", "ratings", "heatmap", "videos")},
+            "runs": per_run, "learners": learners,
+            "tournaments": {v: {k: t[k] for k in ("standings", "ratings", "heatmap", "videos")} for v, t in summaries.items()},
+            "scripted": {"healthy": scripted_healthy, "broken": scripted_broken},
             "report_002": REPORT_002}
     path = write_result("soccer_study", data, results_dir=results_dir)
     with open(path) as f:
@@ -515,43 +562,23 @@ def _rate(rec: dict | None) -> str:
 
 
 def _wdl(rec: dict | None) -> str:
-    return "–" if rec is None else f"{rec['won']}–{rec['drawn']}–{rec['lost']}"
+    if rec is None or rec["won"] + rec["drawn"] + rec["lost"] == 0:  # no games: not a record of 0–0–0
+        return "–"
+    return f"{rec['won']}–{rec['drawn']}–{rec['lost']}"
 
 
-def verdict(learners: dict) -> list[str]:
-    """Plain sentences on report 002's ranking and the targets, from the pooled records."""
+def verdict(learners: dict, ranked=("main",)) -> list[str]:
+    """Plain sentences on report 002's ranking and the targets, from the pooled records: for each
+    of the ``ranked`` variants (those with a tournament of their own), then what each other variant
+    changes from the recipe (``main``)."""
     lines = []
+    for variant in ranked:
+        lines += _ranking(learners, variant)
     main = {v["learner"]: v for v in learners.values() if v["variant"] == "main"}
-    order = sorted(main, key=lambda l: -(main[l]["vs_learners"]["win_rate"] or 0.0))
-    lines.append("Ranking by win rate over decided games against the other learners' teams: "
-                 + " > ".join(NAMES[l] for l in order) + "; report 002: A2C > MAAC > PPO > MADDPG.")
-    pairs = []
-    ranked = sorted(REPORT_002, key=lambda l: -REPORT_002[l])
-    for i, a in enumerate(ranked):
-        for b in ranked[i + 1:]:
-            if a not in main or b not in main:
-                continue
-            ra, rb = main[a]["vs_learners"], main[b]["vs_learners"]
-            if ra["win_rate"] is None or rb["win_rate"] is None:
-                pairs.append(f"{NAMES[a]} vs {NAMES[b]}: no decided games")
-            elif ra["win_rate_ci"][0] > rb["win_rate_ci"][1]:
-                pairs.append(f"{NAMES[a]} > {NAMES[b]}: supported (intervals apart)")
-            elif rb["win_rate_ci"][0] > ra["win_rate_ci"][1]:
-                pairs.append(f"{NAMES[a]} > {NAMES[b]}: contradicted ({NAMES[b]} is ahead, intervals apart)")
-            else:
-                pairs.append(f"{NAMES[a]} > {NAMES[b]}: not decided (intervals overlap)")
-    lines += [f"- {p}" for p in pairs]
-    for learner, v in main.items():
-        r = v["vs_random"]
-        ok = r["win_rate"] is not None and r["win_rate"] >= 0.9
-        lines.append(f"Target ≥ 0.90 of decided games against the random team, {NAMES[learner]}: "
-                     f"{_rate(r)} — {'met' if ok else 'not met'}.")
-    best = max((v["vs_scripted"]["win_rate"] or 0.0, l) for l, v in main.items()) if main else (0.0, None)
-    if best[1] is not None:
-        lines.append(f"Target ≥ 0.50 against the scripted team for the best learner ({NAMES[best[1]]}, "
-                     f"{best[0]:.2f}): {'met' if best[0] >= 0.5 else 'not met'}.")
+    best = max(((v["vs_scripted"]["win_rate"] or 0.0, v["learner"]) for v in learners.values()
+                if v["variant"] in ranked), default=(0.0, None))
     others = [(v["vs_scripted"]["win_rate"] or 0.0, v["learner"], v["variant"]) for v in learners.values()
-              if v["variant"] != "main"]
+              if v["variant"] not in ranked]
     if others and max(others)[0] > best[0]:
         rate, learner, variant = max(others)
         lines.append(f"With {ABLATIONS[variant]}, {NAMES[learner]} wins {rate:.2f} of its decided games against the "
@@ -568,17 +595,65 @@ def verdict(learners: dict) -> list[str]:
     return lines
 
 
-def _compare(main: dict, other: dict) -> str:
-    """How the ablation's win rate over decided games stands to the recipe's."""
+def _ranking(learners: dict, variant: str) -> list[str]:
+    """The ranking of one tournament variant's learners against report 002's, and its targets."""
+    main = {v["learner"]: v for v in learners.values() if v["variant"] == variant}
+    if not main:
+        return []
+    label = "" if variant == "main" else f"With {ABLATIONS.get(variant, variant)} (`{variant}`): "
+    order = sorted(main, key=lambda l: -(main[l]["vs_learners"]["win_rate"] or 0.0))
+    lines = [f"{label}Ranking by win rate over decided games against the other learners' teams: "
+             + " > ".join(NAMES[l] for l in order) + "; report 002: A2C > MAAC > PPO > MADDPG."]
+    ranked = sorted(REPORT_002, key=lambda l: -REPORT_002[l])
+    for i, a in enumerate(ranked):
+        for b in ranked[i + 1:]:
+            if a not in main or b not in main:
+                continue
+            ra, rb = main[a]["vs_learners"], main[b]["vs_learners"]
+            if ra["win_rate"] is None or rb["win_rate"] is None:
+                lines.append(f"- {NAMES[a]} > {NAMES[b]}: no decided games")
+            elif ra["win_rate_ci"][0] > rb["win_rate_ci"][1]:
+                lines.append(f"- {NAMES[a]} > {NAMES[b]}: supported (intervals apart)")
+            elif rb["win_rate_ci"][0] > ra["win_rate_ci"][1]:
+                lines.append(f"- {NAMES[a]} > {NAMES[b]}: contradicted ({NAMES[b]} is ahead, intervals apart)")
+            else:
+                lines.append(f"- {NAMES[a]} > {NAMES[b]}: not decided (intervals overlap)")
+    for learner, v in main.items():
+        r = v["vs_random"]
+        ok = r["win_rate"] is not None and r["win_rate"] >= 0.9
+        lines.append(f"{label}Target ≥ 0.90 of decided games against the random team, {NAMES[learner]}: "
+                     f"{_rate(r)} — {'met' if ok else 'not met'}.")
+    best = max((v["vs_scripted"]["win_rate"] or 0.0, l) for l, v in main.items())
+    lines.append(f"{label}Target ≥ 0.50 against the scripted team for the best learner ({NAMES[best[1]]}, "
+                 f"{best[0]:.2f}): {'met' if best[0] >= 0.5 else 'not met'}.")
+    return lines
+
+
+def broken_lines(learners: dict, scripted: dict) -> list[str]:
+    """What a dead teammate's drive changes, per learner of the tournament variants and for the
+    scripted team, against each built-in opponent."""
+    lines = []
+    teams = [(f"{NAMES[v['learner']]} (`{v['variant']}`)", v, v["broken"]) for v in learners.values() if v.get("broken")]
+    if scripted.get("healthy"):
+        teams.append(("the scripted team", scripted["healthy"], scripted["broken"]))
+    for label, healthy, broken in teams:
+        for role, records in broken.items():
+            parts = [f"{o} {_compare(healthy[f'vs_{o}'], records[f'vs_{o}'], 'healthy')}" for o in ("random", "scripted")]
+            lines.append(f"{label} with its {role}'s drive dead: against " + "; against ".join(parts) + ".")
+    return lines
+
+
+def _compare(main: dict, other: dict, base: str = "the recipe's") -> str:
+    """How the ablation's win rate over decided games stands to the recipe's (``base``)."""
     if main["win_rate"] is None or other["win_rate"] is None:
-        return f"{_rate(other)} vs the recipe's {_rate(main)} (too few decided games to compare)"
+        return f"{_rate(other)} vs {base} {_rate(main)} (too few decided games to compare)"
     if other["win_rate_ci"][1] < main["win_rate_ci"][0]:
         change = "worse (intervals apart)"
     elif other["win_rate_ci"][0] > main["win_rate_ci"][1]:
         change = "better (intervals apart)"
     else:
         change = "no difference the intervals can show"
-    return f"{_rate(other)} vs the recipe's {_rate(main)}: {change}"
+    return f"{_rate(other)} vs {base} {_rate(main)}: {change}"
 
 
 def render(result: dict, doc: str) -> None:
@@ -607,8 +682,28 @@ def render(result: dict, doc: str) -> None:
                    f"{_wdl(v['vs_scripted'])} | {_rate(v['vs_scripted'])} | {_wdl(v['vs_learners'])} | "
                    f"{_rate(v['vs_learners'])} | {REPORT_002[v['learner']] if v['variant'] == 'main' else ''} | "
                    f"{v['wall_s_max'] / 60:.1f} |")
-    out += ["", "## Verdict", ""] + [line if line.startswith("- ") else f"{line}\n" for line in verdict(data["learners"])]
+    ranked = s.get("tournament_variants", ["main"])
+    out += ["", "## Verdict", ""] + [line if line.startswith("- ") else f"{line}\n" for line in
+                                     verdict(data["learners"], ranked)]
     out += [""]
+    broken = [v for v in data["learners"].values() if v.get("broken")]
+    if broken and s.get("broken"):
+        n = s["broken_games_per_side"]
+        out += ["## A broken teammate", "",
+                f"Every tournament run against each built-in team, {n} seeded games a side, with one of its own "
+                "players' drive dead from the kickoff (`dead(<side>_<role>)`: the player cannot move); the healthy "
+                "records are the tournament's. W–D–L pooled over seeds.", "",
+                "| team | variant | " + " | ".join(f"{c} vs {o}" for c in ["healthy"] + [f"{r} dead" for r in s["broken"]]
+                                                    for o in ("random", "scripted")) + " |",
+                "|---|---|" + "---:|" * (2 * (1 + len(s["broken"])))]
+        rows = [(NAMES[v["learner"]], v["variant"], v, v["broken"]) for v in broken]
+        if data.get("scripted", {}).get("healthy"):
+            rows.append(("scripted", "", data["scripted"]["healthy"], data["scripted"]["broken"]))
+        for name, variant, healthy, dead in rows:
+            cells = [_wdl(healthy[f"vs_{o}"]) for o in ("random", "scripted")]
+            cells += [_wdl(dead[role][f"vs_{o}"]) for role in s["broken"] for o in ("random", "scripted")]
+            out.append(f"| {name} | {variant} | " + " | ".join(cells) + " |")
+        out += [""] + [f"{line}\n" for line in broken_lines(data["learners"], data.get("scripted", {}))]
     out += ["## Runs", "", "| run | env steps/s | wall (min) | episodes | final Elo | vs random | vs scripted | rating (μ) |",
             "|---|---:|---:|---:|---:|---:|---:|---:|"]
     for name, r in data["runs"].items():
@@ -617,11 +712,27 @@ def render(result: dict, doc: str) -> None:
         out.append(f"| {name} | {r['env_steps_per_s']:.0f} | {r['wall_s'] / 60:.1f} | {r['episodes']} | {elo} | "
                    f"{_wdl(r['vs_random'])} | {_wdl(r['vs_scripted'])} | {rating} |")
     os.makedirs(os.path.dirname(doc) or ".", exist_ok=True)
-    heatmap = data["tournament"].get("heatmap")
-    if heatmap and os.path.exists(heatmap):  # the figure goes beside the page, to be committed with it
-        figure = os.path.splitext(doc)[0] + "_win_rates.png"
-        shutil.copyfile(heatmap, figure)
-        out += ["", "## Tournament", "", f"![win rates of every pairing]({os.path.basename(figure)})", ""]
+    for variant, tournament in data.get("tournaments", {}).items():
+        heatmap = tournament.get("heatmap")
+        out += ["", f"## Tournament: `{variant}`", "", "| team | mu | sigma | ordinal |", "|---|---:|---:|---:|"]
+        for team, r in sorted(tournament["ratings"].items(), key=lambda kv: -kv[1]["ordinal"]):
+            out.append(f"| {team} | {r['mu']:.2f} | {r['sigma']:.2f} | {r['ordinal']:.2f} |")
+        out += ["", "Ratings: OpenSkill's Plackett–Luce model over the games in their seeded order (ordinal = mu − 3 sigma)."]
+        if heatmap and os.path.exists(heatmap):  # the figure goes beside the page, to be committed with it
+            figure = os.path.splitext(doc)[0] + f"_{variant}_win_rates.png"
+            shutil.copyfile(heatmap, figure)
+            out += ["", f"![win rates of every pairing]({os.path.basename(figure)})"]
+        videos = {k: v for k, v in tournament.get("videos", {}).items() if os.path.exists(v)}
+        if videos:  # small (about 0.1 MB a game): copied beside the page too
+            folder = os.path.splitext(doc)[0] + f"_videos_{variant}"
+            shutil.rmtree(folder, ignore_errors=True)
+            os.makedirs(folder)
+            links = []
+            for pairing, path in videos.items():
+                shutil.copyfile(path, os.path.join(folder, os.path.basename(path)))
+                links.append(f"[{pairing}]({os.path.basename(folder)}/{os.path.basename(path)})")
+            out += ["", "Each pairing's first game: " + ", ".join(links) + "."]
+        out += [""]
     with open(doc, "w") as f:
         f.write("\n".join(out) + "\n")
 

@@ -56,8 +56,8 @@ def test_verdicts_follow_the_intervals():
 def test_a_tiny_study_trains_plays_and_renders(tmp_path):
     out, doc = tmp_path / "runs", tmp_path / "docs" / "soccer.md"
     common = ["--learners", "ppo", "--seeds", "0", "--steps", "200", "--games", "1", "--jobs", "1",
-              "--out", str(out), "--results-dir", str(tmp_path), "--doc", str(doc), "--no-video",
-              "--evals", "0", "--eval-episodes", "1", "--archive", ""]
+              "--out", str(out), "--results-dir", str(tmp_path), "--doc", str(doc),
+              "--evals", "0", "--eval-episodes", "1", "--archive", "", "--broken-games", "1"]
     soccer_study.main(common + ["--variants", "main", "sparse"])
     data = json.load(open(tmp_path / "soccer_study.json"))["data"]
     assert set(data["runs"]) == {"ppo__main__s0", "ppo__sparse__s0"}
@@ -65,6 +65,11 @@ def test_a_tiny_study_trains_plays_and_renders(tmp_path):
     # the tournament: ppo, scripted, random; one game per side against each of the other two
     assert sum(main["vs_random"][k] for k in ("won", "drawn", "lost")) == 2
     assert sum(data["runs"]["ppo__sparse__s0"]["vs_scripted"][k] for k in ("won", "drawn", "lost")) == 2
+    # the broken-teammate round: the tournament run and the scripted team, one game a side per role
+    for role in ("striker", "goalie"):
+        assert sum(main["broken"][role]["vs_scripted"][k] for k in ("won", "drawn", "lost")) == 2
+        assert sum(data["scripted"]["broken"][role]["vs_random"][k] for k in ("won", "drawn", "lost")) == 2
+    assert data["runs"]["ppo__sparse__s0"]["broken"] is None and data["settings"]["tournament_variants"] == ["main"]
     config = json.load(open(os.path.join(main["run_dir"], "config.json")))
     assert config["RunConfig"]["mode"] == "independent"  # per-role
     assert config["SelfPlayConfig"]["curriculum_advance"] == 10.0 and config["SelfPlayConfig"]["random_ratio"] == 0.5
@@ -73,7 +78,12 @@ def test_a_tiny_study_trains_plays_and_renders(tmp_path):
     assert "shaping" not in sparse["EnvConfig"]["env_kwargs"] and sparse["SelfPlayConfig"]["curriculum_advance"] == 0
     text = doc.read_text()
     assert "## Table 1, again" in text and "| PPO | main |" in text and "## Verdict" in text
-    assert (tmp_path / "docs" / "soccer_win_rates.png").exists()
+    assert (tmp_path / "docs" / "soccer_main_win_rates.png").exists() and "## Tournament: `main`" in text
+    videos = tmp_path / "docs" / "soccer_videos_main"
+    assert sorted(p.name for p in videos.iterdir()) == ["ppo__main__s0_vs_random.mp4", "ppo__main__s0_vs_scripted.mp4",
+                                                       "scripted_vs_random.mp4"]
+    assert "(soccer_videos_main/scripted_vs_random.mp4)" in text
+    assert "## A broken teammate" in text and "| scripted |  |" in text and "with its goalie's drive dead" in text
     # finished runs are reused; a run of another budget is not
     mtime = os.path.getmtime(os.path.join(main["run_dir"], "summary.txt"))
     soccer_study.main(common + ["--variants", "main", "--train-only"])
@@ -178,3 +188,29 @@ def test_a_run_from_before_an_option_existed_is_still_the_same_run(tmp_path):
     older["SelfPlayConfig"]["demo_games"] = 60  # set, unlike the recipe
     write(older)
     assert soccer_study.finished("ppo", "main", 0, args) is None and not run_dir.exists()
+
+
+def test_the_broken_round_kills_the_named_teams_own_player_on_either_side(monkeypatch):
+    from baselines import tournament
+
+    calls = []
+    real = tournament.play_games
+
+    def spy(matches, env_kwargs=None, faults=None):
+        calls.append((list(matches), faults))
+        return real(matches, env_kwargs, faults)
+
+    monkeypatch.setattr(tournament, "play_games", spy)
+    monkeypatch.setattr(soccer_study, "MAX_CYCLES", 40)
+    games = soccer_study.matches_against({"mine": "scripted"}, ["random"], 2, 5, 1, broken="goalie")
+    assert [(g.blue, g.purple, g.seed) for g in games] == [("mine", "random", 5), ("random", "mine", 5),
+                                                           ("mine", "random", 6), ("random", "mine", 6)]
+    by_fault = {tuple(f): m for m, f in calls}
+    assert by_fault[("dead(blue_goalie)",)] == [("scripted", "random", 5), ("scripted", "random", 6)]
+    assert by_fault[("dead(purple_goalie)",)] == [("random", "scripted", 5), ("random", "scripted", 6)]
+    # the same games as played by hand with the fault named
+    by_hand = real([("random", "scripted", 6)], {"max_cycles": 40}, ["dead(purple_goalie)"])[0]
+    assert (games[3].goals_blue, games[3].goals_purple, games[3].steps) == (by_hand.goals_blue, by_hand.goals_purple,
+                                                                            by_hand.steps)
+    healthy = soccer_study.matches_against({"mine": "scripted"}, ["random"], 1, 5, 1)
+    assert calls[-1][1] is None and len(healthy) == 2

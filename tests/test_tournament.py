@@ -1,6 +1,8 @@
 """Tournament bookkeeping (against games tallied by hand and statsmodels' Wilson interval), the
 schedule, ratings, and games between the built-in teams."""
 
+import os
+
 import numpy as np
 import pytest
 
@@ -131,3 +133,13 @@ def test_teams_meet_only_on_the_observations_they_trained_on(monkeypatch):
                                                            "max_cycles": 300}
     with pytest.raises(ValueError, match="different soccer observations"):
         tournament.env_options(["a", "c"], 400)
+
+
+def test_videos_only_of_the_pairings_among_video_teams(tmp_path):
+    summary = T.run_tournament(["scripted", "random", "random"], 1, str(tmp_path), max_cycles=20,
+                               video_teams=["scripted", "random (2)"])
+    assert list(summary["videos"]) == ["scripted vs random (2)"]
+    assert [p.name for p in (tmp_path / "videos").iterdir()] == [os.path.basename(summary["videos"]["scripted vs random (2)"])]
+    assert sum(r["games"] for r in summary["standings"]) == 3 * 2 * 2  # every pairing still plays
+    with pytest.raises(ValueError, match="not among the teams"):
+        T.run_tournament(["scripted", "random"], 1, str(tmp_path / "x"), video_teams=["ppo"])
