@@ -186,7 +186,9 @@ def test_a_resumed_run_does_not_clone_again(tmp_path):
                     progress=False, eval_episodes=1, resume=os.path.join(first, "checkpoints", "step_32.zip"))
     resumed = ppo.train(ppo.PPOConfig(n_steps=16, batch_size=32, n_epochs=1), env, run,
                         SelfPlayConfig(self_play=True, demo_games=1, demo_epochs=1))
-    assert "demonstrations:" not in open(os.path.join(resumed, "summary.txt")).read()
+    summary = open(os.path.join(resumed, "summary.txt")).read()
+    assert "cloned for" not in summary  # it keeps the demonstrations in its loss, collected again
+    assert "collected again for the policies' loss (weight 1)" in summary
 
 
 def test_demonstrations_need_the_scripted_soccer_team_and_an_sb3_learner(tmp_path):
@@ -218,7 +220,6 @@ def test_demonstrations_need_the_scripted_soccer_team_and_an_sb3_learner(tmp_pat
 def test_the_off_policy_actors_log_likelihood_by_hand(name):
     """MADDPG: the sum over branches of each branch's log-softmax at the choice; MAAC: the
     log-softmax of the joint categorical at the row-major index of the three choices."""
-    import copy
     import importlib
 
     import torch
@@ -368,3 +369,70 @@ def test_a_resumed_off_policy_run_collects_its_demonstrations_again(tmp_path):
     resumed = run("resumed", os.path.join(tmp_path, "first", "checkpoints", "step_20.zip"))
     assert "collected again for the actors' loss (weight 1)" in resumed and "cloned for" not in resumed
     assert "critics learned alone" not in resumed  # past demo_critic_steps already
+
+
+def _cartpole_ppo(seed=0, **kwargs):
+    import gymnasium
+    from stable_baselines3 import PPO
+
+    return PPO("MlpPolicy", gymnasium.make("CartPole-v1"), seed=seed, device="cpu", verbose=0,
+               policy_kwargs={"net_arch": [16]}, **kwargs)
+
+
+def test_the_demonstration_gradient_is_the_weighted_likelihood_by_hand():
+    """``zero_grad`` of the wrapped optimiser leaves the gradient of weight × the mean negative
+    log-likelihood of one seeded minibatch, the logits composed here from the policy's layers; the
+    rest is the optimiser's (learning-rate schedule, state), and a copy of the policy (a frozen
+    self-play opponent) gets the plain optimiser."""
+    import copy
+
+    import torch
+
+    policy = _cartpole_ppo().policy
+    rng = np.random.default_rng(0)
+    obs = rng.normal(size=(300, 4)).astype(np.float32)
+    actions = rng.integers(0, 2, size=300)
+    inner = policy.optimizer
+    wrapped = demonstrations.DemonstrationGradient.install(policy, obs, actions, 0.5, seed=7)
+    assert policy.optimizer is wrapped and wrapped.optimizer is inner
+    assert isinstance(copy.deepcopy(policy).optimizer, torch.optim.Adam)
+    wrapped.zero_grad()
+    got = [None if p.grad is None else p.grad.clone() for p in policy.parameters()]
+    inner.zero_grad()
+    index = torch.randint(300, (demonstrations.BATCH_SIZE,), generator=torch.Generator().manual_seed(7))
+    x = torch.as_tensor(obs[index.numpy()])
+    logits = policy.action_net(policy.mlp_extractor.forward_actor(policy.extract_features(x, policy.pi_features_extractor)))
+    chosen = torch.log_softmax(logits, -1).gather(1, torch.as_tensor(actions[index.numpy()]).view(-1, 1))
+    (-0.5 * chosen.mean()).backward()
+    for g, p in zip(got, policy.parameters()):
+        expected = torch.zeros_like(p) if p.grad is None else p.grad  # the value head has no part in it
+        torch.testing.assert_close(g if g is not None else torch.zeros_like(p), expected)
+    wrapped.param_groups[0]["lr"] = 0.125
+    assert inner.param_groups[0]["lr"] == 0.125 and wrapped.state_dict() == inner.state_dict()
+    assert demonstrations.DemonstrationGradient.install(policy, obs, actions, 1.0, seed=0).optimizer is inner  # once
+    with pytest.raises(ValueError, match="weight"):
+        demonstrations.DemonstrationGradient(inner, policy, obs, actions, 0.0, seed=0)
+
+
+def test_ppo_with_kept_demonstrations_learns_them_beside_its_own_loss():
+    """The same PPO run (seeded) with and without the demonstrations in its loss: with them, its
+    policy takes the taught action on the demonstrations' states; every gradient step drew them."""
+    import torch
+
+    rng = np.random.default_rng(1)
+    obs = rng.normal(scale=0.5, size=(400, 4)).astype(np.float32)
+    actions = (obs[:, 2] > 0).astype(np.int64)  # a rule the task's own reward does not teach
+    runs = {}
+    for kept in (False, True):
+        model = _cartpole_ppo(seed=3, n_steps=128, batch_size=64, n_epochs=4, learning_rate=3e-3)
+        if kept:
+            wrapped = demonstrations.DemonstrationGradient.install(model.policy, obs, actions, 2.0, seed=0)
+            calls = []
+            original = wrapped.demo_loss
+            wrapped.demo_loss = lambda: calls.append(1) or original()
+        model.learn(128 * 8)
+        with torch.no_grad():
+            _, log_prob, _ = model.policy.evaluate_actions(torch.as_tensor(obs), torch.as_tensor(actions))
+        runs[kept] = float(log_prob.exp().mean())
+    assert len(calls) == 8 * 4 * (128 // 64)  # rollouts × epochs × minibatches
+    assert runs[True] > 0.65 and runs[True] > runs[False] + 0.15  # measured 0.71 and 0.52

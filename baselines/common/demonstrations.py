@@ -19,6 +19,10 @@ student on observations), here with the scripted heuristics as the teacher.
 * :func:`clone` fits an SB3 policy's action distribution to them (maximum likelihood, Adam; the
   value network too when given :func:`discounted_returns`, else untouched); :func:`clone_learner` fits the actors of MADDPG or MAAC (their
   ``demo_log_prob``) and copies them into the target actors, the critics untouched.
+* :class:`DemonstrationGradient` keeps the demonstrations in an SB3 learner's loss (PPO, A2C):
+  every gradient step of its optimiser also descends ``weight`` × the policy's negative
+  log-likelihood of a minibatch of them, DAPG's demonstration-augmented policy gradient
+  (Rajeswaran et al. 2018), as MADDPG's and MAAC's ``keep_demonstrations`` do for their actors.
 * :func:`warm_start` (:func:`warm_start_run` from a run's configs) does both for an SB3 model, a
   per-role team or one of the package's learners and returns a line for the run's summary (with the seconds it took, which the run's own wall time, counted from its first
   step, leaves out).
@@ -221,6 +225,57 @@ def clone_learner(learner, data: dict, epochs: int, seed: int) -> list[dict]:
     return fits
 
 
+class DemonstrationGradient:
+    """An SB3 policy's optimiser (``policy.optimizer``, wrapped in place by :meth:`install`) whose
+    every ``zero_grad`` leaves the gradient of ``weight`` × the policy's mean negative
+    log-likelihood of one minibatch (:data:`BATCH_SIZE`, drawn with its own seeded generator) of
+    the demonstrations: SB3's PPO and A2C call ``zero_grad``, ``loss.backward()``, clip and ``step``
+    once per gradient step, so each step descends their loss plus the demonstrations' (DAPG's
+    augmented gradient, Rajeswaran et al. 2018; the clipping sees both). Everything else, its
+    ``state_dict`` and ``param_groups`` (SB3's learning-rate schedule) included, is the optimiser's."""
+
+    def __init__(self, optimizer, policy, obs: np.ndarray, actions: np.ndarray, weight: float, seed: int):
+        import torch
+
+        if len(obs) == 0:
+            raise ValueError("no demonstrations to keep")
+        if not weight > 0:
+            raise ValueError(f"weight must be > 0, got {weight}")
+        self.optimizer, self.policy, self.weight = optimizer, policy, float(weight)
+        self.obs = torch.as_tensor(obs, dtype=torch.float32, device=policy.device)
+        self.actions = torch.as_tensor(actions, device=policy.device)
+        self.generator = torch.Generator().manual_seed(seed)
+
+    @classmethod
+    def install(cls, policy, obs: np.ndarray, actions: np.ndarray, weight: float, seed: int) -> "DemonstrationGradient":
+        """Wrap ``policy.optimizer`` (once: a wrapped one is unwrapped first)."""
+        inner = policy.optimizer.optimizer if isinstance(policy.optimizer, cls) else policy.optimizer
+        policy.optimizer = cls(inner, policy, obs, actions, weight, seed)
+        return policy.optimizer
+
+    def demo_loss(self):
+        import torch
+
+        index = torch.randint(len(self.obs), (BATCH_SIZE,), generator=self.generator).to(self.obs.device)
+        _, log_prob, _ = self.policy.evaluate_actions(self.obs[index], self.actions[index])
+        return -self.weight * log_prob.mean()
+
+    def zero_grad(self, set_to_none: bool = True) -> None:
+        self.optimizer.zero_grad(set_to_none=set_to_none)
+        self.demo_loss().backward()
+
+    def __getattr__(self, name):  # step, state_dict, load_state_dict, param_groups, ...
+        if name == "optimizer":  # not yet set (copying, unpickling): no recursion
+            raise AttributeError(name)
+        return getattr(self.optimizer, name)
+
+    def __deepcopy__(self, memo):
+        """A copy of the policy (a frozen self-play opponent) does not train: the plain optimiser."""
+        import copy
+
+        return copy.deepcopy(self.optimizer, memo)
+
+
 def _line(games: int, noise: float, epochs: int, names, fits, seconds: float, kept: str = "") -> str:
     parts = [f"{name}: {fit['samples']} samples, NLL {fit['nll']:.3f}"
              + (f", teacher's action {fit['accuracy']:.1%}" if "accuracy" in fit else "")
@@ -244,10 +299,11 @@ def warm_start(models, shared: bool, env_id: str, env_kwargs: dict, agents, oppo
                clone_actors: bool = True) -> str:
     """Behaviour-clone the scripted team into ``models``: SB3 models (one for every slot with
     ``shared``, else one per slot, in ``agents`` order; with ``value`` their value networks learn
-    the demonstrations' returns at the model's ``gamma``), or one of the package's learners
+    the demonstrations' returns at the model's ``gamma``; with ``keep_weight`` each keeps its
+    demonstrations in its loss, :class:`DemonstrationGradient`), or one of the package's learners
     (``models`` that learner alone, see :func:`clone_learner`), which with ``keep_weight`` also
-    keeps the demonstrations for its actors' loss (``keep_demonstrations``; ``clone_actors=False``:
-    only that); the summary line."""
+    keeps the demonstrations for its actors' loss (``keep_demonstrations``). ``clone_actors=False``
+    (a resumed run) only keeps them; the summary line."""
     import time
 
     if not env_id.startswith("soccer"):
@@ -266,10 +322,18 @@ def warm_start(models, shared: bool, env_id: str, env_kwargs: dict, agents, oppo
             return (f"demonstrations: {games} games of the scripted team collected again for the actors' loss "
                     f"(weight {keep_weight:g}); took {time.time() - start:.1f} s")
         return _line(games, noise, epochs, agents, fits, time.time() - start, kept)
-    fits = []
+    fits, kept = [], []
     for i, model in enumerate(models):
         rows = slice(None) if shared else data["slot"] == i
-        returns = discounted_returns(data, model.gamma)[rows] if value else None
-        fits.append(clone(model.policy, data["obs"][rows], data["actions"][rows], epochs, seed + i, returns))
+        if clone_actors:
+            returns = discounted_returns(data, model.gamma)[rows] if value else None
+            fits.append(clone(model.policy, data["obs"][rows], data["actions"][rows], epochs, seed + i, returns))
+        if keep_weight:
+            DemonstrationGradient.install(model.policy, data["obs"][rows], data["actions"][rows], keep_weight, seed + i)
+            kept.append(len(data["obs"][rows]))
+    note = f"; kept in the policies' loss (weight {keep_weight:g}, {'/'.join(map(str, kept))} rows)" if keep_weight else ""
+    if not clone_actors:
+        return (f"demonstrations: {games} games of the scripted team collected again for the policies' loss "
+                f"(weight {keep_weight:g}); took {time.time() - start:.1f} s")
     names = ["shared policy"] if shared else agents
-    return _line(games, noise, epochs, names, fits, time.time() - start)
+    return _line(games, noise, epochs, names, fits, time.time() - start, note)

@@ -140,12 +140,15 @@ def train_sb3(algo_cls, algo_name: str, algo_cfg, env_cfg: EnvConfig, run_cfg: R
                                    policy_kwargs=policy_kwargs, verbose=0, **hyper) for i in range(base.n_agents)])
         joint_result = lambda: lockstep.result  # noqa: E731  (model 0's callback reads the joint step)
     demo_note = None
-    if selfplay.demo_games and not run_cfg.resume:  # before the pool's first snapshot: it is the clone
+    # before the pool's first snapshot: it is the clone; a resumed run only keeps the demonstrations
+    # in its loss again (they are not in the checkpoint)
+    if selfplay.demo_games and (not run_cfg.resume or selfplay.demo_bc_weight):
         from baselines.common.demonstrations import warm_start_run
 
         try:
             models = [model] if run_cfg.mode == "shared" else model.models
-            demo_note = warm_start_run(models, run_cfg.mode == "shared", env_cfg, run_cfg, selfplay, base.layout)
+            demo_note = warm_start_run(models, run_cfg.mode == "shared", env_cfg, run_cfg, selfplay, base.layout,
+                                       clone_actors=not run_cfg.resume)
         except BaseException:
             venv.close()
             raise

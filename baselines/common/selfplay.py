@@ -89,9 +89,10 @@ class SelfPlayConfig:
     demo_critic_steps: int = option(50_000, "demonstrations, MADDPG/MAAC: env steps from the start in which the cloned "
                                     "actors act and only the critics learn (an untrained critic's gradient would "
                                     "undo the clone before it knows the clone's values)", low=0)
-    demo_bc_weight: float = option(1.0, "demonstrations, MADDPG/MAAC: weight of the demonstrations' negative "
-                                   "log-likelihood in the actors' loss throughout training (DAPG, TD3+BC; keeps the "
-                                   "actors near the clone while the critics' gradient improves them; 0: off)", low=0.0)
+    demo_bc_weight: float = option(1.0, "demonstrations: weight of the demonstrations' negative log-likelihood in "
+                                   "the policies' (PPO, A2C: every gradient step) or actors' (MADDPG, MAAC) loss "
+                                   "throughout training (DAPG, TD3+BC; keeps them near the clone while the learner's "
+                                   "own gradient improves them; 0: off)", low=0.0)
     demo_value: bool = option(False, "demonstrations, PPO/A2C: also fit the value network to their discounted "
                               "returns (the run's rewards and gamma), so the critic starts knowing the clone's games")
 
