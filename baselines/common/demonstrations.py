@@ -285,6 +285,11 @@ def _line(games: int, noise: float, epochs: int, names, fits, seconds: float, ke
             + "; ".join(parts) + kept + f"; took {seconds:.1f} s (before the run's wall time)")
 
 
+def _again(games: int, weight: float, whose: str, seconds: float) -> str:
+    return (f"demonstrations: {games} games of the scripted team collected again for the {whose} loss "
+            f"(weight {weight:g}); took {seconds:.1f} s")
+
+
 def warm_start_run(models, shared: bool, env_cfg, run_cfg, selfplay, layout, clone_actors: bool = True) -> str:
     """:func:`warm_start` as a run does it: its env, seed and ``SelfPlayConfig`` demonstration
     options, its slot ``layout`` (the runner's ``PettingZooVecEnv.layout``). ``clone_actors=False``
@@ -319,8 +324,7 @@ def warm_start(models, shared: bool, env_id: str, env_kwargs: dict, agents, oppo
             models.keep_demonstrations(x, y, keep_weight)
             kept = f"; kept in the actors' loss (weight {keep_weight:g}, {x.shape[1]} per agent)"
         if fits is None:
-            return (f"demonstrations: {games} games of the scripted team collected again for the actors' loss "
-                    f"(weight {keep_weight:g}); took {time.time() - start:.1f} s")
+            return _again(games, keep_weight, "actors'", time.time() - start)
         return _line(games, noise, epochs, agents, fits, time.time() - start, kept)
     fits, kept = [], []
     for i, model in enumerate(models):
@@ -333,7 +337,6 @@ def warm_start(models, shared: bool, env_id: str, env_kwargs: dict, agents, oppo
             kept.append(len(data["obs"][rows]))
     note = f"; kept in the policies' loss (weight {keep_weight:g}, {'/'.join(map(str, kept))} rows)" if keep_weight else ""
     if not clone_actors:
-        return (f"demonstrations: {games} games of the scripted team collected again for the policies' loss "
-                f"(weight {keep_weight:g}); took {time.time() - start:.1f} s")
+        return _again(games, keep_weight, "policies'", time.time() - start)
     names = ["shared policy"] if shared else agents
     return _line(games, noise, epochs, names, fits, time.time() - start, note)
