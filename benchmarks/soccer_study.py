@@ -28,8 +28,9 @@ wall time, and the rendered page states the longest), in one of the :data:`VARIA
 * ``demos`` — training starts from a behaviour clone of the scripted team (``demo_games`` 120,
   :mod:`baselines.common.demonstrations`; PPO's and A2C's value networks also fitted to the
   demonstrations' returns, ``demo_value``; MADDPG's and MAAC's critics trained alone for
-  ``demo_critic_steps`` first, and the demonstrations kept in their actors' loss): what a warm
-  start from the heuristics changes. Its wall time includes the cloning.
+  ``demo_critic_steps`` first; every learner keeps the demonstrations in its policies' loss,
+  ``demo_bc_weight`` 1): what a warm start from the heuristics changes. Its wall time includes
+  the cloning.
 
 Then each tournament variant's runs, the scripted team and the random team meet in a tournament
 of their own (:func:`baselines.tournament.run_tournament`: ``--games`` seeded games per pair and
