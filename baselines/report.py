@@ -20,6 +20,11 @@ Metrics (pure functions, on per-episode training returns in the order the episod
 * from the rollouts: forward distance travelled and control cost actually applied
   (``0.5 · Σ applied²`` per episode), torso x–y paths.
 
+Fault times compare at equal training after the fault: the claim "a later fault adapts better"
+compares the return / pre-fault return ratio ``T`` − (the latest fault time) env steps after each
+fault time (the final ratio of the latest), not the final ratios, which would give an earlier
+fault more steps to recover.
+
 A "never" recovery counts as the number of episodes the trial had after its fault (a censored
 value) in the IQM, and the share of seeds that recovered is given beside it. Verdicts on the
 report's claims follow one rule: a probability of improvement whose 95% interval lies above 0.5
@@ -396,6 +401,30 @@ def _table(header: list[str], rows: list[list]) -> str:
     return "\n".join(lines)
 
 
+_CLAIM = re.compile(r"^(?P<claim>.*?) \((?P<case>[^()]*)\)$")
+#: the order the summary lists verdicts in
+_VERDICT_ORDER = ("supported", "contradicted", "undecided at this budget")
+
+
+def claim_summary(verdicts: list[list]) -> str:
+    """One line per claim of the verdict table (``[experiment, "claim (case)", p, verdict]`` rows,
+    the case being the learner and the leg): which cases support it, contradict it, or leave it
+    undecided; the plain answer per claim over the learners."""
+    claims: dict[tuple[str, str], dict[str, list[str]]] = {}
+    for exp, name, _p, v in verdicts:
+        m = _CLAIM.match(name)
+        claim, case = (m["claim"], m["case"]) if m else (name, "")
+        key = "too few seeds" if v.startswith("too few seeds") else v
+        claims.setdefault((exp, claim), {}).setdefault(key, []).append(case)
+    lines = []
+    for (exp, claim), by in claims.items():
+        n = sum(len(c) for c in by.values())
+        order = list(_VERDICT_ORDER) + sorted(k for k in by if k not in _VERDICT_ORDER)
+        parts = [f"{k} in {len(by[k])} of {n} ({'; '.join(by[k])})" for k in order if k in by]
+        lines.append(f"- {exp}, **{claim}**: " + ", ".join(parts) + ".")
+    return "\n".join(lines)
+
+
 def _img(path: str, base: str, alt: str) -> str:
     return f"![{alt}]({os.path.relpath(path, base)})"
 
@@ -438,14 +467,16 @@ def _recovery_cell(metrics: list[dict]) -> str:
     return f"{fmt(_stat_or_none(censored))} ({recovered}/{len(defined)} recovered)"
 
 
-def _fault_metrics_by_seed(exp: Experiment, trials: dict, at: int, window: int) -> dict:
-    """:func:`fault_metrics` of each seed's trial, split at env step ``at``; a trial with fewer
-    than ``window`` episodes on a side (a tiny budget) is left out."""
+def _fault_metrics_by_seed(exp: Experiment, trials: dict, at: int, window: int, span: int | None = None) -> dict:
+    """:func:`fault_metrics` of each seed's trial, split at env step ``at`` (with ``span``, only the
+    episodes up to ``span`` env steps after the fault count as after it); a trial with fewer than
+    ``window`` episodes on a side (a tiny budget) is left out."""
     out = {}
     for seed, tid in trials.items():
         steps, returns = exp.history(tid)
-        if (steps <= at).sum() >= window and (steps > at).sum() >= window:
-            out[seed] = fault_metrics(returns[steps <= at], returns[steps > at], window)
+        after = (steps > at) & (steps <= at + span) if span is not None else steps > at
+        if (steps <= at).sum() >= window and after.sum() >= window:
+            out[seed] = fault_metrics(returns[steps <= at], returns[after], window)
     return out
 
 
@@ -454,7 +485,10 @@ def malfunction_section(exp: Experiment, window: int = WINDOW) -> tuple[str, dic
     T = exp.budget["steps"]
     fault_steps = exp.budget["fault_steps"]
     rows, finals = [], {}
-    ratio = {}  # (algo, leg, N) -> {seed: final_ratio}
+    # (algo, leg, N) -> {seed: return / pre-fault return, the same env steps after every fault time
+    # (the span the latest fault leaves): the fault times compare at equal training after the fault
+    ratio = {}
+    span = T - max(fault_steps)
     for algo in exp.algos:
         healthy = _by_seed(exp, arm="healthy", algo=algo)
         groups = [("healthy", [exp.history(t) for t in healthy.values()])]
@@ -463,7 +497,8 @@ def malfunction_section(exp: Experiment, window: int = WINDOW) -> tuple[str, dic
             for at in fault_steps:
                 trials = _by_seed(exp, arm="malfunction", algo=algo, leg=leg, fault_step=at)
                 metrics = _fault_metrics_by_seed(exp, trials, at, window)
-                ratio[(algo, leg, at)] = {s: m["final_ratio"] for s, m in metrics.items()}
+                ratio[(algo, leg, at)] = {s: m["final_ratio"] for s, m in
+                                          _fault_metrics_by_seed(exp, trials, at, window, span).items()}
                 finals[(algo, leg, at)] = {s: m["final"] for s, m in metrics.items()}
                 groups.append((f"dead({leg}) at {at}", [exp.history(t) for t in trials.values()]))
                 ms = list(metrics.values())
@@ -526,7 +561,8 @@ def malfunction_section(exp: Experiment, window: int = WINDOW) -> tuple[str, dic
                            ratio.get((algo, leg, early), {}))
                 if c:
                     help_word = {"supported": "helps", "contradicted": "hurts"}.get(c[1], "neither clearly helps nor hurts")
-                    lines.append(f"- **{algo}**, dead {leg}: P(final/pre with the fault at {late} > at {early}) = "
+                    lines.append(f"- **{algo}**, dead {leg}: P(return / pre-fault return {span} env steps after "
+                                 f"the fault, fault at {late} > at {early}) = "
                                  f"{fmt(c[0])}: longer healthy training {help_word} adaptation ({c[1]}).")
         for leg in ("leg_1", "leg_2"):
             c = _claim(claims, f"healthy pre-training beats training with the fault ({algo}, {leg})",
@@ -569,11 +605,15 @@ def rewards_section(exp: Experiment, window: int = WINDOW) -> tuple[str, dict]:
                          fmt(_stat_or_none([np.mean(e["ctrl_costs"]) for e in evs]))])
         c = _claim(claims, f"R2 moves farther than R1 ({algo})", dist["PAPER_R2"], dist["PAPER_R1"])
         if c:
-            moving = iqm_ci(list(dist["PAPER_R2"].values()))
-            moves = ("moves" if moving[1] > STANDING_STILL_M else
-                     "stands still" if moving[2] < STANDING_STILL_M else "undecided between moving and standing still")
-            lines.append(f"- **{algo}**: P(distance under R2 > under R1) = {fmt(c[0])} ({c[1]}); under R2 the "
-                         f"torso travels {fmt(moving)} m per episode: it {moves} (threshold {STANDING_STILL_M} m).")
+            said = []
+            for preset in ("PAPER_R1", "PAPER_R2"):
+                moving = iqm_ci(list(dist[preset].values()))
+                moves = ("it moves" if moving[1] > STANDING_STILL_M else
+                         "it stands still" if moving[2] < STANDING_STILL_M else
+                         "moving or standing still is undecided")
+                said.append(f"under {preset[-2:]} the torso travels {fmt(moving)} m per episode: {moves}")
+            lines.append(f"- **{algo}**: P(distance under R2 > under R1) = {fmt(c[0])} ({c[1]}); "
+                         + "; ".join(said) + f" (threshold {STANDING_STILL_M} m).")
         groups = [(preset, [exp.history(t) for t in arms[preset].values()]) for preset in arms]
         if any(c for _, c in groups):
             figs.append(_img(_curves_figure(os.path.join(exp.path, f"curves_{algo}.png"),
@@ -773,7 +813,8 @@ def write_report(path: str, window: int = WINDOW, out: str | None = None) -> str
         target = os.path.join(path, "report.md")
         summary = _table(["experiment", "claim", "P(improvement) [95% CI]", "verdict"], verdicts)
         with open(target, "w") as f:
-            f.write("# Report 001's experiments\n\n## Verdicts\n\n" + summary + "\n\n"
+            f.write("# Report 001's experiments\n\n## Verdicts\n\n" + claim_summary(verdicts)
+                    + "\n\nPer learner (and leg):\n\n" + summary + "\n\n"
                     + "\n".join(re.sub(r"(!\[[^\]]*\]\()", r"\g<1>" + os.path.basename(d) + "/", p)
                                 for d, p in zip(dirs, parts)) + "\n" + compute_section(exps))
     if out:

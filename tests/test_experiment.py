@@ -110,6 +110,38 @@ def test_fault_metrics_on_a_hand_made_curve():
         R.fault_metrics([1.0] * 3, [1.0] * 4, window=4)
 
 
+def test_the_claim_summary_counts_each_claims_verdicts_over_learners():
+    rows = [["malfunction", "front-left worse than hind leg (happo)", "0.84", "supported"],
+            ["malfunction", "front-left worse than hind leg (mqf)", "0.40", "undecided at this budget"],
+            ["malfunction", "front-left worse than hind leg (hatrpo)", "0.90", "supported"],
+            ["malfunction", "later fault adapts better (happo, leg_1)", "0.00", "contradicted"],
+            ["malfunction", "later fault adapts better (mqf, leg_1)", "0.5", "too few seeds to decide (2 < 5)"],
+            ["rewards", "R2 moves farther than R1 (maddpg)", "0.9", "supported"]]
+    lines = R.claim_summary(rows).splitlines()
+    assert lines == [
+        "- malfunction, **front-left worse than hind leg**: supported in 2 of 3 (happo; hatrpo), "
+        "undecided at this budget in 1 of 3 (mqf).",
+        "- malfunction, **later fault adapts better**: contradicted in 1 of 2 (happo, leg_1), "
+        "too few seeds in 1 of 2 (mqf, leg_1).",
+        "- rewards, **R2 moves farther than R1**: supported in 1 of 1 (maddpg)."]
+
+
+def test_fault_metrics_can_stop_a_span_after_the_fault():
+    # episodes of 10 env steps; the fault at step 50; returns 10 before, 2 right after, then 8, then 20
+    class Exp:
+        @staticmethod
+        def history(tid):
+            steps = np.arange(10, 160, 10)
+            return steps, np.array([10.0] * 5 + [2.0] * 2 + [8.0] * 4 + [20.0] * 4)
+
+    whole = R._fault_metrics_by_seed(Exp, {0: "t"}, 50, window=2)[0]
+    assert whole["pre"] == 10.0 and whole["final"] == 20.0 and whole["final_ratio"] == 2.0
+    # 60 env steps after the fault: episodes ending at 60..110, the last two of them returned 8
+    part = R._fault_metrics_by_seed(Exp, {0: "t"}, 50, window=2, span=60)[0]
+    assert part["final"] == 8.0 and part["final_ratio"] == 0.8 and part["episodes_after"] == 6
+    assert R._fault_metrics_by_seed(Exp, {0: "t"}, 50, window=2, span=10) == {}  # 1 episode < window
+
+
 def test_threshold_and_jumpstart_on_hand_made_curves():
     curve = [0, 0, 0, 4, 4, 4, 4, 8]
     assert R.episodes_to_threshold(curve, 3.0, window=2) == 5  # mean(4, 4) at episodes 4-5
