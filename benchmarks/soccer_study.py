@@ -3,14 +3,14 @@ soccer twos, then a tournament, and the verdict on the report's ranking.
 
 Report 002 trained PPO, A2C, MADDPG and MAAC by self-play for about 10,000 episodes and ranked
 them by win rate (its Table 1: A2C 0.54, MAAC 0.28, PPO 0.12, MADDPG 0.03). Here every learner
-trains ``--seeds`` seeds (3) of each tournament variant (:data:`TOURNAMENT_VARIANTS`: ``main``
-and ``demos``) and ``--ablation-seeds`` (1) of each other variant, with the package's own commands (``baselines.ppo.train``,
+trains ``--seeds`` seeds (3) of each tournament variant (:data:`TOURNAMENT_VARIANTS`: ``demos``,
+the recipe) and ``--ablation-seeds`` (1) of each other variant, with the package's own commands (``baselines.ppo.train``,
 ``baselines.a2c.train``, ``train_off_policy``), each for its learner's env-step budget
 (:data:`BUDGETS`, meant to fit issue 14's 30 minutes of one core with two runs at once,
 ``--jobs 2``; estimated from rates measured beside other work: the result records every run's
 wall time, and the rendered page states the longest), in one of the :data:`VARIANTS`:
 
-* ``main`` — the recipe: per-role policies (a striker and a goalie network: PPO and A2C with
+* ``main`` — self-play from scratch, the base every other variant changes one thing of: per-role policies (a striker and a goalie network: PPO and A2C with
   ``--mode independent``; MADDPG and MAAC always have one actor per agent), Unity's team rewards,
   the dense potential-based shaping terms ``ball_to_goal`` (0.05 per metre), ``approach_ball``
   (0.01 per metre) and ``behind_ball`` (0.05 per metre) for both roles, a kickoff curriculum (ball
@@ -30,7 +30,10 @@ wall time, and the rendered page states the longest), in one of the :data:`VARIA
   demonstrations' returns, ``demo_value``; MADDPG's and MAAC's critics trained alone for
   ``demo_critic_steps`` first; every learner keeps the demonstrations in its policies' loss,
   ``demo_bc_weight`` 1): what a warm start from the heuristics changes. Its wall time includes
-  the cloning.
+  the cloning. **The recipe**: the tournament variant by default, because it is the one the
+  measurements say works (PPO at 1M env steps, seed 0, 10 seeded games a side: ``main`` 4–16–0 and
+  1–12–7 against the random and the scripted team, seed 1 2–15–3 and 0–12–8; ``demos`` 12–8–0 and
+  4–10–6), and the one issue 14's targets are measured on.
 
 Then each tournament variant's runs, the scripted team and the random team meet in a tournament
 of their own (:func:`baselines.tournament.run_tournament`: ``--games`` seeded games per pair and
@@ -55,7 +58,7 @@ Writes ``benchmarks/results/soccer_study.json`` and renders it into
 ``docs/results/soccer_tournament.md`` (``--render`` renders an existing result only).
 
 Usage: ``python benchmarks/soccer_study.py [--learners ppo a2c maddpg maac] [--variants main demos shared sparse guard scripted]
-[--seeds 0 1 2] [--ablation-seeds 0] [--tournament-variants main demos] [--broken striker goalie] [--jobs 2] [--games 10]
+[--seeds 0 1 2] [--ablation-seeds 0] [--tournament-variants demos] [--broken striker goalie] [--jobs 2] [--games 10]
 [--archive DIR] [--render]``
 """
 
@@ -71,11 +74,11 @@ import shutil
 
 LEARNERS = ("ppo", "a2c", "maddpg", "maac")
 VARIANTS = ("main", "demos", "shared", "sparse")
-#: variants run only when named (``--variants``): what each changes from the recipe
+#: variants run only when named (``--variants``): what each changes from ``main``
 EXTRA_VARIANTS = ("guard", "scripted")
 #: variants whose runs (``--seeds`` each) meet in a tournament of their own with the built-in teams;
 #: the others' runs (``--ablation-seeds`` each) play the built-in teams only
-TOURNAMENT_VARIANTS = ("main", "demos")
+TOURNAMENT_VARIANTS = ("demos",)
 #: the roles whose drive dies in the broken-teammate round (``--broken``)
 BROKEN = ("striker", "goalie")
 ABLATIONS = {"shared": "one shared policy instead of per-role policies",
@@ -83,10 +86,10 @@ ABLATIONS = {"shared": "one shared policy instead of per-role policies",
              "guard": "the goalie shaped to guard its goal (guard_goal) instead of attacking",
              "scripted": "the scripted team drawn as the opponent a quarter of the time",
              "demos": "a warm start from a behaviour clone of the scripted team"}
-#: env steps per run, meant to fit 30 minutes of one core with two runs at once (estimates: a
-#: PPO run of 1.5M with demonstrations took 63 minutes beside three other processes, 398 env steps/s;
-#: an A2C pilot ran 1,063 env steps/s; with demonstrations beside three others MADDPG 126, MAAC 194)
-BUDGETS = {"ppo": 1_000_000, "a2c": 1_200_000, "maddpg": 300_000, "maac": 300_000}
+#: env steps per run, meant to fit 30 minutes of one core with two runs at once (measured two at
+#: once: PPO's 1M took 1,445 and 1,514 s; A2C ran ~500 env steps/s, so 1.2M took ~40 minutes and
+#: 900k fits; beside three other processes, with demonstrations, MADDPG 126 env steps/s, MAAC 194)
+BUDGETS = {"ppo": 1_000_000, "a2c": 900_000, "maddpg": 300_000, "maac": 300_000}
 #: report 002's Table 1 (win rates by self-play)
 REPORT_002 = {"a2c": 0.54, "maac": 0.28, "ppo": 0.12, "maddpg": 0.03}
 NAMES = {"ppo": "PPO", "a2c": "A2C", "maddpg": "MADDPG", "maac": "MAAC"}
@@ -571,7 +574,7 @@ def _wdl(rec: dict | None) -> str:
 def verdict(learners: dict, ranked=("main",)) -> list[str]:
     """Plain sentences on report 002's ranking and the targets, from the pooled records: for each
     of the ``ranked`` variants (those with a tournament of their own), then what each other variant
-    changes from the recipe (``main``)."""
+    changes from ``main`` (self-play from scratch, the base each of them changes one thing of)."""
     lines = []
     for variant in ranked:
         lines += _ranking(learners, variant)
@@ -644,8 +647,8 @@ def broken_lines(learners: dict, scripted: dict) -> list[str]:
     return lines
 
 
-def _compare(main: dict, other: dict, base: str = "the recipe's") -> str:
-    """How the ablation's win rate over decided games stands to the recipe's (``base``)."""
+def _compare(main: dict, other: dict, base: str = "`main`'s") -> str:
+    """How the variant's win rate over decided games stands to ``main``'s (``base``)."""
     if main["win_rate"] is None or other["win_rate"] is None:
         return f"{_rate(other)} vs {base} {_rate(main)} (too few decided games to compare)"
     if other["win_rate_ci"][1] < main["win_rate_ci"][0]:
@@ -678,12 +681,12 @@ def render(result: dict, doc: str) -> None:
         "| vs other learners (W–D–L) | win rate vs learners | report 002 | longest run (min) |",
         "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
+    ranked = s.get("tournament_variants", ["main"])
     for v in data["learners"].values():
         out.append(f"| {NAMES[v['learner']]} | {v['variant']} | {_wdl(v['vs_random'])} | {_rate(v['vs_random'])} | "
                    f"{_wdl(v['vs_scripted'])} | {_rate(v['vs_scripted'])} | {_wdl(v['vs_learners'])} | "
-                   f"{_rate(v['vs_learners'])} | {REPORT_002[v['learner']] if v['variant'] == 'main' else ''} | "
+                   f"{_rate(v['vs_learners'])} | {REPORT_002[v['learner']] if v['variant'] in ranked else ''} | "
                    f"{v['wall_s_max'] / 60:.1f} |")
-    ranked = s.get("tournament_variants", ["main"])
     out += ["", "## Verdict", ""] + [line if line.startswith("- ") else f"{line}\n" for line in
                                      verdict(data["learners"], ranked)]
     out += [""]

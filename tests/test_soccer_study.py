@@ -44,8 +44,8 @@ def test_verdicts_follow_the_intervals():
     learners["ppo__sparse"] = {**_learner("ppo", (50, 50), vs_random=(5, 5), vs_scripted=(5, 5)), "variant": "sparse"}
     text = "\n".join(soccer_study.verdict(learners))
     assert "PPO with no dense shaping and no curriculum: against random 0.50" in text
-    assert "against random 0.50 [0.24, 0.76] vs the recipe's 0.95 [0.89, 0.98]: worse (intervals apart)" in text
-    assert "against scripted 0.50 [0.24, 0.76] vs the recipe's 0.60 [0.31, 0.83]: no difference" in text
+    assert "against random 0.50 [0.24, 0.76] vs `main`'s 0.95 [0.89, 0.98]: worse (intervals apart)" in text
+    assert "against scripted 0.50 [0.24, 0.76] vs `main`'s 0.60 [0.31, 0.83]: no difference" in text
     assert "With a warm start" not in text  # no variant beats the recipe's best against the scripted team
     learners["ppo__demos"] = {**_learner("ppo", (50, 50), vs_random=(9, 0), vs_scripted=(14, 6)), "variant": "demos"}
     text = "\n".join(soccer_study.verdict(learners))
@@ -58,7 +58,7 @@ def test_a_tiny_study_trains_plays_and_renders(tmp_path):
     common = ["--learners", "ppo", "--seeds", "0", "--steps", "200", "--games", "1", "--jobs", "1",
               "--out", str(out), "--results-dir", str(tmp_path), "--doc", str(doc),
               "--evals", "0", "--eval-episodes", "1", "--archive", "", "--broken-games", "1"]
-    soccer_study.main(common + ["--variants", "main", "sparse"])
+    soccer_study.main(common + ["--variants", "main", "sparse", "--tournament-variants", "main"])
     data = json.load(open(tmp_path / "soccer_study.json"))["data"]
     assert set(data["runs"]) == {"ppo__main__s0", "ppo__sparse__s0"}
     main = data["runs"]["ppo__main__s0"]
