@@ -10,8 +10,8 @@ the recipe) and ``--ablation-seeds`` (1) of each other variant, with the package
 ``--jobs 2``; estimated from rates measured beside other work: the result records every run's
 wall time, and the rendered page states the longest), in one of the :data:`VARIANTS`:
 
-* ``main`` — self-play from scratch, the base every other variant changes one thing of: per-role policies (a striker and a goalie network: PPO and A2C with
-  ``--mode independent``; MADDPG and MAAC always have one actor per agent), Unity's team rewards,
+* ``main`` — self-play from scratch, the base every other variant changes one thing of:
+  per-role policies (a striker and a goalie network: PPO and A2C with ``--mode independent``; MADDPG and MAAC always have one actor per agent), Unity's team rewards,
   the dense potential-based shaping terms ``ball_to_goal`` (0.05 per metre), ``approach_ball``
   (0.01 per metre) and ``behind_ball`` (0.05 per metre) for both roles, a kickoff curriculum (ball
   10 m towards the opponent goal, back to the centre in 8 stages over the first half of
@@ -87,8 +87,8 @@ ABLATIONS = {"shared": "one shared policy instead of per-role policies",
              "scripted": "the scripted team drawn as the opponent a quarter of the time",
              "demos": "a warm start from a behaviour clone of the scripted team"}
 #: env steps per run, meant to fit 30 minutes of one core with two runs at once (measured two at
-#: once: PPO's 1M took 1,445 and 1,514 s; A2C ran ~500 env steps/s, so 1.2M took ~40 minutes and
-#: 900k fits; beside three other processes, with demonstrations, MADDPG 126 env steps/s, MAAC 194)
+#: once, ``main``: PPO's 1M took 1,445 and 1,514 s, A2C's 900k 1,351 s (1.2M would take ~40
+#: minutes), MADDPG's 300k 1,407 s; with demonstrations beside three others MAAC ran 194 env steps/s)
 BUDGETS = {"ppo": 1_000_000, "a2c": 900_000, "maddpg": 300_000, "maac": 300_000}
 #: report 002's Table 1 (win rates by self-play)
 REPORT_002 = {"a2c": 0.54, "maac": 0.28, "ppo": 0.12, "maddpg": 0.03}
