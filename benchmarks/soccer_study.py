@@ -11,8 +11,8 @@ the recipe) and ``--ablation-seeds`` (1) of each other variant, with the package
 wall time, and the rendered page states the longest), in one of the :data:`VARIANTS`:
 
 * ``main`` — self-play from scratch, the base every other variant changes one thing of:
-  per-role policies (a striker and a goalie network: PPO and A2C with ``--mode independent``; MADDPG and MAAC always have one actor per agent), Unity's team rewards,
-  the dense potential-based shaping terms ``ball_to_goal`` (0.05 per metre), ``approach_ball``
+  per-role policies (a striker and a goalie network: PPO and A2C with ``--mode independent``;
+  MADDPG and MAAC always have one actor per agent), Unity's team rewards, the dense potential-based shaping terms ``ball_to_goal`` (0.05 per metre), ``approach_ball``
   (0.01 per metre) and ``behind_ball`` (0.05 per metre) for both roles, a kickoff curriculum (ball
   10 m towards the opponent goal, back to the centre in 8 stages over the first half of
   training); in every variant, opponent draws are the random team half of the time
