@@ -34,6 +34,7 @@ at this budget; fewer than :data:`MIN_SEEDS` paired seeds decide nothing.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import json
 import os
@@ -201,6 +202,20 @@ def _quiet():
     warnings.filterwarnings("ignore", message="random_state is deprecated", category=FutureWarning)
 
 
+@contextlib.contextmanager
+def _seeded(seed: int):
+    """rliable's bootstraps draw their resampling indices from NumPy's global generator
+    (``np.random.choice`` in ``StratifiedBootstrap.update_indices``), whatever ``random_state`` it
+    is given: seed that generator for the call and put its state back after, so an interval is the
+    same in every process and leaves the caller's random stream alone."""
+    state = np.random.get_state()
+    np.random.seed(seed)
+    try:
+        yield
+    finally:
+        np.random.set_state(state)
+
+
 def iqm(scores) -> float:
     """rliable's interquartile mean (``metrics.aggregate_iqm``: scipy's 25% trimmed mean over all
     entries), computed without scipy's per-call overhead — the bootstrap calls it thousands of times."""
@@ -224,8 +239,9 @@ def iqm_ci(values, reps: int = REPS, seed: int = 0) -> tuple[float, float, float
 
     _quiet()
     scores = np.asarray(values, dtype=float).reshape(-1, 1)
-    point, interval = rly.get_interval_estimates(
-        {"x": scores}, lambda s: np.array([iqm(s)]), reps=reps, random_state=np.random.RandomState(seed))
+    with _seeded(seed):
+        point, interval = rly.get_interval_estimates(
+            {"x": scores}, lambda s: np.array([iqm(s)]), reps=reps, random_state=np.random.RandomState(seed))
     return float(point["x"][0]), float(interval["x"][0, 0]), float(interval["x"][1, 0])
 
 
@@ -235,8 +251,9 @@ def improvement(x, y, reps: int = REPS, seed: int = 0) -> tuple[float, float, fl
 
     _quiet()
     x, y = np.asarray(x, dtype=float).reshape(-1, 1), np.asarray(y, dtype=float).reshape(-1, 1)
-    point, interval = rly.get_interval_estimates({"p": (x, y)}, lambda a, b: np.array([poi(a, b)]), reps=reps,
-                                                 random_state=np.random.RandomState(seed))
+    with _seeded(seed):
+        point, interval = rly.get_interval_estimates({"p": (x, y)}, lambda a, b: np.array([poi(a, b)]), reps=reps,
+                                                     random_state=np.random.RandomState(seed))
     low, high = np.asarray(interval["p"], dtype=float).ravel()
     return float(np.asarray(point["p"]).ravel()[0]), float(low), float(high)
 
@@ -287,9 +304,10 @@ def curve_band(matrix, reps: int = CURVE_REPS, seed: int = 0):
 
     _quiet()
     # per column the statistic of rliable's ``aggregate_iqm`` (a 25% trimmed mean), in one call
-    point, interval = rly.get_interval_estimates(
-        {"c": matrix}, lambda s: scipy.stats.trim_mean(s, proportiontocut=0.25, axis=0),
-        reps=reps, random_state=np.random.RandomState(seed))
+    with _seeded(seed):
+        point, interval = rly.get_interval_estimates(
+            {"c": matrix}, lambda s: scipy.stats.trim_mean(s, proportiontocut=0.25, axis=0),
+            reps=reps, random_state=np.random.RandomState(seed))
     return point["c"], interval["c"][0], interval["c"][1]
 
 
@@ -386,7 +404,8 @@ def _profile_figure(path: str, title: str, scores: dict[str, np.ndarray]) -> str
     plt = _plt()
     everything = np.concatenate([s.ravel() for s in scores.values()])
     taus = np.linspace(everything.min(), everything.max(), 50)
-    profiles, cis = rly.create_performance_profile(scores, taus, reps=CURVE_REPS)
+    with _seeded(0):
+        profiles, cis = rly.create_performance_profile(scores, taus, reps=CURVE_REPS)
     fig, ax = plt.subplots(figsize=(7, 4))
     plot_utils.plot_performance_profiles(profiles, taus, performance_profile_cis=cis, ax=ax,
                                          xlabel="episode return τ", ylabel="fraction of runs with return > τ")

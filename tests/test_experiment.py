@@ -166,6 +166,21 @@ def test_statistics_are_rliables():
     assert R.verdict((0.1, 0.0, 0.3), 5) == "contradicted"
 
 
+def test_intervals_are_reproducible_and_leave_the_global_generator_alone():
+    # rliable resamples with NumPy's global generator: the seeded statistics must not depend on it
+    x, y = [3.0, 5.0, 4.0, 6.0, 7.0], [2.0, 4.0, 5.0, 1.0, 3.0]
+    np.random.seed(1)
+    first = (R.improvement(x, y, reps=300), R.iqm_ci(x, reps=300), R.curve_band(np.array([x, y]).T, reps=300))
+    after = np.random.random()
+    np.random.seed(2)
+    second = (R.improvement(x, y, reps=300), R.iqm_ci(x, reps=300), R.curve_band(np.array([x, y]).T, reps=300))
+    assert first[:2] == second[:2]
+    assert all(np.array_equal(a, b) for a, b in zip(first[2], second[2]))
+    np.random.seed(1)
+    assert np.random.random() == after  # the caller's stream goes on as if no bootstrap ran
+    assert R.improvement(x, y, reps=300, seed=1) != first[0]  # and the seed does choose the draws
+
+
 # -- end to end on local Ray -----------------------------------------------------------------------
 def _cli(*args, cwd):
     env = {**os.environ, "OMP_NUM_THREADS": "1", "RAY_DEDUP_LOGS": "0"}
