@@ -669,8 +669,10 @@ def render(result: dict, doc: str) -> None:
         f"Written by `benchmarks/soccer_study.py` from `benchmarks/results/soccer_study.json` "
         f"(measured {result['date'][:10]}, `{result['command']}`, on {result['machine'].get('cpu', 'this machine')}).",
         "",
-        f"Each learner trained seeds {', '.join(map(str, s['seeds']))} by self-play (an ML-Agents-style opponent "
-        f"pool), {s['jobs']} run(s) at a time on this 2-core machine; env steps per run: "
+        f"Each learner trained by self-play (an ML-Agents-style opponent pool) seeds {', '.join(map(str, s['seeds']))} "
+        f"of the tournament variant(s) ({', '.join(f'`{v}`' for v in s.get('tournament_variants', ['main']))}) and "
+        f"seed(s) {', '.join(map(str, s.get('ablation_seeds', s['seeds'])))} of each other variant, "
+        f"{s['jobs']} run(s) at a time on this 2-core machine; env steps per run: "
         + ", ".join(f"{NAMES[l]} {n:,}" for l, n in s["budgets"].items())
         + f". Games: first goal wins, {s['max_cycles']} steps at most, {s['games_per_side']} seeded games per pair "
         "and side. Intervals are Wilson 95% intervals of the win rate over decided games.",
