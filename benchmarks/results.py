@@ -13,7 +13,6 @@ import platform
 import shlex
 import sys
 
-import mujoco
 import numpy as np
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -34,6 +33,8 @@ def cpu_model() -> str:
 
 def machine() -> dict:
     """The machine and the versions that the numbers depend on."""
+    import mujoco  # here, not at import: pz_faultyrobots picks the headless GL backend before MuJoCo loads
+
     return {
         "platform": platform.platform(),
         "cpu": cpu_model(),

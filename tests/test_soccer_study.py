@@ -214,3 +214,18 @@ def test_the_broken_round_kills_the_named_teams_own_player_on_either_side(monkey
                                                                             by_hand.steps)
     healthy = soccer_study.matches_against({"mine": "scripted"}, ["random"], 1, 5, 1)
     assert calls[-1][1] is None and len(healthy) == 2
+
+
+def test_the_study_renders_headless_without_mujoco_gl_set():
+    """The study's imports leave MuJoCo unloaded until pz_faultyrobots has picked the headless GL
+    backend (benchmarks/results.py once imported MuJoCo first: the match videos failed at the end
+    of a real study with "an OpenGL platform library has not been loaded")."""
+    import subprocess
+
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "DISPLAY", "WAYLAND_DISPLAY")}
+    code = ("import os, sys; sys.path.insert(0, 'benchmarks'); import soccer_study, results; "
+            "from baselines.tournament import run_tournament; import pz_faultyrobots; "
+            "print(os.environ.get('MUJOCO_GL'))")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True,
+                         cwd=os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    assert out.stdout.strip() == "egl"
