@@ -605,6 +605,7 @@ def _ranking(learners: dict, variant: str) -> list[str]:
     if not main:
         return []
     label = "" if variant == "main" else f"With {ABLATIONS.get(variant, variant)} (`{variant}`): "
+    short = "" if variant == "main" else f"`{variant}`: "
     order = sorted(main, key=lambda l: -(main[l]["vs_learners"]["win_rate"] or 0.0))
     lines = [f"{label}Ranking by win rate over decided games against the other learners' teams: "
              + " > ".join(NAMES[l] for l in order) + "; report 002: A2C > MAAC > PPO > MADDPG."]
@@ -625,10 +626,10 @@ def _ranking(learners: dict, variant: str) -> list[str]:
     for learner, v in main.items():
         r = v["vs_random"]
         ok = r["win_rate"] is not None and r["win_rate"] >= 0.9
-        lines.append(f"{label}Target ≥ 0.90 of decided games against the random team, {NAMES[learner]}: "
+        lines.append(f"{short}Target ≥ 0.90 of decided games against the random team, {NAMES[learner]}: "
                      f"{_rate(r)} — {'met' if ok else 'not met'}.")
     best = max((v["vs_scripted"]["win_rate"] or 0.0, l) for l, v in main.items())
-    lines.append(f"{label}Target ≥ 0.50 against the scripted team for the best learner ({NAMES[best[1]]}, "
+    lines.append(f"{short}Target ≥ 0.50 against the scripted team for the best learner ({NAMES[best[1]]}, "
                  f"{best[0]:.2f}): {'met' if best[0] >= 0.5 else 'not met'}.")
     return lines
 
@@ -639,7 +640,7 @@ def broken_lines(learners: dict, scripted: dict) -> list[str]:
     lines = []
     teams = [(f"{NAMES[v['learner']]} (`{v['variant']}`)", v, v["broken"]) for v in learners.values() if v.get("broken")]
     if scripted.get("healthy"):
-        teams.append(("the scripted team", scripted["healthy"], scripted["broken"]))
+        teams.append(("The scripted team", scripted["healthy"], scripted["broken"]))
     for label, healthy, broken in teams:
         for role, records in broken.items():
             parts = [f"{o} {_compare(healthy[f'vs_{o}'], records[f'vs_{o}'], 'healthy')}" for o in ("random", "scripted")]
@@ -689,8 +690,11 @@ def render(result: dict, doc: str) -> None:
                    f"{_wdl(v['vs_scripted'])} | {_rate(v['vs_scripted'])} | {_wdl(v['vs_learners'])} | "
                    f"{_rate(v['vs_learners'])} | {REPORT_002[v['learner']] if v['variant'] in ranked else ''} | "
                    f"{v['wall_s_max'] / 60:.1f} |")
-    out += ["", "## Verdict", ""] + [line if line.startswith("- ") else f"{line}\n" for line in
-                                     verdict(data["learners"], ranked)]
+    out += ["", "## Verdict", ""]
+    for line in verdict(data["learners"], ranked):  # a blank line after a sentence, and after a list
+        if not line.startswith("- ") and out[-1].startswith("- "):
+            out.append("")
+        out += [line] if line.startswith("- ") else [line, ""]
     out += [""]
     broken = [v for v in data["learners"].values() if v.get("broken")]
     if broken and s.get("broken"):
