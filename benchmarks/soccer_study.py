@@ -588,6 +588,7 @@ def verdict(learners: dict, ranked=("main",)) -> list[str]:
         lines.append(f"With {ABLATIONS[variant]}, {NAMES[learner]} wins {rate:.2f} of its decided games against the "
                      f"scripted team ({_rate(learners[f'{learner}__{variant}']['vs_scripted'])}): the 0.50 target is "
                      f"{'met' if rate >= 0.5 else 'not met'} in that variant.")
+    changes = []
     for variant, what in ABLATIONS.items():
         for learner, base in main.items():
             other = learners.get(f"{learner}__{variant}")
@@ -595,7 +596,9 @@ def verdict(learners: dict, ranked=("main",)) -> list[str]:
                 continue
             parts = [f"{opponent} {_compare(base[f'vs_{opponent}'], other[f'vs_{opponent}'])}"
                      for opponent in ("random", "scripted")]
-            lines.append(f"{NAMES[learner]} with {what}: against " + "; against ".join(parts) + ".")
+            changes.append(f"{NAMES[learner]} with {what}: against " + "; against ".join(parts) + ".")
+    if changes:  # each ablation changes one thing of `main`, against the built-in teams
+        lines += ["### What each variant changes from `main`: per-role policies, shaping, the warm start"] + changes
     return lines
 
 

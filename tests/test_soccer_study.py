@@ -46,6 +46,10 @@ def test_verdicts_follow_the_intervals():
     assert "PPO with no dense shaping and no curriculum: against random 0.50" in text
     assert "against random 0.50 [0.24, 0.76] vs `main`'s 0.95 [0.89, 0.98]: worse (intervals apart)" in text
     assert "against scripted 0.50 [0.24, 0.76] vs `main`'s 0.60 [0.31, 0.83]: no difference" in text
+    lines = soccer_study.verdict(learners)  # the ablations come under a heading of their own, after the targets
+    heading = lines.index("### What each variant changes from `main`: per-role policies, shaping, the warm start")
+    assert lines[heading + 1].startswith("PPO with no dense shaping") and "Target" not in "".join(lines[heading:])
+    assert "### What each variant" not in "\n".join(soccer_study.verdict({"ppo__main": learners["ppo__main"]}))
     assert "With a warm start" not in text  # no variant beats the recipe's best against the scripted team
     learners["ppo__demos"] = {**_learner("ppo", (50, 50), vs_random=(9, 0), vs_scripted=(14, 6)), "variant": "demos"}
     text = "\n".join(soccer_study.verdict(learners))
