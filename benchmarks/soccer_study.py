@@ -652,16 +652,35 @@ def broken_lines(learners: dict, scripted: dict) -> list[str]:
 
 
 def _compare(main: dict, other: dict, base: str = "`main`'s") -> str:
-    """How the variant's win rate over decided games stands to ``main``'s (``base``)."""
+    """How the variant's win rate over decided games stands to ``main``'s (``base``); where that
+    cannot tell them apart (mostly draws: too few decided games, or overlapping intervals), also
+    the share of all games won, which still separates a team that never scores from one that does."""
     if main["win_rate"] is None or other["win_rate"] is None:
-        return f"{_rate(other)} vs {base} {_rate(main)} (too few decided games to compare)"
+        return f"{_rate(other)} vs {base} {_rate(main)} (too few decided games to compare{_won_share(main, other, base)})"
     if other["win_rate_ci"][1] < main["win_rate_ci"][0]:
         change = "worse (intervals apart)"
     elif other["win_rate_ci"][0] > main["win_rate_ci"][1]:
         change = "better (intervals apart)"
     else:
-        change = "no difference the intervals can show"
+        share = _won_share(main, other, base)
+        return f"{_rate(other)} vs {base} {_rate(main)}: no difference the intervals can show" + (f" ({share[2:]})" if share else "")
     return f"{_rate(other)} vs {base} {_rate(main)}: {change}"
+
+
+def _won_share(main: dict, other: dict, base: str) -> str:
+    """``; games won: W of N [lo, hi] vs <base> W of N [lo, hi], <change>`` (Wilson 95% intervals
+    of the share of all games won), or nothing when either side played no game."""
+    from baselines.tournament import wilson
+
+    n_main, n_other = (sum(r[k] for k in ("won", "drawn", "lost")) for r in (main, other))
+    if not n_main or not n_other:
+        return ""
+    lo_m, hi_m = wilson(main["won"], n_main)
+    lo_o, hi_o = wilson(other["won"], n_other)
+    change = ("fewer, intervals apart" if hi_o < lo_m else "more, intervals apart" if lo_o > hi_m
+              else "no difference the intervals can show")
+    return (f"; games won: {other['won']} of {n_other} [{lo_o:.2f}, {hi_o:.2f}] vs {base} {main['won']} of {n_main} "
+            f"[{lo_m:.2f}, {hi_m:.2f}], {change}")
 
 
 def render(result: dict, doc: str) -> None:

@@ -57,6 +57,25 @@ def test_verdicts_follow_the_intervals():
             "against the scripted team (0.70 [0.48, 0.85]): the 0.50 target is met in that variant.") in text
 
 
+def test_all_draws_are_compared_by_the_share_of_games_won():
+    """A variant that never scores has no decided game, so its win rate over decided games cannot be
+    compared; the share of all games won (Wilson: 0 of 20 reaches 3.84 / 23.84 = 0.16; 14 of 20 is
+    [0.48, 0.85]) still shows it is behind."""
+    main = {"won": 14, "drawn": 6, "lost": 0, "win_rate": 1.0, "win_rate_ci": list(wilson(14, 14))}
+    draws = {"won": 0, "drawn": 20, "lost": 0, "win_rate": None, "win_rate_ci": None}
+    assert soccer_study._compare(main, draws) == (
+        "– vs `main`'s 1.00 [0.78, 1.00] (too few decided games to compare; games won: 0 of 20 [0.00, 0.16] "
+        "vs `main`'s 14 of 20 [0.48, 0.85], fewer, intervals apart)")
+    assert soccer_study._compare(draws, main, "healthy").endswith(
+        "games won: 14 of 20 [0.48, 0.85] vs healthy 0 of 20 [0.00, 0.16], more, intervals apart)")
+    close = {"won": 12, "drawn": 8, "lost": 0, "win_rate": 1.0, "win_rate_ci": list(wilson(12, 12))}
+    assert soccer_study._compare(main, close).endswith(
+        "no difference the intervals can show (games won: 12 of 20 [0.39, 0.78] vs `main`'s 14 of 20 [0.48, 0.85], "
+        "no difference the intervals can show)")
+    apart = {"won": 0, "drawn": 0, "lost": 20, "win_rate": 0.0, "win_rate_ci": list(wilson(0, 20))}
+    assert soccer_study._compare(main, apart).endswith("worse (intervals apart)")  # decided games tell: no share
+
+
 def test_a_tiny_study_trains_plays_and_renders(tmp_path):
     out, doc = tmp_path / "runs", tmp_path / "docs" / "soccer.md"
     common = ["--learners", "ppo", "--seeds", "0", "--steps", "200", "--games", "1", "--jobs", "1",
