@@ -655,21 +655,21 @@ def _compare(main: dict, other: dict, base: str = "`main`'s") -> str:
     """How the variant's win rate over decided games stands to ``main``'s (``base``); where that
     cannot tell them apart (mostly draws: too few decided games, or overlapping intervals), also
     the share of all games won, which still separates a team that never scores from one that does."""
+    rates = f"{_rate(other)} vs {base} {_rate(main)}"
     if main["win_rate"] is None or other["win_rate"] is None:
-        return f"{_rate(other)} vs {base} {_rate(main)} (too few decided games to compare{_won_share(main, other, base)})"
-    if other["win_rate_ci"][1] < main["win_rate_ci"][0]:
-        change = "worse (intervals apart)"
-    elif other["win_rate_ci"][0] > main["win_rate_ci"][1]:
-        change = "better (intervals apart)"
-    else:
         share = _won_share(main, other, base)
-        return f"{_rate(other)} vs {base} {_rate(main)}: no difference the intervals can show" + (f" ({share[2:]})" if share else "")
-    return f"{_rate(other)} vs {base} {_rate(main)}: {change}"
+        return f"{rates} (too few decided games to compare{'; ' + share if share else ''})"
+    if other["win_rate_ci"][1] < main["win_rate_ci"][0]:
+        return f"{rates}: worse (intervals apart)"
+    if other["win_rate_ci"][0] > main["win_rate_ci"][1]:
+        return f"{rates}: better (intervals apart)"
+    share = _won_share(main, other, base)
+    return f"{rates}: no difference the intervals can show" + (f" ({share})" if share else "")
 
 
 def _won_share(main: dict, other: dict, base: str) -> str:
-    """``; games won: W of N [lo, hi] vs <base> W of N [lo, hi], <change>`` (Wilson 95% intervals
-    of the share of all games won), or nothing when either side played no game."""
+    """``games won: W of N [lo, hi] vs <base> W of N [lo, hi], <change>`` (Wilson 95% intervals
+    of the share of all games won), or '' when either side played no game."""
     from baselines.tournament import wilson
 
     n_main, n_other = (sum(r[k] for k in ("won", "drawn", "lost")) for r in (main, other))
@@ -679,7 +679,7 @@ def _won_share(main: dict, other: dict, base: str) -> str:
     lo_o, hi_o = wilson(other["won"], n_other)
     change = ("fewer, intervals apart" if hi_o < lo_m else "more, intervals apart" if lo_o > hi_m
               else "no difference the intervals can show")
-    return (f"; games won: {other['won']} of {n_other} [{lo_o:.2f}, {hi_o:.2f}] vs {base} {main['won']} of {n_main} "
+    return (f"games won: {other['won']} of {n_other} [{lo_o:.2f}, {hi_o:.2f}] vs {base} {main['won']} of {n_main} "
             f"[{lo_m:.2f}, {hi_m:.2f}], {change}")
 
 
