@@ -18,6 +18,8 @@ import numpy as np
 from gymnasium.utils import EzPickle, seeding
 from pettingzoo import ParallelEnv
 
+from pz_faultyrobots.arguments import MAX_COUNT, MAX_PIXELS, check_int, shown
+
 
 #: The observation dtypes an env can give (``observation_dtype``).
 OBSERVATION_DTYPES = ("float32", "float64")
@@ -25,14 +27,22 @@ OBSERVATION_DTYPES = ("float32", "float64")
 
 def observation_dtype(value) -> np.dtype:
     """``value`` ("float32", "float64" or the NumPy types) as a dtype; a ``ValueError`` naming the
-    choices otherwise."""
+    choices otherwise (a ``TypeError`` for a value that is no str, type or dtype at all)."""
+    if not isinstance(value, (str, type, np.dtype)):
+        raise TypeError(f"observation_dtype must be a str or NumPy type; valid: {', '.join(OBSERVATION_DTYPES)}; "
+                        f"got {shown(value)} ({type(value).__name__})")
     try:
-        dtype = None if value is None else np.dtype(value)  # np.dtype(None) would be float64
-    except TypeError:
+        dtype = np.dtype(value)
+    except (TypeError, ValueError):
         dtype = None
     if dtype is None or dtype.name not in OBSERVATION_DTYPES:
-        raise ValueError(f"Unknown observation_dtype {value!r}; valid: {', '.join(OBSERVATION_DTYPES)}")
+        raise ValueError(f"Unknown observation_dtype {shown(value)}; valid: {', '.join(OBSERVATION_DTYPES)}")
     return dtype
+
+
+def check_frame_size(width, height) -> tuple[int, int]:
+    """``width`` and ``height`` of ``rgb_array`` frames: ints in [1, :data:`MAX_PIXELS`]."""
+    return check_int("width", width, 1, MAX_PIXELS), check_int("height", height, 1, MAX_PIXELS)
 
 
 def agent_groups_of(keys: dict) -> dict[str, list[str]]:
@@ -53,9 +63,15 @@ class FaultyParallelEnv(ParallelEnv, EzPickle):
     """Base of the package's ``ParallelEnv``s (the subclass's docstring documents the env)."""
 
     def _init_common(self, max_cycles: int, render_mode: str | None, width: int, height: int) -> None:
+        """Check and set what every env takes (before the subclass builds anything)."""
+        if render_mode is not None and not isinstance(render_mode, str):
+            raise TypeError(
+                f"render_mode must be None or a str, one of {', '.join(self.metadata['render_modes'])}; "
+                f"got {shown(render_mode)} ({type(render_mode).__name__})"
+            )
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
-                f"Unknown render_mode {render_mode!r}; valid: None, "
+                f"Unknown render_mode {shown(render_mode)}; valid: None, "
                 + ", ".join(repr(m) for m in self.metadata["render_modes"])
             )
         self.render_mode = render_mode
@@ -65,7 +81,7 @@ class FaultyParallelEnv(ParallelEnv, EzPickle):
         self._t = 0
         self._np_random: np.random.Generator | None = None
         self._np_random_seed: int | None = None
-        self._width, self._height = int(width), int(height)
+        self._width, self._height = check_frame_size(width, height)
         self._renderer = None
         self._viewer = None
 
@@ -80,14 +96,12 @@ class FaultyParallelEnv(ParallelEnv, EzPickle):
 
     @property
     def max_cycles(self) -> int:
-        """Steps per episode before truncation."""
+        """Steps per episode before truncation: an int in [1, 2**63-1]."""
         return self._max_cycles
 
     @max_cycles.setter
     def max_cycles(self, value: int) -> None:
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-            raise ValueError(f"max_cycles must be an int >= 1, got {value!r}")
-        self._max_cycles = int(value)
+        self._max_cycles = check_int("max_cycles", value, 1, MAX_COUNT)
 
     # -- seeding ---------------------------------------------------------------------------
     @property

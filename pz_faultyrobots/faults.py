@@ -27,10 +27,14 @@ A :class:`Fault` is a frozen, validated specification of one malfunction:
   ``t`` changes the control of the step taken from ``t``, a sensor fault active at time ``t``
   changes the observation returned once ``t`` steps are taken, ``t = 0`` being the reset
   observation), and ``probability`` (drawn once per episode from the env's seeded RNG). All
-  windows are half-open: ``start <= x < end``; ``None`` means no end.
+  windows are half-open: ``start <= x < end``; ``None`` means no end. Episode and step numbers
+  are ints in [0, 2**63-1] (:data:`~pz_faultyrobots.arguments.MAX_COUNT`, the largest int64);
+  ``probability`` is a number in [0, 1].
 
 The bounds on magnitudes (:data:`MAX_DELAY`, :data:`MAX_STD`) keep every fault one that an env
 can simulate at its usual speed: a delay of a million steps would hold a million-row history.
+A value of the wrong type (a ``bool`` or a string for a number, a float for a step count)
+raises ``TypeError``, a value out of its range ``ValueError``; both name the field and its range.
 A ``Fault`` knows no env: its target names are checked only when the schedule is set on an env
 (``faults=`` or ``env.set_faults``), which raises ``ValueError`` naming the env's valid targets
 and leaves the env exactly as it was.
@@ -56,6 +60,8 @@ import re
 from collections.abc import Iterable, Mapping, Sequence
 
 import numpy as np
+
+from pz_faultyrobots.arguments import MAX_COUNT, check_real, count_text, is_int, is_real, shown
 
 __all__ = [
     "ACTUATOR_KINDS",
@@ -89,14 +95,21 @@ _NAME = re.compile(r"[A-Za-z_][\w.\-]*")  # used with fullmatch: no trailing new
 class Fault:
     """One malfunction: what, how, when. See the module docstring for the semantics.
 
-    :param target: a target name, or a tuple of candidate names (one drawn per episode).
-    :param kind: one of :data:`FAULT_KINDS`.
-    :param magnitude: the kind's parameter (see the table); ``None`` takes its default.
-    :param start_episode: first episode (0-based) in which the fault can be active.
-    :param end_episode: first episode in which it no longer is (``None``: never ends).
-    :param start_step: first time step inside an episode at which it is active.
-    :param end_step: first time step at which it no longer is (``None``: end of episode).
-    :param probability: chance that the fault happens in an episode of its window.
+    :param target: a target name (an identifier: letters, digits, ``_``, ``.``, ``-``, not starting
+        with a digit), or a list/tuple of distinct candidate names (one drawn per episode).
+    :param kind: one of :data:`FAULT_KINDS` (a str).
+    :param magnitude: the kind's parameter (see the table for each kind's range); ``None`` takes
+        its default; the kinds without a parameter take only ``None``.
+    :param start_episode: first episode (0-based) in which the fault can be active; an int in
+        [0, 2**63-1].
+    :param end_episode: first episode in which it no longer is (``None``: never ends); an int in
+        (start_episode, 2**63-1].
+    :param start_step: first time step inside an episode at which it is active; an int in
+        [0, 2**63-1].
+    :param end_step: first time step at which it no longer is (``None``: end of episode); an int in
+        (start_step, 2**63-1].
+    :param probability: chance that the fault happens in an episode of its window; a number in
+        [0, 1].
     """
 
     target: str | tuple[str, ...]
@@ -119,19 +132,25 @@ class Fault:
             else:
                 target = names
         else:
-            raise TypeError(f"Fault target must be a str or a tuple of str, got {target!r}")
+            raise TypeError(f"Fault target must be a str or a tuple of str, got {shown(target)}")
         if not names:
             raise ValueError("Fault target: at least one target name is needed")
         for name in names:
-            if not isinstance(name, str) or not _NAME.fullmatch(name):
-                raise ValueError(f"Fault target names must be identifiers, got {name!r}")
+            if not isinstance(name, str):
+                raise TypeError(f"Fault target names must be str identifiers, got {shown(name)} "
+                                f"({type(name).__name__})")
+            if not _NAME.fullmatch(name):
+                raise ValueError(f"Fault target names must be identifiers (letters, digits, _ . -, not starting "
+                                 f"with a digit), got {shown(name)}")
         if len(set(names)) != len(names):
             raise ValueError(f"Fault target candidates repeat a name: {names}")
         object.__setattr__(self, "target", target)
 
+        if not isinstance(self.kind, str):
+            raise TypeError(f"Fault kind must be a str, one of: {', '.join(FAULT_KINDS)}; got {shown(self.kind)}")
         if self.kind not in FAULT_KINDS:
             raise ValueError(
-                f"Unknown fault kind {self.kind!r}; valid kinds: {', '.join(FAULT_KINDS)}"
+                f"Unknown fault kind {shown(self.kind)}; valid kinds: {', '.join(FAULT_KINDS)}"
             )
         object.__setattr__(self, "magnitude", _check_magnitude(self.kind, self.magnitude))
 
@@ -139,22 +158,19 @@ class Fault:
             value = getattr(self, name)
             if value is None and name.startswith("end"):
                 continue
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-                raise TypeError(f"Fault {name} must be an int, got {value!r}")
-            if value < 0:
-                raise ValueError(f"Fault {name} must be >= 0, got {value}")
+            if not is_int(value):
+                raise TypeError(f"Fault {name} must be an int in [0, {count_text(MAX_COUNT)}]"
+                                f"{' or None' if name.startswith('end') else ''}, got {shown(value)} "
+                                f"({type(value).__name__})")
+            if not 0 <= value <= MAX_COUNT:
+                raise ValueError(f"Fault {name} must be an int in [0, {count_text(MAX_COUNT)}], got {shown(value)}")
             object.__setattr__(self, name, int(value))
         for start, end in (("start_episode", "end_episode"), ("start_step", "end_step")):
             if getattr(self, end) is not None and getattr(self, end) <= getattr(self, start):
                 raise ValueError(
                     f"Fault {end} ({getattr(self, end)}) must be > {start} ({getattr(self, start)})"
                 )
-        p = self.probability
-        if isinstance(p, bool) or not isinstance(p, (int, float, np.floating, np.integer)):
-            raise TypeError(f"Fault probability must be a number, got {p!r}")
-        p = _as_float(p, "probability")
-        if not 0.0 <= p <= 1.0:
-            raise ValueError(f"Fault probability must be in [0, 1], got {p}")
+        p = check_real("Fault probability", self.probability, 0.0, 1.0) + 0.0  # -0.0 prints as 0
         object.__setattr__(self, "probability", p)
 
     # -- views ---------------------------------------------------------------------------
@@ -226,15 +242,33 @@ class Fault:
                 )
             if key in kwargs:
                 raise ValueError(f"Fault {text!r}: {key} given twice")
-            kwargs[key] = _parse_number(value, integer=key in _WINDOW_FIELDS, text=text)
+            kwargs[key] = _parse_number(value, key, text)
         return cls(target=targets, kind=kind, **kwargs)
 
 
-def _parse_number(value: str, integer: bool, text: str):
+_INT_TEXT = re.compile(r"[+-]?[0-9](?:_?[0-9])*")
+
+
+def _parse_number(value: str, key: str, text: str):
+    """The number ``value`` of ``key=value`` in the fault string ``text``: an int for the episode
+    and step numbers, a float otherwise (``Fault`` checks its range)."""
+    if key in _WINDOW_FIELDS:
+        if not _INT_TEXT.fullmatch(value):
+            try:
+                float(value)
+                what = "is not an int"
+            except ValueError:
+                what = "is not a number"
+            raise ValueError(f"Fault {shown(text)}: {key}={shown(value)} {what}; {key} is an int in "
+                             f"[0, {count_text(MAX_COUNT)}]")
+        if len(value) > 40:  # far beyond 2**63-1 (and Python's limit on converting long digit strings)
+            raise ValueError(f"Fault {shown(text)}: {key} must be an int in [0, {count_text(MAX_COUNT)}], "
+                             f"got a number of {len(value)} characters")
+        return int(value)
     try:
-        return int(value) if integer else float(value)
+        return float(value)
     except ValueError:
-        raise ValueError(f"Fault {text!r}: {value!r} is not a number") from None
+        raise ValueError(f"Fault {shown(text)}: {key}={shown(value)} is not a number") from None
 
 
 def _as_float(value, what: str) -> float:
@@ -244,33 +278,33 @@ def _as_float(value, what: str) -> float:
     except OverflowError:
         number = math.inf
     if not math.isfinite(number):
-        huge_int = isinstance(value, (int, np.integer)) and abs(value) >= 10**20
-        shown = f"an integer of {len(str(abs(value)))} digits" if huge_int else value
-        raise ValueError(f"Fault {what} must be a finite number, got {shown}")
+        raise ValueError(f"Fault {what} must be a finite number, got {shown(value)}")
     return number
 
 
 def _check_magnitude(kind: str, magnitude):
     if kind not in DEFAULT_MAGNITUDE:
         if magnitude is not None:
-            raise ValueError(f"Fault kind {kind!r} takes no magnitude, got {magnitude!r}")
+            raise ValueError(f"Fault kind {kind!r} takes no magnitude (only None), got {shown(magnitude)}")
         return None
     if magnitude is None:
         return DEFAULT_MAGNITUDE[kind]
-    if isinstance(magnitude, bool) or not isinstance(
-        magnitude, (int, float, np.integer, np.floating)
-    ):
-        raise TypeError(f"Fault magnitude must be a number, got {magnitude!r}")
-    value = _as_float(magnitude, "magnitude")
+    ranges = {"delay": f"a whole number of steps in [1, {MAX_DELAY}]", "weak": "a gain in [0, 1]"}
+    wanted = ranges.get(kind, f"a standard deviation in (0, {MAX_STD:g}]")
+    if not is_real(magnitude):
+        raise TypeError(f"Fault magnitude of {kind!r} must be a number, {wanted}; got {shown(magnitude)} "
+                        f"({type(magnitude).__name__})")
+    value = _as_float(magnitude, f"magnitude of {kind!r} ({wanted})")
     if kind == "delay":
         if int(value) != value or not 1 <= value <= MAX_DELAY:
-            raise ValueError(f"'delay' magnitude is a whole number of steps in [1, {MAX_DELAY}], got {magnitude}")
+            raise ValueError(f"Fault magnitude of 'delay' is {wanted}, got {shown(magnitude)}")
         return int(value)
     if kind == "weak":
         if not 0.0 <= value <= 1.0:
-            raise ValueError(f"'weak' magnitude is a gain in [0, 1], got {magnitude}")
+            raise ValueError(f"Fault magnitude of 'weak' is {wanted}, got {shown(magnitude)}")
+        value += 0.0  # -0.0 is 0 (and prints so)
     elif not 0.0 < value <= MAX_STD:
-        raise ValueError(f"{kind!r} magnitude is a standard deviation in (0, {MAX_STD:g}], got {magnitude}")
+        raise ValueError(f"Fault magnitude of {kind!r} is {wanted}, got {shown(magnitude)}")
     return value
 
 
@@ -280,16 +314,31 @@ def parse_faults(faults) -> tuple[Fault, ...]:
         return ()
     if isinstance(faults, (Fault, str)):
         faults = [faults]
-    if not isinstance(faults, Iterable):
-        raise TypeError(f"faults must be a Fault, a str or a list of them, got {faults!r}")
+    if isinstance(faults, (bytes, Mapping)) or not isinstance(faults, Iterable):
+        raise TypeError(f"faults must be None, a Fault, a fault string or a list of them, got {shown(faults)} "
+                        f"({type(faults).__name__})")
     out = []
     for fault in faults:
         if isinstance(fault, str):
             fault = Fault.parse(fault)
         elif not isinstance(fault, Fault):
-            raise TypeError(f"faults must hold Fault objects or strings, got {fault!r}")
+            raise TypeError(f"faults must hold Fault objects or fault strings, got {shown(fault)} "
+                            f"({type(fault).__name__})")
         out.append(fault)
     return tuple(out)
+
+
+def check_targets(schedule: tuple[Fault, ...], valid: Iterable[str]) -> None:
+    """Raise ``ValueError`` naming the valid targets when a fault of ``schedule`` names another."""
+    valid = list(valid)
+    names = set(valid)
+    for fault in schedule:
+        for name in fault.candidates:
+            if name not in names:
+                raise ValueError(
+                    f"Unknown fault target {name!r} in {fault} for this env (a Fault is checked against "
+                    "an env's targets when it is set on one); valid targets: " + ", ".join(valid)
+                )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -353,13 +402,7 @@ class FaultInjector:
         new longest ``delay`` reaches), so a delay fault keeps its past commands.
         """
         schedule = parse_faults(faults)
-        for fault in schedule:
-            for name in fault.candidates:
-                if name not in self.targets:
-                    raise ValueError(
-                        f"Unknown fault target {name!r} in {fault} for this env (a Fault is checked against "
-                        "an env's targets when it is set on one); valid targets: " + ", ".join(self.targets)
-                    )
+        check_targets(schedule, self.targets)
         depth = max((f.magnitude for f in schedule if f.kind == "delay"), default=0)
         history = self._history
         if history.shape[0] != depth + 1:

@@ -3,6 +3,9 @@ and the Gymnasium-style ``make``."""
 
 from __future__ import annotations
 
+import importlib
+import inspect
+
 import pettingzoo
 
 NAMESPACE = "faultyrobots"
@@ -54,8 +57,28 @@ def register_envs() -> None:
 
 
 def make(env_id: str, **kwargs):
-    """Create the ``ParallelEnv`` registered as ``env_id`` with keyword arguments ``kwargs``."""
-    return pettingzoo.make("parallel", full_id(env_id), **kwargs)
+    """Create the ``ParallelEnv`` registered as ``env_id`` with keyword arguments ``kwargs``.
+
+    Every keyword goes to the env as given (``max_cycles`` included: ``pettingzoo.make`` reads a
+    ``max_cycles=-1`` as "the env's default", this function passes it on to be refused), and is
+    checked there before anything is built; a keyword the env does not take raises ``TypeError``
+    naming the ones it does.
+    """
+    spec = pettingzoo.spec("parallel", full_id(env_id))
+    creator = spec.entry_point
+    if isinstance(creator, str):
+        module, _, name = creator.partition(":")
+        creator = getattr(importlib.import_module(module), name)
+    try:
+        parameters = inspect.signature(creator).parameters
+    except (TypeError, ValueError):  # no signature to read: the env checks its own keywords
+        parameters = {}
+    if parameters and not any(p.kind is p.VAR_KEYWORD for p in parameters.values()):
+        unknown = [key for key in kwargs if key not in parameters]
+        if unknown:
+            raise TypeError(f"{spec.id} takes no argument {', '.join(map(repr, unknown))}; valid: "
+                            + ", ".join(parameters))
+    return spec.make(**kwargs)
 
 
 def pprint_registry() -> None:

@@ -47,8 +47,8 @@ def test_float32_observations_are_the_float64_ones_rounded():
             np.testing.assert_array_equal(step_b[agent], step_a[agent].astype(np.float32))
     soccer = pz_faultyrobots.make("soccer_twos-v0", observation_dtype="float64")
     assert soccer.reset(seed=0)[0]["blue_striker"].dtype == np.float64
-    for bad in ("float16", "int32", "double-ish", None):
-        with pytest.raises(ValueError, match="valid: float32, float64"):
+    for bad in ("float16", "int32", "double-ish", None):  # None, no dtype at all: a TypeError
+        with pytest.raises(TypeError if bad is None else ValueError, match="valid: float32, float64"):
             pz_faultyrobots.make("faulty_ant-v0", observation_dtype=bad)
 
 

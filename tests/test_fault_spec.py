@@ -74,7 +74,7 @@ def test_windows():
         (dict(target="leg_1", kind="delay", magnitude=0), r"\[1, 1000\]"),
         (dict(target="leg_1", kind="delay", magnitude=2.5), r"\[1, 1000\]"),
         (dict(target="leg_1", kind="dead", magnitude=0.5), "takes no magnitude"),
-        (dict(target="leg_1", start_episode=-1), ">= 0"),
+        (dict(target="leg_1", start_episode=-1), r"in \[0, 2\*\*63-1\]"),
         (dict(target="leg_1", start_step=5, end_step=5), "must be >"),
         (dict(target="leg_1", start_episode=5, end_episode=2), "must be >"),
         (dict(target="leg_1", probability=1.5), r"\[0, 1\]"),

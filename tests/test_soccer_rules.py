@@ -423,7 +423,7 @@ def test_guard_goal_pays_the_goalies_approach_to_the_guard_point_and_roles_get_t
     assert infos["blue_striker"]["reward_guard_goal"] == 0.0
     with pytest.raises(ValueError, match="Unknown role 'keeper'"):
         soccer_twos_v0.parallel_env(shaping_weights={"guard_goal": {"keeper": 0.1}})
-    with pytest.raises(ValueError, match="dict of role"):
+    with pytest.raises(TypeError, match="dict of role"):  # a wrong type: TypeError naming the forms
         soccer_twos_v0.parallel_env(shaping_weights={"guard_goal": {"goalie": "high"}})
 
 

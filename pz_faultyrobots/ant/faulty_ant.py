@@ -136,22 +136,35 @@ faulty_ant_v0.parallel_env(
 )
 ```
 
-| Parameter | Type | Default | Description |
+Every argument is checked before anything is built: a value of the wrong type raises
+`TypeError`, one outside its range `ValueError`, each naming the argument and what it accepts
+(`bool` arguments take `True`/`False` only; a number is never taken for a `bool`, nor `True`
+for a number). The bounds keep every env one that runs at its usual speed and memory. The
+Ant-v5 arguments (`xml_file` … `include_cfrc_ext_in_observation`) mean what they mean in
+`gymnasium.make("Ant-v5", ...)`.
+
+| Parameter | Type | Default | Accepted values and description |
 |-----------|------|---------|-------------|
-| `partition` | str or list of lists of str | `"4x2"` | `"2x4"`, `"2x4d"`, `"4x2"`, `"8x1"` or actuator-name groups |
-| `obsk` | int ≥ 0 | `1` | observation depth (MaMuJoCo's `agent_obsk`) |
-| `local_categories` | list of lists of str | MaMuJoCo's | categories per depth 0..obsk from `qpos`, `qvel`, `cfrc_ext` |
-| `global_categories` | tuple of str | `("qpos", "qvel")` | torso readings appended to every agent's vector |
-| `faults` | list of `Fault`/str | `None` | the fault schedule |
+| `partition` | str or list of lists of str | `"4x2"` | `"2x4"`, `"2x4d"`, `"4x2"`, `"8x1"` or actuator-name groups using each of the 8 actuators once |
+| `obsk` | int | `1` | in [0, 3]: observation depth (MaMuJoCo's `agent_obsk`); 3 is the joint graph's diameter (ankle–hip–hip–ankle), so depth 3 already sees every joint |
+| `local_categories` | list of lists of str | MaMuJoCo's | `obsk + 1` lists (one per depth) of `qpos`, `qvel`, `cfrc_ext` |
+| `global_categories` | tuple of str | `("qpos", "qvel")` | torso readings appended to every agent's vector: `qpos`, `qvel` (a list, tuple or one name) |
+| `faults` | list of `Fault`/str | `None` | the fault schedule (`Fault`s or fault strings; bounds in `pz_faultyrobots.faults`), targets checked against this env |
 | `fault_observation` | bool | `False` | append one health value per own actuator to each observation |
 | `pad_observations` | bool | `False` | zero-pad every observation to the largest agent's size (as SuperSuit's `pad_observations_v0`; 8x1's hips see 29 values, its ankles 32) |
-| `observation_dtype` | str | `"float64"` | `"float64"` or `"float32"` (for torch clients) |
-| `max_cycles` | int ≥ 1 | `1000` | steps before truncation (Ant-v5's `max_episode_steps`) |
-| `render_mode` | str | `None` | `"rgb_array"` (frames from `render()`) or `"human"` (a viewer; needs a display) |
-| the Ant-v5 kwargs | | Ant-v5's | as `gymnasium.make("Ant-v5", ...)`, meanings unchanged |
-| `width`, `height` | int | `480` | frame size for `rgb_array` |
-| `camera_id`, `camera_name` | int, str | `None` | render from a camera of the model (e.g. `camera_name="track"`); default: a camera tracking the torso |
-| `default_camera_config` | dict | `None` | overrides of the tracking camera (`distance` 4, `elevation` -20, `azimuth` 90, `lookat`, `trackbodyid`) |
+| `observation_dtype` | str | `"float64"` | `"float64"` or `"float32"` (or the NumPy types; for torch clients) |
+| `max_cycles` | int | `1000` | in [1, 2**63-1]: steps before truncation (Ant-v5's `max_episode_steps`) |
+| `render_mode` | str | `None` | `None`, `"rgb_array"` (frames from `render()`) or `"human"` (a viewer; needs a display) |
+| `xml_file` | str or path | `"ant.xml"` | a regular MJCF file of at most 64 MiB with Gymnasium's Ant names; a bare name is one of Gymnasium's assets |
+| `frame_skip` | int | `5` | in [1, 1000]: physics steps per env step |
+| `forward_reward_weight`, `ctrl_cost_weight`, `contact_cost_weight`, `healthy_reward` | float | Ant-v5's | finite numbers in [-1e6, 1e6] |
+| `main_body` | int or str | `1` | a body name, or a body index in [0, nbody) (14 bodies in `ant.xml`) |
+| `terminate_when_unhealthy`, `exclude_current_positions_from_observation`, `include_cfrc_ext_in_observation` | bool | Ant-v5's | `True` or `False` |
+| `healthy_z_range`, `contact_force_range` | (float, float) | Ant-v5's | `(low, high)`: two numbers, ±inf allowed, no NaN, `low <= high` |
+| `reset_noise_scale` | float | `0.1` | in [0, 10] |
+| `width`, `height` | int | `480` | in [1, 8192]: frame size for `rgb_array` |
+| `camera_id`, `camera_name` | int, str | `None` | render from a camera of the model (`camera_id` in [-1, ncam), -1 the tracking camera; or its name, e.g. `camera_name="track"`), not both; default: a camera tracking the torso |
+| `default_camera_config` | dict | `None` | overrides of the tracking camera: `distance` in (0, 1000] (default 4), `elevation` and `azimuth` in [-360, 360] degrees (-20, 90), `lookat` 3 numbers in [-1e6, 1e6], `trackbodyid` an int in [0, nbody) |
 
 ### Version History
 
@@ -167,17 +180,19 @@ import mujoco
 import numpy as np
 from gymnasium.utils import EzPickle
 
-from pz_faultyrobots.ant.faulty_ant_base import AntPhysics
+from pz_faultyrobots.ant.faulty_ant_base import AntPhysics, check_ant_kwargs
 from pz_faultyrobots.ant.layout import (
     LEGS,
+    MAX_OBSK,
     AntLayout,
     default_local_categories,
     resolve_partition,
     validate_categories,
 )
+from pz_faultyrobots.arguments import check_bool, check_int, check_optional_str, check_real, is_int, shown
 from pz_faultyrobots.env_common import FaultyParallelEnv, agent_groups_of
 from pz_faultyrobots.env_common import observation_dtype as observation_dtype_of
-from pz_faultyrobots.faults import FaultInjector, FaultTarget
+from pz_faultyrobots.faults import FaultInjector, FaultTarget, check_targets, parse_faults
 
 __all__ = ["FaultyAntEnv", "PAPER_R1", "PAPER_R2"]
 
@@ -192,6 +207,42 @@ PAPER_R2 = types.MappingProxyType(
 )
 
 _DEFAULT_CAMERA = {"distance": 4.0, "elevation": -20.0, "azimuth": 90.0}
+#: ``default_camera_config`` keys -> (low, high) of their numbers (metres, degrees).
+_CAMERA_BOUNDS = {"distance": (0.0, 1000.0), "elevation": (-360.0, 360.0), "azimuth": (-360.0, 360.0),
+                  "lookat": (-1e6, 1e6)}
+
+
+def _check_camera_config(config) -> dict:
+    """``default_camera_config``: ``None`` or a dict of the tracking camera's settings, checked
+    (``trackbodyid``'s range is checked against the model once it is compiled)."""
+    if config is None:
+        return {}
+    valid = sorted((*_CAMERA_BOUNDS, "trackbodyid"))
+    if not isinstance(config, dict):
+        raise TypeError(f"default_camera_config must be None or a dict with keys among {valid}, got "
+                        f"{shown(config)} ({type(config).__name__})")
+    unknown = [key for key in config if key not in valid]
+    if unknown:
+        raise ValueError(f"Unknown default_camera_config keys {shown(unknown)}; valid: {valid}")
+    checked = {}
+    for key, value in config.items():
+        name = f"default_camera_config[{key!r}]"
+        if key == "trackbodyid":
+            if not is_int(value):
+                raise TypeError(f"{name} must be an int body index in [0, nbody), got {shown(value)}")
+            checked[key] = int(value)
+        elif key == "lookat":
+            try:
+                shape = None if isinstance(value, (str, bytes, dict)) else np.shape(value)
+            except ValueError:  # ragged
+                shape = None
+            if shape != (3,):
+                raise ValueError(f"{name} must be 3 finite numbers (x, y, z) in [-1e6, 1e6], got {shown(value)}")
+            checked[key] = np.array([check_real(name, v, *_CAMERA_BOUNDS[key]) for v in value])
+        else:
+            low, high = _CAMERA_BOUNDS[key]
+            checked[key] = check_real(name, value, low, high, low_open=key == "distance")
+    return checked
 
 
 class FaultyAntEnv(FaultyParallelEnv):
@@ -270,9 +321,31 @@ class FaultyAntEnv(FaultyParallelEnv):
             default_camera_config=default_camera_config,
             **ant_kwargs,
         )
+        # -- every argument is checked before anything is built (the bounds: module docstring)
         self._init_common(max_cycles, render_mode, width, height)
-        if isinstance(obsk, bool) or not isinstance(obsk, (int, np.integer)) or obsk < 0:
-            raise ValueError(f"obsk must be an int >= 0, got {obsk!r}")
+        check_ant_kwargs(**ant_kwargs, width=width, height=height)
+        self.obsk = check_int("obsk", obsk, 0, MAX_OBSK)
+        if local_categories is None:
+            local_categories = default_local_categories(self.obsk, include_cfrc_ext_in_observation)
+        self.local_categories, self.global_categories = validate_categories(
+            local_categories, global_categories, self.obsk, include_cfrc_ext_in_observation
+        )
+        self.fault_observation = check_bool("fault_observation", fault_observation)
+        self.pad_observations = check_bool("pad_observations", pad_observations)
+        self.observation_dtype = observation_dtype_of(observation_dtype)
+        self.partition = resolve_partition(partition)
+        self.possible_agents = [f"agent_{i}" for i in range(len(self.partition))]
+        self.agent_actuators = dict(zip(self.possible_agents, self.partition))
+        schedule = parse_faults(faults)
+        check_targets(schedule, self._target_names())
+        if camera_id is not None and not is_int(camera_id):
+            raise TypeError(f"camera_id must be None or an int in [-1, ncam), got {shown(camera_id)} "
+                            f"({type(camera_id).__name__})")
+        check_optional_str("camera_name", camera_name)
+        if camera_id is not None and camera_name is not None:
+            raise ValueError("give camera_id or camera_name, not both")
+        camera_config = _check_camera_config(default_camera_config)
+
         self.physics = AntPhysics(**ant_kwargs, width=width, height=height)
         physics = self.physics
         fps = int(np.round(1.0 / physics.dt))
@@ -282,20 +355,8 @@ class FaultyAntEnv(FaultyParallelEnv):
             physics.model, exclude_current_positions_from_observation, include_cfrc_ext_in_observation
         )
         self.layout = layout
-        self.obsk = int(obsk)
-        if local_categories is None:
-            local_categories = default_local_categories(self.obsk, include_cfrc_ext_in_observation)
-        self.local_categories, self.global_categories = validate_categories(
-            local_categories, global_categories, self.obsk, include_cfrc_ext_in_observation
-        )
-        self.fault_observation = bool(fault_observation)
-        self.pad_observations = bool(pad_observations)
-        self.observation_dtype = observation_dtype_of(observation_dtype)
 
         # -- agents, action and observation index tables (computed once) ------------------
-        self.partition = resolve_partition(partition)
-        self.possible_agents = [f"agent_{i}" for i in range(len(self.partition))]
-        self.agent_actuators = dict(zip(self.possible_agents, self.partition))
         act_index = [
             np.array([layout.actuator_of_joint[j] for j in group], dtype=np.intp)
             for group in self.partition
@@ -346,28 +407,33 @@ class FaultyAntEnv(FaultyParallelEnv):
 
         # -- faults -------------------------------------------------------------------------
         self.injector = FaultInjector(
-            self._fault_targets(act_index), physics.ctrl_low, physics.ctrl_high, faults
+            self._fault_targets(act_index), physics.ctrl_low, physics.ctrl_high, schedule
         )
 
         self._state = np.zeros(n_readings)
         model = physics.model
-        if camera_id is not None and camera_name is not None:
-            raise ValueError("give camera_id or camera_name, not both")
         if camera_name is not None:
             camera_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera_name)
             if camera_id < 0:
                 names = [model.camera(i).name for i in range(model.ncam)]
-                raise ValueError(f"Unknown camera_name {camera_name!r}; cameras: {names}")
+                raise ValueError(f"Unknown camera_name {shown(camera_name)}; cameras: {names}")
         if camera_id is not None and not -1 <= camera_id < model.ncam:
-            raise ValueError(f"camera_id must be in [-1, {model.ncam}), got {camera_id}")
+            raise ValueError(f"camera_id must be None or an int in [-1, {model.ncam}) (the model's cameras; "
+                             f"-1: the tracking camera), got {shown(camera_id)}")
         self._camera_id = None if camera_id is None or camera_id == -1 else int(camera_id)
-        valid = {"distance", "elevation", "azimuth", "lookat", "trackbodyid"}
-        unknown = set(default_camera_config or {}) - valid
-        if unknown:
-            raise ValueError(f"Unknown default_camera_config keys {sorted(unknown)}; valid: {sorted(valid)}")
-        self._camera_config = {**_DEFAULT_CAMERA, **(default_camera_config or {})}
+        track = camera_config.get("trackbodyid")
+        if track is not None and not 0 <= track < model.nbody:  # MuJoCo aborts the process on -1
+            raise ValueError(f"default_camera_config['trackbodyid'] must be an int in [0, {model.nbody}) "
+                             f"(a body of the model), got {shown(track)}")
+        self._camera_config = {**_DEFAULT_CAMERA, **camera_config}
 
     # -- fault targets ---------------------------------------------------------------------
+    def _target_names(self) -> list[str]:
+        """The fault target names, in the order of :meth:`_fault_targets` (known before the model)."""
+        names = [name for leg in LEGS for name in leg[:2]]
+        names += [joint for leg in LEGS for joint in leg[2:4]]
+        return names + list(self.agent_actuators)
+
     def _fault_targets(self, act_index) -> dict[str, FaultTarget]:
         layout = self.layout
 

@@ -4,6 +4,28 @@ The asset is Gymnasium's own ``ant.xml`` (loaded from the installed package, so 
 the one Gymnasium ships); the reward terms, health check, reset noise and observation follow
 ``gymnasium/envs/mujoco/ant_v5.py`` term by term, written as a small hot loop over one
 ``MjModel``/``MjData`` pair that is never recompiled.
+
+Every argument is checked (:func:`check_ant_kwargs`) before the model is compiled; the bounds
+(Ant-v5 itself has none) are:
+
+=============================================  ================================================
+argument                                       accepted
+=============================================  ================================================
+``xml_file``                                   a str or path of a regular file of at most
+                                               :data:`MAX_XML_BYTES` (64 MiB); a bare name is one
+                                               of Gymnasium's MuJoCo assets
+``frame_skip``                                 an int in [1, :data:`MAX_FRAME_SKIP`] (1000)
+``forward_reward_weight``, ``ctrl_cost_weight``,  a finite number in [-1e6, 1e6]
+``contact_cost_weight``, ``healthy_reward``    (:data:`~pz_faultyrobots.arguments.MAX_WEIGHT`)
+``main_body``                                  a body name, or an int in [0, nbody)
+``terminate_when_unhealthy``,                  ``True`` or ``False``
+``exclude_current_positions_from_observation``,
+``include_cfrc_ext_in_observation``
+``healthy_z_range``, ``contact_force_range``   ``(low, high)``: two numbers, ±inf allowed, no
+                                               NaN, ``low <= high``
+``reset_noise_scale``                          a number in [0, :data:`MAX_RESET_NOISE`] (10)
+``width``, ``height``                          ints in [1, 8192]
+=============================================  ================================================
 """
 
 from __future__ import annotations
@@ -15,20 +37,101 @@ import gymnasium.envs.mujoco
 import mujoco
 import numpy as np
 
+from pz_faultyrobots.arguments import (
+    MAX_WEIGHT,
+    check_bool,
+    check_int,
+    check_range_pair,
+    check_real,
+    is_int,
+    shown,
+)
+from pz_faultyrobots.env_common import check_frame_size
 from pz_faultyrobots.stability import BlowUpDetector
 
 GYMNASIUM_ASSETS = os.path.join(os.path.dirname(gymnasium.envs.mujoco.__file__), "assets")
+#: Most physics steps per env step: 1000 steps of Ant-v5's 0.01 s are 10 s of simulated time per
+#: action (and about 0.1 s of computing), far past any useful control rate.
+MAX_FRAME_SKIP = 1000
+#: Largest ``reset_noise_scale``: uniform noise of ±10 on the joint angles (radians) and the
+#: torso's position, Gaussian noise of std 10 on the velocities, already far past a useful spread
+#: (Ant-v5's default is 0.1).
+MAX_RESET_NOISE = 10.0
+#: Largest MJCF file read for ``xml_file`` (Gymnasium's ant.xml is 5 KiB).
+MAX_XML_BYTES = 64 * 2**20
 
 
-def resolve_xml(xml_file: str) -> str:
-    """Gymnasium's rule: a bare file name is looked up among Gymnasium's MuJoCo assets."""
+def resolve_xml(xml_file) -> str:
+    """Gymnasium's rule: a bare file name is looked up among Gymnasium's MuJoCo assets.
+
+    ``xml_file`` is a ``str`` or ``os.PathLike`` naming a regular file of at most
+    :data:`MAX_XML_BYTES` (no directory, device or FIFO: MuJoCo would read those forever)."""
+    if isinstance(xml_file, os.PathLike):
+        xml_file = os.fspath(xml_file)
+    if not isinstance(xml_file, str):
+        raise TypeError(f"xml_file must be a str (a file name or path of an MJCF model), got {shown(xml_file)} "
+                        f"({type(xml_file).__name__})")
+    if not xml_file or "\0" in xml_file:
+        raise ValueError(f"xml_file must name an MJCF file (e.g. 'ant.xml'), got {shown(xml_file)}")
     if xml_file.startswith(("/", "~", ".")) or os.sep in xml_file:
         path = os.path.expanduser(xml_file)
     else:
         path = os.path.join(GYMNASIUM_ASSETS, xml_file)
     if not os.path.exists(path):
-        raise ValueError(f"xml_file {xml_file!r} not found (looked for {path})")
+        raise ValueError(f"xml_file {shown(xml_file)} not found (looked for {shown(path, 200)})")
+    if not os.path.isfile(path):
+        raise ValueError(f"xml_file {shown(xml_file)} is not a regular file ({shown(path, 200)})")
+    size = os.path.getsize(path)
+    if size > MAX_XML_BYTES:
+        raise ValueError(f"xml_file {shown(xml_file)} has {size} bytes; an MJCF file of at most "
+                         f"{MAX_XML_BYTES} bytes (64 MiB) is read")
     return path
+
+
+def check_ant_kwargs(
+    xml_file="ant.xml",
+    frame_skip=5,
+    forward_reward_weight=1.0,
+    ctrl_cost_weight=0.5,
+    contact_cost_weight=5e-4,
+    healthy_reward=1.0,
+    main_body=1,
+    terminate_when_unhealthy=True,
+    healthy_z_range=(0.2, 1.0),
+    contact_force_range=(-1.0, 1.0),
+    reset_noise_scale=0.1,
+    exclude_current_positions_from_observation=True,
+    include_cfrc_ext_in_observation=True,
+    width=480,
+    height=480,
+) -> dict:
+    """The Ant-v5 keyword arguments checked against the bounds of the module docstring, as the
+    values the physics keeps (``xml_file`` resolved to a path; ``main_body``'s range is checked
+    against the model once it is compiled)."""
+    checked = {"xml_path": resolve_xml(xml_file), "frame_skip": check_int("frame_skip", frame_skip, 1, MAX_FRAME_SKIP)}
+    for name, value in (
+        ("forward_reward_weight", forward_reward_weight),
+        ("ctrl_cost_weight", ctrl_cost_weight),
+        ("contact_cost_weight", contact_cost_weight),
+        ("healthy_reward", healthy_reward),
+    ):
+        checked[name] = check_real(name, value, -MAX_WEIGHT, MAX_WEIGHT)
+    if not (isinstance(main_body, str) or is_int(main_body)):
+        raise TypeError(f"main_body must be a body name (str) or an int body index in [0, nbody), got "
+                        f"{shown(main_body)} ({type(main_body).__name__})")
+    checked["main_body"] = main_body if isinstance(main_body, str) else int(main_body)
+    for name, value in (
+        ("terminate_when_unhealthy", terminate_when_unhealthy),
+        ("exclude_current_positions_from_observation", exclude_current_positions_from_observation),
+        ("include_cfrc_ext_in_observation", include_cfrc_ext_in_observation),
+    ):
+        checked[name] = check_bool(name, value)
+    checked["healthy_z_range"] = check_range_pair("healthy_z_range", healthy_z_range)
+    checked["contact_force_range"] = check_range_pair("contact_force_range", contact_force_range)
+    # + 0.0: -0.0 is 0 (NumPy's uniform(-0.0, 0.0) refuses its bounds otherwise)
+    checked["reset_noise_scale"] = check_real("reset_noise_scale", reset_noise_scale, 0.0, MAX_RESET_NOISE) + 0.0
+    checked["width"], checked["height"] = check_frame_size(width, height)
+    return checked
 
 
 class AntPhysics:
@@ -52,48 +155,44 @@ class AntPhysics:
         width: int = 480,
         height: int = 480,
     ):
-        if not isinstance(frame_skip, (int, np.integer)) or isinstance(frame_skip, bool) or frame_skip < 1:
-            raise ValueError(f"frame_skip must be an int >= 1, got {frame_skip!r}")
-        for name, pair in (("healthy_z_range", healthy_z_range), ("contact_force_range", contact_force_range)):
-            if len(pair) != 2 or not pair[0] <= pair[1]:
-                raise ValueError(f"{name} must be (low, high) with low <= high, got {pair!r}")
-        for name, value in (
-            ("forward_reward_weight", forward_reward_weight),
-            ("ctrl_cost_weight", ctrl_cost_weight),
-            ("contact_cost_weight", contact_cost_weight),
-            ("healthy_reward", healthy_reward),
-            ("reset_noise_scale", reset_noise_scale),
-        ):
-            if not np.isfinite(value):
-                raise ValueError(f"{name} must be finite, got {value!r}")
-        self.model = mujoco.MjModel.from_xml_path(resolve_xml(xml_file))
+        c = check_ant_kwargs(  # every argument, before the model is compiled
+            xml_file, frame_skip, forward_reward_weight, ctrl_cost_weight, contact_cost_weight, healthy_reward,
+            main_body, terminate_when_unhealthy, healthy_z_range, contact_force_range, reset_noise_scale,
+            exclude_current_positions_from_observation, include_cfrc_ext_in_observation, width, height,
+        )
+        try:
+            self.model = mujoco.MjModel.from_xml_path(c["xml_path"])
+        except ValueError as error:  # MuJoCo's parse or compile error, e.g. a file that is no MJCF
+            raise ValueError(f"xml_file {shown(xml_file)} is not a MuJoCo model MuJoCo can load: "
+                             f"{shown(str(error).strip(), 300)}") from None
         # Let the offscreen buffer hold the requested frame size (as Gymnasium's MujocoEnv).
-        self.model.vis.global_.offwidth = max(self.model.vis.global_.offwidth, width)
-        self.model.vis.global_.offheight = max(self.model.vis.global_.offheight, height)
+        self.model.vis.global_.offwidth = max(self.model.vis.global_.offwidth, c["width"])
+        self.model.vis.global_.offheight = max(self.model.vis.global_.offheight, c["height"])
         self.data = mujoco.MjData(self.model)
         self.init_qpos = self.data.qpos.ravel().copy()
         self.init_qvel = self.data.qvel.ravel().copy()
-        self.frame_skip = int(frame_skip)
+        self.frame_skip = c["frame_skip"]
         self.dt = self.model.opt.timestep * self.frame_skip
 
-        self.forward_reward_weight = forward_reward_weight
-        self.ctrl_cost_weight = ctrl_cost_weight
-        self.contact_cost_weight = contact_cost_weight
-        self.healthy_reward_weight = healthy_reward
-        self.terminate_when_unhealthy = terminate_when_unhealthy
-        self.healthy_z_range = tuple(healthy_z_range)
-        self.contact_force_range = tuple(contact_force_range)
-        self.reset_noise_scale = reset_noise_scale
-        self.exclude_current_positions = exclude_current_positions_from_observation
-        self.include_cfrc_ext = include_cfrc_ext_in_observation
+        self.forward_reward_weight = c["forward_reward_weight"]
+        self.ctrl_cost_weight = c["ctrl_cost_weight"]
+        self.contact_cost_weight = c["contact_cost_weight"]
+        self.healthy_reward_weight = c["healthy_reward"]
+        self.terminate_when_unhealthy = c["terminate_when_unhealthy"]
+        self.healthy_z_range = c["healthy_z_range"]
+        self.contact_force_range = c["contact_force_range"]
+        self.reset_noise_scale = c["reset_noise_scale"]
+        self.exclude_current_positions = c["exclude_current_positions_from_observation"]
+        self.include_cfrc_ext = c["include_cfrc_ext_in_observation"]
+        main_body = c["main_body"]
         if isinstance(main_body, str):
             body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, main_body)
             if body < 0:
                 names = [self.model.body(i).name for i in range(self.model.nbody)]
-                raise ValueError(f"Unknown main_body {main_body!r}; bodies: {names}")
+                raise ValueError(f"Unknown main_body {shown(main_body)}; bodies: {names}")
             main_body = body
-        if not 0 <= int(main_body) < self.model.nbody:
-            raise ValueError(f"main_body index must be in [0, {self.model.nbody}), got {main_body}")
+        if not 0 <= main_body < self.model.nbody:
+            raise ValueError(f"main_body index must be in [0, {self.model.nbody}), got {shown(main_body)}")
         self.main_body = int(main_body)
         self._qpos_start = 2 if self.exclude_current_positions else 0
         self.ctrl_low = self.model.actuator_ctrlrange[:, 0].copy()

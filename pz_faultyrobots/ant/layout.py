@@ -19,6 +19,8 @@ import dataclasses
 import mujoco
 import numpy as np
 
+from pz_faultyrobots.arguments import shown
+
 #: Legs in ``leg_i`` order: (leg id, XML root body, hip joint, ankle joint, position vs. forward).
 #: Forward is +x (the direction the reward pays for), left is +y. The XML's names predate that
 #: convention: e.g. ``front_right_leg`` actually sits rear-left.
@@ -40,6 +42,9 @@ PARTITIONS = {
 
 LOCAL_CATEGORIES = ("qpos", "qvel", "cfrc_ext")
 GLOBAL_CATEGORIES = ("qpos", "qvel")
+#: Largest ``obsk``: the diameter of the joint graph (an ankle, its hip, another hip, that hip's
+#: ankle), so at depth 3 every agent already sees every joint; deeper shells would be empty.
+MAX_OBSK = 3
 
 
 def resolve_partition(partition) -> tuple[tuple[str, ...], ...]:
@@ -47,21 +52,22 @@ def resolve_partition(partition) -> tuple[tuple[str, ...], ...]:
     if isinstance(partition, str):
         if partition not in PARTITIONS:
             raise ValueError(
-                f"Unknown partition {partition!r}; valid partitions: {', '.join(PARTITIONS)}"
+                f"Unknown partition {shown(partition)}; valid partitions: {', '.join(PARTITIONS)}"
                 " or a list of lists of actuator names"
             )
         return PARTITIONS[partition]
-    try:
-        groups = tuple(tuple(group) for group in partition)
-    except TypeError:
-        raise TypeError(
-            f"partition must be one of {', '.join(PARTITIONS)} or a list of lists of actuator "
-            f"names, got {partition!r}"
-        ) from None
+    form = f"partition must be one of {', '.join(PARTITIONS)} or a list of lists of actuator names"
+    if not isinstance(partition, (list, tuple)):
+        raise TypeError(f"{form}, got {shown(partition)} ({type(partition).__name__})")
+    for group in partition:
+        if not isinstance(group, (list, tuple)) or not all(isinstance(name, str) for name in group):
+            raise TypeError(f"{form} (each agent's list holds actuator names: str), got {shown(group)} in "
+                            f"{shown(partition)}")
+    groups = tuple(tuple(group) for group in partition)
     seen: list[str] = []
     for group in groups:
         if not group:
-            raise ValueError(f"partition {partition!r} has an agent with no actuator")
+            raise ValueError(f"partition {shown(partition)} has an agent with no actuator")
         for name in group:
             if name not in ACTUATOR_NAMES:
                 raise ValueError(
@@ -115,7 +121,7 @@ class AntLayout:
             index = mujoco.mj_name2id(model, kind, name)
             if index < 0:
                 raise ValueError(
-                    f"The MuJoCo model has no {kind.name[5:].lower()} named {name!r}; the faulty "
+                    f"xml_file: the MuJoCo model has no {kind.name[6:].lower()} named {name!r}; the faulty "
                     "ant needs Gymnasium's ant.xml names (joints hip_1..ankle_4, bodies "
                     "torso, front_left_leg, front_right_leg, back_leg, right_back_leg, aux_1..aux_4)"
                 )
@@ -223,27 +229,44 @@ class AntLayout:
 
 
 def validate_categories(local_categories, global_categories, obsk: int, include_cfrc_ext: bool):
-    """Check user-given observation categories; return them as lists/tuples."""
+    """Check user-given observation categories; return them as lists/tuples.
+
+    ``local_categories`` is a list (or tuple) of ``obsk + 1`` lists of category names, one per
+    depth, from ``qpos``, ``qvel``, ``cfrc_ext``; ``global_categories`` a list or tuple of names
+    from ``qpos``, ``qvel`` (or one name)."""
     valid_local = LOCAL_CATEGORIES if include_cfrc_ext else ("qpos", "qvel")
+    form = f"local_categories must be a list of obsk + 1 lists of category names ({', '.join(valid_local)})"
+    if not isinstance(local_categories, (list, tuple)):
+        raise TypeError(f"{form}, got {shown(local_categories)} ({type(local_categories).__name__})")
     if len(local_categories) != obsk + 1:
         raise ValueError(
             f"local_categories needs one list per depth 0..obsk ({obsk + 1}), got {len(local_categories)}"
         )
     local = []
     for depth_categories in local_categories:
-        if isinstance(depth_categories, str):
-            raise TypeError("local_categories is a list of lists of category names")
+        if not isinstance(depth_categories, (list, tuple)):
+            raise TypeError(f"{form}, got {shown(depth_categories)} in {shown(local_categories)}")
         for category in depth_categories:
+            if not isinstance(category, str):
+                raise TypeError(f"{form}, got {shown(category)} in {shown(local_categories)}")
             if category not in valid_local:
                 hint = "" if include_cfrc_ext else " (cfrc_ext needs include_cfrc_ext_in_observation=True)"
                 raise ValueError(
-                    f"Unknown local category {category!r}; valid: {', '.join(valid_local)}{hint}"
+                    f"Unknown local category {shown(category)} in local_categories; valid: {', '.join(valid_local)}{hint}"
                 )
         local.append(list(depth_categories))
+    if isinstance(global_categories, str):
+        global_categories = (global_categories,)
+    if not isinstance(global_categories, (list, tuple)):
+        raise TypeError(f"global_categories must be a list or tuple of category names ({', '.join(GLOBAL_CATEGORIES)}), "
+                        f"got {shown(global_categories)} ({type(global_categories).__name__})")
     glob = tuple(global_categories)
     for category in glob:
+        if not isinstance(category, str):
+            raise TypeError(f"global_categories holds category names (str: {', '.join(GLOBAL_CATEGORIES)}), "
+                            f"got {shown(category)}")
         if category not in GLOBAL_CATEGORIES:
             raise ValueError(
-                f"Unknown global category {category!r}; valid: {', '.join(GLOBAL_CATEGORIES)}"
+                f"Unknown global category {shown(category)} in global_categories; valid: {', '.join(GLOBAL_CATEGORIES)}"
             )
     return local, glob

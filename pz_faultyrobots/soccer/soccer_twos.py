@@ -147,25 +147,31 @@ soccer_twos_v0.parallel_env(
 )
 ```
 
-| Parameter | Type | Default | Description |
+Every argument is checked before anything is built: a value of the wrong type raises
+`TypeError`, one outside its range `ValueError`, each naming the argument and what it accepts
+(`bool` arguments take `True`/`False` only; a number is never taken for a `bool`, nor `True`
+for a number). The bounds keep every game one that runs at its usual speed and memory.
+
+| Parameter | Type | Default | Accepted values and description |
 |-----------|------|---------|-------------|
 | `action_type` | str | `"discrete"` | `"discrete"`, `"discrete_flat"` or `"continuous"` |
-| `observation_dtype` | str | `"float32"` | `"float32"` or `"float64"` |
+| `observation_dtype` | str | `"float32"` | `"float32"` or `"float64"` (or the NumPy types) |
 | `obs_type` | str | `"rays"` | `"rays"` or `"vector"` |
-| `frame_stack` | int ≥ 1 | `3` | frames per observation |
+| `frame_stack` | int | `3` | in [1, 100]: frames per observation |
 | `reward_mode` | str | `"roles"` | `"roles"` or `"team"` |
-| `shaping` | tuple of str | `()` | any of `"ball_seen"`, `"face_ball"`, `"ball_to_goal"`, `"approach_ball"`, `"behind_ball"`, `"guard_goal"` |
-| `shaping_roles` | tuple of str | `("striker",)` | roles that get the shaping terms |
-| `shaping_weights` | dict | `None` | reward per metre of the dense terms (default 0.01 each), or per role: `{term: {role: w}}` |
+| `shaping` | tuple of str | `()` | any of `"ball_seen"`, `"face_ball"`, `"ball_to_goal"`, `"approach_ball"`, `"behind_ball"`, `"guard_goal"` (a list, tuple or one name) |
+| `shaping_roles` | tuple of str | `("striker",)` | roles that get the shaping terms: `"striker"`, `"goalie"` (a list, tuple or one name) |
+| `shaping_weights` | dict | `None` | reward per metre of the dense terms (default 0.01 each), or per role: `{term: {role: w}}`; each weight a finite number in [-1e6, 1e6] |
 | `terminate_on_goal` | bool | `True` | end on a goal, or kick off again |
-| `max_cycles` | int ≥ 1 | `1000` | decisions (of 0.1 s) before truncation |
-| `kickoff_jitter` | float ≥ 0 | `1.0` | scale of the random kickoff placement |
-| `kick_speed` | float ≥ 0 | `6.0` | m/s of a kick (0: contact only) |
-| `ray_length` | float > 0 | `20.0` | metres |
-| `faults`, `fault_observation` | | | as the faulty ant |
+| `max_cycles` | int | `1000` | in [1, 2**63-1]: decisions (of 0.1 s) before truncation |
+| `kickoff_jitter` | float | `1.0` | in [0, 2]: scale of the random kickoff placement (at 2 every body still starts on the pitch) |
+| `kick_speed` | float | `6.0` | in [0, 100] m/s: speed of a kick (0: contact only) |
+| `ray_length` | float | `20.0` | in [0.1, 100] metres |
+| `faults`, `fault_observation` | | | as the faulty ant (targets checked against this env) |
 | `vector_scale` | bool | `False` | `obs_type="vector"` in pitch units: positions / 16 m, velocities / 3 m/s, yaw rate / 3 rad/s |
-| `render_mode` | str | `None` | `"rgb_array"` or `"human"` (needs a display) |
-| `width`, `height`, `camera` | | `640`, `480`, `"broadcast"` | frame size; camera `"broadcast"` or `"top"` |
+| `render_mode` | str | `None` | `None`, `"rgb_array"` or `"human"` (needs a display) |
+| `width`, `height` | int | `640`, `480` | in [1, 8192]: frame size |
+| `camera` | str | `"broadcast"` | `"broadcast"` or `"top"` |
 
 ### Version History
 
@@ -182,9 +188,18 @@ import mujoco
 import numpy as np
 from gymnasium.utils import EzPickle
 
+from pz_faultyrobots.arguments import (
+    MAX_WEIGHT,
+    check_bool,
+    check_choice,
+    check_int,
+    check_names,
+    check_real,
+    shown,
+)
 from pz_faultyrobots.env_common import FaultyParallelEnv
 from pz_faultyrobots.env_common import observation_dtype as observation_dtype_of
-from pz_faultyrobots.faults import FaultInjector, FaultTarget
+from pz_faultyrobots.faults import FaultInjector, FaultTarget, check_targets, parse_faults
 from pz_faultyrobots.soccer.arena import DRIVES, PLAYERS, TEAMS
 from pz_faultyrobots.soccer.soccer_base import (
     CENTRE_RAY,
@@ -211,6 +226,18 @@ _DISTANCE_OF = {"ball_to_goal": 1, "approach_ball": 0, "behind_ball": 2, "guard_
 _RESET_OPTIONS = ("ball", "players", "ball_advance", "striker_advance")
 _MAX_ADVANCE = 13.0
 _ROLES = ("striker", "goalie")
+_CAMERAS = ("broadcast", "top")
+#: Most frames per observation (Unity's SoccerTwos stacks 3; 100 frames are 10 s of history).
+MAX_FRAME_STACK = 100
+#: Largest ``kickoff_jitter``: at 2 the goalies' ±2 m along the pitch keeps them in front of their
+#: goal line (13.5 + 2 < 16 - 0.4 m) and the ball's and players' ±5 m across keeps them inside the
+#: walls; beyond it bodies would start outside the pitch.
+MAX_KICKOFF_JITTER = 2.0
+#: Largest ``kick_speed`` (m/s): a professional's hardest shot is about 35 m/s.
+MAX_KICK_SPEED = 100.0
+#: ``ray_length`` bounds (m): the pitch's diagonal is 36 m; 0.1 m is a quarter of a player's radius.
+MIN_RAY_LENGTH, MAX_RAY_LENGTH = 0.1, 100.0
+
 #: Discrete choice -> drive command, per branch: 0 none, 1 positive, 2 negative.
 _LEVELS = np.array([0.0, 1.0, -1.0])
 _LEVEL_OF = dict(enumerate(_LEVELS.tolist()))
@@ -219,6 +246,12 @@ _FLAT_CHOICES = np.array([[k // 9, k // 3 % 3, k % 3] for k in range(27)])
 _FLAT_LEVELS = _LEVELS[_FLAT_CHOICES]
 _ZEROS = [0.0, 0.0, 0.0, 0.0]
 _BALL = RAY_TAGS.index("ball")
+
+
+def _target_names() -> list[str]:
+    """The fault target names, in the order of ``SoccerTwosEnv._fault_targets``."""
+    names = [name for player in PLAYERS for name in (player, *(f"{player}.{drive}" for drive in DRIVES))]
+    return names + list(TEAMS)
 
 
 class SoccerTwosEnv(FaultyParallelEnv):
@@ -279,66 +312,60 @@ class SoccerTwosEnv(FaultyParallelEnv):
             height=height,
             camera=camera,
         )
+        # -- every argument is checked before anything is built (the bounds: module docstring)
         self._init_common(max_cycles, render_mode, width, height)
         for name, value in (("action_type", action_type), ("obs_type", obs_type), ("reward_mode", reward_mode)):
-            if value not in _CHOICES[name]:
-                raise ValueError(f"Unknown {name} {value!r}; valid: {', '.join(_CHOICES[name])}")
-        if isinstance(shaping, str):
-            shaping = (shaping,)
-        for term in shaping:
-            if term not in _SHAPING:
-                raise ValueError(f"Unknown shaping term {term!r}; valid: {', '.join(_SHAPING)}")
-        if isinstance(shaping_roles, str):
-            shaping_roles = (shaping_roles,)
-        for role in shaping_roles:
-            if role not in _ROLES:
-                raise ValueError(f"Unknown role {role!r} in shaping_roles; valid: {', '.join(_ROLES)}")
+            check_choice(name, value, _CHOICES[name])
+        shaping = check_names("shaping", shaping, _SHAPING, what="shaping term")
+        shaping_roles = check_names("shaping_roles", shaping_roles, _ROLES, what="role")
         weights = dict(DENSE_SHAPING)
         if shaping_weights is not None:
             if not isinstance(shaping_weights, dict):
-                raise TypeError(f"shaping_weights must be a dict of term -> weight, got {type(shaping_weights).__name__}")
+                raise TypeError(f"shaping_weights must be None or a dict of term -> weight, got {shown(shaping_weights)} "
+                                f"({type(shaping_weights).__name__})")
             for term, weight in shaping_weights.items():
                 if term not in _DENSE:
-                    raise ValueError(f"Unknown dense shaping term {term!r} in shaping_weights; valid: {', '.join(_DENSE)}")
+                    raise ValueError(f"Unknown dense shaping term {shown(term)} in shaping_weights; valid: {', '.join(_DENSE)}")
                 per_role = weight if isinstance(weight, dict) else {None: weight}
                 for role, value in per_role.items():
                     if role is not None and role not in _ROLES:
-                        raise ValueError(f"Unknown role {role!r} in shaping_weights[{term!r}]; valid: {', '.join(_ROLES)}")
-                    if isinstance(value, bool) or not isinstance(value, (int, float, np.number)) or not np.isfinite(value):
-                        raise ValueError(f"shaping_weights[{term!r}] must be a finite number or a dict of role -> "
-                                         f"finite number, got {weight!r}")
+                        raise ValueError(f"Unknown role {shown(role)} in shaping_weights[{term!r}]; valid: {', '.join(_ROLES)}")
+                    check_real(f"shaping_weights[{term!r}]" + (f"[{role!r}]" if role is not None else "")
+                               + " (a number or a dict of role -> number)", value, -MAX_WEIGHT, MAX_WEIGHT)
                 weights[term] = ({r: float(per_role.get(r, 0.0)) for r in _ROLES} if isinstance(weight, dict)
                                  else float(weight))
-        if isinstance(frame_stack, bool) or not isinstance(frame_stack, (int, np.integer)) or frame_stack < 1:
-            raise ValueError(f"frame_stack must be an int >= 1, got {frame_stack!r}")
-        for name, value in (("kickoff_jitter", kickoff_jitter), ("kick_speed", kick_speed)):
-            if not (np.isfinite(value) and value >= 0):
-                raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
-        if not (np.isfinite(ray_length) and ray_length > 0):
-            raise ValueError(f"ray_length must be > 0, got {ray_length!r}")
+        frame_stack = check_int("frame_stack", frame_stack, 1, MAX_FRAME_STACK)
+        terminate_on_goal = check_bool("terminate_on_goal", terminate_on_goal)
+        kickoff_jitter = check_real("kickoff_jitter", kickoff_jitter, 0.0, MAX_KICKOFF_JITTER)
+        kick_speed = check_real("kick_speed", kick_speed, 0.0, MAX_KICK_SPEED, unit="m/s")
+        ray_length = check_real("ray_length", ray_length, MIN_RAY_LENGTH, MAX_RAY_LENGTH, unit="m")
+        schedule = parse_faults(faults)
+        check_targets(schedule, _target_names())
+        fault_observation = check_bool("fault_observation", fault_observation)
+        self.observation_dtype = observation_dtype_of(observation_dtype)
+        vector_scale = check_bool("vector_scale", vector_scale)
+        if vector_scale and obs_type != "vector":
+            raise ValueError(f"vector_scale scales obs_type='vector'; obs_type is {obs_type!r}")
+        check_choice("camera", camera, _CAMERAS)
+
         self.action_type, self.obs_type, self.reward_mode = action_type, obs_type, reward_mode
-        self.frame_stack = int(frame_stack)
-        self.shaping = tuple(shaping)
+        self.frame_stack = frame_stack
+        self.shaping = shaping
         self.shaping_weights = weights
         self._dense = [term for term in _DENSE if term in self.shaping]  # the dense terms on
         #: The options of a reset called without any (automatic resets, a curriculum's kickoffs).
         self.default_reset_options: dict | None = None
-        self.terminate_on_goal = bool(terminate_on_goal)
-        self.kickoff_jitter = float(kickoff_jitter)
-        self.fault_observation = bool(fault_observation)
-        self.observation_dtype = observation_dtype_of(observation_dtype)
-        if not isinstance(vector_scale, (bool, np.bool_)):
-            raise TypeError(f"vector_scale must be True or False, got {vector_scale!r}")
-        if vector_scale and obs_type != "vector":
-            raise ValueError(f"vector_scale scales obs_type='vector'; obs_type is {obs_type!r}")
-        self.vector_scale = bool(vector_scale)
+        self.terminate_on_goal = terminate_on_goal
+        self.kickoff_jitter = kickoff_jitter
+        self.fault_observation = fault_observation
+        self.vector_scale = vector_scale
         self.physics = SoccerPhysics(ray_length=ray_length, kick_speed=kick_speed)
         physics = self.physics
+        # Let the offscreen buffer hold the requested frame size (as the faulty ant).
+        physics.model.vis.global_.offwidth = max(physics.model.vis.global_.offwidth, self._width)
+        physics.model.vis.global_.offheight = max(physics.model.vis.global_.offheight, self._height)
         self._vector_scale = self._scales(physics) if self.vector_scale else None
-        camera_id = mujoco.mj_name2id(physics.model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
-        if camera_id < 0:
-            raise ValueError(f"Unknown camera {camera!r}; valid: broadcast, top")
-        self._camera_id = camera_id
+        self._camera_id = mujoco.mj_name2id(physics.model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
 
         self.possible_agents = list(PLAYERS)
         roles = np.array([p.split("_")[1] for p in PLAYERS])
@@ -373,7 +400,7 @@ class SoccerTwosEnv(FaultyParallelEnv):
         n_state = physics.model.nq + physics.model.nv
         self.state_space = gymnasium.spaces.Box(-np.inf, np.inf, (n_state,), dtype=self.observation_dtype)
 
-        self.injector = FaultInjector(self._fault_targets(), -np.ones(12), np.ones(12), faults)
+        self.injector = FaultInjector(self._fault_targets(), -np.ones(12), np.ones(12), schedule)
         # The last frame_stack frames, oldest first: (4, frame) arrays made fresh each step and
         # never written to afterwards, so an observation is one concatenation.
         self._frames = collections.deque(maxlen=self.frame_stack)
