@@ -191,10 +191,11 @@ def main(argv=None) -> int:
     debug = "--debug" in argv
     try:
         return _main(argv)
-    except (UserError, ValueError, TypeError, FileNotFoundError) as error:
-        if debug:
+    except (UserError, ValueError, TypeError, OSError, MemoryError, RuntimeError) as error:
+        line = _one_line(error)
+        if debug or line is None:
             raise
-        print(f"error: {error}", file=sys.stderr)
+        print(f"error: {line}", file=sys.stderr)
         return 2
     except ImportError as error:
         if debug:
@@ -207,6 +208,24 @@ def main(argv=None) -> int:
         return 130
     except SystemExit as exit_:  # argparse: --help (0) or a usage error, already printed (2)
         return exit_.code if isinstance(exit_.code, int) else 2
+
+
+def _one_line(error: BaseException) -> str | None:
+    """The one line a user sees for ``error``; ``None`` for an error that is not the user's (a
+    bug, shown with its traceback). A dead or hung env worker (``WorkerError``) is one line."""
+    worker_error = getattr(sys.modules.get("pz_faultyrobots.wrappers.sb3"), "WorkerError", None)
+    out_of_memory = isinstance(error, MemoryError) or (  # torch's allocator raises a RuntimeError
+        isinstance(error, RuntimeError) and "allocate" in str(error) and "memory" in str(error))
+    if isinstance(error, RuntimeError) and not out_of_memory and not (
+            worker_error is not None and isinstance(error, worker_error)):
+        return None
+    if out_of_memory:
+        text = "out of memory" + (f" ({error})" if str(error) else "")
+    elif isinstance(error, OSError) and error.strerror:
+        text = error.strerror + (f": {error.filename}" if error.filename else "")
+    else:
+        text = str(error) or type(error).__name__
+    return " ".join(text.split())
 
 
 def _main(argv) -> int:
@@ -269,6 +288,8 @@ def _main(argv) -> int:
     experiment.add_argument("--archive", default="",
                             help="a .tar.gz of the done trials' records, read into --root first and rewritten as "
                                  "trials finish: carries an experiment to another machine or sitting")
+    experiment.add_argument("--wait", action="store_true",
+                            help="if another command uses --root, wait for it to finish (default: say so and exit 2)")
     experiment.add_argument("--no-report", dest="write_report", action="store_false",
                             help="do not write the report at the end")
 
@@ -310,11 +331,15 @@ def _main(argv) -> int:
         return _experiment(args)
     if args.command == "report":
         return _report(args.dir, args.window, args.out)
-    from baselines.common.plots import default_metric, learning_curve
+    from baselines.common.config import check_output_file
+    from baselines.common.plots import FIGURE_SUFFIXES, default_metric, learning_curve
 
     for run in args.runs:
-        if not os.path.isdir(run):
-            raise UserError(f"{run} is not a run directory")
+        missing = [f for f in ("config.json", "episodes.csv") if not os.path.isfile(os.path.join(run, f))]
+        if not os.path.isdir(run) or missing:
+            raise UserError(f"{run} is not a run directory" + (f" (it has no {' or '.join(missing)})"
+                                                               if os.path.isdir(run) else ""))
+    check_output_file("--out", args.out, FIGURE_SUFFIXES)
     metric = args.metric or default_metric(args.runs)
     print(f"wrote {learning_curve(args.runs, args.out, args.title, metric=metric)}")
     return 0
@@ -343,7 +368,7 @@ def _experiment(args) -> int:
         budget = Budget.scaled(args.steps, budget.eval_episodes, name=f"{args.budget}, --steps {args.steps}")
     names = list(EXPERIMENTS) if args.name == "all" else [args.name]
     result = run_experiments(names, budget, list(dict.fromkeys(args.algos)), seeds, args.root, args.address,
-                             args.jobs, archive=args.archive)
+                             args.jobs, archive=args.archive, wait=args.wait)
     code = 0
     if result["failed"] or result["skipped"]:
         print(f"{len(result['failed'])} trials failed, {len(result['skipped'])} skipped (their parent failed); run "
@@ -357,13 +382,28 @@ def _experiment(args) -> int:
 def _tournament(args) -> int:
     import time
 
+    from baselines.common.config import check_output_dir
     from baselines.tournament import run_tournament
     from pz_faultyrobots.faults import parse_faults
 
-    if args.games < 1 or args.max_cycles < 1 or args.jobs < 0:
-        raise UserError("--games and --max-cycles must be at least 1, --jobs at least 0")
+    for option, value, least in (("--games", args.games, 1), ("--max-cycles", args.max_cycles, 1),
+                                 ("--jobs", args.jobs, 0)):
+        if value < least:
+            raise UserError(f"{option} must be at least {least}{' (0: one per CPU core)' if least == 0 else ''}, "
+                            f"got {value}")
+    _check_seed(args.seed)
+    if len(args.teams) < 2:
+        raise UserError(f"a tournament needs at least two teams, got {args.teams}")
+    from baselines.common.config import WORKER_BYTES, check_memory
+
+    jobs = args.jobs or os.cpu_count() or 1
+    processes = min(jobs, len(args.teams) * (len(args.teams) - 1) * args.games)
+    if processes > 1:
+        check_memory([(f"--jobs {jobs} ({processes} processes playing games, of at least {WORKER_BYTES // 10**6} MB "
+                       "each)", processes * WORKER_BYTES)])
     faults = [str(f) for f in parse_faults(args.faults)] if args.faults else None
     out = args.out or os.path.join("runs", f"tournament__{time.strftime('%Y%m%d-%H%M%S')}")
+    check_output_dir("--out", out)
     if os.path.exists(os.path.join(out, "tournament.md")):
         raise UserError(f"{out} already holds a tournament; choose another --out")
     summary = run_tournament(args.teams, args.games, out, seed=args.seed, max_cycles=args.max_cycles, faults=faults,
@@ -381,7 +421,13 @@ def _report(path: str, window: int, out: str | None = None) -> int:
 
     _experiments_installed()
     if window < 1:
-        raise UserError("--window must be at least 1")
+        raise UserError(f"--window must be at least 1, got {window}")
+    if not os.path.exists(path):
+        raise UserError(f"{path} does not exist (an experiment directory <root>/<name>, or the root of several)")
+    if out:
+        from baselines.common.config import check_output_dir
+
+        check_output_dir("--out", out)
     print(f"wrote {write_report(path, window=window, out=out)}" + (f" (copied to {out})" if out else ""))
     return 0
 
@@ -401,6 +447,7 @@ def _train(args, fields) -> int:
     algo_cfg = _build(config_cls, args, "algo_", given)
     env_cfg, run_cfg = _build(EnvConfig, args, given=given), _build(RunConfig, args, given=given)
     selfplay = _build(SelfPlayConfig, args, given=given)
+    _check_train(args.algo, algo_cfg, env_cfg, run_cfg, selfplay, given)
     if args.algo in OFF_POLICY:
         from baselines.common.off_runner import train_off_policy
 
@@ -411,17 +458,34 @@ def _train(args, fields) -> int:
     return 0
 
 
+def _check_train(algo, algo_cfg, env_cfg, run_cfg, selfplay, given) -> None:
+    """The configs of a run against its env (faults, sizes: :func:`~baselines.common.training.check_run`),
+    before anything is built: those a resumed run will have, the checkpoint's where not given."""
+    from baselines.common.checkpoint import resume
+    from baselines.common.training import check_run
+
+    configs = [algo_cfg, env_cfg, run_cfg, selfplay]
+    if run_cfg.resume:  # the checkpoint fits (algorithm, env, spaces' kwargs, mode) before its configs are used
+        configs, _ = resume(algo, configs, given)
+    check_run(*configs)
+
+
 def _evaluate(args) -> int:
-    from baselines.common.config import EnvConfig, from_dict
+    from baselines.common.config import EnvConfig, check_device, from_dict
     from baselines.common.sb3_runner import make_venv
     from baselines.common.training import evaluate, load_policy, parse_conditions
 
+    if args.episodes < 1:
+        raise UserError(f"--episodes must be at least 1, got {args.episodes}")
+    _check_seed(args.seed)
+    check_device(args.device, "--device")
+    conditions = parse_conditions(args.faults or ["none"])
     policy, meta = load_policy(args.checkpoint, device=args.device)
     config = {"algo": meta.get("algo"), "agents": meta.get("agents"), **meta.get("configs", {})}
     env_cfg = from_dict(EnvConfig, config["EnvConfig"])
     agents = config.get("agents")
+    _check_conditions(env_cfg, args.faults)
     partial = _partial_team(env_cfg, agents)
-    conditions = parse_conditions(args.faults or ["none"])
     results = evaluate(policy, lambda f: make_venv(env_cfg, f, n_envs=1, processes=False, monitor=False,
                                                    agents=agents if partial else None,
                                                    opponents="random" if partial else None),
@@ -432,6 +496,25 @@ def _evaluate(args) -> int:
             line += f"; won {r['wins']}, drew {r['draws']}, lost {r['losses']}; goals {r['goals_for']:.0f}:{r['goals_against']:.0f}"
         print(line)
     return 0
+
+
+def _check_seed(seed: int, name: str = "--seed") -> None:
+    from baselines.common.config import MAX_SEED
+
+    if not 0 <= seed <= MAX_SEED:
+        raise UserError(f"{name} must be in [0, {MAX_SEED}], got {seed}")
+
+
+def _check_conditions(env_cfg, texts) -> None:
+    """``--faults`` conditions resolved against the checkpoint's env before any episode is played."""
+    import pz_faultyrobots
+    from baselines.common.training import check_faults
+
+    env = pz_faultyrobots.make(env_cfg.env_id, **env_cfg.make_kwargs())
+    try:
+        check_faults(env, env_cfg.make_kwargs().get("faults", ()), conditions=texts or ())
+    finally:
+        env.close()
 
 
 def _partial_team(env_cfg, agents) -> bool:
@@ -449,21 +532,31 @@ def _watch(args) -> int:
 
     import numpy as np
 
-    from baselines.common.config import EnvConfig, from_dict
+    from baselines.common.config import EnvConfig, check_memory, check_output_dir, format_bytes, from_dict
     from baselines.common.plots import write_video
     from baselines.common.sb3_runner import make_venv
     from baselines.common.training import load_policy, parse_conditions
 
-    if args.steps < 1 or min(args.size) < 16:
-        raise UserError("--steps must be at least 1 and --size at least 16 16")
+    if args.steps < 1:
+        raise UserError(f"--steps must be at least 1, got {args.steps}")
+    if min(args.size) < 16:
+        raise UserError(f"--size must be at least 16 16 (width and height in pixels), got "
+                        f"{args.size[0]} {args.size[1]}")
+    frame = args.size[0] * args.size[1] * 3
+    check_memory([(f"--steps {args.steps} x --size {args.size[0]} {args.size[1]} (a video of {args.steps + 1} "
+                   f"frames of {format_bytes(frame)}, held until it is written)", (args.steps + 1) * frame)])
+    _check_seed(args.seed)
+    conditions = parse_conditions(args.faults or ["none"])
+    out = args.out or os.path.join("runs", "watch__" + time.strftime("%Y%m%d-%H%M%S"))
+    check_output_dir("--out", out)
     policy, meta = load_policy(args.checkpoint)
     saved = from_dict(EnvConfig, meta.get("configs", {})["EnvConfig"])
+    _check_conditions(saved, args.faults)
     env_cfg = EnvConfig(**{**dataclasses.asdict(saved), "env_kwargs": {
         **saved.env_kwargs, "render_mode": "rgb_array", "width": args.size[0], "height": args.size[1]}})
     agents = meta.get("agents")
     partial = _partial_team(saved, agents)
-    out = args.out or os.path.join("runs", "watch__" + time.strftime("%Y%m%d-%H%M%S"))
-    for name, faults in parse_conditions(args.faults or ["none"]):
+    for name, faults in conditions:
         venv = make_venv(env_cfg, faults, n_envs=1, processes=False, monitor=False,
                          agents=agents if partial else None, opponents="random" if partial else None)
         env = venv.runners[0].env

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import dataclasses
 
-from baselines.common.config import EnvConfig, RunConfig, option, parse_sizes, validate
+from baselines.common.config import EnvConfig, EnvDims, RunConfig, option, parse_sizes, sb3_memory, validate
 from baselines.common.sb3_runner import train_sb3
 from baselines.common.selfplay import SelfPlayConfig
 
@@ -32,6 +32,9 @@ class A2CConfig:
     def __post_init__(self):
         validate(self)
         parse_sizes("net_arch", self.net_arch)
+
+    def memory(self, dims: EnvDims) -> list[tuple[str, int]]:
+        return sb3_memory(self, dims)
 
 
 def train(config: A2CConfig, env: EnvConfig, run: RunConfig, selfplay: SelfPlayConfig | None = None,

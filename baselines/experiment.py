@@ -33,7 +33,18 @@ are not kept: it is rewritten after every finished trial with the small files of
 (``trial.json``, configuration, CSVs, summary; no checkpoints or TensorBoard events) and the
 plans, and read back into the root before anything runs. A trial that continues an archived one
 needs its checkpoint, which the archive does not hold: that parent is trained again (seeded, so
-exactly as before) before it.
+exactly as before) before it. An archive holds regular files only, under names inside the root: a
+symlink, hard link, device, fifo, absolute or ``..`` member, or a plan or trial record with a value
+the command line would refuse (a seed that is not an integer >= 0, an unknown learner, a trial id
+that is not one safe file name, a path leaving the root), refuses the whole archive in one line
+before anything is unpacked; so does a file that is not a readable ``.tar.gz``.
+
+A command that writes a root holds its lock (``<root>/.lock``, an ``flock`` the kernel drops when
+the process ends, however it ends): a second command on the same root says in one line which
+process uses it and exits with code 2, or with ``--wait`` waits for it. Each trial's worker holds
+the trial's own lock (``<root>/.locks/<id>``) while it trains, and a trial directory is taken for
+a killed attempt only by a process holding that lock: no process renames or deletes a trial
+another live process runs. ``report`` reads a root without a lock, while an experiment writes it.
 
 After training, every trial evaluates deterministic episodes (:func:`rollouts`) of its final
 policy under the faults in force at its end — return, forward distance, control cost actually
@@ -50,6 +61,7 @@ import importlib
 import json
 import math
 import os
+import re
 import shutil
 import sys
 import time
@@ -65,6 +77,15 @@ ADJACENT = {"leg_1": "leg_4", "leg_2": "leg_3"}
 LEG_NAMES = {"leg_1": "front-left", "leg_2": "back-left", "leg_3": "back-right", "leg_4": "front-right"}
 SENSOR_FAULTS = ("sensor_noise", "sensor_dropout")
 PARTITIONS = ("2x4", "4x2", "8x1")
+#: what a trial record may name (archived plans and records are checked against these)
+TRIAL_PARTITIONS = PARTITIONS + ("2x4d",)
+PRESETS = ("PAPER_R1", "PAPER_R2")
+LEGS = ("leg_1", "leg_2", "leg_3", "leg_4")
+#: a trainer fault of a trial (``step=N:FAULT``) and a fault in force (``FAULT``)
+_FAULT_TEXT = r"[A-Za-z][A-Za-z0-9_]*\([A-Za-z0-9_,.=+\- ]*\)"
+FAULT_AT = re.compile(r"step=\d+:" + _FAULT_TEXT)
+FAULT = re.compile(_FAULT_TEXT)
+CHECKPOINT = re.compile(r"final|step_\d+")
 N_ENVS = 4
 EPISODE_STEPS = 100  # PAPER_R1/R2's max_cycles
 #: fault times and lengths are whole episodes of all copies: multiples of this many env steps
@@ -73,6 +94,13 @@ STEP_UNIT = N_ENVS * EPISODE_STEPS
 #: runs, two at once on 2 cores); only for the ETA, which corrects itself from finished trials
 COST = {"ppo": 1.0, "a2c": 0.9, "maddpg": 3.8, "mqf": 3.3, "mqf_qmix": 3.6, "maac": 5.7, "mappo": 1.0,
         "happo": 0.9, "hatrpo": 2.2}
+
+
+def _nonnegative_int(value, what: str, low: int = 0) -> int:
+    """``value`` if it is an integer (not a bool) of at least ``low``, else a one-line ``ValueError``."""
+    if isinstance(value, bool) or not isinstance(value, int) or value < low:
+        raise ValueError(f"{what} must be an integer >= {low}, got {value!r}")
+    return value
 
 
 @dataclasses.dataclass(frozen=True)
@@ -89,8 +117,15 @@ class Budget:
     eval_episodes: int = 10
 
     def __post_init__(self):
+        if not isinstance(self.name, str):
+            raise ValueError(f"a budget's name must be a string, got {self.name!r}")
+        if not isinstance(self.fault_steps, (tuple, list)):
+            raise ValueError(f"fault_steps must be a list of env steps, got {self.fault_steps!r}")
+        object.__setattr__(self, "fault_steps", tuple(self.fault_steps))
+        _nonnegative_int(self.eval_episodes, "eval_episodes", 1)
         for name, value in (("steps", self.steps), ("transfer_steps", self.transfer_steps),
                             *(("fault_steps", n) for n in self.fault_steps)):
+            _nonnegative_int(value, name)
             if value < STEP_UNIT or value % STEP_UNIT:
                 raise ValueError(f"{name} must be a positive multiple of {STEP_UNIT} env steps (whole episodes "
                                  f"of the {N_ENVS} copies), got {value}")
@@ -167,9 +202,33 @@ class Trial:
     eval_episodes: int = 10
 
     def __post_init__(self):
+        from baselines.common.run import check_name
+
+        if not isinstance(self.faults, (tuple, list)):
+            raise ValueError(f"a trial's faults must be a list of step=N:FAULT strings, got {self.faults!r}")
         object.__setattr__(self, "faults", tuple(self.faults))
         if self.algo not in ALGOS:
             raise ValueError(f"Unknown algo {self.algo!r}; valid: {', '.join(ALGOS)}")
+        _nonnegative_int(self.seed, "seed")
+        _nonnegative_int(self.steps, "steps", 1)
+        _nonnegative_int(self.checkpoint_every, "checkpoint_every")
+        _nonnegative_int(self.eval_episodes, "eval_episodes", 1)
+        if self.partition not in TRIAL_PARTITIONS:
+            raise ValueError(f"Unknown partition {self.partition!r}; valid: {', '.join(TRIAL_PARTITIONS)}")
+        if self.preset not in PRESETS:
+            raise ValueError(f"Unknown preset {self.preset!r}; valid: {', '.join(PRESETS)}")
+        for fault in self.faults:
+            if not isinstance(fault, str) or not FAULT_AT.fullmatch(fault):
+                raise ValueError(f"a trial's fault must be step=N:KIND(TARGET, ...), got {fault!r}")
+        if self.parent:
+            check_name(self.parent, "a trial's parent")
+        if not isinstance(self.parent, str) or not isinstance(self.parent_checkpoint, str) \
+                or bool(self.parent) != bool(self.parent_checkpoint) \
+                or (self.parent_checkpoint and not CHECKPOINT.fullmatch(self.parent_checkpoint)):
+            raise ValueError("a continued trial names its parent and the checkpoint it starts from (final or "
+                             f"step_N), one without either; got {self.parent!r} and {self.parent_checkpoint!r}")
+        if not isinstance(self.repair, bool):
+            raise ValueError(f"a trial's repair must be true or false, got {self.repair!r}")
 
     @property
     def id(self) -> str:
@@ -180,7 +239,9 @@ class Trial:
         what = "+".join(f.split(":", 1)[1] for f in self.faults) or "healthy"
         what = what.replace("(", "-").replace(")", "").replace(", ", "-").replace("=", "")
         cont = "cont-" if self.parent else ""
-        return f"{self.algo}_{self.partition}_{self.preset}_{cont}{what}_s{self.seed}_{digest}"
+        from baselines.common.run import check_name
+
+        return check_name(f"{self.algo}_{self.partition}_{self.preset}_{cont}{what}_s{self.seed}_{digest}", "a trial id")
 
     @property
     def label(self) -> str:
@@ -196,7 +257,177 @@ class Trial:
 
     @classmethod
     def from_dict(cls, data: dict) -> "Trial":
-        return cls(**{k: (tuple(v) if k == "faults" else v) for k, v in data.items()})
+        """The trial of a record (``to_dict``), checked as a trial built here is: a field it lacks
+        or does not know, or a value out of range, is a one-line ``ValueError``."""
+        fields = {f.name for f in dataclasses.fields(cls)}
+        if not isinstance(data, dict) or not set(data) <= fields or not {"algo", "seed", "steps"} <= set(data):
+            raise ValueError(f"a trial record is an object with algo, seed, steps and some of "
+                             f"{', '.join(sorted(fields - {'algo', 'seed', 'steps'}))}; got {str(data)[:200]}")
+        return cls(**{k: (list(v) if k == "faults" and isinstance(v, (list, tuple)) else v) for k, v in data.items()})
+
+
+# -- records read back: plans, trial records, run configs (of a root or an archive) ----------------
+def _where(where: str, error: Exception) -> ValueError:
+    return ValueError(f"{where}: {error}")
+
+
+def _list_of(value, what: str, check) -> list:
+    if not isinstance(value, list):
+        raise ValueError(f"{what} must be a list, got {str(value)[:80]}")
+    for item in value:
+        check(item)
+    return value
+
+
+def _number(value, what: str, low: float | None = None, optional: bool = False):
+    if optional and value is None:
+        return value
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or (low is not None and not value >= low):
+        raise ValueError(f"{what} must be a number{f' >= {low}' if low is not None else ''}, got {value!r}")
+    return value
+
+
+def _fault_text(value, what: str = "a fault in force"):
+    if not isinstance(value, str) or not FAULT.fullmatch(value):
+        raise ValueError(f"{what} must be KIND(TARGET, ...), got {value!r}")
+
+
+def validate_plan(data, where: str, name: str | None = None) -> dict:
+    """Check an experiment's ``plan.json`` (read from a root or an archive) as the command line's
+    values are checked: the experiment (``name``, its folder), a budget, learners among
+    :data:`ALGOS`, seeds that are integers >= 0, trials whose ids are safe names and whose records
+    are valid trials, parts that name them. A one-line ``ValueError`` (starting with ``where``)
+    names the first bad value; else ``data``."""
+    from baselines.common.run import check_name
+
+    try:
+        if not isinstance(data, dict):
+            raise ValueError("a plan is a JSON object")
+        if data.get("experiment") not in EXPERIMENTS or (name is not None and data["experiment"] != name):
+            raise ValueError(f"experiment must be {name or 'one of ' + ', '.join(EXPERIMENTS)}, got "
+                             f"{data.get('experiment')!r}")
+        budget = data.get("budget")
+        if not isinstance(budget, dict) or set(budget) - {f.name for f in dataclasses.fields(Budget)}:
+            raise ValueError(f"budget must be an object of {', '.join(f.name for f in dataclasses.fields(Budget))}")
+        try:
+            Budget(**budget)
+        except TypeError as error:
+            raise ValueError(f"budget: {error}") from None
+        _list_of(data.get("algos"), "algos", _algo)
+        _list_of(data.get("seeds"), "seeds", lambda v: _nonnegative_int(v, "seeds"))
+        trials = data.get("trials")
+        if not isinstance(trials, dict):
+            raise ValueError("trials must be an object of trial id: trial")
+        for tid, record in trials.items():
+            check_name(tid, "a trial id")
+            try:
+                Trial.from_dict(record)
+            except ValueError as error:
+                raise ValueError(f"trial {tid}: {error}") from None
+
+        def part(p):
+            if not isinstance(p, dict) or p.get("trial") not in trials:
+                raise ValueError(f"each part names one of the plan's trials, got {str(p)[:120]}")
+            if p.get("algo") not in ALGOS:
+                raise ValueError(f"Unknown algo {p.get('algo')!r} in a part; valid: {', '.join(ALGOS)}")
+            _nonnegative_int(p.get("seed"), "a part's seed")
+            if not isinstance(p.get("arm", ""), str):
+                raise ValueError(f"a part's arm must be a string, got {p.get('arm')!r}")
+            for key in ("leg", "after"):
+                if key in p and p[key] not in LEGS:
+                    raise ValueError(f"a part's {key} must be one of {', '.join(LEGS)}, got {p[key]!r}")
+            if "fault_step" in p:
+                _nonnegative_int(p["fault_step"], "a part's fault_step")
+
+        _list_of(data.get("parts"), "parts", part)
+    except ValueError as error:
+        raise _where(where, error) from None
+    return data
+
+
+def _algo(algo) -> None:
+    if algo not in ALGOS:
+        raise ValueError(f"Unknown algo {algo!r}; valid: {', '.join(ALGOS)}")
+
+
+#: a run directory of a trial: ``<trial id>`` or a killed attempt of it, ``<trial id>.part<k>``
+_RUN_DIR = re.compile(r"(?P<id>.+?)(?:\.part(?P<k>[1-9]\d*))?")
+
+
+def trial_of_dir(name: str) -> str:
+    """The trial id of run directory ``name`` (``<id>`` or ``<id>.part<k>``), checked."""
+    from baselines.common.run import check_name
+
+    check_name(name, "a trial directory")
+    return check_name(_RUN_DIR.fullmatch(name).group("id"), "a trial id")
+
+
+def _point(xy) -> None:
+    if not isinstance(xy, list) or len(xy) != 2:
+        raise ValueError(f"a path's points are [x, y], got {str(xy)[:40]}")
+    for v in xy:
+        _number(v, "a path's x and y")
+
+
+def validate_trial_record(data, where: str, name: str) -> dict:
+    """Check a trial's ``trial.json`` (of run directory ``name``): its id and paths (inside the root:
+    ``trials/<id>``, attempts ``trials/<id>.part<k>``), its trial, faults, times and evaluations."""
+    try:
+        if not isinstance(data, dict):
+            raise ValueError("a trial record is a JSON object")
+        if data.get("id") != name:
+            raise ValueError(f"id must be its directory's name {name!r}, got {data.get('id')!r}")
+        Trial.from_dict(data.get("trial"))
+        if data.get("run_dir") != f"trials/{name}":
+            raise ValueError(f"run_dir must be trials/{name}, got {data.get('run_dir')!r}")
+
+        def attempt(a):
+            if not isinstance(a, str) or a.count("/") != 1 or not a.startswith("trials/") \
+                    or trial_of_dir(a.split("/")[1]) != name or a == f"trials/{name}":
+                raise ValueError(f"attempts must be trials/{name}.part<k>, got {a!r}")
+
+        _list_of(data.get("attempts", []), "attempts", attempt)
+        for key in ("end_faults", "parent_faults"):
+            _list_of(data.get(key, []), key, _fault_text)
+        _number(data.get("wall_s"), "wall_s", 0)
+        for key in ("train_wall_s", "env_steps_per_s"):
+            _number(data.get(key), key, 0, optional=True)
+        evaluation = data.get("evaluation")
+        if not isinstance(evaluation, dict) or "end" not in evaluation:
+            raise ValueError("evaluation must be an object with its end rollouts")
+        for label, rollout in evaluation.items():
+            if not isinstance(rollout, dict) or not isinstance(rollout.get("returns"), list) or not rollout["returns"]:
+                raise ValueError(f"evaluation {label!r} must hold its returns")
+            for key in ("returns", "distances", "ctrl_costs"):
+                _list_of(rollout.get(key, []), f"evaluation {label!r} {key}", lambda v, k=key: _number(v, k))
+            _list_of(rollout.get("faults", []), f"evaluation {label!r} faults", _fault_text)
+            _list_of(rollout.get("paths", []), f"evaluation {label!r} paths", lambda path: _list_of(path, "a path", _point))
+    except ValueError as error:
+        raise _where(where, error) from None
+    return data
+
+
+def validate_run_config(data, where: str) -> dict:
+    """Check a trial run's ``config.json`` where what is read of it is used: the checkpoint it
+    resumed from (``.../<trial directory>/checkpoints/<name>.zip``: only its trial directory's name
+    is followed, under the root) and the env step it resumed at."""
+    try:
+        if not isinstance(data, dict):
+            raise ValueError("a run's config is a JSON object")
+        resumed = data.get("resumed_from")
+        if resumed:
+            if not isinstance(resumed, str) or not resumed.endswith(".zip") \
+                    or os.path.basename(os.path.dirname(resumed)) != "checkpoints":
+                raise ValueError(f"resumed_from must be a checkpoint .../<trial>/checkpoints/<name>.zip, got {resumed!r}")
+            trial_of_dir(os.path.basename(os.path.dirname(os.path.dirname(resumed))))
+        counters = data.get("resumed_counters", {})
+        if not isinstance(counters, dict):
+            raise ValueError(f"resumed_counters must be an object, got {counters!r}")
+        if "env_step" in counters:
+            _nonnegative_int(counters["env_step"], "resumed_counters.env_step")
+    except ValueError as error:
+        raise _where(where, error) from None
+    return data
 
 
 # -- the grids ---------------------------------------------------------------------------------
@@ -304,12 +535,13 @@ def trial_start(root: str, run_dir: str, trial_id: str) -> int:
             config = json.load(f)
         if not config.get("resumed_from"):
             return 0
-        previous = os.path.dirname(os.path.dirname(config["resumed_from"]))
-        if not os.path.isdir(previous):  # the experiment moved: the same name under this root
-            previous = os.path.join(root, "trials", os.path.basename(previous))
-        if not os.path.basename(previous).startswith(trial_id + ".part"):
-            return int(config.get("resumed_counters", {}).get("env_step", 0))
-        run_dir = previous
+        # the run directory of the checkpoint it resumed, by name under this root (the experiment
+        # may have moved since; nothing outside the root is followed)
+        name = os.path.basename(os.path.dirname(os.path.dirname(config["resumed_from"])))
+        trial_of_dir(name)
+        if not name.startswith(trial_id + ".part"):
+            return _nonnegative_int(config.get("resumed_counters", {}).get("env_step", 0), "resumed_counters.env_step")
+        run_dir = os.path.join(root, "trials", name)
 
 
 def _trained(run_dir: str) -> bool:
@@ -322,20 +554,62 @@ def _trained(run_dir: str) -> bool:
     return os.path.exists(os.path.join(run_dir, "checkpoints", "final.zip")) and "FAILED:" not in summary
 
 
-def train_trial(trial: Trial, root: str, parent_faults: list[str] | None = None, progress: bool = False) -> dict:
+def lock_root(root: str, wait: bool = False, out=sys.stdout):
+    """The exclusive lock of an experiment root (``<root>/.lock``, a ``flock`` the kernel drops
+    when the process ends, however it ends), for a command that writes the root; the root must
+    exist. Held by another process: a one-line :class:`~baselines.common.run.InUse` naming its
+    pid, or with ``wait`` a line saying so, then the wait. ``report`` reads a root without it."""
+    from baselines.common.run import file_lock
+
+    def waiting(pid):
+        by = f"process {pid}" if pid else "another process"
+        print(f"--root {root} is in use by {by}; waiting for it to finish (--wait)", file=out, flush=True)
+
+    return file_lock(os.path.join(root, ".lock"), f"--root {root}", wait, on_wait=waiting,
+                     hint=" (an experiment runs there); run one command on a root at a time, or add --wait to wait "
+                          "for it")
+
+
+def trial_lock(root: str, trial_id: str, wait: bool = True):
+    """The lock a process holds on trial ``trial_id`` while it trains or removes its directory
+    (``<root>/.locks/<id>``): a directory whose lock is held is never taken for a killed attempt."""
+    from baselines.common.run import check_name, file_lock, makedirs_inside
+
+    os.makedirs(root, exist_ok=True)
+    folder = makedirs_inside(root, [".locks"])
+    return file_lock(os.path.join(folder, check_name(trial_id, "a trial id")), f"trial {trial_id}", wait,
+                     hint=" (it trains it now)")
+
+
+def train_trial(trial: Trial, root: str, parent_faults: list[str] | None = None, progress: bool = False,
+                wait: bool = True) -> dict:
     """Train ``trial`` into ``<root>/trials/<id>`` (continuing a killed attempt from its newest
     checkpoint), then evaluate it; write and return ``trial.json``. ``parent_faults``: the faults
-    in force at the parent's end (its evaluation "before" condition)."""
-    from baselines.common.checkpoint import newest_checkpoint
-    from baselines.common.config import EnvConfig, RunConfig
-    from baselines.common.off_runner import train_off_policy
-    from baselines.common.run import write_json
+    in force at the parent's end (its evaluation "before" condition).
 
+    The process holds the trial's lock (:func:`trial_lock`) throughout, so a directory left by an
+    attempt is taken for a killed one (kept aside as ``.part<k>``) only when no live process
+    trains it; another process training the trial is waited for (``wait``; then its record is
+    returned if it finished) or, without ``wait``, refused in one line."""
     root = os.path.abspath(root)
     run_dir = trial_dir(root, trial.id)
     if is_done(root, trial.id):
         with open(os.path.join(run_dir, "trial.json")) as f:
             return json.load(f)
+    with trial_lock(root, trial.id, wait):
+        if is_done(root, trial.id):  # trained by the process waited for
+            with open(os.path.join(run_dir, "trial.json")) as f:
+                return json.load(f)
+        return _train_trial(trial, root, parent_faults, progress)
+
+
+def _train_trial(trial: Trial, root: str, parent_faults, progress: bool) -> dict:
+    from baselines.common.checkpoint import newest_checkpoint
+    from baselines.common.config import EnvConfig, RunConfig
+    from baselines.common.off_runner import train_off_policy
+    from baselines.common.run import write_json
+
+    run_dir = trial_dir(root, trial.id)
     start = time.time()
     resume, attempts = "", []
     if trial.parent:
@@ -365,13 +639,17 @@ def train_trial(trial: Trial, root: str, parent_faults: list[str] | None = None,
                     keep_fired_faults=continuing_own or not trial.repair, checkpoint_every=trial.checkpoint_every,
                     resume=resume, eval_episodes=trial.eval_episodes)
     config = learner_config(trial.algo)
+    trained_into = run_dir
     if trained:
         pass  # killed during its evaluation: the training is whole, evaluate it again
     elif trial.algo in ("ppo", "a2c"):
-        importlib.import_module(f"baselines.{trial.algo}").train(config, env, run)
+        trained_into = importlib.import_module(f"baselines.{trial.algo}").train(config, env, run)
     else:
         base = trial.algo.split("_")[0]
-        train_off_policy(base, importlib.import_module(f"baselines.{base}"), config, env, run)
+        trained_into = train_off_policy(base, importlib.import_module(f"baselines.{base}"), config, env, run)
+    if os.path.abspath(trained_into) != run_dir:  # the name was taken while it started: never adopt another's
+        raise RuntimeError(f"trial {trial.id} trained into {trained_into}, not {run_dir}: another process "
+                           "created its directory meanwhile")
     wall = time.time() - start
     final = os.path.join(run_dir, "checkpoints", "final.zip")
     end = _end_faults_list(trial, parent_faults)
@@ -399,38 +677,96 @@ ARCHIVED_FILES = ("trial.json", "config.json", "episodes.csv", "evaluations.csv"
 def write_archive(root: str, path: str) -> int:
     """Rewrite ``path`` (``.tar.gz``) with every plan and the :data:`ARCHIVED_FILES` of every done
     trial under ``root``, and of the killed attempts (``<id>.part<k>``) done trials continue;
-    the number of trials written."""
-    from baselines.common.run import write_tar
+    the number of trials written. Regular files only (:func:`~baselines.common.run.write_tar`): a
+    symlink or special file among them is refused in one line."""
+    from baselines.common.run import SAFE_NAME, write_tar
 
     trials = os.path.join(root, "trials")
-    names = sorted(os.listdir(trials)) if os.path.isdir(trials) else []
-    done = {n for n in names if is_done(root, n)}
-    keep = done | {n for n in names if ".part" in n and n.split(".part")[0] in done}
-    plans = [(os.path.join(root, n, "plan.json"), f"{n}/plan.json") for n in sorted(os.listdir(root)) if n != "trials"]
+    names = sorted(n for n in os.listdir(trials) if SAFE_NAME.fullmatch(n)) if os.path.isdir(trials) else []
+    done = {n for n in names if is_done(root, n) and not _RUN_DIR.fullmatch(n).group("k")}
+    keep = done | {n for n in names if _RUN_DIR.fullmatch(n).group("id") in done}
+    plans = [(os.path.join(root, n, "plan.json"), f"{n}/plan.json") for n in EXPERIMENTS]
     write_tar(path, plans + [(os.path.join(trials, name, file), f"trials/{name}/{file}")
-                             for name in sorted(keep) for file in ARCHIVED_FILES])
+                             for name in sorted(keep) for file in ARCHIVED_FILES], root=root)
     return len(done)
+
+
+def _archive_contents(path: str):
+    """Open archive ``path`` and check all of it before anything is unpacked: every member
+    (:func:`~baselines.common.run.read_tar`: no symlink, hard link, device, fifo, absolute or
+    ``..`` member) and every record that is read back (plans, trial records, run configs,
+    validated as the command line's values are). ``(tarfile, plans, trials)``: ``{experiment:
+    member}`` and ``{trial directory: [(file, member)]}``; the caller closes the tarfile."""
+    from baselines.common.run import read_json_member, read_tar
+
+    archive, files = read_tar(path)
+    plans, trials = {}, {}
+    try:
+        for parts, member in files.items():
+            where = f"{path}: member {member.name!r}"
+            if len(parts) == 2 and parts[1] == "plan.json" and parts[0] in EXPERIMENTS:
+                validate_plan(read_json_member(archive, member, path), where, parts[0])
+                plans[parts[0]] = member
+            elif len(parts) == 3 and parts[0] == "trials" and parts[2] in ARCHIVED_FILES:
+                try:
+                    tid = trial_of_dir(parts[1])
+                except ValueError as error:
+                    raise ValueError(f"{where}: {error}") from None
+                if parts[2] == "trial.json":
+                    if tid != parts[1]:
+                        raise ValueError(f"{where}: a killed attempt ({parts[1]}) holds no trial record")
+                    validate_trial_record(read_json_member(archive, member, path), where, tid)
+                elif parts[2] == "config.json":
+                    validate_run_config(read_json_member(archive, member, path), where)
+                trials.setdefault(parts[1], []).append((parts[2], member))
+            # anything else of safe name and kind is not this package's and is left in the archive
+    except BaseException:
+        archive.close()
+        raise
+    return archive, plans, trials
+
+
+def _relocated(data: bytes, root: str) -> bytes:
+    """An archived run config whose ``resumed_from`` (a path on the machine that wrote it) names
+    the same trial directory and checkpoint under ``root``: nothing read back leads outside it."""
+    config = json.loads(data)
+    resumed = config.get("resumed_from")
+    if not resumed:
+        return data
+    run = os.path.basename(os.path.dirname(os.path.dirname(resumed)))
+    config["resumed_from"] = os.path.join(root, "trials", run, "checkpoints", os.path.basename(resumed))
+    return json.dumps(config, indent=2, default=str).encode()
+
+
+def check_archive(path: str) -> None:
+    """Refuse archive ``path`` in one line if :func:`read_archive` would (before any work)."""
+    archive, _, _ = _archive_contents(path)
+    archive.close()
 
 
 def read_archive(path: str, root: str) -> int:
     """Unpack into ``root`` the trials of archive ``path`` that it does not hold (and plans it
-    lacks); the number of trials unpacked."""
-    import tarfile
+    lacks); the number of trials unpacked. The whole archive is checked first
+    (:func:`_archive_contents`); files are written as regular files into real directories of the
+    root, never through a symlink."""
+    from baselines.common.run import read_member, write_file_inside
 
-    added = set()
-    with tarfile.open(path) as archive:
-        for member in archive.getmembers():
-            parts = member.name.split("/")
-            if not member.isfile() or ".." in parts:
-                continue
-            if len(parts) == 3 and parts[0] == "trials" and parts[2] in ARCHIVED_FILES:
-                if os.path.isdir(os.path.join(root, "trials", parts[1])) and parts[1] not in added:
-                    continue
-                added.add(parts[1])
-            elif not (len(parts) == 2 and parts[1] == "plan.json" and not os.path.exists(os.path.join(root, member.name))):
-                continue
-            archive.extract(member, root, filter="data")
-    return len([t for t in added if ".part" not in t])
+    archive, plans, trials = _archive_contents(path)
+    with archive:
+        for name, member in sorted(plans.items()):
+            if not os.path.lexists(os.path.join(root, name, "plan.json")):
+                write_file_inside(root, [name, "plan.json"], read_member(archive, member))
+        added = []
+        for name, members in sorted(trials.items()):
+            if os.path.lexists(os.path.join(root, "trials", name)):
+                continue  # what is there is kept
+            for file, member in members:
+                data = read_member(archive, member)
+                if file == "config.json":
+                    data = _relocated(data, root)
+                write_file_inside(root, ["trials", name, file], data)
+            added.append(name)
+    return len([t for t in added if not _RUN_DIR.fullmatch(t).group("k")])
 
 
 def _reopen_archived_parents(root: str, trials: dict) -> list[str]:
@@ -445,7 +781,8 @@ def _reopen_archived_parents(root: str, trials: dict) -> list[str]:
                 continue
             checkpoint = os.path.join(trial_dir(root, trial.parent), "checkpoints", f"{trial.parent_checkpoint}.zip")
             if not os.path.exists(checkpoint):
-                shutil.rmtree(trial_dir(root, trial.parent))
+                with trial_lock(root, trial.parent, wait=False):  # never a directory a live process uses
+                    shutil.rmtree(trial_dir(root, trial.parent))
                 reopened.append(trial.parent)
                 changed = True
     return reopened
@@ -652,26 +989,61 @@ def experiment_plan(names, budget: Budget, algos, seeds) -> tuple[dict, dict]:
     return trials, plans
 
 
+def _check_root_and_archive(root: str, archive: str) -> None:
+    """Refuse in one line, before anything is created: a ``--root`` that is not a directory (or a
+    path to create one), an ``--archive`` that is not a file (or a path to create one), and an
+    existing archive that :func:`read_archive` would refuse."""
+    from baselines.common.run import check_dir_path, check_output_file
+
+    check_dir_path(root, "--root")
+    if archive:
+        check_output_file(archive, "--archive")
+        if os.path.lexists(archive):
+            check_archive(archive)
+
+
+def _read_plan(path: str, name: str) -> dict:
+    try:
+        with open(path) as f:
+            data = json.load(f)
+    except ValueError as error:
+        raise ValueError(f"{path} is not JSON ({error})") from None
+    return validate_plan(data, path, name)
+
+
 def run_experiments(names, budget: Budget, algos=DEFAULT_ALGOS, seeds=DEFAULT_SEEDS, root: str = "experiments",
-                    address: str = "", jobs: int = 0, out=sys.stdout, archive: str = "") -> dict:
+                    address: str = "", jobs: int = 0, out=sys.stdout, archive: str = "", wait: bool = False) -> dict:
     """Run the named experiments' trials that are not done yet on Ray Tune; write each
     experiment's ``plan.json`` (with the learners and seeds of earlier runs of the same budget, so
     its report covers them all). Returns ``{"done": [...], "failed": [...], "skipped": [...]}``
     (skipped: trials whose parent failed). ``jobs``: trials at once on the local machine (0: its
     CPU count); with ``address``, the cluster's CPUs decide (the root must be a path every node
-    sees)."""
+    sees).
+
+    The root is locked (:func:`lock_root`) while this runs: another command on it is refused in
+    one line (:class:`~baselines.common.run.InUse`), or with ``wait`` waits for it. A root or
+    archive it cannot use, and an archived or earlier plan with a bad value, are refused in one
+    line before any work."""
+    root = os.path.abspath(root)
+    _check_root_and_archive(root, archive)
+    os.makedirs(root, exist_ok=True)
+    with lock_root(root, wait, out):
+        return _run_experiments(names, budget, algos, seeds, root, address, jobs, out, archive)
+
+
+def _run_experiments(names, budget, algos, seeds, root, address, jobs, out, archive) -> dict:
     from baselines.common.run import write_json
 
-    root = os.path.abspath(root)
     if archive and os.path.exists(archive):  # earlier sittings' plans and trials, before this one's plans
         print(f"{read_archive(archive, root)} trials unpacked from {archive}", file=out, flush=True)
     trials, _ = experiment_plan(names, budget, algos, seeds)
+    earlier = {name: _read_plan(os.path.join(root, name, "plan.json"), name) for name in names
+               if os.path.exists(os.path.join(root, name, "plan.json"))}  # all checked before any is written
     for name in names:
         # the plan (what the report covers) keeps the learners and seeds of earlier runs of this budget
         path, known_algos, known_seeds = os.path.join(root, name, "plan.json"), list(algos), list(seeds)
-        if os.path.exists(path):
-            with open(path) as f:
-                old = json.load(f)
+        if name in earlier:
+            old = earlier[name]
             if old.get("budget") == json.loads(json.dumps(dataclasses.asdict(budget))):
                 known_algos = list(dict.fromkeys(old["algos"] + known_algos))
                 known_seeds = list(dict.fromkeys(old["seeds"] + known_seeds))
@@ -688,13 +1060,22 @@ def run_experiments(names, budget: Budget, algos=DEFAULT_ALGOS, seeds=DEFAULT_SE
     return run_trials(trials, root, address, jobs, out, archive)
 
 
-def run_trials(trials: dict, root: str, address: str = "", jobs: int = 0, out=sys.stdout, archive: str = "") -> dict:
+def run_trials(trials: dict, root: str, address: str = "", jobs: int = 0, out=sys.stdout, archive: str = "",
+               wait: bool = False) -> dict:
     """Run the ``trials`` (``{id: Trial}``) not done yet under ``root`` on Ray Tune, in
-    dependency waves; see :func:`run_experiments` (and the module for ``archive``)."""
+    dependency waves, with the root locked; see :func:`run_experiments` (and the module for
+    ``archive``)."""
+    root = os.path.abspath(root)
+    _check_root_and_archive(root, archive)
+    os.makedirs(root, exist_ok=True)
+    with lock_root(root, wait, out):
+        return _run_trials(trials, root, address, jobs, out, archive)
+
+
+def _run_trials(trials: dict, root: str, address: str, jobs: int, out, archive: str) -> dict:
     import ray
     from ray import tune
 
-    root = os.path.abspath(root)
     unpacked = read_archive(archive, root) if archive and os.path.exists(archive) else 0
     if unpacked:  # run_experiments unpacks first; a direct call unpacks here
         print(f"{unpacked} trials unpacked from {archive}", file=out, flush=True)

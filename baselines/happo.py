@@ -26,7 +26,7 @@ import sys
 
 import torch
 
-from baselines.common.config import option
+from baselines.common.config import onpolicy_memory, option
 from baselines.common.offpolicy import LearnerSpec, train_learner
 from baselines.common.onpolicy import OnPolicyBase, OnPolicyLearner, spec_of, venv_state  # noqa: F401
 
@@ -39,6 +39,10 @@ class HAPPOConfig(OnPolicyBase):
                                low_open=True)
     ppo_epochs: int = option(5, "passes over the rollout for each agent's actor", low=1)
     actor_minibatches: int = option(1, "minibatches per actor pass", low=1)
+
+    def memory(self, dims) -> list[tuple[str, int]]:
+        """The rollout storage and the networks (refused if over the machine's memory)."""
+        return onpolicy_memory(self, dims)
 
 
 class HAPPO(OnPolicyLearner):

@@ -31,7 +31,7 @@ import sys
 import torch
 from torch.nn.utils import parameters_to_vector, vector_to_parameters
 
-from baselines.common.config import option
+from baselines.common.config import onpolicy_memory, option
 from baselines.common.offpolicy import LearnerSpec, train_learner
 from baselines.common.onpolicy import OnPolicyBase, OnPolicyLearner, spec_of, venv_state  # noqa: F401
 
@@ -48,6 +48,10 @@ class HATRPOConfig(OnPolicyBase):
                                  low=0.0)
     cg_iterations: int = option(10, "conjugate-gradient iterations", low=1)
     cg_damping: float = option(0.1, "damping added to the Fisher matrix", low=0.0)
+
+    def memory(self, dims) -> list[tuple[str, int]]:
+        """The rollout storage and the networks (refused if over the machine's memory)."""
+        return onpolicy_memory(self, dims)
 
 
 def conjugate_gradient(matvec, b: torch.Tensor, iterations: int, residual_tol: float = 1e-10) -> torch.Tensor:

@@ -81,7 +81,7 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-from baselines.common.config import option
+from baselines.common.config import FLOAT, option, replay_bytes
 from baselines.common.nets import (BatchedInputNorm, BatchedLinear, BatchedMLP, clip_grad_norm_per_member,
                                    polyak_update)
 from baselines.common.offpolicy import LearnerSpec, OffPolicyBase, OffPolicyLearner, train_learner
@@ -123,6 +123,17 @@ class MAACConfig(OffPolicyBase):
         if self.critic_hidden % self.attend_heads:
             raise ValueError(f"critic_hidden ({self.critic_hidden}) must be a multiple of attend_heads "
                              f"({self.attend_heads})")
+
+    def memory(self, dims) -> list[tuple[str, int]]:
+        """The replay buffer, a batch and the actors (:func:`replay_bytes`), and the attention
+        critic's: each agent's encoders and head, the shared attention, the sampled baselines."""
+        n, h = dims.n_agents, self.critic_hidden
+        critic = n * (2 * dims.obs_dim + dims.act_dim + 3 * h) * h + 3 * h * h
+        return replay_bytes(self, dims) + [
+            (f"critic_hidden {h} (the attention critic of {n} agents)", 5 * critic * FLOAT),
+            (f"baseline_samples {self.baseline_samples} (sampled actions of {self.batch_size} x {n} rows)",
+             self.baseline_samples * self.batch_size * n * (dims.act_dim + h) * FLOAT),
+        ]
 
 
 def _leaky(x: torch.Tensor) -> torch.Tensor:

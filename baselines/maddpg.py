@@ -33,7 +33,7 @@ import sys
 import numpy as np
 import torch
 
-from baselines.common.config import option
+from baselines.common.config import option, replay_bytes
 from baselines.common.nets import BatchedMLP, gumbel_softmax_st, polyak_update
 from baselines.common.offpolicy import LearnerSpec, OffPolicyConfig, OffPolicyLearner, train_learner
 
@@ -54,6 +54,10 @@ class MADDPGConfig(OffPolicyConfig):
                                "(state when the env has one)", choices=CRITIC_INPUTS)
 
     STRUCTURE = OffPolicyConfig.STRUCTURE + ("critic_input",)
+
+    def memory(self, dims) -> list[tuple[str, int]]:
+        """What the replay buffer, a batch and the networks need at least (refused if over the machine's)."""
+        return replay_bytes(self, dims)
 
 
 class MADDPG(OffPolicyLearner):

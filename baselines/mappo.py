@@ -20,7 +20,7 @@ import sys
 
 import torch
 
-from baselines.common.config import option
+from baselines.common.config import onpolicy_memory, option
 from baselines.common.offpolicy import LearnerSpec, train_learner
 from baselines.common.onpolicy import OnPolicyBase, OnPolicyLearner, spec_of, venv_state  # noqa: F401
 
@@ -36,6 +36,10 @@ class MAPPOConfig(OnPolicyBase):
     share_actor: bool = option(False, "one actor for all agents (HARL's MaMuJoCo MAPPO shares it)")
 
     STRUCTURE = OnPolicyBase.STRUCTURE + ("share_actor",)
+
+    def memory(self, dims) -> list[tuple[str, int]]:
+        """The rollout storage and the networks (refused if over the machine's memory)."""
+        return onpolicy_memory(self, dims, actors=1 if self.share_actor else None)
 
 
 class MAPPO(OnPolicyLearner):

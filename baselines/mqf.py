@@ -30,13 +30,14 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import math
 import sys
 
 import numpy as np
 import torch
 
 from baselines.common.basis import BASES, ActionBasis, greedy_from_samples
-from baselines.common.config import option
+from baselines.common.config import FLOAT, option, parse_sizes, replay_bytes
 from baselines.common.mixers import QMixer
 from baselines.common.nets import BatchedMLP, polyak_update
 from baselines.common.offpolicy import LearnerSpec, OffPolicyConfig, OffPolicyLearner, train_learner
@@ -70,6 +71,34 @@ class MQFConfig(OffPolicyConfig):
         super().__post_init__()
         if self.precomputed and self.precomputed < self.n_samples:
             raise ValueError(f"precomputed ({self.precomputed}) must be 0 or at least n_samples ({self.n_samples})")
+
+    def check(self, dims) -> None:
+        """MQF scores sampled actions of a box: an env with discrete actions is refused up front."""
+        if dims.discrete:
+            raise TypeError(f"MQF is for Box actions; the env's action space is {dims.action_space}")
+
+    def memory(self, dims) -> list[tuple[str, int]]:
+        """The replay buffer, a batch and the networks (:func:`replay_bytes`), and MQF's own: the
+        coefficient nets' output of one coefficient per basis term (``rank``), the precomputed
+        basis table, and the scores of ``n_samples`` actions per (state, agent) row."""
+        terms = math.comb(dims.act_dim + self.rank, self.rank)  # multi-indices of total degree <= rank
+        hidden = parse_sizes("hidden", self.hidden)
+        rows = max(self.batch_size, dims.copies) * dims.n_agents
+        fresh = 0 if self.precomputed else dims.copies * dims.n_agents * self.n_samples * (dims.act_dim + terms)
+        qmix = 0
+        if self.mixer == "qmix":  # QMIX's hypernetworks: state -> mixing weights of every agent
+            e, m = self.hypernet_embed, self.mixing_embed
+            qmix = (dims.state_dim + 1) * e * 2 + (e + 1) * (dims.n_agents * m + m) + (dims.state_dim + 1) * m * 2
+        return replay_bytes(self, dims) + [
+            (f"mixing_embed {self.mixing_embed} and hypernet_embed {self.hypernet_embed} (QMIX's mixer)",
+             5 * qmix * FLOAT),
+            (f"rank {self.rank} ({terms} basis terms of {dims.act_dim} action dimensions: each agent's "
+             "coefficient network)", 5 * dims.n_agents * (hidden[-1] + 1) * terms * FLOAT + terms * dims.act_dim * 8),
+            (f"precomputed {self.precomputed} (the basis table of {self.precomputed} actions x {terms} terms)",
+             self.precomputed * (dims.act_dim + terms) * FLOAT),
+            (f"n_samples {self.n_samples} (the scores of {self.n_samples} sampled actions for each of {rows} "
+             "(state, agent) rows)", rows * self.n_samples * FLOAT + fresh * FLOAT),
+        ]
 
 
 class MQF(OffPolicyLearner):

@@ -80,7 +80,34 @@ def path(name: str, check: bool = True) -> str:
     if check and not os.path.exists(file):
         raise ValueError(f"pretrained policy {name!r} is not in this installation ({file}); build it with "
                          "python -m baselines.pretrained build")
+    if check:
+        expected = _index().get(name, {}).get("sha256")
+        if not expected:
+            raise ValueError(f"pretrained policy {name!r} has no recorded SHA-256 in {INDEX}; rebuild it with "
+                             "python -m baselines.pretrained build")
+        if sha256(file) != expected:
+            raise ValueError(f"pretrained policy {name!r} ({file}) does not match its recorded SHA-256: the file was "
+                             "changed or replaced; reinstall the package or rebuild it")
     return file
+
+
+def sha256(file: str) -> str:
+    """The SHA-256 of ``file``'s bytes, in hex."""
+    import hashlib
+
+    digest = hashlib.sha256()
+    with open(file, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def _index() -> dict:
+    """``index.json``: what each built policy is, its evaluation and its SHA-256."""
+    if not os.path.exists(INDEX):
+        return {}
+    with open(INDEX) as f:
+        return json.load(f)
 
 
 def resolve(checkpoint: str) -> str:
@@ -110,7 +137,7 @@ def export(checkpoint: str, out: str) -> str:
     refuses it."""
     import torch
 
-    from baselines.common.checkpoint import META, RESUME, read_checkpoint
+    from baselines.common.checkpoint import META, RESUME, load_data, read_checkpoint
     from baselines.common.training import OWN_LEARNERS, SB3_LEARNERS
 
     meta = read_checkpoint(checkpoint)
@@ -125,7 +152,7 @@ def export(checkpoint: str, out: str) -> str:
                 entries[name] = archive.read(name)
     saved = json.loads(entries[META])
     if algo in OWN_LEARNERS:
-        learner = _strip_optimisers(torch.load(io.BytesIO(entries["learner.pt"]), weights_only=False))
+        learner = _strip_optimisers(load_data(io.BytesIO(entries["learner.pt"]), f"checkpoint {checkpoint}'s learner.pt"))
         if "buffer" in learner:
             learner["buffer"] = None  # replay or rollout data: the loader skips a missing one
         buffer = io.BytesIO()
@@ -187,7 +214,7 @@ def build(selected, runs_dir: str, episodes: int) -> dict:
     index entries."""
     import glob
 
-    index = json.load(open(INDEX)) if os.path.exists(INDEX) else {}
+    index = _index()
     runs = {}
     for name in selected:
         spec = PRETRAINED[name]
@@ -202,7 +229,7 @@ def build(selected, runs_dir: str, episodes: int) -> dict:
         file = export(checkpoint, path(name, check=False))
         index[name] = {"description": spec["description"],
                        "command": f"python -m baselines train {spec['train']}",
-                       "checkpoint": spec["checkpoint"], "bytes": os.path.getsize(file),
+                       "checkpoint": spec["checkpoint"], "bytes": os.path.getsize(file), "sha256": sha256(file),
                        "evaluation": _evaluate(file, episodes)}
         print(f"{name}: {file} ({index[name]['bytes']} bytes); {index[name]['evaluation']}", flush=True)
         with open(INDEX, "w") as f:
@@ -225,7 +252,7 @@ def main(argv=None) -> int:
             parser.error(f"unknown pretrained policy {unknown[0]!r}; valid: {', '.join(PRETRAINED)}")
         build(args.names or list(PRETRAINED), args.runs_dir, args.episodes)
         return 0
-    index = json.load(open(INDEX)) if os.path.exists(INDEX) else {}
+    index = _index()
     for name in PRETRAINED:
         entry = index.get(name)
         where = f"{entry['bytes'] / 1e3:.0f} kB" if entry and name in names() else "not built"

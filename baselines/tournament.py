@@ -341,6 +341,18 @@ def env_options(specs, max_cycles: int) -> dict:
     return {**options, "max_cycles": max_cycles}
 
 
+def check_env(env_kwargs: dict, faults=None) -> None:
+    """Build the tournament's env once with its options and ``faults`` before any game: an unknown
+    fault target (say ``dead(leg_1)`` on soccer) is a ``ValueError`` naming the valid ones now, not
+    in a worker process after the first games."""
+    import pz_faultyrobots
+
+    kwargs = dict(env_kwargs or {})
+    if faults:
+        kwargs["faults"] = list(faults)
+    pz_faultyrobots.make("soccer_twos-v0", **kwargs).close()
+
+
 def _play_chunk(args):
     matches, env_kwargs, faults = args
     import torch
@@ -367,6 +379,7 @@ def run_tournament(specs, games: int, out_dir: str, seed: int = 0, max_cycles: i
     if video_teams is not None and not set(video_teams) <= set(names):
         raise ValueError(f"video_teams {sorted(set(video_teams) - set(names))} are not among the teams {names}")
     matches = schedule(names, games, seed)
+    check_env(env_kwargs, faults)
     spec_matches = [(by_name[b], by_name[p], s) for b, p, s in matches]
     jobs = max(1, min(jobs, len(matches)))
     if jobs == 1:

@@ -136,28 +136,69 @@ RUN_FILES = ("config.json", "summary.txt", "evaluations.csv", "episodes.csv", "t
 
 
 def write_archive(path: str, out: str) -> int:
-    """Rewrite ``path`` with :data:`RUN_FILES` of every finished run under ``out``; the runs written."""
-    from baselines.common.run import write_tar
+    """Rewrite ``path`` with :data:`RUN_FILES` of every finished run under ``out``; the runs written.
+    Regular files only: a symlinked run or file, or a special file, is refused in one line."""
+    from baselines.common.run import SAFE_NAME, write_tar
 
-    runs = sorted(d for d in os.listdir(out) if os.path.exists(os.path.join(out, d, "summary.txt")))
-    write_tar(path, [(os.path.join(out, run, name), f"{run}/{name}") for run in runs for name in RUN_FILES])
+    runs = sorted(d for d in os.listdir(out) if SAFE_NAME.fullmatch(d) and os.path.exists(os.path.join(out, d, "summary.txt")))
+    write_tar(path, [(os.path.join(out, run, name), f"{run}/{name}") for run in runs for name in RUN_FILES], root=out)
     return len(runs)
 
 
-def read_archive(path: str, out: str) -> int:
-    """Unpack the runs of ``path`` that ``out`` does not hold yet; how many."""
-    import tarfile
+def _archived_runs(path: str):
+    """Open archive ``path`` and check all of it first: ``(tarfile, {run: [(file, member)]})``.
+    A symlink, hard link, device, fifo, absolute or ``..`` member (:func:`~baselines.common.run.read_tar`),
+    a run name that is not one file name, or a ``config.json`` that is not a JSON object refuses the
+    whole archive in one line; other members are not this benchmark's and are left in it."""
+    from baselines.common.run import check_name, read_json_member, read_tar
 
-    added = 0
-    with tarfile.open(path) as archive:
-        members = [m for m in archive.getmembers() if m.isfile() and m.name.count("/") == 1
-                   and m.name.split("/")[1] in RUN_FILES and ".." not in m.name]
-        for run in sorted({m.name.split("/")[0] for m in members}):
-            if os.path.exists(os.path.join(out, run)):
+    archive, files = read_tar(path)
+    runs = {}
+    try:
+        for parts, member in files.items():
+            if len(parts) != 2 or parts[1] not in RUN_FILES:
                 continue
-            archive.extractall(out, members=[m for m in members if m.name.startswith(run + "/")], filter="data")
+            try:
+                check_name(parts[0], "a run name")
+            except ValueError as error:
+                raise ValueError(f"{path}: member {member.name!r}: {error}") from None
+            if parts[1] == "config.json" and not isinstance(read_json_member(archive, member, path), dict):
+                raise ValueError(f"{path}: member {member.name!r} is not a run's configuration (a JSON object)")
+            runs.setdefault(parts[0], []).append((parts[1], member))
+    except BaseException:
+        archive.close()
+        raise
+    return archive, runs
+
+
+def read_archive(path: str, out: str) -> int:
+    """Unpack the runs of ``path`` that ``out`` does not hold yet; how many. The whole archive is
+    checked before anything is written, and files are written as regular files into real
+    directories of ``out``, never through a symlink."""
+    from baselines.common.run import read_member, write_file_inside
+
+    archive, runs = _archived_runs(path)
+    added = 0
+    with archive:
+        for run, members in sorted(runs.items()):
+            if os.path.lexists(os.path.join(out, run)):
+                continue
+            for name, member in members:
+                write_file_inside(out, [run, name], read_member(archive, member))
             added += 1
     return added
+
+
+def check_paths(args) -> None:
+    """``--out`` a directory (or a path to create one), ``--archive`` a file (or a path to create
+    one) that, if it exists, :func:`read_archive` reads: else one line, before any work."""
+    from baselines.common.run import check_dir_path, check_output_file
+
+    check_dir_path(args.out, "--out")
+    if args.archive:
+        check_output_file(args.archive, "--archive")
+        if os.path.lexists(args.archive):
+            _archived_runs(args.archive)[0].close()
 
 
 def main(argv=None):
@@ -180,6 +221,7 @@ def main(argv=None):
     parser.add_argument("--name", default="",
                         help="result file name in benchmarks/results/ (default: learning, or learning_maddpg_<critic>)")
     args = parser.parse_args(argv)
+    check_paths(args)
     os.makedirs(args.out, exist_ok=True)
     load_before = os.getloadavg()[0]
     agents = len(pz_faultyrobots.make("faulty_ant-v0", partition=args.partition).possible_agents)
@@ -259,4 +301,10 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    main()
+    import sys
+
+    try:
+        main()
+    except ValueError as error:  # a bad --out or --archive: one line
+        print(f"error: {error}", file=sys.stderr)
+        sys.exit(2)

@@ -53,7 +53,9 @@ its attempts' up to the checkpoints they were continued from (the work kept). ``
 (``benchmarks/archives/soccer_study``) carries finished runs to a fresh machine: every finished
 run's small files and a policy-only export of its final checkpoint
 (:func:`baselines.pretrained.export`) are written there as it finishes, one directory a run that
-is itself a run directory, and runs missing from ``--out`` are copied back from it first.
+is itself a run directory, and runs missing from ``--out`` are copied back from it first (the
+archive holds real directories of regular files only: a symlink, device or fifo in it, on reading
+or on writing, is refused in one line naming it, as is a run record with a bad value).
 Writes ``benchmarks/results/soccer_study.json`` and renders it into
 ``docs/results/soccer_tournament.md`` (``--render`` renders an existing result only).
 
@@ -293,48 +295,156 @@ def train_one(learner: str, variant: str, seed: int, args) -> tuple[str, float]:
     return run_dir, wall
 
 
+#: a run's directory name (:func:`run_name`)
+RUN_NAME = re.compile(r"[a-z0-9]+__[a-z]+__s\d+")
+#: what an archived run must hold: its record and the files the study reads back from it
+ARCHIVED_REQUIRED = (STUDY_FILE, "config.json", "summary.txt", "checkpoints/final.zip")
+
+
+def _archive_entry(archive: str, name: str) -> str:
+    """``<archive>/<name>``, refused in one line if it exists as anything but a real directory
+    (a symlink is never written through)."""
+    import stat
+
+    from baselines.common.run import file_kind
+
+    path = os.path.join(archive, name)
+    if os.path.lexists(path):
+        mode = os.lstat(path).st_mode
+        if not stat.S_ISDIR(mode):
+            raise ValueError(f"--archive {archive}: {name} is {file_kind(mode)}; an archive holds real directories "
+                             "of regular files only")
+    return path
+
+
 def archive_run(run_dir: str, archive: str) -> str:
     """Copy a finished run's :data:`ARCHIVED_FILES` and a policy-only export of its final
-    checkpoint into ``<archive>/<run>`` (itself a run directory the tournament reads)."""
+    checkpoint into ``<archive>/<run>`` (itself a run directory the tournament reads). Regular
+    files only: a symlinked or special file of the run, or a symlink where the copy goes, is
+    refused in one line naming it, before the archive is touched."""
+    from baselines.common.run import check_regular
     from baselines.pretrained import export
 
-    target = os.path.join(archive, os.path.basename(os.path.normpath(run_dir)))
-    tmp = target + ".tmp"
+    name = os.path.basename(os.path.normpath(run_dir))
+    target, tmp = _archive_entry(archive, name), _archive_entry(archive, name + ".tmp")
+    sources = [n for n in ARCHIVED_FILES if os.path.lexists(os.path.join(run_dir, n))]
+    for source in sources + ["checkpoints/final.zip"]:
+        check_regular(os.path.join(run_dir, source), run_dir)
     shutil.rmtree(tmp, ignore_errors=True)
     os.makedirs(os.path.join(tmp, "checkpoints"))
-    for name in ARCHIVED_FILES:
-        if os.path.exists(os.path.join(run_dir, name)):
-            shutil.copyfile(os.path.join(run_dir, name), os.path.join(tmp, name))
+    _copy_files(run_dir, tmp, sources)
     export(os.path.join(run_dir, "checkpoints", "final.zip"), os.path.join(tmp, "checkpoints", "final.zip"))
     shutil.rmtree(target, ignore_errors=True)
     os.replace(tmp, target)
     return target
 
 
-def _archived(run_dir: str, archive: str) -> bool:
-    """Whether ``archive`` holds this finished run (the same ``study.json``)."""
+def _copy_files(src: str, dst: str, names) -> None:
+    from baselines.common.run import open_nofollow
+
+    for name in names:
+        with open_nofollow(os.path.join(src, name)) as f, open(os.path.join(dst, name), "xb") as out:
+            shutil.copyfileobj(f, out)
+
+
+def _read_nofollow(path: str) -> bytes | None:
+    from baselines.common.run import open_nofollow
+
     try:
-        with open(os.path.join(run_dir, STUDY_FILE)) as a, \
-                open(os.path.join(archive, os.path.basename(os.path.normpath(run_dir)), STUDY_FILE)) as b:
-            return a.read() == b.read()
-    except OSError:
-        return False
+        with open_nofollow(path) as f:
+            return f.read()
+    except (OSError, ValueError):
+        return None
+
+
+def _archived(run_dir: str, archive: str) -> bool:
+    """Whether ``archive`` holds this finished run (the same ``study.json``; nothing followed
+    through a symlink)."""
+    name = os.path.basename(os.path.normpath(run_dir))
+    mine = _read_nofollow(os.path.join(run_dir, STUDY_FILE))
+    folder = os.path.join(archive, name)
+    theirs = None if os.path.islink(folder) else _read_nofollow(os.path.join(folder, STUDY_FILE))
+    return mine is not None and mine == theirs
+
+
+def check_archived_run(source: str) -> None:
+    """Refuse in one line an archived run directory ``source`` that holds a symlink (to a file or
+    a folder), a device, a fifo or a socket anywhere, that lacks one of :data:`ARCHIVED_REQUIRED`,
+    or whose ``study.json`` is not a study record (configs, a wall time >= 0, attempts)."""
+    import math
+
+    from baselines.common.run import check_tree
+
+    entries = {rel for rel, is_dir in check_tree(source) if not is_dir}
+    for required in ARCHIVED_REQUIRED:
+        if required not in entries:
+            raise ValueError(f"archived run {source} lacks {required}")
+    try:
+        with open(os.path.join(source, STUDY_FILE)) as f:
+            record = json.load(f)
+    except ValueError as error:
+        raise ValueError(f"{os.path.join(source, STUDY_FILE)} is not JSON ({error})") from None
+    wall = record.get("wall_s") if isinstance(record, dict) else None
+    attempts = record.get("attempts", []) if isinstance(record, dict) else None
+    if not isinstance(record, dict) or not isinstance(record.get("configs"), dict) \
+            or isinstance(wall, bool) or not isinstance(wall, (int, float)) or not math.isfinite(wall) or wall < 0 \
+            or not isinstance(attempts, list) \
+            or not all(isinstance(a, str) and re.fullmatch(RUN_NAME.pattern + r"\.part\d+", a) for a in attempts) \
+            or not isinstance(record.get("continued_from"), (str, type(None))):
+        raise ValueError(f"{os.path.join(source, STUDY_FILE)} is not a study record (configs, wall_s >= 0, attempts "
+                         "<run>.part<k>, continued_from)")
+    try:
+        with open(os.path.join(source, "config.json")) as f:
+            config = json.load(f)
+    except ValueError as error:
+        raise ValueError(f"{os.path.join(source, 'config.json')} is not JSON ({error})") from None
+    if not isinstance(config, dict):
+        raise ValueError(f"{os.path.join(source, 'config.json')} is not a run's configuration (a JSON object)")
+
+
+def _archive_runs(archive: str) -> list[str]:
+    """The names of the finished runs in directory ``archive``, each checked
+    (:func:`check_archived_run`) before any is copied: a symlink or special file among them, or
+    where a run should be, refuses the archive in one line naming it."""
+    import stat
+
+    from baselines.common.run import file_kind
+
+    if not os.path.isdir(archive):
+        return []
+    names = []
+    for name in sorted(os.listdir(archive)):
+        source = os.path.join(archive, name)
+        mode = os.lstat(source).st_mode
+        if stat.S_ISREG(mode):
+            continue  # a plain file is not a run
+        if not stat.S_ISDIR(mode):
+            raise ValueError(f"--archive {archive}: {name} is {file_kind(mode)}; an archive holds real directories "
+                             "of regular files only")
+        if name.endswith(".tmp") or not os.path.lexists(os.path.join(source, STUDY_FILE)):
+            continue  # an unfinished copy: nothing is read from it
+        if not RUN_NAME.fullmatch(name):
+            raise ValueError(f"--archive {archive}: {name} is not a run's name (<learner>__<variant>__s<seed>)")
+        check_archived_run(source)
+        names.append(name)
+    return names
 
 
 def restore_archive(archive: str, out: str) -> int:
-    """Copy the archived runs that ``out`` does not hold into it; how many."""
-    if not os.path.isdir(archive):
-        return 0
+    """Copy the archived runs that ``out`` does not hold into it; how many. The whole archive is
+    checked first (:func:`_archive_runs`), and the copy never follows a link
+    (:func:`~baselines.common.run.copy_tree`)."""
+    from baselines.common.run import copy_tree
+
     count = 0
-    for name in sorted(os.listdir(archive)):
-        source = os.path.join(archive, name)
-        if name.endswith(".tmp") or not os.path.exists(os.path.join(source, STUDY_FILE)):
-            continue
+    for name in _archive_runs(archive):
         target = os.path.join(out, name)
         if os.path.exists(os.path.join(target, STUDY_FILE)):
             continue
+        if os.path.islink(target):
+            raise ValueError(f"--out {out}: {name} is a symlink; a run is copied into a real directory only")
         _remove(target)
-        shutil.copytree(source, target)
+        copy_tree(os.path.join(archive, name), target)
         count += 1
     return count
 
@@ -452,6 +562,12 @@ def main(argv=None):
             render(json.load(f), args.doc)
         print(f"wrote {args.doc}")
         return
+    from baselines.common.run import check_dir_path
+
+    check_dir_path(args.out, "--out")
+    if args.archive:  # a bad archive is refused before anything is made
+        check_dir_path(args.archive, "--archive")
+        _archive_runs(args.archive)
     os.makedirs(args.out, exist_ok=True)
     if args.archive:
         print(f"{restore_archive(args.archive, args.out)} runs copied from {args.archive}", flush=True)
@@ -770,4 +886,10 @@ def render(result: dict, doc: str) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    import sys
+
+    try:
+        main()
+    except ValueError as error:  # a bad --out or --archive (a symlink in it, a bad record): one line
+        print(f"error: {error}", file=sys.stderr)
+        sys.exit(2)

@@ -77,7 +77,7 @@ def test_another_algorithms_option_is_refused(capsys):
     (["--algo-batch-size", "many"], "--algo-batch-size expects a whole number, got 'many'"),
     (["--env-kwargs", '{"partition": 4x2}'], "--env-kwargs expects a JSON object"),
     (["--env-kwargs", "[1]"], "--env-kwargs expects a JSON object like"),
-    (["--n-envs", "0"], "n_envs must be >= 1"),
+    (["--n-envs", "0"], "n_envs must be in [1, 1024], got 0"),
     (["--mode", "central"], "Unknown mode 'central'; valid: shared, independent"),
     (["--trainer-faults", "hour=3:dead(leg_1)"], "valid: episode, step"),
     (["--eval-faults", "dead(leg_9)x"], "leg_9"),

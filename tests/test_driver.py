@@ -125,8 +125,16 @@ def test_a_resumed_self_play_run_continues_exactly(tmp_path, capsys, algo, extra
 
 
 def test_self_play_needs_an_actor(tmp_path, capsys):
+    from baselines.common.off_runner import train_off_policy
+    from baselines.common.selfplay import SelfPlayConfig
+
+    with pytest.raises(ValueError, match="self-play plays snapshots of the learner's actors: mqf has none"):
+        train_off_policy("mqf", mqf, mqf.MQFConfig(), EnvConfig(env_id="soccer_twos-v0"),
+                         RunConfig(runs_dir=str(tmp_path)), selfplay=SelfPlayConfig(self_play=True))
+    # the command line checks the configs against the env first: MQF cannot act in soccer at all
     code = cli(["train", "--algo", "mqf", "--env-id", "soccer_twos-v0", "--self-play", "--runs-dir", str(tmp_path)])
-    assert code == 2 and "self-play plays snapshots of the learner's actors: mqf has none" in capsys.readouterr().err
+    assert code == 2 and "MQF is for Box actions" in capsys.readouterr().err
+    assert not os.listdir(tmp_path)
 
 
 def test_off_policy_checkpoints_hold_the_replay_buffer(tmp_path, capsys):

@@ -302,7 +302,8 @@ def test_fault_string_bounds(text, pattern):
     Fault("hip_2", "weak", magnitude=1.0, probability=0.0),
     Fault("leg_1", "delay", magnitude=1000, end_step=10**18),
     Fault("leg_1", "delay", magnitude=np.int64(1)),
-    Fault("leg_1", "noisy", magnitude=5e-324, start_episode=np.uint64(2**63 - 1)),
+    # not a subnormal: a process that has trained (torch.set_flush_denormal) reads 5e-324 as 0
+    Fault("leg_1", "noisy", magnitude=1e-300, start_episode=np.uint64(2**63 - 1)),
     Fault("leg_1", "sensor_noise", magnitude=100.0, probability=np.float32(0.3)),
 ])
 def test_large_valid_faults_print_and_parse_back(fault):

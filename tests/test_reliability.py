@@ -102,7 +102,7 @@ def test_changing_the_delay_mid_episode_keeps_the_command_history():
 @pytest.mark.parametrize("kind, field", [("weak", "magnitude"), ("delay", "magnitude"), ("noisy", "magnitude"),
                                          ("dead", "probability")])
 def test_huge_integers_are_a_value_error_not_an_overflow(kind, field):
-    with pytest.raises(ValueError, match=f"{field} must be a finite number, got an integer of 401 digits"):
+    with pytest.raises(ValueError, match=f"{field}.* must be a finite number.*, got an integer of about 401 digits"):
         Fault("leg_1", kind, **{field: 10**400})
 
 

@@ -20,6 +20,12 @@ configs in the run directory's ``config.json``) are read too.
 :func:`read_checkpoint` checks a file before anything loads it and raises :class:`CheckpointError`
 (a ``ValueError``) with one line naming the file and what is wrong: missing, a directory, empty,
 not a zip or truncated, saved by another algorithm, or for another env.
+
+**A checkpoint is data.** Every ``.pt`` member is read by :func:`load_data`, which is
+``torch.load(weights_only=True)`` with numpy's array reconstruction as the only extra globals: a
+member that would import or call anything else (a ``__reduce__`` payload) is refused with a
+:class:`CheckpointError` before any of it runs. SB3's zips are read without their pickled
+``data`` entries (:mod:`baselines.common.sb3_runner`).
 """
 
 from __future__ import annotations
@@ -27,8 +33,11 @@ from __future__ import annotations
 import io
 import json
 import os
+import pickle
+import re
 import zipfile
 
+import numpy as np
 import torch
 
 META = "pz_faultyrobots/checkpoint.json"
@@ -38,6 +47,48 @@ FORMAT = 2  # 1: version 0.1's sidecar files
 
 class CheckpointError(ValueError):
     """A checkpoint file that cannot be used, with one line saying why."""
+
+
+def _bytes(*args):
+    """``bytes`` as a checkpoint may call it (an empty array's payload), never ``bytes(n)``, which
+    would allocate whatever ``n`` says."""
+    if args and not isinstance(args[0], (bytes, bytearray, str)):
+        raise pickle.UnpicklingError(f"Unsupported operand bytes({type(args[0]).__name__})")
+    return bytes(*args)
+
+
+def _numpy_globals() -> list:
+    """What a pickled numpy array needs: its class, its dtype (and the dtype classes its state
+    builds) and the reconstruct function; object arrays are not among them."""
+    try:
+        from numpy._core.multiarray import _reconstruct
+    except ImportError:  # numpy < 2
+        from numpy.core.multiarray import _reconstruct
+    dtypes = sorted({type(np.dtype(c)) for c in "?bBhHiIlLqQefdgFDG"} - {np.dtype}, key=str)
+    return [_reconstruct, np.ndarray, np.dtype, *dtypes, (_bytes, "builtins.bytes")]
+
+
+#: The globals a checkpoint member may name beyond torch's weights-only set: numpy arrays (random
+#: states, replay buffers) and ``bytes`` (an empty array's payload). Nothing that runs code.
+SAFE_GLOBALS = _numpy_globals()
+
+
+def load_data(source, name: str, map_location="cpu"):
+    """``torch.load(source, weights_only=True)`` allowing :data:`SAFE_GLOBALS` only: tensors,
+    numpy arrays, numbers, strings and containers. ``name`` says what is read in the one-line
+    :class:`CheckpointError` raised for a member that holds anything else (code) or is corrupt."""
+    try:
+        with torch.serialization.safe_globals(SAFE_GLOBALS):
+            return torch.load(source, weights_only=True, map_location=map_location)
+    except pickle.UnpicklingError as error:
+        found = re.search(r"(Unsupported global: GLOBAL \S+|Unsupported operand \S+|[^\n]*WeightsUnpickler error: [^\n]*)",
+                          str(error))
+        what = found.group(1).replace("WeightsUnpickler error: ", "").strip() if found else "not plain data"
+        raise CheckpointError(f"{name} holds more than tensors, arrays and numbers ({what}): a checkpoint must be "
+                              "data, not code; refusing to load it") from None
+    except (RuntimeError, EOFError, ValueError, KeyError, AttributeError, IndexError, TypeError) as error:
+        raise CheckpointError(f"{name} is corrupt or not a torch file ({type(error).__name__}: "
+                              f"{str(error).splitlines()[0] if str(error) else 'no detail'})") from None
 
 
 def write_checkpoint(path: str, save, meta: dict, resume: dict) -> str:
@@ -81,11 +132,14 @@ def read_checkpoint(path: str, algo: str | None = None, env_id: str | None = Non
             from None
     if bad is not None:
         raise CheckpointError(f"checkpoint {path} is corrupt (entry {bad} fails its checksum)")
+    if meta is not None:
+        _check_meta(meta, path)
     if meta is None:
         if not os.path.exists(os.path.splitext(path)[0] + ".json"):  # an earlier version's counters sidecar
             raise CheckpointError(f"checkpoint {path} is truncated or not a checkpoint (it holds no {META}; "
                                   "the end of a cut file can look like a smaller zip)")
         meta = _legacy_meta(path)
+        _check_meta(meta, path)
     meta["path"] = path
     if algo is not None and meta.get("algo") and meta["algo"] != algo:
         raise CheckpointError(f"checkpoint {path} holds a {meta['algo']} model, not {algo}; "
@@ -100,6 +154,23 @@ def read_checkpoint(path: str, algo: str | None = None, env_id: str | None = Non
             raise CheckpointError(f"checkpoint {path} was trained with " + ", ".join(
                 f"{k}={a!r} (not {b!r})" for k, (a, b) in differ.items()))
     return meta
+
+
+def _check_meta(meta, path: str) -> None:
+    """Refuse metadata that is not what :func:`write_checkpoint` writes: a JSON object whose
+    ``configs`` maps config names to objects, ``counters`` an object, ``algo`` a string."""
+    if not isinstance(meta, dict):
+        raise CheckpointError(f"checkpoint {path} is not a checkpoint of this package ({META} holds a "
+                              f"{type(meta).__name__}, not an object)")
+    for key, kind in (("configs", dict), ("counters", dict), ("spaces", dict), ("algo", str), ("agents", list)):
+        if key in meta and meta[key] is not None and not isinstance(meta[key], kind):
+            raise CheckpointError(f"checkpoint {path} is not a checkpoint of this package ({META}'s {key!r} is a "
+                                  f"{type(meta[key]).__name__}, not a{'n' if kind is dict else ''} "
+                                  f"{'object' if kind is dict else kind.__name__})")
+    bad = [k for k, v in meta.get("configs", {}).items() if not isinstance(v, dict)]
+    if bad:
+        raise CheckpointError(f"checkpoint {path} is not a checkpoint of this package ({META}'s configs "
+                              f"{', '.join(map(str, bad))} are not objects)")
 
 
 #: Env kwargs that change the agents or their spaces: a checkpoint only fits an env with the same.
@@ -153,9 +224,17 @@ def read_resume(path: str) -> dict:
     """The resume state of a checkpoint (``{}`` if it has none)."""
     with zipfile.ZipFile(path) as archive:
         if RESUME in archive.namelist():
-            return torch.load(io.BytesIO(archive.read(RESUME)), weights_only=False)
+            state = load_data(io.BytesIO(archive.read(RESUME)), f"checkpoint {path}'s {RESUME}")
+            return _checked_resume(state, path)
     sidecar = os.path.splitext(path)[0] + ".resume.pt"  # before the resume state moved into the zip
-    return torch.load(sidecar, weights_only=False) if os.path.exists(sidecar) else {}
+    return _checked_resume(load_data(sidecar, f"resume state {sidecar}"), sidecar) if os.path.exists(sidecar) else {}
+
+
+def _checked_resume(state, path: str) -> dict:
+    if not isinstance(state, dict) or ("global" not in state and state):
+        raise CheckpointError(f"checkpoint {path}'s resume state is not one this package wrote (no global random "
+                              "states)")
+    return state
 
 
 def _legacy_meta(path: str) -> dict:
@@ -171,6 +250,9 @@ def _legacy_meta(path: str) -> dict:
     if os.path.exists(config_path):
         with open(config_path) as f:
             config = json.load(f)
+    if not isinstance(counters, dict) or not isinstance(config, dict):
+        raise CheckpointError(f"checkpoint {path} is not a checkpoint of this package (its sidecar {sidecar} or its "
+                              f"run's {config_path} is not a JSON object)")
     configs = {k: v for k, v in config.items() if k[:1].isupper()}
     return {"format": 1, "algo": config.get("algo"), "configs": configs, "agents": config.get("agents"),
             "counters": counters}

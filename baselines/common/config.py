@@ -4,6 +4,13 @@ Every field carries its help text in ``metadata["help"]`` and its valid values (
 ``high``, ``choices``), checked by :func:`validate` when a config is built; the CLI
 (:mod:`baselines.__main__`) turns the fields into options (``--n-steps``, ``--no-progress``...),
 so one definition serves the code, the command line and the ``config.json`` saved with every run.
+
+What needs the env is checked when the configs meet it, before anything is built
+(:func:`~baselines.common.training.check_run`): an algorithm config's ``memory(dims)`` lists what
+its sizes allocate at least (networks, replay buffer, batches, rollouts; :class:`EnvDims` from a
+probe of the env), and :func:`check_memory` refuses what exceeds this machine's memory, naming
+the option and the limit. Paths a command writes to are checked the same way, before any work
+(:func:`check_output_dir`, :func:`check_output_file`).
 """
 
 from __future__ import annotations
@@ -93,6 +100,14 @@ def parse_sizes(name: str, text: str) -> tuple[int, ...]:
 
 
 PRESETS = ("PAPER_R1", "PAPER_R2")
+#: The most env copies one run steps (each copy is a MuJoCo model and data, built one after another).
+MAX_COPIES = 1024
+#: The largest seed: numpy's legacy seeding (which SB3 uses) takes 32-bit seeds, and runs add
+#: offsets to theirs (evaluation, per-agent models).
+MAX_SEED = 2**31 - 1
+#: The most torch threads a run asks for (more than the cores only slow a run down; torch fails
+#: to start a pool of 100,000).
+MAX_THREADS = 1024
 MODES = ("shared", "independent")
 
 
@@ -104,7 +119,7 @@ class EnvConfig:
     env_kwargs: dict = option({}, "keyword arguments of the env, as JSON (e.g. '{\"partition\": \"4x2\"}')")
     preset: str = option("", "faulty ant reward preset applied before env_kwargs: '', 'PAPER_R1' or 'PAPER_R2'")
     faults: list = option([], "faults of the env from the start, one-line form, e.g. 'dead(leg_1)'")
-    n_envs: int = option(4, "env copies (each contributes one slot per agent)", low=1)
+    n_envs: int = option(4, "env copies (each contributes one slot per agent)", low=1, high=MAX_COPIES)
     processes: bool = option(False, "run each env copy in its own worker process")
     agent_indicator: bool = option(False, "append a one-hot agent id to every observation")
 
@@ -142,7 +157,7 @@ class RunConfig:
                                   "per step, in which every agent acts)", low=1)
     mode: str = option("shared", "'shared': one policy for every agent; 'independent': one model per agent "
                        "(SB3 learners; with --self-play one per role, striker and goalie)", choices=MODES)
-    seed: int = option(0, "seed of the networks, the env copies and the fault draws", low=0)
+    seed: int = option(0, "seed of the networks, the env copies and the fault draws", low=0, high=MAX_SEED)
     runs_dir: str = option("runs", "parent folder of the run directory")
     run_name: str = option("", "run directory name (default: <env>__<algo>__<seed>__<time>)")
     trainer_faults: list = option(
@@ -154,6 +169,9 @@ class RunConfig:
     checkpoint_every: int = option(0, "save a checkpoint every this many env steps (0: only at the end)", low=0)
     resume: str = option("", "checkpoint (.zip) to continue from: counters, random states, fired trainer faults, "
                          "replay buffer; options not given take the resumed run's values")
+    trust_checkpoint: bool = option(False, "on resume of an SB3 run (PPO, A2C) whose zip holds pickled entries "
+                                    "the package does not rebuild as data (a custom policy, say): let SB3 unpickle "
+                                    "them, which can run code from the file; only for files you trust")
     keep_fired_faults: bool = option(True, "on resume, the trainer faults the resumed run fired stay in force "
                                      "(--no-keep-fired-faults: they are repaired)")
     save_buffer: bool = option(True, "off-policy learners: save the replay buffer with every checkpoint "
@@ -161,18 +179,15 @@ class RunConfig:
     progress: bool = option(True, "show a progress bar")
     device: str = option("cpu", "torch device: cpu, cuda (or cuda:N), or auto (cuda when available)")
     torch_threads: int = option(1, "torch's CPU threads in this process (0: torch's default, one per core); small "
-                                "networks run fastest on one, and several on few cores slow each other down", low=0)
+                                "networks run fastest on one, and several on few cores slow each other down", low=0,
+                                high=MAX_THREADS)
 
     def __post_init__(self):
         from baselines.common.training import TrainerFault, parse_conditions
 
         validate(self)
-        if self.device != "auto" and self.device.split(":")[0] not in ("cpu", "cuda"):
-            raise ValueError(f"Unknown device {self.device!r}; valid: cpu, cuda, cuda:N, auto")
-        if self.device.startswith("cuda"):
-            from baselines.common.nets import resolve_device
-
-            resolve_device(self.device)  # SB3 would fall back to the CPU without a word
+        check_device(self.device)
+        check_output_dir("runs_dir", self.runs_dir)
         for text in self.trainer_faults:
             TrainerFault.parse(text)
         parse_conditions(self.eval_faults)
@@ -187,6 +202,214 @@ class RunConfig:
 
 #: A run name is one path component: no separators, no '..', nothing hidden.
 _RUN_NAME = re.compile(r"[A-Za-z0-9_\-][A-Za-z0-9._\-]*")
+_DEVICE = re.compile(r"cpu|cuda(:[0-9]+)?|auto")
+
+
+def check_device(device: str, name: str = "device") -> None:
+    """A torch device as the CLI takes it (``cpu``, ``cuda``, ``cuda:N``, ``auto``), and one this
+    machine has: ``ValueError`` otherwise (SB3 would fall back to the CPU without a word)."""
+    if not isinstance(device, str) or not _DEVICE.fullmatch(device):
+        raise ValueError(f"Unknown {name} {device!r}; valid: cpu, cuda, cuda:N, auto")
+    if device.startswith("cuda"):
+        from baselines.common.nets import resolve_device
+
+        resolve_device(device)
+        import torch
+
+        index = int(device.partition(":")[2] or 0)
+        if index >= torch.cuda.device_count():
+            raise ValueError(f"{name} {device!r}: this machine has {torch.cuda.device_count()} CUDA device(s) "
+                             f"(cuda:0 to cuda:{torch.cuda.device_count() - 1})")
+
+
+def _first_existing(path: str) -> str:
+    """``path`` or its nearest ancestor that exists."""
+    path = os.path.abspath(path)
+    while not os.path.exists(path) and os.path.dirname(path) != path:
+        path = os.path.dirname(path)
+    return path
+
+
+def check_output_dir(name: str, path: str) -> None:
+    """``path`` is a directory, or one that can be made (nothing on its way is a file, and the
+    nearest existing folder is writable): ``ValueError`` naming the option ``name`` otherwise.
+    Nothing is created."""
+    if not isinstance(path, str) or not path.strip():
+        raise ValueError(f"{name} must name a directory, got {path!r}")
+    if os.path.isdir(path):
+        existing = path
+    else:
+        existing = _first_existing(path)
+        if not os.path.isdir(existing):
+            what = "it is a file" if os.path.abspath(path) == existing else f"{existing} is a file"
+            raise ValueError(f"{name} {path!r} is not a directory ({what})")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise ValueError(f"{name} {path!r}: cannot write in {existing} (permission denied)")
+
+
+def check_output_file(name: str, path: str, suffixes: tuple[str, ...] = ()) -> None:
+    """``path`` is a file that can be written: its folder exists and is writable, it is not a
+    directory, and it ends with one of ``suffixes`` (if given). ``ValueError`` naming ``name``."""
+    if not isinstance(path, str) or not path.strip():
+        raise ValueError(f"{name} must name a file, got {path!r}")
+    if os.path.isdir(path):
+        raise ValueError(f"{name} {path!r} is a directory; give a file name, e.g. {os.path.join(path, 'out.png')}")
+    folder = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(folder):
+        existing = _first_existing(folder)
+        if not os.path.isdir(existing):
+            raise ValueError(f"{name} {path!r}: {existing} is not a directory (it is a file)")
+        raise ValueError(f"{name} {path!r}: the folder {os.path.dirname(path)} does not exist")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise ValueError(f"{name} {path!r}: cannot write in {folder} (permission denied)")
+    if suffixes and not path.lower().endswith(suffixes):
+        raise ValueError(f"{name} {path!r}: unknown file type; valid: {', '.join(suffixes)}")
+
+
+# -- memory: sizes the machine cannot hold are refused when the run's config meets its env ----------
+#: bytes of one stored number (float32, as every buffer and network here)
+FLOAT = 4
+
+
+#: bytes a worker process (an env copy's with ``--processes``, a tournament's) takes at least: the
+#: interpreter with numpy, MuJoCo and torch imported (measured: 325 MB resident)
+WORKER_BYTES = 250_000_000
+
+
+def memory_limit() -> int:
+    """The bytes of memory this process can have: the machine's RAM, or its cgroup's limit or the
+    process's address-space limit (``ulimit -v``) if lower."""
+    import resource
+
+    limit = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    soft, _ = resource.getrlimit(resource.RLIMIT_AS)
+    if soft != resource.RLIM_INFINITY and soft > 0:
+        limit = min(limit, soft)
+    for path in ("/sys/fs/cgroup/memory.max", "/sys/fs/cgroup/memory/memory.limit_in_bytes"):
+        try:
+            with open(path) as f:
+                text = f.read().strip()
+        except OSError:
+            continue
+        if text.isdigit():
+            limit = min(limit, int(text))
+    return int(limit)
+
+
+def format_bytes(n: float) -> str:
+    """``1.5 GB``, ``3.2e+04 TB``: for messages."""
+    for unit, size in (("TB", 1e12), ("GB", 1e9), ("MB", 1e6), ("kB", 1e3)):
+        if n >= size:
+            value = n / size
+            return f"{value:.3g} {unit}" if value < 1e5 else f"{value:.2e} {unit}"
+    return f"{int(n)} bytes"
+
+
+@dataclasses.dataclass(frozen=True)
+class EnvDims:
+    """What the memory a run needs depends on, read from a probe of its env: slots per copy (the
+    agents the learner plays), each slot's observation size (with the agent indicator), action
+    size (a discrete branch counts its choices), the global state's size, copies, and the models
+    an SB3 learner trains (one per agent in ``independent`` mode)."""
+
+    n_agents: int
+    obs_dim: int
+    act_dim: int
+    state_dim: int
+    copies: int
+    models: int = 1
+    #: the slots' action space, as it prints, and whether it is discrete (Discrete, MultiDiscrete)
+    action_space: str = ""
+    discrete: bool = False
+
+    @classmethod
+    def of(cls, env, env_cfg, run_cfg=None, agents=None) -> EnvDims:
+        import gymnasium
+
+        agents = list(agents or env.possible_agents)
+        obs = max(int(math.prod(env.observation_space(a).shape)) for a in agents)
+        acts = []
+        discrete = False
+        for a in agents:
+            space = env.action_space(a)
+            discrete = discrete or isinstance(space, (gymnasium.spaces.MultiDiscrete, gymnasium.spaces.Discrete))
+            if isinstance(space, gymnasium.spaces.MultiDiscrete):
+                acts.append(int(sum(int(n) for n in space.nvec)))
+            elif isinstance(space, gymnasium.spaces.Discrete):
+                acts.append(int(space.n))
+            else:
+                acts.append(int(math.prod(space.shape or (1,))))
+        state = getattr(env, "state_space", None)
+        state_dim = int(math.prod(state.shape)) if state is not None and state.shape else 0
+        independent = run_cfg is not None and run_cfg.mode == "independent"
+        return cls(len(agents), obs + (len(agents) if env_cfg.agent_indicator else 0), max(acts), state_dim,
+                   env_cfg.n_envs, len(agents) if independent else 1, str(env.action_space(agents[0])), discrete)
+
+
+def mlp_weights(n_in: int, hidden, n_out: int) -> int:
+    """The weights and biases of an MLP ``n_in -> hidden... -> n_out``."""
+    sizes = [int(n_in), *map(int, hidden), int(n_out)]
+    return sum((a + 1) * b for a, b in zip(sizes, sizes[1:]))
+
+
+def replay_bytes(config, dims: EnvDims) -> list[tuple[str, int]]:
+    """An off-policy config's replay buffer, sampled batch and networks (at least: an actor or a
+    coefficient net per agent, and its target, with gradients and Adam's two moments)."""
+    n, obs, act = dims.n_agents, dims.obs_dim, dims.act_dim
+    transition = n * (2 * obs + act + 1) + 1
+    hidden = parse_sizes("hidden", config.hidden)
+    return [
+        (f"buffer_size {config.buffer_size} (the replay buffer: {config.buffer_size} joint transitions of "
+         f"{transition} numbers)", config.buffer_size * transition * FLOAT),
+        (f"batch_size {config.batch_size} (a sampled batch of {config.batch_size} joint transitions)",
+         config.batch_size * (transition * FLOAT + 8)),
+        (f"hidden {config.hidden} (the networks of {n} agents)", 5 * n * mlp_weights(obs, hidden, act) * FLOAT),
+    ]
+
+
+def rollout_bytes(n_steps: int, slots: int, dims: EnvDims, name: str = "n_steps") -> tuple[str, int]:
+    """A rollout of ``n_steps`` steps of ``slots`` slots (observations, actions, rewards, values,
+    log-probabilities, advantages, returns, episode starts)."""
+    row = dims.obs_dim + dims.act_dim + 6
+    return (f"{name} {n_steps} (a rollout of {n_steps} steps x {slots} slots)", n_steps * slots * row * FLOAT)
+
+
+def sb3_memory(config, dims: EnvDims) -> list[tuple[str, int]]:
+    """An SB3 learner's (PPO, A2C) rollout buffer and networks: per model a policy and a value
+    network of ``net_arch``, with gradients and the optimiser's state."""
+    hidden = parse_sizes("net_arch", config.net_arch)
+    slots = dims.copies * dims.n_agents
+    weights = mlp_weights(dims.obs_dim, hidden, dims.act_dim) + mlp_weights(dims.obs_dim, hidden, 1)
+    return [rollout_bytes(config.n_steps, slots, dims),
+            (f"net_arch {config.net_arch} (the policy and value networks of {dims.models} model(s))",
+             4 * dims.models * weights * FLOAT)]
+
+
+def onpolicy_memory(config, dims: EnvDims, actors: int | None = None) -> list[tuple[str, int]]:
+    """An on-policy learner's (MAPPO, HAPPO, HATRPO) rollout storage and networks: ``actors``
+    actors (default: one per agent) and a centralised critic of ``hidden``."""
+    hidden = parse_sizes("hidden", config.hidden)
+    actors = dims.n_agents if actors is None else actors
+    weights = actors * mlp_weights(dims.obs_dim, hidden, dims.act_dim) + mlp_weights(
+        max(dims.state_dim, dims.obs_dim), hidden, 1)
+    return [rollout_bytes(config.n_steps, dims.copies * dims.n_agents, dims),
+            (f"hidden {config.hidden} (the actors of {actors} agent(s) and the critic)", 4 * weights * FLOAT)]
+
+
+def check_memory(items, limit: int | None = None) -> None:
+    """``items``: ``(what, bytes)`` pairs, each naming the option it comes from; ``ValueError`` if
+    one of them, or all of them together, cannot fit in this machine's memory."""
+    limit = memory_limit() if limit is None else limit
+    items = list(items)
+    for what, size in items:
+        if size > limit:
+            raise ValueError(f"{what} needs at least {format_bytes(size)} of memory; this machine has "
+                             f"{format_bytes(limit)}: choose a smaller value")
+    total = sum(size for _, size in items)
+    if total > limit:
+        big = sorted(items, key=lambda item: -item[1])[:3]
+        raise ValueError(f"{'; '.join(what for what, _ in big)} together need at least {format_bytes(total)} of "
+                         f"memory; this machine has {format_bytes(limit)}: choose smaller values")
 
 
 def configure_torch(threads: int) -> None:
@@ -203,7 +426,7 @@ def configure_torch(threads: int) -> None:
 
 
 #: Run options a resumed run never takes from the run it resumes.
-FRESH_ON_RESUME = {"RunConfig": ("total_timesteps", "resume", "run_name")}
+FRESH_ON_RESUME = {"RunConfig": ("total_timesteps", "resume", "run_name", "trust_checkpoint")}
 
 
 def resume_configs(checkpoint: str, configs: list, given: set[str] | None) -> list:

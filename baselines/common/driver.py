@@ -49,11 +49,29 @@ from baselines.common.checkpoint import read_checkpoint, read_resume, write_chec
 from baselines.common.config import to_dict
 from baselines.common.run import EPISODE_COLUMNS, EVAL_COLUMNS, FAULT_COLUMNS, REWARD_TERMS, TEAM_COLUMNS, CsvLog, \
     make_run_dir, write_json
-from baselines.common.training import TrainerFault, evaluate, learner_slots, parse_conditions
+from baselines.common.training import TrainerFault, check_faults, evaluate, learner_slots, parse_conditions
 from pz_faultyrobots.faults import parse_faults
 
 #: Env steps between two writes of the learners' averaged losses (``train/``) to TensorBoard.
 LOSS_LOG_EVERY = 1_000
+#: Errors of a run that stopped on its input (a value it cannot use, memory it cannot have): before
+#: its first checkpoint, such a run leaves no directory.
+USER_ERRORS = (ValueError, TypeError, MemoryError)
+
+
+def _check_faults(env_cfg, trainer_faults, conditions, in_force) -> None:
+    """The trainer faults still to fire and the evaluation conditions, resolved against a probe of
+    the env before the run directory exists (a target the env lacks is refused now, not when the
+    fault fires after hours of training)."""
+    if not trainer_faults and not conditions:
+        return
+    import pz_faultyrobots
+
+    env = pz_faultyrobots.make(env_cfg.env_id, **env_cfg.make_kwargs())
+    try:
+        check_faults(env, [str(f) for f in in_force], trainer_faults, conditions)
+    finally:
+        env.close()
 
 
 class Checkpointer:
@@ -129,9 +147,11 @@ class RunDriver:
         self.pending = sorted((t for t in in_force if str(t) not in fired_texts), key=lambda f: (f.trigger, f.at))
         self.base_faults = parse_faults(env_cfg.make_kwargs().get("faults"))
         self.conditions = [("current", None)] + parse_conditions(run_cfg.eval_faults)
+        _check_faults(env_cfg, [str(t) for t in self.pending], run_cfg.eval_faults, self.current_faults())
 
         self.run_dir = make_run_dir(run_cfg.runs_dir, env_cfg.env_id, algo, run_cfg.seed, run_cfg.run_name)
         self.stepped = False  # whether an env step was accounted: a run that never stepped leaves no directory
+        self.checkpointed = False  # whether a checkpoint was written
         write_json(os.path.join(self.run_dir, "config.json"), {
             "algo": algo, **self.configs, "resumed_from": resumed, "resumed_counters": counters,
             "agents": self.agents, "n_copies": self.n_copies,
@@ -359,8 +379,10 @@ class RunDriver:
         resume = {"global": global_rng_state(), "learner": self.checkpointer.rng_state(), "envs": envs}
         meta = {"algo": self.algo, "configs": self.configs, "agents": self.agents, "counters": self.counters,
                 "spaces": space_shapes(self.venv)}
-        return write_checkpoint(os.path.join(self.run_dir, "checkpoints", f"{name}.zip"), self.checkpointer.save,
+        path = write_checkpoint(os.path.join(self.run_dir, "checkpoints", f"{name}.zip"), self.checkpointer.save,
                                 meta, resume)
+        self.checkpointed = True
+        return path
 
     # -- the end ---------------------------------------------------------------------------
     def finish(self, updates: int | None = None) -> str:
@@ -378,7 +400,7 @@ class RunDriver:
         that never took a step (its config, its env or its resume failed) leaves no directory."""
         if self._bar is not None:
             self._bar.close()
-        if not self.stepped:
+        if not self.stepped or (not self.checkpointed and isinstance(error, USER_ERRORS)):
             self.discard()
             return
         self._write_summary(time.time() - getattr(self, "_start_time", time.time()), None,

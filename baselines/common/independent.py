@@ -21,6 +21,7 @@ holding every model) and loading.
 from __future__ import annotations
 
 import io
+import re
 import threading
 import zipfile
 
@@ -156,16 +157,27 @@ class Team:
                 archive.writestr(f"agent_{i}.zip", buffer.getvalue())
 
     @classmethod
-    def load(cls, algo_cls, path: str, envs=None, device: str = "cpu", **kwargs) -> Team:
-        """Load a :meth:`save`\\ d team (``envs``: one env per model, or ``None``; ``kwargs``:
-        hyperparameters to change, as SB3's ``load`` takes them)."""
+    def load(cls, algo_cls, path: str, envs=None, device: str = "cpu", custom_objects=None, **kwargs) -> Team:
+        """Load a :meth:`save`\\ d team for training on (``envs``: one env per model; ``kwargs``:
+        hyperparameters to change, as SB3's ``load`` takes them). ``custom_objects(blob, env,
+        where)`` gives each model's SB3 ``custom_objects`` from its zip's bytes
+        (:func:`~baselines.common.sb3_runner.sb3_custom_objects`: nothing unpickled). For acting,
+        :func:`~baselines.common.sb3_runner.load_sb3_policy` reads the weights alone."""
         with zipfile.ZipFile(path) as archive:
-            names = sorted((n for n in archive.namelist() if n.startswith("agent_")),
+            names = sorted((n for n in archive.namelist() if re.fullmatch(r"agent_\d{1,4}\.zip", n)),
                            key=lambda n: int(n[6:-4]))
+            if envs is not None and len(names) != len(envs):
+                from baselines.common.checkpoint import CheckpointError
+
+                raise CheckpointError(f"checkpoint {path} holds {len(names)} agent model(s), this run has "
+                                      f"{len(envs)} agents")
             models = []
             for k, name in enumerate(names):
                 env = None if envs is None else envs[k]
-                models.append(algo_cls.load(io.BytesIO(archive.read(name)), env=env, device=device, **kwargs))
+                blob = archive.read(name)
+                objects = None if custom_objects is None else custom_objects(blob, env, f"checkpoint {path} ({name})")
+                models.append(algo_cls.load(io.BytesIO(blob), env=env, device=device, custom_objects=objects,
+                                            **kwargs))
         return cls(models)
 
 

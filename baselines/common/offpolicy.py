@@ -217,13 +217,34 @@ class OffPolicyLearner:
     def load(cls, path: str, device: str = "cpu"):
         """The learner saved by :meth:`save` (or by an earlier version, as a bare ``torch.save``
         file), with its buffer when it was saved (check ``len(learner.buffer)``)."""
+        from baselines.common.checkpoint import CheckpointError, load_data
+
         if zipfile.is_zipfile(path):
             with zipfile.ZipFile(path) as archive:
                 names = archive.namelist()
-                source = io.BytesIO(archive.read(LEARNER_ENTRY)) if LEARNER_ENTRY in names else path
+                if LEARNER_ENTRY in names:
+                    data = load_data(io.BytesIO(archive.read(LEARNER_ENTRY)), f"checkpoint {path}'s {LEARNER_ENTRY}")
+                elif any(n.endswith("/data.pkl") for n in names):  # version 0.1: a bare torch.save file
+                    data = load_data(path, f"learner file {path}")
+                else:
+                    raise CheckpointError(f"checkpoint {path} holds no {LEARNER_ENTRY} (entries: "
+                                          f"{', '.join(names[:8]) or 'none'}): not a {cls.__name__} checkpoint")
         else:
-            source = path
-        data = torch.load(source, weights_only=False, map_location="cpu")
+            data = load_data(path, f"learner file {path}")
+        try:
+            return cls._from_data(data, device)
+        except CheckpointError:
+            raise
+        except (KeyError, TypeError, AttributeError, RuntimeError, AssertionError, IndexError, ValueError) as error:
+            detail = str(error).splitlines()[0] if str(error) else ""
+            raise CheckpointError(f"checkpoint {path} does not hold a whole {cls.__name__} learner "
+                                  f"({type(error).__name__}{': ' + detail[:200] if detail else ''})") from None
+
+    @classmethod
+    def _from_data(cls, data: dict, device: str):
+        """The learner :meth:`load` read as ``data``."""
+        if not isinstance(data, dict):
+            raise TypeError(f"learner.pt holds a {type(data).__name__}, not a dict")
         if "spec" in data:
             spec = LearnerSpec(**{k: tuple(v) if isinstance(v, list) else v for k, v in data["spec"].items()})
         else:  # a checkpoint of version 0.1 (before the spec): actions were in [-1, 1]
@@ -238,6 +259,8 @@ class OffPolicyLearner:
         config = cls.CONFIG(**{k: v for k, v in {**cls.LEGACY, **data["config"]}.items() if k in fields})
         learner = cls(config, spec, seed=data.get("seed", data["config"].get("seed", 0)), device=device)
         for key, value in data["state"].items():
+            if key not in cls.STATE:
+                raise KeyError(f"unknown part {key!r} (parts: {', '.join(cls.STATE)})")
             getattr(learner, key).load_state_dict(value)
         if "learner_state" in data:
             learner.set_state(data["learner_state"])

@@ -34,6 +34,9 @@ METRICS = {
 }
 SOCCER_COLUMNS = ("goals_for", "goals_against", "result")
 ENV_STEPS = "env steps (one per env copy per step)"
+#: The file types a figure can be saved as (matplotlib's Agg backend and its vector formats).
+FIGURE_SUFFIXES = (".png", ".pdf", ".svg", ".svgz", ".jpg", ".jpeg", ".eps", ".ps", ".tif", ".tiff", ".webp", ".pgf",
+                   ".raw", ".rgba")
 SLOT_STEPS = "slot steps (one per agent per env copy per step)"
 
 

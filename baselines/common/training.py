@@ -5,6 +5,8 @@
   Steps are env steps of all copies together (one per copy per step); episodes are finished
   episodes of all copies.
 * :func:`parse_conditions` — evaluation conditions from their one-line form.
+* :func:`check_faults`, :func:`check_run` — a run's faults and sizes resolved against its env
+  (targets it has, memory the machine has) before any work or any directory.
 * :func:`evaluate` — deterministic episodes of a policy under given fault conditions.
 * :func:`load_policy` — the acting policy saved in any learner's checkpoint.
 """
@@ -69,9 +71,69 @@ def parse_conditions(texts) -> list[tuple[str, tuple[Fault, ...]]]:
     """Evaluation conditions: each text a ';'-separated fault list, or 'none' (healthy)."""
     conditions = []
     for text in texts or []:
+        if not isinstance(text, str):
+            raise TypeError(f"a fault condition is a ';'-separated fault list or 'none', got {text!r}")
+        if not text.strip(" ;"):
+            raise ValueError(f"an empty fault condition {text!r}: give 'none' for healthy, or faults like "
+                             "'dead(leg_1)'")
         faults = () if text.strip().lower() == "none" else parse_faults([f for f in text.split(";") if f.strip()])
         conditions.append((text.strip(), faults))
     return conditions
+
+
+def check_faults(env, base=(), trainer_faults=(), conditions=()) -> None:
+    """Resolve fault texts against ``env`` (a built env with ``set_faults``) before any work: the
+    env's own ``base`` faults, each trainer fault on top of them and of those before it (as they
+    fire), and each evaluation condition (a ';'-separated list or 'none'). Raises ``ValueError``
+    naming the fault and the env's valid targets; ``env``'s schedule is left as it was."""
+    before = tuple(env.faults) if hasattr(env, "faults") else ()
+    base = tuple(parse_faults(base))
+    try:
+        in_force = base
+        for text in trainer_faults:
+            fault = text if isinstance(text, TrainerFault) else TrainerFault.parse(text)
+            in_force = in_force + fault.faults
+            try:
+                env.set_faults(list(in_force))
+            except ValueError as error:
+                raise ValueError(f"trainer fault {str(text)!r}: {error}") from None
+        for name, faults in parse_conditions(conditions):
+            try:
+                env.set_faults(list(faults))
+            except ValueError as error:
+                raise ValueError(f"fault condition {name!r}: {error}") from None
+    finally:
+        env.set_faults(list(before))
+
+
+def check_run(algo_cfg, env_cfg, run_cfg, selfplay=None) -> None:
+    """What a training run's configs must satisfy against their env, checked before any work or
+    any directory: the env builds with its options and faults, every trainer fault and evaluation
+    condition names targets the env has, and the sizes the algorithm would allocate (networks,
+    replay buffer, batches, rollouts: the config's ``memory(dims)``) fit this machine's memory;
+    ``algo_cfg.check(dims)`` for an algorithm's rules on them. Raises ``ValueError``/``TypeError``."""
+    import pz_faultyrobots
+    from baselines.common.config import WORKER_BYTES, EnvDims, check_memory
+
+    env = pz_faultyrobots.make(env_cfg.env_id, **env_cfg.make_kwargs())
+    try:
+        check_faults(env, env_cfg.make_kwargs().get("faults", ()), run_cfg.trainer_faults, run_cfg.eval_faults)
+        agents = None
+        if selfplay is not None and selfplay.self_play:
+            agents = learner_slots(env.possible_agents)
+            agents = None if agents is None else [env.possible_agents[i] for i in agents]
+        dims = EnvDims.of(env, env_cfg, run_cfg, agents)
+    finally:
+        env.close()
+    items = []
+    if env_cfg.processes:
+        items.append((f"n_envs {env_cfg.n_envs} with processes ({env_cfg.n_envs} worker processes of at least "
+                      f"{WORKER_BYTES // 10**6} MB each)", env_cfg.n_envs * WORKER_BYTES))
+    if algo_cfg is not None:
+        if hasattr(algo_cfg, "check"):
+            algo_cfg.check(dims)
+        items += algo_cfg.memory(dims) if hasattr(algo_cfg, "memory") else []
+    check_memory(items)
 
 
 def evaluate(policy, make_venv, conditions, episodes: int, seed: int) -> list[dict]:
@@ -127,7 +189,9 @@ def evaluate(policy, make_venv, conditions, episodes: int, seed: int) -> list[di
 def load_policy(checkpoint: str, device: str = "cpu"):
     """``(policy, meta)``: the policy saved in ``checkpoint`` — any learner's, ours or SB3's —
     ready for ``policy.predict(slot_obs, deterministic=True)``, and the checkpoint's metadata
-    (algorithm, configs, agents). ``checkpoint`` may be ``pretrained:<name>``
+    (algorithm, configs, agents). Nothing in the file runs: our learners' ``learner.pt`` is read by
+    weights only, and SB3's policies are built from the metadata with only their ``policy.pth``
+    read (:func:`~baselines.common.sb3_runner.load_sb3_policy`). ``checkpoint`` may be ``pretrained:<name>``
     (:mod:`baselines.pretrained`). Raises :class:`~baselines.common.checkpoint.CheckpointError`
     (one line) for a checkpoint that holds no run configuration or an unknown learner."""
     import importlib
@@ -149,14 +213,9 @@ def load_policy(checkpoint: str, device: str = "cpu"):
     if algo not in SB3_LEARNERS:
         raise CheckpointError(f"checkpoint {checkpoint} holds a {algo} model; known learners: "
                               + ", ".join(SB3_LEARNERS + OWN_LEARNERS))
-    import stable_baselines3
+    from baselines.common.sb3_runner import load_sb3_policy
 
-    from baselines.common.independent import Team, is_team_checkpoint
-
-    algo_cls = getattr(stable_baselines3, algo.upper())
-    if is_team_checkpoint(checkpoint):
-        return Team.load(algo_cls, checkpoint, device=device), meta
-    return algo_cls.load(checkpoint, device=device), meta
+    return load_sb3_policy(algo, checkpoint, meta, device=device), meta
 
 
 #: stable-baselines3's learners, and the package's own (the modules ``baselines.<name>``)
