@@ -477,3 +477,85 @@ if __name__ == "__main__":  # the before/after count: how many crafted files ran
         print(f"{name}: {'RAN under ' + ', '.join(hit) if hit else 'did not run'}")
         ran += [name] if hit else []
     print(f"crafted files that ran code: {len(ran)} of {len(table)}")
+
+
+class _Allocate:
+    """Unpickled, ``bytes(n)``: a file that asks for memory instead of running code."""
+
+    def __reduce__(self):
+        return (bytes, (10**12,))
+
+
+def test_a_member_that_asks_for_memory_is_refused(tmp_path):
+    """``bytes`` is allowed for an array's payload, never as ``bytes(n)`` (a terabyte here)."""
+    import torch
+
+    from baselines.common.checkpoint import CheckpointError, load_data
+
+    path = tmp_path / "alloc.pt"
+    torch.save({"x": _Allocate()}, path)
+    with pytest.raises(CheckpointError, match="data, not code"):
+        load_data(str(path), "alloc.pt")
+    torch.save({"empty": __import__("numpy").zeros(0), "b": b"", "t": torch.ones(2)}, path)
+    assert load_data(str(path), "ok.pt")["b"] == b""
+
+
+def test_sb3s_recent_episodes_travel_as_numbers(files):
+    """SB3's recent episodes (its ``rollout/ep_rew_mean``) are pickled in its zip and not read back;
+    the resume state carries them as plain numbers and a resumed model gets them back."""
+    import collections
+
+    from stable_baselines3 import PPO
+
+    from baselines.common.sb3_runner import _SB3Checkpointer
+
+    folder, _ = files
+    path = os.path.join(folder, "trained", "ppo", "checkpoints", "final.zip")
+    model, fresh = PPO.load(path), PPO.load(path)
+    model.ep_info_buffer = collections.deque([{"r": 1.5, "l": 20, "t": 0.25}, {"r": -2.0, "l": 7, "t": 1.0}],
+                                             maxlen=100)
+    state = _SB3Checkpointer(model).rng_state()
+    assert state["sb3_episodes"] == [[[1.5, 20, 0.25], [-2.0, 7, 1.0]]]
+    fresh.ep_info_buffer = collections.deque(maxlen=100)
+    _SB3Checkpointer(fresh).set_rng_state(state)
+    assert list(fresh.ep_info_buffer) == list(model.ep_info_buffer)
+    assert fresh.ep_info_buffer.maxlen == 100
+
+
+def test_a_bare_learner_file_of_version_0_1_still_loads_by_weights(files, tmp_path):
+    """A learner saved as a bare ``torch.save`` file (version 0.1, before the zip) loads by weights
+    only, into the same networks as the zip it came from; with a payload it is refused."""
+    import torch
+
+    from baselines import maddpg
+    from baselines.common.checkpoint import CheckpointError
+
+    folder, _ = files
+    src = os.path.join(folder, "trained", "maddpg", "checkpoints", "final.zip")
+    with zipfile.ZipFile(src) as archive:
+        raw = archive.read("learner.pt")
+    bare = tmp_path / "learner_v01.pt"
+    bare.write_bytes(raw)  # learner.pt is itself what torch.save wrote
+    loaded, reference = maddpg.MADDPG.load(str(bare)), maddpg.MADDPG.load(src)
+    for a, b in zip(loaded.actor.state_dict().values(), reference.actor.state_dict().values()):
+        assert torch.equal(a, b)
+    bare.write_bytes(_torch_payload(str(tmp_path / "MARKER")))
+    with pytest.raises(CheckpointError, match="data, not code"):
+        maddpg.MADDPG.load(str(bare))
+    assert not (tmp_path / "MARKER").exists()
+
+
+def test_a_legacy_checkpoint_with_malformed_configs_fails_in_one_line(files, tmp_path):
+    from baselines.common.checkpoint import CheckpointError, read_checkpoint
+
+    folder, _ = files
+    path = _legacy(os.path.join(folder, "trained", "maddpg", "checkpoints", "final.zip"), str(tmp_path), "unused")
+    config = os.path.join(os.path.dirname(os.path.dirname(path)), "config.json")
+    with open(config) as f:
+        data = json.load(f)
+    assert read_checkpoint(path)["format"] == 1
+    data["EnvConfig"] = [1, 2]
+    with open(config, "w") as f:
+        json.dump(data, f)
+    with pytest.raises(CheckpointError, match="configs EnvConfig are not objects"):
+        read_checkpoint(path)
