@@ -139,10 +139,13 @@ def train_sb3(algo_cls, algo_name: str, algo_cfg, env_cfg: EnvConfig, run_cfg: R
         views = [VecMonitor(AgentView(lockstep, i)) for i in range(base.n_agents)]
         if run_cfg.resume:
             _check_spaces(meta, base, venv)
+            def custom_objects(blob, env, where):
+                entries = sb3_entries(blob)
+                return sb3_custom_objects(algo_cls, entries.get("data", b"{}"), env, where, run_cfg.trust_checkpoint,
+                                          entries, (policy_kwargs, hyper))
+
             model = Team.load(algo_cls, run_cfg.resume, envs=views, device=run_cfg.device,
-                              custom_objects=lambda blob, env, where: sb3_custom_objects(
-                                  algo_cls, sb3_entries(blob).get("data", b"{}"), env, where,
-                                  run_cfg.trust_checkpoint, sb3_entries(blob), (policy_kwargs, hyper)), **hyper)
+                              custom_objects=custom_objects, **hyper)
         else:
             model = Team([algo_cls("MlpPolicy", views[i], seed=run_cfg.seed + 1000 * i, device=run_cfg.device,
                                    policy_kwargs=policy_kwargs, verbose=0, **hyper) for i in range(base.n_agents)])
