@@ -54,9 +54,12 @@ from pz_faultyrobots.faults import parse_faults
 
 #: Env steps between two writes of the learners' averaged losses (``train/``) to TensorBoard.
 LOSS_LOG_EVERY = 1_000
-#: Errors of a run that stopped on its input (a value it cannot use, memory it cannot have): before
-#: its first checkpoint, such a run leaves no directory.
-USER_ERRORS = (ValueError, TypeError, MemoryError)
+#: Errors of a run that stopped on its input after it began stepping: memory its sizes asked for
+#: that the machine did not have (the up-front estimate is a lower bound). Before its first
+#: checkpoint such a run leaves no directory; any other failure keeps its directory and its
+#: FAILED summary (values are checked before the first step, so a later ValueError is no typing
+#: mistake, and its logs are what finds the cause).
+USER_ERRORS = (MemoryError,)
 
 
 def _check_faults(env_cfg, trainer_faults, conditions, in_force) -> None:
