@@ -993,9 +993,10 @@ def _check_root_and_archive(root: str, archive: str) -> None:
     """Refuse in one line, before anything is created: a ``--root`` that is not a directory (or a
     path to create one), an ``--archive`` that is not a file (or a path to create one), and an
     existing archive that :func:`read_archive` would refuse."""
-    from baselines.common.run import check_dir_path, check_output_file
+    from baselines.common.config import check_output_dir
+    from baselines.common.run import check_output_file
 
-    check_dir_path(root, "--root")
+    check_output_dir("--root", root)
     if archive:
         check_output_file(archive, "--archive")
         if os.path.lexists(archive):

@@ -192,9 +192,10 @@ def read_archive(path: str, out: str) -> int:
 def check_paths(args) -> None:
     """``--out`` a directory (or a path to create one), ``--archive`` a file (or a path to create
     one) that, if it exists, :func:`read_archive` reads: else one line, before any work."""
-    from baselines.common.run import check_dir_path, check_output_file
+    from baselines.common.config import check_output_dir
+    from baselines.common.run import check_output_file
 
-    check_dir_path(args.out, "--out")
+    check_output_dir("--out", args.out)
     if args.archive:
         check_output_file(args.archive, "--archive")
         if os.path.lexists(args.archive):

@@ -562,11 +562,11 @@ def main(argv=None):
             render(json.load(f), args.doc)
         print(f"wrote {args.doc}")
         return
-    from baselines.common.run import check_dir_path
+    from baselines.common.config import check_output_dir
 
-    check_dir_path(args.out, "--out")
+    check_output_dir("--out", args.out)
     if args.archive:  # a bad archive is refused before anything is made
-        check_dir_path(args.archive, "--archive")
+        check_output_dir("--archive", args.archive)
         _archive_runs(args.archive)
     os.makedirs(args.out, exist_ok=True)
     if args.archive:

@@ -241,8 +241,8 @@ def check_output_dir(name: str, path: str) -> None:
     else:
         existing = _first_existing(path)
         if not os.path.isdir(existing):
-            what = "it is a file" if os.path.abspath(path) == existing else f"{existing} is a file"
-            raise ValueError(f"{name} {path!r} is not a directory ({what})")
+            raise ValueError(f"{name} {path!r} must be a directory (or a path to create one); {existing} is not a "
+                             "directory")
     if not os.access(existing, os.W_OK | os.X_OK):
         raise ValueError(f"{name} {path!r}: cannot write in {existing} (permission denied)")
 

@@ -147,27 +147,18 @@ def check_member_name(name: str, archive: str = "the archive") -> list[str]:
 
 
 def check_output_file(path: str, what: str) -> None:
-    """A file this package will (re)write at ``path``: refused in one line if ``path`` is a
-    directory or anything but a regular file, or if the nearest existing folder above it is not a
-    directory."""
+    """A file this package will (re)write at ``path`` (an archive): refused in one line if ``path``
+    is a directory or anything but a regular file, or if its folder cannot be made
+    (:func:`~baselines.common.config.check_output_dir`)."""
     import stat
+
+    from baselines.common.config import check_output_dir
 
     if os.path.lexists(path):
         mode = os.lstat(path).st_mode
         if not stat.S_ISREG(mode):
             raise ValueError(f"{what} {path} is {file_kind(mode)}; it must be a .tar.gz file (or a path to create one)")
-    check_dir_path(os.path.dirname(os.path.abspath(path)), what, may_create=True, named=path)
-
-
-def check_dir_path(path: str, what: str, may_create: bool = True, named: str | None = None) -> None:
-    """A directory this package writes into: refused in one line if ``path`` (or the nearest
-    existing path above it, when it may be created) is not a directory."""
-    here = os.path.abspath(path)
-    while not os.path.exists(here) and may_create and os.path.dirname(here) != here:
-        here = os.path.dirname(here)
-    if not os.path.isdir(here):
-        where = "" if here == os.path.abspath(path) else f" ({here} is not a directory)"
-        raise ValueError(f"{what} {named or path} must be a directory (or a path to create one){where}")
+    check_output_dir(what, os.path.dirname(os.path.abspath(path)))
 
 
 def write_tar(path: str, files, root: str | None = None) -> None:
