@@ -472,8 +472,9 @@ def _check_train(algo, algo_cfg, env_cfg, run_cfg, selfplay, given) -> None:
 
 def _evaluate(args) -> int:
     from baselines.common.config import EnvConfig, check_device, from_dict
-    from baselines.common.sb3_runner import make_venv
-    from baselines.common.training import evaluate, load_policy, parse_conditions
+    from baselines.common.venvs import make_venv
+    from baselines.common.training import evaluate, parse_conditions
+    from baselines.policies import load_policy
 
     if args.episodes < 1:
         raise UserError(f"--episodes must be at least 1, got {args.episodes}")
@@ -534,8 +535,9 @@ def _watch(args) -> int:
 
     from baselines.common.config import EnvConfig, check_memory, check_output_dir, format_bytes, from_dict
     from baselines.common.plots import write_video
-    from baselines.common.sb3_runner import make_venv
-    from baselines.common.training import load_policy, parse_conditions
+    from baselines.common.venvs import make_venv
+    from baselines.common.training import parse_conditions
+    from baselines.policies import load_policy
 
     if args.steps < 1:
         raise UserError(f"--steps must be at least 1, got {args.steps}")

@@ -835,8 +835,8 @@ def rollouts(checkpoint: str, preset: str, partition: str, faults, episodes: int
     import numpy as np
 
     from baselines.common.config import EnvConfig
-    from baselines.common.sb3_runner import make_venv
-    from baselines.common.training import load_policy
+    from baselines.common.venvs import make_venv
+    from baselines.policies import load_policy
     from pz_faultyrobots.ant import faulty_ant
 
     weight = 0.5

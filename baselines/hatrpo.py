@@ -32,7 +32,8 @@ import torch
 from torch.nn.utils import parameters_to_vector, vector_to_parameters
 
 from baselines.common.config import onpolicy_memory, option
-from baselines.common.offpolicy import LearnerSpec, train_learner
+from baselines.common.learner import LearnerSpec
+from baselines.common.loop import train_learner
 from baselines.common.onpolicy import OnPolicyBase, OnPolicyLearner, spec_of, venv_state  # noqa: F401
 
 

@@ -84,7 +84,9 @@ from torch.nn import functional as F
 from baselines.common.config import FLOAT, option, replay_bytes
 from baselines.common.nets import (BatchedInputNorm, BatchedLinear, BatchedMLP, clip_grad_norm_per_member,
                                    polyak_update)
-from baselines.common.offpolicy import LearnerSpec, OffPolicyBase, OffPolicyLearner, train_learner
+from baselines.common.learner import LearnerSpec
+from baselines.common.loop import train_learner
+from baselines.common.offpolicy import OffPolicyBase, OffPolicyLearner
 
 #: Most joint discrete actions (the product of a MultiDiscrete's branches) one categorical holds.
 MAX_JOINT = 4096

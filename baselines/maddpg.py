@@ -35,7 +35,9 @@ import torch
 
 from baselines.common.config import option, replay_bytes
 from baselines.common.nets import BatchedMLP, gumbel_softmax_st, polyak_update
-from baselines.common.offpolicy import LearnerSpec, OffPolicyConfig, OffPolicyLearner, train_learner
+from baselines.common.learner import LearnerSpec
+from baselines.common.loop import train_learner
+from baselines.common.offpolicy import OffPolicyConfig, OffPolicyLearner
 
 
 CRITIC_INPUTS = ("auto", "state", "obs")

@@ -21,7 +21,8 @@ import sys
 import torch
 
 from baselines.common.config import onpolicy_memory, option
-from baselines.common.offpolicy import LearnerSpec, train_learner
+from baselines.common.learner import LearnerSpec
+from baselines.common.loop import train_learner
 from baselines.common.onpolicy import OnPolicyBase, OnPolicyLearner, spec_of, venv_state  # noqa: F401
 
 

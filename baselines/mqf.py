@@ -40,7 +40,9 @@ from baselines.common.basis import BASES, ActionBasis, greedy_from_samples
 from baselines.common.config import FLOAT, option, parse_sizes, replay_bytes
 from baselines.common.mixers import QMixer
 from baselines.common.nets import BatchedMLP, polyak_update
-from baselines.common.offpolicy import LearnerSpec, OffPolicyConfig, OffPolicyLearner, train_learner
+from baselines.common.learner import LearnerSpec
+from baselines.common.loop import train_learner
+from baselines.common.offpolicy import OffPolicyConfig, OffPolicyLearner
 
 MIXERS = ("vdn", "qmix", "none")
 

@@ -1,7 +1,7 @@
 """Pretrained policies shipped with the package, loadable by name: ``pretrained:<name>``.
 
 Every command that takes a checkpoint (``evaluate``, ``watch``, ``tournament``,
-:func:`baselines.common.training.load_policy`) also takes ``pretrained:<name>``, as
+:func:`baselines.policies.load_policy`) also takes ``pretrained:<name>``, as
 rl-baselines3-zoo does for its trained agents::
 
     python -m baselines evaluate pretrained:mappo-ant-4x2 --faults none --faults "dead(leg_1)"
@@ -28,94 +28,8 @@ import subprocess
 import sys
 import zipfile
 
-PREFIX = "pretrained:"
-FOLDER = os.path.join(os.path.dirname(os.path.abspath(__file__)), "pretrained")
-INDEX = os.path.join(FOLDER, "index.json")
-#: one MAPPO run on faulty ant 4x2: healthy to 300k env steps, then the front-left leg dead to 600k
-_ANT = ("--algo mappo --preset PAPER_R2 --env-kwargs '{\"partition\": \"4x2\"}' --n-envs 4 --seed 0 "
-        "--eval-episodes 10 --total-timesteps 600000 --trainer-faults 'step=300000:dead(leg_1)' "
-        "--checkpoint-every 300000")
-#: the soccer study's per-role PPO recipe (benchmarks/soccer_study.py): team rewards, the three
-#: dense terms for both roles, a kickoff curriculum over the first half, self-play whose draws are
-#: the random team half of the time
-_SOCCER = ("--algo ppo --env-id soccer_twos-v0 --env-kwargs '" + json.dumps({
-    "obs_type": "vector", "reward_mode": "team", "max_cycles": 400,
-    "shaping": ["ball_to_goal", "approach_ball", "behind_ball"], "shaping_roles": ["striker", "goalie"],
-    "shaping_weights": {"ball_to_goal": 0.05, "approach_ball": 0.01, "behind_ball": 0.05}}) + "' --n-envs 8 "
-    "--agent-indicator --mode independent --self-play --save-steps 20000 --swap-steps 5000 --window 10 "
-    "--random-ratio 0.5 --curriculum-advance 10 --curriculum-steps 750000 --algo-n-steps 128 --algo-batch-size 512 "
-    "--algo-n-epochs 5 --algo-ent-coef 0.005 --algo-net-arch 128,128 --total-timesteps 1500000 --seed 0 "
-    "--eval-episodes 10")
-#: name -> what it is, the ``python -m baselines train`` arguments that make it, and the
-#: checkpoint of that run to export (``final``, or the env step of a ``--checkpoint-every`` one)
-PRETRAINED = {
-    "mappo-ant-4x2": {
-        "description": "MAPPO on faulty ant 4x2 (PAPER_R2), healthy: 300k env steps",
-        "train": _ANT,
-        "checkpoint": 300000,
-    },
-    "mappo-ant-4x2-leg1-dead": {
-        "description": "the same run, 300k env steps more with the front-left leg (leg_1) dead",
-        "train": _ANT,
-        "checkpoint": "final",
-    },
-    "ppo-soccer-team": {
-        "description": "per-role PPO (a striker and a goalie network), self-play on soccer twos: 1.5M env steps",
-        "train": _SOCCER,
-        "checkpoint": "final",
-    },
-}
-
-
-def names() -> list[str]:
-    """The pretrained policies present in this installation."""
-    return sorted(n for n in PRETRAINED if os.path.exists(path(n, check=False)))
-
-
-def path(name: str, check: bool = True) -> str:
-    """The file of pretrained policy ``name``; ``ValueError`` naming the valid names if unknown."""
-    if name not in PRETRAINED:
-        raise ValueError(f"unknown pretrained policy {name!r}; valid: {', '.join(sorted(PRETRAINED))}")
-    file = os.path.join(FOLDER, f"{name}.zip")
-    if check and not os.path.exists(file):
-        raise ValueError(f"pretrained policy {name!r} is not in this installation ({file}); build it with "
-                         "python -m baselines.pretrained build")
-    if check:
-        expected = _index().get(name, {}).get("sha256")
-        if not expected:
-            raise ValueError(f"pretrained policy {name!r} has no recorded SHA-256 in {INDEX}; rebuild it with "
-                             "python -m baselines.pretrained build")
-        if sha256(file) != expected:
-            raise ValueError(f"pretrained policy {name!r} ({file}) does not match its recorded SHA-256: the file was "
-                             "changed or replaced; reinstall the package or rebuild it")
-    return file
-
-
-def sha256(file: str) -> str:
-    """The SHA-256 of ``file``'s bytes, in hex."""
-    import hashlib
-
-    digest = hashlib.sha256()
-    with open(file, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
-
-
-def _index() -> dict:
-    """``index.json``: what each built policy is, its evaluation and its SHA-256."""
-    if not os.path.exists(INDEX):
-        return {}
-    with open(INDEX) as f:
-        return json.load(f)
-
-
-def resolve(checkpoint: str) -> str:
-    """``checkpoint`` itself, or the file of ``pretrained:<name>``."""
-    checkpoint = str(checkpoint)
-    if checkpoint.startswith(PREFIX):
-        return path(checkpoint[len(PREFIX):])
-    return checkpoint
+from baselines.common.zoo import FOLDER, INDEX, PREFIX, PRETRAINED, names, path, resolve, sha256  # noqa: F401
+from baselines.common.zoo import read_index as _index
 
 
 def _strip_optimisers(state):
@@ -133,7 +47,7 @@ def export(checkpoint: str, out: str) -> str:
     ``policy_only``) without resume state, compressed. The package's own learners also lose
     their optimiser moments and rollout or replay data; SB3's models (PPO, A2C, a per-role team)
     keep their zips whole, since SB3's loader requires the optimiser. It loads wherever a
-    checkpoint is read for acting (:func:`baselines.common.training.load_policy`); ``--resume``
+    checkpoint is read for acting (:func:`baselines.policies.load_policy`); ``--resume``
     refuses it."""
     import torch
 
@@ -175,8 +89,9 @@ def _evaluate(file: str, episodes: int) -> dict:
     dead; a soccer team's games against the random and the scripted team (``episodes`` on each
     side, first goal wins, 400 steps at most)."""
     from baselines.common.config import EnvConfig, from_dict
-    from baselines.common.sb3_runner import make_venv
-    from baselines.common.training import evaluate, load_policy, parse_conditions
+    from baselines.common.venvs import make_venv
+    from baselines.common.training import evaluate, parse_conditions
+    from baselines.policies import load_policy
 
     policy, meta = load_policy(file)
     env_cfg = from_dict(EnvConfig, meta["configs"]["EnvConfig"])

@@ -192,9 +192,9 @@ def resolve(spec: str) -> str:
     if spec in BUILT_IN:
         return spec
     if spec.startswith("pretrained:"):
-        from baselines import pretrained
+        from baselines.common.zoo import resolve as resolve_pretrained
 
-        return pretrained.resolve(spec)
+        return resolve_pretrained(spec)
     if os.path.isdir(spec):
         path = os.path.join(spec, "checkpoints", "final.zip")
         if not os.path.exists(path):
@@ -212,7 +212,7 @@ def make_team(spec: str, env, side: str, seed: int = 0, loaded: dict | None = No
         return ScriptedTeam(env, side)
     if spec == "random":
         return RandomTeam(env, side, seed)
-    from baselines.common.training import load_policy
+    from baselines.policies import load_policy
 
     loaded = {} if loaded is None else loaded
     if spec not in loaded:

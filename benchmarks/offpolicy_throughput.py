@@ -36,7 +36,7 @@ import numpy as np
 
 import pz_faultyrobots
 from baselines import maddpg, mqf
-from baselines.common.offpolicy import run_off_policy
+from baselines.common.loop import run_learner
 from pz_faultyrobots.wrappers.sb3 import PettingZooVecEnv
 from results import paired_ratio, write_result
 
@@ -60,12 +60,12 @@ def prepare_learner(algo, critic_input, partition, hidden, args):
     """Fill the learner's buffer with random actions and time acting (no updates); returns the
     env steps/s and a function that times ``n`` updates (seconds)."""
     learner, venv = learner_for(algo, critic_input, partition, hidden, args)
-    run_off_policy(learner, venv, args.fill, seed=0, learn_from=args.fill)  # random actions, no updates
+    run_learner(learner, venv, args.fill, seed=0, learn_from=args.fill)  # random actions, no updates
     venv = learner_for(algo, critic_input, partition, hidden, args)[1]
     updates_per_step = learner.config.updates_per_step
     learner.config.updates_per_step = 0  # acting only: time the env steps and the actors
     start = time.perf_counter()
-    run_off_policy(learner, venv, args.act_steps, seed=1, learn_from=0)
+    run_learner(learner, venv, args.act_steps, seed=1, learn_from=0)
     learner.config.updates_per_step = updates_per_step
     env_rate = args.act_steps * args.copies / (time.perf_counter() - start)
     learner.update()  # warm-up

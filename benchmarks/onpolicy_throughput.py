@@ -30,7 +30,7 @@ import torch
 
 import pz_faultyrobots
 from baselines import happo, hatrpo, mappo
-from baselines.common.offpolicy import run_off_policy
+from baselines.common.loop import run_learner
 from pz_faultyrobots.faulty_ant_v0 import PAPER_R2
 from pz_faultyrobots.wrappers.sb3 import PettingZooVecEnv
 from results import paired_ratio, write_result
@@ -52,7 +52,7 @@ def ours(name: str, copies: int, seed: int = 0):
 
     def run(steps: int) -> float:
         start = time.perf_counter()
-        run_off_policy(learner, venv, steps // copies, seed)
+        run_learner(learner, venv, steps // copies, seed)
         return steps / (time.perf_counter() - start)
 
     return run, venv

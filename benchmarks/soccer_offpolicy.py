@@ -32,7 +32,7 @@ import torch
 
 import pz_faultyrobots
 from baselines import maac, maddpg, mqf
-from baselines.common.offpolicy import run_off_policy
+from baselines.common.loop import run_learner
 from pz_faultyrobots.soccer.scripted import GoalkeeperHeuristic, RandomPlayer, StrikerHeuristic
 from pz_faultyrobots.wrappers.sb3 import PettingZooVecEnv
 from results import write_result
@@ -71,7 +71,7 @@ def train(algo: str, env_steps: int, seed: int, reward_scale: float):
     learner = module.make_learner(config, venv, seed=seed)
     start = time.time()
     steps = env_steps // venv.n_copies
-    returns = run_off_policy(learner, venv, steps, seed)
+    returns = run_learner(learner, venv, steps, seed)
     rate = steps * venv.n_copies / (time.time() - start)
     return learner, returns, rate
 

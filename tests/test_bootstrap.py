@@ -7,7 +7,7 @@ multiplied by zero. Here:
   with ``td_target`` (and the target networks, not the online ones, must be what they read);
 * a two-step task (:class:`toy_envs.InvestOrCash`) whose optimum needs the bootstrap, with
   episodes cut by a time limit right before their payoff, is learned by MADDPG and MQF;
-* ``run_off_policy`` over ``PettingZooVecEnv`` must store ``terminated = 1`` for terminations
+* ``run_learner`` over ``PettingZooVecEnv`` must store ``terminated = 1`` for terminations
   only and the true last observation (and state) at every episode end.
 """
 
@@ -22,7 +22,8 @@ from toy_envs import EpisodeSchedule, InvestOrCash, invest_or_cash_return  # noq
 
 from baselines import maddpg, mqf  # noqa: E402
 from baselines.common.buffers import JointBatch  # noqa: E402
-from baselines.common.offpolicy import LearnerSpec, run_off_policy  # noqa: E402
+from baselines.common.learner import LearnerSpec  # noqa: E402
+from baselines.common.loop import run_learner  # noqa: E402
 from pz_faultyrobots.wrappers.sb3 import PettingZooVecEnv  # noqa: E402
 
 GAMMA = 0.8  # not the default: a target that ignores the config's gamma shows
@@ -322,7 +323,7 @@ def test_loop_stores_terminations_truncations_and_true_last_observations(critic_
     config = maddpg.MADDPGConfig(learning_starts=10_000, critic_input=critic_input, hidden="8", buffer_size=100)
     learner = maddpg.make_learner(config, venv)
     assert learner.state_dim == (2 if critic_input == "state" else 0)
-    returns = run_off_policy(learner, venv, STEPS, seed=0)
+    returns = run_learner(learner, venv, STEPS, seed=0)
     venv.close()
     buf = learner.buffer
     assert len(buf) == STEPS * len(SCHEDULES)

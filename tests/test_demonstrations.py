@@ -153,7 +153,7 @@ def _run(tmp_path, mode, **selfplay):
 
 @pytest.mark.parametrize("mode", ["independent", "shared"])
 def test_a_run_starts_from_the_clone(tmp_path, mode):
-    from baselines.common.training import load_policy
+    from baselines.policies import load_policy
 
     run_dir = _run(tmp_path, mode, demo_games=2, demo_noise=0.0, demo_epochs=20)
     summary = open(os.path.join(run_dir, "summary.txt")).read()
@@ -224,7 +224,7 @@ def test_the_off_policy_actors_log_likelihood_by_hand(name):
 
     import torch
 
-    from baselines.common.offpolicy import LearnerSpec
+    from baselines.common.learner import LearnerSpec
 
     module = importlib.import_module(f"baselines.{name}")
     cls = module.MADDPG if name == "maddpg" else module.MAAC
@@ -256,7 +256,7 @@ def test_a_soccer_run_of_an_off_policy_learner_starts_from_the_clone(tmp_path, n
     from baselines.common.config import EnvConfig, RunConfig
     from baselines.common.off_runner import train_off_policy
     from baselines.common.selfplay import SelfPlayConfig
-    from baselines.common.training import load_policy
+    from baselines.policies import load_policy
 
     module = importlib.import_module(f"baselines.{name}")
     config = (module.MADDPGConfig if name == "maddpg" else module.MAACConfig)(learning_starts=10_000)
@@ -305,7 +305,7 @@ def test_kept_demonstrations_add_their_weighted_likelihood_to_the_actors_loss(na
 
     import torch
 
-    from baselines.common.offpolicy import LearnerSpec
+    from baselines.common.learner import LearnerSpec
 
     module = importlib.import_module(f"baselines.{name}")
     env = pz_faultyrobots.make("soccer_twos-v0", **KWARGS)

@@ -17,7 +17,7 @@ from baselines.__main__ import main as cli  # noqa: E402
 from baselines.common.config import EnvConfig, RunConfig  # noqa: E402
 from baselines.common.driver import Checkpointer, RunDriver  # noqa: E402
 from baselines.common.run import read_csv  # noqa: E402
-from baselines.common.sb3_runner import make_venv  # noqa: E402
+from baselines.common.venvs import make_venv  # noqa: E402
 from baselines.common.training import evaluate, parse_conditions  # noqa: E402
 from baselines.common.checkpoint import read_checkpoint
 

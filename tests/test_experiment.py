@@ -251,7 +251,7 @@ def test_rollouts_measure_distance_and_applied_control(sensors_run):
     healthy reward 0.1 × 100 steps); the applied control cost is 0.5 Σ clip(action)² over the live
     motors, computed here by hand from the policy's actions."""
     import pz_faultyrobots
-    from baselines.common.training import load_policy
+    from baselines.policies import load_policy
 
     root, healthy, _, _ = sensors_run
     checkpoint = str(root / "trials" / healthy / "checkpoints" / "final.zip")

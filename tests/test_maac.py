@@ -11,7 +11,7 @@ import torch
 
 from baselines import maac
 from baselines.common.buffers import JointBatch
-from baselines.common.offpolicy import LearnerSpec
+from baselines.common.learner import LearnerSpec
 from toy_envs import CoordinationGame, InvestOrCash, InvestOrCashDiscrete, invest_or_cash_return
 
 

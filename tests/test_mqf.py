@@ -9,7 +9,7 @@ from toy_envs import JointPoint, JointPointState, mean_greedy_return, mean_rando
 
 from baselines import maddpg, mqf  # noqa: E402
 from baselines.common.mixers import QMixer  # noqa: E402
-from baselines.common.offpolicy import LearnerSpec  # noqa: E402
+from baselines.common.learner import LearnerSpec  # noqa: E402
 import pz_faultyrobots  # noqa: E402
 
 

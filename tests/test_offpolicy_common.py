@@ -159,7 +159,7 @@ def test_the_loop_acts_randomly_then_learns_critics_alone_then_everything(warm):
     Warm (a cloned actor): the policy acts from the first step and the updates before
     ``actors_from`` train the critics alone."""
     from baselines import maddpg
-    from baselines.common.offpolicy import run_off_policy
+    from baselines.common.loop import run_learner
 
     venv = _schedule_venv()
     learner = maddpg.make_learner(maddpg.MADDPGConfig(learning_starts=3, hidden="8", batch_size=4), venv)
@@ -169,7 +169,7 @@ def test_the_loop_acts_randomly_then_learns_critics_alone_then_everything(warm):
     learner.random_actions = lambda *a, **k: calls.append("random") or random_actions(*a, **k)
     learner.update = lambda actors=True: calls.append("update" if actors else "critics") or update(actors=actors)
     kwargs = {"random_until": 0, "actors_from": 6} if warm else {}
-    run_off_policy(learner, venv, 9, seed=0, **kwargs)
+    run_learner(learner, venv, 9, seed=0, **kwargs)
     venv.close()
     steps, step = [], []
     for c in calls:  # one action call per loop step, then its updates
@@ -189,13 +189,13 @@ def test_a_critics_only_update_leaves_the_actors_and_their_targets(name):
     import copy
     import importlib
 
-    from baselines.common.offpolicy import run_off_policy
+    from baselines.common.loop import run_learner
 
     module = importlib.import_module(f"baselines.{name}")
     config = (module.MADDPGConfig if name == "maddpg" else module.MAACConfig)(learning_starts=100, batch_size=8)
     venv = _schedule_venv()
     learner = module.make_learner(config, venv)
-    run_off_policy(learner, venv, 20, seed=0)  # fills the buffer, no update (learning_starts)
+    run_learner(learner, venv, 20, seed=0)  # fills the buffer, no update (learning_starts)
     venv.close()
 
     def snapshot():

@@ -25,7 +25,8 @@ from toy_envs import (EpisodeSchedule, InvestOrCashDiscreteState, InvestOrCashSt
                       greedy_return, invest_or_cash_return)
 
 from baselines import happo, hatrpo, mappo  # noqa: E402
-from baselines.common.offpolicy import LearnerSpec, run_off_policy  # noqa: E402
+from baselines.common.learner import LearnerSpec  # noqa: E402
+from baselines.common.loop import run_learner  # noqa: E402
 from pz_faultyrobots.wrappers.sb3 import PettingZooVecEnv  # noqa: E402
 
 MODULES = {"mappo": mappo, "happo": happo, "hatrpo": hatrpo}
@@ -75,7 +76,7 @@ def test_gae_through_the_loop_by_hand(name):
     venv = PettingZooVecEnv([functools.partial(EpisodeSchedule, s) for s in SCHEDULES], state=True)
     config = CONFIGS[name](n_steps=STEPS + 1, gamma=GAMMA, gae_lambda=LAM, value_norm=False, hidden="8")
     learner = module.make_learner(config, venv)
-    run_off_policy(learner, venv, STEPS, seed=0)  # one step short of a full rollout: no update
+    run_learner(learner, venv, STEPS, seed=0)  # one step short of a full rollout: no update
     venv.close()
     assert len(learner.buffer) == STEPS
     learner.values = lambda states: value_of(states.unbind(-1)).unsqueeze(-1).expand(*states.shape[:-1], 2)

@@ -10,7 +10,7 @@ import pytest
 
 from baselines import pretrained
 from baselines.__main__ import main as cli
-from baselines.common.training import load_policy
+from baselines.policies import load_policy
 
 
 def _train(tmp_path, capsys, *args):

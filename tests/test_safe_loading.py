@@ -244,7 +244,7 @@ def test_the_weights_only_sb3_policy_acts_as_sb3s_own_loader(files):
     from stable_baselines3 import A2C, PPO
 
     from baselines.common.independent import Team
-    from baselines.common.training import load_policy
+    from baselines.policies import load_policy
 
     folder, _ = files
     cases = [(os.path.join(folder, "trained", "ppo", "checkpoints", "final.zip"), PPO, False),
@@ -350,8 +350,8 @@ def test_a_pickled_entry_the_package_cannot_rebuild_needs_trust(files, tmp_path,
 
 def test_trust_is_never_taken_from_the_resumed_checkpoint(files, tmp_path):
     """A checkpoint whose saved RunConfig says ``trust_checkpoint: true`` does not trust itself."""
-    from baselines.common.checkpoint import META
-    from baselines.common.config import RunConfig, resume_configs
+    from baselines.common.checkpoint import META, resume_configs
+    from baselines.common.config import RunConfig
 
     folder, _ = files
     src = os.path.join(folder, "trained", "ppo", "checkpoints", "final.zip")
@@ -415,6 +415,7 @@ def test_a_shipped_pretrained_file_is_checked_against_its_recorded_hash(tmp_path
     import hashlib
 
     from baselines import pretrained
+    from baselines.common import zoo
 
     with open(pretrained.INDEX) as f:
         index = json.load(f)
@@ -423,8 +424,8 @@ def test_a_shipped_pretrained_file_is_checked_against_its_recorded_hash(tmp_path
             assert index[name]["sha256"] == hashlib.sha256(f.read()).hexdigest(), name
     folder = tmp_path / "pretrained"
     shutil.copytree(pretrained.FOLDER, folder)
-    monkeypatch.setattr(pretrained, "FOLDER", str(folder))
-    monkeypatch.setattr(pretrained, "INDEX", str(folder / "index.json"))
+    monkeypatch.setattr(zoo, "FOLDER", str(folder))
+    monkeypatch.setattr(zoo, "INDEX", str(folder / "index.json"))
     assert pretrained.resolve("pretrained:mappo-ant-4x2") == str(folder / "mappo-ant-4x2.zip")
     with open(folder / "mappo-ant-4x2.zip", "r+b") as f:
         f.seek(100)

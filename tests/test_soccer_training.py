@@ -10,7 +10,7 @@ from baselines.common.config import EnvConfig, RunConfig
 from baselines.common.curriculum import KickoffCurriculum, from_config
 from baselines.common.driver import RunDriver
 from baselines.common.run import read_csv
-from baselines.common.sb3_runner import make_venv
+from baselines.common.venvs import make_venv
 from baselines.common.selfplay import SelfPlayConfig, TeamOpponents
 from test_driver import _Nothing  # an idle learner's checkpointer
 
@@ -95,7 +95,7 @@ def test_per_role_self_play_trains_a_striker_and_a_goalie(tmp_path, algo):
     import unittest.mock
 
     import pz_faultyrobots
-    from baselines.common.training import load_policy
+    from baselines.policies import load_policy
     from baselines.tournament import make_team, play
 
     module = importlib.import_module(f"baselines.{algo}")

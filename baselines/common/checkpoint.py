@@ -30,6 +30,7 @@ member that would import or call anything else (a ``__reduce__`` payload) is ref
 
 from __future__ import annotations
 
+import dataclasses
 import io
 import json
 import os
@@ -191,13 +192,42 @@ def check_resume(algo: str, env_cfg, run_cfg) -> dict:
     return meta
 
 
+#: Run options a resumed run never takes from the run it resumes.
+FRESH_ON_RESUME = {"RunConfig": ("total_timesteps", "resume", "run_name", "trust_checkpoint")}
+
+
+def resume_configs(checkpoint: str, configs: list, given: set[str] | None) -> list:
+    """The configs in force for a run resumed from ``checkpoint``.
+
+    ``given``: the options set on the command line, as ``"ClassName.field"``; they apply, every
+    other value comes from the configs saved in the checkpoint (``None``: the configs are taken as
+    they are, as library callers pass them). Fields a config lists in ``STRUCTURE`` (network
+    shapes) must equal the saved ones: a ``ValueError`` says which differ.
+    """
+    saved = read_checkpoint(checkpoint)["configs"]
+    out = []
+    for config in configs:
+        name = type(config).__name__
+        data = saved.get(name)
+        if data is not None and given is not None:
+            fresh = FRESH_ON_RESUME.get(name, ())
+            values = {f.name: (getattr(config, f.name) if f"{name}.{f.name}" in given or f.name in fresh
+                               or f.name not in data else data[f.name]) for f in dataclasses.fields(config)}
+            config = type(config)(**values)
+        structure = getattr(type(config), "STRUCTURE", ())
+        changed = [f for f in structure if data is not None and f in data and data[f] != getattr(config, f)]
+        if changed:
+            raise ValueError("cannot resume with a different " + ", ".join(
+                f"{f} ({data[f]!r} in the checkpoint's run, {getattr(config, f)!r} given)" for f in changed))
+        out.append(config)
+    return out
+
+
 def resume(algo: str, configs: list, given: set[str] | None):
     """``(configs, meta)`` for a run of ``algo`` continuing from its ``RunConfig.resume``: the
-    configs in force (:func:`~baselines.common.config.resume_configs`) after checking that the
+    configs in force (:func:`resume_configs`) after checking that the
     checkpoint is whole and of ``algo``, and its metadata after checking that it fits the env and
     mode in force."""
-    from baselines.common.config import resume_configs
-
     def find(items, name):
         return next(c for c in items if type(c).__name__ == name)
 

@@ -16,7 +16,6 @@ the option and the limit. Paths a command writes to are checked the same way, be
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 import os
 import re
@@ -183,7 +182,7 @@ class RunConfig:
                                 high=MAX_THREADS)
 
     def __post_init__(self):
-        from baselines.common.training import TrainerFault, parse_conditions
+        from baselines.common.faultspec import TrainerFault, parse_conditions
 
         validate(self)
         check_device(self.device)
@@ -205,14 +204,31 @@ _RUN_NAME = re.compile(r"[A-Za-z0-9_\-][A-Za-z0-9._\-]*")
 _DEVICE = re.compile(r"cpu|cuda(:[0-9]+)?|auto")
 
 
+DEVICES = ("cpu", "cuda", "auto")
+
+
+def resolve_device(name):
+    """``"cpu"``, ``"cuda"`` (``"cuda:1"``...) or ``"auto"`` (CUDA when available) as a torch device."""
+    import torch
+
+    if isinstance(name, torch.device):
+        return name
+    text = str(name)
+    if text == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if text.split(":")[0] not in ("cpu", "cuda"):
+        raise ValueError(f"Unknown device {text!r}; valid: {', '.join(DEVICES)} (or cuda:N)")
+    if text.startswith("cuda") and not torch.cuda.is_available():
+        raise ValueError(f"device {text!r}: no CUDA device is available here; use cpu or auto")
+    return torch.device(text)
+
+
 def check_device(device: str, name: str = "device") -> None:
     """A torch device as the CLI takes it (``cpu``, ``cuda``, ``cuda:N``, ``auto``), and one this
     machine has: ``ValueError`` otherwise (SB3 would fall back to the CPU without a word)."""
     if not isinstance(device, str) or not _DEVICE.fullmatch(device):
         raise ValueError(f"Unknown {name} {device!r}; valid: cpu, cuda, cuda:N, auto")
     if device.startswith("cuda"):
-        from baselines.common.nets import resolve_device
-
         resolve_device(device)
         import torch
 
@@ -423,39 +439,6 @@ def configure_torch(threads: int) -> None:
     torch.set_flush_denormal(True)
     if threads:
         torch.set_num_threads(threads)
-
-
-#: Run options a resumed run never takes from the run it resumes.
-FRESH_ON_RESUME = {"RunConfig": ("total_timesteps", "resume", "run_name", "trust_checkpoint")}
-
-
-def resume_configs(checkpoint: str, configs: list, given: set[str] | None) -> list:
-    """The configs in force for a run resumed from ``checkpoint``.
-
-    ``given``: the options set on the command line, as ``"ClassName.field"``; they apply, every
-    other value comes from the configs saved in the checkpoint (``None``: the configs are taken as
-    they are, as library callers pass them). Fields a config lists in ``STRUCTURE`` (network
-    shapes) must equal the saved ones: a ``ValueError`` says which differ.
-    """
-    from baselines.common.checkpoint import read_checkpoint
-
-    saved = read_checkpoint(checkpoint)["configs"]
-    out = []
-    for config in configs:
-        name = type(config).__name__
-        data = saved.get(name)
-        if data is not None and given is not None:
-            fresh = FRESH_ON_RESUME.get(name, ())
-            values = {f.name: (getattr(config, f.name) if f"{name}.{f.name}" in given or f.name in fresh
-                               or f.name not in data else data[f.name]) for f in dataclasses.fields(config)}
-            config = type(config)(**values)
-        structure = getattr(type(config), "STRUCTURE", ())
-        changed = [f for f in structure if data is not None and f in data and data[f] != getattr(config, f)]
-        if changed:
-            raise ValueError("cannot resume with a different " + ", ".join(
-                f"{f} ({data[f]!r} in the checkpoint's run, {getattr(config, f)!r} given)" for f in changed))
-        out.append(config)
-    return out
 
 
 def to_dict(*configs) -> dict:

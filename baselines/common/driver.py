@@ -10,7 +10,7 @@ in through two small pieces:
   (``predict(slot_obs, deterministic)``);
 * one call of :meth:`RunDriver.on_step` after every env step of all copies, with the slot
   rewards, dones and infos (and the learner's losses, if it made an update). Our learners'
-  loop calls it directly (:func:`~baselines.common.offpolicy.run_off_policy`); SB3 learners
+  loop calls it directly (:func:`~baselines.common.loop.run_learner`); SB3 learners
   through :class:`DriverCallback`, an SB3 callback, and their own ``train/`` logs reach the same
   TensorBoard file through :class:`DriverOutput`.
 
@@ -346,7 +346,7 @@ class RunDriver:
     # -- evaluation and checkpoints --------------------------------------------------------
     def run_evaluation(self) -> list[dict]:
         """Evaluate now under the current faults and every listed condition; log and return."""
-        from baselines.common.sb3_runner import make_venv
+        from baselines.common.venvs import make_venv
 
         named = [(name, self.current_faults() if faults is None else faults) for name, faults in self.conditions]
         self.results = evaluate(

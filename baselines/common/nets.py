@@ -175,23 +175,6 @@ def clip_grad_norm_per_member(parameters, max_norm: float, n_members: int) -> to
     return norms
 
 
-DEVICES = ("cpu", "cuda", "auto")
-
-
-def resolve_device(name) -> torch.device:
-    """``"cpu"``, ``"cuda"`` (``"cuda:1"``...) or ``"auto"`` (CUDA when available) as a device."""
-    if isinstance(name, torch.device):
-        return name
-    text = str(name)
-    if text == "auto":
-        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    if text.split(":")[0] not in ("cpu", "cuda"):
-        raise ValueError(f"Unknown device {text!r}; valid: {', '.join(DEVICES)} (or cuda:N)")
-    if text.startswith("cuda") and not torch.cuda.is_available():
-        raise ValueError(f"device {text!r}: no CUDA device is available here; use cpu or auto")
-    return torch.device(text)
-
-
 @torch.no_grad()
 def polyak_update(target: nn.Module, source: nn.Module, tau: float) -> None:
     """``target <- (1 - tau) * target + tau * source``, parameter by parameter, in place."""

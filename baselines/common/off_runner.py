@@ -2,7 +2,7 @@
 MAPPO, HAPPO and HATRPO) through the run driver.
 
 The learner steps every env copy of one :class:`~pz_faultyrobots.wrappers.sb3.PettingZooVecEnv`
-in :func:`~baselines.common.offpolicy.run_off_policy`, which hands every step to the
+in :func:`~baselines.common.loop.run_learner`, which hands every step to the
 :class:`~baselines.common.driver.RunDriver` (run directory, counters, trainer faults,
 evaluation, checkpoints, logs). A checkpoint is the learner's file (networks, optimisers, config,
 random streams and, unless ``--no-save-buffer``, the replay buffer) plus the driver's resume
@@ -19,7 +19,7 @@ import numpy as np
 from baselines.common.checkpoint import check_spaces, resume
 from baselines.common.config import EnvConfig, RunConfig, configure_torch
 from baselines.common.driver import Checkpointer, RunDriver
-from baselines.common.offpolicy import run_off_policy
+from baselines.common.loop import run_learner
 
 #: the learners here whose actors ``SelfPlayConfig.demo_games`` clones (their ``demo_log_prob``)
 DEMO_LEARNERS = ("maddpg", "maac")
@@ -80,8 +80,8 @@ def train_off_policy(algo_name: str, module, algo_cfg, env_cfg: EnvConfig, run_c
     of its own actors, drawn from the opponent pool the SB3 learners use, played in one batch."""
     import pz_faultyrobots
     from baselines.common.curriculum import from_config as curriculum_from_config
-    from baselines.common.sb3_runner import make_venv
     from baselines.common.selfplay import OpponentPool, SelfPlayConfig, opponent_policy, scripted_opponents, split_teams
+    from baselines.common.venvs import make_venv
 
     selfplay = selfplay or SelfPlayConfig()
     meta = None
@@ -159,8 +159,8 @@ def train_off_policy(algo_name: str, module, algo_cfg, env_cfg: EnvConfig, run_c
             if actors_from > start_step:
                 driver.notes.append(f"demonstrations: the cloned actors acted from the first step; the critics learned "
                                     f"alone for the first {actors_from * venv.n_copies} env steps")
-        run_off_policy(learner, venv, loop_steps, run_cfg.seed, driver=driver, start_step=start_step,
-                       learn_from=learn_from, random_until=random_until, actors_from=actors_from)
+        run_learner(learner, venv, loop_steps, run_cfg.seed, driver=driver, start_step=start_step,
+                    learn_from=learn_from, random_until=random_until, actors_from=actors_from)
         if pool is not None:
             driver.notes.append(f"self-play: pool of {len(pool.snapshots)} snapshot(s) (window {selfplay.window}), "
                                 f"{pool.draws} opponent draw(s), Elo {pool.elo:.1f}")

@@ -2,9 +2,10 @@
 the rollout storage with GAE over env copies and agents, value normalisation, per-agent actors
 and the centralised critic ``V(s)``.
 
-They follow the learner protocol of :mod:`baselines.common.offpolicy` and run in its collection
-loop under the run driver, so a run has everything an off-policy run has (run directory, trainer
-faults, evaluation under faults, exact resume, TensorBoard, progress, self-play):
+They follow the learner protocol (:mod:`baselines.common.learner`) as the off-policy family's
+sibling, and run in the same loop (:mod:`baselines.common.loop`) under the run driver, so a run
+has everything an off-policy run has (run directory, trainer faults, evaluation under faults,
+exact resume, TensorBoard, progress, self-play):
 
 * ``act(obs, noise)`` samples every agent's policy (``noise > 0``) or takes its mode;
 * ``observe(...)`` appends the copies' step to the rollout (``ended`` marks the copies whose
@@ -55,8 +56,9 @@ import torch
 from torch.nn import functional as F
 
 from baselines.common.config import option, parse_sizes, validate
+from baselines.common.learner import Learner, LearnerSpec
 from baselines.common.nets import AgentMLP
-from baselines.common.offpolicy import LearnerSpec, OffPolicyLearner
+from baselines.common.rollout import RolloutStorage, ValueNorm, gae
 
 
 @dataclasses.dataclass
@@ -100,110 +102,7 @@ class OnPolicyBase:
         parse_sizes("hidden", self.hidden)
 
 
-class ValueNorm(torch.nn.Module):
-    """Running mean and variance of the critic's targets, per agent, debiased (HARL's
-    ``harl/common/valuenorm.py``: an exponential average with weight ``beta`` per update, the
-    variance at least 1e-2)."""
-
-    def __init__(self, size: int, beta: float = 0.99999, epsilon: float = 1e-5):
-        super().__init__()
-        self.beta, self.epsilon = beta, epsilon
-        self.register_buffer("mean", torch.zeros(size))
-        self.register_buffer("mean_sq", torch.zeros(size))
-        self.register_buffer("debias", torch.zeros(()))
-
-    def stats(self):
-        debias = self.debias.clamp(min=self.epsilon)
-        mean, mean_sq = self.mean / debias, self.mean_sq / debias
-        return mean, (mean_sq - mean ** 2).clamp(min=1e-2)
-
-    @torch.no_grad()
-    def update(self, x: torch.Tensor) -> None:
-        """``x``: ``(batch, size)``."""
-        self.mean.mul_(self.beta).add_(x.mean(0) * (1 - self.beta))
-        self.mean_sq.mul_(self.beta).add_((x ** 2).mean(0) * (1 - self.beta))
-        self.debias.mul_(self.beta).add_(1 - self.beta)
-
-    def normalize(self, x: torch.Tensor) -> torch.Tensor:
-        mean, var = self.stats()
-        return (x - mean) / var.sqrt()
-
-    def denormalize(self, x: torch.Tensor) -> torch.Tensor:
-        mean, var = self.stats()
-        return x * var.sqrt() + mean
-
-
-def gae(rewards: torch.Tensor, values: torch.Tensor, next_values: torch.Tensor, terminated: torch.Tensor,
-        ended: torch.Tensor, gamma: float, lam: float) -> tuple[torch.Tensor, torch.Tensor]:
-    """Advantages and returns ``(T, copies, agents)`` (module docstring): ``rewards``, ``values``
-    (of ``s_t``) and ``next_values`` (of ``s'_t``) are ``(T, copies, agents)``, ``terminated``
-    and ``ended`` ``(T, copies)``."""
-    not_terminated = (1.0 - terminated).unsqueeze(-1)
-    not_ended = (1.0 - ended).unsqueeze(-1)
-    deltas = rewards + gamma * not_terminated * next_values - values
-    advantages = torch.zeros_like(rewards)
-    running = torch.zeros_like(rewards[0])
-    for t in range(len(rewards) - 1, -1, -1):
-        running = deltas[t] + gamma * lam * not_ended[t] * running
-        advantages[t] = running
-    return advantages, advantages + values
-
-
-class RolloutStorage:
-    """``n_steps`` steps of every env copy: observations ``(T, copies, agents, obs)``, actions,
-    rewards ``(T, copies, agents)``, terminations and episode ends ``(T, copies)``, global states
-    and next states ``(T, copies, state)``. Arrays are made at the first step (when the number
-    of copies is known)."""
-
-    FIELDS = ("obs", "actions", "rewards", "terminated", "ended", "state", "next_state")
-
-    def __init__(self, n_steps: int, n_agents: int, obs_dim: int, act_dim: int, state_dim: int):
-        self.n_steps, self.n_agents, self.obs_dim, self.act_dim, self.state_dim = \
-            n_steps, n_agents, obs_dim, act_dim, state_dim
-        self.arrays: dict[str, np.ndarray] | None = None
-        self.size = 0
-
-    def __len__(self) -> int:
-        return self.size
-
-    def full(self) -> bool:
-        return self.size == self.n_steps
-
-    def _allocate(self, copies: int) -> None:
-        t, n = self.n_steps, self.n_agents
-        shapes = {"obs": (t, copies, n, self.obs_dim), "actions": (t, copies, n, self.act_dim),
-                  "rewards": (t, copies, n), "terminated": (t, copies), "ended": (t, copies),
-                  "state": (t, copies, self.state_dim), "next_state": (t, copies, self.state_dim)}
-        self.arrays = {k: np.zeros(v, dtype=np.float32) for k, v in shapes.items()}
-
-    def add(self, **step) -> None:
-        if self.full():
-            raise RuntimeError("the rollout is full: update() empties it")
-        copies = len(step["obs"])
-        if self.arrays is None or self.arrays["obs"].shape[1] != copies:
-            self._allocate(copies)
-        for key in self.FIELDS:
-            self.arrays[key][self.size] = step[key]
-        self.size += 1
-
-    def clear(self) -> None:
-        self.size = 0
-
-    def state_dict(self) -> dict:
-        if self.arrays is None:
-            return {"size": 0}
-        return {"size": self.size, **{k: v[:self.size].copy() for k, v in self.arrays.items()}}
-
-    def load_state_dict(self, state: dict) -> None:
-        self.size = 0
-        if state["size"]:
-            self._allocate(state["obs"].shape[1])
-            for key in self.FIELDS:
-                self.arrays[key][:state["size"]] = state[key]
-            self.size = int(state["size"])
-
-
-class OnPolicyLearner(OffPolicyLearner):
+class OnPolicyLearner(Learner):
     """The on-policy learners' shared half: policies, critic, rollout and the update's frame.
 
     Subclasses set ``CONFIG`` and implement :meth:`update_actors` (the rule that tells MAPPO,
@@ -334,7 +233,7 @@ class OnPolicyLearner(OffPolicyLearner):
     def env_actions(self, actions: np.ndarray) -> np.ndarray:
         """Continuous: clipped to [-1, 1] and rescaled to the env's box. Discrete: the choices."""
         if self.continuous:
-            return super().env_actions(np.clip(actions, -1.0, 1.0))
+            return super().env_actions(np.clip(actions, -1.0, 1.0))  # the protocol's box rescaling
         choices = np.asarray(actions).astype(np.int64)
         return choices[..., 0] if self.scalar_choice else choices
 

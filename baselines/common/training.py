@@ -1,25 +1,20 @@
 """Training-time pieces the run driver uses: trainer faults, evaluation conditions, evaluation.
 
-* :class:`TrainerFault` — "at global episode N (or env step N), add these faults to every env
-  copy": the report's "break the leg at episode 30,000" is ``TrainerFault.parse("episode=30000:dead(leg_1)")``.
-  Steps are env steps of all copies together (one per copy per step); episodes are finished
-  episodes of all copies.
-* :func:`parse_conditions` — evaluation conditions from their one-line form.
+* :class:`~baselines.common.faultspec.TrainerFault` and
+  :func:`~baselines.common.faultspec.parse_conditions` — the schedules and conditions as the
+  configs write them (:mod:`baselines.common.faultspec`);
 * :func:`check_faults`, :func:`check_run` — a run's faults and sizes resolved against its env
   (targets it has, memory the machine has) before any work or any directory.
 * :func:`evaluate` — deterministic episodes of a policy under given fault conditions.
-* :func:`load_policy` — the acting policy saved in any learner's checkpoint.
 """
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 
-from pz_faultyrobots.faults import Fault, parse_faults
+from baselines.common.faultspec import TRIGGERS, TrainerFault, parse_conditions  # noqa: F401
+from pz_faultyrobots.faults import parse_faults
 
-TRIGGERS = ("episode", "step")
 #: In team envs (soccer twos) the learner's team; its players' slots are the ones logged and evaluated.
 LEARNER_TEAM = "blue"
 
@@ -28,57 +23,6 @@ def learner_slots(agents) -> list[int] | None:
     """The slots of the learner team's players, or ``None`` when the agents are not in teams."""
     mine = [i for i, a in enumerate(agents) if str(a).startswith(LEARNER_TEAM + "_")]
     return mine or None
-
-
-@dataclasses.dataclass(frozen=True)
-class TrainerFault:
-    """Faults added to every env copy once the global ``trigger`` counter reaches ``at``."""
-
-    trigger: str
-    at: int
-    faults: tuple[Fault, ...]
-
-    def __post_init__(self):
-        if self.trigger not in TRIGGERS:
-            raise ValueError(f"Unknown trainer fault trigger {self.trigger!r}; valid: {', '.join(TRIGGERS)}")
-        if self.at < 0:
-            raise ValueError(f"trainer fault count must be >= 0, got {self.at}")
-        object.__setattr__(self, "faults", parse_faults(self.faults))
-        if not self.faults:
-            raise ValueError("a trainer fault needs at least one fault")
-
-    @classmethod
-    def parse(cls, text: str) -> TrainerFault:
-        """``'episode=30000:dead(leg_1)'`` or ``'step=100000:weak(leg_2, magnitude=0.5);dead(leg_3)'``."""
-        head, sep, body = text.partition(":")
-        trigger, eq, count = head.partition("=")
-        if not sep or not eq:
-            raise ValueError(f"Cannot parse trainer fault {text!r}; expected 'episode=N:FAULT[;FAULT]' or 'step=N:...'")
-        try:
-            at = int(count)
-        except ValueError:
-            raise ValueError(f"trainer fault {text!r}: {count!r} is not a whole number") from None
-        return cls(trigger.strip(), at, tuple(f for f in body.split(";") if f.strip()))
-
-    def __str__(self) -> str:
-        return f"{self.trigger}={self.at}:" + ";".join(str(f) for f in self.faults)
-
-    def due(self, step: int, episode: int) -> bool:
-        return (step if self.trigger == "step" else episode) >= self.at
-
-
-def parse_conditions(texts) -> list[tuple[str, tuple[Fault, ...]]]:
-    """Evaluation conditions: each text a ';'-separated fault list, or 'none' (healthy)."""
-    conditions = []
-    for text in texts or []:
-        if not isinstance(text, str):
-            raise TypeError(f"a fault condition is a ';'-separated fault list or 'none', got {text!r}")
-        if not text.strip(" ;"):
-            raise ValueError(f"an empty fault condition {text!r}: give 'none' for healthy, or faults like "
-                             "'dead(leg_1)'")
-        faults = () if text.strip().lower() == "none" else parse_faults([f for f in text.split(";") if f.strip()])
-        conditions.append((text.strip(), faults))
-    return conditions
 
 
 def check_faults(env, base=(), trainer_faults=(), conditions=()) -> None:
@@ -184,38 +128,6 @@ def evaluate(policy, make_venv, conditions, episodes: int, seed: int) -> list[di
                           goals_against=float(goals[:, 1].sum()))
         results.append(result)
     return results
-
-
-def load_policy(checkpoint: str, device: str = "cpu"):
-    """``(policy, meta)``: the policy saved in ``checkpoint`` — any learner's, ours or SB3's —
-    ready for ``policy.predict(slot_obs, deterministic=True)``, and the checkpoint's metadata
-    (algorithm, configs, agents). Nothing in the file runs: our learners' ``learner.pt`` is read by
-    weights only, and SB3's policies are built from the metadata with only their ``policy.pth``
-    read (:func:`~baselines.common.sb3_runner.load_sb3_policy`). ``checkpoint`` may be ``pretrained:<name>``
-    (:mod:`baselines.pretrained`). Raises :class:`~baselines.common.checkpoint.CheckpointError`
-    (one line) for a checkpoint that holds no run configuration or an unknown learner."""
-    import importlib
-
-    from baselines.common.checkpoint import CheckpointError, read_checkpoint
-    from baselines.common.off_runner import LearnerPolicy
-    from baselines.pretrained import resolve
-
-    checkpoint = resolve(checkpoint)
-
-    meta = read_checkpoint(checkpoint)
-    algo = meta.get("algo")
-    if not algo or "EnvConfig" not in meta.get("configs", {}):
-        raise CheckpointError(f"checkpoint {checkpoint} holds no run configuration (a checkpoint of an earlier "
-                              "version outside its run directory: put it back in <run>/checkpoints/)")
-    if algo in OWN_LEARNERS:
-        module = importlib.import_module(f"baselines.{algo}")
-        return LearnerPolicy(module.load_learner(checkpoint, device=device)), meta
-    if algo not in SB3_LEARNERS:
-        raise CheckpointError(f"checkpoint {checkpoint} holds a {algo} model; known learners: "
-                              + ", ".join(SB3_LEARNERS + OWN_LEARNERS))
-    from baselines.common.sb3_runner import load_sb3_policy
-
-    return load_sb3_policy(algo, checkpoint, meta, device=device), meta
 
 
 #: stable-baselines3's learners, and the package's own (the modules ``baselines.<name>``)
