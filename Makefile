@@ -9,7 +9,7 @@ PIP := $(PY) -m pip
 TORCH ?= torch==2.13.0
 export MUJOCO_GL ?= egl
 
-.PHONY: venv install install-test install-bench install-all demo soccer-demo test test-min test-rllib bench clean
+.PHONY: venv install install-test install-bench install-all demo soccer-demo test test-min test-rllib bench mutation clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -67,6 +67,11 @@ test-min:
 	test -x $(MIN_VENV)/bin/python || $(PYTHON) -m venv $(MIN_VENV)
 	$(MIN_VENV)/bin/python -m pip install $(MIN_PINS) pytest pytest-xdist -e .
 	$(MIN_VENV)/bin/python -m pytest -n 2 -q -p no:cacheprovider $(MIN_TESTS)
+
+# Mutation testing (not in CI): every declared one-line bug of benchmarks/mutations/ against the
+# tests that cover it, two workers; writes benchmarks/results/mutation.json, rendered into the docs.
+mutation: install-test
+	$(PY) benchmarks/mutation.py --jobs 2; status=$$?; $(PY) benchmarks/render_results.py && exit $$status
 
 bench: install-bench
 	$(PY) benchmarks/env_throughput.py

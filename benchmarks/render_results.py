@@ -484,6 +484,40 @@ def render_experiment_throughput(record: dict) -> str:
                                                 "inside a trial (s)"], rows, "lrrr"), paragraph(verdict)])
 
 
+#: the mutation rows in the order the docs list them, and how they are named there
+MUTATION_ROWS = {"maddpg": "MADDPG", "mqf_vdn": "MQF, VDN", "qmix": "MQF, QMIX", "maac": "MAAC",
+                 "replay": "replay buffer, nets", "demonstrations": "demonstrations", "mappo": "MAPPO",
+                 "happo": "HAPPO", "hatrpo": "HATRPO", "gae": "GAE", "value_norm": "value normalisation",
+                 "onpolicy_core": "on-policy core", "report_metrics": "report: metrics",
+                 "report_stats": "report: statistics", "report_claims": "report: claims", "tournament": "tournament"}
+
+
+def render_mutation(record: dict) -> str:
+    data = record["data"]
+    summary = data["summary"]
+    order = [k for k in MUTATION_ROWS if k in summary] + sorted(k for k in summary if k not in MUTATION_ROWS)
+    rows = [[MUTATION_ROWS.get(k, k), summary[k]["total"], summary[k]["killed"], summary[k]["equivalent"],
+             summary[k]["survived"]] for k in order]
+    totals = {key: sum(s[key] for s in summary.values()) for key in ("total", "killed", "equivalent", "survived")}
+    rows.append(["**all**", f"**{totals['total']}**", f"**{totals['killed']}**", f"**{totals['equivalent']}**",
+                 f"**{totals['survived']}**"])
+    text = [paragraph(
+        f"`make mutation` applied {totals['total'] - totals['equivalent']} declared one-line bugs "
+        f"(`benchmarks/mutations/`), one at a time, each against the tests that cover it, in "
+        f"{data['seconds'] / 60:.1f} minutes with {data['settings']['jobs']} workers; "
+        f"{totals['killed']} were caught, {totals['survived']} survived, and {totals['equivalent']} are "
+        "declared equivalent (they cannot change any result; the reasons are below)."), "",
+        table(["what it breaks", "mutants", "killed", "equivalent", "survived"], rows, "lrrrr")]
+    survivors = [m for m in data["mutants"] if m["status"] == "survived"]
+    if survivors:
+        text += ["", "Survivors (a test is missing):", ""] + [
+            f"* `{m['id']}` — `{m['file']}:{m['line']}`" for m in survivors]
+    equivalent = [m for m in data["mutants"] if m["status"] == "equivalent"]
+    if equivalent:
+        text += ["", "Equivalent mutants:", ""] + [f"* `{m['id']}` — {m['reason']}" for m in equivalent]
+    return "\n".join(text)
+
+
 RENDERERS: dict[str, Callable[[dict], str]] = {
     "env_throughput": render_env_throughput,
     "soccer_throughput": render_soccer_throughput,
@@ -500,6 +534,7 @@ RENDERERS: dict[str, Callable[[dict], str]] = {
     "onpolicy_throughput": render_onpolicy_throughput,
     "experiment_throughput": render_experiment_throughput,
     "pretrained": render_pretrained,
+    "mutation": render_mutation,
 }
 
 

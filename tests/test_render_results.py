@@ -350,3 +350,27 @@ def test_learning_says_which_runs_were_reused():
     prose = " ".join(render_results.render("learning", rec).split())
     assert ("3 of the 4 runs were trained by earlier invocations with the same configuration and taken as they were "
             "(`--reuse`), started between 2026-12-14 23:15 and 2026-12-15 02:03") in prose
+
+
+def test_mutation_renders_counts_per_learner_totals_survivors_and_reasons():
+    mutants = [
+        {"id": "happo-no-factor", "learner": "happo", "file": "baselines/happo.py", "line": 70, "status": "killed"},
+        {"id": "happo-own-ratio", "learner": "happo", "file": "baselines/happo.py", "line": 71, "status": "survived"},
+        {"id": "qmix-x", "learner": "qmix", "file": "baselines/mqf.py", "line": 9, "status": "equivalent",
+         "reason": "the two orders sum the same terms"},
+        {"id": "new-row", "learner": "zeta", "file": "baselines/z.py", "line": 1, "status": "killed"},
+    ]
+    summary = {"happo": {"killed": 1, "survived": 1, "equivalent": 0, "total": 2},
+               "qmix": {"killed": 0, "survived": 0, "equivalent": 1, "total": 1},
+               "zeta": {"killed": 1, "survived": 0, "equivalent": 0, "total": 1}}
+    text = render_results.render_mutation({"data": {"settings": {"jobs": 2}, "seconds": 90.0, "summary": summary,
+                                                    "mutants": mutants}})
+    lines = text.splitlines()
+    assert "| MQF, QMIX | 1 | 0 | 1 | 0 |" in lines and "| HAPPO | 2 | 1 | 0 | 1 |" in lines
+    assert lines.index("| MQF, QMIX | 1 | 0 | 1 | 0 |") < lines.index("| HAPPO | 2 | 1 | 0 | 1 |") \
+        < lines.index("| zeta | 1 | 1 | 0 | 0 |")  # the docs' order, unknown rows last
+    assert "| **all** | **4** | **2** | **1** | **1** |" in lines
+    assert "applied 3 declared one-line bugs" in " ".join(lines) and "1.5 minutes with 2 workers" in " ".join(lines)
+    assert "* `happo-own-ratio` — `baselines/happo.py:71`" in lines
+    assert "* `qmix-x` — the two orders sum the same terms" in lines
+    assert "happo-no-factor" not in text  # a killed mutant is counted, not listed
