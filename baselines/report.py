@@ -131,12 +131,17 @@ def history(root: str, run_dir: str) -> tuple[np.ndarray, np.ndarray]:
 
 
 def fault_step(run_dir: str) -> int | None:
-    """The env step at which the run's own (last) trainer fault fired."""
+    """The env step at which the trial's own (last) trainer fault fired, ``run_dir`` being one of
+    its run directories (``<root>/trials/<id>``): the faults its ``trainer_faults.csv`` lists from the
+    step the trial began on (:func:`baselines.experiment.trial_start`). Earlier ones are its parent's,
+    carried over; a fault fired by a killed attempt that this run continues is the trial's own."""
+    from baselines.experiment import trial_of_dir, trial_start
+
+    run_dir = os.path.abspath(run_dir)
     path = os.path.join(run_dir, "trainer_faults.csv")
     with open(path, newline="") as f:
         rows = list(csv.DictReader(f))
-    with open(os.path.join(run_dir, "config.json")) as f:
-        begun = int(json.load(f).get("resumed_counters", {}).get("env_step", 0))
+    begun = trial_start(os.path.dirname(os.path.dirname(run_dir)), run_dir, trial_of_dir(os.path.basename(run_dir)))
     own = [int(r["env_step"]) for r in rows if int(r["env_step"]) >= begun]
     return own[-1] if own else None
 
