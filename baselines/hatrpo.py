@@ -17,6 +17,20 @@ region ``KL(π_old ‖ π_θ) ≤ δ`` (TRPO, Schulman et al. 2015):
    surrogate, and improves it by at least ``accept_ratio`` of the linear model's expectation;
    if no fraction passes, the agent's policy stays as it was.
 
+**KL** (the Fisher matrix's and the line search's): the exact ``KL(π_old ‖ π_θ)`` for both
+action kinds, the Gaussians' closed form and, for discrete actions, the categorical
+``Σ_k p_old,k (log p_old,k − log p_θ,k)`` summed over ``MultiDiscrete`` branches. This deviates from
+HARL for discrete actions: ``kl_divergence`` of ``harl/utils/trpo_util.py`` takes the closed form
+for Gaussians but for a categorical ``kl_approx(old_logits, new_logits)``, i.e.
+``Σ_k [exp(x_k) − 1 − x_k]`` with ``x_k = log p_θ,k − log p_old,k`` over all choices, each choice
+weighted alike instead of by its probability ``p_old,k``. That is not the KL: its Hessian at
+``θ_old`` is ``Σ_k ∇x_k ∇x_kᵀ`` where the Fisher matrix is ``Σ_k p_old,k ∇x_k ∇x_kᵀ``, so it
+overstates the curvature along unlikely choices and its δ bounds another quantity. The exact KL
+costs the same here (every choice's log-probability is at hand), its Hessian is the Fisher matrix
+the natural-gradient step assumes, and δ then bounds what the trust region says (the mean KL);
+HARL's measure, never below the KL to second order, gives shorter steps where a policy is
+confident.
+
 Defaults: HARL's ``tuned_configs/mamujoco/Ant-v2-4x2/hatrpo/config.json`` (δ = 0.005, 10 line
 search steps, β = 0.8, accept ratio 0.5; conjugate gradient with 10 iterations and residual
 tolerance 1e-10 from ``trpo_util.py``). ``factors``, ``order`` and ``steps`` keep the last

@@ -8,6 +8,14 @@ epochs of ``actor_minibatches`` minibatches, each agent's gradient norm clipped.
 agent has its own actor; ``share_actor`` (``--algo-share-actor``) gives all agents one, as HARL's
 MaMuJoCo MAPPO config (``share_param: true``; agents with fewer observations are zero-padded).
 
+The loss of a minibatch: with one shared actor, the mean of ``−min(r A, clip(r, 1 ± ε) A)`` over
+the samples of **all** agents together (HARL's ``MAPPO.share_param_train``,
+``harl/algorithms/actors/mappo.py``, concatenates the agents' minibatches into one batch and takes
+its mean), one gradient-norm clip over the shared network; with an actor per agent, the sum of the
+agents' own mean losses: the agents' parameters are disjoint, so agent ``i``'s gradient is that of
+its own mean loss (as HARL's ``MAPPO.train`` of each agent's actor on its own), each clipped on
+its own. (The sum of the agents' means on a shared actor would be ``n`` times HARL's gradient.)
+
 Defaults are HARL's ``tuned_configs/mamujoco/Ant-v2-4x2/mappo/config.json`` (clip 0.1, 5 epochs,
 1 minibatch, no entropy bonus) except ``share_actor``, which is off so that the three learners
 differ only in how the agents are updated.
@@ -60,9 +68,11 @@ class MAPPO(OnPolicyLearner):
             for index in self._minibatches(obs.shape[1], c.actor_minibatches):
                 log_prob, entropy = self.log_prob_entropy(self.distribution(obs[:, index]), actions[:, index])
                 ratio = torch.exp(log_prob - old_log_prob[:, index])
-                # each agent's mean loss, summed: every agent's gradient is that of its own loss
-                surrogate = self.ppo_surrogate(ratio, advantages[:, index]).mean(1)
-                loss = -(surrogate + c.entropy_coef * entropy.mean(1)).sum()
+                surrogate = self.ppo_surrogate(ratio, advantages[:, index])
+                per_agent = -(surrogate.mean(1) + c.entropy_coef * entropy.mean(1))  # each agent's mean loss
+                # one shared actor: the mean over every agent's samples; own actors: the sum of the
+                # agents' means, so that each agent's gradient is that of its own mean loss
+                loss = per_agent.mean() if self.share_actor else per_agent.sum()
                 self.actor_opt.zero_grad(set_to_none=True)
                 loss.backward()
                 if self.share_actor:
@@ -71,7 +81,7 @@ class MAPPO(OnPolicyLearner):
                     for i in range(n):
                         torch.nn.utils.clip_grad_norm_(self.member_parameters(i), c.max_grad_norm)
                 self.actor_opt.step()
-                total += loss.item() / n
+                total += per_agent.mean().item()
                 ratios.append(ratio.detach().mean().item())
         return {"train/policy_loss": total / (c.ppo_epochs * c.actor_minibatches),
                 "train/ratio": sum(ratios) / len(ratios)}

@@ -18,8 +18,22 @@ global states ``s_t`` and of the true next states ``s'_t`` (the terminal state w
     δ_t = r_t + γ (1 − d_t) V(s'_t) − V(s_t),   A_t = δ_t + γ λ (1 − e_t) A_{t+1},
 
 ``d_t`` 1 for a termination, ``e_t`` 1 when the episode ended either way: a truncated episode
-bootstraps from its last state (HARL's ``use_proper_time_limits``) and no advantage crosses an
-episode boundary. Returns are ``A_t + V(s_t)``.
+bootstraps from the true last state ``s'_t`` (the collection loop keeps it although the copy
+resets), the standard treatment of time limits (Pardo et al. 2018, "Time Limits in Reinforcement
+Learning"), and no advantage crosses an episode boundary. Returns are ``A_t + V(s_t)``.
+
+This is *not* what HARL's ``use_proper_time_limits`` does (``compute_returns`` of
+``harl/common/buffers/on_policy_critic_buffer_ep.py``, with ``masks`` and ``bad_masks`` from
+``insert`` of ``harl/runners/on_policy_base_runner.py``): HARL's env workers reset a finished
+copy at once, so the state stored after an episode's last step is the next episode's first and
+``V`` of the true last state is never computed. At every episode end (``masks`` 0) HARL's delta
+has no bootstrap, ``δ_t = r_t − V(s_t)``; at a truncation (``bad_masks`` 0: MaMuJoCo's
+``bad_transition``, the episode limit reached) it then zeroes that step's advantage
+(``gae = bad_masks · gae``), so the truncated last step has ``A_t = 0`` and the return target
+``V(s_t)`` (its own prediction): it is left out of the actors' and the critic's learning, and the
+step before it gets ``A_{t−1} = δ_{t−1}`` with no trace from it. Ours keeps the last step with
+``δ_t = r_t + γ V(s'_t) − V(s_t)`` and passes it down the trace as any other step. Terminations
+are treated alike (``δ_t = r_t − V(s_t)``: the last step's return is ``r_t``).
 
 **Critic**: one network on the env's ``state()`` (the adapter's ``state`` info) with one output
 per agent (``V_i(s)``: soccer's roles have their own rewards; on the faulty ant all agents' rewards
