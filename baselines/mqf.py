@@ -24,6 +24,14 @@ targets of a batch (256 states × agents rows) a draw per row costs about 40× t
 update on CPU (measured: 124 ms against 3 ms for 1024 rows, 1000 samples, 10 basis terms), so
 ``target_sample_sets`` (8) independent draws are shared by equal shares of the rows instead of
 one draw for the whole batch.
+
+The bootstrap is double Q-learning (van Hasselt et al. 2016) as PyMARL's learner does it
+(``oxwhirl/pymarl``, ``src/learners/q_learner.py`` with ``double_q: True``, which
+``src/config/algs/qmix.yaml``, ``vdn.yaml`` and ``iql.yaml`` all set): each agent's next action is
+the one its online Q-functional scores best among the sampled actions, and its value is the
+target Q-functional's at that action (then mixed by the target mixer, or summed). ``double_q``
+(default True, for every mixer) off takes the target's own best sampled value instead, as
+checkpoints saved before the option existed were trained (``MQF.LEGACY``).
 """
 
 from __future__ import annotations
@@ -64,6 +72,8 @@ class MQFConfig(OffPolicyConfig):
     mixing_embed: int = option(32, "qmix: width of the mixing layer (PyMARL's mixing_embed_dim)", low=1)
     hypernet_embed: int = option(64, "qmix: hidden width of the hypernetworks (PyMARL's hypernet_embed)", low=1)
     lr: float = option(1e-3, "Adam step size", low=0.0, low_open=True)
+    double_q: bool = option(True, "the bootstrap's next action chosen by the online Q-functionals, valued by the "
+                                  "target's (PyMARL's double_q: True for QMIX, VDN and IQL alike)")
 
     STRUCTURE = OffPolicyConfig.STRUCTURE + ("basis", "rank", "mixer", "precomputed", "mixing_embed", "hypernet_embed")
 
@@ -106,7 +116,7 @@ class MQF(OffPolicyLearner):
 
     CONFIG = MQFConfig
     STATE = ("net", "target", "mixer", "mixer_target", "optimizer")
-    LEGACY = {"coefficient_scaling": 0.0, "precomputed": 0}  # checkpoints from before both existed
+    LEGACY = {"coefficient_scaling": 0.0, "precomputed": 0, "double_q": False}  # checkpoints from before these existed
 
     def __init__(self, config: MQFConfig, spec: LearnerSpec, seed: int = 0, device: str = "cpu"):
         self._setup(config, spec, seed, device, stream=0x51)
@@ -198,11 +208,18 @@ class MQF(OffPolicyLearner):
         every agent of this package's cooperative envs gets); QMIX: ``y = r̄ + γ (1 − d)
         Q̄_tot(max_a Q'_1, …, max_a Q'_n, s')`` with the target mixer; independent: ``y_i = r_i +
         γ (1 − d) max_a Q'_i(o'_i, a)``, ``(B, agents)``. The max is over sampled actions (by
-        monotonicity also QMIX's joint max); ``d`` is 1 only for terminations."""
+        monotonicity also QMIX's joint max); ``d`` is 1 only for terminations. With ``double_q``
+        (the default) every ``max_a Q'_i(o'_i, a)`` is ``Q'_i(o'_i, â_i)`` with ``â_i`` the online
+        ``Q_i``'s best of the same sampled actions."""
         c = self.config
         rewards, not_done = self._tensor(batch.rewards), 1.0 - self._tensor(batch.terminated)
         with torch.no_grad():
-            _, next_values = self.greedy(self.target, self._tensor(batch.next_obs), sets=c.target_sample_sets)
+            next_obs = self._tensor(batch.next_obs)
+            if c.double_q:  # the online agents choose the next action, the target agents value it
+                next_actions, _ = self.greedy(self.net, next_obs, sets=c.target_sample_sets)
+                next_values = self.q_values(self.target, next_obs, next_actions)
+            else:
+                _, next_values = self.greedy(self.target, next_obs, sets=c.target_sample_sets)
             if c.mixer == "qmix":
                 next_total = self.mixer_target(next_values, self._tensor(batch.next_state))
         if c.mixer == "vdn":

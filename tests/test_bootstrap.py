@@ -82,7 +82,7 @@ def make_maddpg(critic_input, branches):
 def make_mqf(mixer, precomputed=0, sets=1):
     config = mqf.MQFConfig(gamma=GAMMA, hidden="16,16", mixer=mixer, rank=2, n_samples=40,
                            precomputed=precomputed, target_sample_sets=sets, buffer_size=10, mixing_embed=8,
-                           hypernet_embed=16)
+                           hypernet_embed=16, double_q=False)  # the reference below: the target's own max
     learner = mqf.MQF(config, LearnerSpec(N_AGENTS, OBS_DIM, 2, state_dim=STATE_DIM if mixer == "qmix" else 0), seed=1)
     perturb(learner.target, seed=13)
     perturb(learner.mixer_target, seed=14)
