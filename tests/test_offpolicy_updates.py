@@ -28,7 +28,7 @@ from baselines.common import demonstrations  # noqa: E402
 from baselines.common.buffers import JointBatch, JointReplayBuffer  # noqa: E402
 from baselines.common.mixers import QMixer  # noqa: E402
 from baselines.common.nets import BatchedLinear, BatchedMLP, clip_grad_norm_per_member  # noqa: E402
-from baselines.common.offpolicy import LearnerSpec  # noqa: E402
+from baselines.common.learner import LearnerSpec  # noqa: E402
 
 GAMMA, TAU, ADAM_EPS = 0.8, 0.3, 1e-8  # not the defaults: a rule that ignores the config's shows
 N, OBS, STATE, BATCH = 3, 4, 5, 6

@@ -30,8 +30,8 @@ torch = pytest.importorskip("torch")
 from torch.distributions import Categorical, Normal, kl_divergence  # noqa: E402
 
 from baselines import hatrpo  # noqa: E402
-from baselines.common.offpolicy import LearnerSpec  # noqa: E402
-from baselines.common.onpolicy import RolloutStorage, ValueNorm, gae  # noqa: E402
+from baselines.common.learner import LearnerSpec  # noqa: E402
+from baselines.common.rollout import RolloutStorage, ValueNorm, gae  # noqa: E402
 from baselines.happo import HAPPO, HAPPOConfig  # noqa: E402
 from baselines.hatrpo import HATRPO, HATRPOConfig  # noqa: E402
 from baselines.mappo import MAPPO, MAPPOConfig  # noqa: E402

@@ -1,6 +1,6 @@
 """Mutants of the on-policy learners: MAPPO, HAPPO, HATRPO and their shared core
-(``baselines/common/onpolicy.py``: GAE, ``ValueNorm``, the rollout, the critic's update, the
-advantages' normalisation, the PPO surrogate, the policies' log-probabilities, entropies and KLs).
+(``baselines/common/rollout.py``: GAE, ``ValueNorm``, the rollout; ``baselines/common/onpolicy.py``:
+the critic's update, the advantages' normalisation, the PPO surrogate, the policies' log-probabilities, entropies and KLs).
 
 Most are killed by ``tests/test_onpolicy_updates.py``, which recomputes each update by hand in
 plain torch on a tiny batch (the gradients the optimiser is handed, step by step)."""
@@ -15,6 +15,7 @@ OLD = "tests/test_onpolicy.py"
 U = "tests/test_onpolicy_updates.py"
 MAPPO, HAPPO, HATRPO, CORE = "baselines/mappo.py", "baselines/happo.py", "baselines/hatrpo.py", \
     "baselines/common/onpolicy.py"
+ROLLOUT = "baselines/common/rollout.py"  # GAE, ValueNorm, the rollout storage
 
 
 def t(*names):
@@ -131,42 +132,42 @@ MUTATIONS = [
            "kl = self.kl(self._detached(dist), dist).mean()", "kl = self.kl(dist, dist).mean()",
            (f"{OLD}::test_conjugate_gradient_solves_the_damped_fisher_system",)),
     # -- GAE --------------------------------------------------------------------------------
-    Mutant("gae-truncation-not-bootstrapped", "gae", CORE,
+    Mutant("gae-truncation-not-bootstrapped", "gae", ROLLOUT,
            "deltas = rewards + gamma * not_terminated * next_values - values",
            "deltas = rewards + gamma * not_ended * next_values - values",
            t("test_gae_by_hand_with_truncation_and_termination")),
-    Mutant("gae-trace-crosses-truncations", "gae", CORE,
+    Mutant("gae-trace-crosses-truncations", "gae", ROLLOUT,
            "running = deltas[t] + gamma * lam * not_ended[t] * running",
            "running = deltas[t] + gamma * lam * not_terminated[t] * running",
            t("test_gae_by_hand_with_truncation_and_termination")),
-    Mutant("gae-trace-without-gamma", "gae", CORE,
+    Mutant("gae-trace-without-gamma", "gae", ROLLOUT,
            "running = deltas[t] + gamma * lam * not_ended[t] * running",
            "running = deltas[t] + lam * not_ended[t] * running",
            t("test_gae_by_hand_with_truncation_and_termination")),
-    Mutant("gae-returns-from-next-values", "gae", CORE,
+    Mutant("gae-returns-from-next-values", "gae", ROLLOUT,
            "return advantages, advantages + values", "return advantages, advantages + next_values",
            t("test_gae_by_hand_with_truncation_and_termination")),
-    Mutant("gae-first-step-skipped", "gae", CORE,
+    Mutant("gae-first-step-skipped", "gae", ROLLOUT,
            "for t in range(len(rewards) - 1, -1, -1):", "for t in range(len(rewards) - 1, 0, -1):",
            t("test_gae_by_hand_with_truncation_and_termination")),
     # -- value normalisation --------------------------------------------------------------------
-    Mutant("valuenorm-not-debiased", "value_norm", CORE,
+    Mutant("valuenorm-not-debiased", "value_norm", ROLLOUT,
            "mean, mean_sq = self.mean / debias, self.mean_sq / debias", "mean, mean_sq = self.mean, self.mean_sq",
            t("test_value_norm_by_hand")),
-    Mutant("valuenorm-square-of-mean", "value_norm", CORE,
+    Mutant("valuenorm-square-of-mean", "value_norm", ROLLOUT,
            "add_((x ** 2).mean(0) * (1 - self.beta))", "add_(x.mean(0) ** 2 * (1 - self.beta))",
            t("test_value_norm_by_hand")),
-    Mutant("valuenorm-pooled-over-agents", "value_norm", CORE,
+    Mutant("valuenorm-pooled-over-agents", "value_norm", ROLLOUT,
            "self.mean.mul_(self.beta).add_(x.mean(0) * (1 - self.beta))",
            "self.mean.mul_(self.beta).add_(x.mean() * (1 - self.beta))",
            t("test_value_norm_by_hand")),
-    Mutant("valuenorm-variance-floor", "value_norm", CORE,
+    Mutant("valuenorm-variance-floor", "value_norm", ROLLOUT,
            "(mean_sq - mean ** 2).clamp(min=1e-2)", "(mean_sq - mean ** 2).clamp(min=1e-5)",
            t("test_value_norm_by_hand")),
-    Mutant("valuenorm-divides-by-variance", "value_norm", CORE,
+    Mutant("valuenorm-divides-by-variance", "value_norm", ROLLOUT,
            "return (x - mean) / var.sqrt()", "return (x - mean) / var",
            t("test_value_norm_by_hand")),
-    Mutant("valuenorm-denormalize-by-variance", "value_norm", CORE,
+    Mutant("valuenorm-denormalize-by-variance", "value_norm", ROLLOUT,
            "return x * var.sqrt() + mean", "return x * var + mean",
            t("test_value_norm_by_hand")),
     Mutant("valuenorm-targets-normalised-twice", "value_norm", CORE,
@@ -269,11 +270,11 @@ MUTATIONS = [
     Mutant("env-actions-not-clipped", "onpolicy_core", CORE,
            "return super().env_actions(np.clip(actions, -1.0, 1.0))", "return super().env_actions(actions)",
            t("test_act_samples_the_policies_or_takes_their_modes")),
-    Mutant("rollout-state-dict-aliases-the-arrays", "onpolicy_core", CORE,
+    Mutant("rollout-state-dict-aliases-the-arrays", "onpolicy_core", ROLLOUT,
            "{k: v[:self.size].copy() for k, v in self.arrays.items()}",
            "{k: v[:self.size] for k, v in self.arrays.items()}",
            t("test_rollout_state_round_trip")),
-    Mutant("rollout-load-sized-by-steps", "onpolicy_core", CORE,
+    Mutant("rollout-load-sized-by-steps", "onpolicy_core", ROLLOUT,
            "self._allocate(state[\"obs\"].shape[1])", "self._allocate(state[\"obs\"].shape[0])",
            t("test_rollout_state_round_trip")),
     Mutant("reward-scale-not-applied", "onpolicy_core", CORE,
