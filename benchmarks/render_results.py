@@ -505,8 +505,9 @@ def render_mutation(record: dict) -> str:
         f"`make mutation` applied {totals['total'] - totals['equivalent']} declared one-line bugs "
         f"(`benchmarks/mutations/`), one at a time, each against the tests that cover it, in "
         f"{data['seconds'] / 60:.1f} minutes with {data['settings']['jobs']} workers; "
-        f"{totals['killed']} were caught, {totals['survived']} survived, and {totals['equivalent']} are "
-        "declared equivalent (they cannot change any result; the reasons are below)."), "",
+        f"{totals['killed']} were caught, {totals['survived']} survived, and {totals['equivalent']} "
+        + ("is declared equivalent (it cannot change any result; the reason is below)." if totals["equivalent"] == 1
+           else "are declared equivalent (they cannot change any result; the reasons are below).")), "",
         table(["what it breaks", "mutants", "killed", "equivalent", "survived"], rows, "lrrrr")]
     survivors = [m for m in data["mutants"] if m["status"] == "survived"]
     if survivors:
