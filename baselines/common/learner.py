@@ -66,7 +66,7 @@ class LearnerSpec:
             scalar = isinstance(space, gymnasium.spaces.Discrete)
             branches = (int(space.n),) if scalar else tuple(int(n) for n in space.nvec)
             return cls(venv.n_agents, obs_dim, 0, branches, scalar, state_dim)
-        raise TypeError(f"off-policy learners need Box, Discrete or MultiDiscrete actions, got {space}")
+        raise TypeError(f"the learners need Box, Discrete or MultiDiscrete actions, got {space}")
 
 
 class Learner:
