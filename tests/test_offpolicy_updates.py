@@ -24,6 +24,7 @@ torch = pytest.importorskip("torch")
 from torch.nn import functional as F  # noqa: E402
 
 from baselines import maac, maddpg, mqf  # noqa: E402
+from by_hand import record_steps  # noqa: E402
 from baselines.common import demonstrations  # noqa: E402
 from baselines.common.buffers import JointBatch, JointReplayBuffer  # noqa: E402
 from baselines.common.mixers import QMixer  # noqa: E402
@@ -72,18 +73,6 @@ def with_batch(learner, batch):
     """Every update of ``learner`` samples ``batch`` (the buffer is tested on its own below)."""
     learner.buffer.sample = lambda size, rng: batch
     return batch
-
-
-def record_steps(optimizer, params):
-    """Record the gradients of ``params`` that each ``optimizer.step()`` is handed."""
-    handed, step = [], optimizer.step
-
-    def recorded(*args, **kwargs):
-        handed.append([None if p.grad is None else p.grad.detach().clone() for p in params])
-        return step(*args, **kwargs)
-
-    optimizer.step = recorded
-    return handed
 
 
 def clip_by_hand(grads, max_norm):

@@ -20,6 +20,7 @@ import pytest
 
 torch = pytest.importorskip("torch")
 
+from by_hand import member_forward  # noqa: E402
 from torch.distributions import Normal, kl_divergence  # noqa: E402
 from toy_envs import (EpisodeSchedule, InvestOrCashDiscreteState, InvestOrCashState, OppositeTargets,  # noqa: E402
                       greedy_return, invest_or_cash_return)
@@ -207,19 +208,6 @@ def test_hatrpo_accepted_steps_keep_the_kl_within_the_trust_region():
             assert 0 < kl <= 0.01
         else:
             assert kl == 0.0
-
-
-def member_forward(params: dict, x: torch.Tensor) -> torch.Tensor:
-    """An :class:`~baselines.common.nets.AgentMLP` member written out: input LayerNorm, then
-    Linear -> ReLU -> LayerNorm per hidden layer, then the output Linear."""
-    ln = torch.nn.functional.layer_norm
-    h = ln(x, x.shape[-1:], params["input.weight"], params["input.bias"])
-    hidden = len([k for k in params if k.startswith("norms.") and k.endswith(".weight")])
-    for k in range(hidden + 1):
-        h = h @ params[f"linears.{k}.weight"].T + params[f"linears.{k}.bias"]
-        if k < hidden:
-            h = ln(torch.relu(h), h.shape[-1:], params[f"norms.{k}.weight"], params[f"norms.{k}.bias"])
-    return h
 
 
 def test_conjugate_gradient_solves_the_damped_fisher_system():

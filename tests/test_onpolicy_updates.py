@@ -30,6 +30,7 @@ torch = pytest.importorskip("torch")
 from torch.distributions import Categorical, Normal, kl_divergence  # noqa: E402
 
 from baselines import hatrpo  # noqa: E402
+from by_hand import member_forward, record_steps  # noqa: E402
 from baselines.common.learner import LearnerSpec  # noqa: E402
 from baselines.common.rollout import RolloutStorage, ValueNorm, gae  # noqa: E402
 from baselines.happo import HAPPO, HAPPOConfig  # noqa: E402
@@ -84,18 +85,6 @@ def clip_by_hand(grads, max_norm):
     norm = torch.sqrt(sum((g ** 2).sum() for g in grads))
     scale = min(1.0, max_norm / (norm.item() + 1e-6))
     return [g * scale for g in grads]
-
-
-def record_steps(optimiser, params):
-    """Wrap ``optimiser.step``: each call records the gradients of ``params`` it is handed."""
-    records, real = [], optimiser.step
-
-    def step(*args, **kwargs):
-        records.append([None if p.grad is None else p.grad.detach().clone() for p in params])
-        return real(*args, **kwargs)
-
-    optimiser.step = step
-    return records
 
 
 def member_slices(learner, m):
@@ -270,21 +259,10 @@ class HandPolicy:
         parts = [chunk.view(shape) for chunk, shape in zip(theta.split([math.prod(s) for s in self.shapes]),
                                                           self.shapes)]
         net, log_std = dict(zip(self.names, parts[:-1])), parts[-1]
-        x = self._forward(net)
+        x = member_forward(net, self.obs)
         c = self.learner.config
         std = torch.sigmoid(log_std / c.std_x_coef) * c.std_y_coef
         return Normal(x, std.expand_as(x))
-
-    def _forward(self, net):
-        """Input LayerNorm, then Linear -> ReLU -> LayerNorm per hidden layer, then the output Linear."""
-        ln = torch.nn.functional.layer_norm
-        h = ln(self.obs, self.obs.shape[-1:], net["input.weight"], net["input.bias"])
-        hidden = len([k for k in net if k.startswith("norms.") and k.endswith(".weight")])
-        for k in range(hidden + 1):
-            h = h @ net[f"linears.{k}.weight"].T + net[f"linears.{k}.bias"]
-            if k < hidden:
-                h = ln(torch.relu(h), h.shape[-1:], net[f"norms.{k}.weight"], net[f"norms.{k}.bias"])
-        return h
 
     def surrogate(self, theta):
         ratio = torch.exp(self.dist(theta).log_prob(self.actions).sum(-1) - self.old_log_prob)
