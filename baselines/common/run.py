@@ -161,6 +161,24 @@ def check_output_file(path: str, what: str) -> None:
     check_output_dir(what, os.path.dirname(os.path.abspath(path)))
 
 
+@contextlib.contextmanager
+def replacing(target: str, prefix: str):
+    """A binary file, written beside ``target`` under a temporary name, that replaces ``target``
+    (mode 0644) once the block finishes; removed, and ``target`` untouched, if the block fails."""
+    import tempfile
+
+    fd, tmp = tempfile.mkstemp(prefix=prefix, suffix=".tmp", dir=os.path.dirname(os.path.abspath(target)))
+    try:
+        with os.fdopen(fd, "wb") as f:
+            yield f
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, target)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+        raise
+
+
 def write_tar(path: str, files, root: str | None = None) -> None:
     """Write the ``.tar.gz`` ``path`` atomically from ``(file, name in the archive)`` pairs; files
     that do not exist are left out. Only regular files go in, as regular members with safe relative
@@ -168,7 +186,6 @@ def write_tar(path: str, files, root: str | None = None) -> None:
     ``root``, a symlinked folder between ``root`` and a file) is refused in one line, before the
     archive is touched."""
     import tarfile
-    import tempfile
 
     chosen = []
     for file, name in files:
@@ -177,23 +194,14 @@ def write_tar(path: str, files, root: str | None = None) -> None:
             continue
         check_regular(file, root)
         chosen.append((file, name))
-    folder = os.path.dirname(os.path.abspath(path))
-    os.makedirs(folder, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=os.path.basename(path) + ".", suffix=".tmp", dir=folder)
-    try:
-        with os.fdopen(fd, "wb") as raw, tarfile.open(fileobj=raw, mode="w:gz") as archive:
-            for file, name in chosen:
-                with open_nofollow(file) as f:
-                    st = os.fstat(f.fileno())
-                    info = tarfile.TarInfo(name)
-                    info.size, info.mtime, info.mode = st.st_size, int(st.st_mtime), 0o644
-                    archive.addfile(info, f)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    with replacing(path, os.path.basename(path) + ".") as raw, tarfile.open(fileobj=raw, mode="w:gz") as archive:
+        for file, name in chosen:
+            with open_nofollow(file) as f:
+                st = os.fstat(f.fileno())
+                info = tarfile.TarInfo(name)
+                info.size, info.mtime, info.mode = st.st_size, int(st.st_mtime), 0o644
+                archive.addfile(info, f)
 
 
 def read_tar(path: str, what: str = "--archive"):
@@ -277,22 +285,12 @@ def makedirs_inside(root: str, parts) -> str:
 def write_file_inside(root: str, parts, data: bytes) -> str:
     """Write ``data`` to ``root/parts...`` (atomically; folders through :func:`makedirs_inside`); an
     existing file of that name is replaced, a symlink there replaced, never followed."""
-    import tempfile
-
     folder = makedirs_inside(root, parts[:-1])
     target = os.path.join(folder, parts[-1])
     if os.path.isdir(target) and not os.path.islink(target):
         raise ValueError(f"{target} is a directory; an archived file cannot replace it")
-    fd, tmp = tempfile.mkstemp(prefix=f".{parts[-1]}.", suffix=".tmp", dir=folder)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, target)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
+    with replacing(target, f".{parts[-1]}.") as f:
+        f.write(data)
     return target
 
 
