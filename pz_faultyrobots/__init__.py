@@ -4,6 +4,7 @@ Importing the package registers every env in PettingZoo's registry under ``fault
 
     import pz_faultyrobots
     env = pz_faultyrobots.make("faulty_ant-v0", partition="4x2", faults=["dead(leg_1)"])
+    envs = pz_faultyrobots.make_batched("faulty_ant-v0", num_envs=16, threads=2)  # 16 copies, one call
 
 The import is light (no MuJoCo, torch or stable-baselines3 until an env is created). On a
 Linux machine without a display, ``MUJOCO_GL`` defaults to ``egl`` (if MuJoCo was not imported
@@ -22,9 +23,10 @@ if (
     _os.environ["MUJOCO_GL"] = "egl"
 
 from pz_faultyrobots.faults import FAULT_KINDS, Fault  # noqa: E402
+from pz_faultyrobots.batched import make_batched  # noqa: E402
 from pz_faultyrobots.registration import make, pprint_registry, register_envs  # noqa: E402
 
 __version__ = "0.1.0"
-__all__ = ["FAULT_KINDS", "Fault", "make", "pprint_registry", "__version__"]
+__all__ = ["FAULT_KINDS", "Fault", "make", "make_batched", "pprint_registry", "__version__"]
 
 register_envs()

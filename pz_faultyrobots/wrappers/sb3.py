@@ -68,7 +68,7 @@ import gymnasium
 import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import CloudpickleWrapper, VecEnv
 
-__all__ = ["PettingZooVecEnv", "SlotLayout", "WorkerError"]
+__all__ = ["BatchedVecEnv", "PettingZooVecEnv", "SlotLayout", "WorkerError"]
 
 
 class SlotLayout:
@@ -702,3 +702,181 @@ class PettingZooVecEnv(VecEnv):
                 self._send(c, ("render", None))
             return self._gather_from_workers()
         return [runner.env.render() for runner in self.runners]
+
+
+class BatchedVecEnv(VecEnv):
+    """SB3 ``VecEnv`` over a batched env (:func:`pz_faultyrobots.make_batched`): one slot per
+    (copy, agent), laid out, seeded and reported exactly as :class:`PettingZooVecEnv` lays out the
+    same copies (slot ``c * n_agents + i``; ``seed(s)`` seeds copy ``c`` with ``s + c * n_agents``;
+    ``terminal_observation``, ``TimeLimit.truncated``, ``reset_info``, ``state`` and
+    ``terminal_state`` in the slot infos), so a learner gets the same numbers from either; but all
+    copies step in one call of the batched env (its threads stepping the physics) instead of one
+    Python call per copy.
+
+    Every agent is a slot (for opponents, scripted players or ``others`` use
+    :class:`PettingZooVecEnv`). ``env_method``/``get_attr``/``set_attr`` reach each copy as an
+    ordinary env (``batched.env_at(c)``), except ``set_faults``, ``get_resume_state`` and
+    ``set_resume_state``, which go through the batched env so that it keeps its copies' state.
+
+    :param batched: the batched env (its copies are this VecEnv's copies).
+    :param agent_indicator: append a one-hot agent id to every observation.
+    :param state: the copies' global states in the slot infos (``True``, ``"auto"`` or ``False``).
+    """
+
+    def __init__(self, batched, agent_indicator: bool = False, state: bool | str = False):
+        if state not in (True, False, "auto"):
+            raise ValueError(f"state must be True, False or 'auto', got {state!r}")
+        self.batched = batched
+        probe = batched.env_at(0)
+        self.layout = SlotLayout(probe, None, agent_indicator)
+        space = getattr(batched, "state_space", None)
+        if state is True and space is None:
+            raise ValueError(f"state=True needs an env with a state_space; {type(probe).__name__} has none")
+        self.state = bool(state) and space is not None
+        self.state_space = space if self.state else None
+        self.n_copies = batched.num_envs
+        self.n_agents = len(self.layout.agents)
+        self.n_opponents = 0
+        self.opponent_policy = None
+        self.opponent_observations = np.zeros((0, self.layout.obs_size), dtype=self.layout.observation_space.dtype)
+        self.processes = False
+        self.closed = False
+        if self.layout.agents != list(batched.possible_agents):
+            raise ValueError("the slot layout must hold every agent of the batched env in order")
+        self._width = batched.obs_size
+        self._template = np.repeat(self.layout.template[None], self.n_copies, axis=0)  # indicator preset
+        self._shape = (self.n_copies, self.n_agents, batched.act_size)
+        super().__init__(self.n_copies * self.n_agents, self.layout.observation_space, self.layout.action_space)
+        self._actions = None
+
+    def _slots(self, observations: np.ndarray) -> np.ndarray:
+        out = self._template.copy()
+        out[:, :, :self._width] = observations
+        return out.reshape(self.num_envs, -1)
+
+    def _slot_infos(self, infos: dict, copies=None) -> list[list[dict]]:
+        """Per copy, per agent: the info dicts of the copies' agents (``copies``: all)."""
+        keys = [k for k in infos if k not in ("_final", "final_obs", "final_info")]
+        mask = infos.get("fault_mask")
+        values = {k: infos[k].tolist() for k in keys if k != "fault_mask"}
+        chosen = range(self.n_copies) if copies is None else copies
+        out = []
+        for c in chosen:
+            row = []
+            for i in range(self.n_agents):
+                info = {k: v[c][i] for k, v in values.items()}
+                if mask is not None:
+                    info["fault_mask"] = mask[c, i]
+                row.append(info)
+            out.append(row)
+        return out
+
+    # -- VecEnv API ------------------------------------------------------------------------
+    def _usable(self) -> None:
+        if self.closed:
+            raise RuntimeError("this BatchedVecEnv is closed; make a new one")
+
+    def reset(self):
+        self._usable()
+        n = self.n_agents
+        seeds = [self._seeds[c * n] for c in range(self.n_copies)]
+        options = [self._options[c * n] for c in range(self.n_copies)]
+        if any(options):
+            raise ValueError("reset options are not supported by a batched env")
+        observations, infos = self.batched.reset(seed=seeds)
+        slot_infos = self._slot_infos(infos)
+        if self.state:
+            states = self.batched.state()
+            for c, row in enumerate(slot_infos):
+                for info in row:
+                    info["state"] = states[c]
+        self.reset_infos = [info for row in slot_infos for info in row]
+        self._reset_seeds()
+        self._reset_options()
+        return self._slots(observations)
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._usable()
+        actions = np.asarray(actions)
+        if len(actions) != self.num_envs:
+            raise ValueError(f"expected actions for {self.num_envs} slots, got {len(actions)}")
+        if self.layout.act_sizes is None:  # discrete: one choice (or choices) per slot
+            self._actions = actions.reshape(self.n_copies, self.n_agents, *actions.shape[1:])
+        else:
+            self._actions = actions.reshape(self._shape)
+
+    def step_wait(self):
+        self._usable()
+        observations, rewards, terminations, truncations, infos = self.batched.step(self._actions)
+        n = self.n_agents
+        done_copies = infos["_final"]
+        dones = (terminations | truncations).reshape(-1)
+        ended = np.flatnonzero(done_copies).tolist()
+        slot_infos = self._slot_infos(infos)
+        states = self.batched.state() if self.state else None
+        if ended:
+            final = self._slot_infos(infos["final_info"], ended)
+            final_obs = self._slots(infos["final_obs"]).reshape(self.n_copies, n, -1)
+            final_states = infos["final_info"]["state"]
+            for c, row in zip(ended, final):
+                for i, info in enumerate(row):
+                    info["TimeLimit.truncated"] = bool(truncations[c, i] and not terminations[c, i])
+                    info["terminal_observation"] = final_obs[c, i].copy()
+                    info["reset_info"] = slot_infos[c][i]
+                    if self.state:
+                        info["terminal_state"] = final_states[c]
+                        info["state"] = states[c]
+                slot_infos[c] = row
+        if self.state:
+            for c, row in enumerate(slot_infos):
+                if not done_copies[c]:
+                    for info in row:
+                        info["state"] = states[c]
+        return (self._slots(observations), rewards.reshape(-1).astype(np.float32), dones,
+                [info for row in slot_infos for info in row])
+
+    def close(self) -> None:
+        """Close the batched env. Idempotent."""
+        if not self.closed:
+            self.closed = True
+            self.batched.close()
+
+    def _copy_indices(self, indices) -> list[int]:
+        return [i // self.n_agents for i in self._get_indices(indices)]
+
+    def get_attr(self, attr_name: str, indices=None) -> list:
+        """An attribute of the env copy behind each slot."""
+        self._usable()
+        return [getattr(self.batched.env_at(c), attr_name) for c in self._copy_indices(indices)]
+
+    def set_attr(self, attr_name: str, value, indices=None) -> None:
+        """Set an attribute on the env copies behind the slots."""
+        self._usable()
+        for c in sorted(set(self._copy_indices(indices))):
+            setattr(self.batched.env_at(c), attr_name, value)
+        self.batched._attributes_changed()
+
+    def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs) -> list:
+        """Call a method of the env copy behind each slot (``set_faults`` and the resume states
+        through the batched env)."""
+        self._usable()
+        slots = self._copy_indices(indices)
+        copies = sorted(set(slots))
+        if method_name == "set_faults":
+            self.batched.set_faults(*method_args, copies=copies, **method_kwargs)
+            by_copy = dict.fromkeys(copies)
+        elif method_name in ("get_resume_state", "set_resume_state"):
+            method = getattr(self.batched, method_name)
+            by_copy = {c: method(*method_args, copy=c, **method_kwargs) for c in copies}
+        else:
+            by_copy = {c: getattr(self.batched.env_at(c), method_name)(*method_args, **method_kwargs)
+                       for c in copies}
+        return [by_copy[c] for c in slots]
+
+    def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
+        """Slots are not Gymnasium envs, so none is wrapped by a Gymnasium wrapper."""
+        return [False] * len(self._get_indices(indices))
+
+    def get_images(self):
+        """Batched envs do not render (render one copy made with a render mode)."""
+        raise NotImplementedError("a batched env does not render; make one copy with render_mode='rgb_array'")

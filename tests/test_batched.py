@@ -1,0 +1,274 @@
+"""The batched faulty ant (``pz_faultyrobots.make_batched``) against N single envs, bit for bit.
+
+The reference is the single env (itself tested against Gymnasium's Ant-v5 and MaMuJoCo): copy
+``c`` reset with ``seed + c`` and stepped with the same actions, reset again (unseeded) whenever
+its episode ends, must give exactly the batched env's rows, faults, resets and blow-ups included.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import pz_faultyrobots
+from pz_faultyrobots.ant.faulty_ant import FaultyAntEnv
+
+EVERY_KIND = [
+    "dead(leg_1, start_step=4, end_step=20)",
+    "weak(hip_2|ankle_3, magnitude=0.3, probability=0.7)",
+    "stuck(ankle_4, start_step=3, start_episode=1)",
+    "noisy(agent_1, magnitude=0.2, probability=0.5)",
+    "delay(hip_3, magnitude=3, start_episode=1)",
+    "inverted(hip_4, start_episode=2)",
+    "sensor_noise(leg_2, magnitude=0.05, start_step=2)",
+    "sensor_dropout(leg_3, probability=0.5, start_episode=1)",
+    "sensor_stuck(ankle_1, start_step=5, probability=0.5)",
+]
+
+
+def rows(observations: dict, env) -> np.ndarray:
+    return np.stack([observations[a] for a in env.possible_agents])
+
+
+def padded_actions(env, actions: np.ndarray) -> dict:
+    """The single env's action dict of one copy's padded ``(agents, width)`` action rows."""
+    return {a: actions[i, :env.action_space(a).shape[0]] for i, a in enumerate(env.possible_agents)}
+
+
+def step_side_by_side(kwargs, n=4, steps=120, threads=2, seed=7, hook=None, action_scale=1.5):
+    """Step a batched env and ``n`` single envs with the same random actions; assert every row."""
+    batched = pz_faultyrobots.make_batched("faulty_ant-v0", num_envs=n, threads=threads, **kwargs)
+    singles = [FaultyAntEnv(**batched.env_kwargs) for _ in range(n)]
+    observations, infos = batched.reset(seed=seed)
+    for c, env in enumerate(singles):
+        single_obs, single_infos = env.reset(seed=seed + c)
+        np.testing.assert_array_equal(observations[c], rows(single_obs, env))
+        for key, value in single_infos["agent_0"].items():
+            np.testing.assert_array_equal(infos[key][c, 0], value, err_msg=key)
+    rng = np.random.default_rng(seed)
+    ended = 0
+    for t in range(steps):
+        if hook is not None:
+            hook(t, batched, singles)
+        actions = rng.uniform(-action_scale, action_scale, (n, len(batched.possible_agents), batched.act_size))
+        actions = actions.astype(np.float32)
+        observations, rewards, terminations, truncations, infos = batched.step(actions)
+        assert observations.dtype == batched.observation_dtype
+        for c, env in enumerate(singles):
+            single_obs, single_rewards, single_terms, single_truncs, single_infos = env.step(
+                padded_actions(env, actions[c]))
+            over = env.agents == []
+            assert bool(infos["_final"][c]) == over
+            seen = infos["final_obs"][c] if over else observations[c]
+            seen_infos = infos["final_info"] if over else infos
+            np.testing.assert_array_equal(seen, rows(single_obs, env), err_msg=f"step {t} copy {c}")
+            for i, agent in enumerate(env.possible_agents):
+                assert rewards[c, i] == single_rewards[agent]
+                assert terminations[c, i] == single_terms[agent] and truncations[c, i] == single_truncs[agent]
+                for key, value in single_infos[agent].items():
+                    np.testing.assert_array_equal(seen_infos[key][c, i, :len(value)] if key == "fault_mask"
+                                                  else seen_infos[key][c, i], value, err_msg=f"{key} step {t}")
+            if over:
+                ended += 1
+                assert batched.end_reasons[c] is None  # its next episode is running
+                np.testing.assert_array_equal(infos["final_info"]["state"][c], env.state())
+                single_obs, single_infos = env.reset()
+                np.testing.assert_array_equal(observations[c], rows(single_obs, env))
+                for key, value in single_infos["agent_0"].items():
+                    np.testing.assert_array_equal(infos[key][c, 0, :len(np.atleast_1d(value))]
+                                                  if key == "fault_mask" else infos[key][c, 0], value)
+            np.testing.assert_array_equal(batched.state()[c], env.state())
+    batched.close()
+    return ended
+
+
+@pytest.mark.parametrize("partition", ["4x2", "2x4", "8x1"])
+def test_equals_single_envs_with_every_fault_kind(partition):
+    kwargs = dict(partition=partition, max_cycles=25, faults=EVERY_KIND, fault_observation=True)
+    assert step_side_by_side(kwargs) >= 16  # several episodes per copy: the schedules' later episodes
+
+
+@pytest.mark.parametrize("kwargs", [
+    dict(observation_dtype="float32", include_cfrc_ext_in_observation=False, obsk=2, max_cycles=30),
+    dict(healthy_z_range=(0.45, 1.0), max_cycles=1000),  # unhealthy terminations at different steps
+    dict(partition="2x4d", faults=["sensor_noise(agent_0, start_step=1)"], ctrl_cost_weight=0.1, frame_skip=3,
+         max_cycles=40),
+])
+def test_equals_single_envs_across_settings(kwargs):
+    step_side_by_side(kwargs, n=3, steps=80, threads=1)
+
+
+def test_terminations_come_at_different_steps():
+    ended = step_side_by_side(dict(healthy_z_range=(0.45, 1.0)), n=4, steps=60)
+    assert ended > 4
+
+
+def test_a_blown_up_copy_ends_alone_and_restarts():
+    def blow_up(t, batched, singles):
+        if t == 5:
+            batched.env_at(2).data.qvel[:] = 1e30
+            singles[2].data.qvel[:] = 1e30
+
+    kwargs = dict(terminate_when_unhealthy=False, max_cycles=50)
+    batched = pz_faultyrobots.make_batched("faulty_ant-v0", num_envs=3, **kwargs)
+    batched.reset(seed=0)
+    step_side_by_side(kwargs, n=3, steps=12, hook=blow_up)
+    for _ in range(5):
+        batched.step(np.zeros((3, 4, 2)))
+    batched.env_at(1).data.qvel[:] = 1e30
+    observations, rewards, terminations, _, infos = batched.step(np.zeros((3, 4, 2)))
+    assert terminations[:, 0].tolist() == [False, True, False]
+    assert infos["final_info"]["physics_unstable"][1, 0] == 1.0 and infos["physics_unstable"][1, 0] == 0.0
+    assert rewards[1, 0] == 0.0 and np.isfinite(infos["final_obs"]).all()
+    assert batched.step_counts.tolist() == [6, 0, 6]
+
+
+def test_faults_set_on_some_copies_mid_episode():
+    def change(t, batched, singles):
+        if t == 10:
+            batched.set_faults(["stuck(leg_1)", "delay(leg_2, magnitude=2)"], copies=[0, 2])
+            for c in (0, 2):
+                singles[c].set_faults(["stuck(leg_1)", "delay(leg_2, magnitude=2)"])
+        if t == 30:
+            batched.set_faults([], copies=0)
+            singles[0].set_faults([])
+
+    step_side_by_side(dict(max_cycles=40), n=3, steps=70, hook=change)
+
+
+def test_set_faults_is_all_or_nothing_and_per_copy():
+    batched = pz_faultyrobots.make_batched("faulty_ant-v0", num_envs=3, faults=["dead(leg_1)"])
+    batched.reset(seed=0)
+    with pytest.raises(ValueError, match="valid targets"):
+        batched.set_faults(["dead(leg_9)"], copies=[1])
+    with pytest.raises(ValueError, match=r"copies must be ints in \[0, 3\)"):
+        batched.set_faults([], copies=[0, 3])
+    assert [str(f) for f in batched.faults(1)] == ["dead(leg_1)"]
+    batched.set_faults(["weak(leg_2)"], copies=[1])
+    assert [str(f) for f in batched.faults(0)] == ["dead(leg_1)"]
+    assert [str(f) for f in batched.faults(1)] == ["weak(leg_2, magnitude=0.5)"]
+    assert [f.target for f in batched.active_faults(1)] == ["leg_2"]
+    _, _, _, _, infos = batched.step(np.zeros((3, 4, 2)))
+    assert infos["fault_mask"][0, 0].tolist() == [1.0, 1.0] and infos["fault_mask"][1, 0].tolist() == [0.0, 0.0]
+    assert infos["fault_mask"][1, 1].tolist() == [1.0, 1.0]
+
+
+def test_seeds_and_resume_state():
+    a = pz_faultyrobots.make_batched("faulty_ant-v0", num_envs=3)
+    b = pz_faultyrobots.make_batched("faulty_ant-v0", num_envs=3)
+    first, _ = a.reset(seed=[5, 6, 7])
+    second, _ = b.reset(seed=5)
+    np.testing.assert_array_equal(first, second)
+    assert not np.array_equal(first[0], first[1])
+    a.step(np.zeros((3, 4, 2)))
+    assert a.env_at(1).step_count == 1
+    np.testing.assert_array_equal(a.env_at(1).state(), a.state()[1])
+    state = b.get_resume_state(2)  # at the start of an episode: replays it
+    b.set_resume_state(state, 2)
+    with pytest.raises(RuntimeError, match="before reset"):
+        b.step(np.zeros((3, 4, 2)))
+    again, _ = b.reset()
+    np.testing.assert_array_equal(again[2], second[2])
+
+
+@pytest.mark.parametrize("actions, error, match", [
+    (np.zeros((2, 4, 2)), ValueError, r"shape \(3, 4, 2\)"),
+    (np.zeros((3, 4, 3)), ValueError, r"shape \(3, 4, 2\)"),
+    (np.full((3, 4, 2), "a"), TypeError, "real numbers"),
+    ("left", TypeError, "real numbers"),
+])
+def test_bad_actions_raise_before_anything_moves(actions, error, match):
+    batched = pz_faultyrobots.make_batched("faulty_ant-v0", num_envs=3)
+    batched.reset(seed=0)
+    before = batched.state()
+    with pytest.raises(error, match=match):
+        batched.step(actions)
+    nan = np.zeros((3, 4, 2))
+    nan[1, 2, 0] = np.nan
+    with pytest.raises(ValueError, match=r"copies \[1\] contain NaN"):
+        batched.step(nan)
+    assert batched.step_counts.tolist() == [0, 0, 0]
+    np.testing.assert_array_equal(batched.state(), before)
+    assert batched.env_at(1).data.time == 0.0
+
+
+@pytest.mark.parametrize("call, error, match", [
+    (lambda: pz_faultyrobots.make_batched("faulty_ant-v0", num_envs=0), ValueError, "num_envs"),
+    (lambda: pz_faultyrobots.make_batched("faulty_ant-v0", num_envs=2.5), TypeError, "num_envs"),
+    (lambda: pz_faultyrobots.make_batched("faulty_ant-v0", threads=0), ValueError, "threads"),
+    (lambda: pz_faultyrobots.make_batched("faulty_ant-v0", render_mode="rgb_array"), ValueError, "does not render"),
+    (lambda: pz_faultyrobots.make_batched("faulty_ant-v0", partition="3x3"), ValueError, "partition"),
+    (lambda: pz_faultyrobots.make_batched("nothing-v0"), ValueError, "Unknown env id"),
+    (lambda: pz_faultyrobots.make_batched("faulty_ant-v0", num_envs=2).reset(seed=-1), ValueError, "seed"),
+    (lambda: pz_faultyrobots.make_batched("faulty_ant-v0", num_envs=2).reset(seed=[1]), TypeError, "one per copy"),
+    (lambda: pz_faultyrobots.make_batched("faulty_ant-v0", num_envs=2).step(np.zeros((2, 4, 2))), RuntimeError,
+     "before reset"),
+])
+def test_bad_arguments_name_the_valid_choices(call, error, match):
+    with pytest.raises(error, match=match):
+        call()
+
+
+def test_spaces_sizes_and_padding():
+    batched = pz_faultyrobots.make_batched("faulty_ant-v0", num_envs=2, partition="8x1")
+    assert batched.obs_sizes == [29, 32] * 4 and batched.obs_size == 32 and batched.act_size == 1
+    observations, infos = batched.reset(seed=0)
+    assert observations.shape == (2, 8, 32) and infos["fault_mask"].shape == (2, 8, 1)
+    assert (observations[:, 0::2, 29:] == 0).all()
+    batched.close()
+    batched.close()  # idempotent
+    with pytest.raises(RuntimeError, match="closed"):
+        batched.reset()
+
+
+@pytest.mark.parametrize("kwargs, indicator", [
+    (dict(partition="4x2", max_cycles=30, faults=EVERY_KIND, fault_observation=True), False),
+    (dict(partition="8x1", max_cycles=20, healthy_z_range=(0.4, 1.0)), True),
+])
+def test_vec_env_face_equals_the_slot_vec_env_of_single_copies(kwargs, indicator):
+    """SB3's face: the same slots, rewards, dones and infos as PettingZooVecEnv over single envs."""
+    from pz_faultyrobots.wrappers.sb3 import BatchedVecEnv, PettingZooVecEnv
+
+    n = 3
+    batched = BatchedVecEnv(pz_faultyrobots.make_batched("faulty_ant-v0", num_envs=n, threads=2, **kwargs),
+                            agent_indicator=indicator, state=True)
+    reference = PettingZooVecEnv([lambda: pz_faultyrobots.make("faulty_ant-v0", **kwargs)] * n,
+                                 agent_indicator=indicator, state=True)
+    assert batched.observation_space == reference.observation_space
+    assert batched.action_space == reference.action_space and batched.num_envs == reference.num_envs
+    batched.seed(11)
+    reference.seed(11)
+    np.testing.assert_array_equal(batched.reset(), reference.reset())
+    assert_same_infos(batched.reset_infos, reference.reset_infos)
+    rng = np.random.default_rng(0)
+    ends = 0
+    for _ in range(70):
+        actions = rng.uniform(-1, 1, (batched.num_envs, *batched.action_space.shape)).astype(np.float32)
+        batched.step_async(actions)
+        reference.step_async(actions)
+        got, want = batched.step_wait(), reference.step_wait()
+        for a, b in zip(got[:3], want[:3]):
+            assert a.dtype == b.dtype
+            np.testing.assert_array_equal(a, b)
+        assert_same_infos(got[3], want[3])
+        ends += int(got[2].sum())
+    assert ends > 0
+    assert batched.env_method("get_resume_state", indices=[0])[0]["episode"] == \
+        reference.env_method("get_resume_state", indices=[0])[0]["episode"]
+    batched.env_method("set_faults", ["dead(leg_1)"], indices=[batched.n_agents])  # copy 1 only
+    assert [str(f) for f in batched.batched.faults(1)] == ["dead(leg_1)"] and batched.batched.faults(0) == \
+        batched.batched.envs[0].faults
+    assert batched.get_attr("max_cycles", [0]) == [kwargs["max_cycles"]]
+    batched.close()
+    reference.close()
+
+
+def assert_same_infos(got: list, want: list) -> None:
+    assert len(got) == len(want)
+    for a, b in zip(got, want):
+        assert sorted(a) == sorted(b)
+        for key in b:
+            if isinstance(b[key], dict):
+                assert_same_infos([a[key]], [b[key]])
+            else:
+                np.testing.assert_array_equal(a[key], b[key], err_msg=key)
