@@ -19,6 +19,8 @@ ENVS = {
 GYM_ENVS = {
     "FaultyAnt-v0": ("pz_faultyrobots.faulty_ant_gym:FaultyAntGymEnv", "the whole faulty ant as one Gymnasium agent"),
 }
+#: Gymnasium envs with a vectorized form: name -> ``make_vec``'s ``vector_entry_point``
+GYM_VECTOR_ENVS = {"FaultyAnt-v0": "pz_faultyrobots.faulty_ant_gym:FaultyAntVectorEnv"}
 
 
 def full_id(env_id: str) -> str:
@@ -53,7 +55,7 @@ def register_envs() -> None:
     for name, (entry_point, _doc) in GYM_ENVS.items():
         env_id = f"{NAMESPACE}/{name}"
         if env_id not in gymnasium.registry:
-            gymnasium.register(env_id, entry_point=entry_point)
+            gymnasium.register(env_id, entry_point=entry_point, vector_entry_point=GYM_VECTOR_ENVS.get(name))
 
 
 def make(env_id: str, **kwargs):

@@ -272,3 +272,68 @@ def assert_same_infos(got: list, want: list) -> None:
                 assert_same_infos([a[key]], [b[key]])
             else:
                 np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+
+
+@pytest.mark.parametrize("kwargs", [
+    dict(max_cycles=25, faults=EVERY_KIND[:2] + ["sensor_dropout(leg_1, start_step=3)", "sensor_noise(hip_4)"],
+         fault_observation=True),
+    dict(max_cycles=1000, healthy_z_range=(0.45, 1.0), include_cfrc_ext_in_observation=False,
+         observation_dtype="float32"),
+])
+def test_gymnasium_make_vec_equals_sync_vector_env_of_single_envs(kwargs):
+    """Gymnasium's face: what ``SyncVectorEnv`` (same-step autoreset) over ``FaultyAnt-v0`` gives."""
+    import gymnasium
+
+    n = 3
+    vector = gymnasium.make_vec("faultyrobots/FaultyAnt-v0", num_envs=n, vectorization_mode="vector_entry_point",
+                                threads=2, **kwargs)
+    reference = gymnasium.vector.SyncVectorEnv([lambda: gymnasium.make("faultyrobots/FaultyAnt-v0", **kwargs)] * n,
+                                               autoreset_mode=gymnasium.vector.AutoresetMode.SAME_STEP)
+    assert vector.metadata["autoreset_mode"] == gymnasium.vector.AutoresetMode.SAME_STEP
+    assert vector.observation_space == reference.observation_space
+    assert vector.single_action_space == reference.single_action_space
+    got, want = vector.reset(seed=4), reference.reset(seed=4)
+    np.testing.assert_array_equal(got[0], want[0])
+    assert_same_vector_infos(got[1], want[1])
+    rng = np.random.default_rng(1)
+    finals = 0
+    for _ in range(60):
+        actions = rng.uniform(-1, 1, (n, 8)).astype(np.float32)
+        got, want = vector.step(actions), reference.step(actions)
+        for a, b in zip(got[:4], want[:4]):
+            np.testing.assert_array_equal(a, b)
+            assert a.dtype == b.dtype
+        assert_same_vector_infos(got[4], want[4])
+        finals += int(got[4].get("_final_obs", np.zeros(n)).sum())
+    assert finals > 0
+    vector.close()
+
+
+def assert_same_vector_infos(got: dict, want: dict) -> None:
+    assert sorted(got) == sorted(want)
+    for key, value in want.items():
+        if isinstance(value, dict):
+            assert_same_vector_infos(got[key], value)
+        elif np.asarray(value).dtype == object:  # final_obs: rows where copies ended, None elsewhere
+            assert len(got[key]) == len(value)
+            for a, b in zip(got[key], value):
+                assert (a is None) == (b is None)
+                if b is not None:
+                    np.testing.assert_array_equal(a, b, err_msg=key)
+                    assert a.dtype == b.dtype
+        else:
+            np.testing.assert_array_equal(got[key], value, err_msg=key)
+            assert np.asarray(got[key]).dtype == np.asarray(value).dtype, key
+
+
+def test_one_agent_gymnasium_ant_sees_its_sensor_faults():
+    import gymnasium
+
+    env = gymnasium.make("faultyrobots/FaultyAnt-v0", faults=["sensor_dropout(leg_1)"])
+    healthy = gymnasium.make("faultyrobots/FaultyAnt-v0")
+    observation, _ = env.reset(seed=0)
+    reference, _ = healthy.reset(seed=0)
+    readings = env.unwrapped.ant.injector.targets["leg_1"].readings
+    assert (observation[readings] == 0).all() and (reference[readings] != 0).any()
+    others = np.setdiff1d(np.arange(len(observation)), readings)
+    np.testing.assert_array_equal(observation[others], reference[others])

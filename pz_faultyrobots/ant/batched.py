@@ -128,6 +128,18 @@ class BatchedFaultyAnt(BatchedEnv):
         self._sensor_set: set[int] = set()
         self._drawn_copies: list[int] = []
 
+    def _observe_readings(self) -> None:
+        """Make each copy's one observation row its sensor readings in Ant-v5's order (then the
+        health values): the one-agent Gymnasium face (``faulty_ant_gym``), whose single agent
+        holds every actuator in ``data.ctrl`` order."""
+        if len(self.possible_agents) != 1 or list(self._act_take) != list(range(len(self._ctrl_low))):
+            raise ValueError("the readings are the observation of one agent holding every actuator in ctrl order")
+        columns = np.arange(self._n_readings)
+        if self._fault_obs:
+            columns = np.concatenate((columns, self._health_col + np.arange(len(self._ctrl_low))))
+        self._obs_table = columns[None]
+        self.obs_size = self.obs_sizes[0] = len(columns)
+
     # -- spaces -------------------------------------------------------------------------------
     def observation_space(self, agent):
         """One copy's observation space of ``agent`` (unpadded; rows are padded to ``obs_size``)."""

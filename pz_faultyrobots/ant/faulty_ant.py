@@ -517,6 +517,7 @@ class FaultyAntEnv(FaultyParallelEnv):
 
     def _observe(self, state: np.ndarray) -> dict:
         readings = self.injector.apply_readings(state, self._t)
+        self._readings = readings  # what the sensors read (the one-agent Gymnasium env's observation)
         if self.fault_observation:
             _, health = self.injector.mask_and_health(self._t)
             readings = np.concatenate((readings, health))
