@@ -91,6 +91,7 @@ def test_equals_single_envs_with_every_fault_kind(partition):
 @pytest.mark.parametrize("kwargs", [
     dict(observation_dtype="float32", include_cfrc_ext_in_observation=False, obsk=2, max_cycles=30),
     dict(healthy_z_range=(0.45, 1.0), max_cycles=1000),  # unhealthy terminations at different steps
+    dict(healthy_z_range=(0.45, 1.0), terminate_when_unhealthy=False, max_cycles=60),  # unhealthy, going on
     dict(partition="2x4d", faults=["sensor_noise(agent_0, start_step=1)"], ctrl_cost_weight=0.1, frame_skip=3,
          max_cycles=40),
 ])
@@ -125,15 +126,36 @@ def test_a_blown_up_copy_ends_alone_and_restarts():
 
 def test_faults_set_on_some_copies_mid_episode():
     def change(t, batched, singles):
-        if t == 10:
-            batched.set_faults(["stuck(leg_1)", "delay(leg_2, magnitude=2)"], copies=[0, 2])
-            for c in (0, 2):
-                singles[c].set_faults(["stuck(leg_1)", "delay(leg_2, magnitude=2)"])
-        if t == 30:
-            batched.set_faults([], copies=0)
-            singles[0].set_faults([])
+        def both(faults, copies):
+            batched.set_faults(faults, copies=copies)
+            for c in copies:
+                singles[c].set_faults(faults)
 
-    step_side_by_side(dict(max_cycles=40), n=3, steps=70, hook=change)
+        if t == 10:
+            both(["stuck(leg_1)", "delay(leg_2, magnitude=2)"], [0, 2])
+            # a delay that starts later: its copy keeps the command history from the first step
+            both(["delay(hip_3, magnitude=4)"], [1])
+        if t == 30:
+            both([], [0])
+        if t == 40:  # copies have just reset: a stuck motor freezes the first step's zero control
+            assert batched.step_counts.tolist() == [0, 0, 0]
+            both(["stuck(leg_3)"], [0, 1])
+
+    kwargs = dict(max_cycles=40, terminate_when_unhealthy=False, faults=["delay(hip_3, magnitude=4, start_episode=9)"])
+    step_side_by_side(kwargs, n=3, steps=70, hook=change)
+
+
+def test_health_range_boundary_is_healthy():
+    """A torso exactly at the low end of ``healthy_z_range`` is healthy (Ant-v5's closed range)."""
+    probe = FaultyAntEnv()
+    probe.reset(seed=3)
+    probe.step({a: np.zeros(2) for a in probe.possible_agents})
+    z = float(probe.data.qpos[2])
+    kwargs = dict(healthy_z_range=(z, 1.0))
+    batched = pz_faultyrobots.make_batched("faulty_ant-v0", num_envs=1, **kwargs)
+    batched.reset(seed=3)
+    _, _, terminations, _, infos = batched.step(np.zeros((1, 4, 2)))
+    assert not terminations[0, 0] and infos["reward_survive"][0, 0] == 1.0
 
 
 def test_set_faults_is_all_or_nothing_and_per_copy():
@@ -242,7 +264,10 @@ def test_vec_env_face_equals_the_slot_vec_env_of_single_copies(kwargs, indicator
     assert_same_infos(batched.reset_infos, reference.reset_infos)
     rng = np.random.default_rng(0)
     ends = 0
-    for _ in range(70):
+    for t in range(70):
+        if t == kwargs["max_cycles"] - 1:  # terminated on the step it is truncated: not a time limit
+            batched.batched.env_at(1).data.qvel[:] = 1e30
+            reference.runners[1].env.data.qvel[:] = 1e30
         actions = rng.uniform(-1, 1, (batched.num_envs, *batched.action_space.shape)).astype(np.float32)
         batched.step_async(actions)
         reference.step_async(actions)
