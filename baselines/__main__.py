@@ -29,8 +29,6 @@ import os
 import sys
 import typing
 
-from baselines.common.training import OWN_LEARNERS
-
 ALGOS = {
     "ppo": ("baselines.ppo", "PPOConfig"),
     "a2c": ("baselines.a2c", "A2CConfig"),
@@ -41,8 +39,6 @@ ALGOS = {
     "happo": ("baselines.happo", "HAPPOConfig"),
     "hatrpo": ("baselines.hatrpo", "HATRPOConfig"),
 }
-#: our own learners, on the shared collection loop (the others are stable-baselines3's)
-OFF_POLICY = OWN_LEARNERS
 EXTRA = "pip install torch==2.13.0 && pip install 'pz_faultyrobots[baselines]'"
 
 
@@ -61,6 +57,14 @@ def _module(name: str):
     module_name, config_name = ALGOS[name]
     module = importlib.import_module(module_name)
     return module, getattr(module, config_name)
+
+
+def _config(name: str):
+    """The config dataclass of algorithm ``name``: from :mod:`baselines.common.config` where it is
+    defined there (the parser then imports no learner, nor torch), else from its module."""
+    from baselines.common import config
+
+    return getattr(config, ALGOS[name][1], None) or _module(name)[1]
 
 
 def _parse_value(kind, option: str):
@@ -131,8 +135,7 @@ def _algo_options(names):
     suffix naming every algorithm's default where they differ."""
     fields: dict[str, list] = {}
     for name in names:
-        _, config_cls = _module(name)
-        for field in dataclasses.fields(config_cls):
+        for field in dataclasses.fields(_config(name)):
             default = field.default if field.default is not dataclasses.MISSING else field.default_factory()
             fields.setdefault(field.name, []).append((name, default))
     owners = {f: entries[0][0] for f, entries in fields.items()}
@@ -146,26 +149,29 @@ def _algo_options(names):
     return fields, owners, also
 
 
-def _train_parser(commands, parents, chosen: str | None):
-    from baselines.common.config import EnvConfig, RunConfig
-    from baselines.common.selfplay import SelfPlayConfig
-
+def _train_parser(commands, parents, chosen: str | None, options: bool = True):
+    """The ``train`` command; without ``options`` (another command is parsed) only its name and
+    help, for the list of commands: its options read every algorithm's config."""
     train = commands.add_parser("train", parents=parents, help="train a baseline",
                                 description="Train a baseline. Every option of every algorithm is listed; "
                                             "'train --algo NAME --help' lists one algorithm's.")
+    if not options:
+        return train, {}
+    from baselines.common.config import EnvConfig, RunConfig, SelfPlayConfig
+
     train.add_argument("--algo", default="ppo", choices=sorted(ALGOS), help="algorithm (default: ppo)")
     fields, owners, also = _algo_options(list(ALGOS))
     if chosen in ALGOS:  # its options only, with its own defaults; the others parse but stay out of the help
-        _, config_cls = _module(chosen)
+        config_cls = _config(chosen)
         own = {f.name for f in dataclasses.fields(config_cls)}
         _add_config(train.add_argument_group(f"{chosen} hyperparameters"), config_cls, prefix="algo_")
         for name in ALGOS:
-            _, other = _module(name)
+            other = _config(name)
             hidden = {f.name for f in dataclasses.fields(other) if f.name not in own and owners[f.name] == name}
             _add_config(train, other, prefix="algo_", only=hidden, hidden=True)
     else:
         for name in ALGOS:
-            _, config_cls = _module(name)
+            config_cls = _config(name)
             group = train.add_argument_group(f"{name} hyperparameters (--algo {name})")
             _add_config(group, config_cls, prefix="algo_", also=also,
                         only={f.name for f in dataclasses.fields(config_cls) if owners[f.name] == name})
@@ -236,7 +242,10 @@ def _main(argv) -> int:
     chosen = _pre_algo(argv)
     if chosen is not None and chosen not in ALGOS:
         raise UserError(f"unknown --algo {chosen!r}; valid: {', '.join(ALGOS)}")
-    _, fields = _train_parser(commands, [common], chosen)
+    # the command is the first word (the only options before it are -h and --help): train's options
+    # are built only for train, so that the other commands and their --help import no learner
+    command = next((a for a in argv if not a.startswith("-")), None)
+    _, fields = _train_parser(commands, [common], chosen, options=command == "train")
 
     evaluate = commands.add_parser("evaluate", parents=[common], help="evaluate a checkpoint under fault conditions")
     evaluate.add_argument("checkpoint", help="a checkpoint .zip from a run's checkpoints/")
@@ -433,8 +442,8 @@ def _report(path: str, window: int, out: str | None = None) -> int:
 
 
 def _train(args, fields) -> int:
-    from baselines.common.config import EnvConfig, RunConfig
-    from baselines.common.selfplay import SelfPlayConfig
+    from baselines.common.config import EnvConfig, RunConfig, SelfPlayConfig
+    from baselines.common.training import OWN_LEARNERS
 
     module, config_cls = _module(args.algo)
     own = {f.name for f in dataclasses.fields(config_cls)}
@@ -448,7 +457,7 @@ def _train(args, fields) -> int:
     env_cfg, run_cfg = _build(EnvConfig, args, given=given), _build(RunConfig, args, given=given)
     selfplay = _build(SelfPlayConfig, args, given=given)
     _check_train(args.algo, algo_cfg, env_cfg, run_cfg, selfplay, given)
-    if args.algo in OFF_POLICY:
+    if args.algo in OWN_LEARNERS:  # on the shared collection loop (the others are stable-baselines3's)
         from baselines.common.off_runner import train_off_policy
 
         run_dir = train_off_policy(args.algo, module, algo_cfg, env_cfg, run_cfg, given=given, selfplay=selfplay)

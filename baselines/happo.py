@@ -21,29 +21,15 @@ over the rollout. Defaults: HARL's ``tuned_configs/mamujoco/Ant-v2-4x2/happo/con
 
 from __future__ import annotations
 
-import dataclasses
 import sys
 
 import torch
 
-from baselines.common.config import onpolicy_memory, option
+# HAPPOConfig is defined with the other configs, where the command line reads it without torch
+from baselines.common.config import HAPPOConfig
 from baselines.common.learner import LearnerSpec
 from baselines.common.loop import train_learner
-from baselines.common.onpolicy import OnPolicyBase, OnPolicyLearner, spec_of, venv_state  # noqa: F401
-
-
-@dataclasses.dataclass
-class HAPPOConfig(OnPolicyBase):
-    """HAPPO hyperparameters (HARL's MaMuJoCo defaults)."""
-
-    clip_param: float = option(0.1, "clip range of the policy ratio and of the value change", low=0.0,
-                               low_open=True)
-    ppo_epochs: int = option(5, "passes over the rollout for each agent's actor", low=1)
-    actor_minibatches: int = option(1, "minibatches per actor pass", low=1)
-
-    def memory(self, dims) -> list[tuple[str, int]]:
-        """The rollout storage and the networks (refused if over the machine's memory)."""
-        return onpolicy_memory(self, dims)
+from baselines.common.onpolicy import OnPolicyLearner, spec_of, venv_state  # noqa: F401
 
 
 class HAPPO(OnPolicyLearner):

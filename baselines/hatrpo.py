@@ -39,34 +39,16 @@ update's ``M``, permutation and accepted step fractions (0 for a rejected step).
 
 from __future__ import annotations
 
-import dataclasses
 import sys
 
 import torch
 from torch.nn.utils import parameters_to_vector, vector_to_parameters
 
-from baselines.common.config import onpolicy_memory, option
+# HATRPOConfig is defined with the other configs, where the command line reads it without torch
+from baselines.common.config import HATRPOConfig
 from baselines.common.learner import LearnerSpec
 from baselines.common.loop import train_learner
-from baselines.common.onpolicy import OnPolicyBase, OnPolicyLearner, spec_of, venv_state  # noqa: F401
-
-
-@dataclasses.dataclass
-class HATRPOConfig(OnPolicyBase):
-    """HATRPO hyperparameters (HARL's MaMuJoCo defaults)."""
-
-    kl_threshold: float = option(0.005, "trust region: the largest mean KL of a step (delta)", low=0.0, low_open=True)
-    ls_steps: int = option(10, "line search: step fractions tried", low=1)
-    backtrack_coeff: float = option(0.8, "line search: each try shrinks the step by this", low=0.0, high=1.0,
-                                    low_open=True, high_open=True)
-    accept_ratio: float = option(0.5, "line search: the least improvement, as a fraction of the expected one",
-                                 low=0.0)
-    cg_iterations: int = option(10, "conjugate-gradient iterations", low=1)
-    cg_damping: float = option(0.1, "damping added to the Fisher matrix", low=0.0)
-
-    def memory(self, dims) -> list[tuple[str, int]]:
-        """The rollout storage and the networks (refused if over the machine's memory)."""
-        return onpolicy_memory(self, dims)
+from baselines.common.onpolicy import OnPolicyLearner, spec_of, venv_state  # noqa: F401
 
 
 def conjugate_gradient(matvec, b: torch.Tensor, iterations: int, residual_tol: float = 1e-10) -> torch.Tensor:

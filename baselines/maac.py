@@ -72,7 +72,6 @@ an update has no Python loop over agents. Transitions are joint
 from __future__ import annotations
 
 import copy
-import dataclasses
 import sys
 import math
 
@@ -81,61 +80,17 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-from baselines.common.config import FLOAT, option, replay_bytes
+# MAACConfig is defined with the other configs, where the command line reads it without torch
+from baselines.common.config import MAACConfig
 from baselines.common.nets import (BatchedInputNorm, BatchedLinear, BatchedMLP, clip_grad_norm_per_member,
                                    polyak_update)
 from baselines.common.learner import LearnerSpec
 from baselines.common.loop import train_learner
-from baselines.common.offpolicy import OffPolicyBase, OffPolicyLearner
+from baselines.common.offpolicy import OffPolicyLearner
 
 #: Most joint discrete actions (the product of a MultiDiscrete's branches) one categorical holds.
 MAX_JOINT = 4096
 LOG_STD_MIN, LOG_STD_MAX = -20.0, 2.0
-
-
-@dataclasses.dataclass
-class MAACConfig(OffPolicyBase):
-    """MAAC hyperparameters (the official code's defaults; see the module docstring)."""
-
-    learning_starts: int = option(256, "env steps (of each copy) of uniformly random actions before learning", low=0)
-    tau: float = option(0.001, "soft target update rate", low=0.0, high=1.0, low_open=True)
-    batch_size: int = option(1024, "joint transitions per update", low=1)
-    hidden: str = option("128,128", "hidden layer sizes of the actors")
-    grad_clip: float = option(0.5, "gradient norm clipping of each agent's actor", low=0.0, low_open=True)
-    updates_per_step: int = option(4, "gradient updates per update round (every update_every env steps)", low=1)
-    update_every: int = option(100, "env steps (all copies together) between two update rounds", low=1)
-    actor_lr: float = option(1e-3, "Adam step size of the actors", low=0.0, low_open=True)
-    critic_lr: float = option(1e-3, "Adam step size of the critics", low=0.0, low_open=True)
-    critic_hidden: int = option(128, "width of the critics' encoders, attention and heads", low=1)
-    attend_heads: int = option(4, "attention heads (critic_hidden must be a multiple)", low=1)
-    alpha: float = option(0.01, "entropy temperature (the official 1 / reward_scale with its reward_scale 100)",
-                          low=0.0)
-    critic_weight_decay: float = option(1e-3, "Adam weight decay of the critics", low=0.0)
-    critic_grad_clip: float = option(10.0, "the critics' gradient norm is clipped at this times the number of agents",
-                                     low=0.0, low_open=True)
-    attention_penalty: float = option(1e-3, "weight of the attention logits' mean square in the critic loss", low=0.0)
-    logit_penalty: float = option(1e-3, "weight of the discrete actors' logits' mean square", low=0.0)
-    baseline_samples: int = option(4, "continuous actions: samples of an agent's policy for its baseline", low=1)
-    norm_inputs: bool = option(True, "normalise the networks' inputs as BatchNorm1d(affine=False)")
-
-    STRUCTURE = OffPolicyBase.STRUCTURE + ("critic_hidden", "attend_heads", "norm_inputs")
-
-    def __post_init__(self):
-        super().__post_init__()
-        if self.critic_hidden % self.attend_heads:
-            raise ValueError(f"critic_hidden ({self.critic_hidden}) must be a multiple of attend_heads "
-                             f"({self.attend_heads})")
-
-    def memory(self, dims) -> list[tuple[str, int]]:
-        """The replay buffer, a batch and the actors (:func:`replay_bytes`), and the attention
-        critic's: each agent's encoders and head, the shared attention, the sampled baselines."""
-        n, h = dims.n_agents, self.critic_hidden
-        critic = n * (2 * dims.obs_dim + dims.act_dim + 3 * h) * h + 3 * h * h
-        return replay_bytes(self, dims) + [
-            (f"critic_hidden {h} (the attention critic of {n} agents)", 5 * critic * FLOAT),
-            (f"baseline_samples {self.baseline_samples} (sampled actions of {self.batch_size} x {n} rows)",
-             self.baseline_samples * self.batch_size * n * (dims.act_dim + h) * FLOAT),
-        ]
 
 
 def _leaky(x: torch.Tensor) -> torch.Tensor:

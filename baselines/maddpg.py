@@ -7,8 +7,9 @@ with straight-through Gumbel-softmax samples (one-hot forward, relaxed gradients
 its discrete particle worlds feeds the relaxed (soft) sample to the critic instead; from it we
 keep the small ``1e-3 · logits²`` penalty on the actor.
 
-Reads top to bottom: config, networks (every agent's actor and critic evaluated as one batched
-network, :class:`~baselines.common.nets.BatchedMLP`), the update, the training loop. Defaults
+Reads top to bottom: networks (every agent's actor and critic evaluated as one batched network,
+:class:`~baselines.common.nets.BatchedMLP`), the update, the training loop; the config,
+:class:`~baselines.common.config.MADDPGConfig`, is defined with the other configs. Defaults
 follow FACMAC's MaMuJoCo configuration (Peng et al. 2021): Adam 1e-3 for actors and critics,
 gamma 0.99, batch 100, Gaussian noise annealed from 0.2 to 0.05, gradient clipping 0.5, soft
 target updates.
@@ -27,39 +28,17 @@ env provides one (both of this package's envs do).
 from __future__ import annotations
 
 import copy
-import dataclasses
 import sys
 
 import numpy as np
 import torch
 
-from baselines.common.config import option, replay_bytes
+# MADDPGConfig is defined with the other configs, where the command line reads it without torch
+from baselines.common.config import CRITIC_INPUTS, MADDPGConfig  # noqa: F401 (CRITIC_INPUTS: as before)
 from baselines.common.nets import BatchedMLP, gumbel_softmax_st, polyak_update
 from baselines.common.learner import LearnerSpec
 from baselines.common.loop import train_learner
-from baselines.common.offpolicy import OffPolicyConfig, OffPolicyLearner
-
-
-CRITIC_INPUTS = ("auto", "state", "obs")
-
-
-@dataclasses.dataclass
-class MADDPGConfig(OffPolicyConfig):
-    """MADDPG hyperparameters (the shared off-policy ones, with FACMAC's defaults, and its own)."""
-
-    actor_lr: float = option(1e-3, "Adam step size of the actors", low=0.0, low_open=True)
-    critic_lr: float = option(1e-3, "Adam step size of the critics", low=0.0, low_open=True)
-    tau: float = option(0.001, "soft target update rate", low=0.0, high=1.0, low_open=True)
-    batch_size: int = option(100, "joint transitions per update", low=1)
-    grad_clip: float = option(0.5, "gradient norm clipping", low=0.0, low_open=True)
-    critic_input: str = option("auto", "what the critics see besides the joint action: state, obs, or auto "
-                               "(state when the env has one)", choices=CRITIC_INPUTS)
-
-    STRUCTURE = OffPolicyConfig.STRUCTURE + ("critic_input",)
-
-    def memory(self, dims) -> list[tuple[str, int]]:
-        """What the replay buffer, a batch and the networks need at least (refused if over the machine's)."""
-        return replay_bytes(self, dims)
+from baselines.common.offpolicy import OffPolicyLearner
 
 
 class MADDPG(OffPolicyLearner):

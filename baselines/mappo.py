@@ -23,32 +23,15 @@ differ only in how the agents are updated.
 
 from __future__ import annotations
 
-import dataclasses
 import sys
 
 import torch
 
-from baselines.common.config import onpolicy_memory, option
+# MAPPOConfig is defined with the other configs, where the command line reads it without torch
+from baselines.common.config import MAPPOConfig
 from baselines.common.learner import LearnerSpec
 from baselines.common.loop import train_learner
-from baselines.common.onpolicy import OnPolicyBase, OnPolicyLearner, spec_of, venv_state  # noqa: F401
-
-
-@dataclasses.dataclass
-class MAPPOConfig(OnPolicyBase):
-    """MAPPO hyperparameters (HARL's MaMuJoCo defaults)."""
-
-    clip_param: float = option(0.1, "clip range of the policy ratio and of the value change", low=0.0,
-                               low_open=True)
-    ppo_epochs: int = option(5, "passes over the rollout for the actors", low=1)
-    actor_minibatches: int = option(1, "minibatches per actor pass", low=1)
-    share_actor: bool = option(False, "one actor for all agents (HARL's MaMuJoCo MAPPO shares it)")
-
-    STRUCTURE = OnPolicyBase.STRUCTURE + ("share_actor",)
-
-    def memory(self, dims) -> list[tuple[str, int]]:
-        """The rollout storage and the networks (refused if over the machine's memory)."""
-        return onpolicy_memory(self, dims, actors=1 if self.share_actor else None)
+from baselines.common.onpolicy import OnPolicyLearner, spec_of, venv_state  # noqa: F401
 
 
 class MAPPO(OnPolicyLearner):

@@ -37,80 +37,19 @@ checkpoints saved before the option existed were trained (``MQF.LEGACY``).
 from __future__ import annotations
 
 import copy
-import dataclasses
-import math
 import sys
 
 import numpy as np
 import torch
 
-from baselines.common.basis import BASES, ActionBasis, greedy_from_samples
-from baselines.common.config import FLOAT, option, parse_sizes, replay_bytes
+from baselines.common.basis import ActionBasis, greedy_from_samples
+# MQFConfig is defined with the other configs, where the command line reads it without torch
+from baselines.common.config import MIXERS, MQFConfig  # noqa: F401 (MIXERS: as before)
 from baselines.common.mixers import QMixer
 from baselines.common.nets import BatchedMLP, polyak_update
 from baselines.common.learner import LearnerSpec
 from baselines.common.loop import train_learner
-from baselines.common.offpolicy import OffPolicyConfig, OffPolicyLearner
-
-MIXERS = ("vdn", "qmix", "none")
-
-
-@dataclasses.dataclass
-class MQFConfig(OffPolicyConfig):
-    """MQF / IQF hyperparameters (the shared off-policy ones and its own)."""
-
-    basis: str = option("legendre", "action basis: legendre, polynomial or fourier", choices=BASES)
-    rank: int = option(3, "total degree of the basis", low=0)
-    n_samples: int = option(1000, "uniformly sampled actions scored for each greedy choice", low=1)
-    precomputed: int = option(100_000, "uniform actions whose basis values are computed once; each greedy choice "
-                              "scores n_samples of them drawn at random (0: fresh actions every time)", low=0)
-    target_sample_sets: int = option(8, "independent draws of n_samples actions for the bootstrap targets of one "
-                                     "batch, each shared by an equal share of its (state, agent) rows (acting "
-                                     "draws per state); the official code draws per state, 40x slower here", low=1)
-    coefficient_scaling: float = option(2.0, "the coefficient of basis term alpha is divided by |alpha|^this "
-                                        "(0: no scaling)", low=0.0)
-    mixer: str = option("vdn", "'vdn': sum the agents' Q into the team's; 'qmix': QMIX's monotonic mixing network on "
-                               "the global state; 'none': independent (IQF)", choices=MIXERS)
-    mixing_embed: int = option(32, "qmix: width of the mixing layer (PyMARL's mixing_embed_dim)", low=1)
-    hypernet_embed: int = option(64, "qmix: hidden width of the hypernetworks (PyMARL's hypernet_embed)", low=1)
-    lr: float = option(1e-3, "Adam step size", low=0.0, low_open=True)
-    double_q: bool = option(True, "the bootstrap's next action chosen by the online Q-functionals, valued by the "
-                                  "target's (PyMARL's double_q: True for QMIX, VDN and IQL alike)")
-
-    STRUCTURE = OffPolicyConfig.STRUCTURE + ("basis", "rank", "mixer", "precomputed", "mixing_embed", "hypernet_embed")
-
-    def __post_init__(self):
-        super().__post_init__()
-        if self.precomputed and self.precomputed < self.n_samples:
-            raise ValueError(f"precomputed ({self.precomputed}) must be 0 or at least n_samples ({self.n_samples})")
-
-    def check(self, dims) -> None:
-        """MQF scores sampled actions of a box: an env with discrete actions is refused up front."""
-        if dims.discrete:
-            raise TypeError(f"MQF is for Box actions; the env's action space is {dims.action_space}")
-
-    def memory(self, dims) -> list[tuple[str, int]]:
-        """The replay buffer, a batch and the networks (:func:`replay_bytes`), and MQF's own: the
-        coefficient nets' output of one coefficient per basis term (``rank``), the precomputed
-        basis table, and the scores of ``n_samples`` actions per (state, agent) row."""
-        terms = math.comb(dims.act_dim + self.rank, self.rank)  # multi-indices of total degree <= rank
-        hidden = parse_sizes("hidden", self.hidden)
-        rows = max(self.batch_size, dims.copies) * dims.n_agents
-        fresh = 0 if self.precomputed else dims.copies * dims.n_agents * self.n_samples * (dims.act_dim + terms)
-        qmix = 0
-        if self.mixer == "qmix":  # QMIX's hypernetworks: state -> mixing weights of every agent
-            e, m = self.hypernet_embed, self.mixing_embed
-            qmix = (dims.state_dim + 1) * e * 2 + (e + 1) * (dims.n_agents * m + m) + (dims.state_dim + 1) * m * 2
-        return replay_bytes(self, dims) + [
-            (f"mixing_embed {self.mixing_embed} and hypernet_embed {self.hypernet_embed} (QMIX's mixer)",
-             5 * qmix * FLOAT),
-            (f"rank {self.rank} ({terms} basis terms of {dims.act_dim} action dimensions: each agent's "
-             "coefficient network)", 5 * dims.n_agents * (hidden[-1] + 1) * terms * FLOAT + terms * dims.act_dim * 8),
-            (f"precomputed {self.precomputed} (the basis table of {self.precomputed} actions x {terms} terms)",
-             self.precomputed * (dims.act_dim + terms) * FLOAT),
-            (f"n_samples {self.n_samples} (the scores of {self.n_samples} sampled actions for each of {rows} "
-             "(state, agent) rows)", rows * self.n_samples * FLOAT + fresh * FLOAT),
-        ]
+from baselines.common.offpolicy import OffPolicyLearner
 
 
 class MQF(OffPolicyLearner):

@@ -178,3 +178,30 @@ def test_a_lower_bound_of_zero_is_a_bound():
         MADDPGConfig(gamma=-0.5)
     with pytest.raises(ValueError, match=r"noise_start must be >= 0.0"):
         MADDPGConfig(noise_start=-1.0)
+
+
+#: what no ``--help`` imports: the learners' libraries, the physics, the experiments' and the plots'
+HEAVY = ("torch", "stable_baselines3", "mujoco", "ray", "pandas", "matplotlib")
+
+
+def imported_by(args) -> set[str]:
+    """The top-level packages that ``python -m baselines ARGS`` imports in a fresh interpreter
+    (``-X importtime`` names each module imported, on stderr)."""
+    import subprocess
+    import sys
+
+    repo = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    done = subprocess.run([sys.executable, "-X", "importtime", "-m", "baselines", *args], cwd=repo,
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "usage: python -m baselines" in done.stdout
+    return {line.rpartition("|")[2].strip().split(".")[0] for line in done.stderr.splitlines()
+            if line.startswith("import time:")}
+
+
+@pytest.mark.parametrize("args", [[], ["train"], ["train", "--algo", "mqf"], ["evaluate"], ["watch"], ["plot"],
+                                  ["experiment"], ["report"], ["tournament"]])
+def test_help_is_printed_before_any_learner_is_imported(args):
+    imported = imported_by([*args, "--help"])
+    assert "baselines" in imported and "argparse" in imported  # the reading sees the imports
+    assert sorted(imported & set(HEAVY)) == []

@@ -21,7 +21,7 @@ import itertools
 import numpy as np
 import torch
 
-BASES = ("legendre", "polynomial", "fourier")
+from baselines.common.config import BASES
 
 
 def multi_indices(action_dim: int, rank: int) -> np.ndarray:

@@ -4,6 +4,9 @@ Every field carries its help text in ``metadata["help"]`` and its valid values (
 ``high``, ``choices``), checked by :func:`validate` when a config is built; the CLI
 (:mod:`baselines.__main__`) turns the fields into options (``--n-steps``, ``--no-progress``...),
 so one definition serves the code, the command line and the ``config.json`` saved with every run.
+This module imports no torch, and the env package only when a config is built: the command line
+reads the configs defined here (env, run, self-play, and the learners' that need nothing heavier)
+without importing a learner.
 
 What needs the env is checked when the configs meet it, before anything is built
 (:func:`~baselines.common.training.check_run`): an algorithm config's ``memory(dims)`` lists what
@@ -21,8 +24,6 @@ import os
 import re
 import typing
 from typing import Any
-
-from pz_faultyrobots.faults import Fault
 
 
 def option(default, help: str, *, low=None, high=None, low_open: bool = False, choices=None, **kwargs):
@@ -123,6 +124,8 @@ class EnvConfig:
     agent_indicator: bool = option(False, "append a one-hot agent id to every observation")
 
     def __post_init__(self):
+        from pz_faultyrobots.faults import Fault
+
         validate(self)
         if not isinstance(self.env_kwargs, dict):
             raise TypeError(f"env_kwargs must be a dict, got {self.env_kwargs!r}")
@@ -137,6 +140,8 @@ class EnvConfig:
 
     def make_kwargs(self) -> dict:
         """The env's keyword arguments: the preset, then ``env_kwargs``, then ``faults``."""
+        from pz_faultyrobots.faults import Fault
+
         kwargs: dict[str, Any] = {}
         if self.preset:
             from pz_faultyrobots.ant import faulty_ant
@@ -197,6 +202,66 @@ class RunConfig:
             from baselines.common.checkpoint import read_checkpoint
 
             read_checkpoint(self.resume)  # missing, a directory, empty, truncated: one line now, not later
+
+
+
+@dataclasses.dataclass
+class SelfPlayConfig:
+    """Soccer twos training settings: self-play, and the kickoff curriculum
+    (:class:`~baselines.common.curriculum.KickoffCurriculum`)."""
+
+    self_play: bool = option(False, "soccer: train the blue team against a pool of its own snapshots")
+    save_steps: int = option(20_000, "learner steps (all its slots) between snapshots added to the pool")
+    swap_steps: int = option(5_000, "learner steps between opponent draws")
+    window: int = option(10, "how many of the latest snapshots the pool keeps")
+    play_latest_ratio: float = option(0.5, "chance that a draw makes the current policy the opponent")
+    random_ratio: float = option(0.0, "chance that a draw makes the random team the opponent (uniform actions; before "
+                                 "play_latest_ratio's draw): easy games that reach goals early in training",
+                                 low=0.0, high=1.0)
+    scripted_ratio: float = option(0.0, "chance that a draw makes the scripted team the opponent (the tournament's "
+                                   "heuristic striker and goalkeeper, acting in each env copy; after random_ratio's "
+                                   "draw, before play_latest_ratio's): a fixed, stronger opponent to learn to beat",
+                                   low=0.0, high=1.0)
+    initial_elo: float = option(1200.0, "the learner's Elo rating at the start (ML-Agents' default)")
+    elo_k: float = option(1.0, "Elo change per game: elo_k x (result - expected); ML-Agents moves it by the "
+                          "bare difference, 1", low=0.0, low_open=True)
+    curriculum_advance: float = option(0.0, "kickoff curriculum: the ball starts this many metres towards the opponent "
+                                       "goal (0: off; at most 13), moving back to the centre", low=0.0, high=13.0)
+    curriculum_steps: int = option(1_000_000, "env steps over which the curriculum's kickoff ball moves back to the "
+                                   "centre", low=1)
+    curriculum_stages: int = option(8, "steps of the curriculum's staircase (the ball moves back in this many stages)",
+                                    low=1)
+    curriculum_striker: bool = option(False, "kickoff curriculum: the learner's striker moves forward with the ball "
+                                      "(the attack starts near the goal, not only the ball)")
+    demo_games: int = option(0, "soccer (PPO, A2C, MADDPG, MAAC): before training, behaviour-clone the scripted team from this many "
+                             "games of it (0: off; a warm start, see baselines.common.demonstrations)", low=0)
+    demo_noise: float = option(0.2, "demonstrations: chance that a scripted player's executed action is random (its "
+                               "label stays its own; DART's noise injection)", low=0.0, high=1.0)
+    demo_epochs: int = option(30, "demonstrations: passes of behaviour cloning over them", low=1)
+    demo_critic_steps: int = option(50_000, "demonstrations, MADDPG/MAAC: env steps from the start in which the cloned "
+                                    "actors act and only the critics learn (an untrained critic's gradient would "
+                                    "undo the clone before it knows the clone's values)", low=0)
+    demo_bc_weight: float = option(1.0, "demonstrations: weight of the demonstrations' negative log-likelihood in "
+                                   "the policies' (PPO, A2C: every gradient step) or actors' (MADDPG, MAAC) loss "
+                                   "throughout training (DAPG, TD3+BC; keeps them near the clone while the learner's "
+                                   "own gradient improves them; 0: off)", low=0.0)
+    demo_value: bool = option(False, "demonstrations, PPO/A2C: also fit the value network to their discounted "
+                              "returns (the run's rewards and gamma), so the critic starts knowing the clone's games")
+
+    @property
+    def saved(self) -> bool:
+        """Whether a run's configs record these settings (self-play or a curriculum is on)."""
+        return bool(self.self_play or self.curriculum_advance or self.demo_games)
+
+    def __post_init__(self):
+        validate(self)
+        if min(self.save_steps, self.swap_steps, self.window) < 1:
+            raise ValueError("save_steps, swap_steps and window must be >= 1")
+        if not 0.0 <= self.play_latest_ratio <= 1.0:
+            raise ValueError(f"play_latest_ratio must be in [0, 1], got {self.play_latest_ratio}")
+        if self.random_ratio + self.scripted_ratio > 1.0:
+            raise ValueError(f"random_ratio + scripted_ratio must be at most 1, got {self.random_ratio} + "
+                             f"{self.scripted_ratio}")
 
 
 #: A run name is one path component: no separators, no '..', nothing hidden.
@@ -401,6 +466,68 @@ def sb3_memory(config, dims: EnvDims) -> list[tuple[str, int]]:
              4 * dims.models * weights * FLOAT)]
 
 
+# The SB3 learners' hyperparameters are defined here, beside their memory estimate and without
+# torch, so that the command line lists them without importing the learners (``baselines.ppo``
+# and ``baselines.a2c`` export them).
+@dataclasses.dataclass
+class PPOConfig:
+    """PPO hyperparameters (SB3 names and defaults)."""
+
+    learning_rate: float = option(3e-4, "Adam step size", low=0.0, low_open=True)
+    n_steps: int = option(2048, "env steps per slot between updates", low=1)
+    batch_size: int = option(64, "minibatch size (SB3 needs at least 2)", low=2)
+    n_epochs: int = option(10, "passes over each rollout", low=1)
+    gamma: float = option(0.99, "discount factor", low=0.0, high=1.0)
+    gae_lambda: float = option(0.95, "GAE lambda", low=0.0, high=1.0)
+    clip_range: float = option(0.2, "policy ratio clipping", low=0.0, low_open=True)
+    ent_coef: float = option(0.0, "entropy bonus weight", low=0.0)
+    vf_coef: float = option(0.5, "value loss weight", low=0.0)
+    max_grad_norm: float = option(0.5, "gradient clipping norm", low=0.0, low_open=True)
+    net_arch: str = option("64,64", "hidden layer sizes of the policy and value networks")
+
+    STRUCTURE = ("net_arch",)
+
+    def __post_init__(self):
+        validate(self)
+        parse_sizes("net_arch", self.net_arch)
+
+    def check(self, dims: EnvDims) -> None:
+        """SB3's PPO normalises advantages over a rollout: each model's holds more than one step."""
+        slots = dims.copies * dims.n_agents // dims.models
+        if self.n_steps * slots < 2:
+            raise ValueError(f"n_steps x n_envs must be more than 1 for each PPO model (it normalises advantages "
+                             f"over its rollout): n_steps {self.n_steps} x n_envs {dims.copies} in "
+                             f"{'independent' if dims.models > 1 else 'shared'} mode")
+
+    def memory(self, dims: EnvDims) -> list[tuple[str, int]]:
+        return sb3_memory(self, dims)
+
+
+@dataclasses.dataclass
+class A2CConfig:
+    """A2C hyperparameters (SB3 names and defaults)."""
+
+    learning_rate: float = option(7e-4, "RMSprop step size", low=0.0, low_open=True)
+    n_steps: int = option(5, "env steps per slot between updates", low=1)
+    gamma: float = option(0.99, "discount factor", low=0.0, high=1.0)
+    gae_lambda: float = option(1.0, "GAE lambda (1: plain n-step returns)", low=0.0, high=1.0)
+    ent_coef: float = option(0.0, "entropy bonus weight", low=0.0)
+    vf_coef: float = option(0.5, "value loss weight", low=0.0)
+    max_grad_norm: float = option(0.5, "gradient clipping norm", low=0.0, low_open=True)
+    use_rms_prop: bool = option(True, "RMSprop (as the paper) instead of Adam")
+    normalize_advantage: bool = option(False, "normalise advantages per update")
+    net_arch: str = option("64,64", "hidden layer sizes of the policy and value networks")
+
+    STRUCTURE = ("net_arch", "use_rms_prop")
+
+    def __post_init__(self):
+        validate(self)
+        parse_sizes("net_arch", self.net_arch)
+
+    def memory(self, dims: EnvDims) -> list[tuple[str, int]]:
+        return sb3_memory(self, dims)
+
+
 def onpolicy_memory(config, dims: EnvDims, actors: int | None = None) -> list[tuple[str, int]]:
     """An on-policy learner's (MAPPO, HAPPO, HATRPO) rollout storage and networks: ``actors``
     actors (default: one per agent) and a centralised critic of ``hidden``."""
@@ -410,6 +537,268 @@ def onpolicy_memory(config, dims: EnvDims, actors: int | None = None) -> list[tu
         max(dims.state_dim, dims.obs_dim), hidden, 1)
     return [rollout_bytes(config.n_steps, dims.copies * dims.n_agents, dims),
             (f"hidden {config.hidden} (the actors of {actors} agent(s) and the critic)", 4 * weights * FLOAT)]
+
+
+# The package's own learners' hyperparameters, with their families' shared ones
+# (``baselines.common.offpolicy`` and ``baselines.common.onpolicy`` export those, and each
+# algorithm module its own config): defined here, without torch, for the command line.
+
+#: MQF's action bases (:class:`~baselines.common.basis.ActionBasis`)
+BASES = ("legendre", "polynomial", "fourier")
+
+
+@dataclasses.dataclass
+class OffPolicyBase:
+    """Hyperparameters every off-policy learner has (each learner's config adds its own and may
+    set other defaults)."""
+
+    learning_starts: int = option(1_000, "env steps (of each copy) of uniformly random actions before learning", low=0)
+    gamma: float = option(0.99, "discount factor", low=0.0, high=1.0)
+    tau: float = option(0.005, "soft target update rate", low=0.0, high=1.0, low_open=True)
+    batch_size: int = option(256, "joint transitions per update", low=1)
+    buffer_size: int = option(1_000_000, "joint transitions kept", low=1)
+    hidden: str = option("64,64", "hidden layer sizes of the networks")
+    grad_clip: float = option(10.0, "gradient norm clipping", low=0.0, low_open=True)
+    updates_per_step: int = option(1, "gradient updates per env step (of all copies together)", low=1)
+    reward_scale: float = option(1.0, "rewards are multiplied by this before they are stored (logged returns are not)",
+                                 low=0.0, low_open=True)
+
+    #: Fields the networks' shapes depend on: a resumed run cannot change them.
+    STRUCTURE = ("hidden", "buffer_size")
+
+    def __post_init__(self):
+        validate(self)
+        parse_sizes("hidden", self.hidden)
+
+
+@dataclasses.dataclass
+class OffPolicyConfig(OffPolicyBase):
+    """The off-policy hyperparameters of learners with deterministic greedy actions and Gaussian
+    exploration noise (MADDPG, MQF)."""
+
+    noise_start: float = option(0.2, "exploration noise std at the start (actions in [-1, 1])", low=0.0)
+    noise_end: float = option(0.05, "exploration noise std after annealing", low=0.0)
+    noise_anneal_steps: int = option(100_000, "env steps over which the noise std is annealed linearly", low=1)
+
+
+#: what MADDPG's critics read besides the joint action
+CRITIC_INPUTS = ("auto", "state", "obs")
+
+
+@dataclasses.dataclass
+class MADDPGConfig(OffPolicyConfig):
+    """MADDPG hyperparameters (the shared off-policy ones, with FACMAC's defaults, and its own)."""
+
+    actor_lr: float = option(1e-3, "Adam step size of the actors", low=0.0, low_open=True)
+    critic_lr: float = option(1e-3, "Adam step size of the critics", low=0.0, low_open=True)
+    tau: float = option(0.001, "soft target update rate", low=0.0, high=1.0, low_open=True)
+    batch_size: int = option(100, "joint transitions per update", low=1)
+    grad_clip: float = option(0.5, "gradient norm clipping", low=0.0, low_open=True)
+    critic_input: str = option("auto", "what the critics see besides the joint action: state, obs, or auto "
+                               "(state when the env has one)", choices=CRITIC_INPUTS)
+
+    STRUCTURE = OffPolicyConfig.STRUCTURE + ("critic_input",)
+
+    def memory(self, dims) -> list[tuple[str, int]]:
+        """What the replay buffer, a batch and the networks need at least (refused if over the machine's)."""
+        return replay_bytes(self, dims)
+
+
+#: how MQF mixes the agents' Q-values into the team's
+MIXERS = ("vdn", "qmix", "none")
+
+
+@dataclasses.dataclass
+class MQFConfig(OffPolicyConfig):
+    """MQF / IQF hyperparameters (the shared off-policy ones and its own)."""
+
+    basis: str = option("legendre", "action basis: legendre, polynomial or fourier", choices=BASES)
+    rank: int = option(3, "total degree of the basis", low=0)
+    n_samples: int = option(1000, "uniformly sampled actions scored for each greedy choice", low=1)
+    precomputed: int = option(100_000, "uniform actions whose basis values are computed once; each greedy choice "
+                              "scores n_samples of them drawn at random (0: fresh actions every time)", low=0)
+    target_sample_sets: int = option(8, "independent draws of n_samples actions for the bootstrap targets of one "
+                                     "batch, each shared by an equal share of its (state, agent) rows (acting "
+                                     "draws per state); the official code draws per state, 40x slower here", low=1)
+    coefficient_scaling: float = option(2.0, "the coefficient of basis term alpha is divided by |alpha|^this "
+                                        "(0: no scaling)", low=0.0)
+    mixer: str = option("vdn", "'vdn': sum the agents' Q into the team's; 'qmix': QMIX's monotonic mixing network on "
+                               "the global state; 'none': independent (IQF)", choices=MIXERS)
+    mixing_embed: int = option(32, "qmix: width of the mixing layer (PyMARL's mixing_embed_dim)", low=1)
+    hypernet_embed: int = option(64, "qmix: hidden width of the hypernetworks (PyMARL's hypernet_embed)", low=1)
+    lr: float = option(1e-3, "Adam step size", low=0.0, low_open=True)
+    double_q: bool = option(True, "the bootstrap's next action chosen by the online Q-functionals, valued by the "
+                                  "target's (PyMARL's double_q: True for QMIX, VDN and IQL alike)")
+
+    STRUCTURE = OffPolicyConfig.STRUCTURE + ("basis", "rank", "mixer", "precomputed", "mixing_embed", "hypernet_embed")
+
+    def __post_init__(self):
+        super().__post_init__()
+        if self.precomputed and self.precomputed < self.n_samples:
+            raise ValueError(f"precomputed ({self.precomputed}) must be 0 or at least n_samples ({self.n_samples})")
+
+    def check(self, dims) -> None:
+        """MQF scores sampled actions of a box: an env with discrete actions is refused up front."""
+        if dims.discrete:
+            raise TypeError(f"MQF is for Box actions; the env's action space is {dims.action_space}")
+
+    def memory(self, dims) -> list[tuple[str, int]]:
+        """The replay buffer, a batch and the networks (:func:`replay_bytes`), and MQF's own: the
+        coefficient nets' output of one coefficient per basis term (``rank``), the precomputed
+        basis table, and the scores of ``n_samples`` actions per (state, agent) row."""
+        terms = math.comb(dims.act_dim + self.rank, self.rank)  # multi-indices of total degree <= rank
+        hidden = parse_sizes("hidden", self.hidden)
+        rows = max(self.batch_size, dims.copies) * dims.n_agents
+        fresh = 0 if self.precomputed else dims.copies * dims.n_agents * self.n_samples * (dims.act_dim + terms)
+        qmix = 0
+        if self.mixer == "qmix":  # QMIX's hypernetworks: state -> mixing weights of every agent
+            e, m = self.hypernet_embed, self.mixing_embed
+            qmix = (dims.state_dim + 1) * e * 2 + (e + 1) * (dims.n_agents * m + m) + (dims.state_dim + 1) * m * 2
+        return replay_bytes(self, dims) + [
+            (f"mixing_embed {self.mixing_embed} and hypernet_embed {self.hypernet_embed} (QMIX's mixer)",
+             5 * qmix * FLOAT),
+            (f"rank {self.rank} ({terms} basis terms of {dims.act_dim} action dimensions: each agent's "
+             "coefficient network)", 5 * dims.n_agents * (hidden[-1] + 1) * terms * FLOAT + terms * dims.act_dim * 8),
+            (f"precomputed {self.precomputed} (the basis table of {self.precomputed} actions x {terms} terms)",
+             self.precomputed * (dims.act_dim + terms) * FLOAT),
+            (f"n_samples {self.n_samples} (the scores of {self.n_samples} sampled actions for each of {rows} "
+             "(state, agent) rows)", rows * self.n_samples * FLOAT + fresh * FLOAT),
+        ]
+
+
+@dataclasses.dataclass
+class MAACConfig(OffPolicyBase):
+    """MAAC hyperparameters (the official code's defaults; see the module docstring)."""
+
+    learning_starts: int = option(256, "env steps (of each copy) of uniformly random actions before learning", low=0)
+    tau: float = option(0.001, "soft target update rate", low=0.0, high=1.0, low_open=True)
+    batch_size: int = option(1024, "joint transitions per update", low=1)
+    hidden: str = option("128,128", "hidden layer sizes of the actors")
+    grad_clip: float = option(0.5, "gradient norm clipping of each agent's actor", low=0.0, low_open=True)
+    updates_per_step: int = option(4, "gradient updates per update round (every update_every env steps)", low=1)
+    update_every: int = option(100, "env steps (all copies together) between two update rounds", low=1)
+    actor_lr: float = option(1e-3, "Adam step size of the actors", low=0.0, low_open=True)
+    critic_lr: float = option(1e-3, "Adam step size of the critics", low=0.0, low_open=True)
+    critic_hidden: int = option(128, "width of the critics' encoders, attention and heads", low=1)
+    attend_heads: int = option(4, "attention heads (critic_hidden must be a multiple)", low=1)
+    alpha: float = option(0.01, "entropy temperature (the official 1 / reward_scale with its reward_scale 100)",
+                          low=0.0)
+    critic_weight_decay: float = option(1e-3, "Adam weight decay of the critics", low=0.0)
+    critic_grad_clip: float = option(10.0, "the critics' gradient norm is clipped at this times the number of agents",
+                                     low=0.0, low_open=True)
+    attention_penalty: float = option(1e-3, "weight of the attention logits' mean square in the critic loss", low=0.0)
+    logit_penalty: float = option(1e-3, "weight of the discrete actors' logits' mean square", low=0.0)
+    baseline_samples: int = option(4, "continuous actions: samples of an agent's policy for its baseline", low=1)
+    norm_inputs: bool = option(True, "normalise the networks' inputs as BatchNorm1d(affine=False)")
+
+    STRUCTURE = OffPolicyBase.STRUCTURE + ("critic_hidden", "attend_heads", "norm_inputs")
+
+    def __post_init__(self):
+        super().__post_init__()
+        if self.critic_hidden % self.attend_heads:
+            raise ValueError(f"critic_hidden ({self.critic_hidden}) must be a multiple of attend_heads "
+                             f"({self.attend_heads})")
+
+    def memory(self, dims) -> list[tuple[str, int]]:
+        """The replay buffer, a batch and the actors (:func:`replay_bytes`), and the attention
+        critic's: each agent's encoders and head, the shared attention, the sampled baselines."""
+        n, h = dims.n_agents, self.critic_hidden
+        critic = n * (2 * dims.obs_dim + dims.act_dim + 3 * h) * h + 3 * h * h
+        return replay_bytes(self, dims) + [
+            (f"critic_hidden {h} (the attention critic of {n} agents)", 5 * critic * FLOAT),
+            (f"baseline_samples {self.baseline_samples} (sampled actions of {self.batch_size} x {n} rows)",
+             self.baseline_samples * self.batch_size * n * (dims.act_dim + h) * FLOAT),
+        ]
+
+
+@dataclasses.dataclass
+class OnPolicyBase:
+    """Hyperparameters every on-policy learner has (HARL's MaMuJoCo defaults; module docstring)."""
+
+    n_steps: int = option(200, "env steps of each copy per rollout (HARL's episode_length)", low=1)
+    gamma: float = option(0.99, "discount factor", low=0.0, high=1.0)
+    gae_lambda: float = option(0.95, "GAE lambda", low=0.0, high=1.0)
+    lr: float = option(5e-4, "Adam step size of the actors", low=0.0, low_open=True)
+    critic_lr: float = option(5e-4, "Adam step size of the critic", low=0.0, low_open=True)
+    opti_eps: float = option(1e-5, "Adam epsilon", low=0.0, low_open=True)
+    hidden: str = option("128,128,128", "hidden layer sizes of the actors and the critic")
+    critic_epochs: int = option(5, "passes over the rollout for the critic", low=1)
+    critic_minibatches: int = option(1, "minibatches per critic pass", low=1)
+    clip_param: float = option(0.2, "clip range of the policy ratio (PPO) and of the value change", low=0.0,
+                               low_open=True)
+    clip_value_loss: bool = option(True, "clip the value change around the rollout's values (HARL's default)")
+    huber_delta: float = option(10.0, "Huber loss threshold of the value loss (0: squared error)", low=0.0)
+    value_loss_coef: float = option(1.0, "weight of the value loss", low=0.0, low_open=True)
+    max_grad_norm: float = option(10.0, "gradient norm clipping, each agent's actor and the critic", low=0.0,
+                                  low_open=True)
+    value_norm: bool = option(True, "normalise the critic's targets by running statistics (HARL's ValueNorm)")
+    std_x_coef: float = option(1.0, "Gaussian std = sigmoid(param / std_x_coef) * std_y_coef (param starts at "
+                                    "std_x_coef)", low=0.0, low_open=True)
+    std_y_coef: float = option(0.5, "the largest Gaussian std", low=0.0, low_open=True)
+    entropy_coef: float = option(0.0, "weight of the policies' entropy bonus", low=0.0)
+    feature_norm: bool = option(True, "LayerNorm the networks' inputs (HARL's use_feature_normalization; it drops "
+                                      "each input vector's mean and scale, which matters for inputs of a few numbers)")
+    fixed_order: bool = option(False, "update the agents in a fixed order instead of a new random permutation")
+    learning_starts: int = option(0, "env steps (of each copy) of uniformly random actions before the policies act",
+                                  low=0)
+    reward_scale: float = option(1.0, "rewards are multiplied by this before they are stored (logged returns are not)",
+                                 low=0.0, low_open=True)
+
+    #: Fields the networks' shapes depend on: a resumed run cannot change them.
+    STRUCTURE = ("hidden", "n_steps", "feature_norm")
+
+    def __post_init__(self):
+        validate(self)
+        parse_sizes("hidden", self.hidden)
+
+
+@dataclasses.dataclass
+class MAPPOConfig(OnPolicyBase):
+    """MAPPO hyperparameters (HARL's MaMuJoCo defaults)."""
+
+    clip_param: float = option(0.1, "clip range of the policy ratio and of the value change", low=0.0,
+                               low_open=True)
+    ppo_epochs: int = option(5, "passes over the rollout for the actors", low=1)
+    actor_minibatches: int = option(1, "minibatches per actor pass", low=1)
+    share_actor: bool = option(False, "one actor for all agents (HARL's MaMuJoCo MAPPO shares it)")
+
+    STRUCTURE = OnPolicyBase.STRUCTURE + ("share_actor",)
+
+    def memory(self, dims) -> list[tuple[str, int]]:
+        """The rollout storage and the networks (refused if over the machine's memory)."""
+        return onpolicy_memory(self, dims, actors=1 if self.share_actor else None)
+
+
+@dataclasses.dataclass
+class HAPPOConfig(OnPolicyBase):
+    """HAPPO hyperparameters (HARL's MaMuJoCo defaults)."""
+
+    clip_param: float = option(0.1, "clip range of the policy ratio and of the value change", low=0.0,
+                               low_open=True)
+    ppo_epochs: int = option(5, "passes over the rollout for each agent's actor", low=1)
+    actor_minibatches: int = option(1, "minibatches per actor pass", low=1)
+
+    def memory(self, dims) -> list[tuple[str, int]]:
+        """The rollout storage and the networks (refused if over the machine's memory)."""
+        return onpolicy_memory(self, dims)
+
+
+@dataclasses.dataclass
+class HATRPOConfig(OnPolicyBase):
+    """HATRPO hyperparameters (HARL's MaMuJoCo defaults)."""
+
+    kl_threshold: float = option(0.005, "trust region: the largest mean KL of a step (delta)", low=0.0, low_open=True)
+    ls_steps: int = option(10, "line search: step fractions tried", low=1)
+    backtrack_coeff: float = option(0.8, "line search: each try shrinks the step by this", low=0.0, high=1.0,
+                                    low_open=True, high_open=True)
+    accept_ratio: float = option(0.5, "line search: the least improvement, as a fraction of the expected one",
+                                 low=0.0)
+    cg_iterations: int = option(10, "conjugate-gradient iterations", low=1)
+    cg_damping: float = option(0.1, "damping added to the Fisher matrix", low=0.0)
+
+    def memory(self, dims) -> list[tuple[str, int]]:
+        """The rollout storage and the networks (refused if over the machine's memory)."""
+        return onpolicy_memory(self, dims)
 
 
 def check_memory(items, limit: int | None = None) -> None:

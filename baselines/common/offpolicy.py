@@ -1,53 +1,18 @@
-"""The off-policy learners' family (MADDPG, MQF, MAAC): their config and the half of the learner
-protocol (:mod:`baselines.common.learner`) they share — a joint replay buffer filled at every env
-step, Gaussian exploration noise annealed over env steps, ``updates_per_step`` gradient steps per
-step, and the demonstration loss of a warm-started actor.
+"""The off-policy learners' family (MADDPG, MQF, MAAC): their config (defined in
+:mod:`baselines.common.config`, exported here) and the half of the learner protocol
+(:mod:`baselines.common.learner`) they share — a joint replay buffer filled at every env step,
+Gaussian exploration noise annealed over env steps, ``updates_per_step`` gradient steps per step,
+and the demonstration loss of a warm-started actor.
 """
 
 from __future__ import annotations
-
-import dataclasses
 
 import numpy as np
 import torch
 
 from baselines.common.buffers import JointReplayBuffer
-from baselines.common.config import option, parse_sizes, validate
+from baselines.common.config import OffPolicyBase, OffPolicyConfig  # noqa: F401 (defined with the other configs)
 from baselines.common.learner import Learner, LearnerSpec
-
-
-@dataclasses.dataclass
-class OffPolicyBase:
-    """Hyperparameters every off-policy learner has (each learner's config adds its own and may
-    set other defaults)."""
-
-    learning_starts: int = option(1_000, "env steps (of each copy) of uniformly random actions before learning", low=0)
-    gamma: float = option(0.99, "discount factor", low=0.0, high=1.0)
-    tau: float = option(0.005, "soft target update rate", low=0.0, high=1.0, low_open=True)
-    batch_size: int = option(256, "joint transitions per update", low=1)
-    buffer_size: int = option(1_000_000, "joint transitions kept", low=1)
-    hidden: str = option("64,64", "hidden layer sizes of the networks")
-    grad_clip: float = option(10.0, "gradient norm clipping", low=0.0, low_open=True)
-    updates_per_step: int = option(1, "gradient updates per env step (of all copies together)", low=1)
-    reward_scale: float = option(1.0, "rewards are multiplied by this before they are stored (logged returns are not)",
-                                 low=0.0, low_open=True)
-
-    #: Fields the networks' shapes depend on: a resumed run cannot change them.
-    STRUCTURE = ("hidden", "buffer_size")
-
-    def __post_init__(self):
-        validate(self)
-        parse_sizes("hidden", self.hidden)
-
-
-@dataclasses.dataclass
-class OffPolicyConfig(OffPolicyBase):
-    """The off-policy hyperparameters of learners with deterministic greedy actions and Gaussian
-    exploration noise (MADDPG, MQF)."""
-
-    noise_start: float = option(0.2, "exploration noise std at the start (actions in [-1, 1])", low=0.0)
-    noise_end: float = option(0.05, "exploration noise std after annealing", low=0.0)
-    noise_anneal_steps: int = option(100_000, "env steps over which the noise std is annealed linearly", low=1)
 
 
 class OffPolicyLearner(Learner):

@@ -1,6 +1,6 @@
-"""What the on-policy heterogeneous-agent learners (MAPPO, HAPPO, HATRPO) share: their config,
-the rollout storage with GAE over env copies and agents, value normalisation, per-agent actors
-and the centralised critic ``V(s)``.
+"""What the on-policy heterogeneous-agent learners (MAPPO, HAPPO, HATRPO) share: their config
+(defined in :mod:`baselines.common.config`, exported here), the rollout storage with GAE over env
+copies and agents, value normalisation, per-agent actors and the centralised critic ``V(s)``.
 
 They follow the learner protocol (:mod:`baselines.common.learner`) as the off-policy family's
 sibling, and run in the same loop (:mod:`baselines.common.loop`) under the run driver, so a run
@@ -62,58 +62,16 @@ value normalisation, ``std_x_coef`` 1 and ``std_y_coef`` 0.5, no entropy bonus. 
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
 import torch
 from torch.nn import functional as F
 
-from baselines.common.config import option, parse_sizes, validate
+from baselines.common.config import OnPolicyBase  # noqa: F401 (defined with the other configs)
 from baselines.common.learner import Learner, LearnerSpec
 from baselines.common.nets import AgentMLP
 from baselines.common.rollout import RolloutStorage, ValueNorm, gae
-
-
-@dataclasses.dataclass
-class OnPolicyBase:
-    """Hyperparameters every on-policy learner has (HARL's MaMuJoCo defaults; module docstring)."""
-
-    n_steps: int = option(200, "env steps of each copy per rollout (HARL's episode_length)", low=1)
-    gamma: float = option(0.99, "discount factor", low=0.0, high=1.0)
-    gae_lambda: float = option(0.95, "GAE lambda", low=0.0, high=1.0)
-    lr: float = option(5e-4, "Adam step size of the actors", low=0.0, low_open=True)
-    critic_lr: float = option(5e-4, "Adam step size of the critic", low=0.0, low_open=True)
-    opti_eps: float = option(1e-5, "Adam epsilon", low=0.0, low_open=True)
-    hidden: str = option("128,128,128", "hidden layer sizes of the actors and the critic")
-    critic_epochs: int = option(5, "passes over the rollout for the critic", low=1)
-    critic_minibatches: int = option(1, "minibatches per critic pass", low=1)
-    clip_param: float = option(0.2, "clip range of the policy ratio (PPO) and of the value change", low=0.0,
-                               low_open=True)
-    clip_value_loss: bool = option(True, "clip the value change around the rollout's values (HARL's default)")
-    huber_delta: float = option(10.0, "Huber loss threshold of the value loss (0: squared error)", low=0.0)
-    value_loss_coef: float = option(1.0, "weight of the value loss", low=0.0, low_open=True)
-    max_grad_norm: float = option(10.0, "gradient norm clipping, each agent's actor and the critic", low=0.0,
-                                  low_open=True)
-    value_norm: bool = option(True, "normalise the critic's targets by running statistics (HARL's ValueNorm)")
-    std_x_coef: float = option(1.0, "Gaussian std = sigmoid(param / std_x_coef) * std_y_coef (param starts at "
-                                    "std_x_coef)", low=0.0, low_open=True)
-    std_y_coef: float = option(0.5, "the largest Gaussian std", low=0.0, low_open=True)
-    entropy_coef: float = option(0.0, "weight of the policies' entropy bonus", low=0.0)
-    feature_norm: bool = option(True, "LayerNorm the networks' inputs (HARL's use_feature_normalization; it drops "
-                                      "each input vector's mean and scale, which matters for inputs of a few numbers)")
-    fixed_order: bool = option(False, "update the agents in a fixed order instead of a new random permutation")
-    learning_starts: int = option(0, "env steps (of each copy) of uniformly random actions before the policies act",
-                                  low=0)
-    reward_scale: float = option(1.0, "rewards are multiplied by this before they are stored (logged returns are not)",
-                                 low=0.0, low_open=True)
-
-    #: Fields the networks' shapes depend on: a resumed run cannot change them.
-    STRUCTURE = ("hidden", "n_steps", "feature_norm")
-
-    def __post_init__(self):
-        validate(self)
-        parse_sizes("hidden", self.hidden)
 
 
 class OnPolicyLearner(Learner):

@@ -33,7 +33,6 @@ observation, ``processes=False`` only).
 from __future__ import annotations
 
 import copy
-import dataclasses
 import functools
 from collections import deque
 from collections.abc import Callable
@@ -49,67 +48,8 @@ from stable_baselines3.common.distributions import (
 )
 from stable_baselines3.common.policies import ActorCriticPolicy
 
-from baselines.common.config import option, validate
+from baselines.common.config import SelfPlayConfig  # defined with the other configs, which import no torch
 from baselines.common.training import LEARNER_TEAM
-
-
-@dataclasses.dataclass
-class SelfPlayConfig:
-    """Soccer twos training settings: self-play, and the kickoff curriculum
-    (:class:`~baselines.common.curriculum.KickoffCurriculum`)."""
-
-    self_play: bool = option(False, "soccer: train the blue team against a pool of its own snapshots")
-    save_steps: int = option(20_000, "learner steps (all its slots) between snapshots added to the pool")
-    swap_steps: int = option(5_000, "learner steps between opponent draws")
-    window: int = option(10, "how many of the latest snapshots the pool keeps")
-    play_latest_ratio: float = option(0.5, "chance that a draw makes the current policy the opponent")
-    random_ratio: float = option(0.0, "chance that a draw makes the random team the opponent (uniform actions; before "
-                                 "play_latest_ratio's draw): easy games that reach goals early in training",
-                                 low=0.0, high=1.0)
-    scripted_ratio: float = option(0.0, "chance that a draw makes the scripted team the opponent (the tournament's "
-                                   "heuristic striker and goalkeeper, acting in each env copy; after random_ratio's "
-                                   "draw, before play_latest_ratio's): a fixed, stronger opponent to learn to beat",
-                                   low=0.0, high=1.0)
-    initial_elo: float = option(1200.0, "the learner's Elo rating at the start (ML-Agents' default)")
-    elo_k: float = option(1.0, "Elo change per game: elo_k x (result - expected); ML-Agents moves it by the "
-                          "bare difference, 1", low=0.0, low_open=True)
-    curriculum_advance: float = option(0.0, "kickoff curriculum: the ball starts this many metres towards the opponent "
-                                       "goal (0: off; at most 13), moving back to the centre", low=0.0, high=13.0)
-    curriculum_steps: int = option(1_000_000, "env steps over which the curriculum's kickoff ball moves back to the "
-                                   "centre", low=1)
-    curriculum_stages: int = option(8, "steps of the curriculum's staircase (the ball moves back in this many stages)",
-                                    low=1)
-    curriculum_striker: bool = option(False, "kickoff curriculum: the learner's striker moves forward with the ball "
-                                      "(the attack starts near the goal, not only the ball)")
-    demo_games: int = option(0, "soccer (PPO, A2C, MADDPG, MAAC): before training, behaviour-clone the scripted team from this many "
-                             "games of it (0: off; a warm start, see baselines.common.demonstrations)", low=0)
-    demo_noise: float = option(0.2, "demonstrations: chance that a scripted player's executed action is random (its "
-                               "label stays its own; DART's noise injection)", low=0.0, high=1.0)
-    demo_epochs: int = option(30, "demonstrations: passes of behaviour cloning over them", low=1)
-    demo_critic_steps: int = option(50_000, "demonstrations, MADDPG/MAAC: env steps from the start in which the cloned "
-                                    "actors act and only the critics learn (an untrained critic's gradient would "
-                                    "undo the clone before it knows the clone's values)", low=0)
-    demo_bc_weight: float = option(1.0, "demonstrations: weight of the demonstrations' negative log-likelihood in "
-                                   "the policies' (PPO, A2C: every gradient step) or actors' (MADDPG, MAAC) loss "
-                                   "throughout training (DAPG, TD3+BC; keeps them near the clone while the learner's "
-                                   "own gradient improves them; 0: off)", low=0.0)
-    demo_value: bool = option(False, "demonstrations, PPO/A2C: also fit the value network to their discounted "
-                              "returns (the run's rewards and gamma), so the critic starts knowing the clone's games")
-
-    @property
-    def saved(self) -> bool:
-        """Whether a run's configs record these settings (self-play or a curriculum is on)."""
-        return bool(self.self_play or self.curriculum_advance or self.demo_games)
-
-    def __post_init__(self):
-        validate(self)
-        if min(self.save_steps, self.swap_steps, self.window) < 1:
-            raise ValueError("save_steps, swap_steps and window must be >= 1")
-        if not 0.0 <= self.play_latest_ratio <= 1.0:
-            raise ValueError(f"play_latest_ratio must be in [0, 1], got {self.play_latest_ratio}")
-        if self.random_ratio + self.scripted_ratio > 1.0:
-            raise ValueError(f"random_ratio + scripted_ratio must be at most 1, got {self.random_ratio} + "
-                             f"{self.scripted_ratio}")
 
 
 #: ``OpponentPool.current`` while the random team is the opponent

@@ -21,6 +21,7 @@ MADDPG, MQF, MAAC = "baselines/maddpg.py", "baselines/mqf.py", "baselines/maac.p
 MIXERS, BASIS = "baselines/common/mixers.py", "baselines/common/basis.py"
 BUFFERS, NETS = "baselines/common/buffers.py", "baselines/common/nets.py"
 DEMOS, OFF = "baselines/common/demonstrations.py", "baselines/common/offpolicy.py"
+CONFIG = "baselines/common/config.py"  # the learners' configs
 
 #: True for the run on the tests as they were before tests/test_offpolicy_updates.py
 BEFORE = False
@@ -132,7 +133,7 @@ MUTATIONS = [
            "next_actions, _ = self.greedy(self.net, next_obs, sets=c.target_sample_sets)",
            "next_actions, _ = self.greedy(self.target, next_obs, sets=c.target_sample_sets)",
            t(("test_mqf_update_by_hand",))),
-    Mutant("mqf-double-q-off-by-default", "mqf_vdn", MQF,
+    Mutant("mqf-double-q-off-by-default", "mqf_vdn", CONFIG,
            "double_q: bool = option(True,", "double_q: bool = option(False,",
            t(("test_double_q_is_the_default_and_older_checkpoints_load_without_it",))),
     Mutant("mqf-double-q-on-for-old-checkpoints", "mqf_vdn", MQF,
