@@ -56,10 +56,30 @@ from gymnasium.utils import seeding
 
 from pz_faultyrobots.arguments import check_int, is_int, shown
 
-__all__ = ["BatchedEnv", "MAX_COPIES", "make_batched"]
+__all__ = ["BATCHED", "BatchedEnv", "MAX_COPIES", "has_batched", "make_batched"]
 
 #: Most copies of one batched env (each copy of the ant holds about 1.2 MB).
 MAX_COPIES = 65536
+
+
+#: The envs with a batched version (full ids) -> the module and class that batch them.
+BATCHED = {
+    "faultyrobots/faulty_ant-v0": ("pz_faultyrobots.ant.batched", "BatchedFaultyAnt"),
+    "faultyrobots/soccer_twos-v0": ("pz_faultyrobots.soccer.batched", "BatchedSoccerTwos"),
+}
+
+
+def has_batched(env_id: str) -> bool:
+    """Whether ``env_id`` (any form ``make`` takes) has a batched version that is installed."""
+    import importlib.util
+
+    from pz_faultyrobots.registration import full_id
+
+    try:
+        entry = BATCHED.get(full_id(env_id))
+    except (TypeError, ValueError):
+        return False
+    return entry is not None and importlib.util.find_spec(entry[0]) is not None
 
 
 def make_batched(env_id: str, num_envs: int = 8, threads: int = 1, **env_kwargs):
@@ -70,17 +90,13 @@ def make_batched(env_id: str, num_envs: int = 8, threads: int = 1, **env_kwargs)
     :mod:`pz_faultyrobots.batched` for the arrays it takes and gives."""
     from pz_faultyrobots.registration import full_id
 
+    import importlib
+
     name = full_id(env_id)
-    if name == "faultyrobots/faulty_ant-v0":
-        from pz_faultyrobots.ant.batched import BatchedFaultyAnt
-
-        return BatchedFaultyAnt(num_envs=num_envs, threads=threads, **env_kwargs)
-    if name == "faultyrobots/soccer_twos-v0":
-        from pz_faultyrobots.soccer.batched import BatchedSoccerTwos
-
-        return BatchedSoccerTwos(num_envs=num_envs, threads=threads, **env_kwargs)
-    raise ValueError(f"{name} has no batched version; batched: faultyrobots/faulty_ant-v0, "
-                     "faultyrobots/soccer_twos-v0")
+    if name not in BATCHED:
+        raise ValueError(f"{name} has no batched version; batched: {', '.join(BATCHED)}")
+    module, cls = BATCHED[name]
+    return getattr(importlib.import_module(module), cls)(num_envs=num_envs, threads=threads, **env_kwargs)
 
 
 def check_seeds(seed, n: int) -> list:

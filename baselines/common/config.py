@@ -121,6 +121,10 @@ class EnvConfig:
     faults: list = option([], "faults of the env from the start, one-line form, e.g. 'dead(leg_1)'")
     n_envs: int = option(4, "env copies (each contributes one slot per agent)", low=1, high=MAX_COPIES)
     processes: bool = option(False, "run each env copy in its own worker process")
+    batched: bool = option(True, "step the copies in one batched env (pz_faultyrobots.make_batched: the same numbers, "
+                           "one call) when the env has one and every agent is a slot; --no-batched: one env per copy")
+    env_threads: int = option(1, "threads stepping the batched copies' physics (MuJoCo releases the GIL: up to one "
+                              "per core)", low=1, high=256)
     agent_indicator: bool = option(False, "append a one-hot agent id to every observation")
 
     def __post_init__(self):

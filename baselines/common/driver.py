@@ -232,14 +232,21 @@ class RunDriver:
         self._returns += np.asarray(rewards, dtype=np.float64).reshape(self.n_copies, self.n_agents)
         self._lengths += 1
         n = self.n_agents
+        batched = hasattr(infos, "values")  # a batched env's SlotInfos: arrays instead of dicts
         if self.team:  # one array of every copy's learner slots' terms
             slots = self._learner_slots
-            parts = [[infos[c * n + i].get(term, 0.0) for term in REWARD_TERMS] for c in range(self.n_copies)
-                     for i in slots]
-            self._terms += np.reshape(parts, (self.n_copies, len(slots), len(REWARD_TERMS))).sum(axis=1)
-        for c in range(self.n_copies):
-            if "reset_info" in infos[c * n]:
-                self._end_episode(c, infos[c * n:(c + 1) * n])
+            if batched:
+                zeros = np.zeros((self.n_copies, n))
+                values = [infos.values(term) for term in REWARD_TERMS]
+                parts = np.stack([zeros if v is None else v for v in values], axis=-1)[:, slots]
+                self._terms += parts.sum(axis=1)
+            else:
+                parts = [[infos[c * n + i].get(term, 0.0) for term in REWARD_TERMS] for c in range(self.n_copies)
+                         for i in slots]
+                self._terms += np.reshape(parts, (self.n_copies, len(slots), len(REWARD_TERMS))).sum(axis=1)
+        ended = infos.ended.tolist() if batched else [c for c in range(self.n_copies) if "reset_info" in infos[c * n]]
+        for c in ended:
+            self._end_episode(c, infos[c * n:(c + 1) * n])
         if losses:
             for key, value in losses.items():
                 self._losses[key].append(value)

@@ -17,7 +17,11 @@ def joint(venv, array) -> np.ndarray:
 
 
 def copy_states(venv, infos) -> np.ndarray:
-    """``(copies, state_dim)``: each copy's ``info["state"]``, read from its first slot."""
+    """``(copies, state_dim)``: each copy's ``info["state"]``, read from its first slot (or, from
+    a batched env's :class:`~pz_faultyrobots.wrappers.sb3.SlotInfos`, its array)."""
+    states = getattr(infos, "states", None)
+    if states is not None:
+        return states.copy()
     return np.stack([infos[c * venv.n_agents]["state"] for c in range(venv.n_copies)])
 
 
@@ -27,6 +31,9 @@ def ended_copies(venv, infos) -> np.ndarray:
     A copy ends when its last agent is done; agents that left earlier are no longer ``done``, so
     the copy's end is read from the ``reset_info`` every slot of a reset copy carries.
     """
+    ended = getattr(infos, "ended", None)  # a batched env's SlotInfos knows without a dict
+    if ended is not None:
+        return ended
     n = venv.n_agents
     return np.array([c for c in range(venv.n_copies) if "reset_info" in infos[c * n]], dtype=int)
 

@@ -104,28 +104,59 @@ class AgentMLP(nn.Module):
                     x = member.norms[k](x)
         return x
 
-    @staticmethod
-    def _stacked_norm(x: torch.Tensor, norms) -> torch.Tensor:
-        weight = torch.stack([norm.weight for norm in norms]).unsqueeze(1)
-        bias = torch.stack([norm.bias for norm in norms]).unsqueeze(1)
-        return torch.addcmul(bias, F.layer_norm(x, x.shape[-1:], eps=norms[0].eps), weight)
+    def _stack(self) -> tuple:
+        """The members' parameters stacked on a leading member axis: ``(input norm, [(weight,
+        bias, norm)] per layer)``, each norm a ``(weight, bias, eps)`` or ``None``."""
+        members = self.members
+
+        def norm(modules):
+            weight = torch.stack([m.weight for m in modules]).unsqueeze(1)
+            bias = torch.stack([m.bias for m in modules]).unsqueeze(1)
+            return weight, bias, modules[0].eps
+
+        first = norm([m.input for m in members]) if self.input_norm else None
+        last = len(members[0].linears) - 1
+        layers = []
+        for k in range(last + 1):
+            weight = torch.stack([m.linears[k].weight for m in members]).transpose(1, 2)
+            bias = torch.stack([m.linears[k].bias for m in members]).unsqueeze(1)
+            layers.append((weight, bias, norm([m.norms[k] for m in members]) if k < last and self.layer_norm else None))
+        return first, layers
+
+    def _stacked(self) -> tuple:
+        """:meth:`_stack`, built anew where gradients flow, else kept until a parameter changes
+        (an optimiser step, ``load_state_dict``, a move: each changes a version or an address), so
+        that acting for all agents does not restack them at every env step."""
+        if torch.is_grad_enabled():
+            return self._stack()
+        params = self.__dict__.get("_flat_params")
+        if params is None:
+            params = self.__dict__["_flat_params"] = list(self.parameters())
+        key = tuple((p._version, p.data_ptr()) for p in params)
+        cached = self.__dict__.get("_stack_cache")
+        if cached is None or cached[0] != key:
+            cached = self.__dict__["_stack_cache"] = (key, self._stack())
+        return cached[1]
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         if x.dim() != 3 or x.shape[0] != self.n_members:
             raise ValueError(f"input must be (n_members={self.n_members}, batch, features), got {tuple(x.shape)}")
-        members = self.members
-        if self.input_norm:
-            x = self._stacked_norm(x, [m.input for m in members])
-        last = len(members[0].linears) - 1
-        for k in range(last + 1):
-            weight = torch.stack([m.linears[k].weight for m in members]).transpose(1, 2)
-            bias = torch.stack([m.linears[k].bias for m in members]).unsqueeze(1)
+        first, layers = self._stacked()
+        if first is not None:
+            x = self._apply_norm(x, first)
+        last = len(layers) - 1
+        for k, (weight, bias, norm) in enumerate(layers):
             x = torch.baddbmm(bias, x, weight)
             if k < last:
                 x = self.activation(x)
-                if self.layer_norm:
-                    x = self._stacked_norm(x, [m.norms[k] for m in members])
+                if norm is not None:
+                    x = self._apply_norm(x, norm)
         return x
+
+    @staticmethod
+    def _apply_norm(x: torch.Tensor, norm: tuple) -> torch.Tensor:
+        weight, bias, eps = norm
+        return torch.addcmul(bias, F.layer_norm(x, x.shape[-1:], eps=eps), weight)
 
     def member_parameters(self, i: int) -> list[nn.Parameter]:
         return list(self.members[i].parameters())

@@ -145,9 +145,10 @@ class OnPolicyLearner(Learner):
             out = self.actor.net.forward_member(self._member(agent), obs)
         if not self.continuous:
             return torch.cat([torch.log_softmax(block, dim=-1) for block in out.split(self.branches, dim=-1)], dim=-1)
-        if agent is None:
-            stds = [self._std(p) for p in self.actor.log_std]
-            std = (stds[0].expand(self.n_agents, -1) if self.share_actor else torch.stack(stds)).unsqueeze(1)
+        if agent is None:  # one sigmoid over the stacked parameters: the same numbers as one per agent
+            members = self.actor.log_std
+            std = (self._std(members[0]).expand(self.n_agents, -1) if self.share_actor
+                   else self._std(torch.stack(list(members)))).unsqueeze(1)
         else:
             std = self._std(self.actor.log_std[self._member(agent)])
         return out, std.expand_as(out)

@@ -68,7 +68,7 @@ import gymnasium
 import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import CloudpickleWrapper, VecEnv
 
-__all__ = ["BatchedVecEnv", "PettingZooVecEnv", "SlotLayout", "WorkerError"]
+__all__ = ["BatchedVecEnv", "PettingZooVecEnv", "SlotInfos", "SlotLayout", "WorkerError"]
 
 
 class SlotLayout:
@@ -704,6 +704,52 @@ class PettingZooVecEnv(VecEnv):
         return [runner.env.render() for runner in self.runners]
 
 
+class SlotInfos(Sequence):
+    """The slot infos of one :class:`BatchedVecEnv` step: a sequence of one dict per slot, each
+    the dict :class:`PettingZooVecEnv` gives, built when it is first read (most steps nobody
+    reads most of them); and the step's arrays, for readers that take them whole:
+
+    * ``ended``: the copies whose episode ended in this step (they have already reset);
+    * ``states``: ``(copies, state)`` the copies' states after the step (after a reset);
+      ``terminal_state(c)`` the state copy ``c`` ended in;
+    * ``values(key)``: ``(copies, agents)`` info values of ``key`` as the slot dicts hold them (the
+      last step's for the ended copies), or ``None`` where the env has no such key.
+    """
+
+    def __init__(self, venv, infos: dict, terminations, truncations, states):
+        self.venv, self.infos = venv, infos
+        self.terminations, self.truncations = terminations, truncations
+        self.states = states
+        self.ended = np.flatnonzero(infos["_final"])
+        self._dicts: list[dict | None] = [None] * venv.num_envs
+
+    def __len__(self) -> int:
+        return len(self._dicts)
+
+    def __getitem__(self, index):
+        if isinstance(index, slice):
+            return [self[i] for i in range(*index.indices(len(self)))]
+        i = int(index)
+        if i < 0:
+            i += len(self)
+        info = self._dicts[i]
+        if info is None:
+            info = self._dicts[i] = self.venv._slot_info(self, i)
+        return info
+
+    def terminal_state(self, c: int) -> np.ndarray:
+        return self.infos["final_info"]["state"][c]
+
+    def values(self, key: str) -> np.ndarray | None:
+        value = self.infos.get(key)
+        if value is None or key.startswith("_") or key in ("final_obs", "final_info"):
+            return None
+        if len(self.ended):
+            value = value.copy()
+            value[self.ended] = self.infos["final_info"][key][self.ended]
+        return value
+
+
 class BatchedVecEnv(VecEnv):
     """SB3 ``VecEnv`` over a batched env (:func:`pz_faultyrobots.make_batched`): one slot per
     (copy, agent), laid out, seeded and reported exactly as :class:`PettingZooVecEnv` lays out the
@@ -754,22 +800,35 @@ class BatchedVecEnv(VecEnv):
         out[:, :, :self._width] = observations
         return out.reshape(self.num_envs, -1)
 
-    def _slot_infos(self, infos: dict, copies=None) -> list[list[dict]]:
-        """Per copy, per agent: the info dicts of the copies' agents (``copies``: all)."""
-        keys = [k for k in infos if k not in ("_final", "final_obs", "final_info")]
-        mask = infos.get("fault_mask")
-        values = {k: infos[k].tolist() for k in keys if k != "fault_mask"}
-        chosen = range(self.n_copies) if copies is None else copies
-        out = []
-        for c in chosen:
-            row = []
-            for i in range(self.n_agents):
-                info = {k: v[c][i] for k, v in values.items()}
-                if mask is not None:
-                    info["fault_mask"] = mask[c, i]
-                row.append(info)
-            out.append(row)
-        return out
+    @staticmethod
+    def _info(infos: dict, c: int, i: int) -> dict:
+        """Agent ``i`` of copy ``c``'s info dict from the batched env's info arrays."""
+        info = {}
+        for key, value in infos.items():
+            if key in ("_final", "final_obs", "final_info"):
+                continue
+            info[key] = value[c, i].item() if value.ndim == 2 else value[c, i]
+        return info
+
+    def _slot_info(self, step: SlotInfos, slot: int) -> dict:
+        """Slot ``slot``'s info of ``step``, as :class:`PettingZooVecEnv` gives it."""
+        c, i = divmod(slot, self.n_agents)
+        infos = step.infos
+        if not infos["_final"][c]:
+            info = self._info(infos, c, i)
+            if self.state:
+                info["state"] = step.states[c]
+            return info
+        info = self._info(infos["final_info"], c, i)
+        info.pop("state", None)
+        terminated, truncated = step.terminations[c, i], step.truncations[c, i]
+        info["TimeLimit.truncated"] = bool(truncated and not terminated)
+        info["terminal_observation"] = self._slots(infos["final_obs"][c:c + 1])[i].copy()
+        info["reset_info"] = self._info(infos, c, i)
+        if self.state:
+            info["terminal_state"] = infos["final_info"]["state"][c]
+            info["state"] = step.states[c]
+        return info
 
     # -- VecEnv API ------------------------------------------------------------------------
     def _usable(self) -> None:
@@ -784,13 +843,14 @@ class BatchedVecEnv(VecEnv):
         if any(options):
             raise ValueError("reset options are not supported by a batched env")
         observations, infos = self.batched.reset(seed=seeds)
-        slot_infos = self._slot_infos(infos)
-        if self.state:
-            states = self.batched.state()
-            for c, row in enumerate(slot_infos):
-                for info in row:
+        states = self.batched.state() if self.state else None
+        self.reset_infos = []
+        for c in range(self.n_copies):
+            for i in range(n):
+                info = self._info(infos, c, i)
+                if self.state:
                     info["state"] = states[c]
-        self.reset_infos = [info for row in slot_infos for info in row]
+                self.reset_infos.append(info)
         self._reset_seeds()
         self._reset_options()
         return self._slots(observations)
@@ -806,34 +866,15 @@ class BatchedVecEnv(VecEnv):
             self._actions = actions.reshape(self._shape)
 
     def step_wait(self):
+        """The slots' observations, rewards, dones and infos; the infos are a :class:`SlotInfos`
+        (a sequence of the slots' dicts, each built when it is first read, with the step's arrays
+        beside them for the package's own loop)."""
         self._usable()
         observations, rewards, terminations, truncations, infos = self.batched.step(self._actions)
-        n = self.n_agents
-        done_copies = infos["_final"]
-        dones = (terminations | truncations).reshape(-1)
-        ended = np.flatnonzero(done_copies).tolist()
-        slot_infos = self._slot_infos(infos)
         states = self.batched.state() if self.state else None
-        if ended:
-            final = self._slot_infos(infos["final_info"], ended)
-            final_obs = self._slots(infos["final_obs"]).reshape(self.n_copies, n, -1)
-            final_states = infos["final_info"]["state"]
-            for c, row in zip(ended, final):
-                for i, info in enumerate(row):
-                    info["TimeLimit.truncated"] = bool(truncations[c, i] and not terminations[c, i])
-                    info["terminal_observation"] = final_obs[c, i].copy()
-                    info["reset_info"] = slot_infos[c][i]
-                    if self.state:
-                        info["terminal_state"] = final_states[c]
-                        info["state"] = states[c]
-                slot_infos[c] = row
-        if self.state:
-            for c, row in enumerate(slot_infos):
-                if not done_copies[c]:
-                    for info in row:
-                        info["state"] = states[c]
-        return (self._slots(observations), rewards.reshape(-1).astype(np.float32), dones,
-                [info for row in slot_infos for info in row])
+        step = SlotInfos(self, infos, terminations, truncations, states)
+        return (self._slots(observations), rewards.reshape(-1).astype(np.float32),
+                (terminations | truncations).reshape(-1), step)
 
     def close(self) -> None:
         """Close the batched env. Idempotent."""
