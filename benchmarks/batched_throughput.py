@@ -29,7 +29,6 @@ Usage: ``python benchmarks/batched_throughput.py [--copies 16] [--steps 400] [--
 from __future__ import annotations
 
 import argparse
-import json
 import subprocess
 import sys
 import time
@@ -253,7 +252,6 @@ def main(argv=None):
             "rounds": rounds,
         })
         print(f"wrote {path}")
-    return json.dumps(targets[0][1])
 
 
 if __name__ == "__main__":

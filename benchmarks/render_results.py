@@ -519,7 +519,49 @@ def render_mutation(record: dict) -> str:
     return "\n".join(text)
 
 
+def render_batched_throughput(record: dict) -> str:
+    data, settings = record["data"], record["data"]["settings"]
+    how = (f"{measured(record)}: {settings['copies']} copies of every contender, {settings['steps']} steps of "
+           f"each copy per round (episodes of {settings['episode_steps']}), {settings['rounds']} rounds timing every "
+           "contender once, back to back. Steps/s counts the steps of all copies (best round); a ratio is the "
+           "median over rounds of two rates of the same round (min–max in brackets).")
+    rows = [[label(name), f"{row['best']:.0f}"] for name, row in data["rows"].items()]
+    verdicts = []
+    for target in data["targets"]:
+        ratio = target["ratio"]
+        goal = (f" (target ≥ {target['target']:g}×: {met(ratio['median'], target['target'])})"
+                if target["target"] else "")
+        verdicts.append(f"* {target['name']}: **{ratio['median']:.2f}×** ({spread(ratio)}){goal}")
+    for m in data.get("memory", []):
+        verdicts.append(f"* memory of {m['copies']} copies of `{m['env']}` in one batched env: "
+                        f"**{m['copies_bytes'] / 2**20:.0f} MiB** (target < 1 GiB: {met(m['copies_bytes'], 2**30, True)})")
+    return "\n\n".join([paragraph(how), table(["contender", "env steps/s (best round)"], rows, "lr"),
+                         "\n".join(verdicts)])
+
+
+def render_training_throughput(record: dict) -> str:
+    data, settings = record["data"], record["data"]["settings"]
+    how = (f"{measured(record)}: training runs through the CLI (faulty ant 4x2 `PAPER_R2`, 4 copies; "
+           f"{settings['steps']} env steps, off-policy learners {settings['off_policy_steps']} from their 100th "
+           f"step), each in a fresh process pinned to one core, this tree against the base tree "
+           f"`{os.path.basename(settings['base'].rstrip('/'))}` (the last commit before the work), alternating, "
+           f"{settings['rounds']} rounds. A rate is the run's own env steps/s (`summary.txt`); a ratio is the median "
+           "over rounds of the two rates of one round.")
+    rows = [[r["algo"].upper(), f"{r['today']:.0f}", f"{r['now']:.0f}", f"{r['ratio']['median']:.2f}× "
+             f"({spread(r['ratio'])})", f"≥ {r['target']:g}×: {met(r['ratio']['median'], r['target'])}"]
+            for r in data["rows"]]
+    text = [paragraph(how), table(["learner", "before (env steps/s)", "now", "now / before", "target"], rows,
+                                  "lrrrl")]
+    if data.get("two_cores"):
+        two = data["two_cores"]
+        text.append(paragraph(f"HAPPO on two cores (`{settings['two_cores']} --torch-threads 2`) over one core: "
+                              f"**{two['median']:.2f}×** ({spread(two)}; target ≥ 1.6×: {met(two['median'], 1.6)})."))
+    return "\n\n".join(text)
+
+
 RENDERERS: dict[str, Callable[[dict], str]] = {
+    "batched_throughput": render_batched_throughput,
+    "training_throughput": render_training_throughput,
     "env_throughput": render_env_throughput,
     "soccer_throughput": render_soccer_throughput,
     "offpolicy_throughput": render_offpolicy_throughput,

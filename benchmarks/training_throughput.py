@@ -35,6 +35,8 @@ ALGOS = ("happo", "mappo", "hatrpo", "maddpg", "mqf", "maac", "ppo")
 TARGETS = {"happo": 2.0, "mappo": 2.0, "hatrpo": 1.5, "maddpg": 1.5, "mqf": 1.5, "maac": 1.5, "ppo": 1.3}
 #: off-policy learners train far slower per env step: fewer steps keep a round short
 OFF_POLICY = ("maddpg", "mqf", "maac")
+#: ... and they learn from the 100th step of each copy (their default waits 10k-25k steps of random play)
+OFF_POLICY_OPTIONS = ("--algo-learning-starts", "100")
 RATE = re.compile(r"env steps/s: ([0-9.]+)")
 
 
@@ -44,7 +46,7 @@ def run_once(tree: str, algo: str, steps: int, cores: int, extra: list[str], pyt
     command = [python, "-m", "baselines", "train", "--algo", algo, "--env-id", "faulty_ant-v0", "--preset", "PAPER_R2",
                "--env-kwargs", '{"partition": "4x2"}', "--n-envs", "4", "--total-timesteps", str(steps),
                "--eval-episodes", "1", "--runs-dir", runs, "--run-name", "run", "--seed", "0", "--no-progress",
-               "--torch-threads", str(cores), *extra]
+               "--torch-threads", str(cores), *(OFF_POLICY_OPTIONS if algo in OFF_POLICY else ()), *extra]
     if cores == 1 and shutil.which("taskset"):
         command = ["taskset", "-c", "0", *command]
     env = {**os.environ, "OMP_NUM_THREADS": str(cores), "PYTHONPATH": tree, "MKL_NUM_THREADS": str(cores)}

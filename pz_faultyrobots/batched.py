@@ -49,7 +49,6 @@ vectorization_mode="vector_entry_point")``.
 from __future__ import annotations
 
 import concurrent.futures
-import os
 
 import numpy as np
 from gymnasium.utils import seeding
@@ -136,14 +135,6 @@ class BatchedEnv:
                       if len(self._chunks) > 1 else None)
         self._started = False
         self.closed = False
-
-    @staticmethod
-    def _check_threads_env() -> int:
-        """CPU cores this process may use (``os.sched_getaffinity``; for a default)."""
-        try:
-            return len(os.sched_getaffinity(0))
-        except AttributeError:  # not Linux
-            return os.cpu_count() or 1
 
     # -- stepping ------------------------------------------------------------------------------
     def _step_physics(self) -> None:

@@ -243,19 +243,27 @@ def test_spaces_sizes_and_padding():
         batched.reset()
 
 
-@pytest.mark.parametrize("kwargs, indicator", [
-    (dict(partition="4x2", max_cycles=30, faults=EVERY_KIND, fault_observation=True), False),
-    (dict(partition="8x1", max_cycles=20, healthy_z_range=(0.4, 1.0)), True),
+def opponent_policy(rows: np.ndarray) -> np.ndarray:
+    """A fixed function of the opponents' rows (both faces must show them the same rows)."""
+    return np.tanh(rows[:, :2] * 0.5 + rows[:, 2:4])
+
+
+@pytest.mark.parametrize("kwargs, indicator, teams", [
+    (dict(partition="4x2", max_cycles=30, faults=EVERY_KIND, fault_observation=True), False, {}),
+    (dict(partition="8x1", max_cycles=20, healthy_z_range=(0.4, 1.0)), True, {}),
+    (dict(partition="4x2", max_cycles=30), True, dict(agents=["agent_2", "agent_0"], opponents=["agent_1", "agent_3"],
+                                                      opponent_policy=opponent_policy)),
 ])
-def test_vec_env_face_equals_the_slot_vec_env_of_single_copies(kwargs, indicator):
-    """SB3's face: the same slots, rewards, dones and infos as PettingZooVecEnv over single envs."""
+def test_vec_env_face_equals_the_slot_vec_env_of_single_copies(kwargs, indicator, teams):
+    """SB3's face: the same slots, rewards, dones and infos as PettingZooVecEnv over single envs
+    (with some agents as opponents played by one batched policy: self-play's layout)."""
     from pz_faultyrobots.wrappers.sb3 import BatchedVecEnv, PettingZooVecEnv
 
     n = 3
     batched = BatchedVecEnv(pz_faultyrobots.make_batched("faulty_ant-v0", num_envs=n, threads=2, **kwargs),
-                            agent_indicator=indicator, state=True)
+                            agent_indicator=indicator, state=True, **teams)
     reference = PettingZooVecEnv([lambda: pz_faultyrobots.make("faulty_ant-v0", **kwargs)] * n,
-                                 agent_indicator=indicator, state=True)
+                                 agent_indicator=indicator, state=True, **teams)
     assert batched.observation_space == reference.observation_space
     assert batched.action_space == reference.action_space and batched.num_envs == reference.num_envs
     batched.seed(11)
@@ -276,6 +284,7 @@ def test_vec_env_face_equals_the_slot_vec_env_of_single_copies(kwargs, indicator
             assert a.dtype == b.dtype
             np.testing.assert_array_equal(a, b)
         assert_same_infos(got[3], want[3])
+        np.testing.assert_array_equal(batched.opponent_observations, reference.opponent_observations)
         ends += int(got[2].sum())
     assert ends > 0
     assert batched.env_method("get_resume_state", indices=[0])[0]["episode"] == \

@@ -1,10 +1,10 @@
 """The slot VecEnv of a run's env config: the copies of one of the package's envs as one SB3
 ``VecEnv`` with a slot per (copy, agent), with the opponents, faults and copy count a run, an
 evaluation or a tournament asks for; every runner and the run driver's evaluation build their
-envs here. Where every agent is a slot and the env has a batched version, the copies are one
-batched env (:class:`~pz_faultyrobots.wrappers.sb3.BatchedVecEnv`, ``env_cfg.env_threads``
-threads stepping their physics); otherwise (opponents, scripted players, ``--processes``,
-``--no-batched``, a render mode) one env per copy
+envs here. Where the env has a batched version, the copies are one batched env
+(:class:`~pz_faultyrobots.wrappers.sb3.BatchedVecEnv`, ``env_cfg.env_threads`` threads stepping
+their physics; self-play's opponents played by one batched policy); otherwise (scripted players
+or ``others``, ``--processes``, ``--no-batched``, a render mode) one env per copy
 (:class:`~pz_faultyrobots.wrappers.sb3.PettingZooVecEnv`). Both give the same numbers."""
 
 from __future__ import annotations
@@ -45,15 +45,14 @@ def make_venv(env_cfg: EnvConfig, faults=None, n_envs: int | None = None, proces
         opponents = None
     copies = env_cfg.n_envs if n_envs is None else n_envs
     in_processes = env_cfg.processes if processes is None else processes
-    if (env_cfg.batched and not in_processes and opponent_policy is None and opponents is None and not others
+    if (env_cfg.batched and not in_processes and scripted_opponents is None and not others
             and kwargs.get("render_mode") is None and pz_faultyrobots.batched.has_batched(env_id)):
         from pz_faultyrobots.wrappers.sb3 import BatchedVecEnv
 
         batched = pz_faultyrobots.make_batched(env_id, num_envs=copies, threads=env_cfg.env_threads, **kwargs)
-        if agents is None or list(agents) == list(batched.possible_agents):
-            venv = BatchedVecEnv(batched, agent_indicator=env_cfg.agent_indicator, state=state)
-            return VecMonitor(venv) if monitor else venv
-        batched.close()
+        venv = BatchedVecEnv(batched, agents=agents, opponents=opponents if opponent_policy is not None else None,
+                             opponent_policy=opponent_policy, agent_indicator=env_cfg.agent_indicator, state=state)
+        return VecMonitor(venv) if monitor else venv
     extra = {} if opponent_policy is None else {"opponents": opponents, "opponent_policy": opponent_policy,
                                                 "scripted_opponents": scripted_opponents}
     venv = PettingZooVecEnv(

@@ -712,8 +712,8 @@ class SlotInfos(Sequence):
     * ``ended``: the copies whose episode ended in this step (they have already reset);
     * ``states``: ``(copies, state)`` the copies' states after the step (after a reset);
       ``terminal_state(c)`` the state copy ``c`` ended in;
-    * ``values(key)``: ``(copies, agents)`` info values of ``key`` as the slot dicts hold them (the
-      last step's for the ended copies), or ``None`` where the env has no such key.
+    * ``values(key)``: ``(copies, slots of a copy)`` info values of ``key`` as the slot dicts hold
+      them (the last step's for the ended copies), or ``None`` where the env has no such key.
     """
 
     def __init__(self, venv, infos: dict, terminations, truncations, states):
@@ -744,9 +744,9 @@ class SlotInfos(Sequence):
         value = self.infos.get(key)
         if value is None or key.startswith("_") or key in ("final_obs", "final_info"):
             return None
+        value = value[:, self.venv._agent_index]
         if len(self.ended):
-            value = value.copy()
-            value[self.ended] = self.infos["final_info"][key][self.ended]
+            value[self.ended] = self.infos["final_info"][key][self.ended][:, self.venv._agent_index]
         return value
 
 
@@ -759,22 +759,37 @@ class BatchedVecEnv(VecEnv):
     copies step in one call of the batched env (its threads stepping the physics) instead of one
     Python call per copy.
 
-    Every agent is a slot (for opponents, scripted players or ``others`` use
-    :class:`PettingZooVecEnv`). ``env_method``/``get_attr``/``set_attr`` reach each copy as an
+    ``agents`` (default: all) are the slots; the other agents are ``opponents`` acting through
+    ``opponent_policy`` (one call per step with every copy's opponent rows, formatted like slot
+    rows, as :class:`PettingZooVecEnv` does: self-play). Scripted players and ``others`` need
+    :class:`PettingZooVecEnv`. ``env_method``/``get_attr``/``set_attr`` reach each copy as an
     ordinary env (``batched.env_at(c)``), except ``set_faults``, ``get_resume_state`` and
     ``set_resume_state``, which go through the batched env so that it keeps its copies' state.
 
     :param batched: the batched env (its copies are this VecEnv's copies).
+    :param agents: the agents that are slots (default: every agent).
+    :param opponents: the other agents, driven by ``opponent_policy``.
+    :param opponent_policy: ``(n_copies * n_opponents, obs_size)`` rows -> as many slot-shaped
+        actions (the attribute may be replaced between steps).
     :param agent_indicator: append a one-hot agent id to every observation.
     :param state: the copies' global states in the slot infos (``True``, ``"auto"`` or ``False``).
     """
 
-    def __init__(self, batched, agent_indicator: bool = False, state: bool | str = False):
+    def __init__(self, batched, agents=None, opponents=None, opponent_policy=None, agent_indicator: bool = False,
+                 state: bool | str = False):
         if state not in (True, False, "auto"):
             raise ValueError(f"state must be True, False or 'auto', got {state!r}")
+        opponents = list(opponents or ())
+        if bool(opponents) != (opponent_policy is not None):
+            raise ValueError("opponents and opponent_policy go together: give both or neither")
         self.batched = batched
         probe = batched.env_at(0)
-        self.layout = SlotLayout(probe, None, agent_indicator)
+        self.layout = SlotLayout(probe, agents, agent_indicator, opponents)
+        possible = list(batched.possible_agents)
+        missing = [a for a in possible if a not in self.layout.agents and a not in opponents]
+        if missing:
+            raise ValueError(f"agents {missing} are neither slots nor opponents; a batched env's agents are all "
+                             "driven here (scripted players or `others` need PettingZooVecEnv)")
         space = getattr(batched, "state_space", None)
         if state is True and space is None:
             raise ValueError(f"state=True needs an env with a state_space; {type(probe).__name__} has none")
@@ -782,23 +797,36 @@ class BatchedVecEnv(VecEnv):
         self.state_space = space if self.state else None
         self.n_copies = batched.num_envs
         self.n_agents = len(self.layout.agents)
-        self.n_opponents = 0
-        self.opponent_policy = None
-        self.opponent_observations = np.zeros((0, self.layout.obs_size), dtype=self.layout.observation_space.dtype)
+        self.n_opponents = len(opponents)
+        self.opponent_policy = opponent_policy
         self.processes = False
         self.closed = False
-        if self.layout.agents != list(batched.possible_agents):
-            raise ValueError("the slot layout must hold every agent of the batched env in order")
-        self._width = batched.obs_size
+        self._agent_index = np.array([possible.index(a) for a in self.layout.agents], dtype=np.intp)
+        self._opponent_index = np.array([possible.index(a) for a in opponents], dtype=np.intp)
+        self._width = max(self.layout.obs_sizes)
         self._template = np.repeat(self.layout.template[None], self.n_copies, axis=0)  # indicator preset
-        self._shape = (self.n_copies, self.n_agents, batched.act_size)
-        super().__init__(self.n_copies * self.n_agents, self.layout.observation_space, self.layout.action_space)
+        self._opponent_template = np.repeat(self.layout.opponent_template[None], self.n_copies, axis=0)
+        self.opponent_observations = np.zeros((self.n_copies * self.n_opponents, self.layout.obs_size),
+                                              dtype=self.layout.observation_space.dtype)
+        space = self.layout.action_space
+        self._continuous = self.layout.act_sizes is not None
+        self._full_actions = np.zeros((self.n_copies, len(possible), *((batched.act_size,) if self._continuous
+                                                                        else space.shape)),
+                                      dtype=np.float64 if self._continuous else np.int64)  # the env computes in float64
+        super().__init__(self.n_copies * self.n_agents, self.layout.observation_space, space)
         self._actions = None
 
     def _slots(self, observations: np.ndarray) -> np.ndarray:
         out = self._template.copy()
-        out[:, :, :self._width] = observations
-        return out.reshape(self.num_envs, -1)
+        out[:, :, :self._width] = observations[:, self._agent_index, :self._width]
+        return out.reshape(self.n_copies * self.n_agents, -1)
+
+    def _opponent_rows(self, observations: np.ndarray) -> np.ndarray:
+        if not self.n_opponents:
+            return self.opponent_observations
+        out = self._opponent_template.copy()
+        out[:, :, :self._width] = observations[:, self._opponent_index, :self._width]
+        return out.reshape(self.n_copies * self.n_opponents, -1)
 
     @staticmethod
     def _info(infos: dict, c: int, i: int) -> dict:
@@ -812,7 +840,8 @@ class BatchedVecEnv(VecEnv):
 
     def _slot_info(self, step: SlotInfos, slot: int) -> dict:
         """Slot ``slot``'s info of ``step``, as :class:`PettingZooVecEnv` gives it."""
-        c, i = divmod(slot, self.n_agents)
+        c, position = divmod(slot, self.n_agents)
+        i = int(self._agent_index[position])
         infos = step.infos
         if not infos["_final"][c]:
             info = self._info(infos, c, i)
@@ -821,9 +850,9 @@ class BatchedVecEnv(VecEnv):
             return info
         info = self._info(infos["final_info"], c, i)
         info.pop("state", None)
-        terminated, truncated = step.terminations[c, i], step.truncations[c, i]
+        terminated, truncated = step.terminations[c, position], step.truncations[c, position]
         info["TimeLimit.truncated"] = bool(truncated and not terminated)
-        info["terminal_observation"] = self._slots(infos["final_obs"][c:c + 1])[i].copy()
+        info["terminal_observation"] = self._slots(infos["final_obs"])[slot].copy()
         info["reset_info"] = self._info(infos, c, i)
         if self.state:
             info["terminal_state"] = infos["final_info"]["state"][c]
@@ -846,13 +875,14 @@ class BatchedVecEnv(VecEnv):
         states = self.batched.state() if self.state else None
         self.reset_infos = []
         for c in range(self.n_copies):
-            for i in range(n):
+            for i in self._agent_index.tolist():
                 info = self._info(infos, c, i)
                 if self.state:
                     info["state"] = states[c]
                 self.reset_infos.append(info)
         self._reset_seeds()
         self._reset_options()
+        self.opponent_observations = self._opponent_rows(observations)
         return self._slots(observations)
 
     def step_async(self, actions: np.ndarray) -> None:
@@ -860,10 +890,27 @@ class BatchedVecEnv(VecEnv):
         actions = np.asarray(actions)
         if len(actions) != self.num_envs:
             raise ValueError(f"expected actions for {self.num_envs} slots, got {len(actions)}")
-        if self.layout.act_sizes is None:  # discrete: one choice (or choices) per slot
-            self._actions = actions.reshape(self.n_copies, self.n_agents, *actions.shape[1:])
+        full = self._full_actions
+        rows = actions.reshape(self.n_copies, self.n_agents, *actions.shape[1:])
+        if self._continuous:
+            full[:, self._agent_index, :rows.shape[-1]] = rows
         else:
-            self._actions = actions.reshape(self._shape)
+            full[:, self._agent_index] = rows
+        if self.n_opponents:
+            played = self.opponent_policy(self.opponent_observations)
+            if played is None:
+                raise ValueError("opponent_policy returned None, which needs scripted_opponents to act instead "
+                                 "(PettingZooVecEnv)")
+            played = np.asarray(played)
+            if len(played) != len(self.opponent_observations):
+                raise ValueError(f"opponent_policy returned {len(played)} actions for "
+                                 f"{len(self.opponent_observations)} opponents")
+            played = played.reshape(self.n_copies, self.n_opponents, *played.shape[1:])
+            if self._continuous:
+                full[:, self._opponent_index, :played.shape[-1]] = played
+            else:
+                full[:, self._opponent_index] = played
+        self._actions = full
 
     def step_wait(self):
         """The slots' observations, rewards, dones and infos; the infos are a :class:`SlotInfos`
@@ -872,9 +919,11 @@ class BatchedVecEnv(VecEnv):
         self._usable()
         observations, rewards, terminations, truncations, infos = self.batched.step(self._actions)
         states = self.batched.state() if self.state else None
-        step = SlotInfos(self, infos, terminations, truncations, states)
-        return (self._slots(observations), rewards.reshape(-1).astype(np.float32),
-                (terminations | truncations).reshape(-1), step)
+        index = self._agent_index
+        step = SlotInfos(self, infos, terminations[:, index], truncations[:, index], states)
+        self.opponent_observations = self._opponent_rows(observations)
+        return (self._slots(observations), rewards[:, index].reshape(-1).astype(np.float32),
+                (terminations[:, index] | truncations[:, index]).reshape(-1), step)
 
     def close(self) -> None:
         """Close the batched env. Idempotent."""
