@@ -17,7 +17,7 @@ of two rates of the same round (``results.paired_ratio``).
   ``pz_faultyrobots.soccer.batched`` exists.
 
 Memory: a fresh process per env builds 64 copies in one batched env and steps it; the growth of
-its peak resident memory over the process before the copies is reported.
+its resident memory (``VmRSS``) over the process before the copies is reported.
 
 Targets (issue 32): batched ant 1 thread >= 0.9 of the limit; 2 threads >= 1.7x the limit and
 >= 3x MaMuJoCo 4x2; batched soccer 2 threads >= 1.6x its 1 thread; 64 copies < 1 GB.
@@ -159,18 +159,22 @@ def soccer_contenders(steps: int, copies: int) -> dict:
 
 
 MEMORY_PROBE = """
-import resource, sys, numpy as np, pz_faultyrobots
+import sys, numpy as np, pz_faultyrobots
+
+def resident():  # bytes of this process now (Linux), not its peak: imports may have peaked higher
+    with open("/proc/self/status") as f:
+        return next(int(line.split()[1]) * 1024 for line in f if line.startswith("VmRSS:"))
+
 env_id, copies = sys.argv[1], int(sys.argv[2])
 probe = pz_faultyrobots.make(env_id)
 probe.reset(seed=0)
-before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+before = resident()
 batched = pz_faultyrobots.make_batched(env_id, num_envs=copies, threads=2)
 batched.reset(seed=0)
 shape = (copies, len(batched.possible_agents), batched.act_size)
 for _ in range(20):
     batched.step(np.ones(shape, dtype=np.int64) if env_id.startswith("soccer") else np.zeros(shape))
-after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-print(before * 1024, after * 1024)
+print(before, resident())
 """
 
 

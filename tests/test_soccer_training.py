@@ -46,16 +46,20 @@ def test_kickoffs_follow_the_schedule_through_automatic_resets(tmp_path, striker
     curriculum = KickoffCurriculum(10.0, steps=200, stages=2, striker=striker)
     curriculum.attach(driver)
     venv.reset()
-    starts = [(0, venv.runners[c].env.physics.ball()[0]) for c in range(2)]
-    strikers = [(0, venv.runners[c].env.physics.players()[0, 0]) for c in range(2)]
+
+    def physics(c):  # copy c's physics, whichever face make_venv chose
+        return venv.get_attr("physics", indices=[c * venv.n_agents])[0]
+
+    starts = [(0, physics(c).ball()[0]) for c in range(2)]
+    strikers = [(0, physics(c).players()[0, 0]) for c in range(2)]
     rng = np.random.default_rng(0)
     while driver.env_step < 300:
         step_before = driver.env_step
         _, rewards, dones, infos = venv.step(rng.integers(0, 3, (venv.num_envs, 3)))
         for c in range(2):
             if "reset_info" in infos[c * venv.n_agents]:
-                starts.append((step_before, venv.runners[c].env.physics.ball()[0]))
-                strikers.append((step_before, venv.runners[c].env.physics.players()[0, 0]))
+                starts.append((step_before, physics(c).ball()[0]))
+                strikers.append((step_before, physics(c).players()[0, 0]))
         driver.on_step(rewards, dones, infos)
     driver.finish()
     venv.close()
