@@ -48,7 +48,14 @@ def main(argv=None):
     parser.add_argument("--steps", type=int, default=20_000)
     parser.add_argument("--algo", default="mappo", choices=E.ALGOS)
     parser.add_argument("--results-dir", default=None)
+    parser.add_argument("--compare", default=None,
+                        help="experiment_throughput.json of the code before (run from a worktree of it just before, "
+                             "with --results-dir elsewhere): its trials per hour go beside this run's")
     args = parser.parse_args(argv)
+    before = None
+    if args.compare:
+        with open(args.compare) as f:
+            before = json.load(f)
     import ray
 
     load_before = os.getloadavg()[0]
@@ -90,8 +97,16 @@ def main(argv=None):
     overhead = rows[1]["overhead_per_trial_s"]
     print(f"two at once / one at a time: {ratio:.2f}x on Ray (target 1.8), {plain_ratio:.2f}x in plain processes; "
           f"Ray's overhead per trial {overhead:.1f} s; ray.init {ray_start:.1f} s")
+    compared = None
+    if before is not None:
+        then = before["data"]["rows"]["2"]["trials_per_hour"]
+        compared = {"date": before["date"], "command": before["command"], "rows": before["data"]["rows"],
+                    "trials_per_hour_2": then, "x_before": rows[2]["trials_per_hour"] / then}
+        print(f"two at once: {rows[2]['trials_per_hour']:.1f} trials/h, before {then:.1f}: "
+              f"{compared['x_before']:.2f}x")
     kwargs = {} if args.results_dir is None else {"results_dir": args.results_dir}
     path = write_result("experiment_throughput", {
+        "before": compared,
         "settings": {"trials": args.trials, "steps": args.steps, "algo": args.algo, "partition": "4x2",
                      "preset": "PAPER_R2", "n_envs": E.N_ENVS, "eval_episodes": 5},
         "ray_init_s": ray_start, "rows": {str(k): v for k, v in rows.items()}, "ratio": ratio, "target": 1.8,

@@ -480,6 +480,11 @@ def render_experiment_throughput(record: dict) -> str:
                     "machine itself gives two processes at once")
     verdict += (f". Ray's overhead per trial (wall time per trial one at a time, minus the time inside the trial): "
                 f"**{data['overhead_per_trial_s']:.1f} s**.")
+    if data.get("before"):
+        then = data["before"]
+        verdict += (f" Against the code before (measured just before, {then['date'][:10]}, `{then['command']}`): "
+                    f"two at once give **{data['rows']['2']['trials_per_hour']:.1f}** trials per hour, before "
+                    f"{then['trials_per_hour_2']:.1f}: **{then['x_before']:.2f}×**.")
     return "\n\n".join([paragraph(how), table(["trials", "wall time (s)", "trials per hour",
                                                 "inside a trial (s)"], rows, "lrrr"), paragraph(verdict)])
 

@@ -1,4 +1,5 @@
-"""Mutants of the batched envs (``pz_faultyrobots/ant/batched.py``, ``pz_faultyrobots/batched.py``)
+"""Mutants of the batched envs (``pz_faultyrobots/ant/batched.py``, ``pz_faultyrobots/soccer/batched.py``,
+``pz_faultyrobots/batched.py``)
 and their faces (``BatchedVecEnv`` in ``wrappers/sb3.py``, ``FaultyAntVectorEnv`` in
 ``faulty_ant_gym.py``), each against the side-by-side tests with single envs."""
 
@@ -9,10 +10,12 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 from mutation import Mutant  # noqa: E402
 
 A = "pz_faultyrobots/ant/batched.py"
+SB = "pz_faultyrobots/soccer/batched.py"
 B = "pz_faultyrobots/batched.py"
 S = "pz_faultyrobots/wrappers/sb3.py"
 G = "pz_faultyrobots/faulty_ant_gym.py"
 T = ("tests/test_batched.py",)
+TS = ("tests/test_batched_soccer.py",)
 
 MUTATIONS = [
     Mutant("velocity-before-after", "batched_ant", A,
@@ -68,17 +71,60 @@ MUTATIONS = [
            "        for c in chosen:\n            self._sync(c)\n            self.envs[c].set_faults(schedule)",
            "        for c in chosen[:1]:\n            self._sync(c)\n            self.envs[c].set_faults(schedule)", T),
     Mutant("vec-truncated-flag", "batched_faces", S,
-           "info[\"TimeLimit.truncated\"] = bool(truncations[c, i] and not terminations[c, i])",
-           "info[\"TimeLimit.truncated\"] = bool(truncations[c, i])", T),
-    Mutant("vec-terminal-obs-new", "batched_faces", S,
-           "info[\"terminal_observation\"] = final_obs[c, i].copy()",
-           "info[\"terminal_observation\"] = self._slots(observations).reshape(self.n_copies, n, -1)[c, i]", T),
+           "info[\"TimeLimit.truncated\"] = bool(truncated and not terminated)",
+           "info[\"TimeLimit.truncated\"] = bool(truncated)", T),
+    Mutant("vec-terminal-obs-wrong-slot", "batched_faces", S,
+           "info[\"terminal_observation\"] = self._slots(infos[\"final_obs\"])[slot].copy()",
+           "info[\"terminal_observation\"] = self._slots(infos[\"final_obs\"])[position].copy()", T),
     Mutant("vec-seed-per-slot", "batched_faces", S,
            "seeds = [self._seeds[c * n] for c in range(self.n_copies)]",
            "seeds = [self._seeds[c] for c in range(self.n_copies)]", T),
     Mutant("vec-state-final", "batched_faces", S,
-           "                        info[\"state\"] = states[c]\n                slot_infos[c] = row",
-           "                        info[\"state\"] = final_states[c]\n                slot_infos[c] = row", T),
+           "            info[\"terminal_state\"] = infos[\"final_info\"][\"state\"][c]\n"
+           "            info[\"state\"] = step.states[c]",
+           "            info[\"terminal_state\"] = infos[\"final_info\"][\"state\"][c]\n"
+           "            info[\"state\"] = infos[\"final_info\"][\"state\"][c]", T),
+    Mutant("vec-opponents-see-slots", "batched_faces", S,
+           "out[:, :, :self._width] = observations[:, self._opponent_index, :self._width]",
+           "out[:, :, :self._width] = observations[:, self._agent_index, :self._width]", T),
+    Mutant("vec-opponent-actions-dropped", "batched_faces", S,
+           "full[:, self._opponent_index, :played.shape[-1]] = played", "pass", T),
+    Mutant("vec-values-ignore-ended", "batched_faces", S,
+           "value[self.ended] = self.infos[\"final_info\"][key][self.ended][:, self.venv._agent_index]", "pass",
+           T + TS),
+    # -- soccer twos -----------------------------------------------------------------------------
+    Mutant("soccer-goal-side", "batched_soccer", SB,
+           "goal[inside] = np.where(x[inside] > 0, 1, -1)", "goal[inside] = np.where(x[inside] > 0, -1, 1)", TS),
+    Mutant("soccer-goal-mouth-ignored", "batched_soccer", SB,
+           "inside = past & (np.abs(self._qpos[:, self._ball_q + 1]) < self._goal_y)", "inside = past", TS),
+    Mutant("soccer-no-kicks", "batched_soccer", SB, "self.envs[c].physics._kick(forward[c])", "pass", TS),
+    Mutant("soccer-frames-not-shifted", "batched_soccer", SB,
+           "obs[where, :, :end - size] = obs[where, :, size:end]", "pass", TS),
+    Mutant("soccer-no-existential", "batched_soccer", SB, "block[:, 1] = self._existential", "pass", TS),
+    Mutant("soccer-ball-seen-all-rays", "batched_soccer", SB,
+           "np.where(seen.any(axis=2), SHAPING_REWARD, -SHAPING_REWARD)",
+           "np.where(seen.all(axis=2), SHAPING_REWARD, -SHAPING_REWARD)", TS),
+    Mutant("soccer-dense-sign", "batched_soccer", SB,
+           "(before[stable, k] - after[stable, k])", "(after[stable, k] - before[stable, k])", TS),
+    Mutant("soccer-always-terminate-on-goal", "batched_soccer", SB,
+           "if self._terminate_on_goal[c]:", "if True:", TS),
+    Mutant("soccer-winner-sign", "batched_soccer", SB,
+           "(blue > purple).astype(np.float64) - (blue < purple)",
+           "(blue < purple).astype(np.float64) - (blue > purple)", TS),
+    Mutant("soccer-score-views-swapped", "batched_soccer", SB,
+           "self._score_rows[c] = self._score[c, [_TEAM, 1 - _TEAM]]",
+           "self._score_rows[c] = self._score[c, [1 - _TEAM, _TEAM]]", TS),
+    Mutant("soccer-time-penalty-one-late", "batched_soccer", SB,
+           "win = 1.0 - int(self._t[c]) / self.envs[c]._max_cycles",
+           "win = 1.0 - (int(self._t[c]) - 1) / self.envs[c]._max_cycles", TS),
+    Mutant("soccer-far-hits-kept", "batched_soccer", SB, "        np.putmask(geomid, far, -1)\n", "", TS),
+    Mutant("soccer-noisy-rays-unclipped", "batched_soccer", SB,
+           "np.clip(perceived, 0.0, 1.0, out=perceived)", "pass", TS),
+    Mutant("soccer-faults-skip-controls", "batched_soccer", SB,
+           "applied[c] = envs[c].injector.apply_controls(command[c], int(t[c]))", "pass", TS),
+    Mutant("soccer-env-at-changes-ignored", "batched_soccer", SB,
+           "        if not self._touched:\n            return\n", "        return\n", TS),
+    Mutant("soccer-score-kept-over-reset", "batched_soccer", SB, "        self._score[c] = 0\n", "", TS),
     Mutant("gym-final-info-unmasked", "batched_faces", G,
            "out[\"final_info\"] = self._infos(infos[\"final_info\"], final)",
            "out[\"final_info\"] = self._infos(infos[\"final_info\"])", T),
