@@ -7,7 +7,9 @@ steps). Each round times every contender once, back to back; a ratio is the medi
 of two rates of the same round (``results.paired_ratio``).
 
 * ``raw mj_step x5``: the physics limit: for each copy in turn ``data.ctrl[:] = a;
-  mj_step(model, data, nstep=5)`` on the copies' own models, nothing else, one thread.
+  mj_step(model, data, nstep=5)`` on the copies' own models, nothing else, one thread; and the same
+  loop split over two threads (what this machine gives threaded MuJoCo at all, the ceiling of any
+  2-thread contender: on a shared 2-vCPU machine it varies from moment to moment).
 * ``MaMuJoCo Ant 4x2``: ``mamujoco_v1.parallel_env("Ant", "4x2", agent_obsk=1)`` copies stepped
   one after the other (the peer has no batched form).
 * ``faulty_ant 4x2 single envs``: our PettingZoo env, the copies stepped one after the other
@@ -61,6 +63,36 @@ def bench_raw(actions):
                     env.physics.reset(env.np_random)
                 env.data.ctrl[:] = row
                 mujoco.mj_step(env.model, env.data, nstep=5)
+
+    return run
+
+
+def bench_raw_threads(actions, threads: int = 2):
+    """The limit's loop split over ``threads`` threads (contiguous chunks of copies, no Python
+    between the steps but the loop): what this machine gives threaded MuJoCo at all."""
+    import threading
+
+    envs = [pz_faultyrobots.make("faulty_ant-v0", **KWARGS) for _ in range(actions.shape[1])]
+    for c, env in enumerate(envs):
+        env.reset(seed=c)
+    chunks = [list(chunk) for chunk in np.array_split(np.arange(len(envs)), threads)]
+
+    def work(chunk):
+        for i, rows in enumerate(actions):
+            for c in chunk:
+                env = envs[c]
+                if i % EPISODE == 0:
+                    env.physics.reset(env.np_random)
+                env.data.ctrl[:] = rows[c]
+                mujoco.mj_step(env.model, env.data, nstep=5)
+
+    def run():
+        others = [threading.Thread(target=work, args=(chunk,)) for chunk in chunks[1:]]
+        for thread in others:
+            thread.start()
+        work(chunks[0])
+        for thread in others:
+            thread.join()
 
     return run
 
@@ -198,6 +230,7 @@ def main(argv=None):
     actions = ctrl_actions(args.steps, args.copies)
     contenders = {
         "raw mj_step x5 (physics limit)": bench_raw(actions),
+        "raw mj_step x5, 2 threads (the machine's ceiling)": bench_raw_threads(actions, 2),
         "MaMuJoCo Ant 4x2": bench_mamujoco(actions),
         "faulty_ant 4x2 single envs": bench_faulty_singles(actions),
         "batched 4x2, 1 thread": bench_batched(actions, 1),
@@ -225,6 +258,10 @@ def main(argv=None):
         ("batched ant, 2 threads / MaMuJoCo 4x2", paired_ratio(rounds, "batched 4x2, 2 threads", peer), 3.0),
         ("batched ant, 1 thread / single envs", paired_ratio(rounds, "batched 4x2, 1 thread",
                                                              "faulty_ant 4x2 single envs"), None),
+        ("raw mj_step, 2 threads / 1 thread (the machine)", paired_ratio(
+            rounds, "raw mj_step x5, 2 threads (the machine's ceiling)", limit), None),
+        ("batched ant, 2 threads / raw mj_step, 2 threads", paired_ratio(
+            rounds, "batched 4x2, 2 threads", "raw mj_step x5, 2 threads (the machine's ceiling)"), None),
     ]
     if "soccer batched, 2 threads" in contenders:
         for name in ("soccer single envs", "soccer batched, 1 thread", "soccer batched, 2 threads"):

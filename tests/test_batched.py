@@ -283,7 +283,9 @@ def test_vec_env_face_equals_the_slot_vec_env_of_single_copies(kwargs, indicator
         for a, b in zip(got[:3], want[:3]):
             assert a.dtype == b.dtype
             np.testing.assert_array_equal(a, b)
-        assert_same_infos(got[3], want[3])
+        # one slot at a time (as the loop reads them) on even steps, all at once (VecMonitor) on odd ones
+        slots = [got[3][i] for i in range(len(got[3]))] if t % 2 == 0 else list(got[3])
+        assert_same_infos(slots, want[3])
         np.testing.assert_array_equal(batched.opponent_observations, reference.opponent_observations)
         ends += int(got[2].sum())
     assert ends > 0

@@ -726,9 +726,15 @@ class SlotInfos(Sequence):
     def __len__(self) -> int:
         return len(self._dicts)
 
+    def __iter__(self):
+        return iter(self[:])
+
     def __getitem__(self, index):
         if isinstance(index, slice):
-            return [self[i] for i in range(*index.indices(len(self)))]
+            chosen = range(*index.indices(len(self)))
+            if len(chosen) > 1:  # many at once (VecMonitor, SB3's callbacks): one pass over the arrays
+                self.venv._slot_infos_into(self, chosen)
+            return [self[i] for i in chosen]
         i = int(index)
         if i < 0:
             i += len(self)
@@ -837,6 +843,29 @@ class BatchedVecEnv(VecEnv):
                 continue
             info[key] = value[c, i].item() if value.ndim == 2 else value[c, i]
         return info
+
+    def _slot_infos_into(self, step: SlotInfos, slots) -> None:
+        """Build the dicts of ``slots`` not built yet, each value read once per key for all of
+        them (the copies that ended go through :meth:`_slot_info`)."""
+        infos, dicts, n = step.infos, step._dicts, self.n_agents
+        todo = [i for i in slots if dicts[i] is None]
+        if not todo:
+            return
+        index = self._agent_index
+        keys = [k for k in infos if k not in ("_final", "final_obs", "final_info")]
+        scalars = {k: infos[k][:, index].tolist() for k in keys if infos[k].ndim == 2}
+        final = infos["_final"]
+        for slot in todo:
+            c, position = divmod(slot, n)
+            if final[c]:
+                dicts[slot] = self._slot_info(step, slot)
+                continue
+            info = {}
+            for key in keys:
+                info[key] = scalars[key][c][position] if key in scalars else infos[key][c, index[position]]
+            if self.state:
+                info["state"] = step.states[c]
+            dicts[slot] = info
 
     def _slot_info(self, step: SlotInfos, slot: int) -> dict:
         """Slot ``slot``'s info of ``step``, as :class:`PettingZooVecEnv` gives it."""
