@@ -131,9 +131,10 @@ def test_faults_set_on_some_copies_mid_episode():
             for c in copies:
                 singles[c].set_faults(faults)
 
+        if t == 0:  # a delay that starts later: its copy keeps the command history from the first step
+            both(["delay(hip_3, magnitude=4, start_episode=9)"], [1])
         if t == 10:
             both(["stuck(leg_1)", "delay(leg_2, magnitude=2)"], [0, 2])
-            # a delay that starts later: its copy keeps the command history from the first step
             both(["delay(hip_3, magnitude=4)"], [1])
         if t == 30:
             both([], [0])
@@ -141,7 +142,7 @@ def test_faults_set_on_some_copies_mid_episode():
             assert batched.step_counts.tolist() == [0, 0, 0]
             both(["stuck(leg_3)"], [0, 1])
 
-    kwargs = dict(max_cycles=40, terminate_when_unhealthy=False, faults=["delay(hip_3, magnitude=4, start_episode=9)"])
+    kwargs = dict(max_cycles=40, terminate_when_unhealthy=False)
     step_side_by_side(kwargs, n=3, steps=70, hook=change)
 
 
@@ -286,6 +287,9 @@ def test_vec_env_face_equals_the_slot_vec_env_of_single_copies(kwargs, indicator
         # one slot at a time (as the loop reads them) on even steps, all at once (VecMonitor) on odd ones
         slots = [got[3][i] for i in range(len(got[3]))] if t % 2 == 0 else list(got[3])
         assert_same_infos(slots, want[3])
+        for key in ("reward_forward", "x_position", "physics_unstable"):  # the arrays the run driver reads
+            expected = np.array([info[key] for info in want[3]]).reshape(n, batched.n_agents)
+            np.testing.assert_array_equal(got[3].values(key), expected, err_msg=key)
         np.testing.assert_array_equal(batched.opponent_observations, reference.opponent_observations)
         ends += int(got[2].sum())
     assert ends > 0

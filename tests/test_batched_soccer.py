@@ -383,3 +383,15 @@ def test_vec_env_face_equals_the_slot_vec_env_of_single_copies():
     assert ends > 0
     batched.close()
     reference.close()
+
+
+def test_a_ball_past_the_goal_line_beside_the_mouth_is_no_goal():
+    """Past the line but beside the posts (where the end wall stands) is no goal, as in one env."""
+    def beside_the_posts(t, batched, singles):
+        if t % 7 == 6:
+            c = (t // 7) % len(singles)
+            for env in (batched.env_at(c), singles[c]):
+                put_ball(env, 16.6 if c % 2 else -16.6, 6.0 if t % 2 else -6.0, 0.0)
+
+    counts = step_side_by_side(dict(obs_type="vector", max_cycles=60), n=3, steps=40, hook=beside_the_posts)
+    assert counts["goals"] == 0
