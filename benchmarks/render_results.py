@@ -549,7 +549,8 @@ def render_training_throughput(record: dict) -> str:
     how = (f"{measured(record)}: training runs through the CLI (faulty ant 4x2 `PAPER_R2`, 4 copies; "
            f"{settings['steps']} env steps, off-policy learners {settings['off_policy_steps']} from their 100th "
            f"step), each in a fresh process pinned to one core, this tree against the base tree "
-           f"`{os.path.basename(settings['base'].rstrip('/'))}` (the last commit before the work), alternating, "
+           f"`{settings.get('base_commit') or os.path.basename(settings['base'].rstrip('/'))}` (the last commit before "
+           "the work), alternating, "
            f"{settings['rounds']} rounds. A rate is the run's own env steps/s (`summary.txt`); a ratio is the median "
            "over rounds of the two rates of one round.")
     rows = [[r["algo"].upper(), f"{r['today']:.0f}", f"{r['now']:.0f}", f"{r['ratio']['median']:.2f}× "

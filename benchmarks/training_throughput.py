@@ -60,6 +60,18 @@ def run_once(tree: str, algo: str, steps: int, cores: int, extra: list[str], pyt
         shutil.rmtree(runs, ignore_errors=True)
 
 
+def commit_of(tree: str) -> str:
+    """The commit checked out in ``tree`` (short hash, ``+`` when it has changes), or ``""``."""
+    try:
+        head = subprocess.run(["git", "-C", tree, "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
+                              check=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", tree, "status", "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return ""
+    return head + ("+" if dirty else "")
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description="Training throughput through the CLI, this tree against a base tree.")
     parser.add_argument("--base", required=True, help="checkout of the code to compare with (a git worktree)")
@@ -103,7 +115,8 @@ def main(argv=None):
     if not args.no_write:
         path = write_result("training_throughput", {
             "settings": {"steps": args.steps, "off_policy_steps": args.off_policy_steps, "rounds": args.rounds,
-                         "base": base, "extra": args.extra, "two_cores": args.two_cores},
+                         "base": base, "base_commit": commit_of(base), "commit": commit_of(REPO), "extra": args.extra,
+                         "two_cores": args.two_cores},
             "unit": "env steps/s (summary.txt of the run)",
             "rows": rows, "two_cores": two, "rounds": rounds,
         })
