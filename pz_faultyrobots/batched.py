@@ -231,10 +231,40 @@ class BatchedEnv:
         return self._t.copy()
 
     def _faults_changed(self) -> None:
-        """Recompute which copies need the per-copy fault code (after draws or new schedules)."""
+        """Recompute which copies need the per-copy fault code (after draws or new schedules): the
+        copies whose controls go through their injector (an actuator fault drawn, or a ``delay``
+        in the schedule, whose command history runs from the first step), those with sensor faults
+        drawn, and those with any fault drawn (fault masks, health values)."""
+        injectors = [env.injector for env in self.envs]
+        self._control_copies = [c for c, inj in enumerate(injectors)
+                                if inj._actuator_drawn or inj._history.shape[0] > 1]
+        self._sensor_copies = [c for c, inj in enumerate(injectors) if inj._sensor_drawn]
+        self._sensor_set = set(self._sensor_copies)
+        self._drawn_copies = [c for c, inj in enumerate(injectors) if inj._drawn]
 
     def _attributes_changed(self) -> None:
         """Re-read what the copies' attributes decide (after a caller set some on ``env_at(c)``)."""
+
+    # -- spaces and attributes ------------------------------------------------------------------
+    def observation_space(self, agent):
+        """One copy's observation space of ``agent`` (unpadded; rows are padded to ``obs_size``)."""
+        return self.observation_spaces[agent]
+
+    def action_space(self, agent):
+        """One copy's action space of ``agent``."""
+        return self.action_spaces[agent]
+
+    @property
+    def max_cycles(self) -> int:
+        """Steps per episode before truncation (copy 0's; setting it sets every copy's, checked first)."""
+        return self.envs[0].max_cycles
+
+    @max_cycles.setter
+    def max_cycles(self, value: int) -> None:
+        self.envs[0].max_cycles = value  # checked here first
+        for env in self.envs[1:]:
+            env.max_cycles = value
+        self._attributes_changed()
 
     # -- copies --------------------------------------------------------------------------------
     def _sync(self, c: int) -> None:

@@ -48,7 +48,7 @@ MUTATIONS = [
     Mutant("faults-controls-next-step", "batched_ant", A,
            "applied[c] = envs[c].injector.apply_controls(command[c], int(t[c]))",
            "applied[c] = envs[c].injector.apply_controls(command[c], int(t[c]) + 1)", T),
-    Mutant("delay-history-skipped", "batched_ant", A,
+    Mutant("delay-history-skipped", "batched", B,
            "if inj._actuator_drawn or inj._history.shape[0] > 1]", "if inj._actuator_drawn]", T),
     Mutant("sensor-faults-skipped", "batched_ant", A,
            "source[c, :self._n_readings] = injector.apply_readings(state[c], tc)", "pass", T),

@@ -140,27 +140,6 @@ class BatchedFaultyAnt(BatchedEnv):
         self._obs_table = columns[None]
         self.obs_size = self.obs_sizes[0] = len(columns)
 
-    # -- spaces -------------------------------------------------------------------------------
-    def observation_space(self, agent):
-        """One copy's observation space of ``agent`` (unpadded; rows are padded to ``obs_size``)."""
-        return self.observation_spaces[agent]
-
-    def action_space(self, agent):
-        """One copy's action space of ``agent``."""
-        return self.action_spaces[agent]
-
-    @property
-    def max_cycles(self) -> int:
-        """Steps per episode before truncation (every copy's)."""
-        return self.envs[0].max_cycles
-
-    @max_cycles.setter
-    def max_cycles(self, value: int) -> None:
-        self.envs[0].max_cycles = value  # checked here first
-        for env in self.envs[1:]:
-            env.max_cycles = value
-        self._attributes_changed()
-
     def _attributes_changed(self) -> None:
         self._max_cycles = np.array([env.max_cycles for env in self.envs], dtype=np.int64)
 
@@ -375,14 +354,6 @@ class BatchedFaultyAnt(BatchedEnv):
         self._t[c] = 0
         self._applied[c] = 0.0
         self.end_reasons[c] = None
-
-    def _faults_changed(self) -> None:
-        injectors = [env.injector for env in self.envs]
-        self._control_copies = [c for c, inj in enumerate(injectors)
-                                if inj._actuator_drawn or inj._history.shape[0] > 1]
-        self._sensor_copies = [c for c, inj in enumerate(injectors) if inj._sensor_drawn]
-        self._sensor_set = set(self._sensor_copies)
-        self._drawn_copies = [c for c, inj in enumerate(injectors) if inj._drawn]
 
     def _sync(self, c: int) -> None:
         env = self.envs[c]

@@ -160,27 +160,7 @@ class BatchedSoccerTwos(BatchedEnv):
                 physics._heading, physics._heading[:, None], physics._ray_xy, physics._ray_fan, calls,
                 physics._geomgroup, physics._multiray_normal, physics.ray_length, physics.n_rays)
 
-    # -- spaces and attributes ------------------------------------------------------------------
-    def observation_space(self, agent):
-        """One copy's observation space of ``agent``."""
-        return self.observation_spaces[agent]
-
-    def action_space(self, agent):
-        """One copy's action space of ``agent``."""
-        return self.action_spaces[agent]
-
-    @property
-    def max_cycles(self) -> int:
-        """Steps per episode before truncation (copy 0's; setting it sets every copy's)."""
-        return self.envs[0].max_cycles
-
-    @max_cycles.setter
-    def max_cycles(self, value: int) -> None:
-        self.envs[0].max_cycles = value  # checked here first
-        for env in self.envs[1:]:
-            env.max_cycles = value
-        self._attributes_changed()
-
+    # -- attributes -----------------------------------------------------------------------------
     @property
     def default_reset_options(self) -> dict | None:
         """The options of the copies' automatic resets (copy 0's; setting it sets every copy's,
@@ -595,13 +575,6 @@ class BatchedSoccerTwos(BatchedEnv):
             self._qpos[c], self._qvel[c] = qpos, qvel
         self._touched.clear()
         self._attributes_changed()
-
-    def _faults_changed(self) -> None:
-        injectors = [env.injector for env in self.envs]
-        self._control_copies = [c for c, inj in enumerate(injectors)
-                                if inj._actuator_drawn or inj._history.shape[0] > 1]
-        self._sensor_copies = [c for c, inj in enumerate(injectors) if inj._sensor_drawn]
-        self._drawn_copies = [c for c, inj in enumerate(injectors) if inj._drawn]
 
     def _sync(self, c: int) -> None:
         env = self.envs[c]
