@@ -14,6 +14,9 @@ SB = "pz_faultyrobots/soccer/batched.py"
 B = "pz_faultyrobots/batched.py"
 S = "pz_faultyrobots/wrappers/sb3.py"
 G = "pz_faultyrobots/faulty_ant_gym.py"
+N = "baselines/common/nets.py"
+D = "baselines/common/driver.py"
+FAST = ("tests/test_fast_paths.py",)
 T = ("tests/test_batched.py",)
 TS = ("tests/test_batched_soccer.py",)
 
@@ -125,6 +128,15 @@ MUTATIONS = [
     Mutant("soccer-env-at-changes-ignored", "batched_soccer", SB,
            "        if not self._touched:\n            return\n", "        return\n", TS),
     Mutant("soccer-score-kept-over-reset", "batched_soccer", SB, "        self._score[c] = 0\n", "", TS),
+    # -- the learners' fast paths ----------------------------------------------------------------
+    Mutant("stack-cache-ignores-versions", "fast_paths", N,
+           "key = tuple((p._version, p.data_ptr()) for p in params)", "key = tuple(p.data_ptr() for p in params)",
+           FAST),
+    Mutant("stack-cache-under-grad", "fast_paths", N,
+           "        if torch.is_grad_enabled():\n            return self._stack()\n", "", FAST),
+    Mutant("driver-misses-batched-ends", "fast_paths", D,
+           "ended = infos.ended.tolist() if batched else", "ended = [] if batched else",
+           ("tests/test_driver.py",)),
     Mutant("gym-final-info-unmasked", "batched_faces", G,
            "out[\"final_info\"] = self._infos(infos[\"final_info\"], final)",
            "out[\"final_info\"] = self._infos(infos[\"final_info\"])", T),
