@@ -136,6 +136,24 @@ class BatchedEnv:
         self._started = False
         self.closed = False
 
+    @staticmethod
+    def _refuse_render(env_kwargs: dict, env_id: str) -> None:
+        """A batched env has no render mode: raise for one, drop ``render_mode=None``."""
+        if env_kwargs.get("render_mode") is not None:
+            raise ValueError(f"a batched env does not render; make one copy with render_mode (e.g. "
+                             f"pz_faultyrobots.make({env_id!r}, render_mode='rgb_array')) to watch it")
+        env_kwargs.pop("render_mode", None)
+
+    def _take_copies(self, first, make) -> None:
+        """Copy 0 is ``first`` (built and checked by the caller), the others ``make()``; what the
+        copies share is read from ``first``."""
+        self.envs = [first] + [make() for _ in range(self.num_envs - 1)]
+        self.possible_agents = list(first.possible_agents)
+        self.agents = self.possible_agents
+        self.observation_spaces, self.action_spaces = first.observation_spaces, first.action_spaces
+        self.state_space, self.observation_dtype = first.state_space, first.observation_dtype
+        self.agent_groups = first.agent_groups
+
     # -- stepping ------------------------------------------------------------------------------
     def _step_physics(self) -> None:
         """Advance every copy's physics by one env step, ``threads`` threads at once."""

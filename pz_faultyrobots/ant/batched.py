@@ -40,25 +40,15 @@ class BatchedFaultyAnt(BatchedEnv):
     metadata = FaultyAntEnv.metadata
 
     def __init__(self, num_envs: int = 8, threads: int = 1, **env_kwargs):
-        if env_kwargs.get("render_mode") is not None:
-            raise ValueError("a batched env does not render; make one copy with render_mode (e.g. "
-                             "pz_faultyrobots.make('faulty_ant-v0', render_mode='rgb_array')) to watch it")
-        env_kwargs.pop("render_mode", None)
+        self._refuse_render(env_kwargs, "faulty_ant-v0")
         self._init_batched(num_envs, threads)
         first = FaultyAntEnv(**env_kwargs)  # every argument checked here, before the copies
         if first._obs_slices is not None:  # agents of different sizes: pad them
             env_kwargs = {**env_kwargs, "pad_observations": True}
             first = FaultyAntEnv(**env_kwargs)
         self.env_kwargs = dict(env_kwargs)
-        self.envs = [first] + [FaultyAntEnv(**env_kwargs) for _ in range(self.num_envs - 1)]
+        self._take_copies(first, lambda: FaultyAntEnv(**env_kwargs))
         n = self.num_envs
-        self.possible_agents = list(first.possible_agents)
-        self.agents = self.possible_agents
-        self.observation_spaces = first.observation_spaces
-        self.action_spaces = first.action_spaces
-        self.state_space = first.state_space
-        self.observation_dtype = first.observation_dtype
-        self.agent_groups = first.agent_groups
         #: each agent's own observation size (rows are zero-padded to ``obs_size``)
         self.obs_sizes = [len(first.agent_obs_index[a]) + (len(group) if first.fault_observation else 0)
                           for a, group in zip(self.possible_agents, first.partition)]

@@ -62,22 +62,12 @@ class BatchedSoccerTwos(BatchedEnv):
     metadata = SoccerTwosEnv.metadata
 
     def __init__(self, num_envs: int = 8, threads: int = 1, **env_kwargs):
-        if env_kwargs.get("render_mode") is not None:
-            raise ValueError("a batched env does not render; make one copy with render_mode (e.g. "
-                             "pz_faultyrobots.make('soccer_twos-v0', render_mode='rgb_array')) to watch it")
-        env_kwargs.pop("render_mode", None)
+        self._refuse_render(env_kwargs, "soccer_twos-v0")
         self._init_batched(num_envs, threads)
         first = SoccerTwosEnv(**env_kwargs)  # every argument checked here, before the copies
         self.env_kwargs = dict(env_kwargs)
-        self.envs = [first] + [SoccerTwosEnv(**env_kwargs) for _ in range(self.num_envs - 1)]
+        self._take_copies(first, lambda: SoccerTwosEnv(**env_kwargs))
         n = self.num_envs
-        self.possible_agents = list(first.possible_agents)
-        self.agents = self.possible_agents
-        self.observation_spaces = first.observation_spaces
-        self.action_spaces = first.action_spaces
-        self.state_space = first.state_space
-        self.observation_dtype = first.observation_dtype
-        self.agent_groups = first.agent_groups
         self.action_type, self.obs_type = first.action_type, first.obs_type
         self.obs_size = first.observation_spaces[PLAYERS[0]].shape[0]
         self.act_size = 1 if first.action_type == "discrete_flat" else 3
