@@ -177,6 +177,16 @@ class BatchedEnv:
     def _advance(self, copies: list[int]) -> None:
         raise NotImplementedError
 
+    def _apply_controls(self, command: np.ndarray) -> np.ndarray:
+        """The applied controls: the commands, through their copy's faults where a copy has any."""
+        if not self._control_copies:
+            return command
+        applied = command.copy()
+        t, envs = self._t, self.envs
+        for c in self._control_copies:
+            applied[c] = envs[c].injector.apply_controls(command[c], int(t[c]))
+        return applied
+
     def _check_usable(self) -> None:
         if self.closed:
             raise RuntimeError("this batched env is closed; make a new one")

@@ -276,16 +276,6 @@ class BatchedFaultyAnt(BatchedEnv):
         np.maximum(command, self._ctrl_low, out=command)
         return command
 
-    def _apply_controls(self, command: np.ndarray) -> np.ndarray:
-        """The applied controls: the commands, through their copy's faults where a copy has any."""
-        if not self._control_copies:
-            return command
-        applied = command.copy()
-        t, envs = self._t, self.envs
-        for c in self._control_copies:
-            applied[c] = envs[c].injector.apply_controls(command[c], int(t[c]))
-        return applied
-
     def _observe(self, state: np.ndarray, rows: np.ndarray) -> np.ndarray:
         """``(len(rows), agents, obs_size)`` observations of copies ``rows`` (their readings
         ``state[rows]``, sensor faults and health values applied); fills ``self._mask[rows]``."""

@@ -340,16 +340,6 @@ class BatchedSoccerTwos(BatchedEnv):
             return _FLAT_LEVELS[actions].reshape(n, 12)
         return _LEVELS.take(actions.reshape(n, 12))
 
-    def _apply_controls(self, command: np.ndarray) -> np.ndarray:
-        """The applied controls: the commands, through their copy's faults where a copy has any."""
-        if not self._control_copies:
-            return command
-        applied = command.copy()
-        t, envs = self._t, self.envs
-        for c in self._control_copies:
-            applied[c] = envs[c].injector.apply_controls(command[c], int(t[c]))
-        return applied
-
     def _kick(self, forward: np.ndarray) -> None:
         """Kick where a player drives forward with the ball within reach: ``SoccerPhysics._kick``
         (the single env's arithmetic, in its order) for the copies where one does."""
