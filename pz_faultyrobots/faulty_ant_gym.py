@@ -40,7 +40,8 @@ observation, reward, terminated, truncated, info = env.step(env.action_space.sam
 physics stepped by ``threads`` threads) behind Gymnasium's ``VectorEnv`` API, every copy giving
 exactly what one ``FaultyAnt-v0`` made with the same keywords and seed ``seed + i`` gives. Copies
 reset themselves within the step that ends them (``metadata["autoreset_mode"]`` is
-``AutoresetMode.SAME_STEP``): ``infos["final_obs"]`` and ``infos["final_info"]`` hold what they
+``AutoresetMode.SAME_STEP``; Gymnasium 1.0 has no such key, and its wrappers assume the next-step
+reset of its own vector envs): ``infos["final_obs"]`` and ``infos["final_info"]`` hold what they
 ended with, masked by ``infos["_final_obs"]``; every other ``info`` key is an array over copies
 with its ``_key`` mask, as Gymnasium's ``SyncVectorEnv`` lays them out (``final_obs`` an object
 array holding ``None`` for the copies that did not end).
@@ -117,6 +118,9 @@ class FaultyAntGymEnv(gymnasium.Env):
         return self.ant.faults
 
 
+_AUTORESET = getattr(gymnasium.vector, "AutoresetMode", None)
+
+
 class FaultyAntVectorEnv(gymnasium.vector.VectorEnv):
     """``num_envs`` one-agent faulty ants in one process (the module docstring).
 
@@ -125,7 +129,9 @@ class FaultyAntVectorEnv(gymnasium.vector.VectorEnv):
     :param kwargs: the keywords of ``FaultyAnt-v0`` (``max_episode_steps``, which Gymnasium's
         registry passes, is ``max_cycles``)."""
 
-    metadata = {"render_modes": [], "autoreset_mode": gymnasium.vector.AutoresetMode.SAME_STEP}
+    metadata = {"render_modes": []}
+    if _AUTORESET is not None:  # Gymnasium >= 1.1 names the mode; 1.0 has no key for it
+        metadata["autoreset_mode"] = _AUTORESET.SAME_STEP
 
     def __init__(self, num_envs: int = 1, threads: int = 1, **kwargs):
         from pz_faultyrobots.ant.batched import BatchedFaultyAnt

@@ -258,6 +258,7 @@ def opponent_policy(rows: np.ndarray) -> np.ndarray:
 def test_vec_env_face_equals_the_slot_vec_env_of_single_copies(kwargs, indicator, teams):
     """SB3's face: the same slots, rewards, dones and infos as PettingZooVecEnv over single envs
     (with some agents as opponents played by one batched policy: self-play's layout)."""
+    pytest.importorskip("stable_baselines3")  # not in the lowest-versions venv (make test-min)
     from pz_faultyrobots.wrappers.sb3 import BatchedVecEnv, PettingZooVecEnv
 
     n = 3
@@ -324,6 +325,8 @@ def test_gymnasium_make_vec_equals_sync_vector_env_of_single_envs(kwargs):
     """Gymnasium's face: what ``SyncVectorEnv`` (same-step autoreset) over ``FaultyAnt-v0`` gives."""
     import gymnasium
 
+    if not hasattr(gymnasium.vector, "AutoresetMode"):
+        pytest.skip("Gymnasium 1.0 has no same-step SyncVectorEnv to compare with")
     n = 3
     vector = gymnasium.make_vec("faultyrobots/FaultyAnt-v0", num_envs=n, vectorization_mode="vector_entry_point",
                                 threads=2, **kwargs)
@@ -347,6 +350,26 @@ def test_gymnasium_make_vec_equals_sync_vector_env_of_single_envs(kwargs):
         finals += int(got[4].get("_final_obs", np.zeros(n)).sum())
     assert finals > 0
     vector.close()
+
+
+def test_gymnasium_make_vec_steps_as_single_envs_on_every_version():
+    """On every Gymnasium the package supports (1.0 included, run by ``make test-min``): the
+    vector entry point's copies follow single ``FaultyAnt-v0`` envs, faults included."""
+    import gymnasium
+
+    n, kwargs = 2, dict(max_cycles=1000, faults=["weak(hip_1, magnitude=0.3)", "sensor_noise(ankle_2)"])
+    vector = gymnasium.make_vec("faultyrobots/FaultyAnt-v0", num_envs=n, vectorization_mode="vector_entry_point",
+                                **kwargs)
+    singles = [gymnasium.make("faultyrobots/FaultyAnt-v0", **kwargs) for _ in range(n)]
+    observations, _ = vector.reset(seed=9)
+    np.testing.assert_array_equal(observations, [env.reset(seed=9 + i)[0] for i, env in enumerate(singles)])
+    rng = np.random.default_rng(2)
+    for _ in range(15):
+        actions = rng.uniform(-1, 1, (n, 8))
+        observations, rewards, _, _, _ = vector.step(actions)
+        steps = [env.step(a) for env, a in zip(singles, actions)]
+        np.testing.assert_array_equal(observations, [s[0] for s in steps])
+        np.testing.assert_array_equal(rewards, [s[1] for s in steps])
 
 
 def assert_same_vector_infos(got: dict, want: dict) -> None:

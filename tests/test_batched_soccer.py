@@ -352,6 +352,7 @@ def test_spaces_and_sizes():
 
 def test_vec_env_face_equals_the_slot_vec_env_of_single_copies():
     """SB3's face: the same slots, rewards, dones and infos as PettingZooVecEnv over single envs."""
+    pytest.importorskip("stable_baselines3")  # not in the lowest-versions venv (make test-min)
     from pz_faultyrobots.wrappers.sb3 import BatchedVecEnv, PettingZooVecEnv
 
     n, kwargs = 2, dict(max_cycles=15, faults=["noisy(blue_striker, probability=0.5)"], fault_observation=True)
