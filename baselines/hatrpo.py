@@ -81,15 +81,26 @@ class HATRPO(OnPolicyLearner):
     def _detached(self, dist):
         return tuple(t.detach() for t in dist) if isinstance(dist, tuple) else dist.detach()
 
-    def fisher_vector_product(self, agent: int, obs: torch.Tensor, vector: torch.Tensor) -> torch.Tensor:
-        """``(F + λI) v`` for agent ``agent``'s policy on ``obs``: ``F`` the Hessian of the mean
-        ``KL(π_θ⁰ ‖ π_θ)`` at ``θ = θ⁰``."""
+    def fisher_operator(self, agent: int, obs: torch.Tensor):
+        """``v -> (F + λI) v`` for agent ``agent``'s policy on ``obs`` at its current parameters
+        ``θ⁰``: ``F`` the Hessian of the mean ``KL(π_θ⁰ ‖ π_θ)`` at ``θ = θ⁰``. The forward pass and
+        the KL's gradient graph are built once, so each product of the conjugate-gradient solve is
+        one backward pass through that graph (the parameters must not change while it is used)."""
         params = self.member_parameters(agent)
         dist = self.distribution(obs, agent=agent)
         kl = self.kl(self._detached(dist), dist).mean()
         grads = parameters_to_vector(torch.autograd.grad(kl, params, create_graph=True))
-        hvp = torch.autograd.grad(grads @ vector, params)
-        return parameters_to_vector(hvp) + self.config.cg_damping * vector
+        damping = self.config.cg_damping
+
+        def product(vector: torch.Tensor) -> torch.Tensor:
+            hvp = torch.autograd.grad(grads @ vector, params, retain_graph=True)
+            return parameters_to_vector(hvp).detach() + damping * vector
+
+        return product
+
+    def fisher_vector_product(self, agent: int, obs: torch.Tensor, vector: torch.Tensor) -> torch.Tensor:
+        """``(F + λI) v`` (one product of :meth:`fisher_operator`)."""
+        return self.fisher_operator(agent, obs)(vector)
 
     def trust_region_step(self, agent: int, obs, actions, old_log_prob, weighted_advantages) -> dict:
         """One HATRPO step of ``agent`` (module docstring); returns the accepted fraction (0 when
@@ -105,9 +116,10 @@ class HATRPO(OnPolicyLearner):
         grad = parameters_to_vector(torch.autograd.grad(loss, params)).detach()
         with torch.no_grad():
             old_dist = self._detached(self.distribution(obs, agent=agent))
-        direction = conjugate_gradient(lambda v: self.fisher_vector_product(agent, obs, v).detach(), grad,
-                                       c.cg_iterations)
-        quadratic = direction @ self.fisher_vector_product(agent, obs, direction).detach()
+        fisher = self.fisher_operator(agent, obs)
+        direction = conjugate_gradient(fisher, grad, c.cg_iterations)
+        quadratic = direction @ fisher(direction)
+        del fisher  # frees the KL's graph before the line search moves the parameters
         full_step = direction * torch.sqrt(2 * c.kl_threshold / quadratic.clamp_min(1e-12))
         start = parameters_to_vector(params).detach().clone()
         expected = (grad @ full_step).item()

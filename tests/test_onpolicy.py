@@ -243,6 +243,11 @@ def test_conjugate_gradient_solves_the_damped_fisher_system():
     # and the few iterations HATRPO takes already point the same way
     few = hatrpo.conjugate_gradient(lambda v: learner.fisher_vector_product(0, obs[0], v).detach(), g.float(), 10)
     assert torch.nn.functional.cosine_similarity(few.double(), direct, dim=0) > 0.9
+    # the operator the solve uses (one graph, many products) gives every product the Hessian's
+    fisher = learner.fisher_operator(0, obs[0])
+    for seed in (6, 7, 8):
+        v = torch.as_tensor(np.random.default_rng(seed).normal(size=len(theta0)))
+        np.testing.assert_allclose(fisher(v.float()).double(), damped @ v, rtol=1e-3, atol=1e-4)
 
 
 def test_the_line_search_rejects_a_step_that_lowers_the_surrogate(monkeypatch):
