@@ -290,6 +290,9 @@ def _main(argv) -> int:
     experiment.add_argument("--seeds", nargs="+", type=_parse_value(int, "--seeds"), default=list(DEFAULT_SEEDS))
     experiment.add_argument("--steps", type=_parse_value(int, "--steps"), default=None,
                             help="T instead of the budget's (faults at T/3 and 2T/3, transfer T/3)")
+    experiment.add_argument("--eval-every", type=_parse_value(int, "--eval-every"), default=None,
+                            help="env steps between the trials' matched evaluations (a multiple of 400; 0: none; "
+                                 "default: the budget's)")
     experiment.add_argument("--root", default="experiments", help="where trials and reports go (default: experiments)")
     experiment.add_argument("--address", default="", help="a Ray cluster to run on (default: a local Ray)")
     experiment.add_argument("--jobs", type=_parse_value(int, "--jobs"), default=0,
@@ -374,7 +377,14 @@ def _experiment(args) -> int:
         raise UserError("--seeds must be non-negative")
     budget = BUDGETS[args.budget]
     if args.steps is not None:
-        budget = Budget.scaled(args.steps, budget.eval_episodes, name=f"{args.budget}, --steps {args.steps}")
+        budget = Budget.scaled(args.steps, budget.eval_episodes, name=f"{args.budget}, --steps {args.steps}",
+                               eval_every=budget.eval_every)
+    if args.eval_every is not None and args.eval_every != budget.eval_every:
+        try:
+            budget = dataclasses.replace(budget, eval_every=args.eval_every,
+                                         name=f"{budget.name}, --eval-every {args.eval_every}")
+        except ValueError as error:
+            raise UserError(f"--eval-every: {error}") from None
     names = list(EXPERIMENTS) if args.name == "all" else [args.name]
     result = run_experiments(names, budget, list(dict.fromkeys(args.algos)), seeds, args.root, args.address,
                              args.jobs, archive=args.archive, wait=args.wait)

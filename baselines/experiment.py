@@ -108,13 +108,18 @@ class Budget:
     """How long the trials train. ``steps`` (``T``): env steps of a run from the start, and the
     step a continued run ends at; ``fault_steps`` (``N``): when the malfunction begins;
     ``transfer_steps`` (``L``): the length of a transfer run; ``eval_episodes``: deterministic
-    episodes of each evaluation rollout."""
+    episodes of each evaluation rollout; ``eval_every``: env steps between the trials' matched
+    evaluations (0: none, only the end's rollouts). With ``eval_every`` every trial evaluates its
+    policy at the same global env steps (multiples of it), under the faults in force, and the
+    healthy runs also under each of :data:`HEALTHY_EVAL_FAULTS`: a fault run and its healthy
+    continuation from the same checkpoint are compared at equal env steps (issue 33)."""
 
     name: str
     steps: int
     fault_steps: tuple
     transfer_steps: int
     eval_episodes: int = 10
+    eval_every: int = 0
 
     def __post_init__(self):
         if not isinstance(self.name, str):
@@ -123,6 +128,10 @@ class Budget:
             raise ValueError(f"fault_steps must be a list of env steps, got {self.fault_steps!r}")
         object.__setattr__(self, "fault_steps", tuple(self.fault_steps))
         _nonnegative_int(self.eval_episodes, "eval_episodes", 1)
+        _nonnegative_int(self.eval_every, "eval_every")
+        if self.eval_every and self.eval_every % STEP_UNIT:
+            raise ValueError(f"eval_every must be a multiple of {STEP_UNIT} env steps (whole episodes of the "
+                             f"{N_ENVS} copies), got {self.eval_every}")
         for name, value in (("steps", self.steps), ("transfer_steps", self.transfer_steps),
                             *(("fault_steps", n) for n in self.fault_steps)):
             _nonnegative_int(value, name)
@@ -133,14 +142,14 @@ class Budget:
             raise ValueError(f"fault_steps must be non-empty and below steps ({self.steps}), got {self.fault_steps}")
 
     @classmethod
-    def scaled(cls, steps: int, eval_episodes: int = 10, name: str = "custom") -> "Budget":
+    def scaled(cls, steps: int, eval_episodes: int = 10, name: str = "custom", eval_every: int = 0) -> "Budget":
         """``T = steps`` with faults at T/3 and 2T/3 and transfer runs of T/3 (rounded to whole
-        episodes of the copies), the shape of the ``cpu`` budget."""
+        episodes of the copies), the shape of the ``cpu`` budget; ``eval_every`` as given."""
         if steps < 3 * STEP_UNIT:
             raise ValueError(f"steps must be at least {3 * STEP_UNIT} (three parts of whole episodes of the "
                              f"{N_ENVS} copies), got {steps}")
         third = round(steps / 3 / STEP_UNIT) * STEP_UNIT
-        return cls(name, 3 * third, (third, 2 * third), third, eval_episodes)
+        return cls(name, 3 * third, (third, 2 * third), third, eval_episodes, eval_every)
 
     @property
     def checkpoint_every(self) -> int:
@@ -186,7 +195,11 @@ class Trial:
     ``steps``: env steps this trial trains; ``faults``: trainer faults (``step=N:FAULT``) it fires;
     ``parent``/``parent_checkpoint``: the trial and checkpoint (``step_N`` or ``final``) it continues
     from (``""``: from scratch); ``repair``: the faults the parent ended with are repaired (else
-    they stay). ``checkpoint_every``: env steps between checkpoints.
+    they stay). ``checkpoint_every``: env steps between checkpoints. ``eval_every``: env steps
+    between the run driver's evaluations (``evaluations.csv``: ``eval_episodes`` deterministic
+    episodes at every multiple of it, under the faults in force and under each of
+    ``eval_faults``); 0: none. The two are left out of the id at their defaults, so that trials
+    planned before they existed keep their ids.
     """
 
     algo: str
@@ -200,6 +213,8 @@ class Trial:
     repair: bool = False
     checkpoint_every: int = 0
     eval_episodes: int = 10
+    eval_every: int = 0
+    eval_faults: tuple = ()
 
     def __post_init__(self):
         from baselines.common.run import check_name
@@ -207,12 +222,21 @@ class Trial:
         if not isinstance(self.faults, (tuple, list)):
             raise ValueError(f"a trial's faults must be a list of step=N:FAULT strings, got {self.faults!r}")
         object.__setattr__(self, "faults", tuple(self.faults))
+        if not isinstance(self.eval_faults, (tuple, list)):
+            raise ValueError(f"a trial's eval_faults must be a list of faults, got {self.eval_faults!r}")
+        object.__setattr__(self, "eval_faults", tuple(self.eval_faults))
+        for fault in self.eval_faults:
+            if not isinstance(fault, str) or not FAULT.fullmatch(fault):
+                raise ValueError(f"a trial's evaluation fault must be KIND(TARGET, ...), got {fault!r}")
+        if self.eval_faults and not self.eval_every:
+            raise ValueError("a trial's eval_faults need eval_every > 0 (they are conditions of its evaluations)")
         if self.algo not in ALGOS:
             raise ValueError(f"Unknown algo {self.algo!r}; valid: {', '.join(ALGOS)}")
         _nonnegative_int(self.seed, "seed")
         _nonnegative_int(self.steps, "steps", 1)
         _nonnegative_int(self.checkpoint_every, "checkpoint_every")
         _nonnegative_int(self.eval_episodes, "eval_episodes", 1)
+        _nonnegative_int(self.eval_every, "eval_every")
         if self.partition not in TRIAL_PARTITIONS:
             raise ValueError(f"Unknown partition {self.partition!r}; valid: {', '.join(TRIAL_PARTITIONS)}")
         if self.preset not in PRESETS:
@@ -234,6 +258,9 @@ class Trial:
     def id(self) -> str:
         """A readable name plus a hash of everything that makes the run what it is."""
         data = dataclasses.asdict(self)
+        for name in ("eval_every", "eval_faults"):  # new fields: at their defaults, the ids they had before
+            if not data[name]:
+                del data[name]
         data["learner"] = dataclasses.asdict(learner_config(self.algo))
         digest = hashlib.sha1(json.dumps(data, sort_keys=True, default=str).encode()).hexdigest()[:8]
         what = "+".join(f.split(":", 1)[1] for f in self.faults) or "healthy"
@@ -431,20 +458,36 @@ def validate_run_config(data, where: str) -> dict:
 
 
 # -- the grids ---------------------------------------------------------------------------------
+#: what a healthy run is also evaluated under, at every matched evaluation (a budget with
+#: ``eval_every``): the malfunctions its continuations train with, so that each fault run can be
+#: set against the healthy continuation's policy under the same fault (what the fault would cost
+#: without adapting to it). One list for every healthy run: the 4x2 ``PAPER_R2`` one is shared
+#: by the experiments, and so must be one trial.
+HEALTHY_EVAL_FAULTS = tuple(f"dead({leg})" for leg in MALFUNCTION_LEGS)
+
+
+def _evaluated(b: Budget, healthy: bool = False) -> dict:
+    """The evaluation fields of a trial of budget ``b``."""
+    if not b.eval_every:
+        return {"eval_episodes": b.eval_episodes}
+    return {"eval_episodes": b.eval_episodes, "eval_every": b.eval_every,
+            "eval_faults": HEALTHY_EVAL_FAULTS if healthy else ()}
+
+
 def _healthy(algo, seed, b: Budget, partition="4x2", preset="PAPER_R2") -> Trial:
     return Trial(algo, seed, b.steps, partition, preset, checkpoint_every=b.checkpoint_every,
-                 eval_episodes=b.eval_episodes)
+                 **_evaluated(b, healthy=True))
 
 
 def _fault_at(parent: Trial, fault: str, at: int, b: Budget) -> Trial:
     """``parent`` continued from its checkpoint at env step ``at`` to ``T`` with ``fault``."""
     return Trial(parent.algo, parent.seed, b.steps - at, parent.partition, parent.preset, (f"step={at}:{fault}",),
-                 parent.id, f"step_{at}", checkpoint_every=b.checkpoint_every, eval_episodes=b.eval_episodes)
+                 parent.id, f"step_{at}", checkpoint_every=b.checkpoint_every, **_evaluated(b))
 
 
 def _from_start(algo, seed, fault: str, steps: int, b: Budget) -> Trial:
     return Trial(algo, seed, steps, faults=(f"step=0:{fault}",), checkpoint_every=b.checkpoint_every,
-                 eval_episodes=b.eval_episodes)
+                 **_evaluated(b))
 
 
 def plan(name: str, budget: Budget, algos, seeds) -> dict:
@@ -493,10 +536,10 @@ def plan(name: str, budget: Budget, algos, seeds) -> dict:
                     common = dict(leg=adjacent, after=leg)
                     add(Trial(algo, seed, b.transfer_steps, faults=(f"step=0:dead({adjacent})",), parent=broken.id,
                               parent_checkpoint="final", repair=True, checkpoint_every=b.checkpoint_every,
-                              eval_episodes=b.eval_episodes), arm="from_malfunction", **common)
+                              **_evaluated(b)), arm="from_malfunction", **common)
                     add(Trial(algo, seed, b.transfer_steps, faults=(f"step=0:dead({adjacent})",), parent=healthy.id,
                               parent_checkpoint="final", checkpoint_every=b.checkpoint_every,
-                              eval_episodes=b.eval_episodes), arm="from_healthy", **common)
+                              **_evaluated(b)), arm="from_healthy", **common)
                     add(_from_start(algo, seed, f"dead({adjacent})", b.transfer_steps, b), arm="scratch", **common)
     return {"trials": trials, "parts": parts}
 
@@ -637,7 +680,8 @@ def _train_trial(trial: Trial, root: str, parent_faults, progress: bool) -> dict
     run = RunConfig(total_timesteps=max(1, steps), seed=trial.seed, runs_dir=os.path.join(root, "trials"),
                     run_name=trial.id, progress=progress, trainer_faults=list(trial.faults),
                     keep_fired_faults=continuing_own or not trial.repair, checkpoint_every=trial.checkpoint_every,
-                    resume=resume, eval_episodes=trial.eval_episodes)
+                    resume=resume, eval_episodes=trial.eval_episodes, eval_every=trial.eval_every,
+                    eval_faults=list(trial.eval_faults))
     config = learner_config(trial.algo)
     trained_into = run_dir
     if trained:

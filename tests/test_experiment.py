@@ -308,6 +308,7 @@ def test_cli_errors_are_one_line(tmp_path):
     assert main(["report", str(tmp_path)]) == 2
     assert main(["experiment", "sensors", "--jobs", "-1", "--root", str(tmp_path)]) == 2
     assert main(["experiment", "malfuction"]) == 2
+    assert main(["experiment", "sensors", "--eval-every", "500", "--root", str(tmp_path)]) == 2
 
 
 def test_a_killed_trial_continues_from_its_newest_checkpoint(sensors_run, tmp_path):
@@ -412,3 +413,60 @@ def test_rewards_scaling_and_sensor_grids():
     assert faults == [("step=40000:sensor_dropout(leg_1)",), ("step=40000:sensor_noise(leg_1)",)]
     assert all(sensors["trials"][p["trial"]].parent_checkpoint == "step_40000"
                for p in sensors["parts"] if p["arm"] != "healthy")
+
+
+# -- matched evaluations (issue 33) -----------------------------------------------------------------
+def test_trials_planned_before_matched_evaluations_keep_their_ids():
+    """The cpu budget's committed record (benchmarks/archives/experiments_cpu.tar.gz) names its
+    healthy HAPPO seed-0 trial so: the new evaluation fields at their defaults leave ids alone."""
+    assert E._healthy("happo", 0, CPU).id == "happo_4x2_PAPER_R2_healthy_s0_e613f421"
+    graded = E.dataclasses.replace(CPU, eval_every=4000)
+    assert E._healthy("happo", 0, graded).id != "happo_4x2_PAPER_R2_healthy_s0_e613f421"
+
+
+def test_a_budget_with_matched_evaluations_grades_every_trial_at_the_same_steps():
+    b = E.Budget("t", 12_000, (4000, 8000), 4000, 20, eval_every=800)
+    for name in E.EXPERIMENTS:
+        grid = E.plan(name, b, ["happo"], [0, 1])
+        for trial in grid["trials"].values():
+            assert trial.eval_every == 800 and trial.eval_episodes == 20
+            healthy = not trial.faults and not trial.parent
+            assert trial.eval_faults == (("dead(leg_1)", "dead(leg_2)") if healthy else ())
+    # one healthy 4x2 R2 trial per seed still serves every experiment
+    ids = [{p["trial"] for p in E.plan(n, b, ["happo"], [0])["parts"] if p.get("arm") in ("healthy", "PAPER_R2", "4x2")}
+           for n in ("malfunction", "rewards", "scaling", "sensors")]
+    assert len(set.union(*ids)) == 1
+    with pytest.raises(ValueError, match="multiple of 400"):
+        E.Budget("t", 12_000, (4000, 8000), 4000, eval_every=500)
+    with pytest.raises(ValueError, match="need eval_every"):
+        E.Trial("happo", 0, 1200, eval_faults=("dead(leg_1)",))
+    with pytest.raises(ValueError, match="evaluation fault"):
+        E.Trial("happo", 0, 1200, eval_every=400, eval_faults=("step=3:dead(leg_1)",))
+
+
+def test_a_fault_run_and_its_healthy_continuation_are_evaluated_at_the_same_steps(tmp_path):
+    """A healthy MAPPO run (1,200 env steps, evaluated every 400 under its own conditions and
+    with each leg dead) and its continuation from step 800 with the front-left leg dead. The
+    healthy run's evaluation at 800 with the leg dead is what the parent's checkpoint at 800 does
+    with the leg dead: the same episodes as the trial's own "after" rollouts (another code path,
+    the same seeds)."""
+    import csv
+
+    b = E.Budget("t", 1200, (800,), 400, 2, eval_every=400)
+    healthy = E._healthy("mappo", 0, b)
+    broken = E._fault_at(healthy, "dead(leg_1)", 800, b)
+    E.train_trial(healthy, str(tmp_path))
+    record = E.train_trial(broken, str(tmp_path), parent_faults=[])
+
+    def evaluations(trial):
+        with open(os.path.join(E.trial_dir(str(tmp_path), trial.id), "evaluations.csv")) as f:
+            return {(int(r["env_step"]), r["condition"]): float(r["mean_return"]) for r in csv.DictReader(f)}
+
+    h, f = evaluations(healthy), evaluations(broken)
+    assert {s for s, _ in h} == {400, 800, 1200} and {c for _, c in h} == {"current", "dead(leg_1)", "dead(leg_2)"}
+    assert {s for s, _ in f} == {1200} and {c for _, c in f} == {"current"}  # matched: the healthy run's last step
+    after = record["evaluation"]["after"]
+    assert after["faults"] == ["dead(leg_1)"]
+    assert h[(800, "dead(leg_1)")] == pytest.approx(np.mean(after["returns"]), rel=1e-6)  # float sums apart
+    assert h[(800, "current")] == pytest.approx(np.mean(record["evaluation"]["before"]["returns"]), rel=1e-6)
+    assert h[(800, "dead(leg_1)")] != h[(800, "current")]
