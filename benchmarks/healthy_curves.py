@@ -12,6 +12,18 @@ the curve is *flat* when that mean is within ``tolerance`` (5%) of ``final`` of 
 it, and its plateau step is then the first evaluation step whose IQM reaches 90% of ``final``.
 A curve still rising at the end has no plateau ("not flat by T"): a longer run is needed.
 
+``--task mamujoco`` is the external anchor instead (issue 33): the same learners on 4x2 with
+Ant-v5's default reward and 1,000-step episodes (MaMuJoCo's standard task; no preset), written to
+``benchmarks/results/anchor_curves.json`` beside :data:`HARL_2M`, the returns HARL's README
+figure shows for MaMuJoCo Ant 4x2 at 2M env steps (Zhong et al. 2024, "Heterogeneous-Agent
+Reinforcement Learning", JMLR; the values as issue 33 reads them off the figure). HARL ran
+Ant-v2, whose reward differs from v5's in two ways that matter here: under MuJoCo 2.x
+(mujoco-py) v2's contact forces were all zero (openai/gym#1541), so its contact cost and the
+contact-force part of its observation were 0, where v5 charges ``5e-4 · Σ clip(cfrc_ext)²``; and
+v2 paid the healthy reward on every step, which v5 pays only while healthy (Gymnasium PR #572's
+changelog). Forward, control and healthy weights agree (1, 0.5, 1), so v5's returns should sit
+near, and somewhat below, v2's for the same gait.
+
 Runs already in the results file (same learner, seed, steps and evaluation grid) are kept and not
 run again, so the study can be spread over sittings; the file is rewritten after every run.
 
@@ -35,14 +47,20 @@ import time
 from results import REPO, RESULTS_DIR, write_result
 
 ALGOS = ("happo", "hatrpo", "mappo", "maddpg", "mqf", "maac")
-NAME = "healthy_curves"
+#: task -> (results name, train CLI env options)
+TASKS = {
+    "paper_r2": ("healthy_curves", ["--preset", "PAPER_R2", "--env-kwargs", '{"partition": "4x2"}']),
+    "mamujoco": ("anchor_curves", ["--env-kwargs", '{"partition": "4x2", "max_cycles": 1000}']),
+}
+#: HARL's MaMuJoCo Ant 4x2 returns at 2M env steps (its README's figure, as issue 33 reads it)
+HARL_2M = {"happo": 3000, "mappo": 2300, "hatrpo": 2200, "maddpg": 1500}
 
 
-def train_once(algo: str, seed: int, steps: int, eval_every: int, episodes: int) -> dict:
+def train_once(algo: str, seed: int, steps: int, eval_every: int, episodes: int, task: str = "paper_r2") -> dict:
     """One healthy run; its evaluation curve ``{"steps": [...], "returns": [...]}`` and wall time."""
     runs = tempfile.mkdtemp(prefix="curve_")
     command = [sys.executable, "-m", "baselines", "train", "--algo", algo, "--env-id", "faulty_ant-v0",
-               "--preset", "PAPER_R2", "--env-kwargs", '{"partition": "4x2"}', "--n-envs", "4",
+               *TASKS[task][1], "--n-envs", "4",
                "--total-timesteps", str(steps), "--eval-every", str(eval_every), "--eval-episodes", str(episodes),
                "--runs-dir", runs, "--run-name", "run", "--seed", str(seed), "--no-progress", "--torch-threads", "1"]
     env = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "PYTHONPATH": REPO}
@@ -110,10 +128,13 @@ def main(argv=None):
     parser.add_argument("--eval-every", type=int, default=40_000)
     parser.add_argument("--eval-episodes", type=int, default=20)
     parser.add_argument("--jobs", type=int, default=1)
+    parser.add_argument("--task", default="paper_r2", choices=sorted(TASKS),
+                        help="paper_r2 (default): the experiments' task; mamujoco: the external anchor")
     args = parser.parse_args(argv)
+    name = TASKS[args.task][0]
     if args.steps < 10 * args.eval_every or args.eval_every <= 0:
         parser.error("--steps must hold at least 10 evaluations of --eval-every > 0 env steps")
-    path = os.path.join(RESULTS_DIR, f"{NAME}.json")
+    path = os.path.join(RESULTS_DIR, f"{name}.json")
     runs = []
     if os.path.exists(path):
         with open(path) as f:
@@ -123,13 +144,18 @@ def main(argv=None):
     tasks = [(a, s) for a in args.algos for s in args.seeds if (a, s) not in have]
 
     def save():
-        write_result(NAME, {"settings": {"env": "faulty_ant-v0 4x2 PAPER_R2, 4 copies", **grid},
-                            "versions": versions(), "runs": runs, "learners": summarise(runs)})
+        env = ("faulty_ant-v0 4x2 PAPER_R2, 4 copies" if args.task == "paper_r2" else
+               "faulty_ant-v0 4x2, Ant-v5's default reward, 1,000-step episodes, 4 copies")
+        data = {"settings": {"env": env, "task": args.task, **grid}, "versions": versions(), "runs": runs,
+                "learners": summarise(runs)}
+        if args.task == "mamujoco":
+            data["harl_2m"] = HARL_2M
+        write_result(name, data)
 
     import concurrent.futures
 
     with concurrent.futures.ProcessPoolExecutor(max_workers=args.jobs) as pool:
-        futures = {pool.submit(train_once, a, s, args.steps, args.eval_every, args.eval_episodes): (a, s)
+        futures = {pool.submit(train_once, a, s, args.steps, args.eval_every, args.eval_episodes, args.task): (a, s)
                    for a, s in tasks}
         for future in concurrent.futures.as_completed(futures):
             algo, seed = futures[future]
