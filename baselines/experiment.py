@@ -70,7 +70,9 @@ EXPERIMENTS = ("malfunction", "rewards", "transfer", "scaling", "sensors")
 ALGOS = ("ppo", "a2c", "maddpg", "mqf", "mqf_qmix", "maac", "mappo", "happo", "hatrpo")
 #: report 001's four learners
 DEFAULT_ALGOS = ("happo", "hatrpo", "maddpg", "mqf")
-DEFAULT_SEEDS = (0, 1, 2, 3, 4)
+#: ten seeds: the fewest on which a paired claim can be decided at all once Holm corrects an
+#: experiment's claims (the sign-flip test's smallest p-value is 2 / 2^n: 0.0625 with 5 seeds)
+DEFAULT_SEEDS = tuple(range(10))
 #: report 001's legs: the malfunctioning one, and the adjacent one of the transfer experiment
 MALFUNCTION_LEGS = ("leg_1", "leg_2")
 ADJACENT = {"leg_1": "leg_4", "leg_2": "leg_3"}
