@@ -4,9 +4,9 @@
 ``python -m baselines experiment`` wrote) or the root holding several. For each experiment the
 report reads its trials (training episodes, chained through the trials they continue, and the
 evaluation rollouts of :func:`baselines.experiment.rollouts`), computes the metrics below per
-trial, and aggregates them over seeds with **rliable** (Agarwal et al. 2021): interquartile mean
-(IQM) with 95% stratified-bootstrap confidence intervals, probabilities of improvement, and
-performance profiles.
+trial, aggregates them over seeds with **rliable** (Agarwal et al. 2021): interquartile mean
+(IQM) with 95% stratified-bootstrap confidence intervals, and performance profiles; and decides
+the experiment's claims with the tests of :mod:`baselines.stats`.
 
 Metrics (pure functions, on per-episode training returns in the order the episodes ended):
 
@@ -26,10 +26,26 @@ fault time (the final ratio of the latest), not the final ratios, which would gi
 fault more steps to recover.
 
 A "never" recovery counts as the number of episodes the trial had after its fault (a censored
-value) in the IQM, and the share of seeds that recovered is given beside it. Verdicts on the
-report's claims follow one rule: a probability of improvement whose 95% interval lies above 0.5
-supports the claim, below 0.5 contradicts it, and an interval containing 0.5 leaves it undecided
-at this budget; fewer than :data:`MIN_SEEDS` paired seeds decide nothing.
+value) in the IQM, and the share of seeds that recovered is given beside it.
+
+Verdicts. Each claim (:mod:`baselines.claims`: its text, where it comes from, which way it
+points) compares two arms over seeds with an exact permutation test (:mod:`baselines.stats`):
+where one seed's two runs continue the same checkpoint, the sign-flip test of the mean paired
+difference over the seeds both arms have (Fisher 1935; Pitman 1937); otherwise the two-sample
+permutation test of the difference in means over each arm's own seeds (Good 2005, *Permutation,
+Parametric and Bootstrap Tests of Hypotheses*). Each experiment's claims are one family,
+corrected with Holm's step-down procedure (Holm 1979, *A simple sequentially rejective multiple
+test procedure*, Scand. J. Statist. 6: 65–70): a claim whose adjusted p-value is at most
+:data:`ALPHA` is supported if its effect has the claimed sign and contradicted otherwise; the rest
+are undecided at this budget. The tests are discrete: with ``n`` paired seeds the smallest p-value
+is ``2 / 2^n``, so 5 paired seeds (0.0625) decide nothing (such a claim is "too few seeds to
+decide" and is left out of its family), and 10 are the least that can decide the malfunction
+experiment's family (20 claims at 4 learners: 20 × 2/2^10 = 0.039; 9 seeds give 0.078). Each
+claim's line gives the mean difference with its 95% percentile-bootstrap interval (Efron &
+Tibshirani 1993), the probability of improvement (Agarwal et al. 2021), the raw and the
+Holm-adjusted p-values and the seeds; only the adjusted p-value decides. Transfer is judged
+against the healthy-pretrained model at equal total steps (issue 33): the comparison with
+training from scratch is shown, with its test, as a reference line outside the family.
 """
 
 from __future__ import annotations
@@ -43,12 +59,17 @@ import shutil
 
 import numpy as np
 
+from baselines import claims as registry
+from baselines import stats
+
 WINDOW = 40  # episodes: 10 per env copy
 RECOVERY_FRACTION = 0.9
 TRANSFER_FRACTION = 0.8
 REPS = 2000  # bootstrap samples of a table entry
 CURVE_REPS = 200  # of a curve point
 BINS = 30
+#: a claim is decided where its Holm-adjusted p-value is at most this
+ALPHA = 0.05
 
 
 # -- metrics ---------------------------------------------------------------------------------------
@@ -229,15 +250,6 @@ def iqm(scores) -> float:
     return float(values[cut:values.size - cut].mean())
 
 
-def poi(x, y) -> float:
-    """rliable's probability of improvement for one task (``metrics.probability_of_improvement``:
-    the Mann–Whitney U statistic over ``len(x) · len(y)``, ties counting half), vectorised."""
-    x, y = np.asarray(x, dtype=float).ravel(), np.asarray(y, dtype=float).ravel()
-    greater = (x[:, None] > y[None, :]).mean()
-    ties = (x[:, None] == y[None, :]).mean()
-    return float(greater + 0.5 * ties)
-
-
 def iqm_ci(values, reps: int = REPS, seed: int = 0) -> tuple[float, float, float]:
     """IQM over seeds and its 95% stratified-bootstrap interval (rliable's bootstrap)."""
     from rliable import library as rly
@@ -248,35 +260,6 @@ def iqm_ci(values, reps: int = REPS, seed: int = 0) -> tuple[float, float, float
         point, interval = rly.get_interval_estimates(
             {"x": scores}, lambda s: np.array([iqm(s)]), reps=reps, random_state=np.random.RandomState(seed))
     return float(point["x"][0]), float(interval["x"][0, 0]), float(interval["x"][1, 0])
-
-
-def improvement(x, y, reps: int = REPS, seed: int = 0) -> tuple[float, float, float]:
-    """P(X > Y) over seeds (ties count half) and its 95% interval (rliable's bootstrap)."""
-    from rliable import library as rly
-
-    _quiet()
-    x, y = np.asarray(x, dtype=float).reshape(-1, 1), np.asarray(y, dtype=float).reshape(-1, 1)
-    with _seeded(seed):
-        point, interval = rly.get_interval_estimates({"p": (x, y)}, lambda a, b: np.array([poi(a, b)]), reps=reps,
-                                                     random_state=np.random.RandomState(seed))
-    low, high = np.asarray(interval["p"], dtype=float).ravel()
-    return float(np.asarray(point["p"]).ravel()[0]), float(low), float(high)
-
-
-#: fewer paired seeds than this decide nothing (a bootstrap over 2 seeds gives [1, 1] for any win)
-MIN_SEEDS = 5
-
-
-def verdict(p: tuple[float, float, float], n: int | None = None) -> str:
-    """The rule of the module docstring; ``n``: paired seeds behind ``p``."""
-    if n is not None and n < MIN_SEEDS:
-        return f"too few seeds to decide ({n} < {MIN_SEEDS})"
-    low, high = p[1], p[2]
-    if low > 0.5:
-        return "supported"
-    if high < 0.5:
-        return "contradicted"
-    return "undecided at this budget"
 
 
 def fmt(stat) -> str:
@@ -431,22 +414,36 @@ _VERDICT_ORDER = ("supported", "contradicted", "undecided at this budget")
 
 
 def claim_summary(verdicts: list[list]) -> str:
-    """One line per claim of the verdict table (``[experiment, "claim (case)", p, verdict]`` rows,
-    the case being the learner and the leg): which cases support it, contradict it, or leave it
-    undecided; the plain answer per claim over the learners."""
-    claims: dict[tuple[str, str], dict[str, list[str]]] = {}
-    for exp, name, _p, v in verdicts:
+    """One line per claim of the verdict table (rows ``[experiment, "claim (case)", source, ...,
+    verdict]``: the case is the learner and the leg, the source the claim's
+    :attr:`baselines.claims.Claim.label`): where the claim comes from and which cases support it,
+    contradict it, or leave it undecided; the plain answer per claim over the learners."""
+    claims: dict[tuple[str, str], tuple[str, dict[str, list[str]]]] = {}
+    for row in verdicts:
+        exp, name, label, v = row[0], row[1], row[2], row[-1]
         m = _CLAIM.match(name)
         claim, case = (m["claim"], m["case"]) if m else (name, "")
         key = "too few seeds" if v.startswith("too few seeds") else v
-        claims.setdefault((exp, claim), {}).setdefault(key, []).append(case)
+        claims.setdefault((exp, claim), (label, {}))[1].setdefault(key, []).append(case)
     lines = []
-    for (exp, claim), by in claims.items():
+    for (exp, claim), (label, by) in claims.items():
         n = sum(len(c) for c in by.values())
         order = list(_VERDICT_ORDER) + sorted(k for k in by if k not in _VERDICT_ORDER)
         parts = [f"{k} in {len(by[k])} of {n} ({'; '.join(by[k])})" for k in order if k in by]
-        lines.append(f"- {exp}, **{claim}**: " + ", ".join(parts) + ".")
+        lines.append(f"- {exp}, **{claim}** ({label}): " + ", ".join(parts) + ".")
     return "\n".join(lines)
+
+
+def claim_sources(names) -> str:
+    """Where the claims behind ``names`` (a report page's ``"text (case)"``) come from: a section
+    with one line per claim, its source, what it compares and, for report 001's claims, report
+    001's sentence (:attr:`baselines.claims.Claim.quote`); ``""`` for no names."""
+    claims = dict.fromkeys(registry.of_name(n) for n in names)
+    lines = []
+    for c in claims:
+        quote = f' Report 001: "{c.quote}"' if c.quote else ""
+        lines.append(f"- **{c.text}** (`{c.id}`): {c.label}; compares {c.compares}.{quote}")
+    return "## Where the claims come from\n\n" + "\n".join(lines) + "\n" if lines else ""
 
 
 def _img(path: str, base: str, alt: str) -> str:
@@ -462,15 +459,70 @@ def _eval(exp: Experiment, tid: str, key: str = "end") -> dict:
     return exp.results[tid]["evaluation"].get(key, {})
 
 
-def _claim(claims: dict, name: str, x: dict, y: dict):
-    """P(X > Y) over the seeds both ``{seed: value}`` have (``None`` values left out), entered in
-    ``claims`` under ``name`` with its verdict; ``(p, verdict text, seeds)``, or ``None`` below 2 seeds."""
-    seeds = sorted(s for s in set(x) & set(y) if x[s] is not None and y[s] is not None)
-    if len(seeds) < 2:
-        return None
-    p = improvement([x[s] for s in seeds], [y[s] for s in seeds])
-    claims[name] = (p, verdict(p, len(seeds)))
-    return p, claims[name][1], len(seeds)
+def _claim(claims: dict, name: str, x: dict, y: dict) -> str | None:
+    """Enter claim ``name`` (``"text (case)"``, its text one of :data:`baselines.claims.CLAIMS`)
+    in ``claims`` with its test of ``x`` against ``y`` (``{seed: value}``, ``None`` values left
+    out): :func:`baselines.stats.paired` over the seeds both arms have where the claim's arms are
+    paired, else :func:`baselines.stats.unpaired` over each arm's own seeds. Returns ``name`` once
+    entered, ``None`` (nothing entered) below 2 seeds (pairs, or in either arm)."""
+    x = {s: v for s, v in x.items() if v is not None}
+    y = {s: v for s, v in y.items() if v is not None}
+    if registry.of_name(name).paired:
+        seeds = sorted(set(x) & set(y))
+        if len(seeds) < 2:
+            return None
+        test = stats.paired([x[s] for s in seeds], [y[s] for s in seeds])
+    else:
+        if min(len(x), len(y)) < 2:
+            return None
+        test = stats.unpaired([x[s] for s in sorted(x)], [y[s] for s in sorted(y)])
+    claims[name] = test
+    return name
+
+
+def _p(p: float) -> str:
+    return f"{p:.3g}"
+
+
+def _seeds(test: stats.Test) -> str:
+    return f"{test.n} paired seeds" if test.kind == "paired" else f"{test.n} vs {test.m} seeds"
+
+
+def _effect(test: stats.Test) -> str:
+    return f"{test.effect:.2f} [{test.low:.2f}, {test.high:.2f}]"
+
+
+def _holm_p(verdict: stats.Verdict) -> str:
+    """The Holm-adjusted p-value; ``n/a`` for a claim left out of its family (too few seeds)."""
+    return "n/a" if verdict.adjusted_p is None else _p(verdict.adjusted_p)
+
+
+def _decide(claims: dict, lines: list, references=()) -> tuple[list[str], dict]:
+    """Decide a section's family and write its lines. ``claims``: the section's ``{name: Test}``
+    (:func:`_claim`); the names in ``references`` are reference lines, shown with their test but
+    not claims: they stay out of the family. The others are decided together (:func:`baselines.stats.decide`, each claim's
+    direction from :mod:`baselines.claims`). ``lines``: the section's text, a claim's line given
+    as ``(name, what, after)`` and written ``- what: <test and verdict>`` followed by ``after``
+    (text, or a function of the verdict text). Returns the lines and ``{name: Verdict}``."""
+    family = {n: t for n, t in claims.items() if n not in references}
+    direction = {n: registry.of_name(n).direction for n in family}
+    verdicts = stats.decide(family, ALPHA, direction)
+    out = []
+    for line in lines:
+        if isinstance(line, str):
+            out.append(line)
+            continue
+        name, what, after = line
+        t = claims[name]
+        result = f"mean difference {_effect(t)}, P(improvement) {t.poi:.2f}, p = {_p(t.p)}"
+        if name in verdicts:
+            v = verdicts[name]
+            result += f", Holm p = {_holm_p(v)}, {_seeds(t)}: **{v.verdict}**"
+            after = after(v.verdict) if callable(after) else after
+        else:
+            result += f", {_seeds(t)} (a reference, not a claim: no verdict)"
+        out.append(f"- {what}: {result}{after or ''}.")
+    return out, verdicts
 
 
 def _stat_or_none(values):
@@ -576,24 +628,23 @@ def malfunction_section(exp: Experiment, window: int = WINDOW) -> tuple[str, dic
         c = _claim(claims, f"front-left worse than hind leg ({algo})", finals.get((algo, "leg_2", last), {}),
                    finals.get((algo, "leg_1", last), {}))
         if c:
-            lines.append(f"- **{algo}**: P(final return after the back-left fault > after the front-left fault, "
-                         f"both from the same healthy model) = {fmt(c[0])} over {c[2]} seeds: {c[1]}.")
+            lines.append((c, f"**{algo}**: final return after the back-left fault minus after the front-left "
+                             f"fault, both from the same healthy model at {last}", ""))
         if len(fault_steps) > 1:
             early, late = min(fault_steps), max(fault_steps)
             for leg in ("leg_1", "leg_2"):
                 c = _claim(claims, f"later fault adapts better ({algo}, {leg})", ratio.get((algo, leg, late), {}),
                            ratio.get((algo, leg, early), {}))
                 if c:
-                    help_word = {"supported": "helps", "contradicted": "hurts"}.get(c[1], "neither clearly helps nor hurts")
-                    lines.append(f"- **{algo}**, dead {leg}: P(return / pre-fault return {span} env steps after "
-                                 f"the fault, fault at {late} > at {early}) = "
-                                 f"{fmt(c[0])}: longer healthy training {help_word} adaptation ({c[1]}).")
+                    lines.append((c, f"**{algo}**, dead {leg}: return / pre-fault return {span} env steps after "
+                                     f"the fault, fault at {late} minus at {early}", _adaptation))
         for leg in ("leg_1", "leg_2"):
             c = _claim(claims, f"healthy pre-training beats training with the fault ({algo}, {leg})",
                        finals.get((algo, leg, last), {}), finals.get((algo, leg, "from_start"), {}))
             if c:
-                lines.append(f"- **{algo}**, dead {leg}: P(final return, fault at {last} > fault from the start)"
-                             f" = {fmt(c[0])} ({c[1]}).")
+                lines.append((c, f"**{algo}**, dead {leg}: final return, fault at {last} minus leg dead from the "
+                                 f"start", ""))
+    lines, verdicts = _decide(claims, lines)
     text = [f"## Malfunction\n\nFaulty ant 4x2 `PAPER_R2`, {T} env steps per run; the leg's motors die "
             f"(`dead`) at env step {', '.join(map(str, fault_steps))} (episode {', '.join(str(n // 100) for n in fault_steps)} of "
             f"all copies) and the run continues to {T}; beside it the healthy run and the leg dead from the "
@@ -601,7 +652,12 @@ def malfunction_section(exp: Experiment, window: int = WINDOW) -> tuple[str, dic
             f"intervals; windows of {window} episodes. Distance and control cost: {exp.budget['eval_episodes']} "
             f"deterministic evaluation episodes of the final policy under its faults.\n", table, "",
             "### Claims and open questions\n", *lines, "", *out]
-    return "\n".join(text) + "\n", claims
+    return "\n".join(text) + "\n", verdicts
+
+
+def _adaptation(verdict: str) -> str:
+    word = {"supported": "helps", "contradicted": "hurts"}.get(verdict, "neither clearly helps nor hurts")
+    return f"; longer healthy training {word} adaptation"
 
 
 def _leg_name(leg: str) -> str:
@@ -636,8 +692,8 @@ def rewards_section(exp: Experiment, window: int = WINDOW) -> tuple[str, dict]:
                          "it stands still" if moving[2] < STANDING_STILL_M else
                          "moving or standing still is undecided")
                 said.append(f"under {preset[-2:]} the torso travels {fmt(moving)} m per episode: {moves}")
-            lines.append(f"- **{algo}**: P(distance under R2 > under R1) = {fmt(c[0])} ({c[1]}); "
-                         + "; ".join(said) + f" (threshold {STANDING_STILL_M} m).")
+            lines.append((c, f"**{algo}**: evaluation distance under R2 minus under R1 (m)",
+                          "; " + "; ".join(said) + f" (threshold {STANDING_STILL_M} m)"))
         groups = [(preset, [exp.history(t) for t in arms[preset].values()]) for preset in arms]
         if any(c for _, c in groups):
             figs.append(_img(_curves_figure(os.path.join(exp.path, f"curves_{algo}.png"),
@@ -652,17 +708,18 @@ def rewards_section(exp: Experiment, window: int = WINDOW) -> tuple[str, dict]:
             figs.append(_img(_paths_figure(os.path.join(exp.path, f"paths_{algo}.png"),
                                            f"torso paths, R1 vs R2: {algo} (seed {min(arms['PAPER_R2'] or arms['PAPER_R1'])})",
                                            [("final policy", panel)]), exp.path, f"paths {algo}"))
+    lines, verdicts = _decide(claims, lines)
     table = _table(["algo", "reward", "final training return", "eval return", "distance (m)",
                     "control cost applied"], rows)
     text = ["## Rewards\n\nReport §5.4.1's two reward settings, healthy 4x2, "
             f"{T} env steps: `PAPER_R1` (contact forces in the observation and their cost) and `PAPER_R2` "
             "(no contact forces, healthy reward 0.1). Returns are each under its own reward (not comparable "
             "across the two); distance and applied control cost are.\n", table, "", "### Claims\n", *lines, "", *figs]
-    return "\n".join(text) + "\n", claims
+    return "\n".join(text) + "\n", verdicts
 
 
 def transfer_section(exp: Experiment, window: int = WINDOW) -> tuple[str, dict]:
-    rows, claims, lines, figs = [], {}, [], []
+    rows, claims, lines, figs, references = [], {}, [], [], set()
     L = exp.budget["transfer_steps"]
     for algo in exp.algos:
         for after, leg in (("leg_1", "leg_4"), ("leg_2", "leg_3")):
@@ -682,24 +739,30 @@ def transfer_section(exp: Experiment, window: int = WINDOW) -> tuple[str, dict]:
                 rows.append([algo, f"{leg} after {after}", arm.replace("_", " "), fmt(_stat_or_none(jump)) if arm != "scratch" else "0",
                              f"{fmt(_stat_or_none(censored))} ({reached}/{len(reach)} reached)",
                              fmt(_stat_or_none([np.mean(r[-window:]) for r in o.values()]))])
-            for other in ("scratch", "from_healthy"):
+            # the claim is against the healthy model at equal total steps; scratch is a reference (issue 33)
+            for other in ("from_healthy", "scratch"):
                 c = _claim(claims, f"malfunction experience helps transfer vs {other.replace('_', ' ')} ({algo}, {leg})",
                            first["from_malfunction"], first[other])
                 if c:
-                    lines.append(f"- **{algo}**, {leg} dead after {after}: P(first-{window}-episode return from the "
-                                 f"malfunction model > {other.replace('_', ' ')}) = {fmt(c[0])} ({c[1]}).")
+                    if other == "scratch":
+                        references.add(c)
+                    lines.append((c, f"**{algo}**, {leg} dead after {after}: first-{window}-episode return from the "
+                                     f"malfunction model minus {other.replace('_', ' ')}", ""))
             figs.append(_img(_curves_figure(os.path.join(exp.path, f"curves_{algo}_{leg}.png"),
                                             f"transfer: {algo}, dead {leg} (after {after})",
                                             [(arm.replace("_", " "), [exp.own_curve(t) for t in trials.values()])
                                              for arm, trials in arms.items()], int(L)),
                              exp.path, f"transfer {algo} {leg}"))
+    lines, verdicts = _decide(claims, lines, references)
     table = _table(["algo", "dead leg", "start", "jumpstart vs scratch", f"episodes to {TRANSFER_FRACTION:.0%} of scratch's final",
                     "final return"], rows)
     text = [f"## Transfer\n\n{L} env steps with the adjacent leg dead (front-right after front-left, back-right "
             "after back-left; the first leg repaired), starting from the malfunction run's final model, from the "
             "healthy run's final model, or from scratch. Jumpstart: mean return of the first "
-            f"{window} episodes minus scratch's (same seed).\n", table, "", "### Claims\n", *lines, "", *figs]
-    return "\n".join(text) + "\n", claims
+            f"{window} episodes minus scratch's (same seed). The claim is judged against the healthy model "
+            "at equal total steps (issue 33); the comparison with scratch is a reference line, its test shown "
+            "but not decided.\n", table, "", "### Claims\n", *lines, "", *figs]
+    return "\n".join(text) + "\n", verdicts
 
 
 def scaling_section(exp: Experiment, window: int = WINDOW) -> tuple[str, dict]:
@@ -725,7 +788,8 @@ def scaling_section(exp: Experiment, window: int = WINDOW) -> tuple[str, dict]:
         for a, b in (("4x2", "2x4"), ("8x1", "4x2")):
             c = _claim(claims, f"{a} beats {b} ({algo})", finals.get((algo, a), {}), finals.get((algo, b), {}))
             if c:
-                lines.append(f"- **{algo}**: P(final return on {a} > on {b}) = {fmt(c[0])} ({c[1]}).")
+                lines.append((c, f"**{algo}**: final return on {a} minus on {b}", ""))
+    lines, verdicts = _decide(claims, lines)
     figs = []
     if bars["final"]:
         figs.append(_img(_bars_figure(os.path.join(exp.path, "scaling_final.png"), f"scaling: final return at {T} env steps",
@@ -735,7 +799,7 @@ def scaling_section(exp: Experiment, window: int = WINDOW) -> tuple[str, dict]:
     text = [f"## Scaling\n\nHealthy `PAPER_R2` runs of {T} env steps on 2x4 (2 agents), 4x2 (4) and 8x1 (8). "
             "Env steps/s: each trial's own rate, with the other trials of the experiment sharing the machine.\n",
             table, "", "### How each learner scales\n", *lines, "", *figs]
-    return "\n".join(text) + "\n", claims
+    return "\n".join(text) + "\n", verdicts
 
 
 def sensors_section(exp: Experiment, window: int = WINDOW) -> tuple[str, dict]:
@@ -759,16 +823,17 @@ def sensors_section(exp: Experiment, window: int = WINDOW) -> tuple[str, dict]:
         c = _claim(claims, f"dropout hurts more than noise ({algo})", drops.get("sensor_dropout", {}),
                    drops.get("sensor_noise", {}))
         if c:
-            lines.append(f"- **{algo}**: P(drop after sensor dropout > after sensor noise) = {fmt(c[0])} ({c[1]}).")
+            lines.append((c, f"**{algo}**: return drop right after sensor dropout minus after sensor noise", ""))
         if any(c for _, c in groups):
             figs.append(_img(_curves_figure(os.path.join(exp.path, f"curves_{algo}.png"), f"sensors: {algo}", groups,
                                             T, (at,)), exp.path, f"sensor curves {algo}"))
+    lines, verdicts = _decide(claims, lines)
     table = _table(["algo", "fault", "pre-fault return", "drop right after",
                     f"recovery (episodes to {RECOVERY_FRACTION:.0%} of pre)", "final / pre"], rows)
     text = [f"## Sensors\n\nThe front-left leg's readings go noisy (`sensor_noise`, σ = 0.1) or dark "
             f"(`sensor_dropout`, read 0) at env step {at} of {T}, healthy before; metrics as the malfunction's.\n",
             table, "", "### Findings\n", *lines, "", *figs]
-    return "\n".join(text) + "\n", claims
+    return "\n".join(text) + "\n", verdicts
 
 
 def compute_section(exps: list[Experiment]) -> str:
@@ -803,7 +868,8 @@ def write_report(path: str, window: int = WINDOW, out: str | None = None) -> str
     """Write ``report.md`` (and its figures) for the experiment(s) at ``path`` (metrics over windows
     of ``window`` episodes); return its path (the root's, for several). With ``out``, the reports
     and their figures are also copied there (``<out>/report.md``, ``<out>/<experiment>/``: e.g.
-    ``docs/results/``, to commit them without the trials)."""
+    ``docs/results/``, to commit them without the trials). Each page says where its claims come
+    from (:func:`claim_sources`); the root's opens with the verdicts of all its experiments."""
     from baselines.experiment import EXPERIMENTS
 
     path = os.path.abspath(path)
@@ -825,20 +891,26 @@ def write_report(path: str, window: int = WINDOW, out: str | None = None) -> str
                 f"learners {', '.join(exp.algos)}; seeds {', '.join(map(str, exp.seeds))}. "
                 f"{len(exp.results)} of {len(exp.plan['trials'])} trials done"
                 + (f" (missing: {len(exp.missing)}; their parts are left out)" if exp.missing else "") + ".\n")
-        text, claims = SECTIONS[exp.name](exp, window)
+        text, decided = SECTIONS[exp.name](exp, window)
         section = text.replace("\n", "\n" + head, 1) if text.startswith("## ") else head + text
         parts.append(section)
         target = os.path.join(d, "report.md")
-        for claim, (p, v) in claims.items():
-            verdicts.append([exp.name, claim, fmt(p), v])
+        for claim, v in decided.items():
+            t = v.test
+            verdicts.append([exp.name, claim, registry.of_name(claim).label, _effect(t), f"{t.poi:.2f}", _p(t.p),
+                             _holm_p(v), _seeds(t), v.verdict])
+        sources = claim_sources(decided)
         with open(os.path.join(d, "report.md"), "w") as f:
-            f.write(f"# Experiment: {exp.name}\n\n{section}\n{compute_section([exp])}")
+            f.write(f"# Experiment: {exp.name}\n\n{section}\n" + (sources + "\n" if sources else "")
+                    + compute_section([exp]))
     if len(dirs) > 1:
         target = os.path.join(path, "report.md")
-        summary = _table(["experiment", "claim", "P(improvement) [95% CI]", "verdict"], verdicts)
+        summary = _table(["experiment", "claim", "source", "mean difference [95% CI]", "P(improvement)", "p",
+                          "Holm p (per experiment)", "seeds", "verdict"], verdicts)
+        sources = claim_sources([row[1] for row in verdicts])
         with open(target, "w") as f:
             f.write("# Report 001's experiments\n\n## Verdicts\n\n" + claim_summary(verdicts)
-                    + "\n\nPer learner (and leg):\n\n" + summary + "\n\n"
+                    + "\n\nPer learner (and leg):\n\n" + summary + "\n\n" + (sources + "\n" if sources else "")
                     + "\n".join(re.sub(r"(!\[[^\]]*\]\()", r"\g<1>" + os.path.basename(d) + "/", p)
                                 for d, p in zip(dirs, parts)) + "\n" + compute_section(exps))
     if out:

@@ -111,19 +111,20 @@ def test_fault_metrics_on_a_hand_made_curve():
 
 
 def test_the_claim_summary_counts_each_claims_verdicts_over_learners():
-    rows = [["malfunction", "front-left worse than hind leg (happo)", "0.84", "supported"],
-            ["malfunction", "front-left worse than hind leg (mqf)", "0.40", "undecided at this budget"],
-            ["malfunction", "front-left worse than hind leg (hatrpo)", "0.90", "supported"],
-            ["malfunction", "later fault adapts better (happo, leg_1)", "0.00", "contradicted"],
-            ["malfunction", "later fault adapts better (mqf, leg_1)", "0.5", "too few seeds to decide (2 < 5)"],
-            ["rewards", "R2 moves farther than R1 (maddpg)", "0.9", "supported"]]
+    statement, question = "report 001's statement", "report 001's open question"
+    rows = [["malfunction", "front-left worse than hind leg (happo)", statement, "0.002", "supported"],
+            ["malfunction", "front-left worse than hind leg (mqf)", statement, "0.4", "undecided at this budget"],
+            ["malfunction", "front-left worse than hind leg (hatrpo)", statement, "0.004", "supported"],
+            ["malfunction", "later fault adapts better (happo, leg_1)", question, "0.01", "contradicted"],
+            ["malfunction", "later fault adapts better (mqf, leg_1)", question, "n/a", "too few seeds to decide (n = 5)"],
+            ["rewards", "R2 moves farther than R1 (maddpg)", statement, "0.01", "supported"]]
     lines = R.claim_summary(rows).splitlines()
     assert lines == [
-        "- malfunction, **front-left worse than hind leg**: supported in 2 of 3 (happo; hatrpo), "
-        "undecided at this budget in 1 of 3 (mqf).",
-        "- malfunction, **later fault adapts better**: contradicted in 1 of 2 (happo, leg_1), "
-        "too few seeds in 1 of 2 (mqf, leg_1).",
-        "- rewards, **R2 moves farther than R1**: supported in 1 of 1 (maddpg)."]
+        "- malfunction, **front-left worse than hind leg** (report 001's statement): supported in 2 of 3 "
+        "(happo; hatrpo), undecided at this budget in 1 of 3 (mqf).",
+        "- malfunction, **later fault adapts better** (report 001's open question): contradicted in 1 of 2 "
+        "(happo, leg_1), too few seeds in 1 of 2 (mqf, leg_1).",
+        "- rewards, **R2 moves farther than R1** (report 001's statement): supported in 1 of 1 (maddpg)."]
 
 
 def test_fault_metrics_can_stop_a_span_after_the_fault():
@@ -155,30 +156,25 @@ def test_statistics_are_rliables():
 
     rng = np.random.default_rng(0)
     for n in (4, 5, 7, 10):
-        x, y = rng.normal(size=n), rng.normal(size=n).round(0)
+        x = rng.normal(size=n)
         assert R.iqm(x) == pytest.approx(metrics.aggregate_iqm(x.reshape(-1, 1)))
-        assert R.poi(x, y) == pytest.approx(metrics.probability_of_improvement(x.reshape(-1, 1), y.reshape(-1, 1)))
     point, low, high = R.iqm_ci([1.0, 2.0, 3.0, 4.0, 100.0], reps=500)
     assert point == pytest.approx(3.0) and low <= point <= high < 100
-    p = R.improvement([10, 11, 12, 13, 14], [0, 1, 2, 3, 4], reps=500)
-    assert p[0] == 1.0 and R.verdict(p, 5) == "supported" and R.verdict(p, 2).startswith("too few seeds")
-    assert R.verdict((0.5, 0.2, 0.8), 5) == "undecided at this budget"
-    assert R.verdict((0.1, 0.0, 0.3), 5) == "contradicted"
 
 
 def test_intervals_are_reproducible_and_leave_the_global_generator_alone():
     # rliable resamples with NumPy's global generator: the seeded statistics must not depend on it
     x, y = [3.0, 5.0, 4.0, 6.0, 7.0], [2.0, 4.0, 5.0, 1.0, 3.0]
     np.random.seed(1)
-    first = (R.improvement(x, y, reps=300), R.iqm_ci(x, reps=300), R.curve_band(np.array([x, y]).T, reps=300))
+    first = (R.iqm_ci(x, reps=300), R.curve_band(np.array([x, y]).T, reps=300))
     after = np.random.random()
     np.random.seed(2)
-    second = (R.improvement(x, y, reps=300), R.iqm_ci(x, reps=300), R.curve_band(np.array([x, y]).T, reps=300))
-    assert first[:2] == second[:2]
-    assert all(np.array_equal(a, b) for a, b in zip(first[2], second[2]))
+    second = (R.iqm_ci(x, reps=300), R.curve_band(np.array([x, y]).T, reps=300))
+    assert first[0] == second[0]
+    assert all(np.array_equal(a, b) for a, b in zip(first[1], second[1]))
     np.random.seed(1)
     assert np.random.random() == after  # the caller's stream goes on as if no bootstrap ran
-    assert R.improvement(x, y, reps=300, seed=1) != first[0]  # and the seed does choose the draws
+    assert R.iqm_ci(x, reps=300, seed=1) != first[0]  # and the seed does choose the draws
 
 
 # -- end to end on local Ray -----------------------------------------------------------------------

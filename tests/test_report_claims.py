@@ -3,52 +3,62 @@
 Every section's claims are checked on hand-made trial tables (a fake experiment whose curves are
 built so that the right verdict is known, and so that the plausible wrong wirings — the arguments
 of a claim swapped, the earlier fault read for the later, the first window for the last, the
-before/after windows of unequal span — give another verdict); the statistics against counting and
-trimming by hand; the trial reading against a tiny directory. No training, no env runs."""
+before/after windows of unequal span, paired arms tested as independent, a family left
+uncorrected or holding a reference line — give another verdict or another number); the p-values
+against every sign pattern or split enumerated here, Holm's adjusted p-values by hand; the
+statistics against counting and trimming by hand; the trial reading against a tiny directory. No
+training, no env runs."""
 
 import csv
+import dataclasses
 import functools
+import itertools
 import json
 import os
+import re
 
 import numpy as np
 import pytest
 
+from baselines import claims as C
 from baselines import report as R
 
 pytest.importorskip("rliable", reason="the experiments extra (rliable) is not installed")
 
 WINDOW = 4
-SEEDS = range(5)  # MIN_SEEDS paired seeds: the verdicts decide
+SEEDS = range(10)  # 10 paired seeds: the least p is 2/1024, so a family of a few claims can decide
+#: a paired difference per seed whose sign-flip p (0.041, counted below) decides a claim alone but
+#: not two such claims under Holm's correction (2 x 0.041 > 0.05)
+BORDER = np.array([1.0, 2.0, 1.0, 2.0, 1.0, 2.0, 1.0, 2.0, 1.0, -2.0])
 
 
 @pytest.fixture(autouse=True)
 def _fast(monkeypatch, tmp_path):
     """Fewer bootstrap draws for the table cells, and no figures (the claims do not read them)."""
     monkeypatch.setattr(R, "iqm_ci", functools.partial(R.iqm_ci, reps=200))
-    monkeypatch.setattr(R, "improvement", functools.partial(R.improvement, reps=500))
     for name in ("_curves_figure", "_paths_figure", "_profile_figure", "_bars_figure"):
         monkeypatch.setattr(R, name, lambda path, *a, **k: path)
 
 
-def _fake(tmp_path, name, parts, histories, budget, results=None, begun=None, algos=("a",)):
+def _fake(tmp_path, name, parts, histories, budget, results=None, begun=None, algos=("a",), seeds=SEEDS):
     """An :class:`Experiment` without a directory: its plan's parts, each trial's whole training
     history ``(env steps, returns)`` and evaluation, and the step each trial began at."""
     exp = object.__new__(R.Experiment)
     exp.path, exp.root = str(tmp_path), str(tmp_path)
     exp.plan = {"experiment": name, "parts": parts, "trials": {p["trial"]: {} for p in parts}}
-    exp.name, exp.algos, exp.seeds, exp.missing = name, list(algos), list(SEEDS), []
+    exp.name, exp.algos, exp.seeds, exp.missing = name, list(algos), list(seeds), []
     exp.budget = {"name": "hand", "eval_episodes": 1, **budget}
-    exp.results = results or {p["trial"]: _result() for p in parts}
+    exp.results = results or {p["trial"]: _result(algo=p["algo"]) for p in parts}
     exp._history = {t: (np.asarray(s, dtype=float), np.asarray(r, dtype=float)) for t, (s, r) in histories.items()}
     begun = begun or {}
     exp.begun = lambda tid: begun.get(tid, 0)
     return exp
 
 
-def _result(distance=1.0):
+def _result(distance=1.0, algo="a"):
     end = {"distances": [distance], "ctrl_costs": [0.1], "returns": [1.0], "paths": [None]}
-    return {"evaluation": {"end": end, "before": end, "after": end}, "env_steps_per_s": 100.0, "wall_s": 1.0}
+    return {"evaluation": {"end": end, "before": end, "after": end}, "env_steps_per_s": 100.0, "wall_s": 1.0,
+            "trial": {"algo": algo}}
 
 
 def _steps(end, start=0):
@@ -63,6 +73,53 @@ def _cells(text, *prefix):
         if cells[:len(prefix)] == list(prefix):
             return cells
     raise AssertionError(f"no row {prefix} in\n{text}")
+
+
+_RESULT = re.compile(
+    r"mean difference (?P<effect>-?[\d.]+) \[(?P<low>-?[\d.]+), (?P<high>-?[\d.]+)\], "
+    r"P\(improvement\) (?P<poi>[\d.]+), p = (?P<p>[\d.e-]+)(?:, Holm p = (?P<holm>[\d.e-]+|n/a))?, "
+    r"(?P<seeds>\d+ paired seeds|\d+ vs \d+ seeds)(?:: \*\*(?P<verdict>[^*]+)\*\*| \((?P<reference>[^)]*)\))")
+
+
+def _line(text, start):
+    """The claim line of ``text`` beginning ``- start``, read: its numbers and its verdict."""
+    lines = [x for x in text.splitlines() if x.startswith("- " + start)]
+    assert len(lines) == 1, (start, text)
+    m = _RESULT.search(lines[0])
+    assert m, lines[0]
+    out = m.groupdict()
+    for key in ("effect", "low", "high", "poi", "p"):
+        out[key] = float(out[key])
+    out["holm"] = None if out["holm"] in (None, "n/a") else float(out["holm"])
+    out["text"] = lines[0]
+    return out
+
+
+def _sign_flip_p(d):
+    """Two-sided sign-flip p of the mean of ``d``: the share of all 2^n sign patterns whose |sum|
+    reaches the observed one."""
+    d = np.asarray(d, dtype=float)
+    signs = np.array(list(itertools.product((1.0, -1.0), repeat=d.size)))
+    return float(np.mean(np.abs(signs @ d) >= abs(d.sum()) - 1e-9))
+
+
+def _split_p(x, y):
+    """Two-sample permutation p of the difference in means: the share of all C(n + m, n) splits
+    of the pooled values whose |difference| reaches the observed one."""
+    pooled, n = np.concatenate([x, y]).astype(float), len(x)
+    members = np.array(list(itertools.combinations(range(pooled.size), n)))
+    in_x = np.zeros((len(members), pooled.size), dtype=bool)
+    np.put_along_axis(in_x, members, True, axis=1)
+    sums = in_x @ pooled
+    diffs = sums / n - (pooled.sum() - sums) / (pooled.size - n)
+    return float(np.mean(np.abs(diffs) >= abs(np.mean(x) - np.mean(y)) - 1e-9))
+
+
+def _trimmed(values):
+    """rliable's IQM by hand: drop the lowest and highest quarter (rounded down) of the sorted values."""
+    values = np.sort(np.asarray(values, dtype=float))
+    cut = len(values) // 4
+    return float(values[cut:len(values) - cut].mean())
 
 
 # -- metrics ---------------------------------------------------------------------------------------
@@ -192,50 +249,57 @@ def test_iqm_by_hand():
     assert R.iqm([100.0, 1.0, 8.0, 2.0, 3.0, 4.0, 7.0]) == pytest.approx((2 + 3 + 4 + 7 + 8) / 5)
 
 
-def test_probability_of_improvement_counts_pairs_and_half_the_ties():
-    x, y = [1.0, 2.0, 3.0], [2.0, 2.0, 0.0]
-    # x=1 beats 0; x=2 beats 0 and ties both 2s; x=3 beats all three: 5 wins and 2 ties of 9 pairs
-    assert R.poi(x, y) == pytest.approx((5 + 0.5 * 2) / 9)
-    assert R.poi(y, x) == pytest.approx(1 - (5 + 0.5 * 2) / 9)
-
-
 def test_bootstrap_intervals_contain_the_estimate_and_exclude_what_the_seeds_rule_out():
     point, low, high = R.iqm_ci([1.0, 2.0, 3.0, 4.0, 100.0], reps=500)
     assert low < point == 3.0 < high < 100  # resampling the seeds moves the IQM both ways
     point, low, high = R.iqm_ci([10.0, 11.0, 12.0, 13.0, 14.0], reps=500)
     assert 10.0 <= low < 12.0 == point < high <= 14.0
-    x, y = [1.0, 3.0, 5.0, 7.0, 9.0], [2.0, 4.0, 6.0, 8.0, 10.0]
-    p = R.improvement(x, y, reps=500)  # 0+1+2+3+4 of 25 pairs
-    assert p[0] == pytest.approx(10 / 25) and p[1] < 0.5 < p[2] and R.verdict(p, 5) == "undecided at this budget"
 
 
-def test_a_verdict_is_read_from_the_interval_not_the_point():
-    """The rule: the interval above 0.5 supports, below contradicts; an interval reaching 0.5 (or
-    containing it) decides nothing however far the point is from 0.5."""
-    assert R.verdict((0.7, 0.4, 0.9), 5) == "undecided at this budget"
-    assert R.verdict((0.3, 0.1, 0.6), 5) == "undecided at this budget"
-    assert R.verdict((0.7, 0.5, 0.9), 5) == "undecided at this budget"
-    assert R.verdict((0.3, 0.1, 0.5), 5) == "undecided at this budget"
-    assert R.verdict((0.6, 0.51, 0.7), 5) == "supported" and R.verdict((0.4, 0.3, 0.49), 5) == "contradicted"
-
-
-def test_a_verdict_needs_five_paired_seeds():
-    assert R.MIN_SEEDS == 5
-    assert R.verdict((1.0, 1.0, 1.0), 4) == "too few seeds to decide (4 < 5)"
-    assert R.verdict((1.0, 1.0, 1.0), 5) == "supported"
-
-
-def test_a_claim_pairs_the_seeds_both_sides_have_and_counts_them():
+def test_a_paired_claim_tests_the_seeds_both_arms_have():
+    """"front-left worse than hind leg" is paired (both legs' runs continue one healthy
+    checkpoint): the sign-flip test over the seeds with both values, a ``None`` left out."""
     claims = {}
-    x = {0: 1.0, 1: 2.0, 2: 3.0, 3: None}
-    y = {0: 0.5, 1: 2.5, 2: 2.5, 3: 0.0, 7: 100.0}  # seed 3's x is missing, seed 7 has no x
-    p, v, n = R._claim(claims, "c (a)", x, y)
-    # over seeds 0-2: x=1 beats 0.5; x=2 beats 0.5; x=3 beats all three: 5 of 9 pairs
-    assert n == 3 and p[0] == pytest.approx(5 / 9) and v == "too few seeds to decide (3 < 5)"
-    assert claims["c (a)"] == (p, v)
-    two = {}
-    assert R._claim(two, "d (a)", {0: 1.0, 1: 2.0}, {0: 0.0, 1: 0.0})[1] == "too few seeds to decide (2 < 5)"
-    assert "d (a)" in two and R._claim({}, "e", {0: 1.0}, {0: 0.0}) is None
+    x = {0: 3.0, 1: 5.0, 2: 4.0, 3: None, 4: 9.0, 5: 2.0, 6: 7.0}
+    y = {0: 1.0, 1: 2.0, 2: 4.5, 3: 0.0, 4: 1.0, 5: 0.5, 6: 1.0, 9: 100.0}  # seed 3's x missing; 9 has no x
+    name = "front-left worse than hind leg (a)"
+    assert R._claim(claims, name, x, y) == name and list(claims) == [name]
+    t = claims[name]
+    d = [3 - 1, 5 - 2, 4 - 4.5, 9 - 1, 2 - 0.5, 7 - 1]  # seeds 0, 1, 2, 4, 5, 6
+    assert (t.kind, t.n, t.m) == ("paired", 6, 6)
+    assert t.effect == pytest.approx(np.mean(d)) and t.p == pytest.approx(_sign_flip_p(d))
+    assert t.poi == pytest.approx(5 / 6) and t.low <= t.effect <= t.high
+    assert t.min_p == pytest.approx(2 / 2 ** 6)
+
+
+def test_an_unpaired_claim_tests_each_arm_s_own_seeds():
+    """"healthy pre-training beats training with the fault" compares runs of no common
+    checkpoint: the two-sample test over each arm's own seeds, not only the seeds both have."""
+    claims = {}
+    x = {0: 8.0, 1: 7.5, 2: None, 3: 9.0, 4: 6.0}
+    y = {2: 5.0, 3: 7.0, 4: 6.5, 5: 4.0, 6: 5.5, 7: 3.0, 8: None}
+    name = "healthy pre-training beats training with the fault (a, leg_1)"
+    assert R._claim(claims, name, x, y) == name
+    t = claims[name]
+    xs, ys = [8.0, 7.5, 9.0, 6.0], [5.0, 7.0, 6.5, 4.0, 5.5, 3.0]
+    assert (t.kind, t.n, t.m) == ("unpaired", 4, 6)
+    assert t.effect == pytest.approx(np.mean(xs) - np.mean(ys)) and t.p == pytest.approx(_split_p(xs, ys))
+    wins = sum((a > b) + 0.5 * (a == b) for a in xs for b in ys)
+    assert t.poi == pytest.approx(wins / 24)
+
+
+def test_a_claim_needs_two_seeds_and_a_name_in_the_registry():
+    """Below 2 seeds (pairs, or in either arm) nothing is entered; 2 are entered (their verdict is
+    then "too few seeds", but the page shows the comparison)."""
+    claims = {}
+    assert R._claim(claims, "front-left worse than hind leg (a)", {0: 1.0, 1: None}, {0: 0.0, 1: 0.0}) is None
+    assert R._claim(claims, "4x2 beats 2x4 (a)", {0: 1.0, 1: 2.0}, {0: 0.0}) is None
+    assert claims == {}
+    assert R._claim(claims, "front-left worse than hind leg (a)", {0: 1.0, 1: 3.0}, {0: 0.0, 1: 0.0})
+    assert R._claim(claims, "4x2 beats 2x4 (a)", {0: 1.0, 1: 2.0}, {5: 0.0, 6: 1.0, 7: 0.5})
+    assert [(t.n, t.m) for t in claims.values()] == [(2, 2), (2, 3)]
+    with pytest.raises(ValueError, match="valid: "):
+        R._claim(claims, "front-left better than hind leg (a)", {0: 1.0, 1: 2.0}, {0: 0.0, 1: 0.0})
 
 
 def test_curves_bin_by_env_step_and_carry_the_last_value_over_empty_bins():
@@ -266,7 +330,7 @@ def test_a_never_recovered_run_counts_all_its_episodes_after_the_fault():
 
 
 # -- each section's claims on hand-made trials -----------------------------------------------------
-def _malfunction(tmp_path):
+def _malfunction(tmp_path, seeds=SEEDS):
     """T = 1000 env steps, faults at 400 and 600, pre-fault return 10. After the fault (k: episodes
     since it), per seed s:
 
@@ -282,7 +346,7 @@ def _malfunction(tmp_path):
     after = {("leg_1", 600): lambda k, s: 2 + s / 10, ("leg_1", 400): lambda k, s: 1 + s / 10 if k < 40 else 9.8,
              ("leg_2", 600): lambda k, s: 8 + s / 10, ("leg_2", 400): lambda k, s: 5 + s / 10 if k < 40 else 9.2}
     start = {"leg_1": lambda k, s: 7.0 if k < 40 else 1 + s / 10, "leg_2": lambda k, s: 3 + s / 10}
-    for s in SEEDS:
+    for s in seeds:
         parts.append({"trial": f"h{s}", "algo": "a", "seed": s, "arm": "healthy"})
         hist[f"h{s}"] = (steps, np.full(steps.size, 10.0))
         for (leg, at), f in after.items():
@@ -293,89 +357,152 @@ def _malfunction(tmp_path):
             tid = f"f-{leg}-{s}"
             parts.append({"trial": tid, "algo": "a", "seed": s, "arm": "from_start", "leg": leg})
             hist[tid] = (steps, [f(k, s) for k in range(steps.size)])
-    return _fake(tmp_path, "malfunction", parts, hist, {"steps": T, "fault_steps": [400, 600], "transfer_steps": 400})
+    return _fake(tmp_path, "malfunction", parts, hist, {"steps": T, "fault_steps": [400, 600], "transfer_steps": 400},
+                 seeds=seeds)
 
 
 def test_malfunction_claims(tmp_path):
-    text, claims = R.malfunction_section(_malfunction(tmp_path), window=WINDOW)
-    verdicts = {name: v for name, (_, v) in claims.items()}
-    assert verdicts == {
+    text, verdicts = R.malfunction_section(_malfunction(tmp_path), window=WINDOW)
+    assert {name: v.verdict for name, v in verdicts.items()} == {
         "front-left worse than hind leg (a)": "supported",
         "later fault adapts better (a, leg_1)": "supported",
         "later fault adapts better (a, leg_2)": "supported",
         "healthy pre-training beats training with the fault (a, leg_1)": "supported",
         "healthy pre-training beats training with the fault (a, leg_2)": "supported"}
     assert "return / pre-fault return 400 env steps after the fault" in text
-    assert "longer healthy training helps adaptation" in text
+    # the front-left claim: final returns 8 + s/10 minus 2 + s/10, paired by seed: d = 6 on all 10
+    line = _line(text, "**a**: final return after the back-left fault")
+    assert (line["effect"], line["low"], line["high"], line["poi"]) == (6.0, 6.0, 6.0, 1.0)
+    assert line["seeds"] == "10 paired seeds" and line["p"] == pytest.approx(_sign_flip_p([6.0] * 10), rel=1e-2)
+    # Holm over the family of 5: the two unpaired claims (p near 1e-4) take the multipliers 5 and
+    # 4, the three paired ones (2/1024 each) 3, 2 and 1, made non-decreasing: 3 x 2/1024 for all three
+    assert line["holm"] == pytest.approx(3 * 2 / 1024, rel=1e-2)
+    # the later fault over the equal span: ratios (2 + s/10)/10 - (1 + s/10)/10 on leg_1
+    line = _line(text, "**a**, dead leg_1: return / pre-fault return")
+    assert line["effect"] == pytest.approx(0.1, abs=0.005) and line["holm"] == pytest.approx(3 * 2 / 1024, rel=1e-2)
+    assert line["text"].endswith("**supported**; longer healthy training helps adaptation.")
+    line = _line(text, "**a**, dead leg_2: final return, fault at 600 minus leg dead from the start")
+    assert line["effect"] == pytest.approx(5.0, abs=0.005) and line["seeds"] == "10 vs 10 seeds"
+    assert line["p"] < 2 * 2 / 1024 and line["verdict"] == "supported"
     # the table: leg_1 at 600 dropped from 10 to 2 + s/10 and never came back to 9
     row = _cells(text, "a", "leg_1 (front-left)", "600")
-    assert row[4].startswith("7.80 [") and row[5].startswith("40.00 [40.00, 40.00] (0/5 recovered)")
+    assert row[4].startswith(f"{_trimmed([8 - s / 10 for s in SEEDS]):.2f} [")
+    assert row[5].startswith("40.00 [40.00, 40.00] (0/10 recovered)")
 
 
-def _sensors(tmp_path):
-    """Healthy (return 10) until the sensor fault at 600 (the last fault time), then per seed
-    dropout 2 + s/10, noise 9 + s/10; before 600 both are the healthy curve."""
+def test_five_paired_seeds_decide_no_paired_claim(tmp_path):
+    """With 5 seeds the least sign-flip p is 2/32 = 0.0625: the paired claims are too few seeds to
+    decide and stay out of the family; the two unpaired claims (5 vs 5, p = 2/252 each, perfectly
+    separated) are corrected as a family of two."""
+    text, verdicts = R.malfunction_section(_malfunction(tmp_path, seeds=range(5)), window=WINDOW)
+    assert {name: v.verdict for name, v in verdicts.items()} == {
+        "front-left worse than hind leg (a)": "too few seeds to decide (n = 5)",
+        "later fault adapts better (a, leg_1)": "too few seeds to decide (n = 5)",
+        "later fault adapts better (a, leg_2)": "too few seeds to decide (n = 5)",
+        "healthy pre-training beats training with the fault (a, leg_1)": "supported",
+        "healthy pre-training beats training with the fault (a, leg_2)": "supported"}
+    line = _line(text, "**a**: final return after the back-left fault")
+    assert line["holm"] is None and line["p"] == pytest.approx(2 / 32, rel=1e-2) and line["seeds"] == "5 paired seeds"
+    line = _line(text, "**a**, dead leg_1: final return, fault at 600")
+    exact = _split_p([2 + s / 10 for s in range(5)], [1 + s / 10 for s in range(5)])
+    assert exact == pytest.approx(2 / 252) and line["p"] == pytest.approx(exact, rel=1e-2) and line["seeds"] == "5 vs 5 seeds"
+    assert line["holm"] == pytest.approx(2 * exact, rel=1e-2)
+
+
+def _sensors(tmp_path, differences):
+    """Healthy (return 10) until the sensor fault at 600 (the last fault time), then per learner
+    and seed s: noise 9 + s/10 (a drop of 1 - s/10), dropout that minus ``differences[algo][s]``
+    (so the drop after dropout exceeds the drop after noise by it); before 600 both are healthy."""
     steps = _steps(1000)
     parts, hist = [], {}
-    for s in SEEDS:
-        parts.append({"trial": f"h{s}", "algo": "a", "seed": s, "arm": "healthy"})
-        hist[f"h{s}"] = (steps, np.full(steps.size, 10.0))
-        for kind, level in (("sensor_dropout", 2.0), ("sensor_noise", 9.0)):
-            tid = f"{kind}-{s}"
-            parts.append({"trial": tid, "algo": "a", "seed": s, "arm": kind, "leg": "leg_1", "fault_step": 600})
-            hist[tid] = (steps, [10.0 if n <= 600 else level + s / 10 for n in steps])
-    return _fake(tmp_path, "sensors", parts, hist, {"steps": 1000, "fault_steps": [400, 600], "transfer_steps": 400})
+    for algo, d in differences.items():
+        for s in SEEDS:
+            tid = f"h-{algo}-{s}"
+            parts.append({"trial": tid, "algo": algo, "seed": s, "arm": "healthy"})
+            hist[tid] = (steps, np.full(steps.size, 10.0))
+            for kind, level in (("sensor_dropout", 9 + s / 10 - d[s]), ("sensor_noise", 9 + s / 10)):
+                tid = f"{kind}-{algo}-{s}"
+                parts.append({"trial": tid, "algo": algo, "seed": s, "arm": kind, "leg": "leg_1", "fault_step": 600})
+                hist[tid] = (steps, [10.0 if n <= 600 else level for n in steps])
+    return _fake(tmp_path, "sensors", parts, hist, {"steps": 1000, "fault_steps": [400, 600], "transfer_steps": 400},
+                 algos=tuple(differences))
 
 
 def test_sensor_claims(tmp_path):
-    text, claims = R.sensors_section(_sensors(tmp_path), window=WINDOW)
-    assert {n: v for n, (_, v) in claims.items()} == {"dropout hurts more than noise (a)": "supported"}
-    assert claims["dropout hurts more than noise (a)"][0][0] == 1.0
-    assert _cells(text, "a", "sensor_dropout(leg_1)")[3].startswith("7.80 [")  # drop 10 - (2 + s/10)
+    text, verdicts = R.sensors_section(_sensors(tmp_path, {"a": np.full(10, 7.0)}), window=WINDOW)
+    assert {n: v.verdict for n, v in verdicts.items()} == {"dropout hurts more than noise (a)": "supported"}
+    line = _line(text, "**a**: return drop right after sensor dropout minus after sensor noise")
+    assert line["effect"] == 7.0 and line["poi"] == 1.0 and line["holm"] == pytest.approx(2 / 1024, rel=1e-2)
+    assert _cells(text, "a", "sensor_dropout(leg_1)")[3].startswith(f"{_trimmed([8 - s / 10 for s in SEEDS]):.2f} [")
+
+
+def test_holm_leaves_undecided_what_each_claim_alone_would_decide(tmp_path):
+    """One learner whose paired differences give p = 0.041 is supported (a family of one); two
+    such learners in one family are each multiplied by 2 (0.082 > 0.05): undecided."""
+    p = _sign_flip_p(BORDER)
+    assert 0.025 < p <= 0.05  # the data decide alone, not in a family of two
+    text, verdicts = R.sensors_section(_sensors(tmp_path, {"a": BORDER}), window=WINDOW)
+    line = _line(text, "**a**: return drop")
+    assert verdicts["dropout hurts more than noise (a)"].verdict == "supported"
+    assert line["p"] == pytest.approx(p, rel=1e-2) and line["holm"] == pytest.approx(p, rel=1e-2)
+    text, verdicts = R.sensors_section(_sensors(tmp_path, {"a": BORDER, "b": BORDER[::-1]}), window=WINDOW)
+    assert {n: v.verdict for n, v in verdicts.items()} == {"dropout hurts more than noise (a)": "undecided at this budget",
+                                                           "dropout hurts more than noise (b)": "undecided at this budget"}
+    for algo in ("a", "b"):
+        line = _line(text, f"**{algo}**: return drop")
+        assert line["p"] == pytest.approx(p, rel=1e-2) and line["holm"] == pytest.approx(2 * p, rel=1e-2)
+        assert line["effect"] == pytest.approx(BORDER.mean()) and line["poi"] == 0.9
 
 
 def _rewards(tmp_path):
-    """Learner a: under R2 3 + s/10 m per episode, under R1 (s + 1)/10: it moves, it stands still.
-    Learner b: IQMs 1.6 m and 0.4 m, but one seed each far off, so neither interval clears 1 m."""
+    """Learner a: under R2 3 + s/10 m per episode, under R1 0-0.6 m: it moves, it stands still.
+    Learner b: IQMs 1.6 m and about 0.63 m, but some seeds far off, so neither interval clears 1 m."""
     steps = _steps(1000)
-    dist = {("a", "PAPER_R2"): [3.0, 3.1, 3.2, 3.3, 3.4], ("a", "PAPER_R1"): [0.1, 0.2, 0.3, 0.4, 0.5],
-            ("b", "PAPER_R2"): [0.2, 1.5, 1.6, 1.7, 3.0], ("b", "PAPER_R1"): [0.0, 0.3, 0.4, 0.5, 2.5]}
+    dist = {("a", "PAPER_R2"): [3 + s / 10 for s in SEEDS],
+            ("a", "PAPER_R1"): [0.0, 0.1, 0.2, 0.3, 0.3, 0.3, 0.3, 0.4, 0.5, 0.6],
+            ("b", "PAPER_R2"): [0.0, 0.1, 0.2, 1.5, 1.6, 1.6, 1.7, 3.0, 3.1, 3.2],
+            ("b", "PAPER_R1"): [0.0, 0.1, 0.2, 0.3, 0.4, 0.4, 0.5, 2.0, 2.5, 3.0]}
     parts, hist, results = [], {}, {}
     for (algo, preset), ds in dist.items():
         for s, d in zip(SEEDS, ds):
             tid = f"{algo}-{preset}-{s}"
             parts.append({"trial": tid, "algo": algo, "seed": s, "arm": preset})
             hist[tid] = (steps, np.full(steps.size, 5.0))
-            results[tid] = _result(d)
+            results[tid] = _result(d, algo)
     return _fake(tmp_path, "rewards", parts, hist, {"steps": 1000, "fault_steps": [400, 600], "transfer_steps": 400},
                  results, algos=("a", "b"))
 
 
 def test_reward_claims(tmp_path):
-    text, claims = R.rewards_section(_rewards(tmp_path), window=WINDOW)
-    assert claims["R2 moves farther than R1 (a)"][1] == "supported"
-    line = next(x for x in text.splitlines() if x.startswith("- **a**"))
-    assert "under R1 the torso travels 0.30 [" in line and "m per episode: it stands still" in line
-    assert "under R2 the torso travels 3.20 [" in line and line.count(": it moves") == 1
-    line = next(x for x in text.splitlines() if x.startswith("- **b**"))
-    assert "under R1 the torso travels 0.40 [" in line and "under R2 the torso travels 1.60 [" in line
-    assert line.count("moving or standing still is undecided") == 2
+    text, verdicts = R.rewards_section(_rewards(tmp_path), window=WINDOW)
+    assert verdicts["R2 moves farther than R1 (a)"].verdict == "supported"
+    assert verdicts["R2 moves farther than R1 (b)"].verdict == "undecided at this budget"
+    line = _line(text, "**a**")
+    assert line["effect"] == pytest.approx(3.45 - 0.3) and line["seeds"] == "10 vs 10 seeds"
+    assert "under R1 the torso travels 0.30 [" in line["text"] and "m per episode: it stands still" in line["text"]
+    assert "under R2 the torso travels 3.45 [" in line["text"] and line["text"].count(": it moves") == 1
+    line = _line(text, "**b**")
+    assert "under R1 the torso travels 0.63 [" in line["text"] and "under R2 the torso travels 1.60 [" in line["text"]
+    assert line["text"].count("moving or standing still is undecided") == 2
 
 
 def _transfer(tmp_path):
     """Transfer runs of 400 env steps (40 episodes) on leg_4 after leg_1, the continued ones after
     a parent ending at 1000 (returns 50 there, none of them the trial's own). Per seed s:
 
-    * scratch: 0 for 20 episodes, then 10 (final 10: the threshold is 0.8 x 10 = 8);
-    * from the malfunction model: 6 + s/10 for 4 episodes, then 8.5 (reaches 8 at episode 8);
-    * from the healthy model: 3 + s/10 for 4, then 9.5 for seeds 0-2 (reached at 8), 3 for 3-4 (never).
+    * from the malfunction model: 5 + s/10 for 4 episodes, then 8.5 (reaches 8 at episode 8);
+    * from the healthy model: that minus BORDER[s] for 4 episodes, then 9 for seeds 0-2 (reached at
+      8) and 3 for the others (never);
+    * scratch: 5.2 + s/50 for 4 episodes, 0 to episode 20, then 10 (final 10: the threshold is
+      0.8 x 10 = 8, reached at episode 24).
 
-    The malfunction model starts best (supported against both) though it ends lowest."""
+    Against the healthy model the malfunction model's start is better with p = 0.041: supported
+    in a family of one, undecided were the scratch reference (p about 0.12) a claim beside it."""
     parent = _steps(1000)
     own = _steps(1400, 1000)
-    curves = {"scratch": lambda k, s: 0.0 if k < 20 else 10.0,
-              "from_malfunction": lambda k, s: 6 + s / 10 if k < 4 else 8.5,
-              "from_healthy": lambda k, s: 3 + s / 10 if k < 4 else (9.5 if s < 3 else 3.0)}
+    curves = {"scratch": lambda k, s: 5.2 + s / 50 if k < 4 else (0.0 if k < 20 else 10.0),
+              "from_malfunction": lambda k, s: 5 + s / 10 if k < 4 else 8.5,
+              "from_healthy": lambda k, s: 5 + s / 10 - BORDER[s] if k < 4 else (9.0 if s < 3 else 3.0)}
     parts, hist, begun = [], {}, {}
     for s in SEEDS:
         for arm, f in curves.items():
@@ -391,17 +518,26 @@ def _transfer(tmp_path):
                  begun=begun)
 
 
-def test_transfer_claims(tmp_path):
-    text, claims = R.transfer_section(_transfer(tmp_path), window=WINDOW)
-    assert {n: v for n, (_, v) in claims.items()} == {
-        "malfunction experience helps transfer vs scratch (a, leg_4)": "supported",
+def test_transfer_is_judged_against_the_healthy_model_with_scratch_as_a_reference(tmp_path):
+    text, verdicts = R.transfer_section(_transfer(tmp_path), window=WINDOW)
+    assert {n: v.verdict for n, v in verdicts.items()} == {
         "malfunction experience helps transfer vs from healthy (a, leg_4)": "supported"}
+    line = _line(text, "**a**, leg_4 dead after leg_1: first-4-episode return from the malfunction model minus from healthy")
+    p = _sign_flip_p(BORDER)
+    assert line["p"] == pytest.approx(p, rel=1e-2) and line["holm"] == pytest.approx(p, rel=1e-2)  # a family of one
+    assert line["effect"] == pytest.approx(BORDER.mean()) and line["seeds"] == "10 paired seeds"
+    ref = _line(text, "**a**, leg_4 dead after leg_1: first-4-episode return from the malfunction model minus scratch")
+    malfunction, scratch = [5 + s / 10 for s in SEEDS], [5.2 + s / 50 for s in SEEDS]
+    assert ref["verdict"] is None and ref["holm"] is None and "a reference, not a claim" in ref["reference"]
+    assert ref["effect"] == pytest.approx(np.mean(malfunction) - np.mean(scratch), abs=0.005)
+    assert ref["seeds"] == "10 vs 10 seeds" and ref["p"] == pytest.approx(_split_p(malfunction, scratch), abs=0.02)
+    assert ref["p"] > p  # so that, counted in the family, it would double the claim's p
     row = _cells(text, "a", "leg_4 after leg_1", "from malfunction")
-    assert row[3].startswith("6.20 [")  # jumpstart: (6 + s/10) - 0, IQM over the seeds
-    assert row[4] == "8.00 [8.00, 8.00] (5/5 reached)"
+    assert row[3].startswith(f"{_trimmed(np.subtract(malfunction, scratch)):.2f} [")  # jumpstart: same seed's scratch
+    assert row[4] == "8.00 [8.00, 8.00] (10/10 reached)"
     row = _cells(text, "a", "leg_4 after leg_1", "from healthy")
-    assert row[3].startswith("3.20 [") and row[4].startswith(f"{(8 + 8 + 40) / 3:.2f} [") and row[4].endswith("(3/5 reached)")
-    assert _cells(text, "a", "leg_4 after leg_1", "scratch")[4] == "24.00 [24.00, 24.00] (5/5 reached)"
+    assert row[4].startswith(f"{_trimmed([8] * 3 + [40] * 7):.2f} [") and row[4].endswith("(3/10 reached)")
+    assert _cells(text, "a", "leg_4 after leg_1", "scratch")[4] == "24.00 [24.00, 24.00] (10/10 reached)"
 
 
 def _scaling(tmp_path):
@@ -419,6 +555,56 @@ def _scaling(tmp_path):
 
 
 def test_scaling_claims(tmp_path):
-    text, claims = R.scaling_section(_scaling(tmp_path), window=WINDOW)
-    assert {n: v for n, (_, v) in claims.items()} == {"4x2 beats 2x4 (a)": "supported", "8x1 beats 4x2 (a)": "supported"}
-    assert _cells(text, "a", "4x2")[2].startswith("8.20 [")
+    text, verdicts = R.scaling_section(_scaling(tmp_path), window=WINDOW)
+    assert {n: v.verdict for n, v in verdicts.items()} == {"4x2 beats 2x4 (a)": "supported",
+                                                           "8x1 beats 4x2 (a)": "supported"}
+    line = _line(text, "**a**: final return on 4x2 minus on 2x4")
+    assert line["effect"] == pytest.approx(3.0) and line["seeds"] == "10 vs 10 seeds" and line["poi"] == 1.0
+    assert _cells(text, "a", "4x2")[2].startswith(f"{_trimmed([8 + s / 10 for s in SEEDS]):.2f} [")
+
+
+def test_a_claim_s_direction_comes_from_the_registry(monkeypatch, tmp_path):
+    """Were "4x2 beats 2x4" a claim that 4x2 ends *below* 2x4 (direction -1), the same data would
+    contradict it; the other claim of the family keeps its verdict."""
+    text = "4x2 beats 2x4"
+    monkeypatch.setitem(C._BY_TEXT, text, dataclasses.replace(C._BY_TEXT[text], direction=-1))
+    _, verdicts = R.scaling_section(_scaling(tmp_path), window=WINDOW)
+    assert {n: v.verdict for n, v in verdicts.items()} == {"4x2 beats 2x4 (a)": "contradicted",
+                                                           "8x1 beats 4x2 (a)": "supported"}
+
+
+def test_the_report_gives_each_claim_s_source_and_report_001_s_sentence(monkeypatch, tmp_path):
+    """Two experiments written by ``write_report``: the verdict table and the summary name each
+    claim's source; the page quotes report 001's sentence for its claims, and only for the claims
+    on it (no reward claim here)."""
+    root = tmp_path / "root"
+    fakes = {}
+    for name, build in (("malfunction", _malfunction), ("scaling", _scaling)):
+        (root / name).mkdir(parents=True)
+        (root / name / "plan.json").write_text("{}")
+        fakes[str(root / name)] = build(root / name)
+    monkeypatch.setattr(R, "Experiment", lambda d: fakes[d])
+    page = open(R.write_report(str(root))).read()
+    summary = page.split("## Verdicts\n\n")[1].split("\n\n")[0].splitlines()
+    assert summary == [
+        "- malfunction, **front-left worse than hind leg** (report 001's statement): supported in 1 of 1 (a).",
+        "- malfunction, **later fault adapts better** (report 001's open question): supported in 2 of 2 "
+        "(a, leg_1; a, leg_2).",
+        "- malfunction, **healthy pre-training beats training with the fault** (the project's hypothesis): "
+        "supported in 2 of 2 (a, leg_1; a, leg_2).",
+        "- scaling, **4x2 beats 2x4** (the project's hypothesis): supported in 1 of 1 (a).",
+        "- scaling, **8x1 beats 4x2** (the project's hypothesis): supported in 1 of 1 (a)."]
+    row = _cells(page, "malfunction", "front-left worse than hind leg (a)")
+    assert row[2:] == ["report 001's statement", "6.00 [6.00, 6.00]", "1.00", f"{2 / 1024:.3g}", f"{6 / 1024:.3g}",
+                       "10 paired seeds", "supported"]
+    assert _cells(page, "scaling", "8x1 beats 4x2 (a)")[2] == "the project's hypothesis"
+    sources = page.split("## Where the claims come from\n\n")[1].split("\n\n")[0].splitlines()
+    assert len(sources) == 5 and sum("Report 001:" in x for x in sources) == 2
+    front, later = (next(x for x in sources if x.startswith(f"- **{t}**"))
+                    for t in ("front-left worse than hind leg", "later fault adapts better"))
+    assert "report 001's statement" in front and "much less optimal compared to that of the hind leg" in front
+    assert "does the length of training affect the capacity to adapt?" in later
+    assert "MADDPG" not in page.split("## Where the claims come from")[1].split("## Malfunction")[0]
+    own = (root / "malfunction" / "report.md").read_text()
+    assert "## Where the claims come from" in own and "much less optimal" in own
+    assert "4x2 beats 2x4" in (root / "scaling" / "report.md").read_text().split("## Where the claims come from")[1]
