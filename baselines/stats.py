@@ -192,7 +192,9 @@ def paired(x, y, seed: int = 0, reps: int = REPS) -> Test:
     n = d.size
     p = float(_sign_flip_p(d[None, :], rng, reps)[0])
     low, high = _percentiles(d[rng.integers(0, n, (reps, n))].mean(axis=1))
-    min_p = min(1.0, 2.0 / 2 ** n) if n <= EXACT_SIGNS else 1.0 / (reps + 1)
+    # zero differences take no sign: only the k non-zero ones can make a pattern more extreme
+    k = int(np.count_nonzero(d))
+    min_p = min(1.0, 2.0 / 2 ** k) if n <= EXACT_SIGNS else max(1.0 / (reps + 1), min(1.0, 2.0 / 2 ** k))
     return Test("paired", n, n, float(d.mean()), low, high, p,
                 float((d > 0).mean() + 0.5 * (d == 0).mean()), min_p)
 

@@ -146,6 +146,10 @@ def test_the_smallest_attainable_p_is_what_the_extreme_data_give():
     assert S.unpaired([10, 11, 12], [0, 1, 2]).min_p == S.unpaired([10, 11, 12], [0, 1, 2]).p == 2 / 20
     assert S.unpaired([10], [0, 1]).min_p == S.unpaired([10], [0, 1]).p == 1 / 3
     assert S.paired([1.0], [0.0]).min_p == 1.0
+    # zero differences take no sign: 3 non-zero of 10 pairs reach 2/8 at best, so decide leaves it out
+    ties = S.paired([1, 1, 1] + [0] * 7, [0] * 10)
+    assert ties.min_p == ties.p == 2 / 8
+    assert S.decide({"t": ties})["t"].verdict.startswith("too few seeds")
 
 
 # -- Holm -------------------------------------------------------------------------------------------
