@@ -49,7 +49,7 @@ def _curve(evaluations: dict, condition: str, what: str) -> dict[int, float]:
     return evaluations[condition]
 
 
-def fault_effects(fault_run: dict, healthy_run: dict, fault_step: int, fault: str,
+def fault_effects(fault_run: dict, healthy_run: dict, fault_step: int, fault: str | None,
                   fraction: float = RECOVERY_FRACTION) -> dict:
     """The module docstring's measures of one seed's fault run against its healthy continuation.
 
@@ -57,7 +57,9 @@ def fault_effects(fault_run: dict, healthy_run: dict, fault_step: int, fault: st
         under the fault).
     :param healthy_run: the healthy run's (``"current"``, and ``fault`` as a condition).
     :param fault_step: ``N``, the env step the fault run continued from.
-    :param fault: the fault as the healthy run's evaluation condition names it (``"dead(leg_1)"``).
+    :param fault: the fault as the healthy run's evaluation condition names it (``"dead(leg_1)"``);
+        ``None`` where the healthy run was not evaluated under it (``adaptation`` and
+        ``immediate_cost`` are then ``None``).
     :returns: ``steps`` (matched, after ``N``), ``shortfall``, ``relative`` (``None`` where
         ``H(s) <= 0``) and ``adaptation`` per step, ``immediate_cost`` (``None`` when the healthy
         run has no evaluation at ``N``), ``recovery`` (env steps after ``N``, or ``None``) and
@@ -66,14 +68,14 @@ def fault_effects(fault_run: dict, healthy_run: dict, fault_step: int, fault: st
         raise ValueError(f"fraction must be in (0, 1], got {fraction}")
     f = _curve(fault_run, "current", "the fault run")
     h = _curve(healthy_run, "current", "the healthy run")
-    hf = _curve(healthy_run, fault, "the healthy run")
-    steps = sorted(s for s in f if s > fault_step and s in h and s in hf)
+    hf = _curve(healthy_run, fault, "the healthy run") if fault is not None else None
+    steps = sorted(s for s in f if s > fault_step and s in h and (hf is None or s in hf))
     if not steps:
         raise ValueError(f"the fault run and its healthy continuation share no evaluation step after {fault_step}")
     shortfall = [h[s] - f[s] for s in steps]
     relative = [f[s] / h[s] if h[s] > 0 else None for s in steps]
-    adaptation = [f[s] - hf[s] for s in steps]
-    immediate = h[fault_step] - hf[fault_step] if fault_step in h and fault_step in hf else None
+    adaptation = [f[s] - hf[s] for s in steps] if hf is not None else None
+    immediate = h[fault_step] - hf[fault_step] if hf is not None and fault_step in h and fault_step in hf else None
     recovery = next((s - fault_step for s in steps if f[s] >= fraction * h[s]), None)
     return {"steps": steps, "shortfall": shortfall, "relative": relative, "adaptation": adaptation,
             "immediate_cost": immediate, "recovery": recovery, "recovered": recovery is not None}
@@ -83,6 +85,6 @@ def at_step(effects: dict, key: str, step: int):
     """``effects[key]`` at matched step ``step`` (``None`` if that step was not matched)."""
     if key not in ("shortfall", "relative", "adaptation"):
         raise ValueError(f"Unknown measure {key!r}; valid: shortfall, relative, adaptation")
-    if step not in effects["steps"]:
+    if step not in effects["steps"] or effects[key] is None:
         return None
     return effects[key][effects["steps"].index(step)]

@@ -219,6 +219,21 @@ class Experiment:
         """The trial's own episodes' returns (after the step it continued from)."""
         return self.own_curve(tid)[1]
 
+    def evaluations(self, tid: str) -> dict:
+        """The trial's matched evaluations (a budget with ``eval_every``):
+        :func:`baselines.counterfactual.read_evaluations` of its ``evaluations.csv``."""
+        from baselines.counterfactual import read_evaluations
+
+        cache = self.__dict__.setdefault("_evaluations", {})
+        if tid not in cache:
+            cache[tid] = read_evaluations(os.path.join(self.run_dir(tid), "evaluations.csv"))
+        return cache[tid]
+
+    @property
+    def matched(self) -> bool:
+        """Whether the trials were evaluated at matched env steps (``eval_every`` in the budget)."""
+        return bool(self.budget.get("eval_every"))
+
 
 # -- statistics ------------------------------------------------------------------------------------
 def _quiet():
@@ -556,6 +571,59 @@ def _fault_metrics_by_seed(exp: Experiment, trials: dict, at: int, window: int, 
     return out
 
 
+def _effects_by_seed(exp: Experiment, trials: dict, healthy: dict, at: int, fault: str | None) -> dict:
+    """:func:`baselines.counterfactual.fault_effects` of each seed's fault trial against that
+    seed's healthy run (its continuation of the same checkpoint), at matched evaluation steps."""
+    from baselines.counterfactual import fault_effects
+
+    return {seed: fault_effects(exp.evaluations(tid), exp.evaluations(healthy[seed]), at, fault)
+            for seed, tid in trials.items() if seed in healthy}
+
+
+def _at_end(exp: Experiment, trials: dict, step: int) -> dict:
+    """Each seed's matched evaluation return at env step ``step`` (``None`` where missing)."""
+    return {seed: exp.evaluations(tid).get("current", {}).get(step) for seed, tid in trials.items()}
+
+
+def _matched_malfunction(exp: Experiment, algo: str, healthy: dict, finals: dict, ratio: dict, rows: list,
+                         span: int) -> None:
+    """The malfunction measures against the counterfactual (a budget with ``eval_every``): for each
+    leg and fault time, each seed's fault run against its own healthy continuation at matched
+    evaluation steps (:mod:`baselines.counterfactual`). Fills ``finals`` (the evaluation return at
+    ``T``, under the fault), ``ratio`` (the return relative to the healthy continuation's,
+    ``span`` env steps after every fault time) and the table ``rows``."""
+    from baselines.counterfactual import at_step
+
+    T, fault_steps = exp.budget["steps"], exp.budget["fault_steps"]
+    for leg in ("leg_1", "leg_2"):
+        for at in fault_steps:
+            trials = _by_seed(exp, arm="malfunction", algo=algo, leg=leg, fault_step=at)
+            effects = _effects_by_seed(exp, trials, healthy, at, f"dead({leg})")
+            finals[(algo, leg, at)] = _at_end(exp, trials, T)
+            ratio[(algo, leg, at)] = {s: at_step(e, "relative", at + span) for s, e in effects.items()}
+            es = list(effects.values())
+            recovered = [e for e in es if e["recovered"]]
+            recovery = (f"{fmt(_stat_or_none([e['recovery'] for e in recovered]))} ({len(recovered)}/{len(es)} "
+                        f"recovered)") if es else "n/a"
+            rows.append([algo, f"{leg} ({_leg_name(leg)})", at,
+                         fmt(_stat_or_none([e["immediate_cost"] for e in es])),
+                         fmt(_stat_or_none([at_step(e, "shortfall", T) for e in es])),
+                         fmt(_stat_or_none([at_step(e, "relative", at + span) for e in es])),
+                         fmt(_stat_or_none([at_step(e, "adaptation", T) for e in es])), recovery,
+                         fmt(_stat_or_none(list(finals[(algo, leg, at)].values())))])
+        start = _by_seed(exp, arm="from_start", algo=algo, leg=leg)
+        finals[(algo, leg, "from_start")] = _at_end(exp, start, T)
+        rows.append([algo, f"{leg} ({_leg_name(leg)})", "start", "", "", "", "", "",
+                     fmt(_stat_or_none(list(finals[(algo, leg, "from_start")].values())))])
+
+
+MATCHED_HEADER = ["algo", "dead leg", "fault at (env step)", "immediate cost (healthy policy, leg dead)",
+                  "shortfall at T (healthy continuation minus fault run)",
+                  "relative return, equal steps after the fault", "adaptation at T (fault run minus healthy policy "
+                  "under the fault)", "recovery (env steps to 90% of the healthy continuation)",
+                  "evaluation return at T"]
+
+
 def malfunction_section(exp: Experiment, window: int = WINDOW) -> tuple[str, dict]:
     out, claims = [], {}
     T = exp.budget["steps"]
@@ -568,7 +636,15 @@ def malfunction_section(exp: Experiment, window: int = WINDOW) -> tuple[str, dic
     for algo in exp.algos:
         healthy = _by_seed(exp, arm="healthy", algo=algo)
         groups = [("healthy", [exp.history(t) for t in healthy.values()])]
-        for leg in ("leg_1", "leg_2"):
+        if exp.matched:
+            _matched_malfunction(exp, algo, healthy, finals, ratio, rows, span)
+            for leg in ("leg_1", "leg_2"):  # the training curves, for the figure
+                for at in fault_steps:
+                    trials = _by_seed(exp, arm="malfunction", algo=algo, leg=leg, fault_step=at)
+                    groups.append((f"dead({leg}) at {at}", [exp.history(t) for t in trials.values()]))
+                start = _by_seed(exp, arm="from_start", algo=algo, leg=leg)
+                groups.append((f"dead({leg}) from the start", [exp.history(t) for t in start.values()]))
+        for leg in ("leg_1", "leg_2") if not exp.matched else ():
             start = _by_seed(exp, arm="from_start", algo=algo, leg=leg)
             for at in fault_steps:
                 trials = _by_seed(exp, arm="malfunction", algo=algo, leg=leg, fault_step=at)
@@ -609,7 +685,8 @@ def malfunction_section(exp: Experiment, window: int = WINDOW) -> tuple[str, dic
         if paths:
             fig = _paths_figure(os.path.join(exp.path, f"paths_{algo}.png"), f"torso paths: {algo}", paths)
             out.append(_img(fig, exp.path, f"torso paths {algo}"))
-    table = _table(["algo", "dead leg", "fault at (env step)", "pre-fault return", "drop right after",
+    table = _table(MATCHED_HEADER if exp.matched else
+                   ["algo", "dead leg", "fault at (env step)", "pre-fault return", "drop right after",
                     f"recovery (episodes to {RECOVERY_FRACTION:.0%} of pre)", "final / pre",
                     "distance (m, eval)", "control cost applied (eval)"], rows)
     scores = {algo: np.array([[finals.get((algo, leg, at), {}).get(s, np.nan) for leg in ("leg_1", "leg_2")
@@ -617,8 +694,9 @@ def malfunction_section(exp: Experiment, window: int = WINDOW) -> tuple[str, dic
     scores = {a: s[~np.isnan(s).any(axis=1)] for a, s in scores.items()}
     scores = {a: s for a, s in scores.items() if len(s)}
     if scores:
+        what = "evaluation return at T" if exp.matched else "final training return"
         fig = _profile_figure(os.path.join(exp.path, "profile_final.png"),
-                              "final training return after the malfunction (all legs and fault times)", scores)
+                              f"{what} after the malfunction (all legs and fault times)", scores)
         out.append(_img(fig, exp.path, "performance profile"))
     # claims: the front-left malfunction is worse than the hind leg's; fault time
     lines = []
@@ -627,30 +705,44 @@ def malfunction_section(exp: Experiment, window: int = WINDOW) -> tuple[str, dic
         # both legs' runs continue the same healthy checkpoint: their final returns compare directly
         c = _claim(claims, f"front-left worse than hind leg ({algo})", finals.get((algo, "leg_2", last), {}),
                    finals.get((algo, "leg_1", last), {}))
+        final = "evaluation return at T" if exp.matched else "final return"
         if c:
-            lines.append((c, f"**{algo}**: final return after the back-left fault minus after the front-left "
+            lines.append((c, f"**{algo}**: {final} after the back-left fault minus after the front-left "
                              f"fault, both from the same healthy model at {last}", ""))
         if len(fault_steps) > 1:
             early, late = min(fault_steps), max(fault_steps)
             for leg in ("leg_1", "leg_2"):
                 c = _claim(claims, f"later fault adapts better ({algo}, {leg})", ratio.get((algo, leg, late), {}),
                            ratio.get((algo, leg, early), {}))
+                measure = ("evaluation return / the healthy continuation's" if exp.matched
+                           else "return / pre-fault return")
                 if c:
-                    lines.append((c, f"**{algo}**, dead {leg}: return / pre-fault return {span} env steps after "
+                    lines.append((c, f"**{algo}**, dead {leg}: {measure} {span} env steps after "
                                      f"the fault, fault at {late} minus at {early}", _adaptation))
         for leg in ("leg_1", "leg_2"):
             c = _claim(claims, f"healthy pre-training beats training with the fault ({algo}, {leg})",
                        finals.get((algo, leg, last), {}), finals.get((algo, leg, "from_start"), {}))
             if c:
-                lines.append((c, f"**{algo}**, dead {leg}: final return, fault at {last} minus leg dead from the "
+                lines.append((c, f"**{algo}**, dead {leg}: {final}, fault at {last} minus leg dead from the "
                                  f"start", ""))
     lines, verdicts = _decide(claims, lines)
+    if exp.matched:
+        measured = (f"Every trial is evaluated every {exp.budget['eval_every']} env steps ({exp.budget['eval_episodes']} "
+                    f"deterministic episodes, under its faults; the healthy run also with each leg dead), and each "
+                    f"fault run is measured against its own healthy continuation of the same checkpoint at those "
+                    f"steps (`baselines/counterfactual.py`): the immediate cost is the healthy policy at the fault "
+                    f"time with the leg dead; the shortfall, the healthy continuation's return minus the fault "
+                    f"run's; adaptation, the fault run's return minus the healthy continuation's policy under the "
+                    f"same fault. IQM over seeds with 95% bootstrap intervals.")
+    else:
+        measured = (f"Returns are training returns (exploring policies), IQM over seeds with 95% bootstrap "
+                    f"intervals; windows of {window} episodes. Distance and control cost: "
+                    f"{exp.budget['eval_episodes']} deterministic evaluation episodes of the final policy under its "
+                    f"faults.")
     text = [f"## Malfunction\n\nFaulty ant 4x2 `PAPER_R2`, {T} env steps per run; the leg's motors die "
             f"(`dead`) at env step {', '.join(map(str, fault_steps))} (episode {', '.join(str(n // 100) for n in fault_steps)} of "
             f"all copies) and the run continues to {T}; beside it the healthy run and the leg dead from the "
-            f"start. Returns are training returns (exploring policies), IQM over seeds with 95% bootstrap "
-            f"intervals; windows of {window} episodes. Distance and control cost: {exp.budget['eval_episodes']} "
-            f"deterministic evaluation episodes of the final policy under its faults.\n", table, "",
+            f"start. {measured}\n", table, "",
             "### Claims and open questions\n", *lines, "", *out]
     return "\n".join(text) + "\n", verdicts
 

@@ -33,6 +33,12 @@ def test_no_recovery_within_the_run_and_a_non_positive_healthy_return():
                            fraction=0.85)["recovery"] == 800
 
 
+def test_without_the_fault_condition_only_the_healthy_comparison_is_made():
+    e = C.fault_effects(FAULT, {"current": HEALTHY["current"]}, 800, None)
+    assert e["steps"] == [1200, 1600] and e["shortfall"] == [15, 3]
+    assert e["adaptation"] is None and e["immediate_cost"] is None and C.at_step(e, "adaptation", 1200) is None
+
+
 def test_missing_conditions_and_steps_say_so():
     with pytest.raises(ValueError, match="under 'dead.leg_2.'"):
         C.fault_effects(FAULT, HEALTHY, 800, "dead(leg_2)")

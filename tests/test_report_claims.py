@@ -608,3 +608,81 @@ def test_the_report_gives_each_claim_s_source_and_report_001_s_sentence(monkeypa
     own = (root / "malfunction" / "report.md").read_text()
     assert "## Where the claims come from" in own and "much less optimal" in own
     assert "4x2 beats 2x4" in (root / "scaling" / "report.md").read_text().split("## Where the claims come from")[1]
+
+
+# -- matched evaluations: each fault run against its healthy continuation -------------------------
+def _matched_malfunction(tmp_path, early_end=None):
+    """A malfunction experiment evaluated every 400 env steps (T = 1200, faults at 400 and 800),
+    10 seeds. Seed ``s``: the healthy run scores 10 + s, 20 + s, 30 + s at 400, 800, 1200, and
+    with leg_1 dead 5, 8, 9, with leg_2 dead 4, 7, 8. The leg_1 run from 800 scores 20 + s at 1200, the leg_2 run
+    from 800 23 + s; the runs from 400 score 10 (leg_1) and 12 (leg_2) at 800 and ``early_end``
+    (default 26.55 + s) at 1200; the legs dead from the start score 5 at 1200."""
+    parts, evals = [], {}
+
+    def trial(tid, curve, **part):
+        parts.append({"trial": tid, "algo": "a", **part})
+        evals[tid] = curve
+
+    for s in SEEDS:
+        trial(f"h{s}", {"current": {400: 10.0 + s, 800: 20.0 + s, 1200: 30.0 + s},
+                        "dead(leg_1)": {400: 5.0, 800: 8.0, 1200: 9.0}, "dead(leg_2)": {400: 4.0, 800: 7.0, 1200: 8.0}},
+              arm="healthy", seed=s)
+        for leg, late, early in (("leg_1", 20.0, 10.0), ("leg_2", 23.0, 12.0)):
+            trial(f"{leg}@800s{s}", {"current": {1200: late + s}}, arm="malfunction", leg=leg, fault_step=800, seed=s)
+            end = early_end(s) if early_end else 26.55 + s
+            trial(f"{leg}@400s{s}", {"current": {800: early, 1200: end}}, arm="malfunction", leg=leg,
+                  fault_step=400, seed=s)
+            trial(f"{leg}@0s{s}", {"current": {400: 1.0, 800: 3.0, 1200: 5.0}}, arm="from_start", leg=leg, seed=s)
+    histories = {p["trial"]: (_steps(1200), np.ones(120)) for p in parts}
+    exp = _fake(tmp_path, "malfunction", parts, histories,
+                {"steps": 1200, "fault_steps": [400, 800], "eval_every": 400, "eval_episodes": 20})
+    exp.evaluations = lambda tid: evals[tid]
+    return exp
+
+
+def test_malfunction_against_the_healthy_continuation(tmp_path):
+    text, verdicts = R.malfunction_section(_matched_malfunction(tmp_path), window=WINDOW)
+    assert {name: v.verdict for name, v in verdicts.items()} == {
+        "front-left worse than hind leg (a)": "supported",
+        "later fault adapts better (a, leg_1)": "supported",
+        "later fault adapts better (a, leg_2)": "supported",
+        "healthy pre-training beats training with the fault (a, leg_1)": "supported",
+        "healthy pre-training beats training with the fault (a, leg_2)": "supported"}
+    assert "measured against its own healthy continuation" in text
+    # the legs at 800, evaluated at T = 1200: (23 + s) - (20 + s) = 3 on every seed
+    line = _line(text, "**a**: evaluation return at T after the back-left fault")
+    assert (line["effect"], line["poi"], line["seeds"]) == (3.0, 1.0, "10 paired seeds")
+    # the later fault 400 env steps after it, each against its own healthy continuation then:
+    # (20 + s) / (30 + s) at 1200 minus 10 / (20 + s) at 800 (not the early run's return at 1200)
+    line = _line(text, "**a**, dead leg_1: evaluation return / the healthy continuation's 400 env steps")
+    want = np.mean([(20 + s) / (30 + s) - 10 / (20 + s) for s in SEEDS])
+    assert line["effect"] == pytest.approx(want, abs=0.005) and line["seeds"] == "10 paired seeds"
+    line = _line(text, "**a**, dead leg_2: evaluation return at T, fault at 800 minus leg dead from the start")
+    assert line["effect"] == pytest.approx(np.mean([23 + s - 5 for s in SEEDS]), abs=0.005)
+    assert line["seeds"] == "10 vs 10 seeds"
+    # the table's row of leg_1 at 800: the healthy policy at 800 with the leg dead loses (20 + s) - 8;
+    # at T the fault run is 10 short of the healthy continuation, 11 + s above the unadapted policy,
+    # 2/3 of the healthy return never reached within the run: no seed recovers
+    row = _cells(text, "a", "leg_1 (front-left)", "800")
+    assert row[3].startswith(f"{_trimmed([12.0 + s for s in SEEDS]):.2f} [")
+    assert row[4].startswith("10.00 [10.00, 10.00]")
+    assert row[5].startswith(f"{_trimmed([(20 + s) / (30 + s) for s in SEEDS]):.2f} [")
+    assert row[6].startswith(f"{_trimmed([11.0 + s for s in SEEDS]):.2f} [")
+    assert row[7] == "n/a (0/10 recovered)"
+    # the early run at 400 recovers at 1200 where 26.55 + s >= 0.9 (30 + s), from s = 5 on: 800 steps after
+    # its fault, on 5 of the 10 seeds
+    row = _cells(text, "a", "leg_1 (front-left)", "400")
+    assert row[7] == "800.00 [800.00, 800.00] (5/10 recovered)"
+    assert row[4].startswith("3.45 [3.45, 3.45]")  # at T: (30 + s) - (26.55 + s), not 400 steps after the fault
+    # leg_2 against the healthy policy with leg_2 dead (7 at 800, 8 at T), not leg_1's
+    row = _cells(text, "a", "leg_2 (back-left)", "800")
+    assert row[3].startswith(f"{_trimmed([13.0 + s for s in SEEDS]):.2f} [")
+    assert row[6].startswith(f"{_trimmed([15.0 + s for s in SEEDS]):.2f} [")
+
+
+def test_the_later_fault_is_read_the_same_steps_after_each_fault(tmp_path):
+    """The early runs far ahead at T (29 + s of the healthy 30 + s) do not count: the claim reads
+    each fault time 400 env steps after it, where the early runs are at 10 of 20 + s."""
+    exp = _matched_malfunction(tmp_path, early_end=lambda s: 29.0 + s)
+    _, verdicts = R.malfunction_section(exp, window=WINDOW)
+    assert verdicts["later fault adapts better (a, leg_1)"].verdict == "supported"

@@ -26,6 +26,8 @@ METRICS = METRICS_OLD + (NEW,)
 STATS = STATS_OLD + (NEW,)
 CLAIMS = CLAIMS_OLD + (NEW,)
 TOURNAMENT = TOURNAMENT_OLD + (NEW_T,)
+MATCHED = (f"{NEW}::test_malfunction_against_the_healthy_continuation",
+           f"{NEW}::test_the_later_fault_is_read_the_same_steps_after_each_fault")
 
 MUTATIONS = [
     # -- metrics -------------------------------------------------------------------------------------
@@ -249,4 +251,25 @@ MUTATIONS = [
            "mine = [r for (a, _), r in records.items() if a == n]", "mine = [r for (_, b), r in records.items() if b == n]",
            TOURNAMENT),
     Mutant("win-matrix-transposed", "tournament", TN, "r = records.get((a, b))", "r = records.get((b, a))", TOURNAMENT),
+    # -- matched evaluations: each fault run against its healthy continuation -------------------------
+    Mutant("matched-later-fault-read-at-T", "report_matched", R,
+           'ratio[(algo, leg, at)] = {s: at_step(e, "relative", at + span)',
+           'ratio[(algo, leg, at)] = {s: at_step(e, "relative", T)', MATCHED),
+    Mutant("matched-against-the-other-leg", "report_matched", R,
+           'effects = _effects_by_seed(exp, trials, healthy, at, f"dead({leg})")',
+           'effects = _effects_by_seed(exp, trials, healthy, at, "dead(leg_1)")', MATCHED),
+    Mutant("matched-shortfall-at-the-span", "report_matched", R,
+           'fmt(_stat_or_none([at_step(e, "shortfall", T) for e in es]))',
+           'fmt(_stat_or_none([at_step(e, "shortfall", at + span) for e in es]))', MATCHED),
+    Mutant("matched-finals-of-the-healthy-run", "report_matched", R,
+           "finals[(algo, leg, at)] = _at_end(exp, trials, T)", "finals[(algo, leg, at)] = _at_end(exp, healthy, T)",
+           MATCHED),
+    Mutant("matched-other-seeds-healthy-run", "report_matched", R,
+           "exp.evaluations(healthy[seed]), at, fault)", "exp.evaluations(healthy[min(healthy)]), at, fault)",
+           MATCHED),
+    Mutant("matched-recovery-counts-every-seed", "report_matched", R,
+           "recovered = [e for e in es if e[\"recovered\"]]", "recovered = list(es)", MATCHED),
+    Mutant("matched-branch-not-taken", "report_matched", R,
+           "        if exp.matched:\n            _matched_malfunction(", "        if False:\n            _matched_malfunction(",
+           MATCHED),
 ]
