@@ -461,11 +461,11 @@ def validate_run_config(data, where: str) -> dict:
 
 # -- the grids ---------------------------------------------------------------------------------
 #: what a healthy run is also evaluated under, at every matched evaluation (a budget with
-#: ``eval_every``): the malfunctions its continuations train with, so that each fault run can be
-#: set against the healthy continuation's policy under the same fault (what the fault would cost
-#: without adapting to it). One list for every healthy run: the 4x2 ``PAPER_R2`` one is shared
-#: by the experiments, and so must be one trial.
-HEALTHY_EVAL_FAULTS = tuple(f"dead({leg})" for leg in MALFUNCTION_LEGS)
+#: ``eval_every``): the faults its continuations train with (the malfunctions, the sensor
+#: faults), so that each fault run can be set against the healthy continuation's policy under the
+#: same fault (what the fault would cost without adapting to it). One list for every healthy run:
+#: the 4x2 ``PAPER_R2`` one is shared by the experiments, and so must be one trial.
+HEALTHY_EVAL_FAULTS = tuple(f"dead({leg})" for leg in MALFUNCTION_LEGS) + tuple(f"{k}(leg_1)" for k in SENSOR_FAULTS)
 
 
 def _evaluated(b: Budget, healthy: bool = False) -> dict:

@@ -819,18 +819,18 @@ def transfer_section(exp: Experiment, window: int = WINDOW) -> tuple[str, dict]:
             own = {arm: {s: exp.own_returns(t) for s, t in trials.items()} for arm, trials in arms.items()}
             if not own["scratch"]:
                 continue
-            scratch_final = iqm_ci([np.mean(r[-window:]) for r in own["scratch"].values()])[0] \
-                if len(own["scratch"]) >= 2 else np.mean([np.mean(r[-window:]) for r in own["scratch"].values()])
-            threshold = TRANSFER_FRACTION * scratch_final
-            first = {arm: {s: float(np.mean(r[:window])) for s, r in o.items()} for arm, o in own.items()}
-            for arm, o in own.items():
-                jump = [jumpstart(r, own["scratch"][s], window) for s, r in o.items() if s in own["scratch"]]
-                reach = [episodes_to_threshold(r, threshold, window) for r in o.values()]
-                reached = sum(x is not None for x in reach)
-                censored = [x if x is not None else len(r) for x, r in zip(reach, o.values())]
-                rows.append([algo, f"{leg} after {after}", arm.replace("_", " "), fmt(_stat_or_none(jump)) if arm != "scratch" else "0",
-                             f"{fmt(_stat_or_none(censored))} ({reached}/{len(reach)} reached)",
-                             fmt(_stat_or_none([np.mean(r[-window:]) for r in o.values()]))])
+            if exp.matched:  # deterministic evaluations at the same env steps of every arm
+                curves = {arm: {s: exp.evaluations(t)["current"] for s, t in trials.items()} for arm, trials in arms.items()}
+                first = {arm: {s: c[min(c)] for s, c in cs.items()} for arm, cs in curves.items()}
+                for arm, cs in curves.items():
+                    rows.append([algo, f"{leg} after {after}", arm.replace("_", " "),
+                                 fmt(_stat_or_none([first[arm][s] - first["scratch"][s] for s in cs
+                                                    if s in first["scratch"]])) if arm != "scratch" else "0",
+                                 fmt(_stat_or_none(list(first[arm].values()))),
+                                 fmt(_stat_or_none([c[max(c)] for c in cs.values()]))])
+            else:
+                _transfer_rows(rows, algo, after, leg, own, window)
+                first = {arm: {s: float(np.mean(r[:window])) for s, r in o.items()} for arm, o in own.items()}
             # the claim is against the healthy model at equal total steps; scratch is a reference (issue 33)
             for other in ("from_healthy", "scratch"):
                 c = _claim(claims, f"malfunction experience helps transfer vs {other.replace('_', ' ')} ({algo}, {leg})",
@@ -838,7 +838,8 @@ def transfer_section(exp: Experiment, window: int = WINDOW) -> tuple[str, dict]:
                 if c:
                     if other == "scratch":
                         references.add(c)
-                    lines.append((c, f"**{algo}**, {leg} dead after {after}: first-{window}-episode return from the "
+                    start = "first matched evaluation" if exp.matched else f"first-{window}-episode return"
+                    lines.append((c, f"**{algo}**, {leg} dead after {after}: {start} from the "
                                      f"malfunction model minus {other.replace('_', ' ')}", ""))
             figs.append(_img(_curves_figure(os.path.join(exp.path, f"curves_{algo}_{leg}.png"),
                                             f"transfer: {algo}, dead {leg} (after {after})",
@@ -846,15 +847,36 @@ def transfer_section(exp: Experiment, window: int = WINDOW) -> tuple[str, dict]:
                                              for arm, trials in arms.items()], int(L)),
                              exp.path, f"transfer {algo} {leg}"))
     lines, verdicts = _decide(claims, lines, references)
-    table = _table(["algo", "dead leg", "start", "jumpstart vs scratch", f"episodes to {TRANSFER_FRACTION:.0%} of scratch's final",
-                    "final return"], rows)
+    if exp.matched:
+        table = _table(["algo", "dead leg", "start", "jumpstart vs scratch (first matched evaluation)",
+                        "first matched evaluation", "last evaluation"], rows)
+    else:
+        table = _table(["algo", "dead leg", "start", "jumpstart vs scratch",
+                        f"episodes to {TRANSFER_FRACTION:.0%} of scratch's final", "final return"], rows)
     text = [f"## Transfer\n\n{L} env steps with the adjacent leg dead (front-right after front-left, back-right "
             "after back-left; the first leg repaired), starting from the malfunction run's final model, from the "
-            "healthy run's final model, or from scratch. Jumpstart: mean return of the first "
-            f"{window} episodes minus scratch's (same seed). The claim is judged against the healthy model "
+            "healthy run's final model, or from scratch. Jumpstart: " +
+            ("the first matched evaluation's return" if exp.matched else f"mean return of the first {window} episodes")
+            + " minus scratch's (same seed). The claim is judged against the healthy model "
             "at equal total steps (issue 33); the comparison with scratch is a reference line, its test shown "
             "but not decided.\n", table, "", "### Claims\n", *lines, "", *figs]
     return "\n".join(text) + "\n", verdicts
+
+
+def _transfer_rows(rows: list, algo: str, after: str, leg: str, own: dict, window: int) -> None:
+    """The transfer table's rows of one learner and leg from the training returns (no matched
+    evaluations): jumpstart vs scratch, episodes to a share of scratch's final, final return."""
+    scratch_final = iqm_ci([np.mean(r[-window:]) for r in own["scratch"].values()])[0] \
+        if len(own["scratch"]) >= 2 else np.mean([np.mean(r[-window:]) for r in own["scratch"].values()])
+    threshold = TRANSFER_FRACTION * scratch_final
+    for arm, o in own.items():
+        jump = [jumpstart(r, own["scratch"][s], window) for s, r in o.items() if s in own["scratch"]]
+        reach = [episodes_to_threshold(r, threshold, window) for r in o.values()]
+        reached = sum(x is not None for x in reach)
+        censored = [x if x is not None else len(r) for x, r in zip(reach, o.values())]
+        rows.append([algo, f"{leg} after {after}", arm.replace("_", " "), fmt(_stat_or_none(jump)) if arm != "scratch" else "0",
+                     f"{fmt(_stat_or_none(censored))} ({reached}/{len(reach)} reached)",
+                     fmt(_stat_or_none([np.mean(r[-window:]) for r in o.values()]))])
 
 
 def scaling_section(exp: Experiment, window: int = WINDOW) -> tuple[str, dict]:
@@ -906,21 +928,37 @@ def sensors_section(exp: Experiment, window: int = WINDOW) -> tuple[str, dict]:
         drops = {}
         for kind in SENSOR_FAULTS:
             trials = _by_seed(exp, arm=kind, algo=algo)
+            groups.append((f"{kind}(leg_1) at {at}", [exp.history(t) for t in trials.values()]))
+            if exp.matched:  # the healthy policy at the fault time, with the fault: no training in between
+                from baselines.counterfactual import at_step
+
+                effects = _effects_by_seed(exp, trials, healthy, at, f"{kind}(leg_1)")
+                drops[kind] = {s: e["immediate_cost"] for s, e in effects.items()}
+                es = list(effects.values())
+                rows.append([algo, f"{kind}(leg_1)", fmt(_stat_or_none([e["immediate_cost"] for e in es])),
+                             fmt(_stat_or_none([at_step(e, "shortfall", T) for e in es])),
+                             fmt(_stat_or_none([at_step(e, "adaptation", T) for e in es])),
+                             fmt(_stat_or_none([at_step(e, "relative", T) for e in es]))])
+                continue
             ms = _fault_metrics_by_seed(exp, trials, at, window)
             drops[kind] = {s: m["drop"] for s, m in ms.items()}
             rows.append([algo, f"{kind}(leg_1)", fmt(_stat_or_none([m["pre"] for m in ms.values()])),
                          fmt(_stat_or_none([m["drop"] for m in ms.values()])), _recovery_cell(list(ms.values())),
                          fmt(_stat_or_none([m["final_ratio"] for m in ms.values()]))])
-            groups.append((f"{kind}(leg_1) at {at}", [exp.history(t) for t in trials.values()]))
         c = _claim(claims, f"dropout hurts more than noise ({algo})", drops.get("sensor_dropout", {}),
                    drops.get("sensor_noise", {}))
+        what = ("immediate cost (the healthy policy at the fault time, evaluated with the fault) of sensor dropout "
+                "minus of sensor noise" if exp.matched else "return drop right after sensor dropout minus after "
+                                                            "sensor noise")
         if c:
-            lines.append((c, f"**{algo}**: return drop right after sensor dropout minus after sensor noise", ""))
+            lines.append((c, f"**{algo}**: {what}", ""))
         if any(c for _, c in groups):
             figs.append(_img(_curves_figure(os.path.join(exp.path, f"curves_{algo}.png"), f"sensors: {algo}", groups,
                                             T, (at,)), exp.path, f"sensor curves {algo}"))
     lines, verdicts = _decide(claims, lines)
-    table = _table(["algo", "fault", "pre-fault return", "drop right after",
+    table = _table(["algo", "fault", "immediate cost (healthy policy, with the fault)", "shortfall at T",
+                    "adaptation at T", "relative return at T"] if exp.matched else
+                   ["algo", "fault", "pre-fault return", "drop right after",
                     f"recovery (episodes to {RECOVERY_FRACTION:.0%} of pre)", "final / pre"], rows)
     text = [f"## Sensors\n\nThe front-left leg's readings go noisy (`sensor_noise`, σ = 0.1) or dark "
             f"(`sensor_dropout`, read 0) at env step {at} of {T}, healthy before; metrics as the malfunction's.\n",

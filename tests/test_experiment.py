@@ -427,7 +427,8 @@ def test_a_budget_with_matched_evaluations_grades_every_trial_at_the_same_steps(
         for trial in grid["trials"].values():
             assert trial.eval_every == 800 and trial.eval_episodes == 20
             healthy = not trial.faults and not trial.parent
-            assert trial.eval_faults == (("dead(leg_1)", "dead(leg_2)") if healthy else ())
+            assert trial.eval_faults == (("dead(leg_1)", "dead(leg_2)", "sensor_noise(leg_1)", "sensor_dropout(leg_1)")
+                                         if healthy else ())
     # one healthy 4x2 R2 trial per seed still serves every experiment
     ids = [{p["trial"] for p in E.plan(n, b, ["happo"], [0])["parts"] if p.get("arm") in ("healthy", "PAPER_R2", "4x2")}
            for n in ("malfunction", "rewards", "scaling", "sensors")]
@@ -459,7 +460,8 @@ def test_a_fault_run_and_its_healthy_continuation_are_evaluated_at_the_same_step
             return {(int(r["env_step"]), r["condition"]): float(r["mean_return"]) for r in csv.DictReader(f)}
 
     h, f = evaluations(healthy), evaluations(broken)
-    assert {s for s, _ in h} == {400, 800, 1200} and {c for _, c in h} == {"current", "dead(leg_1)", "dead(leg_2)"}
+    assert {s for s, _ in h} == {400, 800, 1200}
+    assert {c for _, c in h} == {"current", "dead(leg_1)", "dead(leg_2)", "sensor_noise(leg_1)", "sensor_dropout(leg_1)"}
     assert {s for s, _ in f} == {1200} and {c for _, c in f} == {"current"}  # matched: the healthy run's last step
     after = record["evaluation"]["after"]
     assert after["faults"] == ["dead(leg_1)"]

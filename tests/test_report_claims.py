@@ -686,3 +686,57 @@ def test_the_later_fault_is_read_the_same_steps_after_each_fault(tmp_path):
     exp = _matched_malfunction(tmp_path, early_end=lambda s: 29.0 + s)
     _, verdicts = R.malfunction_section(exp, window=WINDOW)
     assert verdicts["later fault adapts better (a, leg_1)"].verdict == "supported"
+
+
+def test_sensor_faults_against_the_healthy_policy_at_the_fault_time(tmp_path):
+    """Matched: the healthy policy at 800 scores 20 + s healthy, 15 with noisy readings and 12 + s/2
+    with dark ones; so dropout costs (20 + s) - (12 + s/2) = 8 + s/2 and noise 5 + s, the
+    difference 3 - s/2: above 0 for s < 6, below for s > 6 -- undecided; the fault runs themselves
+    (far apart at T) do not enter the claim."""
+    parts, evals = [], {}
+    for s in SEEDS:
+        evals[f"h{s}"] = {"current": {400: 10.0 + s, 800: 20.0 + s, 1200: 30.0 + s},
+                          "sensor_noise(leg_1)": {400: 8.0, 800: 15.0, 1200: 25.0},
+                          "sensor_dropout(leg_1)": {400: 6.0, 800: 12.0 + s / 2, 1200: 20.0}}
+        parts.append({"trial": f"h{s}", "algo": "a", "arm": "healthy", "seed": s})
+        for kind, end in (("sensor_noise", 29.0), ("sensor_dropout", 1.0)):
+            evals[f"{kind}{s}"] = {"current": {1200: end + s}}
+            parts.append({"trial": f"{kind}{s}", "algo": "a", "arm": kind, "leg": "leg_1", "fault_step": 800, "seed": s})
+    exp = _fake(tmp_path, "sensors", parts, {p["trial"]: (_steps(1200), np.ones(120)) for p in parts},
+                {"steps": 1200, "fault_steps": [400, 800], "eval_every": 400, "eval_episodes": 20})
+    exp.evaluations = lambda tid: evals[tid]
+    text, verdicts = R.sensors_section(exp, window=WINDOW)
+    line = _line(text, "**a**: immediate cost (the healthy policy at the fault time")
+    assert line["effect"] == pytest.approx(np.mean([3 - s / 2 for s in SEEDS]))
+    assert line["p"] == pytest.approx(_sign_flip_p([3 - s / 2 for s in SEEDS]), rel=1e-2)
+    assert verdicts["dropout hurts more than noise (a)"].verdict == "undecided at this budget"
+    row = _cells(text, "a", "sensor_dropout(leg_1)")
+    assert row[2].startswith(f"{_trimmed([8 + s / 2 for s in SEEDS]):.2f} [")
+    assert row[3].startswith(f"{_trimmed([29.0 for s in SEEDS]):.2f} [")  # shortfall at T: 30 + s - (1 + s)
+    assert row[4].startswith(f"{_trimmed([1 + s - 20.0 for s in SEEDS]):.2f} [")  # adaptation at T: (1 + s) - 20
+
+
+def test_transfer_on_the_first_matched_evaluation(tmp_path):
+    """Matched: every arm's first evaluation after its start. From the malfunction model 10 + s,
+    from the healthy one 9 + s (1 lower on every seed: supported, paired), from scratch 2; the
+    last evaluations, where the healthy model is far ahead, do not enter the claim."""
+    parts, evals = [], {}
+    for s in SEEDS:
+        for arm, first, last, start in (("from_malfunction", 10.0, 11.0, 1200), ("from_healthy", 9.0, 50.0, 1200),
+                                        ("scratch", 2.0, 5.0, 0)):
+            tid = f"{arm}{s}"
+            evals[tid] = {"current": {start + 400: first + (s if arm != "scratch" else 0),
+                                      start + 800: last + (s if arm != "scratch" else 0)}}
+            parts.append({"trial": tid, "algo": "a", "arm": arm, "leg": "leg_4", "after": "leg_1", "seed": s})
+    exp = _fake(tmp_path, "transfer", parts, {p["trial"]: (_steps(800), np.ones(80)) for p in parts},
+                {"steps": 1200, "fault_steps": [400, 800], "transfer_steps": 800, "eval_every": 400,
+                 "eval_episodes": 20})
+    exp.evaluations = lambda tid: evals[tid]
+    text, verdicts = R.transfer_section(exp, window=WINDOW)
+    assert verdicts["malfunction experience helps transfer vs from healthy (a, leg_4)"].verdict == "supported"
+    line = _line(text, "**a**, leg_4 dead after leg_1: first matched evaluation from the malfunction model minus "
+                       "from healthy")
+    assert (line["effect"], line["seeds"]) == (1.0, "10 paired seeds")
+    row = _cells(text, "a", "leg_4 after leg_1", "from healthy")
+    assert row[3].startswith(f"{_trimmed([7.0 + s for s in SEEDS]):.2f} [")  # jumpstart: minus scratch's 2
+    assert row[5].startswith(f"{_trimmed([50.0 + s for s in SEEDS]):.2f} [")

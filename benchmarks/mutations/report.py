@@ -27,7 +27,9 @@ STATS = STATS_OLD + (NEW,)
 CLAIMS = CLAIMS_OLD + (NEW,)
 TOURNAMENT = TOURNAMENT_OLD + (NEW_T,)
 MATCHED = (f"{NEW}::test_malfunction_against_the_healthy_continuation",
-           f"{NEW}::test_the_later_fault_is_read_the_same_steps_after_each_fault")
+           f"{NEW}::test_the_later_fault_is_read_the_same_steps_after_each_fault",
+           f"{NEW}::test_sensor_faults_against_the_healthy_policy_at_the_fault_time",
+           f"{NEW}::test_transfer_on_the_first_matched_evaluation")
 
 MUTATIONS = [
     # -- metrics -------------------------------------------------------------------------------------
@@ -259,8 +261,8 @@ MUTATIONS = [
            'effects = _effects_by_seed(exp, trials, healthy, at, f"dead({leg})")',
            'effects = _effects_by_seed(exp, trials, healthy, at, "dead(leg_1)")', MATCHED),
     Mutant("matched-shortfall-at-the-span", "report_matched", R,
-           'fmt(_stat_or_none([at_step(e, "shortfall", T) for e in es]))',
-           'fmt(_stat_or_none([at_step(e, "shortfall", at + span) for e in es]))', MATCHED),
+           '\n                         fmt(_stat_or_none([at_step(e, "shortfall", T) for e in es]))',
+           '\n                         fmt(_stat_or_none([at_step(e, "shortfall", at + span) for e in es]))', MATCHED),
     Mutant("matched-finals-of-the-healthy-run", "report_matched", R,
            "finals[(algo, leg, at)] = _at_end(exp, trials, T)", "finals[(algo, leg, at)] = _at_end(exp, healthy, T)",
            MATCHED),
@@ -269,6 +271,18 @@ MUTATIONS = [
            MATCHED),
     Mutant("matched-recovery-counts-every-seed", "report_matched", R,
            "recovered = [e for e in es if e[\"recovered\"]]", "recovered = list(es)", MATCHED),
+    Mutant("matched-sensor-drop-is-the-shortfall", "report_matched", R,
+           'drops[kind] = {s: e["immediate_cost"] for s, e in effects.items()}',
+           'drops[kind] = {s: e["shortfall"][0] for s, e in effects.items()}', MATCHED),
+    Mutant("matched-sensor-against-the-dead-leg", "report_matched", R,
+           'effects = _effects_by_seed(exp, trials, healthy, at, f"{kind}(leg_1)")',
+           'effects = _effects_by_seed(exp, trials, healthy, at, "dead(leg_1)")', MATCHED),
+    Mutant("matched-transfer-last-evaluation", "report_matched", R,
+           "first = {arm: {s: c[min(c)] for s, c in cs.items()} for arm, cs in curves.items()}",
+           "first = {arm: {s: c[max(c)] for s, c in cs.items()} for arm, cs in curves.items()}", MATCHED),
+    Mutant("matched-transfer-jumpstart-unsubtracted", "report_matched", R,
+           "fmt(_stat_or_none([first[arm][s] - first[\"scratch\"][s] for s in cs",
+           "fmt(_stat_or_none([first[arm][s] for s in cs", MATCHED),
     Mutant("matched-branch-not-taken", "report_matched", R,
            "        if exp.matched:\n            _matched_malfunction(", "        if False:\n            _matched_malfunction(",
            MATCHED),
