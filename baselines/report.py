@@ -474,6 +474,35 @@ def _eval(exp: Experiment, tid: str, key: str = "end") -> dict:
     return exp.results[tid]["evaluation"].get(key, {})
 
 
+class Claims(dict):
+    """A section's claims, ``{name: Test}`` over all its seeds, and in :attr:`halves` each claim's
+    tests on the lower and the upper half of its seeds (the stability check of issue 33: does a
+    verdict hold on both halves?)."""
+
+    def __init__(self):
+        super().__init__()
+        self.halves: dict[str, tuple] = {}
+
+
+class Decided(dict):
+    """A section's ``{name: Verdict}``; :attr:`halves` holds each claim's verdicts on the two
+    halves of its seeds (each half its own family, as the whole)."""
+
+    def __init__(self, verdicts: dict, halves: dict):
+        super().__init__(verdicts)
+        self.halves = halves
+
+
+def _test(paired: bool, x: dict, y: dict, seeds=None):
+    """The claim's test on ``seeds`` (all the arms have by default); ``None`` below 2 seeds."""
+    if paired:
+        common = sorted((set(x) & set(y)) if seeds is None else (set(x) & set(y) & set(seeds)))
+        return stats.paired([x[s] for s in common], [y[s] for s in common]) if len(common) >= 2 else None
+    xs = sorted(x if seeds is None else set(x) & set(seeds))
+    ys = sorted(y if seeds is None else set(y) & set(seeds))
+    return stats.unpaired([x[s] for s in xs], [y[s] for s in ys]) if min(len(xs), len(ys)) >= 2 else None
+
+
 def _claim(claims: dict, name: str, x: dict, y: dict) -> str | None:
     """Enter claim ``name`` (``"text (case)"``, its text one of :data:`baselines.claims.CLAIMS`)
     in ``claims`` with its test of ``x`` against ``y`` (``{seed: value}``, ``None`` values left
@@ -482,16 +511,15 @@ def _claim(claims: dict, name: str, x: dict, y: dict) -> str | None:
     entered, ``None`` (nothing entered) below 2 seeds (pairs, or in either arm)."""
     x = {s: v for s, v in x.items() if v is not None}
     y = {s: v for s, v in y.items() if v is not None}
-    if registry.of_name(name).paired:
-        seeds = sorted(set(x) & set(y))
-        if len(seeds) < 2:
-            return None
-        test = stats.paired([x[s] for s in seeds], [y[s] for s in seeds])
-    else:
-        if min(len(x), len(y)) < 2:
-            return None
-        test = stats.unpaired([x[s] for s in sorted(x)], [y[s] for s in sorted(y)])
+    paired = registry.of_name(name).paired
+    test = _test(paired, x, y)
+    if test is None:
+        return None
     claims[name] = test
+    if isinstance(claims, Claims):
+        seeds = sorted(set(x) | set(y))
+        low, high = seeds[:len(seeds) // 2], seeds[len(seeds) // 2:]
+        claims.halves[name] = (_test(paired, x, y, low), _test(paired, x, y, high))
     return name
 
 
@@ -522,6 +550,12 @@ def _decide(claims: dict, lines: list, references=()) -> tuple[list[str], dict]:
     family = {n: t for n, t in claims.items() if n not in references}
     direction = {n: registry.of_name(n).direction for n in family}
     verdicts = stats.decide(family, ALPHA, direction)
+    halves = {}
+    for k in (0, 1):  # each half of the seeds decided as a family of its own
+        half = {n: claims.halves[n][k] for n in family if n in getattr(claims, "halves", {})
+                and claims.halves[n][k] is not None}
+        for n, v in stats.decide(half, ALPHA, {n: direction[n] for n in half}).items():
+            halves.setdefault(n, [None, None])[k] = v
     out = []
     for line in lines:
         if isinstance(line, str):
@@ -537,7 +571,7 @@ def _decide(claims: dict, lines: list, references=()) -> tuple[list[str], dict]:
         else:
             result += f", {_seeds(t)} (a reference, not a claim: no verdict)"
         out.append(f"- {what}: {result}{after or ''}.")
-    return out, verdicts
+    return out, Decided(verdicts, halves)
 
 
 def _stat_or_none(values):
@@ -625,7 +659,7 @@ MATCHED_HEADER = ["algo", "dead leg", "fault at (env step)", "immediate cost (he
 
 
 def malfunction_section(exp: Experiment, window: int = WINDOW) -> tuple[str, dict]:
-    out, claims = [], {}
+    out, claims = [], Claims()
     T = exp.budget["steps"]
     fault_steps = exp.budget["fault_steps"]
     rows, finals = [], {}
@@ -764,7 +798,7 @@ STANDING_STILL_M = 1.0
 
 
 def rewards_section(exp: Experiment, window: int = WINDOW) -> tuple[str, dict]:
-    rows, claims, lines, figs = [], {}, [], []
+    rows, claims, lines, figs = [], Claims(), [], []
     T = exp.budget["steps"]
     for algo in exp.algos:
         arms = {preset: _by_seed(exp, arm=preset, algo=algo) for preset in ("PAPER_R1", "PAPER_R2")}
@@ -811,7 +845,7 @@ def rewards_section(exp: Experiment, window: int = WINDOW) -> tuple[str, dict]:
 
 
 def transfer_section(exp: Experiment, window: int = WINDOW) -> tuple[str, dict]:
-    rows, claims, lines, figs, references = [], {}, [], [], set()
+    rows, claims, lines, figs, references = [], Claims(), [], [], set()
     L = exp.budget["transfer_steps"]
     for algo in exp.algos:
         for after, leg in (("leg_1", "leg_4"), ("leg_2", "leg_3")):
@@ -882,7 +916,7 @@ def _transfer_rows(rows: list, algo: str, after: str, leg: str, own: dict, windo
 def scaling_section(exp: Experiment, window: int = WINDOW) -> tuple[str, dict]:
     from baselines.experiment import PARTITIONS
 
-    rows, claims, lines = [], {}, []
+    rows, claims, lines = [], Claims(), []
     T = exp.budget["steps"]
     bars = {"final": {}, "sps": {}}
     finals = {}
@@ -919,7 +953,7 @@ def scaling_section(exp: Experiment, window: int = WINDOW) -> tuple[str, dict]:
 def sensors_section(exp: Experiment, window: int = WINDOW) -> tuple[str, dict]:
     from baselines.experiment import SENSOR_FAULTS
 
-    rows, claims, lines, figs = [], {}, [], []
+    rows, claims, lines, figs = [], Claims(), [], []
     T = exp.budget["steps"]
     at = max(exp.budget["fault_steps"])
     for algo in exp.algos:
@@ -1010,7 +1044,7 @@ def write_report(path: str, window: int = WINDOW, out: str | None = None) -> str
     if not dirs:
         raise FileNotFoundError(f"{path} holds no experiment (no plan.json in it or in any of "
                                 f"{', '.join(EXPERIMENTS)}): run `python -m baselines experiment NAME` first")
-    parts, verdicts, exps = [], [], []
+    parts, verdicts, exps, halves = [], [], [], []
     for d in dirs:
         exp = Experiment(d)
         exps.append(exp)
@@ -1025,14 +1059,18 @@ def write_report(path: str, window: int = WINDOW, out: str | None = None) -> str
         section = text.replace("\n", "\n" + head, 1) if text.startswith("## ") else head + text
         parts.append(section)
         target = os.path.join(d, "report.md")
+        mine = []
         for claim, v in decided.items():
             t = v.test
             verdicts.append([exp.name, claim, registry.of_name(claim).label, _effect(t), f"{t.poi:.2f}", _p(t.p),
                              _holm_p(v), _seeds(t), v.verdict])
+            mine.append([exp.name, claim, v.verdict, *getattr(decided, "halves", {}).get(claim, (None, None))])
+        halves += mine
         sources = claim_sources(decided)
+        stability = stability_section(mine)
         with open(os.path.join(d, "report.md"), "w") as f:
             f.write(f"# Experiment: {exp.name}\n\n{section}\n" + (sources + "\n" if sources else "")
-                    + compute_section([exp]))
+                    + (stability + "\n" if stability else "") + compute_section([exp]))
     if len(dirs) > 1:
         target = os.path.join(path, "report.md")
         summary = _table(["experiment", "claim", "source", "mean difference [95% CI]", "P(improvement)", "p",
@@ -1041,11 +1079,38 @@ def write_report(path: str, window: int = WINDOW, out: str | None = None) -> str
         with open(target, "w") as f:
             f.write("# Report 001's experiments\n\n## Verdicts\n\n" + claim_summary(verdicts)
                     + "\n\nPer learner (and leg):\n\n" + summary + "\n\n" + (sources + "\n" if sources else "")
+                    + (stability_section(halves) + "\n" if halves else "")
                     + "\n".join(re.sub(r"(!\[[^\]]*\]\()", r"\g<1>" + os.path.basename(d) + "/", p)
                                 for d, p in zip(dirs, parts)) + "\n" + compute_section(exps))
     if out:
         _copy_report(path, dirs, out)
     return target
+
+
+def stability_section(rows: list[list]) -> str:
+    """The verdicts on each half of the seeds (``[experiment, claim, verdict, lower, upper]`` rows,
+    ``lower``/``upper`` the halves' :class:`~baselines.stats.Verdict` or ``None``): a table and a
+    line naming the claims whose effect changes sign or whose verdict reverses between the halves."""
+    if not rows:
+        return ""
+    table, flips = [], []
+    for exp, claim, verdict, lower, upper in rows:
+        cells = []
+        for half in (lower, upper):
+            cells.append("n/a" if half is None else f"{_effect(half.test)}, {half.test.n} seeds: {half.verdict}")
+        signs = {np.sign(h.test.effect) for h in (lower, upper) if h is not None}
+        decided = {h.verdict for h in (lower, upper) if h is not None}
+        flip = len(signs) > 1 or {"supported", "contradicted"} <= decided
+        if flip:
+            flips.append(f"{exp}: {claim}")
+        table.append([exp, claim, verdict, *cells, "yes" if flip else "no"])
+    line = (f"{len(flips)} of {len(rows)} claims change sign or verdict between the halves"
+            + (f": {'; '.join(flips)}." if flips else "."))
+    return ("## Stability across seeds\n\nEvery claim tested again on the lower and the upper half of its seeds, "
+            "each half an experiment's family of its own (Holm within it); a half of 5 paired seeds decides "
+            "nothing, so the effect's sign is what the halves can show. " + line + "\n\n"
+            + _table(["experiment", "claim", "verdict (all seeds)", "lower half: mean difference, verdict",
+                      "upper half", "flips"], table) + "\n")
 
 
 def _copy_report(path: str, dirs: list[str], out: str) -> None:

@@ -740,3 +740,28 @@ def test_transfer_on_the_first_matched_evaluation(tmp_path):
     row = _cells(text, "a", "leg_4 after leg_1", "from healthy")
     assert row[3].startswith(f"{_trimmed([7.0 + s for s in SEEDS]):.2f} [")  # jumpstart: minus scratch's 2
     assert row[5].startswith(f"{_trimmed([50.0 + s for s in SEEDS]):.2f} [")
+
+
+def test_each_claim_is_tested_again_on_each_half_of_its_seeds():
+    """Seeds 0-4 and 5-9: x = s against y = 0 on the lower half and 20 on the upper; the lower
+    half's mean difference is 2 (all positive: the least p of 5 pairs, 2/32, decides nothing), the
+    upper's 7 - 20 = -13: the sign flips, which the stability table says."""
+    claims = R.Claims()
+    x = {s: float(s) + 1 for s in SEEDS}
+    y = {s: 0.0 if s < 5 else 20.0 for s in SEEDS}
+    name = R._claim(claims, "front-left worse than hind leg (a)", x, y)
+    lower, upper = claims.halves[name]
+    assert (lower.n, upper.n) == (5, 5)
+    assert lower.effect == pytest.approx(3.0) and upper.effect == pytest.approx(8.0 - 20.0)
+    lines, decided = R._decide(claims, [(name, "**a**: x minus y", "")])
+    assert [v.verdict for v in decided.halves[name]] == ["too few seeds to decide (n = 5)"] * 2
+    text = R.stability_section([["malfunction", name, decided[name].verdict, *decided.halves[name]]])
+    assert "1 of 1 claims change sign or verdict between the halves: malfunction: front-left worse" in text
+    assert _cells(text, "malfunction", name)[-1] == "yes"
+    # the same sign on both halves: no flip
+    y = {s: 0.0 for s in SEEDS}
+    claims = R.Claims()
+    R._claim(claims, name, x, y)
+    _, decided = R._decide(claims, [])
+    text = R.stability_section([["malfunction", name, decided[name].verdict, *decided.halves[name]]])
+    assert "0 of 1 claims change sign" in text and _cells(text, "malfunction", name)[-1] == "no"
