@@ -799,6 +799,23 @@ def _won_share(main: dict, other: dict, base: str) -> str:
             f"[{lo_m:.2f}, {hi_m:.2f}], {change}")
 
 
+def _version_line(result: dict) -> str:
+    """Which MuJoCo the recorded games were played under, and a warning when the renderer's differs:
+    a game's course changes with MuJoCo's minor version (4.1 to 4.2 changes this page's games), so
+    replaying a record under another version gives other records (issue 33;
+    ``benchmarks/soccer_rescore.py`` plays the runs again on fresh seeds)."""
+    import mujoco
+
+    played = result["machine"].get("mujoco", "unknown")
+    line = f"The games were played under MuJoCo {played}."
+    if played != mujoco.__version__:
+        line += (f" **This page was rendered under MuJoCo {mujoco.__version__}: the same seeded games played "
+                 f"under it give other records** (a game's course changes with MuJoCo's version); "
+                 f"[soccer_rescore.md](soccer_rescore.md) plays the runs again, on fresh seeds, under the "
+                 f"version it names.")
+    return line
+
+
 def render(result: dict, doc: str) -> None:
     data = result["data"]
     s = data["settings"]
@@ -815,6 +832,8 @@ def render(result: dict, doc: str) -> None:
         + ", ".join(f"{NAMES[l]} {n:,}" for l, n in s["budgets"].items())
         + f". Games: first goal wins, {s['max_cycles']} steps at most, {s['games_per_side']} seeded games per pair "
         "and side. Intervals are Wilson 95% intervals of the win rate over decided games.",
+        "",
+        _version_line(result),
         "",
         "## Table 1, again",
         "",
@@ -866,19 +885,23 @@ def render(result: dict, doc: str) -> None:
         for team, r in sorted(tournament["ratings"].items(), key=lambda kv: -kv[1]["ordinal"]):
             out.append(f"| {team} | {r['mu']:.2f} | {r['sigma']:.2f} | {r['ordinal']:.2f} |")
         out += ["", "Ratings: OpenSkill's Plackett–Luce model over the games in their seeded order (ordinal = mu − 3 sigma)."]
-        if heatmap and os.path.exists(heatmap):  # the figure goes beside the page, to be committed with it
-            figure = os.path.splitext(doc)[0] + f"_{variant}_win_rates.png"
+        # the figure and the videos go beside the page, to be committed with it; a re-render after the
+        # run's own files are gone (--render on another machine) keeps the copies already there
+        figure = os.path.splitext(doc)[0] + f"_{variant}_win_rates.png"
+        if heatmap and os.path.exists(heatmap):
             shutil.copyfile(heatmap, figure)
+        if os.path.exists(figure):
             out += ["", f"![win rates of every pairing]({os.path.basename(figure)})"]
-        videos = {k: v for k, v in tournament.get("videos", {}).items() if os.path.exists(v)}
-        if videos:  # small (about 0.1 MB a game): copied beside the page too
-            folder = os.path.splitext(doc)[0] + f"_videos_{variant}"
+        folder = os.path.splitext(doc)[0] + f"_videos_{variant}"
+        videos = tournament.get("videos", {})
+        if videos and all(os.path.exists(v) for v in videos.values()):  # small (about 0.1 MB a game)
             shutil.rmtree(folder, ignore_errors=True)
             os.makedirs(folder)
-            links = []
-            for pairing, path in videos.items():
+            for path in videos.values():
                 shutil.copyfile(path, os.path.join(folder, os.path.basename(path)))
-                links.append(f"[{pairing}]({os.path.basename(folder)}/{os.path.basename(path)})")
+        links = [f"[{pairing}]({os.path.basename(folder)}/{os.path.basename(path)})" for pairing, path in videos.items()
+                 if os.path.exists(os.path.join(folder, os.path.basename(path)))]
+        if links:
             out += ["", "Each pairing's first game: " + ", ".join(links) + "."]
         out += [""]
     with open(doc, "w") as f:

@@ -252,3 +252,15 @@ def test_the_study_renders_headless_without_mujoco_gl_set():
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True,
                          cwd=os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
     assert out.stdout.strip() == "egl"
+
+
+def test_the_page_names_the_mujoco_its_games_were_played_under():
+    """Records of seeded games change with MuJoCo's version: a page rendered under another version
+    than its games were played under says so (issue 33)."""
+    import mujoco
+
+    same = soccer_study._version_line({"machine": {"mujoco": mujoco.__version__}})
+    assert same == f"The games were played under MuJoCo {mujoco.__version__}."
+    other = soccer_study._version_line({"machine": {"mujoco": "4.1.0-not-this"}})
+    assert other.startswith("The games were played under MuJoCo 4.1.0-not-this.")
+    assert f"rendered under MuJoCo {mujoco.__version__}" in other and "give other records" in other
