@@ -834,6 +834,15 @@ def rewards_section(exp: Experiment, window: int = WINDOW) -> tuple[str, dict]:
             figs.append(_img(_paths_figure(os.path.join(exp.path, f"paths_{algo}.png"),
                                            f"torso paths, R1 vs R2: {algo} (seed {min(arms['PAPER_R2'] or arms['PAPER_R1'])})",
                                            [("final policy", panel)]), exp.path, f"paths {algo}"))
+    # report 001: MADDPG "suffers tremendously" in control cost: its applied control under R2 against
+    # every other learner's (independent runs: unpaired)
+    cost = {algo: {s: float(np.mean(_eval(exp, t)["ctrl_costs"])) for s, t in _by_seed(exp, arm="PAPER_R2", algo=algo).items()}
+            for algo in exp.algos}
+    for other in (a for a in exp.algos if a != "maddpg") if "maddpg" in exp.algos else ():
+        c = _claim(claims, f"MADDPG's control cost is high ({other})", cost["maddpg"], cost[other])
+        if c:
+            lines.append((c, f"**maddpg** against **{other}**: control cost applied in evaluation under R2, MADDPG's "
+                             f"minus {other}'s", ""))
     lines, verdicts = _decide(claims, lines)
     table = _table(["algo", "reward", "final training return", "eval return", "distance (m)",
                     "control cost applied"], rows)

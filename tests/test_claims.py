@@ -12,7 +12,7 @@ from baselines import claims as C
 
 REPORT_PY = os.path.join(os.path.dirname(__file__), os.pardir, "baselines", "report.py")
 #: claims of the registry that no report page enters yet
-NOT_ON_A_PAGE_YET = {"maddpg_high_control_cost"}
+NOT_ON_A_PAGE_YET: set = set()
 
 
 def test_ids_and_texts_are_unique_and_ids_snake_case():

@@ -765,3 +765,30 @@ def test_each_claim_is_tested_again_on_each_half_of_its_seeds():
     _, decided = R._decide(claims, [])
     text = R.stability_section([["malfunction", name, decided[name].verdict, *decided.halves[name]]])
     assert "0 of 1 claims change sign" in text and _cells(text, "malfunction", name)[-1] == "no"
+
+
+def test_maddpgs_control_cost_against_every_other_learner(tmp_path):
+    """Report 001's statement: MADDPG's applied control cost under R2 (300 + s) against learner
+    a's (30 + s; supported, unpaired) and b's (295 + 2s: as high; undecided); R1's costs (0)
+    do not enter."""
+    parts, hist, results = [], {}, {}
+    costs = {"maddpg": lambda s: 300.0 + s, "a": lambda s: 30.0 + s, "b": lambda s: 295.0 + 2 * s}
+    for algo, cost in costs.items():
+        for preset in ("PAPER_R1", "PAPER_R2"):
+            for s in SEEDS:
+                tid = f"{algo}-{preset}-{s}"
+                parts.append({"trial": tid, "algo": algo, "seed": s, "arm": preset})
+                hist[tid] = (_steps(1000), np.full(100, 5.0))
+                results[tid] = _result(1.0, algo)
+                results[tid]["evaluation"]["end"] = {**results[tid]["evaluation"]["end"],
+                                                     "ctrl_costs": [cost(s) if preset == "PAPER_R2" else 0.0]}
+    exp = _fake(tmp_path, "rewards", parts, hist, {"steps": 1000, "fault_steps": [400, 600], "transfer_steps": 400},
+                results, algos=("maddpg", "a", "b"))
+    text, verdicts = R.rewards_section(exp, window=WINDOW)
+    assert verdicts["MADDPG's control cost is high (a)"].verdict == "supported"
+    assert verdicts["MADDPG's control cost is high (b)"].verdict == "undecided at this budget"
+    assert "MADDPG's control cost is high (maddpg)" not in verdicts
+    line = _line(text, "**maddpg** against **a**")
+    assert line["effect"] == pytest.approx(270.0) and line["seeds"] == "10 vs 10 seeds"
+    line = _line(text, "**maddpg** against **b**")
+    assert line["effect"] == pytest.approx(np.mean([300.0 + s - 295.0 - 2 * s for s in SEEDS]))
