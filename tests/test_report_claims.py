@@ -361,14 +361,18 @@ def _malfunction(tmp_path, seeds=SEEDS):
                  seeds=seeds)
 
 
+#: the malfunction family of one learner, every claim supported
+ALL_MALFUNCTION_CLAIMS_SUPPORTED = {
+    "front-left worse than hind leg (a)": "supported",
+    "later fault adapts better (a, leg_1)": "supported",
+    "later fault adapts better (a, leg_2)": "supported",
+    "healthy pre-training beats training with the fault (a, leg_1)": "supported",
+    "healthy pre-training beats training with the fault (a, leg_2)": "supported"}
+
+
 def test_malfunction_claims(tmp_path):
     text, verdicts = R.malfunction_section(_malfunction(tmp_path), window=WINDOW)
-    assert {name: v.verdict for name, v in verdicts.items()} == {
-        "front-left worse than hind leg (a)": "supported",
-        "later fault adapts better (a, leg_1)": "supported",
-        "later fault adapts better (a, leg_2)": "supported",
-        "healthy pre-training beats training with the fault (a, leg_1)": "supported",
-        "healthy pre-training beats training with the fault (a, leg_2)": "supported"}
+    assert {name: v.verdict for name, v in verdicts.items()} == ALL_MALFUNCTION_CLAIMS_SUPPORTED
     assert "return / pre-fault return 400 env steps after the fault" in text
     # the front-left claim: final returns 8 + s/10 minus 2 + s/10, paired by seed: d = 6 on all 10
     line = _line(text, "**a**: final return after the back-left fault")
@@ -642,12 +646,7 @@ def _matched_malfunction(tmp_path, early_end=None):
 
 def test_malfunction_against_the_healthy_continuation(tmp_path):
     text, verdicts = R.malfunction_section(_matched_malfunction(tmp_path), window=WINDOW)
-    assert {name: v.verdict for name, v in verdicts.items()} == {
-        "front-left worse than hind leg (a)": "supported",
-        "later fault adapts better (a, leg_1)": "supported",
-        "later fault adapts better (a, leg_2)": "supported",
-        "healthy pre-training beats training with the fault (a, leg_1)": "supported",
-        "healthy pre-training beats training with the fault (a, leg_2)": "supported"}
+    assert {name: v.verdict for name, v in verdicts.items()} == ALL_MALFUNCTION_CLAIMS_SUPPORTED
     assert "measured against its own healthy continuation" in text
     # the legs at 800, evaluated at T = 1200: (23 + s) - (20 + s) = 3 on every seed
     line = _line(text, "**a**: evaluation return at T after the back-left fault")
