@@ -290,6 +290,10 @@ def _main(argv) -> int:
     experiment.add_argument("--seeds", nargs="+", type=_parse_value(int, "--seeds"), default=list(DEFAULT_SEEDS))
     experiment.add_argument("--steps", type=_parse_value(int, "--steps"), default=None,
                             help="T instead of the budget's (faults at T/3 and 2T/3, transfer T/3)")
+    experiment.add_argument("--fault-steps", nargs="+", type=_parse_value(int, "--fault-steps"), default=None,
+                            metavar="N", help="fault times instead of T/3 and 2T/3 (with --steps; multiples of 400)")
+    experiment.add_argument("--transfer-steps", type=_parse_value(int, "--transfer-steps"), default=None,
+                            help="the transfer runs' length instead of T/3 (with --steps)")
     experiment.add_argument("--eval-every", type=_parse_value(int, "--eval-every"), default=None,
                             help="env steps between the trials' matched evaluations (a multiple of 400; 0: none; "
                                  "default: the budget's)")
@@ -366,8 +370,38 @@ def _experiments_installed() -> None:
                         "pip install 'pz_faultyrobots[experiments]'")
 
 
+def experiment_budget(args):
+    """The :class:`~baselines.experiment.Budget` the experiment command's options name: the named
+    budget, ``--steps T`` (its shape scaled, or with ``--fault-steps``/``--transfer-steps`` as
+    given) and ``--eval-every``; a value the budget refuses is a one-line :class:`UserError`."""
+    from baselines.experiment import BUDGETS, Budget
+
+    budget = BUDGETS[args.budget]
+    if (args.fault_steps is not None or args.transfer_steps is not None) and args.steps is None:
+        raise UserError("--fault-steps and --transfer-steps need --steps T")
+    if args.steps is not None:
+        try:
+            budget = Budget.scaled(args.steps, budget.eval_episodes, name=f"{args.budget}, --steps {args.steps}",
+                                   eval_every=budget.eval_every)
+            if args.fault_steps is not None or args.transfer_steps is not None:
+                faults = tuple(args.fault_steps) if args.fault_steps is not None else budget.fault_steps
+                budget = dataclasses.replace(
+                    budget, steps=args.steps, fault_steps=faults,
+                    transfer_steps=args.transfer_steps if args.transfer_steps is not None else budget.transfer_steps,
+                    name=f"{args.budget}, T {args.steps}, faults {'/'.join(map(str, faults))}")
+        except ValueError as error:
+            raise UserError(f"budget: {error}") from None
+    if args.eval_every is not None and args.eval_every != budget.eval_every:
+        try:
+            budget = dataclasses.replace(budget, eval_every=args.eval_every,
+                                         name=f"{budget.name}, --eval-every {args.eval_every}")
+        except ValueError as error:
+            raise UserError(f"--eval-every: {error}") from None
+    return budget
+
+
 def _experiment(args) -> int:
-    from baselines.experiment import BUDGETS, EXPERIMENTS, Budget, run_experiments
+    from baselines.experiment import EXPERIMENTS, run_experiments
 
     _experiments_installed()
     if args.jobs < 0:
@@ -375,16 +409,7 @@ def _experiment(args) -> int:
     seeds = list(dict.fromkeys(args.seeds))
     if any(s < 0 for s in seeds):
         raise UserError("--seeds must be non-negative")
-    budget = BUDGETS[args.budget]
-    if args.steps is not None:
-        budget = Budget.scaled(args.steps, budget.eval_episodes, name=f"{args.budget}, --steps {args.steps}",
-                               eval_every=budget.eval_every)
-    if args.eval_every is not None and args.eval_every != budget.eval_every:
-        try:
-            budget = dataclasses.replace(budget, eval_every=args.eval_every,
-                                         name=f"{budget.name}, --eval-every {args.eval_every}")
-        except ValueError as error:
-            raise UserError(f"--eval-every: {error}") from None
+    budget = experiment_budget(args)
     names = list(EXPERIMENTS) if args.name == "all" else [args.name]
     result = run_experiments(names, budget, list(dict.fromkeys(args.algos)), seeds, args.root, args.address,
                              args.jobs, archive=args.archive, wait=args.wait)

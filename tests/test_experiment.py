@@ -468,3 +468,30 @@ def test_a_fault_run_and_its_healthy_continuation_are_evaluated_at_the_same_step
     assert h[(800, "dead(leg_1)")] == pytest.approx(np.mean(after["returns"]), rel=1e-6)  # float sums apart
     assert h[(800, "current")] == pytest.approx(np.mean(record["evaluation"]["before"]["returns"]), rel=1e-6)
     assert h[(800, "dead(leg_1)")] != h[(800, "current")]
+
+
+def test_the_command_line_names_a_budget_of_any_shape(tmp_path, monkeypatch):
+    """``--steps T --fault-steps N1 N2 --transfer-steps L --eval-every E``: the budget as given
+    (not the cpu shape's T/3 and 2T/3); the cpu budget itself unchanged without them."""
+    from baselines.__main__ import main
+
+    seen = []
+
+    def run(names, budget, *args, **kwargs):
+        seen.append(budget)
+        return {"failed": [], "skipped": []}
+
+    monkeypatch.setattr(E, "run_experiments", run)
+
+    def budget(*options):
+        assert main(["experiment", "malfunction", "--root", str(tmp_path), "--no-report", *options]) == 0
+        return seen[-1]
+
+    b = budget("--steps", "2000000", "--fault-steps", "1200000", "1600000", "--transfer-steps", "400000",
+               "--eval-every", "80000")
+    assert (b.steps, b.fault_steps, b.transfer_steps, b.eval_every) == (2_000_000, (1_200_000, 1_600_000), 400_000,
+                                                                        80_000)
+    assert budget() == CPU
+    assert budget("--steps", "12000").fault_steps == (4000, 8000)
+    assert main(["experiment", "malfunction", "--steps", "12000", "--fault-steps", "12000"]) == 2  # not below T
+    assert main(["experiment", "malfunction", "--transfer-steps", "400"]) == 2  # needs --steps
