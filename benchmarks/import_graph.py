@@ -26,7 +26,7 @@ LAYERS = {
     1: ("baselines", "baselines.common", "baselines.common.config", "baselines.common.checkpoint",
         "baselines.common.run", "baselines.common.zoo", "baselines.common.faultspec"),
     2: ("baselines.common.nets", "baselines.common.buffers", "baselines.common.basis", "baselines.common.mixers",
-        "baselines.common.rollout"),
+        "baselines.common.rollout", "baselines.stats", "baselines.claims", "baselines.counterfactual"),
     3: ("baselines.common.training", "baselines.common.curriculum", "baselines.common.selfplay",
         "baselines.common.demonstrations", "baselines.common.plots"),
     4: ("baselines.common.learner", "baselines.common.offpolicy", "baselines.common.onpolicy"),

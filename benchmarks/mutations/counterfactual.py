@@ -21,7 +21,7 @@ MUTATIONS = [
            "if s > fault_step and s in h", "if s >= fault_step and s in h",
            t("test_measures_at_the_matched_steps_after_the_fault")),
     Mutant("cf-steps-not-matched", "counterfactual", CF,
-           "if s > fault_step and s in h and s in hf)", "if s > fault_step)",
+           "if s > fault_step and s in h and (hf is None or s in hf))", "if s > fault_step)",
            t("test_measures_at_the_matched_steps_after_the_fault")),
     Mutant("cf-shortfall-reversed", "counterfactual", CF,
            "shortfall = [h[s] - f[s] for s in steps]", "shortfall = [f[s] - h[s] for s in steps]",
