@@ -98,8 +98,13 @@ def summarise(runs: list[dict]) -> dict:
     from baselines.report import iqm_ci
 
     out = {}
-    for algo in sorted({r["algo"] for r in runs}):
-        mine = [r for r in runs if r["algo"] == algo]
+    # one curve per learner and length of run: "happo" for the longest, "happo@1000000" for others
+    lengths = {}
+    for r in runs:
+        lengths.setdefault(r["algo"], set()).add(r["grid"]["total_steps"])
+    for algo, total in sorted((a, t) for a, ts in lengths.items() for t in ts):
+        mine = [r for r in runs if r["algo"] == algo and r["grid"]["total_steps"] == total]
+        algo = algo if total == max(lengths[algo]) else f"{algo}@{total}"
         steps = sorted(set.intersection(*(set(r["steps"]) for r in mine)))
         points = []
         for s in steps:
@@ -130,8 +135,10 @@ def main(argv=None):
     parser.add_argument("--jobs", type=int, default=1)
     parser.add_argument("--task", default="paper_r2", choices=sorted(TASKS),
                         help="paper_r2 (default): the experiments' task; mamujoco: the external anchor")
+    parser.add_argument("--results", default="", help="the results file's name (default: the task's, "
+                                                       "healthy_curves or anchor_curves)")
     args = parser.parse_args(argv)
-    name = TASKS[args.task][0]
+    name = args.results or TASKS[args.task][0]
     if args.steps < 10 * args.eval_every or args.eval_every <= 0:
         parser.error("--steps must hold at least 10 evaluations of --eval-every > 0 env steps")
     path = os.path.join(RESULTS_DIR, f"{name}.json")

@@ -489,6 +489,38 @@ def render_experiment_throughput(record: dict) -> str:
                                                 "inside a trial (s)"], rows, "lrrr"), paragraph(verdict)])
 
 
+def render_healthy_curves(record: dict) -> str:
+    """The learners' healthy curves (``healthy_curves.py``): the IQM over seeds at a few steps and
+    whether the curve is flat by its end (the script's plateau rule); for the anchor task beside
+    HARL's published returns at 2M env steps."""
+    data, settings = record["data"], record["data"]["settings"]
+    how = (f"{measured(record)}: {settings['env']}; evaluations of {settings['eval_episodes']} deterministic "
+           f"episodes every {settings['eval_every']:,} env steps (the last grid run; each run records its own), "
+           f"one core per run, {', '.join(f'{k} {v}' for k, v in data['versions'].items())}.")
+    rows = []
+    for name, entry in data["learners"].items():
+        curve = entry["curve"]
+        picks = [curve[len(curve) * k // 4 - 1] for k in (1, 2, 3, 4)]
+        cells = [f"{p['iqm']:.1f} ({p['step']:,})" for p in picks]
+        plateau = entry.get("plateau")
+        if plateau is None:
+            flat = "too few points"
+        elif plateau["flat"]:
+            flat = f"flat: 90% of its final {plateau['final']:.1f} from {plateau['plateau_step']:,}"
+        else:
+            change = plateau["final"] / plateau["previous_fifth"] - 1 if plateau["previous_fifth"] else float("nan")
+            flat = f"still rising: last fifth {plateau['final']:.1f}, {change:+.0%} over the fifth before"
+        harl = data.get("harl_2m", {}).get(name.split("@")[0])
+        rows.append([name, ", ".join(map(str, entry["seeds"])), *cells, flat, f"{harl:,}" if harl else ""])
+    header = ["learner", "seeds", "IQM at a quarter (env step)", "at half", "at three quarters", "at the end",
+              "plateau (5% rule)"]
+    if data.get("harl_2m"):
+        header.append("HARL at 2M (Ant-v2)")
+    else:
+        rows = [r[:-1] for r in rows]
+    return "\n\n".join([paragraph(how), table(header, rows, "ll" + "r" * (len(header) - 2))])
+
+
 #: the mutation rows in the order the docs list them, and how they are named there
 MUTATION_ROWS = {"maddpg": "MADDPG", "mqf_vdn": "MQF, VDN", "qmix": "MQF, QMIX", "maac": "MAAC",
                  "replay": "replay buffer, nets", "demonstrations": "demonstrations", "mappo": "MAPPO",
@@ -584,6 +616,10 @@ RENDERERS: dict[str, Callable[[dict], str]] = {
     "experiment_throughput": render_experiment_throughput,
     "pretrained": render_pretrained,
     "mutation": render_mutation,
+    "healthy_curves": render_healthy_curves,
+    "healthy_curves_2m": render_healthy_curves,
+    "healthy_curves_4m": render_healthy_curves,
+    "anchor_curves": render_healthy_curves,
 }
 
 
