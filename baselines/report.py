@@ -28,6 +28,15 @@ fault more steps to recover.
 A "never" recovery counts as the number of episodes the trial had after its fault (a censored
 value) in the IQM, and the share of seeds that recovered is given beside it.
 
+**Matched evaluations.** Where the budget has ``eval_every`` (every trial evaluated at the same
+env steps, the healthy runs also under each fault its continuations train with), the malfunction
+page measures each fault run against its own healthy continuation of the same checkpoint at
+those steps (:mod:`baselines.counterfactual`: immediate cost, shortfall, relative return,
+adaptation, recovery) instead of training returns, and decides its claims on the evaluations;
+the sensors page decides on the healthy policy's immediate cost under each sensor fault (no
+training between), transfer on every arm's first matched evaluation. Learning that goes on after
+a fault then counts for the fault run and its counterfactual alike.
+
 Verdicts. Each claim (:mod:`baselines.claims`: its text, where it comes from, which way it
 points) compares two arms over seeds with an exact permutation test (:mod:`baselines.stats`):
 where one seed's two runs continue the same checkpoint, the sign-flip test of the mean paired
