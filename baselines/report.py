@@ -70,6 +70,7 @@ import numpy as np
 
 from baselines import claims as registry
 from baselines import stats
+from baselines.counterfactual import at_step, fault_effects, read_evaluations
 
 WINDOW = 40  # episodes: 10 per env copy
 RECOVERY_FRACTION = 0.9
@@ -231,8 +232,6 @@ class Experiment:
     def evaluations(self, tid: str) -> dict:
         """The trial's matched evaluations (a budget with ``eval_every``):
         :func:`baselines.counterfactual.read_evaluations` of its ``evaluations.csv``."""
-        from baselines.counterfactual import read_evaluations
-
         cache = self.__dict__.setdefault("_evaluations", {})
         if tid not in cache:
             cache[tid] = read_evaluations(os.path.join(self.run_dir(tid), "evaluations.csv"))
@@ -617,8 +616,6 @@ def _fault_metrics_by_seed(exp: Experiment, trials: dict, at: int, window: int, 
 def _effects_by_seed(exp: Experiment, trials: dict, healthy: dict, at: int, fault: str | None) -> dict:
     """:func:`baselines.counterfactual.fault_effects` of each seed's fault trial against that
     seed's healthy run (its continuation of the same checkpoint), at matched evaluation steps."""
-    from baselines.counterfactual import fault_effects
-
     return {seed: fault_effects(exp.evaluations(tid), exp.evaluations(healthy[seed]), at, fault)
             for seed, tid in trials.items() if seed in healthy}
 
@@ -635,8 +632,6 @@ def _matched_malfunction(exp: Experiment, algo: str, healthy: dict, finals: dict
     evaluation steps (:mod:`baselines.counterfactual`). Fills ``finals`` (the evaluation return at
     ``T``, under the fault), ``ratio`` (the return relative to the healthy continuation's,
     ``span`` env steps after every fault time) and the table ``rows``."""
-    from baselines.counterfactual import at_step
-
     T, fault_steps = exp.budget["steps"], exp.budget["fault_steps"]
     for leg in ("leg_1", "leg_2"):
         for at in fault_steps:
@@ -982,8 +977,6 @@ def sensors_section(exp: Experiment, window: int = WINDOW) -> tuple[str, dict]:
             trials = _by_seed(exp, arm=kind, algo=algo)
             groups.append((f"{kind}(leg_1) at {at}", [exp.history(t) for t in trials.values()]))
             if exp.matched:  # the healthy policy at the fault time, with the fault: no training in between
-                from baselines.counterfactual import at_step
-
                 effects = _effects_by_seed(exp, trials, healthy, at, f"{kind}(leg_1)")
                 drops[kind] = {s: e["immediate_cost"] for s, e in effects.items()}
                 es = list(effects.values())
