@@ -70,6 +70,7 @@ import numpy as np
 
 from baselines import claims as registry
 from baselines import stats
+from baselines.counterfactual import RECOVERY_FRACTION as MATCHED_RECOVERY
 from baselines.counterfactual import at_step, fault_effects, read_evaluations
 
 WINDOW = 40  # episodes: 10 per env copy
@@ -626,16 +627,18 @@ def _at_end(exp: Experiment, trials: dict, step: int) -> dict:
 
 
 def _matched_malfunction(exp: Experiment, algo: str, healthy: dict, finals: dict, ratio: dict, rows: list,
-                         span: int) -> None:
+                         span: int, groups: list) -> None:
     """The malfunction measures against the counterfactual (a budget with ``eval_every``): for each
     leg and fault time, each seed's fault run against its own healthy continuation at matched
     evaluation steps (:mod:`baselines.counterfactual`). Fills ``finals`` (the evaluation return at
     ``T``, under the fault), ``ratio`` (the return relative to the healthy continuation's,
-    ``span`` env steps after every fault time) and the table ``rows``."""
+    ``span`` env steps after every fault time), the table ``rows`` and the figure's training-curve
+    ``groups``."""
     T, fault_steps = exp.budget["steps"], exp.budget["fault_steps"]
     for leg in ("leg_1", "leg_2"):
         for at in fault_steps:
             trials = _by_seed(exp, arm="malfunction", algo=algo, leg=leg, fault_step=at)
+            groups.append((f"dead({leg}) at {at}", [exp.history(t) for t in trials.values()]))
             effects = _effects_by_seed(exp, trials, healthy, at, f"dead({leg})")
             finals[(algo, leg, at)] = _at_end(exp, trials, T)
             ratio[(algo, leg, at)] = {s: at_step(e, "relative", at + span) for s, e in effects.items()}
@@ -650,6 +653,7 @@ def _matched_malfunction(exp: Experiment, algo: str, healthy: dict, finals: dict
                          fmt(_stat_or_none([at_step(e, "adaptation", T) for e in es])), recovery,
                          fmt(_stat_or_none(list(finals[(algo, leg, at)].values())))])
         start = _by_seed(exp, arm="from_start", algo=algo, leg=leg)
+        groups.append((f"dead({leg}) from the start", [exp.history(t) for t in start.values()]))
         finals[(algo, leg, "from_start")] = _at_end(exp, start, T)
         rows.append([algo, f"{leg} ({_leg_name(leg)})", "start", "", "", "", "", "",
                      fmt(_stat_or_none(list(finals[(algo, leg, "from_start")].values())))])
@@ -658,7 +662,7 @@ def _matched_malfunction(exp: Experiment, algo: str, healthy: dict, finals: dict
 MATCHED_HEADER = ["algo", "dead leg", "fault at (env step)", "immediate cost (healthy policy, leg dead)",
                   "shortfall at T (healthy continuation minus fault run)",
                   "relative return, equal steps after the fault", "adaptation at T (fault run minus healthy policy "
-                  "under the fault)", "recovery (env steps to 90% of the healthy continuation)",
+                  "under the fault)", f"recovery (env steps to {MATCHED_RECOVERY:.0%} of the healthy continuation)",
                   "evaluation return at T"]
 
 
@@ -675,13 +679,7 @@ def malfunction_section(exp: Experiment, window: int = WINDOW) -> tuple[str, dic
         healthy = _by_seed(exp, arm="healthy", algo=algo)
         groups = [("healthy", [exp.history(t) for t in healthy.values()])]
         if exp.matched:
-            _matched_malfunction(exp, algo, healthy, finals, ratio, rows, span)
-            for leg in ("leg_1", "leg_2"):  # the training curves, for the figure
-                for at in fault_steps:
-                    trials = _by_seed(exp, arm="malfunction", algo=algo, leg=leg, fault_step=at)
-                    groups.append((f"dead({leg}) at {at}", [exp.history(t) for t in trials.values()]))
-                start = _by_seed(exp, arm="from_start", algo=algo, leg=leg)
-                groups.append((f"dead({leg}) from the start", [exp.history(t) for t in start.values()]))
+            _matched_malfunction(exp, algo, healthy, finals, ratio, rows, span, groups)
         for leg in ("leg_1", "leg_2") if not exp.matched else ():
             start = _by_seed(exp, arm="from_start", algo=algo, leg=leg)
             for at in fault_steps:
