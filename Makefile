@@ -63,7 +63,7 @@ MIN_VENV ?= .venv-min
 MIN_PINS ?= numpy==1.24.4 mujoco==3.1.6 "gymnasium[mujoco]==1.0.0" pettingzoo==1.27.0
 MIN_TESTS ?= tests/test_ant_env.py tests/test_client_options.py tests/test_fault_spec.py tests/test_gym_ant.py tests/test_make_bounds.py \
 	tests/test_pettingzoo_api.py tests/test_soccer_api.py tests/test_soccer_rules.py tests/test_batched.py \
-	tests/test_batched_soccer.py
+	tests/test_batched_soccer.py tests/test_physical_faults.py
 test-min:
 	test -x $(MIN_VENV)/bin/python || $(PYTHON) -m venv $(MIN_VENV)
 	$(MIN_VENV)/bin/python -m pip install $(MIN_PINS) pytest pytest-xdist -e .

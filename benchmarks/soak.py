@@ -30,7 +30,7 @@ import traceback
 import numpy as np
 
 import pz_faultyrobots
-from pz_faultyrobots.faults import FAULT_KINDS, MAX_DELAY, MAX_STD, Fault
+from pz_faultyrobots.faults import FAULT_KINDS, MAX_DELAY, MAX_FACTOR, MAX_STD, MIN_FACTOR, PHYSICAL_KINDS, PHYSICAL_PARTS, Fault
 
 ENVS = {  # name: (env id, kwargs)
     "faulty ant 2x4": ("faulty_ant-v0", {"partition": "2x4"}),
@@ -52,11 +52,16 @@ def rss_mb() -> float:
         return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
-def random_fault(rng: np.random.Generator, targets: list[str], max_cycles: int) -> Fault:
-    """One fault of a random kind, magnitude, target (or candidates), windows and probability."""
+def random_fault(rng: np.random.Generator, targets: list[str], max_cycles: int, table: dict | None = None) -> Fault:
+    """One fault of a random kind, magnitude, target (or candidates), windows and probability; a
+    physical kind only on the targets of ``table`` (the env's ``FaultTarget``s) that have its part."""
     kind = FAULT_KINDS[rng.integers(len(FAULT_KINDS))]
     magnitude = None
-    if kind == "weak":
+    if kind in PHYSICAL_KINDS:
+        magnitude = float(np.exp(rng.uniform(np.log(MIN_FACTOR), np.log(MAX_FACTOR))))
+        if table is not None:
+            targets = [t for t in targets if len(getattr(table[t], PHYSICAL_PARTS[kind]))]
+    elif kind == "weak":
         magnitude = float(rng.uniform(0, 1))
     elif kind in ("noisy", "sensor_noise"):
         magnitude = float(np.exp(rng.uniform(np.log(1e-3), np.log(MAX_STD))))
@@ -90,7 +95,8 @@ def soak(name: str, env_id: str, kwargs: dict, steps: int, change_every: int, se
     while counts["steps"] < steps:
         try:
             if counts["steps"] % change_every == 0:
-                env.set_faults([random_fault(rng, targets, env.max_cycles) for _ in range(int(rng.integers(1, 4)))])
+                env.set_faults([random_fault(rng, targets, env.max_cycles, env.injector.targets)
+                                for _ in range(int(rng.integers(1, 4)))])
                 counts["schedule_changes"] += 1
                 if counts["schedule_changes"] % 5 == 0:
                     before = env.faults

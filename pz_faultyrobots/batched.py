@@ -269,6 +269,13 @@ class BatchedEnv:
         self._sensor_copies = [c for c, inj in enumerate(injectors) if inj._sensor_drawn]
         self._sensor_set = set(self._sensor_copies)
         self._drawn_copies = [c for c, inj in enumerate(injectors) if inj._drawn]
+        self._physical_copies = [c for c, inj in enumerate(injectors) if inj.physics_changed]
+
+    def _apply_physics(self) -> None:
+        """After a step: the models of the copies with physical faults take the new step's fields."""
+        t, envs = self._t, self.envs
+        for c in self._physical_copies:
+            envs[c].injector.apply_physics(int(t[c]))
 
     def _attributes_changed(self) -> None:
         """Re-read what the copies' attributes decide (after a caller set some on ``env_at(c)``)."""

@@ -21,6 +21,45 @@ from pettingzoo import ParallelEnv
 from pz_faultyrobots.arguments import MAX_COUNT, MAX_PIXELS, check_int, shown
 
 
+def model_parts(model: mujoco.MjModel, joints) -> dict:
+    """What the physical perturbations change for a target moving ``joints`` (joint names of
+    ``model``): its ``bodies`` (each joint's body and every body below it), their ``geoms``, and
+    the joints' ``dofs`` — the keyword arguments of a :class:`~pz_faultyrobots.faults.FaultTarget`."""
+    ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name) for name in joints]
+    if min(ids, default=0) < 0:
+        raise ValueError(f"unknown joints among {list(joints)}")
+    roots = {int(model.jnt_bodyid[j]) for j in ids}
+    below = np.zeros(model.nbody, dtype=bool)
+    for body in range(1, model.nbody):  # a parent's index is below its children's
+        below[body] = body in roots or below[model.body_parentid[body]]
+    bodies = np.flatnonzero(below)
+    geoms = np.flatnonzero(below[model.geom_bodyid])
+    dofs = np.unique(np.concatenate([np.arange(model.jnt_dofadr[j], model.jnt_dofadr[j] + _JOINT_DOFS[model.jnt_type[j]])
+                                     for j in ids])) if ids else np.zeros(0, dtype=np.intp)
+    return {"bodies": bodies.astype(np.intp), "geoms": geoms.astype(np.intp), "dofs": dofs.astype(np.intp)}
+
+
+def copy_data(dst: mujoco.MjData, model: mujoco.MjModel, src: mujoco.MjData) -> None:
+    """Copy ``src`` into ``dst`` in place (``mj_copyData``; MuJoCo's bindings before 3.2 lack it:
+    there every array of the data and its time are copied, which is what the next step reads)."""
+    if hasattr(mujoco, "mj_copyData"):
+        mujoco.mj_copyData(dst, model, src)
+        return
+    for name in dir(src):
+        if name.startswith("_"):
+            continue
+        value = getattr(src, name)
+        if isinstance(value, np.ndarray) and value.size:
+            target = getattr(dst, name)
+            if isinstance(target, np.ndarray) and target.shape == value.shape and target.flags.writeable:
+                target[...] = value
+    dst.time = src.time
+
+
+#: degrees of freedom of each MuJoCo joint type (free, ball, slide, hinge)
+_JOINT_DOFS = {0: 6, 1: 3, 2: 1, 3: 1}
+
+
 #: The observation dtypes an env can give (``observation_dtype``).
 OBSERVATION_DTYPES = ("float32", "float64")
 
@@ -122,6 +161,7 @@ class FaultyParallelEnv(ParallelEnv, EzPickle):
             self._seed(seed)
         self._at_reset = self._random_state()
         self.injector.begin_episode()
+        self.injector.apply_physics(0)
         self._t = 0
         self.agents = self.possible_agents[:]
         self.end_reason = None
@@ -197,6 +237,7 @@ class FaultyParallelEnv(ParallelEnv, EzPickle):
 
         All or nothing: a schedule that fails validation raises and leaves the env as it was."""
         self.injector.set_schedule(faults)
+        self.injector.apply_physics(self._t)
 
     @property
     def faults(self):
@@ -321,9 +362,10 @@ class FaultyParallelEnv(ParallelEnv, EzPickle):
         for name, value in runtime["attrs"].items():
             setattr(self, name, value)
         physics = self.physics
-        mujoco.mj_copyData(physics.data, physics.model, runtime["data"])  # into the data the env's views read
+        copy_data(physics.data, physics.model, runtime["data"])  # into the data the env's views read
         physics.blew_up._seen = runtime["blew_up_seen"]
         saved, injector = runtime["injector"], self.injector
         injector.episode, injector.rng = saved["episode"], saved["rng"]
         injector._history, injector._last_ctrl = saved["history"], saved["last_ctrl"]
         injector._set_drawn(saved["drawn"])
+        injector.apply_physics(self._t)  # the fresh model takes the physical faults in force

@@ -19,7 +19,27 @@ A :class:`Fault` is a frozen, validated specification of one malfunction:
   ``sensor_noise``    readings + N(0, magnitude²)                                (0, 100], 0.1
   ``sensor_dropout``  readings read 0                                            none
   ``sensor_stuck``    readings frozen at their value when the fault began        none
+  ``mass``            the target's bodies' mass and inertia × magnitude (a      in [0.1, 10],
+                      denser part of the same shape)                             2.0
+  ``friction``        the target's geoms' friction × magnitude, and their        in [0.1, 10],
+                      contacts take it (see below)                               0.5
+  ``damping``         the target's joints' damping × magnitude                   in [0.1, 10],
+                                                                                 5.0
   ==================  =========================================================  ==============
+
+The last three are *physical perturbations* (:data:`PHYSICAL_KINDS`): they change the env's
+``MjModel`` — ``body_mass``, ``body_inertia`` (and with them ``body_subtreemass`` and ``dof_M0``,
+the constant mass matrix of MuJoCo's "simple" bodies, as ``mj_setConst`` derives them),
+``geom_friction``, ``geom_priority`` and ``dof_damping`` — while the fault is active, and write
+the healthy values back, exactly, when its window ends or its episode does. Every value is
+computed from the healthy model (faults on the same part multiply), never from the last one.
+MuJoCo gives a contact the larger of its two geoms' frictions, so a slipperier foot would not slip
+on a floor of friction 1: a ``friction`` fault also raises its geoms' ``geom_priority`` above every
+other geom's, so that their contacts take their own (scaled) friction. The other constants that
+``mj_setConst`` derives from the masses (``dof_invweight0`` and the like: the regularisation of
+soft contacts) keep their healthy values, as when a domain-randomisation tool writes
+``body_mass``. A physical fault marks its target in the fault mask and leaves the health values
+at 1 (the motors work; the leg is heavier, slipperier or stiffer).
 
 * **when** — ``start_episode``/``end_episode`` (episodes are numbered from 0 by each
   ``reset()`` of an env instance, across its whole life), ``start_step``/``end_step`` (time
@@ -67,7 +87,11 @@ __all__ = [
     "ACTUATOR_KINDS",
     "FAULT_KINDS",
     "MAX_DELAY",
+    "MAX_FACTOR",
     "MAX_STD",
+    "MIN_FACTOR",
+    "PHYSICAL_KINDS",
+    "PHYSICAL_PARTS",
     "SENSOR_KINDS",
     "Fault",
     "FaultInjector",
@@ -77,10 +101,20 @@ __all__ = [
 
 ACTUATOR_KINDS = ("dead", "stuck", "weak", "noisy", "delay", "inverted")
 SENSOR_KINDS = ("sensor_noise", "sensor_dropout", "sensor_stuck")
-FAULT_KINDS = ACTUATOR_KINDS + SENSOR_KINDS
+PHYSICAL_KINDS = ("mass", "friction", "damping")
+FAULT_KINDS = ACTUATOR_KINDS + SENSOR_KINDS + PHYSICAL_KINDS
 
 #: Default magnitude of the kinds that take one; the other kinds take none.
-DEFAULT_MAGNITUDE = {"weak": 0.5, "noisy": 0.1, "delay": 5, "sensor_noise": 0.1}
+DEFAULT_MAGNITUDE = {"weak": 0.5, "noisy": 0.1, "delay": 5, "sensor_noise": 0.1,
+                     "mass": 2.0, "friction": 0.5, "damping": 5.0}
+#: The range of a physical perturbation's factor: a tenth to ten times the healthy value (a leg
+#: ten times lighter or heavier, a foot on ice or on rubber, a joint free or seized).
+MIN_FACTOR, MAX_FACTOR = 0.1, 10.0
+#: What part of the model each physical kind needs its target to cover (a :class:`FaultTarget` field).
+PHYSICAL_PARTS = {"mass": "bodies", "friction": "geoms", "damping": "dofs"}
+_ACTUATOR_SET = frozenset(ACTUATOR_KINDS)
+_PHYSICAL_FIELDS = ("body_mass", "body_inertia", "body_subtreemass", "dof_M0", "geom_friction", "geom_priority",
+                    "dof_damping")
 #: Longest ``delay``, in env steps (longer than an Ant-v5 episode: every delay that can matter).
 MAX_DELAY = 1000
 #: Largest standard deviation of ``noisy`` and ``sensor_noise`` (100 control ranges: beyond it
@@ -183,6 +217,11 @@ class Fault:
     def is_sensor(self) -> bool:
         """Whether the fault corrupts readings (observations) rather than controls."""
         return self.kind in SENSOR_KINDS
+
+    @property
+    def is_physical(self) -> bool:
+        """Whether the fault changes the model (mass, friction, damping) rather than a signal."""
+        return self.kind in PHYSICAL_KINDS
 
     def in_episode_window(self, episode: int) -> bool:
         """Whether episode number ``episode`` lies in ``[start_episode, end_episode)``."""
@@ -289,7 +328,8 @@ def _check_magnitude(kind: str, magnitude):
         return None
     if magnitude is None:
         return DEFAULT_MAGNITUDE[kind]
-    ranges = {"delay": f"a whole number of steps in [1, {MAX_DELAY}]", "weak": "a gain in [0, 1]"}
+    ranges = {"delay": f"a whole number of steps in [1, {MAX_DELAY}]", "weak": "a gain in [0, 1]",
+              **dict.fromkeys(PHYSICAL_KINDS, f"a factor in [{MIN_FACTOR:g}, {MAX_FACTOR:g}]")}
     wanted = ranges.get(kind, f"a standard deviation in (0, {MAX_STD:g}]")
     if not is_real(magnitude):
         raise TypeError(f"Fault magnitude of {kind!r} must be a number, {wanted}; got {shown(magnitude)} "
@@ -303,6 +343,9 @@ def _check_magnitude(kind: str, magnitude):
         if not 0.0 <= value <= 1.0:
             raise ValueError(f"Fault magnitude of 'weak' is {wanted}, got {shown(magnitude)}")
         value += 0.0  # -0.0 is 0 (and prints so)
+    elif kind in PHYSICAL_KINDS:
+        if not MIN_FACTOR <= value <= MAX_FACTOR:
+            raise ValueError(f"Fault magnitude of {kind!r} is {wanted}, got {shown(magnitude)}")
     elif not 0.0 < value <= MAX_STD:
         raise ValueError(f"Fault magnitude of {kind!r} is {wanted}, got {shown(magnitude)}")
     return value
@@ -328,8 +371,11 @@ def parse_faults(faults) -> tuple[Fault, ...]:
     return tuple(out)
 
 
-def check_targets(schedule: tuple[Fault, ...], valid: Iterable[str]) -> None:
-    """Raise ``ValueError`` naming the valid targets when a fault of ``schedule`` names another."""
+def check_targets(schedule: tuple[Fault, ...], valid: Iterable[str] | Mapping[str, FaultTarget]) -> None:
+    """Raise ``ValueError`` naming the valid targets when a fault of ``schedule`` names another;
+    given the env's table of :class:`FaultTarget`, also when a physical fault names a target
+    without the part it changes (a soccer player's single drive has no body of its own)."""
+    table = valid if isinstance(valid, Mapping) else None
     valid = list(valid)
     names = set(valid)
     for fault in schedule:
@@ -339,26 +385,42 @@ def check_targets(schedule: tuple[Fault, ...], valid: Iterable[str]) -> None:
                     f"Unknown fault target {name!r} in {fault} for this env (a Fault is checked against "
                     "an env's targets when it is set on one); valid targets: " + ", ".join(valid)
                 )
+            if table is not None and fault.is_physical:
+                part = PHYSICAL_PARTS[fault.kind]
+                if not len(getattr(table[name], part)):
+                    having = [n for n in valid if len(getattr(table[n], part))]
+                    raise ValueError(f"Fault {fault}: target {name!r} has no {part} for a {fault.kind!r} fault to "
+                                     f"change; targets that have: {', '.join(having) or 'none in this env'}")
+
+
+def _no_index() -> np.ndarray:
+    return np.zeros(0, dtype=np.intp)
 
 
 @dataclasses.dataclass(frozen=True)
 class FaultTarget:
-    """What one target name covers in an env: actuator indices and sensor-reading indices."""
+    """What one target name covers in an env: actuator indices and sensor-reading indices, and
+    for the physical perturbations the model's bodies, geoms and degrees of freedom (empty where
+    the target has none)."""
 
     actuators: np.ndarray
     readings: np.ndarray
+    bodies: np.ndarray = dataclasses.field(default_factory=_no_index)
+    geoms: np.ndarray = dataclasses.field(default_factory=_no_index)
+    dofs: np.ndarray = dataclasses.field(default_factory=_no_index)
 
 
 class _EpisodeFault:
     """A fault drawn for the current episode, with its target resolved to index arrays."""
 
-    __slots__ = ("fault", "name", "actuators", "readings", "frozen", "started")
+    __slots__ = ("fault", "name", "actuators", "readings", "target", "frozen", "started")
 
     def __init__(self, fault: Fault, name: str, target: FaultTarget):
         self.fault = fault
         self.name = name
         self.actuators = target.actuators
         self.readings = target.readings
+        self.target = target
         self.frozen: np.ndarray | None = None
         self.started = False
 
@@ -369,7 +431,10 @@ class FaultInjector:
     The env gives a table from each valid target name to a :class:`FaultTarget`, the control
     range, and calls, in this order: :meth:`begin_episode` at every reset (after it has drawn
     its own initial state), :meth:`apply_controls` on the clipped command of every step,
-    :meth:`apply_readings` on every observation's reading vector. Randomness (which episodes a
+    :meth:`apply_readings` on every observation's reading vector. An env with physical
+    perturbations also gives its model once (:meth:`bind_model`) and calls
+    :meth:`apply_physics` whenever its step count changes or its faults do (after a reset, a step,
+    a new schedule): the model then holds the fields of the step about to be taken. Randomness (which episodes a
     probabilistic fault hits, which candidate is drawn, the noise) comes from the generator the
     env passes to :meth:`seed`, so one seed reproduces everything.
     """
@@ -389,9 +454,36 @@ class FaultInjector:
         self.episode = -1
         self._history = np.zeros((1, self.n_actuators))
         self._last_ctrl = np.zeros(self.n_actuators)
+        self._model = None
+        self._physics_on: tuple[_EpisodeFault, ...] = ()  # the physical faults the model holds now
         self._set_drawn([])
         self.schedule: tuple[Fault, ...] = ()
         self.set_schedule(faults)
+
+    def bind_model(self, model) -> None:
+        """Let the physical perturbations act on ``model`` (the env's ``MjModel``, healthy now):
+        its healthy fields are kept, and every change is computed from them."""
+        self._model = model
+        self._healthy = {name: getattr(model, name).copy() for name in _PHYSICAL_FIELDS}
+        self._top_priority = int(model.geom_priority.max()) + 1
+        self._scratch = None  # a copy of the model for mj_setConst, made on the first mass fault
+        self._physics_on = ()
+
+    def _mass_constants(self, mass: np.ndarray, inertia: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``body_subtreemass`` and ``dof_M0`` of the model with these masses, from ``mj_setConst``
+        on a scratch copy: MuJoCo takes a "simple" body's (slide joints and the like, a soccer
+        player) mass matrix from ``dof_M0``, not from ``body_mass``."""
+        import copy
+
+        import mujoco
+
+        if self._scratch is None:
+            self._scratch = copy.deepcopy(self._model)
+            self._scratch_data = mujoco.MjData(self._scratch)
+        scratch = self._scratch
+        scratch.body_mass[:], scratch.body_inertia[:] = mass, inertia
+        mujoco.mj_setConst(scratch, self._scratch_data)
+        return scratch.body_subtreemass.copy(), scratch.dof_M0.copy()
 
     # -- schedule ------------------------------------------------------------------------
     def set_schedule(self, faults) -> None:
@@ -449,8 +541,9 @@ class FaultInjector:
 
     def _set_drawn(self, drawn: list[_EpisodeFault]) -> None:
         self._drawn = drawn
-        self._actuator_drawn = [d for d in drawn if not d.fault.is_sensor]
+        self._actuator_drawn = [d for d in drawn if d.fault.kind in _ACTUATOR_SET]
         self._sensor_drawn = [d for d in drawn if d.fault.is_sensor]
+        self._physical_drawn = [d for d in drawn if d.fault.is_physical]
 
     # -- queries -------------------------------------------------------------------------
     @property
@@ -482,8 +575,55 @@ class FaultInjector:
             if d.fault.in_step_window(t):
                 idx = d.actuators
                 mask[idx] = 1.0
-                health[idx] *= d.fault.magnitude if d.fault.kind == "weak" else 0.0
+                if not d.fault.is_physical:
+                    health[idx] *= d.fault.magnitude if d.fault.kind == "weak" else 0.0
         return mask, health
+
+    # -- physical perturbations -----------------------------------------------------------
+    @property
+    def physics_changed(self) -> bool:
+        """Whether the model may need writing: a physical fault is drawn, or the model holds one."""
+        return bool(self._physical_drawn or self._physics_on)
+
+    def apply_physics(self, t: int) -> None:
+        """Make the bound model's physical fields those of time step ``t``: the healthy values
+        times the factors of the physical faults active at ``t``. Writes only when the set of
+        active faults changed (nothing at all in an episode without physical faults)."""
+        if not (self._physical_drawn or self._physics_on):
+            return
+        on = tuple(d for d in self._physical_drawn if d.fault.in_step_window(t))
+        held = self._physics_on
+        if len(on) == len(held) and all(a is b for a, b in zip(on, held)):
+            return
+        if self._model is None:
+            raise RuntimeError("a physical fault is drawn but no model is bound (FaultInjector.bind_model)")
+        model, healthy = self._model, self._healthy
+        if not on:
+            for name, value in healthy.items():
+                getattr(model, name)[:] = value
+            self._physics_on = ()
+            return
+        mass, inertia = healthy["body_mass"].copy(), healthy["body_inertia"].copy()
+        friction, priority = healthy["geom_friction"].copy(), healthy["geom_priority"].copy()
+        damping = healthy["dof_damping"].copy()
+        for d in on:
+            factor, kind, target = d.fault.magnitude, d.fault.kind, d.target
+            if kind == "mass":
+                mass[target.bodies] *= factor
+                inertia[target.bodies] *= factor
+            elif kind == "friction":
+                friction[target.geoms] *= factor
+                priority[target.geoms] = self._top_priority
+            else:  # damping
+                damping[target.dofs] *= factor
+        if any(d.fault.kind == "mass" for d in on):
+            subtree, m0 = self._mass_constants(mass, inertia)
+        else:
+            subtree, m0 = healthy["body_subtreemass"], healthy["dof_M0"]
+        model.body_mass[:], model.body_inertia[:], model.body_subtreemass[:] = mass, inertia, subtree
+        model.dof_M0[:] = m0
+        model.geom_friction[:], model.geom_priority[:], model.dof_damping[:] = friction, priority, damping
+        self._physics_on = on
 
     # -- injection -----------------------------------------------------------------------
     def apply_controls(self, command: np.ndarray, t: int) -> np.ndarray:

@@ -23,6 +23,9 @@ EVERY_KIND = [
     "sensor_noise(leg_2, magnitude=0.05, start_step=2)",
     "sensor_dropout(leg_3, probability=0.5, start_episode=1)",
     "sensor_stuck(ankle_1, start_step=5, probability=0.5)",
+    "mass(leg_4, magnitude=3, start_step=6, end_step=15)",
+    "friction(agent_1|leg_2, magnitude=0.3, probability=0.5)",
+    "damping(ankle_1, magnitude=8, start_episode=1)",
 ]
 
 

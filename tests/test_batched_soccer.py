@@ -29,6 +29,9 @@ EVERY_KIND = [
     "sensor_noise(purple_goalie, magnitude=0.05, start_step=2)",
     "sensor_dropout(blue_goalie, probability=0.5, start_episode=1)",
     "sensor_stuck(purple, start_step=5, probability=0.5)",
+    "mass(blue_goalie, magnitude=4, start_step=5, end_step=14)",
+    "friction(purple|blue_striker, magnitude=0.2, probability=0.5)",
+    "damping(purple_striker, magnitude=3, start_episode=1)",
 ]
 #: balls rolling over a goal line from a reset: blue scores (+x), purple scores (-x)
 INTO_PURPLES_GOAL = {"ball": (15.7, 1.0, 4.0, 0.0)}

@@ -159,6 +159,8 @@ class BatchedFaultyAnt(BatchedEnv):
         self._step_physics()
         self._t += 1
         t = self._t
+        if self._physical_copies:
+            self._apply_physics()
 
         # -- Ant-v5's step, for every copy at once (faulty_ant_base.AntPhysics.step) ------------
         qpos, qvel, n = self._qpos, self._qvel, self.num_envs

@@ -113,6 +113,9 @@ start_step=50)"`. Targets: `leg_1`..`leg_4`, the XML leg names, actuators `hip_1
 agent ids. Actuator kinds act on the applied control (`env.data.ctrl`). Sensor kinds act on the
 readings of the targeted joints (their `qpos`, `qvel` and the contact forces of the bodies they
 move) in every agent that observes them; `state()` always stays the true simulator state.
+Physical kinds (`mass`, `friction`, `damping`) change `env.model` for the bodies, geoms and joints
+the target moves (a leg: its hip and ankle bodies and joints; a hip: the hip's body and everything
+below it) while active, and restore it exactly after.
 Episodes are counted per env instance across resets. `env.active_faults` lists what acts now,
 `env.episode_faults` what was drawn for the episode. Fault randomness (probability draws,
 candidate draws, noise) comes from `reset(seed=...)` on its own stream, so adding faults does not
@@ -190,7 +193,7 @@ from pz_faultyrobots.ant.layout import (
     validate_categories,
 )
 from pz_faultyrobots.arguments import check_bool, check_int, check_optional_str, check_real, is_int, shown
-from pz_faultyrobots.env_common import FaultyParallelEnv, agent_groups_of
+from pz_faultyrobots.env_common import FaultyParallelEnv, agent_groups_of, model_parts
 from pz_faultyrobots.env_common import observation_dtype as observation_dtype_of
 from pz_faultyrobots.faults import FaultInjector, FaultTarget, check_targets, parse_faults
 
@@ -409,6 +412,7 @@ class FaultyAntEnv(FaultyParallelEnv):
         self.injector = FaultInjector(
             self._fault_targets(act_index), physics.ctrl_low, physics.ctrl_high, schedule
         )
+        self.injector.bind_model(physics.model)
 
         self._state = np.zeros(n_readings)
         model = physics.model
@@ -435,12 +439,12 @@ class FaultyAntEnv(FaultyParallelEnv):
         return names + list(self.agent_actuators)
 
     def _fault_targets(self, act_index) -> dict[str, FaultTarget]:
-        layout = self.layout
+        layout, model = self.layout, self.physics.model
 
         def target(joints):
             actuators = np.array(sorted(layout.actuator_of_joint[j] for j in joints), dtype=np.intp)
             readings = np.unique(np.concatenate([layout.joint_readings(j) for j in joints]))
-            return FaultTarget(actuators=actuators, readings=readings)
+            return FaultTarget(actuators=actuators, readings=readings, **model_parts(model, joints))
 
         targets = {}
         for leg, xml_name, hip, ankle, _where in LEGS:
@@ -472,6 +476,7 @@ class FaultyAntEnv(FaultyParallelEnv):
         applied = self.injector.apply_controls(command, t)
         state, reward, terms, unhealthy, unstable = self.physics.step(applied)
         self._t = t = t + 1
+        self.injector.apply_physics(t)
         if unstable:  # a reward computed from a blown-up state means nothing: 0, as its terms
             state = np.nan_to_num(state, nan=0.0, posinf=0.0, neginf=0.0)
             reward = 0.0

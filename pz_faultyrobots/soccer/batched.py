@@ -197,6 +197,8 @@ class BatchedSoccerTwos(BatchedEnv):
             self._kick(applied[:, 0::3])
         self._step_physics()
         self._t += 1
+        if self._physical_copies:
+            self._apply_physics()
         t, n, envs = self._t, self.num_envs, self.envs
 
         goal = self._goals()

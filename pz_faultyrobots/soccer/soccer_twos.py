@@ -133,7 +133,9 @@ The package's fault model (`pz_faultyrobots.faults`). Targets: a player (`blue_s
 its three drives, and its observation for sensor kinds), one drive (`blue_striker.forward`,
 `.lateral`, `.rotate`), or a team (`blue`, `purple`). Actuator kinds act on the applied drive
 commands (`env.data.ctrl`), sensor kinds on the player's perceived frames (ray readings stay
-within [0, 1]: noise saturates).
+within [0, 1]: noise saturates). Physical kinds (`mass`, `friction`, `damping`) change `env.model`
+for a player's body, geoms and three joints (a team: both players') while active, and restore it
+exactly after; a single drive has no body of its own and takes none.
 
 ### Arguments
 
@@ -197,7 +199,7 @@ from pz_faultyrobots.arguments import (
     check_real,
     shown,
 )
-from pz_faultyrobots.env_common import FaultyParallelEnv
+from pz_faultyrobots.env_common import FaultyParallelEnv, model_parts
 from pz_faultyrobots.env_common import observation_dtype as observation_dtype_of
 from pz_faultyrobots.faults import FaultInjector, FaultTarget, check_targets, parse_faults
 from pz_faultyrobots.soccer.arena import DRIVES, PLAYERS, TEAMS
@@ -401,6 +403,7 @@ class SoccerTwosEnv(FaultyParallelEnv):
         self.state_space = gymnasium.spaces.Box(-np.inf, np.inf, (n_state,), dtype=self.observation_dtype)
 
         self.injector = FaultInjector(self._fault_targets(), -np.ones(12), np.ones(12), schedule)
+        self.injector.bind_model(physics.model)
         # The last frame_stack frames, oldest first: (4, frame) arrays made fresh each step and
         # never written to afterwards, so an observation is one concatenation.
         self._frames = collections.deque(maxlen=self.frame_stack)
@@ -420,18 +423,19 @@ class SoccerTwosEnv(FaultyParallelEnv):
         return np.tile(row, 4).astype(np.float32)
 
     def _fault_targets(self) -> dict[str, FaultTarget]:
-        frame = self._frame_size
+        frame, model = self._frame_size, self.physics.model
         targets = {}
         for i, player in enumerate(PLAYERS):
             readings = np.arange(i * frame, (i + 1) * frame)
-            targets[player] = FaultTarget(np.arange(3 * i, 3 * i + 3), readings)
-            for k, drive in enumerate(DRIVES):
+            parts = model_parts(model, [f"{player}_{axis}" for axis in ("x", "y", "yaw")])
+            targets[player] = FaultTarget(np.arange(3 * i, 3 * i + 3), readings, **parts)
+            for k, drive in enumerate(DRIVES):  # a drive is a force in the player's frame: no body of its own
                 targets[f"{player}.{drive}"] = FaultTarget(np.array([3 * i + k]), np.array([], dtype=np.intp))
         for t, team in enumerate(TEAMS):
             members = [targets[p] for p in PLAYERS[2 * t:2 * t + 2]]
             targets[team] = FaultTarget(
-                np.concatenate([m.actuators for m in members]), np.concatenate([m.readings for m in members])
-            )
+                *(np.concatenate([getattr(m, field) for m in members])
+                  for field in ("actuators", "readings", "bodies", "geoms", "dofs")))
         return targets
 
     # -- PettingZoo API --------------------------------------------------------------------
@@ -495,6 +499,7 @@ class SoccerTwosEnv(FaultyParallelEnv):
         if unstable:  # whatever the state says, nobody scored; observations stay finite
             goal = 0
         self._t = t = t + 1
+        self.injector.apply_physics(t)
         frames, seen = self._perceive()
         if unstable:
             frames = np.nan_to_num(frames, nan=0.0, posinf=0.0, neginf=0.0)
