@@ -334,7 +334,42 @@ def _main(argv) -> int:
     tournament.add_argument("--out", default="", help="output directory (default: runs/tournament__<time>)")
     tournament.add_argument("--no-video", dest="video", action="store_false")
 
+    robustness = commands.add_parser(
+        "robustness", parents=[common], help="score policies against a fixed fault suite (the robustness benchmark)",
+        description="Each policy's deterministic return under every condition of a versioned fault suite, on the "
+                    "same episode seeds as its healthy return; its robustness score (the IQM over the held-out test "
+                    "split of return / healthy return); with --worst-case, the worst fault or pair within a severity "
+                    "budget. Writes <out>/robustness.json, figures and robustness.md.")
+    robustness.add_argument("policies", nargs="+", metavar="POLICY",
+                            help="a checkpoint .zip, pretrained:<name>, an SB3 model .zip, or module:function / "
+                                 "file.py:function (a callable {agent: (copies, obs)} -> {agent: (copies, act)})")
+    robustness.add_argument("--suite", default="standard", help="the fault suite (default: standard)")
+    robustness.add_argument("--suite-version", default=None, help="the suite's version (default: its newest)")
+    robustness.add_argument("--split", default="all", choices=("all", "train", "test"),
+                            help="the suite's conditions to play (default: all; the score is the test split's)")
+    robustness.add_argument("--condition", action="append", default=None, metavar="FAULTS",
+                            help="play this ';'-separated fault list instead of the suite (repeatable): replays a "
+                                 "worst case with the same numbers")
+    robustness.add_argument("--episodes", type=_parse_value(int, "--episodes"), default=10,
+                            help="episodes per condition, each on its own state seed (default: 10)")
+    robustness.add_argument("--seed", type=_parse_value(int, "--seed"), default=0)
+    robustness.add_argument("--worst-case", type=_parse_value(float, "--worst-case"), default=None, metavar="BUDGET",
+                            help="also search the worst fault or pair of faults of severity score <= BUDGET "
+                                 "(1: a lost leg; grid, then CMA-ES)")
+    robustness.add_argument("--worst-episodes", type=_parse_value(int, "--worst-episodes"), default=5,
+                            help="episodes per candidate of the worst-case search (default: 5)")
+    robustness.add_argument("--partition", default=None, help="env of a callable or plain SB3 policy: 2x4, 2x4d, "
+                                                              "4x2 (default), 8x1")
+    robustness.add_argument("--preset", default=None, help="its reward preset: PAPER_R2 (default), PAPER_R1, none")
+    robustness.add_argument("--max-cycles", type=_parse_value(int, "--max-cycles"), default=None,
+                            help="its episode length (default: the preset's)")
+    robustness.add_argument("--threads", type=_parse_value(int, "--threads"), default=1,
+                            help="threads stepping the batched copies' physics (default: 1)")
+    robustness.add_argument("--out", default="", help="output directory (default: runs/robustness__<time>)")
+
     args = parser.parse_args(argv)
+    if args.command == "robustness":
+        return _robustness(args)
     if args.command == "tournament":
         return _tournament(args)
     if args.command == "train":
@@ -421,6 +456,42 @@ def _experiment(args) -> int:
     if args.write_report:
         _report(args.root if args.name == "all" else os.path.join(args.root, args.name), 40)
     return code
+
+
+def _robustness(args) -> int:
+    import time
+
+    from baselines.common.config import check_output_dir
+
+    for option, value, least in (("--episodes", args.episodes, 1), ("--worst-episodes", args.worst_episodes, 1),
+                                 ("--threads", args.threads, 1)):
+        if value < least:
+            raise UserError(f"{option} must be at least {least}, got {value}")
+    _check_seed(args.seed)
+    if args.worst_case is not None and not 0 < args.worst_case <= 2:
+        raise UserError(f"--worst-case BUDGET must be in (0, 2] (1: a lost leg), got {args.worst_case:g}")
+    if args.max_cycles is not None and args.max_cycles < 1:
+        raise UserError(f"--max-cycles must be at least 1, got {args.max_cycles}")
+    from pz_faultyrobots.suite import suite
+
+    suite(args.suite, args.suite_version, args.split)  # an unknown suite, version or split: one line, now
+    env_cfg = None
+    if args.partition or args.preset or args.max_cycles or any(":" in p and not p.startswith("pretrained:")
+                                                               or p.endswith(".zip") for p in args.policies):
+        from baselines.robustness import env_config
+
+        preset = {"none": "", None: "PAPER_R2"}.get(args.preset, args.preset)
+        env_cfg = env_config(args.partition or "4x2", preset, args.max_cycles, args.threads)
+    from baselines.robustness import run
+    from baselines.robustness_render import render
+
+    out = args.out or os.path.join("runs", f"robustness__{time.strftime('%Y%m%d-%H%M%S')}")
+    check_output_dir("--out", out)
+    result = run(args.policies, args.suite, args.suite_version, args.split, args.condition, args.episodes, args.seed,
+                 env_cfg, args.threads, args.worst_case, args.worst_episodes, out)
+    if not args.condition:
+        print(f"wrote {render(result, out)}")
+    return 0
 
 
 def _tournament(args) -> int:

@@ -35,7 +35,7 @@ LAYERS = {
     7: ("baselines.maddpg", "baselines.mqf", "baselines.maac", "baselines.mappo", "baselines.happo",
         "baselines.hatrpo", "baselines.ppo", "baselines.a2c"),
     8: ("baselines.__main__", "baselines.experiment", "baselines.report", "baselines.tournament",
-        "baselines.pretrained", "baselines.policies"),
+        "baselines.pretrained", "baselines.policies", "baselines.robustness", "baselines.robustness_render"),
 }
 LAYER_NAMES = {1: "formats and configs", 2: "building blocks", 3: "training pieces", 4: "the learner protocol",
                5: "the loop and the SB3 glue", 6: "the run driver", 7: "algorithms", 8: "commands"}

@@ -6,11 +6,14 @@
 budget, trains on faulty ant 4x2 (``PAPER_R2``) whose front-left leg dies halfway: a schedule of
 the env, ``dead(leg_1, start_episode=N)``, in every collecting copy. The trained policy
 (``experiment.policy``) is then evaluated deterministically on the healthy ant and with the leg
-dead, on envs of the same task class; BenchMARL logs its CSVs under ``--out``.
+dead, on envs of the same task class; BenchMARL logs its CSVs under ``--out``. With
+``--robustness DIR`` it is also scored on the robustness benchmark's held-out split
+(:mod:`baselines.robustness`; the policy as a callable of the copies' observations).
 
 Usage::
 
     python examples/benchmarl_mappo.py [--task FAULTY_ANT_4X2] [--frames 120000] [--out runs/benchmarl] [--seed 0]
+        [--robustness DIR]
 """
 
 from __future__ import annotations
@@ -51,6 +54,8 @@ def main(argv=None) -> dict:
     parser.add_argument("--out", default="runs/benchmarl")
     parser.add_argument("--episodes", type=int, default=3, help="evaluation episodes per condition")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--robustness", default=None, metavar="DIR",
+                        help="score the trained policy on the robustness suite's test split, into DIR")
     args = parser.parse_args(argv)
     episode_steps = DEFAULT_CONFIGS[args.task]["max_cycles"]
     batch = COPIES * BATCH_EPISODES * episode_steps
@@ -86,6 +91,15 @@ def main(argv=None) -> dict:
     print(f"after {result['frames']} frames ({result['iterations']} iterations): last batch's return "
           f"{result['train_return']:.2f}; deterministic evaluation over {args.episodes} episodes: healthy "
           f"{result['eval_healthy']:.2f}, {LEG} dead {result['eval_faulty']:.2f}; logs in {result['folder']}")
+    if args.robustness:
+        from baselines import robustness
+
+        scored = robustness.tensordict_policy(experiment.policy, experiment.group_map, name="benchmarl_mappo")
+        cfg = robustness.env_config(DEFAULT_CONFIGS[args.task]["partition"], "PAPER_R2")
+        cfg.env_kwargs["observation_dtype"] = "float32"  # as the task gives it
+        record = robustness.run([scored], split="test", episodes=args.episodes, seed=args.seed + 2000, env_cfg=cfg,
+                                out=args.robustness)["policies"][0]
+        result["robustness_score"] = record["score"]
     return result
 
 

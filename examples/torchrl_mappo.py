@@ -12,9 +12,13 @@ group per name prefix cannot stack them). The front-left leg's motors die halfwa
 training by a schedule of the env (``dead(leg_1, start_episode=N)``), and the policy is then
 evaluated deterministically on the healthy ant and with the leg dead.
 
+With ``--robustness DIR`` the trained policy is then scored on the robustness benchmark's
+held-out split (:mod:`baselines.robustness`: a TorchRL policy as a callable of the copies'
+observations), written to ``DIR/robustness.json`` and ``DIR/robustness.md``.
+
 Usage::
 
-    python examples/torchrl_mappo.py [--partition 4x2] [--frames 100000] [--episodes 3] [--seed 0]
+    python examples/torchrl_mappo.py [--partition 4x2] [--frames 100000] [--episodes 3] [--seed 0] [--robustness DIR]
 """
 
 from __future__ import annotations
@@ -104,6 +108,8 @@ def main(argv=None) -> dict:
     parser.add_argument("--frames", type=int, default=100_000, help="env steps of training")
     parser.add_argument("--episodes", type=int, default=3, help="evaluation episodes per condition")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--robustness", default=None, metavar="DIR",
+                        help="score the trained policy on the robustness suite's test split, into DIR")
     args = parser.parse_args(argv)
     batches = -(-args.frames // FRAMES_PER_BATCH)  # whole rollouts
     if args.frames < 1:
@@ -179,6 +185,15 @@ def main(argv=None) -> dict:
           f"with {LEG} dead {result['train_after_fault']:.2f}")
     print(f"evaluation over {args.episodes} episodes: healthy {result['eval_healthy']:.2f}, "
           f"{LEG} dead {result['eval_faulty']:.2f}")
+    if args.robustness:
+        from baselines import robustness
+
+        scored = robustness.tensordict_policy(policy, env.group_map, name="torchrl_mappo")
+        cfg = robustness.env_config(args.partition, "PAPER_R2")
+        cfg.env_kwargs["observation_dtype"] = "float32"  # as the policy was trained
+        record = robustness.run([scored], split="test", episodes=args.episodes, seed=args.seed + 2000, env_cfg=cfg,
+                                out=args.robustness)["policies"][0]
+        result["robustness_score"] = record["score"]
     return result
 
 

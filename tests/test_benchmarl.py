@@ -73,9 +73,15 @@ def test_mappo_trains_on_two_groups_and_on_discrete_actions(name, tmp_path):
 
 def test_the_example_trains_mappo_with_a_leg_dying_halfway(tmp_path, capsys):
     # one batch of 4 copies x 5 episodes: leg_1 dies from each copy's episode 3 on
-    result = benchmarl_mappo.main(["--frames", "2000", "--out", str(tmp_path), "--episodes", "1"])
+    result = benchmarl_mappo.main(["--frames", "2000", "--out", str(tmp_path), "--episodes", "1",
+                                   "--robustness", str(tmp_path / "robustness")])
     assert result["fault"] == "dead(leg_1, start_episode=3)"
     assert result["frames"] == 2000 and result["iterations"] == 1
     assert result["groups"] == {"hip_ankle": ["agent_0", "agent_1", "agent_2", "agent_3"]}
     assert result["eval_healthy"] != result["eval_faulty"]
     assert os.path.isdir(result["folder"]) and "deterministic evaluation" in capsys.readouterr().out
+    import json
+
+    record = json.loads((tmp_path / "robustness" / "robustness.json").read_text())["policies"][0]
+    assert record["policy"] == "benchmarl_mappo" and len(record["conditions"]) == 30  # the test split
+    assert result["robustness_score"] == record["score"]
