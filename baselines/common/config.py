@@ -171,6 +171,8 @@ class RunConfig:
     trainer_faults: list = option(
         [], "faults applied to every copy during training: 'episode=N:FAULT;FAULT' or 'step=N:FAULT' (env steps)"
     )
+    fault_pool: str = option("", "fault-aware training: each episode of every copy draws one condition of a robustness "
+                             "suite split, e.g. 'standard:train' (SUITE[@VERSION]:SPLIT; '' none)")
     eval_every: int = option(0, "evaluate every this many env steps (0: only at the end)", low=0)
     eval_episodes: int = option(5, "episodes per evaluation and condition", low=1)
     eval_faults: list = option([], "extra evaluation conditions, each a ';'-separated fault list ('none' for healthy)")
@@ -198,6 +200,10 @@ class RunConfig:
         check_output_dir("runs_dir", self.runs_dir)
         for text in self.trainer_faults:
             TrainerFault.parse(text)
+        if self.fault_pool:
+            from baselines.common.faultspec import FaultPool
+
+            FaultPool(self.fault_pool, self.seed)
         parse_conditions(self.eval_faults)
         if self.run_name and not _RUN_NAME.fullmatch(self.run_name):
             raise ValueError(f"run_name must be one plain directory name (letters, digits, '.', '_', '-'; not "

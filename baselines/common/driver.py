@@ -188,6 +188,11 @@ class RunDriver:
         self.checkpointer: Checkpointer | None = None
         #: Called after every accounted step (e.g. self-play's snapshots and draws).
         self.step_hooks: list = []
+        #: fault-aware training (``fault_pool``): each copy's episodes draw conditions of a suite split
+        from baselines.common.faultspec import FaultPool
+
+        self.pool = FaultPool(run_cfg.fault_pool, run_cfg.seed) if run_cfg.fault_pool else None
+        self._pool_next = [0] * self.n_copies
         #: Called with each finished episode's row of ``episodes.csv`` (e.g. self-play's Elo).
         self.episode_hooks: list = []
         self.results: list[dict] = []
@@ -208,6 +213,10 @@ class RunDriver:
                 self.venv.env_method("set_resume_state", state, indices=[c * self.n_agents])
         else:
             self.venv.seed(self.run_cfg.seed)
+        if self.pool is not None:  # each copy's next reset starts the episode after the one it counts
+            episodes = self.venv.get_attr("episode", indices=[c * self.n_agents for c in range(self.n_copies)])
+            self._pool_next = [int(e) + 1 for e in episodes]
+            self._apply_faults()
         self._fire_due()
         self._start_time = time.time()
         self._next_eval = self._next_after(self.run_cfg.eval_every)
@@ -247,6 +256,9 @@ class RunDriver:
         ended = infos.ended.tolist() if batched else [c for c in range(self.n_copies) if "reset_info" in infos[c * n]]
         for c in ended:
             self._end_episode(c, infos[c * n:(c + 1) * n])
+            if self.pool is not None:  # the copy is in its next episode: the pool's window moves on
+                self._pool_next[c] += 1
+                self._pool_set(c)
         if losses:
             for key, value in losses.items():
                 self._losses[key].append(value)
@@ -337,7 +349,18 @@ class RunDriver:
         return self.base_faults + tuple(f for t, _, _ in self.fired for f in t.faults)
 
     def _apply_faults(self) -> None:
-        self.venv.env_method("set_faults", [str(f) for f in self.current_faults()])
+        faults = [str(f) for f in self.current_faults()]
+        if self.pool is None:
+            self.venv.env_method("set_faults", faults)
+            return
+        for c in range(self.n_copies):
+            self._pool_set(c, faults)
+
+    def _pool_set(self, c: int, faults: list | None = None) -> None:
+        """Copy ``c``'s schedule: the faults in force and its fault pool's next two episodes."""
+        faults = [str(f) for f in self.current_faults()] if faults is None else faults
+        self.venv.env_method("set_faults", faults + self.pool.schedule(c, self._pool_next[c]),
+                             indices=[c * self.n_agents])
 
     def _fire_due(self) -> None:
         due = [t for t in self.pending if t.due(self.env_step, self.episode)]

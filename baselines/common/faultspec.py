@@ -6,11 +6,14 @@ validates its texts with these before any work).
   Steps are env steps of all copies together (one per copy per step); episodes are finished
   episodes of all copies.
 * :func:`parse_conditions` — evaluation conditions from their one-line form.
+* :class:`FaultPool` — fault-aware training: each episode one condition of a robustness suite split.
 """
 
 from __future__ import annotations
 
 import dataclasses
+
+import numpy as np
 
 from pz_faultyrobots.faults import Fault, parse_faults
 
@@ -66,3 +69,36 @@ def parse_conditions(texts) -> list[tuple[str, tuple[Fault, ...]]]:
         faults = () if text.strip().lower() == "none" else parse_faults([f for f in text.split(";") if f.strip()])
         conditions.append((text.strip(), faults))
     return conditions
+
+
+class FaultPool:
+    """Fault-aware training: every episode of every env copy draws one condition of a robustness
+    suite's split (``"standard:train"``, ``"standard@1:train"``; :mod:`pz_faultyrobots.suite`),
+    uniformly. The draw of copy ``c``'s episode ``e`` is a pure function of (seed, c, e), so a
+    resumed run draws what the run would have. It reaches the env as a schedule of episode
+    windows — this episode's condition for this episode only, the next one's for the next — so
+    that a copy that resets inside a step starts its next episode already under its condition
+    (the first observation included); after each reset the schedule moves on by one episode."""
+
+    def __init__(self, text: str, seed: int):
+        from pz_faultyrobots.suite import suite
+
+        self.text, self.seed = text, int(seed)
+        name, _, split = text.partition(":")
+        name, _, version = name.partition("@")
+        if not split:
+            raise ValueError(f"a fault pool is 'SUITE[@VERSION]:SPLIT', e.g. 'standard:train'; got {text!r}")
+        self.conditions = [c.faults for c in suite(name, version or None, split)]
+
+    def condition(self, copy: int, episode: int) -> tuple[str, ...]:
+        """The condition (fault strings) drawn for ``episode`` of ``copy``."""
+        rng = np.random.default_rng([self.seed, 0x9F, copy, episode])
+        return self.conditions[int(rng.integers(len(self.conditions)))]
+
+    def schedule(self, copy: int, episode: int) -> list[str]:
+        """The faults of ``copy``'s episodes ``episode`` and ``episode + 1``, each in its window."""
+        out = []
+        for e in (episode, episode + 1):
+            for text in self.condition(copy, e):
+                out.append(str(dataclasses.replace(Fault.parse(text), start_episode=e, end_episode=e + 1)))
+        return out

@@ -23,7 +23,21 @@ PLAY = t("test_play_equals_single_envs_with_common_seeds_across_chunks",
          "test_play_counts_each_copys_first_episode_only")
 SCORE = t("test_score_is_the_iqm_of_the_test_split_by_hand")
 
+D = "baselines/common/driver.py"
+FP = "baselines/common/faultspec.py"
+POOL = ("tests/test_fault_pool.py::test_every_episode_runs_under_its_drawn_condition_from_its_reset",)
+
 MUTATIONS = [
+    Mutant("pool-window-never-moves", "robustness", D,
+           "                self._pool_next[c] += 1\n", "", POOL),
+    Mutant("pool-next-episode-not-scheduled", "robustness", FP,
+           "        for e in (episode, episode + 1):", "        for e in (episode,):", POOL),
+    Mutant("pool-same-draw-every-copy", "robustness", FP,
+           "rng = np.random.default_rng([self.seed, 0x9F, copy, episode])", "rng = np.random.default_rng([self.seed, 0x9F, episode])",
+           ("tests/test_fault_pool.py::test_the_draw_is_a_pure_function_and_the_schedule_holds_two_episodes",)),
+    Mutant("pool-start-ignores-resume", "robustness", D,
+           "            self._pool_next = [int(e) + 1 for e in episodes]", "            self._pool_next = [0 for e in episodes]",
+           ("tests/test_fault_pool.py::test_a_resumed_fault_aware_run_continues_exactly",)),
     Mutant("suite-held-out-leg-shifted", "robustness", S,
            "held_out = LEGS[k % len(LEGS)]", "held_out = LEGS[(k + 1) % len(LEGS)]", SUITE),
     Mutant("suite-pairs-held-out-all", "robustness", S,
