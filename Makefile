@@ -9,7 +9,7 @@ PIP := $(PY) -m pip
 TORCH ?= torch==2.13.0
 export MUJOCO_GL ?= egl
 
-.PHONY: venv install install-test install-bench install-all demo soccer-demo test test-min test-rllib bench mutation clean
+.PHONY: venv install install-test install-bench install-all demo soccer-demo test test-min test-rllib bench mutation clean docs
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -45,6 +45,13 @@ demo: install
 soccer-demo: $(PY)
 	$(PIP) install -e ".[soccer]"
 	$(PY) examples/soccer_match.py --purple scripted-dead
+
+# The documentation site (Sphinx, furo, MyST): warnings are errors, then every local link of the
+# built pages is checked (docs/linkcheck.py). Opens at docs/_build/html/index.html.
+docs: install-test
+	$(PIP) install -e ".[docs]"
+	$(PY) -m sphinx -W --keep-going -q -b html docs docs/_build/html
+	$(PY) docs/linkcheck.py docs/_build/html
 
 test: install-test
 	$(PY) -m pytest -n 2 -q -m "not rllib" tests

@@ -486,14 +486,17 @@ def versions() -> dict:
 
 def run(specs, suite_name="standard", version=None, split="all", conditions_text=None, episodes=DEFAULT_EPISODES,
         seed=0, env_cfg=None, threads=1, worst_budget=None, worst_episodes=5, out="robustness", log=print,
-        labels=None) -> dict:
+        labels=None, names=None) -> dict:
     """Score every policy of ``specs`` and write ``<out>/robustness.json`` (module docstring).
-    ``labels``: each policy's learner label (default: its algorithm), what the leaderboard groups."""
+    ``labels``: each policy's learner label (default: its algorithm), what the leaderboard groups;
+    ``names``: each policy's name (default: as given)."""
     from pz_faultyrobots.suite import LATEST
 
     loaded = [load(s, env_cfg, threads) for s in specs]  # every policy checked before any plays
     for scored, label in zip(loaded, labels or []):
         scored.learner = label
+    for scored, name in zip(loaded, names or []):
+        scored.name = name
     if conditions_text:
         from pz_faultyrobots.faults import parse_faults
 

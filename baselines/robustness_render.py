@@ -12,28 +12,31 @@ import numpy as np
 from pz_faultyrobots.suite import KINDS, LEGS, LEVELS
 
 
-def _cells(record: dict):
-    """``{(kind, leg): normalised at the kind's most severe level}`` and the pairs' values."""
+def _cells(records: list[dict]):
+    """``{(kind, leg): normalised at the kind's most severe level}`` and the pairs' values, each
+    the mean over ``records`` (one learner's policies)."""
     singles, pairs = {}, {}
-    for c in record["conditions"]:
-        if c["normalised"] is None:
-            continue
-        if len(c["targets"]) == 1:
-            key = (c["kind"], c["targets"][0])
-            if key not in singles or c["level"] > singles[key][0]:
-                singles[key] = (c["level"], c["normalised"])
-        elif len(c["targets"]) == 2:
-            pairs[(c["kind"], tuple(c["targets"]))] = c["normalised"]
-    return {k: v for k, (_, v) in singles.items()}, pairs
+    for record in records:
+        for c in record["conditions"]:
+            if c["normalised"] is None:
+                continue
+            if len(c["targets"]) == 1:
+                singles.setdefault((c["kind"], c["targets"][0]), {}).setdefault(c["level"], []).append(c["normalised"])
+            elif len(c["targets"]) == 2:
+                pairs.setdefault((c["kind"], tuple(c["targets"])), []).append(c["normalised"])
+    return ({k: float(np.mean(levels[max(levels)])) for k, levels in singles.items()},
+            {k: float(np.mean(v)) for k, v in pairs.items()})
 
 
-def heatmap(record: dict, path: str) -> str:
+def heatmap(records: list[dict], title: str, path: str) -> str:
+    """The legs × kinds matrix of one learner's policies (their mean), held-out cells starred."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    singles, _ = _cells(record)
+    singles, _ = _cells(records)
+    record = records[0]
     kinds = [k for k in KINDS if any((k, leg) in singles for leg in LEGS)]
     grid = np.full((len(LEGS), len(kinds)), np.nan)
     for i, leg in enumerate(LEGS):
@@ -49,7 +52,7 @@ def heatmap(record: dict, path: str) -> str:
                 ax.text(j, i, f"{grid[i, j]:.2f}{mark}", ha="center", va="center", fontsize=7)
     ax.set_xticks(range(len(kinds)), kinds, rotation=45, ha="right", fontsize=8)
     ax.set_yticks(range(len(LEGS)), LEGS, fontsize=8)
-    ax.set_title(f"{record['policy']}: return / healthy at the severe level (* held out)", fontsize=9)
+    ax.set_title(f"{title}: return / healthy at the severe level (* held out)", fontsize=9)
     fig.colorbar(image, ax=ax, fraction=0.03)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
@@ -122,24 +125,30 @@ def render(result: dict, out: str) -> str:
              "The robustness score is the IQM over the held-out `test` split of return / healthy return (1: as "
              "healthy); its interval is rliable's stratified bootstrap over a learner's policies (its training seeds).",
              "", *leaderboard(result), ""]
+    by_learner = {}
     for r in result["policies"]:
-        name = r["policy"].replace(":", "_").replace("/", "_")
-        figure = heatmap(r, os.path.join(out, f"heatmap_{name}.png"))
-        lines += [f"## {r['policy']} ({r['learner']})", "",
-                  f"Healthy return {r['healthy']['mean_return']:.1f}; robustness score {_number(r['score'])} over "
-                  f"{r['score_conditions']} test conditions; {r['seconds']} s.", "",
-                  f"![heatmap]({os.path.basename(figure)})", ""]
-        _, pairs = _cells(r)
+        by_learner.setdefault(r["learner"], []).append(r)
+    for label, records in by_learner.items():
+        name = "".join(ch if ch.isalnum() or ch in "-_" else "_" for ch in label)
+        figure = heatmap(records, label, os.path.join(out, f"heatmap_{name}.png"))
+        scores = ", ".join(f"{r['policy']} {_number(r['score'])}" for r in records)
+        lines += [f"## {label}", "", f"{len(records)} {'policy' if len(records) == 1 else 'policies'}; healthy return "
+                  f"{np.mean([r['healthy']['mean_return'] for r in records]):.1f} (mean); robustness scores: {scores}.", "",
+                  f"![heatmap of {label}]({os.path.basename(figure)})", ""]
+        _, pairs = _cells(records)
         if pairs:
             lines += ["| pair | legs | return / healthy |", "|---|---|---|"]
             lines += [f"| {kind} | {' + '.join(legs)} | {value:.2f} |" for (kind, legs), value in sorted(pairs.items())]
             lines.append("")
-        if "worst_case" in r:
+        for r in records:
+            if "worst_case" not in r:
+                continue
             w = r["worst_case"]
-            lines += [f"Worst case within severity {w['budget']:g}: `{w['name']}` (severity {w['severity']:.2f}; "
-                      f"found by {w['found_by']} after {w['evaluations']} candidates): return {w['mean_return']:.1f}, "
-                      f"{_number(w['normalised'])} of healthy. Replay: `python -m baselines robustness {r['source']} "
-                      f"--condition \"{w['name']}\" --episodes {w['episodes']} --seed {result['seed']}`.", ""]
+            lines += [f"Worst case of {r['policy']} within severity {w['budget']:g}: `{w['name']}` (severity "
+                      f"{w['severity']:.2f}; found by {w['found_by']} after {w['evaluations']} candidates): return "
+                      f"{w['mean_return']:.1f}, {_number(w['normalised'])} of healthy. Replay: `python -m baselines "
+                      f"robustness {r['source']} --condition \"{w['name']}\" --episodes {w['episodes']} --seed "
+                      f"{result['seed']}`.", ""]
     curves = severity_curves(result["policies"], os.path.join(out, "severity_curves.png"))
     lines += ["## Return against severity", "", f"![severity curves]({os.path.basename(curves)})", ""]
     path = os.path.join(out, "robustness.md")

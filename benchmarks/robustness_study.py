@@ -85,7 +85,10 @@ def render(record: dict, page: str = PAGE) -> str:
     data = record["data"]
     out = os.path.dirname(page)
     os.makedirs(out, exist_ok=True)
-    result = {**data["robustness"], "policies": data["robustness"]["policies"]}
+    policies = [{**p, "policy": p["policy"] if "seed" not in p else f"{p['learner'].split(' ')[0]}-"
+                 f"{'fault-aware' if 'fault-aware' in p['learner'] else 'healthy'}-s{p['seed']}"}
+                for p in data["robustness"]["policies"]]  # short names, not the machine's paths
+    result = {**data["robustness"], "policies": policies}
     path = render_page(result, out)  # writes robustness.md there; the study section is added below
     if os.path.basename(page) != "robustness.md":
         os.replace(path, page)
@@ -143,8 +146,9 @@ def main(argv=None) -> int:
     specs = [*PRETRAINED, *(finals[j] for j in jobs)]
     labels = ["mappo (pretrained)", "mappo (pretrained, trained with leg_1 dead)",
               *(f"{a} ({arm})" for a, arm, _ in jobs)]
+    names = [*PRETRAINED, *(f"{a}-{arm}-s{s}" for a, arm, s in jobs)]
     result = robustness.run(specs, split="test", episodes=args.episodes, seed=0, out=os.path.join(args.root, "score"),
-                            labels=labels)
+                            labels=labels, names=names)
     for record, job in zip(result["policies"][len(PRETRAINED):], jobs):
         record["seed"] = job[2]
     score_seconds = time.perf_counter() - started

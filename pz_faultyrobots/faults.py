@@ -19,8 +19,8 @@ A :class:`Fault` is a frozen, validated specification of one malfunction:
   ``sensor_noise``    readings + N(0, magnitude²)                                (0, 100], 0.1
   ``sensor_dropout``  readings read 0                                            none
   ``sensor_stuck``    readings frozen at their value when the fault began        none
-  ``mass``            the target's bodies' mass and inertia × magnitude (a      in [0.1, 10],
-                      denser part of the same shape)                             2.0
+  ``mass``            the target's bodies' mass and inertia × magnitude          in [0.1, 10],
+                      (a denser part of the same shape)                          2.0
   ``friction``        the target's geoms' friction × magnitude, and their        in [0.1, 10],
                       contacts take it (see below)                               0.5
   ``damping``         the target's joints' damping × magnitude                   in [0.1, 10],
