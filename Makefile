@@ -32,15 +32,17 @@ install-all: $(PY)
 	$(PIP) install "$(TORCH)"
 	$(PIP) install "$(TORCH)" -e ".[all]"
 
-# The demo: a scripted gait losing a leg (seconds), then a short real PPO training on faulty ant
-# 4x2 (PAPER_R2) whose front-left leg dies halfway (a few minutes on 2 cores).
-DEMO_STEPS ?= 40000
+# The demo: a scripted gait losing a leg (seconds); the pretrained MAPPO policy healthy, with its
+# front-left leg dead, and after 300k env steps of training with it (the recovery, seconds); then a
+# short real MAPPO training on faulty ant 4x2 (PAPER_R2) whose front-left leg dies halfway (about a
+# minute on 2 cores). Each step prints what it wrote.
+DEMO_STEPS ?= 60000
 demo: install
 	$(PY) examples/faulty_ant_demo.py
-	$(PY) -m baselines train --algo ppo --preset PAPER_R2 --env-kwargs '{"partition": "4x2"}' \
-		--n-envs 2 --total-timesteps $(DEMO_STEPS) --algo-n-steps 256 --algo-batch-size 256 \
-		--algo-n-epochs 5 --trainer-faults "step=$$(( $(DEMO_STEPS) / 2 )):dead(leg_1)" \
-		--eval-faults none --eval-faults "dead(leg_1)" --run-name "" --runs-dir runs
+	$(PY) examples/recovery_demo.py
+	$(PY) -m baselines train --algo mappo --preset PAPER_R2 --env-kwargs '{"partition": "4x2"}' \
+		--n-envs 4 --total-timesteps $(DEMO_STEPS) --trainer-faults "step=$$(( $(DEMO_STEPS) / 2 )):dead(leg_1)" \
+		--eval-faults none --eval-faults "dead(leg_1)" --eval-episodes 10 --run-name "" --runs-dir runs
 
 soccer-demo: $(PY)
 	$(PIP) install -e ".[soccer]"

@@ -4,13 +4,15 @@ Reads every ``benchmarks/results/<name>.json`` (written by ``results.write_resul
 
 * ``docs/results.md``: a section per benchmark — what it measured, its settings, the date, machine
   and command its file records, and its rates round by round;
-* the README's marked blocks: the text between ``<!-- results:<name> -->`` and
-  ``<!-- /results:<name> -->`` is replaced by that benchmark's rendering; the rest is untouched.
+* the marked blocks of the README and of the site's pages (``docs/*.md``): the text between
+  ``<!-- results:<name> -->`` and ``<!-- /results:<name> -->`` is replaced by that benchmark's
+  rendering; the rest is untouched.
 
 A benchmark gets a rendering by an entry in :data:`RENDERERS`: a function from its file's record
 to Markdown (the table and the sentences that quote its numbers).
 
-Usage: ``python benchmarks/render_results.py [--results DIR] [--readme README.md] [--docs docs/results.md]``
+Usage: ``python benchmarks/render_results.py [--results DIR] [--readme README.md] [--docs docs/results.md]
+[--pages PAGE...]``
 """
 
 from __future__ import annotations
@@ -597,7 +599,32 @@ def render_training_throughput(record: dict) -> str:
     return "\n\n".join(text)
 
 
+def render_install_footprint(record: dict) -> str:
+    """The set-up's time and disk, one sentence (the README's install line)."""
+    data = record["data"]
+    by = {r["extra"]: r for r in data["installs"]}
+    what = {"baselines": "`make demo`'s install (the package with its baselines)",
+            "test": "`make test`'s (the test extras)"}
+    parts = [f"{what.get(extra, f'`.[{extra}]`')}: {r['seconds'] / 60:.1f} min and {r['bytes'] / 2**30:.2f} GiB"
+             for extra, r in by.items()]
+    return paragraph(f"Set-up, each in a fresh virtual environment: {'; '.join(parts)} ({measured(record)}, 1-minute "
+                     f"load average {data['load_average']:.1f}, packages from a local index).")
+
+
+def render_robustness_speed(record: dict) -> str:
+    data = record["data"]
+    return paragraph(
+        f"The standard suite ({data['conditions']} conditions with healthy, {data['episodes']} episodes each) on "
+        f"`{data['policy']}`: **{min(data['seconds']):.0f} s** with {data['threads']} threads, "
+        f"{data['ratio_to_target']:.2f} of the 10-minute target "
+        f"({met(min(data['seconds']), data['target_seconds'], at_most=True)}); two runs gave the same returns: "
+        f"{'yes' if data['deterministic'] else '**no**'} ({measured(record)}, 1-minute load average "
+        f"{data['load_average']:.1f}).")
+
+
 RENDERERS: dict[str, Callable[[dict], str]] = {
+    "install_footprint": render_install_footprint,
+    "robustness_speed": render_robustness_speed,
     "batched_throughput": render_batched_throughput,
     "training_throughput": render_training_throughput,
     "env_throughput": render_env_throughput,
@@ -684,16 +711,27 @@ def main(argv=None):
     parser.add_argument("--results", default=os.path.join(REPO, "benchmarks", "results"))
     parser.add_argument("--readme", default=os.path.join(REPO, "README.md"))
     parser.add_argument("--docs", default=os.path.join(REPO, "docs", "results.md"))
+    parser.add_argument("--pages", nargs="*", default=None,
+                        help="other pages with marked blocks (default: the *.md beside --docs: the site's pages)")
     args = parser.parse_args(argv)
     records = read_results(args.results)
-    with open(args.readme) as f:
-        readme = render_markers(f.read(), records)  # rendered in full before a file is touched
+    pages = args.pages if args.pages is not None else sorted(
+        p for p in glob.glob(os.path.join(os.path.dirname(os.path.abspath(args.docs)), "*.md"))
+        if os.path.abspath(p) != os.path.abspath(args.docs))
+    rendered = {}
+    for path in [args.readme, *pages]:  # every page rendered in full before a file is touched
+        with open(path) as f:
+            text = f.read()
+        new = render_markers(text, records)
+        if new != text or path == args.readme:
+            rendered[path] = new
     docs = render_docs(records)
     with open(args.docs, "w") as f:
         f.write(docs)
-    with open(args.readme, "w") as f:
-        f.write(readme)
-    print(f"rendered {', '.join(records)} into {args.docs} and {args.readme}")
+    for path, text in rendered.items():
+        with open(path, "w") as f:
+            f.write(text)
+    print(f"rendered {', '.join(records)} into {args.docs}, {args.readme} and {len(pages)} pages")
 
 
 if __name__ == "__main__":

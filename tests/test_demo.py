@@ -53,3 +53,16 @@ def test_demo_writes_plot_csv_summary_and_never_overwrites(tmp_path, capsys):
     summary = open(os.path.join(os.path.dirname(second), "summary.txt")).read()
     assert "weak(leg_2, magnitude=0.5, start_step=20)" in summary
     assert f"wrote {second}" in capsys.readouterr().out
+
+
+def test_recovery_demo_shows_the_malfunction_and_the_recovery(tmp_path, capsys):
+    """`make demo`'s second step: the pretrained policy healthy, with the leg dead, and adapted."""
+    import recovery_demo
+
+    result = recovery_demo.main(["--episodes", "4", "--out", str(tmp_path)])
+    healthy, broken, adapted = (np.mean(r) for r in result["returns"].values())
+    assert broken < healthy and adapted > broken  # deterministic episodes on fixed seeds
+    out = capsys.readouterr().out
+    assert "% of healthy" in out and "leg_1 dead, before adapting" in out
+    for name in ("recovery.png", "recovery.txt"):
+        assert os.path.isfile(os.path.join(result["run_dir"], name))

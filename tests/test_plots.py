@@ -150,3 +150,18 @@ def test_no_finished_episodes_is_a_clear_error(tmp_path):
     empty = make_run(tmp_path, "empty", [])
     with pytest.raises(ValueError, match="no finished episodes"):
         learning_curve([empty], str(tmp_path / "x.png"))
+
+
+def test_a_fault_line_beside_other_groups_names_the_runs_that_fired_it(tmp_path):
+    """Issue 35: one run's fault drawn across another algorithm's curve said nothing of whose it was."""
+    faulty = make_run(tmp_path, "a", episodes(*[(s, 1.0) for s in range(0, 1000, 100)]), algo="ppo",
+                      faults=[(500, "dead(leg_1)")])
+    healthy = make_run(tmp_path, "b", episodes(*[(s, 2.0) for s in range(0, 1000, 100)]), algo="mappo")
+    data = curve_data([faulty, healthy])
+    assert data.fired_by == {(500.0, "dead(leg_1)"): ["ppo"]}
+    fig = draw(data)
+    texts = [t.get_text() for t in fig.axes[0].texts]
+    assert texts == [" dead(leg_1) (ppo)"]
+    ppo_line = next(line for line in fig.axes[0].get_lines() if line.get_label().startswith("ppo"))
+    fault_line = [line for line in fig.axes[0].get_lines() if line.get_linestyle() == "--"][0]
+    assert fault_line.get_color() == ppo_line.get_color()

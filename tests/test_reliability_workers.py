@@ -1,4 +1,4 @@
-"""Reliability of the SB3 adapter's worker processes (issue 10, finding 5) and the README snippet
+"""Reliability of the SB3 adapter's worker processes (issue 10, finding 5) and the docs' snippet
 that starts them.
 
 Each test is one finding of the reliability probe and failed before its fix.
@@ -102,8 +102,8 @@ def test_a_closed_vecenv_refuses_to_step(processes):
 
 
 def test_the_readme_snippet_runs_as_a_script(tmp_path):
-    readme = open(os.path.join(ROOT, "README.md")).read()
-    section = readme.split("## Training with Stable-Baselines3")[1]
+    readme = open(os.path.join(ROOT, "docs", "sb3.md")).read()
+    section = readme.split("# Training with Stable-Baselines3")[1]
     code = re.search(r"```python\n(.*?)```", section, re.S).group(1)
     assert 'if __name__ == "__main__":' in code and "processes=True" in code
     code = code.replace("100_000", "64").replace('PPO("MlpPolicy", venv)', 'PPO("MlpPolicy", venv, n_steps=2, batch_size=64)')

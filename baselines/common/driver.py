@@ -49,7 +49,8 @@ from baselines.common.checkpoint import read_checkpoint, read_resume, write_chec
 from baselines.common.config import to_dict
 from baselines.common.run import EPISODE_COLUMNS, EVAL_COLUMNS, FAULT_COLUMNS, REWARD_TERMS, TEAM_COLUMNS, CsvLog, \
     make_run_dir, write_json
-from baselines.common.training import TrainerFault, check_faults, evaluate, learner_slots, parse_conditions
+from baselines.common.training import (SB3_LEARNERS, TrainerFault, check_faults, evaluate, learner_slots,
+                                       parse_conditions)
 from pz_faultyrobots.faults import parse_faults
 
 #: Env steps between two writes of the learners' averaged losses (``train/``) to TensorBoard.
@@ -462,9 +463,11 @@ class RunDriver:
         if failure:
             lines.append(f"FAILED: {failure}")
         lines += [
-            f"algo: {self.algo} ({self.run_cfg.mode}), env: {self.env_cfg.env_id} {self.env_cfg.make_kwargs()}",
+            f"algo: {self.algo}{f' ({self.run_cfg.mode})' if self.algo in SB3_LEARNERS else ''}, "
+            f"env: {self.env_cfg.env_id} {self.env_cfg.make_kwargs()}",
             f"env steps: {self.env_step} (this run: {steps}; slot steps: {self.slot_step}; "
-            f"{self.n_copies} copies x {self.n_agents} slots), episodes: {self.episode}, "
+            f"{self.n_copies} {'copy' if self.n_copies == 1 else 'copies'} x {self.n_agents} "
+            f"{'slot' if self.n_agents == 1 else 'slots'}), episodes: {self.episode}, "
             f"wall time: {elapsed:.1f} s, env steps/s: {steps / max(elapsed, 1e-9):.0f}",
         ]
         if updates is not None:

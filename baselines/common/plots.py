@@ -98,6 +98,7 @@ class CurveData:
     title: str
     xlabel: str
     ylabel: str
+    fired_by: dict = dataclasses.field(default_factory=dict)  # (step, fault) -> the group labels whose runs fired it
 
 
 def _read_csv(path: str) -> list[dict]:
@@ -183,9 +184,17 @@ def curve_data(run_dirs: list[str], title: str = "", metric: str = "return", bin
 
     ylabel = METRICS[metric]
     default_title = f"{settings[0]} — {ylabel}" if len(settings) == 1 else ylabel
+    fired_by: dict = {}
+    for label, members in groups.items():
+        for run in members:
+            for fault in run.faults:
+                fired_by.setdefault(fault, [])
+                if label not in fired_by[fault]:
+                    fired_by[fault].append(label)
     return CurveData(
         curves=curves,
         faults=sorted({fault for r in runs for fault in r.faults}),
+        fired_by=fired_by,
         title=title or default_title,
         xlabel=SLOT_STEPS if any(r.old_format for r in runs) else ENV_STEPS,
         ylabel=ylabel,
@@ -204,12 +213,17 @@ def draw(data: CurveData):
         (line,) = ax.plot(curve.x, curve.mean, label=curve.legend)
         if curve.n_runs > 1:
             ax.fill_between(curve.x, curve.low, curve.high, color=line.get_color(), alpha=0.2)
+    colours = {curve.label: line.get_color() for curve, line in zip(data.curves, ax.get_lines())}
     labelled = set()
     for step, fault in data.faults:
-        ax.axvline(step, color="red", lw=1)
-        if fault not in labelled:  # one label per fault, however many seeds fired it at other steps
-            ax.text(step, 1.0, f" {fault}", color="red", va="top", fontsize=8, transform=ax.get_xaxis_transform())
-            labelled.add(fault)
+        # beside other groups' curves, a fault line names the runs that fired it, in their colour
+        groups = data.fired_by.get((step, fault), []) if len(data.curves) > 1 else []
+        colour = colours.get(groups[0], "red") if len(groups) == 1 else "red"
+        ax.axvline(step, color=colour, lw=1, ls="--" if groups else "-")
+        text = f" {fault}" + (f" ({', '.join(groups)})" if groups else "")
+        if text not in labelled:  # one label per fault, however many seeds fired it at other steps
+            ax.text(step, 1.0, text, color=colour, va="top", fontsize=8, transform=ax.get_xaxis_transform())
+            labelled.add(text)
     ax.set_xlabel(data.xlabel)
     ax.set_ylabel(data.ylabel)
     ax.set_title(data.title)
