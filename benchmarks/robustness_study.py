@@ -6,7 +6,8 @@ and fault-aware (``--fault-pool standard:train``: every episode one condition of
 scored on the held-out ``test`` split (``python -m baselines robustness``); per learner, the
 robustness scores of the two arms are compared paired by seed (the exact sign-flip test of
 :mod:`baselines.stats`, Holm-corrected across the learners), and the healthy returns too (what
-fault-aware training costs when nothing breaks).
+fault-aware training costs when nothing breaks). ``--leaderboard-learners`` adds other learners,
+trained healthy at the same budget and only scored (the leaderboard's other rows).
 
 Runs are skipped when their final checkpoint exists (a sitting continues the last); the results
 go to ``benchmarks/results/robustness_study.json`` and the page ``docs/results/robustness.md``
@@ -123,6 +124,9 @@ def main(argv=None) -> int:
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2, 3, 4])
     parser.add_argument("--steps", type=int, default=200_000)
     parser.add_argument("--root", default=os.path.join(ROOT, "runs", "robustness_study"))
+    parser.add_argument("--leaderboard-learners", nargs="*", default=[],
+                        help="more learners, trained healthy only, for the leaderboard (not compared)")
+    parser.add_argument("--leaderboard-seeds", nargs="+", type=int, default=[0])
     parser.add_argument("--episodes", type=int, default=10)
     parser.add_argument("--jobs", type=int, default=1)
     parser.add_argument("--render", action="store_true", help="only re-render the page from the results file")
@@ -136,6 +140,8 @@ def main(argv=None) -> int:
     import time
 
     jobs = [(a, arm, s) for s in args.seeds for a in args.learners for arm in ARMS]
+    jobs += [(a, "healthy", s) for s in args.leaderboard_seeds for a in args.leaderboard_learners
+             if (a, "healthy", s) not in jobs]
     started = time.perf_counter()
     with concurrent.futures.ThreadPoolExecutor(args.jobs) as pool:
         finals = dict(zip(jobs, pool.map(lambda j: train(args.root, j[0], j[1], j[2], args.steps), jobs)))
@@ -153,6 +159,7 @@ def main(argv=None) -> int:
         record["seed"] = job[2]
     score_seconds = time.perf_counter() - started
     data = {"settings": {"learners": args.learners, "seeds": args.seeds, "steps": args.steps, "episodes": args.episodes,
+                         "leaderboard_learners": args.leaderboard_learners, "leaderboard_seeds": args.leaderboard_seeds,
                          "jobs": args.jobs, "task": "faulty_ant-v0 4x2 PAPER_R2"},
             "robustness": result, "comparison": compare(result["policies"], args.learners, args.seeds),
             "compute": {"train_seconds": round(train_seconds, 1), "score_seconds": round(score_seconds, 1)}}

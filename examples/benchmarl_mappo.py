@@ -48,7 +48,8 @@ def evaluate(policy, task_name: str, faults, episodes: int, seed: int) -> float:
 
 
 def main(argv=None) -> dict:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                     formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     parser.add_argument("--task", default="FAULTY_ANT_4X2", choices=[t for t in DEFAULT_CONFIGS if "ANT" in t])
     parser.add_argument("--frames", type=int, default=120_000, help="env steps of training (all copies)")
     parser.add_argument("--out", default="runs/benchmarl")

@@ -98,7 +98,8 @@ def new_run_dir(root: str, name: str) -> str:
 
 
 def main(argv=None) -> str:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                     formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     parser.add_argument("--fault", default=None, help="fault in one-line form (default: leg_1 dies halfway)")
     parser.add_argument("--steps", type=int, default=1000, help="episode length in env steps")
     parser.add_argument("--seed", type=int, default=0)

@@ -28,7 +28,8 @@ from pz_faultyrobots.faulty_ant_v0 import PAPER_R2
 
 
 def parse_args(argv=None):
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                     formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     parser.add_argument("--total-steps", type=int, default=100_000, help="env steps, all copies together")
     parser.add_argument("--copies", type=int, default=4, help="env copies stepped side by side")
     parser.add_argument("--rollout", type=int, default=256, help="steps per copy between updates")

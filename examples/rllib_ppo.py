@@ -72,7 +72,8 @@ def build(env: str, partition: str, policies: str, faults, seed: int):
 
 
 def main(argv=None) -> dict:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                     formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     parser.add_argument("--env", default="ant", choices=["ant", "soccer"])
     parser.add_argument("--partition", default="4x2", choices=["2x4", "2x4d", "4x2", "8x1"])
     parser.add_argument("--policies", default="shared", choices=["shared", "per-agent"])

@@ -62,7 +62,8 @@ def play(model, games: int, seed: int) -> dict:
 
 
 def main(argv=None) -> dict:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                     formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     parser.add_argument("--steps", type=int, default=50_000, help="env steps of training (all copies)")
     parser.add_argument("--copies", type=int, default=4)
     parser.add_argument("--games", type=int, default=10)

@@ -89,7 +89,8 @@ def evaluate(model, faults, episodes: int, seed: int) -> float:
 
 
 def main(argv=None) -> dict:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                     formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     parser.add_argument("--steps", type=int, default=200_000, help="env steps of training (all copies)")
     parser.add_argument("--copies", type=int, default=4)
     parser.add_argument("--episodes", type=int, default=5, help="evaluation episodes per condition")

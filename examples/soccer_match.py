@@ -44,7 +44,8 @@ def new_run_dir(root: str, name: str) -> str:
 
 
 def main(argv=None) -> dict:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                     formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     parser.add_argument("--blue", choices=TEAM_KINDS, default="scripted")
     parser.add_argument("--purple", choices=TEAM_KINDS, default="scripted")
     parser.add_argument("--steps", type=int, default=300, help="match length in decisions of 0.1 s")

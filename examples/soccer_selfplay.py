@@ -29,7 +29,8 @@ from baselines.tournament import run_tournament
 
 
 def main(argv=None) -> dict:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                     formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     parser.add_argument("--steps", type=int, default=200_000, help="env steps of training")
     parser.add_argument("--games", type=int, default=10, help="games per pair and side")
     parser.add_argument("--seed", type=int, default=0)

@@ -103,7 +103,8 @@ def _last_fifth_mean(values: list) -> float:
 
 
 def main(argv=None) -> dict:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                     formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     parser.add_argument("--partition", default="4x2", choices=["2x4", "2x4d", "4x2", "8x1"])
     parser.add_argument("--frames", type=int, default=100_000, help="env steps of training")
     parser.add_argument("--episodes", type=int, default=3, help="evaluation episodes per condition")
