@@ -367,7 +367,24 @@ def _main(argv) -> int:
                             help="threads stepping the batched copies' physics (default: 1)")
     robustness.add_argument("--out", default="", help="output directory (default: runs/robustness__<time>)")
 
+    marl_eval = commands.add_parser(
+        "marl-eval", parents=[common], help="export run directories and robustness.json files as marl-eval JSON",
+        description="marl-eval's raw-data JSON (environment/task/algorithm/run_k/step_i), which BenchMARL's and "
+                    "Mava's tooling read: a run directory's evaluations, each condition its own task; a "
+                    "robustness.json's conditions as tasks.")
+    marl_eval.add_argument("sources", nargs="+", metavar="SOURCE", help="run directories and robustness.json files")
+    marl_eval.add_argument("--out", required=True, help="the JSON file to write")
+
     args = parser.parse_args(argv)
+    if args.command == "marl-eval":
+        from baselines.common.config import check_output_file
+        from baselines.marl_eval import export
+
+        check_output_file("--out", args.out, (".json",))
+        data = export(args.sources, args.out)
+        tasks = sum(len(t) for t in data.values())
+        print(f"wrote {args.out}: {len(data)} environment(s), {tasks} task(s)")
+        return 0
     if args.command == "robustness":
         return _robustness(args)
     if args.command == "tournament":

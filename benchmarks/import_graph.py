@@ -23,7 +23,7 @@ REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 #: layer -> the modules in it (``DESIGN.md`` §7)
 LAYERS = {
-    1: ("baselines", "baselines.common", "baselines.common.config", "baselines.common.checkpoint",
+    1: ("baselines", "baselines.common", "baselines.common.config", "baselines.common.checkpoint", "baselines.marl_eval",
         "baselines.common.run", "baselines.common.zoo", "baselines.common.faultspec"),
     2: ("baselines.common.nets", "baselines.common.buffers", "baselines.common.basis", "baselines.common.mixers",
         "baselines.common.rollout", "baselines.stats", "baselines.claims", "baselines.counterfactual"),

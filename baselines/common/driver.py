@@ -386,8 +386,10 @@ class RunDriver:
                                                           opponents=self._eval_opponents()),
             named, self.run_cfg.eval_episodes, self.run_cfg.seed + 10_000)
         for result in self.results:
-            self.eval_csv.write(env_step=self.env_step, episode=self.episode,
-                                **{k: result[k] for k in self.eval_csv.columns if k in result})
+            row = {k: result[k] for k in self.eval_csv.columns if k in result}
+            if "returns" in row:  # each episode's return, space-separated (marl-eval's per-episode lists)
+                row["returns"] = " ".join(repr(float(r)) for r in row["returns"])
+            self.eval_csv.write(env_step=self.env_step, episode=self.episode, **row)
             self.writer.add_scalar(f"eval/{result['condition']}/mean_return", result["mean_return"], self.env_step)
             if "win_rate" in result:
                 self.writer.add_scalar(f"eval/{result['condition']}/win_rate", result["win_rate"], self.env_step)

@@ -38,7 +38,7 @@ EPISODE_COLUMNS = ("env_step", "slot_step", "episode", "copy", "return", "length
 REWARD_TERMS = ("reward_goal", "reward_existential", "reward_ball_seen", "reward_face_ball", "reward_ball_to_goal",
                 "reward_approach_ball", "reward_behind_ball", "reward_guard_goal")
 TEAM_COLUMNS = ("return_striker", "return_goalie", "return_purple", "goals_for", "goals_against", "result") + REWARD_TERMS
-EVAL_COLUMNS = ("env_step", "episode", "condition", "mean_return", "std_return", "episodes")
+EVAL_COLUMNS = ("env_step", "episode", "condition", "mean_return", "std_return", "episodes", "returns")
 FAULT_COLUMNS = ("env_step", "episode", "fault")
 
 
@@ -428,7 +428,9 @@ def _holder(fd: int) -> int | None:
 
 
 class CsvLog:
-    """Append-only CSV with a fixed header; every row is appended and flushed on its own."""
+    """Append-only CSV with a fixed header; every row is appended and flushed on its own. A file
+    that exists keeps its own header (a run continued from one written by an earlier version):
+    the row's other keys are left out, so that every line has the header's fields."""
 
     def __init__(self, path: str, columns: tuple[str, ...]):
         self.path = path
@@ -436,10 +438,15 @@ class CsvLog:
         if not os.path.exists(path):
             with open(path, "w", newline="") as f:
                 csv.DictWriter(f, fieldnames=columns).writeheader()
+        else:
+            with open(path, newline="") as f:
+                header = next(csv.reader(f), None)
+            if header:
+                self.columns = tuple(header)
 
     def write(self, **row) -> None:
         with open(self.path, "a", newline="") as f:
-            csv.DictWriter(f, fieldnames=self.columns).writerow(row)
+            csv.DictWriter(f, fieldnames=self.columns, extrasaction="ignore").writerow(row)
 
 
 def read_csv(path: str) -> list[dict]:

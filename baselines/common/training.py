@@ -119,7 +119,7 @@ def evaluate(policy, make_venv, conditions, episodes: int, seed: int) -> list[di
                         outcomes.append((float(last["score_own"]), float(last["score_opponent"])))
         venv.close()
         result = {"condition": name, "mean_return": float(np.mean(returns)),
-                  "std_return": float(np.std(returns)), "episodes": len(returns)}
+                  "std_return": float(np.std(returns)), "episodes": len(returns), "returns": returns}
         if team:
             goals = np.array(outcomes)
             wins, losses = int((goals[:, 0] > goals[:, 1]).sum()), int((goals[:, 0] < goals[:, 1]).sum())

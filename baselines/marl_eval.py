@@ -1,0 +1,128 @@
+"""Results in marl-eval's format: ``python -m baselines marl-eval SOURCE... --out results.json``.
+
+marl-eval (InstaDeep; Gorsane et al. 2022, "Towards a Standardised Performance Evaluation
+Protocol for Cooperative MARL"), which BenchMARL and Mava's tooling read, takes one JSON of
+``{environment: {task: {algorithm: {run_k: {step_i: {"step_count": int, metric: [per episode]},
+..., "absolute_metrics": {metric: [per episode]}}}}}}``. A SOURCE is
+
+* a run directory of the run driver: its ``evaluations.csv``, one ``step_i`` per evaluation
+  (``episode_return``: each evaluation episode's return; a file written before the per-episode
+  column gives the mean as one value), and its last evaluation as ``absolute_metrics``; the
+  task is the partition and preset, and each evaluation condition other than the faults in force
+  its own task (``4x2_PAPER_R2`` and ``4x2_PAPER_R2__dead(leg_1)``); the algorithm is the run's
+  learner, the run its seed;
+* a ``robustness.json``: one task per condition of the suite (and ``healthy``), the learner
+  labels as algorithms, each policy a run, its returns as ``absolute_metrics`` (and a single
+  ``step_0`` at step 0, since the benchmark scores one final policy).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+
+ENVIRONMENT = {"faulty_ant-v0": "faulty_ant", "soccer_twos-v0": "soccer_twos"}
+METRIC = "episode_return"
+
+
+def _run_task(config: dict) -> tuple[str, str]:
+    env = config.get("EnvConfig", {})
+    kwargs = env.get("env_kwargs", {})
+    parts = [str(kwargs.get("partition", "")), env.get("preset", "")]
+    return ENVIRONMENT.get(env.get("env_id", ""), env.get("env_id", "env")), "_".join(p for p in parts if p) or "default"
+
+
+def from_run(run_dir: str, out: dict) -> None:
+    """Add run directory ``run_dir``'s evaluations to the marl-eval dict ``out``."""
+    with open(os.path.join(run_dir, "config.json")) as f:
+        config = json.load(f)
+    environment, task = _run_task(config)
+    algo = config.get("algo", "unknown")
+    seed = config.get("RunConfig", {}).get("seed", 0)
+    with open(os.path.join(run_dir, "evaluations.csv"), newline="") as f:
+        rows = list(csv.DictReader(f))
+    if not rows:
+        raise ValueError(f"{run_dir} has no evaluation (evaluations.csv is empty)")
+    by_condition: dict[str, list[dict]] = {}
+    for row in rows:
+        by_condition.setdefault(row["condition"], []).append(row)
+    for condition, evaluations in by_condition.items():
+        name = task if condition == "current" else f"{task}__{condition}"
+        runs = out.setdefault(environment, {}).setdefault(name, {}).setdefault(algo, {})
+        run_name = f"run_{seed}"
+        while run_name in runs:  # two run directories of one seed: both kept
+            run_name += "_"
+        run = {}
+        for i, row in enumerate(evaluations):
+            returns = [float(v) for v in row.get("returns", "").split()] or [float(row["mean_return"])]
+            run[f"step_{i}"] = {"step_count": int(row["env_step"]), METRIC: returns}
+        run["absolute_metrics"] = {METRIC: run[f"step_{len(evaluations) - 1}"][METRIC]}
+        runs[run_name] = run
+
+
+def from_robustness(path: str, out: dict) -> None:
+    """Add a ``robustness.json``'s policies to ``out``: a task per condition."""
+    with open(path) as f:
+        result = json.load(f)
+    for i, record in enumerate(result["policies"]):
+        environment = ENVIRONMENT.get(record["env"]["env_id"], record["env"]["env_id"])
+        base = "_".join(str(p) for p in (record["env"].get("partition", ""), record["env"].get("preset", "")) if p)
+        conditions = [("healthy", record["healthy"]["returns"])] + [(c["name"], c["returns"]) for c in record["conditions"]]
+        algo = record["learner"].replace(",", ";")  # marl-eval refuses commas in algorithm names
+        for condition, returns in conditions:
+            runs = out.setdefault(environment, {}).setdefault(f"{base}__{condition}", {}).setdefault(algo, {})
+            runs[f"run_{len(runs)}"] = {"step_0": {"step_count": 0, METRIC: list(returns)},
+                                        "absolute_metrics": {METRIC: list(returns)}}
+
+
+def export(sources, out_path: str) -> dict:
+    """The marl-eval dict of ``sources`` (run directories and ``robustness.json`` files), written
+    to ``out_path``."""
+    out: dict = {}
+    for source in sources:
+        if os.path.isdir(source):
+            if not os.path.isfile(os.path.join(source, "evaluations.csv")):
+                raise ValueError(f"{source} is not a run directory (no evaluations.csv)")
+            from_run(source, out)
+        elif source.endswith(".json") and os.path.isfile(source):
+            from_robustness(source, out)
+        else:
+            raise ValueError(f"{source}: give run directories or robustness.json files")
+    check(out)
+    with open(out_path + ".tmp", "w") as f:
+        json.dump(out, f, indent=1)
+    os.replace(out_path + ".tmp", out_path)
+    return out
+
+
+def check(data: dict) -> None:
+    """Raise ``ValueError`` where ``data`` breaks marl-eval's documented structure (its README's
+    "Data Structure for Raw Experiment data") or what its ``data_process_pipeline`` needs: no
+    comma in an algorithm's name, the same steps in every run of an algorithm."""
+    for env, tasks in data.items():
+        for task, algos in tasks.items():
+            for algo, runs in algos.items():
+                if "," in algo:
+                    raise ValueError(f"{env}/{task}: algorithm {algo!r} has a comma, which marl-eval refuses")
+                shapes = {tuple(sorted(steps)) for steps in runs.values()}
+                if len(shapes) > 1:
+                    raise ValueError(f"{env}/{task}/{algo}: its runs hold different steps ({len(shapes)} layouts); "
+                                     "marl-eval needs every run of an algorithm evaluated at the same steps")
+                for run, steps in runs.items():
+                    where = f"{env}/{task}/{algo}/{run}"
+                    if not run.startswith("run_") or "absolute_metrics" not in steps:
+                        raise ValueError(f"{where}: a run is 'run_<k>' with 'absolute_metrics'")
+                    for key, value in steps.items():
+                        if key == "absolute_metrics":
+                            metrics = value
+                        elif key.startswith("step_"):
+                            if not isinstance(value.get("step_count"), int):
+                                raise ValueError(f"{where}/{key}: no integer step_count")
+                            metrics = {k: v for k, v in value.items() if k != "step_count"}
+                        else:
+                            raise ValueError(f"{where}: unexpected key {key!r}")
+                        for name, values in metrics.items():
+                            if not isinstance(values, list) or not values or not all(
+                                    isinstance(v, (int, float)) for v in values):
+                                raise ValueError(f"{where}/{key}/{name}: a non-empty list of numbers")

@@ -1,0 +1,78 @@
+"""marl-eval export (``python -m baselines marl-eval``): a real run's evaluations and a
+robustness.json, against the run's own CSV and marl-eval's documented structure (the README's
+"Data Structure for Raw Experiment data", and what its ``data_process_pipeline`` requires)."""
+
+import csv
+import json
+import os
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+from baselines import marl_eval, robustness  # noqa: E402
+from baselines.__main__ import main as cli  # noqa: E402
+
+
+def train(tmp_path, capsys, seed):
+    assert cli(["train", "--no-progress", "--algo", "mappo", "--algo-n-steps", "20", "--algo-hidden", "16,16",
+                "--preset", "PAPER_R2", "--env-kwargs", '{"partition": "4x2", "max_cycles": 20}', "--n-envs", "2",
+                "--total-timesteps", "160", "--eval-every", "80", "--eval-episodes", "3", "--eval-faults",
+                "dead(leg_1)", "--seed", str(seed), "--runs-dir", str(tmp_path / "runs")]) == 0
+    return capsys.readouterr().out.split("run: ")[1].split("\n")[0]
+
+
+def test_run_directories_export_each_evaluation_episode(tmp_path, capsys):
+    runs = [train(tmp_path, capsys, seed) for seed in (0, 1)]
+    out = tmp_path / "marl_eval.json"
+    assert cli(["marl-eval", *runs, "--out", str(out)]) == 0
+    data = json.loads(out.read_text())
+    tasks = data["faulty_ant"]
+    assert set(tasks) == {"4x2_PAPER_R2", "4x2_PAPER_R2__dead(leg_1)"}
+    for seed, run in zip((0, 1), runs):
+        with open(os.path.join(run, "evaluations.csv"), newline="") as f:
+            rows = [r for r in csv.DictReader(f) if r["condition"] == "dead(leg_1)"]
+        exported = tasks["4x2_PAPER_R2__dead(leg_1)"]["mappo"][f"run_{seed}"]
+        assert [k for k in exported if k.startswith("step_")] == [f"step_{i}" for i in range(len(rows))] and len(rows) >= 2
+        for i, row in enumerate(rows):
+            step = exported[f"step_{i}"]
+            assert step["step_count"] == int(row["env_step"]) and len(step["episode_return"]) == 3
+            assert np.mean(step["episode_return"]) == pytest.approx(float(row["mean_return"]))
+            assert np.std(step["episode_return"]) == pytest.approx(float(row["std_return"]))
+        assert exported["absolute_metrics"]["episode_return"] == exported[f"step_{len(rows) - 1}"]["episode_return"]
+    marl_eval.check(data)
+
+
+def test_a_robustness_file_exports_a_task_per_condition(tmp_path):
+    import textwrap
+
+    module = tmp_path / "zero.py"
+    module.write_text(textwrap.dedent("""
+        import numpy as np
+        def act(observations):
+            return {a: np.zeros((len(o), 2), dtype=np.float32) for a, o in observations.items()}
+    """))
+    result = robustness.run([f"{module}:act", f"{module}:act"], split="test", episodes=2,
+                            env_cfg=robustness.env_config("4x2", "PAPER_R2", 10), out=str(tmp_path / "rob"),
+                            log=lambda *_: None, labels=["zero, twice", "zero, twice"])
+    data = marl_eval.export([str(tmp_path / "rob" / "robustness.json")], str(tmp_path / "m.json"))
+    tasks = data["faulty_ant"]
+    assert len(tasks) == 31 and "4x2_PAPER_R2__healthy" in tasks
+    runs = tasks["4x2_PAPER_R2__dead(leg_1)"]["zero; twice"]  # commas, which marl-eval refuses, replaced
+    assert set(runs) == {"run_0", "run_1"}
+    condition = next(c for c in result["policies"][0]["conditions"] if c["name"] == "dead(leg_1)")
+    assert runs["run_0"]["absolute_metrics"]["episode_return"] == condition["returns"]
+
+
+@pytest.mark.parametrize("bad, match", [
+    ({"e": {"t": {"a,b": {"run_0": {"absolute_metrics": {"r": [1.0]}}}}}}, "comma"),
+    ({"e": {"t": {"a": {"run_0": {"step_0": {"step_count": 1, "r": [1.0]}}}}}}, "absolute_metrics"),
+    ({"e": {"t": {"a": {"run_0": {"step_0": {"r": [1.0]}, "absolute_metrics": {"r": [1.0]}}}}}}, "step_count"),
+    ({"e": {"t": {"a": {"run_0": {"absolute_metrics": {"r": []}}}}}}, "non-empty list"),
+    ({"e": {"t": {"a": {"run_0": {"step_0": {"step_count": 0, "r": [1.0]}, "absolute_metrics": {"r": [1.0]}},
+                        "run_1": {"absolute_metrics": {"r": [1.0]}}}}}}, "same steps"),
+])
+def test_the_structure_check_refuses_what_marl_eval_would(bad, match):
+    with pytest.raises(ValueError, match=match):
+        marl_eval.check(bad)
