@@ -669,6 +669,7 @@ def _watch(args) -> int:
     from baselines.common.plots import write_video
     from baselines.common.venvs import make_venv
     from baselines.common.training import parse_conditions
+    from baselines.common.video import annotate, caption
     from baselines.policies import load_policy
 
     if args.steps < 1:
@@ -696,14 +697,15 @@ def _watch(args) -> int:
         env = venv.runners[0].env
         venv.seed(args.seed)
         obs = venv.reset()
-        frames, total = [env.render()], 0.0
+        total = 0.0
+        frames = [annotate(env.render(), [name, *caption(env, total)])]
         for _ in range(args.steps):
             actions, _ = policy.predict(obs, deterministic=True)
             obs, rewards, _, infos = venv.step(actions)
             total += float(np.mean(rewards))
             if "reset_info" in infos[0]:  # the episode ended (the copy has already started the next)
                 break
-            frames.append(env.render())
+            frames.append(annotate(env.render(), [name, *caption(env, total)]))
         path = write_video(os.path.join(out, "".join(c if c.isalnum() else "_" for c in name).strip("_") or "none"),
                            frames, env.metadata["render_fps"])
         venv.close()

@@ -224,17 +224,20 @@ def make_team(spec: str, env, side: str, seed: int = 0, loaded: dict | None = No
 
 def play(env, blue, purple, seed: int, names: tuple[str, str], frames: list | None = None) -> Game:
     """One game of ``blue`` against ``purple`` (teams with ``act``) from ``env.reset(seed=seed)``;
-    ``frames``: a list to append every rendered frame to (an env with ``render_mode="rgb_array"``)."""
+    ``frames``: a list to append every rendered frame to (an env with ``render_mode="rgb_array"``),
+    captioned with the teams, the score and the clock."""
+    from baselines.common.video import annotate, caption
+
     observations, _ = env.reset(seed=seed)
     if frames is not None:
-        frames.append(env.render())
+        frames.append(annotate(env.render(), [f"{names[0]} (blue) vs {names[1]} (purple)", *caption(env, 0.0)]))
     steps = 0
     while env.agents:
         actions = {**blue.act(observations), **purple.act(observations)}
         observations, _, _, _, _ = env.step(actions)
         steps += 1
         if frames is not None:
-            frames.append(env.render())
+            frames.append(annotate(env.render(), [f"{names[0]} (blue) vs {names[1]} (purple)", *caption(env, 0.0)]))
     score = env.unwrapped.score
     return Game(names[0], names[1], seed, int(score["blue"]), int(score["purple"]), steps)
 
@@ -485,12 +488,12 @@ def _heatmap(path: str, matrix: np.ndarray, names) -> str:
 
 
 def _video(stem: str, match, env_kwargs: dict, faults) -> str:
-    """One game rendered (broadcast camera) to ``stem.mp4`` (``.gif`` without imageio-ffmpeg)."""
+    """One game rendered (the camera following the ball, captioned) to ``stem.mp4`` (``.gif`` without imageio-ffmpeg)."""
     import pz_faultyrobots
     from baselines.common.plots import write_video
 
     blue, purple, seed = match
-    kwargs = {**env_kwargs, "render_mode": "rgb_array", "width": 480, "height": 360}
+    kwargs = {**env_kwargs, "render_mode": "rgb_array", "width": 480, "height": 360, "camera": "follow"}
     if faults:
         kwargs["faults"] = list(faults)
     env = pz_faultyrobots.make("soccer_twos-v0", **kwargs)

@@ -301,8 +301,34 @@ class FaultyParallelEnv(ParallelEnv, EzPickle):
             return None
         if self._renderer is None:
             self._renderer = mujoco.Renderer(self.model, height=self._height, width=self._width)
-        self._renderer.update_scene(self.data, camera=self._render_camera())
+        self._renderer.update_scene(self.data, camera=self._render_camera(), scene_option=self._scene_option())
+        self._highlight_faults(self._renderer.scene)
         return self._renderer.render()
+
+    #: the colour of the parts a fault acts on, in rendered frames
+    FAULT_RGBA = (0.9, 0.1, 0.1, 1.0)
+
+    def _scene_option(self):
+        """The ``MjvOption`` frames are drawn with (``None``: MuJoCo's default)."""
+        return None
+
+    def _highlight_faults(self, scene) -> None:
+        """Colour the geoms of every part an active fault acts on (a player's, for one of its drives)."""
+        active = self.injector.active(self._t) if self.injector.has_episode_faults else ()
+        if not active:
+            return
+        targets = self.injector.targets
+        geoms = set()
+        for fault in active:
+            part = targets[fault.target]
+            if not len(part.geoms) and "." in fault.target:  # a soccer drive: its player
+                part = targets.get(fault.target.split(".")[0], part)
+            geoms.update(part.geoms.tolist())
+        kind = mujoco.mjtObj.mjOBJ_GEOM
+        for i in range(scene.ngeom):
+            g = scene.geoms[i]
+            if g.objtype == kind and g.objid in geoms:
+                g.rgba[:] = self.FAULT_RGBA
 
     def _render_human(self) -> None:
         if self._viewer is None:

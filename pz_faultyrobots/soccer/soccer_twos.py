@@ -173,7 +173,7 @@ for a number). The bounds keep every game one that runs at its usual speed and m
 | `vector_scale` | bool | `False` | `obs_type="vector"` in pitch units: positions / 16 m, velocities / 3 m/s, yaw rate / 3 rad/s |
 | `render_mode` | str | `None` | `None`, `"rgb_array"` or `"human"` (needs a display) |
 | `width`, `height` | int | `640`, `480` | in [1, 8192]: frame size |
-| `camera` | str | `"broadcast"` | `"broadcast"` or `"top"` |
+| `camera` | str | `"broadcast"` | `"broadcast"` (the whole pitch), `"top"`, or `"follow"` (closer, tracking the ball) |
 
 ### Version History
 
@@ -228,7 +228,7 @@ _DISTANCE_OF = {"ball_to_goal": 1, "approach_ball": 0, "behind_ball": 2, "guard_
 _RESET_OPTIONS = ("ball", "players", "ball_advance", "striker_advance")
 _MAX_ADVANCE = 13.0
 _ROLES = ("striker", "goalie")
-_CAMERAS = ("broadcast", "top")
+_CAMERAS = ("broadcast", "top", "follow")
 #: Most frames per observation (Unity's SoccerTwos stacks 3; 100 frames are 10 s of history).
 MAX_FRAME_STACK = 100
 #: Largest ``kickoff_jitter``: at 2 the goalies' ±2 m along the pitch keeps them in front of their
@@ -367,7 +367,8 @@ class SoccerTwosEnv(FaultyParallelEnv):
         physics.model.vis.global_.offwidth = max(physics.model.vis.global_.offwidth, self._width)
         physics.model.vis.global_.offheight = max(physics.model.vis.global_.offheight, self._height)
         self._vector_scale = self._scales(physics) if self.vector_scale else None
-        self._camera_id = mujoco.mj_name2id(physics.model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
+        self._camera_id = mujoco.mj_name2id(physics.model, mujoco.mjtObj.mjOBJ_CAMERA, camera) if camera != "follow" else None
+        self._ball_body = mujoco.mj_name2id(physics.model, mujoco.mjtObj.mjOBJ_BODY, "ball")
 
         self.possible_agents = list(PLAYERS)
         roles = np.array([p.split("_")[1] for p in PLAYERS])
@@ -678,4 +679,16 @@ class SoccerTwosEnv(FaultyParallelEnv):
         return self.physics.state().astype(self.observation_dtype, copy=False)
 
     def _render_camera(self):
-        return self._camera_id
+        if self._camera_id is not None:
+            return self._camera_id
+        camera = mujoco.MjvCamera()  # "follow": a broadcast view that tracks the ball, a third of the pitch across
+        camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
+        camera.trackbodyid = self._ball_body
+        camera.distance, camera.elevation, camera.azimuth = 14.0, -40.0, 90.0
+        return camera
+
+    def _scene_option(self):
+        """Frames name the players (MuJoCo's body labels)."""
+        option = mujoco.MjvOption()
+        option.label = mujoco.mjtLabel.mjLABEL_BODY
+        return option
