@@ -19,6 +19,31 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import sys
+
+
+#: the package's BenchMARL ant tasks (``DEFAULT_CONFIGS``; checked in :func:`main`)
+ANT_TASKS = ("FAULTY_ANT_2X4", "FAULTY_ANT_2X4D", "FAULTY_ANT_4X2", "FAULTY_ANT_8X1")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The command line (argparse only: ``--help`` answers before the heavy imports)."""
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                     formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    parser.add_argument("--task", default="FAULTY_ANT_4X2", choices=ANT_TASKS, help="the BenchMARL task")
+    parser.add_argument("--frames", type=int, default=120_000, help="env steps of training (all copies)")
+    parser.add_argument("--out", default="runs/benchmarl", help="parent folder of the outputs")
+    parser.add_argument("--episodes", type=int, default=3, help="evaluation episodes per condition")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the networks, the envs and the faults")
+    parser.add_argument("--robustness", default=None, metavar="DIR",
+                        help="score the trained policy on the robustness suite's test split, into DIR")
+    return parser
+
+
+if __name__ == "__main__" and {"-h", "--help"} & set(sys.argv[1:]):
+    build_parser().print_help()  # before importing the libraries: seconds saved
+    sys.exit(0)
+
 import os
 
 import torch
@@ -48,21 +73,13 @@ def evaluate(policy, task_name: str, faults, episodes: int, seed: int) -> float:
 
 
 def main(argv=None) -> dict:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
-                                     formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    parser.add_argument("--task", default="FAULTY_ANT_4X2", choices=[t for t in DEFAULT_CONFIGS if "ANT" in t])
-    parser.add_argument("--frames", type=int, default=120_000, help="env steps of training (all copies)")
-    parser.add_argument("--out", default="runs/benchmarl")
-    parser.add_argument("--episodes", type=int, default=3, help="evaluation episodes per condition")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--robustness", default=None, metavar="DIR",
-                        help="score the trained policy on the robustness suite's test split, into DIR")
-    args = parser.parse_args(argv)
+    args = build_parser().parse_args(argv)
+    assert set(ANT_TASKS) == {t for t in DEFAULT_CONFIGS if "ANT" in t}, "ANT_TASKS is out of date"
     episode_steps = DEFAULT_CONFIGS[args.task]["max_cycles"]
     batch = COPIES * BATCH_EPISODES * episode_steps
     batches = -(-args.frames // batch)
     if args.frames < 1:
-        parser.error("--frames must be positive")
+        build_parser().error("--frames must be positive")
     # each copy resets once before collecting (its episode 0)
     fault = f"dead({LEG}, start_episode={batches * BATCH_EPISODES // 2 + 1})"
     task = FaultyRobotsTask[args.task].get_task({"faults": [fault]})

@@ -102,8 +102,8 @@ def main(argv=None) -> str:
                                      formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     parser.add_argument("--fault", default=None, help="fault in one-line form (default: leg_1 dies halfway)")
     parser.add_argument("--steps", type=int, default=1000, help="episode length in env steps")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--partition", default="4x2")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the networks, the envs and the faults")
+    parser.add_argument("--partition", default="4x2", help="the ant's agent partition")
     parser.add_argument("--out", default="runs", help="parent folder of the run directory")
     args = parser.parse_args(argv)
     if args.steps < 4:

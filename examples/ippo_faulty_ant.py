@@ -17,6 +17,31 @@ Prints the mean episode return every few updates; nothing is written.
 from __future__ import annotations
 
 import argparse
+import sys
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The command line (argparse only: ``--help`` answers before the heavy imports)."""
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                     formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    parser.add_argument("--total-steps", type=int, default=100_000, help="env steps, all copies together")
+    parser.add_argument("--copies", type=int, default=4, help="env copies stepped side by side")
+    parser.add_argument("--rollout", type=int, default=256, help="steps per copy between updates")
+    parser.add_argument("--epochs", type=int, default=10, help="epochs per update")
+    parser.add_argument("--minibatches", type=int, default=4, help="minibatches per epoch")
+    parser.add_argument("--lr", type=float, default=3e-4, help="learning rate")
+    parser.add_argument("--gamma", type=float, default=0.99, help="discount")
+    parser.add_argument("--gae-lambda", type=float, default=0.95, help="GAE's lambda")
+    parser.add_argument("--clip", type=float, default=0.2, help="PPO's clip range")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the networks, the envs and the faults")
+    parser.add_argument("--fault-at", type=float, default=0.5, help="fraction of training after which leg_1 dies")
+    return parser
+
+
+if __name__ == "__main__" and {"-h", "--help"} & set(sys.argv[1:]):
+    build_parser().print_help()  # before importing the libraries: seconds saved
+    sys.exit(0)
+
 import time
 
 import numpy as np
@@ -28,20 +53,7 @@ from pz_faultyrobots.faulty_ant_v0 import PAPER_R2
 
 
 def parse_args(argv=None):
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
-                                     formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    parser.add_argument("--total-steps", type=int, default=100_000, help="env steps, all copies together")
-    parser.add_argument("--copies", type=int, default=4, help="env copies stepped side by side")
-    parser.add_argument("--rollout", type=int, default=256, help="steps per copy between updates")
-    parser.add_argument("--epochs", type=int, default=10)
-    parser.add_argument("--minibatches", type=int, default=4)
-    parser.add_argument("--lr", type=float, default=3e-4)
-    parser.add_argument("--gamma", type=float, default=0.99)
-    parser.add_argument("--gae-lambda", type=float, default=0.95)
-    parser.add_argument("--clip", type=float, default=0.2)
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--fault-at", type=float, default=0.5, help="fraction of training after which leg_1 dies")
-    return parser.parse_args(argv)
+    return build_parser().parse_args(argv)
 
 
 def layer(n_in, n_out, std=np.sqrt(2)):

@@ -74,11 +74,11 @@ def build(env: str, partition: str, policies: str, faults, seed: int):
 def main(argv=None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                      formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    parser.add_argument("--env", default="ant", choices=["ant", "soccer"])
-    parser.add_argument("--partition", default="4x2", choices=["2x4", "2x4d", "4x2", "8x1"])
-    parser.add_argument("--policies", default="shared", choices=["shared", "per-agent"])
+    parser.add_argument("--env", default="ant", choices=["ant", "soccer"], help="the env")
+    parser.add_argument("--partition", default="4x2", choices=["2x4", "2x4d", "4x2", "8x1"], help="the ant's agent partition")
+    parser.add_argument("--policies", default="shared", choices=["shared", "per-agent"], help="one policy for all agents or one per agent")
     parser.add_argument("--iterations", type=int, default=10, help="training iterations (batches)")
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seed", type=int, default=0, help="seed of the networks, the envs and the faults")
     args = parser.parse_args(argv)
     if args.iterations < 1:
         parser.error("--iterations must be at least 1")

@@ -16,6 +16,24 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import sys
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The command line (argparse only: ``--help`` answers before the heavy imports)."""
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                     formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    parser.add_argument("--steps", type=int, default=50_000, help="env steps of training (all copies)")
+    parser.add_argument("--copies", type=int, default=4, help="env copies stepped side by side")
+    parser.add_argument("--games", type=int, default=10, help="games per pairing")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the networks, the envs and the faults")
+    return parser
+
+
+if __name__ == "__main__" and {"-h", "--help"} & set(sys.argv[1:]):
+    build_parser().print_help()  # before importing the libraries: seconds saved
+    sys.exit(0)
+
 
 from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecMonitor
@@ -62,13 +80,7 @@ def play(model, games: int, seed: int) -> dict:
 
 
 def main(argv=None) -> dict:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
-                                     formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    parser.add_argument("--steps", type=int, default=50_000, help="env steps of training (all copies)")
-    parser.add_argument("--copies", type=int, default=4)
-    parser.add_argument("--games", type=int, default=10)
-    parser.add_argument("--seed", type=int, default=0)
-    args = parser.parse_args(argv)
+    args = build_parser().parse_args(argv)
 
     # `others` as a factory: each copy's scripted players read that copy's positions.
     venv = VecMonitor(PettingZooVecEnv([make_env] * args.copies, agents=BLUE, others=scripted_purple,

@@ -24,6 +24,24 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import sys
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The command line (argparse only: ``--help`` answers before the heavy imports)."""
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                     formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    parser.add_argument("--steps", type=int, default=200_000, help="env steps of training (all copies)")
+    parser.add_argument("--copies", type=int, default=4, help="env copies stepped side by side")
+    parser.add_argument("--episodes", type=int, default=5, help="evaluation episodes per condition")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the networks, the envs and the faults")
+    return parser
+
+
+if __name__ == "__main__" and {"-h", "--help"} & set(sys.argv[1:]):
+    build_parser().print_help()  # before importing the libraries: seconds saved
+    sys.exit(0)
+
 
 import numpy as np
 import supersuit as ss
@@ -89,20 +107,14 @@ def evaluate(model, faults, episodes: int, seed: int) -> float:
 
 
 def main(argv=None) -> dict:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
-                                     formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    parser.add_argument("--steps", type=int, default=200_000, help="env steps of training (all copies)")
-    parser.add_argument("--copies", type=int, default=4)
-    parser.add_argument("--episodes", type=int, default=5, help="evaluation episodes per condition")
-    parser.add_argument("--seed", type=int, default=0)
-    args = parser.parse_args(argv)
+    args = build_parser().parse_args(argv)
     episode_steps = PAPER_R2["max_cycles"]
     # PPO collects N_STEPS steps of every slot per rollout (two whole episodes) and trains whole
     # rollouts: round the budget up to whole rollouts so the fault lands exactly halfway
     rollouts = -(-args.steps // (args.copies * N_STEPS))
     episodes_per_copy = rollouts * N_STEPS // episode_steps
     if args.steps < 1 or rollouts < 1:
-        parser.error("--steps must be positive")
+        build_parser().error("--steps must be positive")
     # +1: the seeding reset below is each copy's episode 0, and SB3 resets again before training
     fault_episode = episodes_per_copy // 2 + 1
     fault = f"dead({LEG}, start_episode={fault_episode})"

@@ -46,13 +46,13 @@ def new_run_dir(root: str, name: str) -> str:
 def main(argv=None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                      formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    parser.add_argument("--blue", choices=TEAM_KINDS, default="scripted")
-    parser.add_argument("--purple", choices=TEAM_KINDS, default="scripted")
+    parser.add_argument("--blue", choices=TEAM_KINDS, default="scripted", help="blue's team")
+    parser.add_argument("--purple", choices=TEAM_KINDS, default="scripted", help="purple's team")
     parser.add_argument("--steps", type=int, default=300, help="match length in decisions of 0.1 s")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--camera", choices=("broadcast", "top"), default="broadcast")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the networks, the envs and the faults")
+    parser.add_argument("--camera", choices=("broadcast", "top"), default="broadcast", help="the video's camera")
     parser.add_argument("--size", type=int, nargs=2, default=(480, 360), metavar=("WIDTH", "HEIGHT"))
-    parser.add_argument("--out", default="runs")
+    parser.add_argument("--out", default="runs", help="parent folder of the outputs")
     args = parser.parse_args(argv)
     if args.steps < 1:
         parser.error("--steps must be >= 1")

@@ -20,6 +20,25 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import sys
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The command line (argparse only: ``--help`` answers before the heavy imports)."""
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                     formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    parser.add_argument("--steps", type=int, default=200_000, help="env steps of training")
+    parser.add_argument("--games", type=int, default=10, help="games per pair and side")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the networks, the envs and the faults")
+    parser.add_argument("--out", default="runs", help="parent folder of the outputs")
+    parser.add_argument("--no-video", action="store_true", help="no match videos")
+    return parser
+
+
+if __name__ == "__main__" and {"-h", "--help"} & set(sys.argv[1:]):
+    build_parser().print_help()  # before importing the libraries: seconds saved
+    sys.exit(0)
+
 import os
 
 from baselines import ppo
@@ -29,14 +48,7 @@ from baselines.tournament import run_tournament
 
 
 def main(argv=None) -> dict:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
-                                     formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    parser.add_argument("--steps", type=int, default=200_000, help="env steps of training")
-    parser.add_argument("--games", type=int, default=10, help="games per pair and side")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--out", default="runs")
-    parser.add_argument("--no-video", action="store_true", help="no match videos")
-    args = parser.parse_args(argv)
+    args = build_parser().parse_args(argv)
 
     env = EnvConfig(env_id="soccer_twos-v0", n_envs=8, agent_indicator=True, env_kwargs={
         "obs_type": "vector", "reward_mode": "team", "max_cycles": 400,

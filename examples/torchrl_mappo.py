@@ -4,7 +4,7 @@ The recipe of TorchRL's multi-agent PPO tutorial ("Multi-Agent Reinforcement Lea
 TorchRL"), on faulty ant ``PAPER_R2``: ``PettingZooWrapper`` stacks the agents of each *group*
 into one tensor, a ``MultiAgentMLP`` actor (shared parameters, ``TanhNormal`` actions in the
 motors' range) and a centralised ``MultiAgentMLP`` critic (MAPPO: the value of each agent reads
-every observation of its group) per group, ``ClipPPOLoss`` with GAE, a ``SyncDataCollector``.
+every observation of its group) per group, ``ClipPPOLoss`` with GAE, a ``Collector`` (TorchRL 0.10's ``SyncDataCollector``).
 
 The groups are the env's ``agent_groups``: one group of four legs in 4x2 (the same spaces), and
 in 8x1 the hips and the ankles (their observations differ in size, so TorchRL's default of one
@@ -24,11 +24,34 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import sys
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The command line (argparse only: ``--help`` answers before the heavy imports)."""
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                     formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    parser.add_argument("--partition", default="4x2", choices=["2x4", "2x4d", "4x2", "8x1"], help="the ant's agent partition")
+    parser.add_argument("--frames", type=int, default=100_000, help="env steps of training")
+    parser.add_argument("--episodes", type=int, default=3, help="evaluation episodes per condition")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the networks, the envs and the faults")
+    parser.add_argument("--robustness", default=None, metavar="DIR",
+                        help="score the trained policy on the robustness suite's test split, into DIR")
+    return parser
+
+
+if __name__ == "__main__" and {"-h", "--help"} & set(sys.argv[1:]):
+    build_parser().print_help()  # before importing the libraries: seconds saved
+    sys.exit(0)
+
 
 import torch
 from tensordict.nn import NormalParamExtractor, TensorDictModule, TensorDictSequential
 from torch import nn
-from torchrl.collectors import SyncDataCollector
+try:  # TorchRL 0.11 renamed SyncDataCollector (deprecated, to go in 0.13) to Collector
+    from torchrl.collectors import Collector
+except ImportError:  # TorchRL 0.10
+    from torchrl.collectors import SyncDataCollector as Collector
 from torchrl.data.replay_buffers import ReplayBuffer
 from torchrl.data.replay_buffers.samplers import SamplerWithoutReplacement
 from torchrl.data.replay_buffers.storages import LazyTensorStorage
@@ -103,18 +126,10 @@ def _last_fifth_mean(values: list) -> float:
 
 
 def main(argv=None) -> dict:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
-                                     formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    parser.add_argument("--partition", default="4x2", choices=["2x4", "2x4d", "4x2", "8x1"])
-    parser.add_argument("--frames", type=int, default=100_000, help="env steps of training")
-    parser.add_argument("--episodes", type=int, default=3, help="evaluation episodes per condition")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--robustness", default=None, metavar="DIR",
-                        help="score the trained policy on the robustness suite's test split, into DIR")
-    args = parser.parse_args(argv)
+    args = build_parser().parse_args(argv)
     batches = -(-args.frames // FRAMES_PER_BATCH)  # whole rollouts
     if args.frames < 1:
-        parser.error("--frames must be positive")
+        build_parser().error("--frames must be positive")
     torch.manual_seed(args.seed)
     torch.set_num_threads(1)  # small networks: one thread is faster, and leaves cores to the env
     # the env resets once before collecting (its episode 0, no steps), then every 100 steps
@@ -136,7 +151,7 @@ def main(argv=None) -> dict:
         loss.make_value_estimator(ValueEstimators.GAE, gamma=GAMMA, lmbda=LAMBDA)
         losses[group] = loss
     optimisers = {group: torch.optim.Adam(loss.parameters(), LR) for group, loss in losses.items()}
-    collector = SyncDataCollector(env, policy, frames_per_batch=FRAMES_PER_BATCH,
+    collector = Collector(env, policy, frames_per_batch=FRAMES_PER_BATCH,
                                   total_frames=batches * FRAMES_PER_BATCH)
     buffer = ReplayBuffer(storage=LazyTensorStorage(FRAMES_PER_BATCH), sampler=SamplerWithoutReplacement(),
                           batch_size=MINIBATCH)
