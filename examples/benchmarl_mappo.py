@@ -22,6 +22,8 @@ import argparse
 import sys
 
 
+COPIES = 4  # env copies collecting each batch (--copies)
+BATCH_EPISODES = 5  # episodes of every copy per batch (--batch-episodes)
 #: the package's BenchMARL ant tasks (``DEFAULT_CONFIGS``; checked in :func:`main`)
 ANT_TASKS = ("FAULTY_ANT_2X4", "FAULTY_ANT_2X4D", "FAULTY_ANT_4X2", "FAULTY_ANT_8X1")
 
@@ -35,6 +37,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--out", default="runs/benchmarl", help="parent folder of the outputs")
     parser.add_argument("--episodes", type=int, default=3, help="evaluation episodes per condition")
     parser.add_argument("--seed", type=int, default=0, help="seed of the networks, the envs and the faults")
+    parser.add_argument("--copies", type=int, default=COPIES, help="env copies collecting each batch")
+    parser.add_argument("--batch-episodes", type=int, default=BATCH_EPISODES,
+                        help="episodes of every copy per batch (a batch: copies x episodes x 100 frames; "
+                             "--copies 1 --batch-episodes 2 --frames 400 is a run of seconds)")
     parser.add_argument("--robustness", default=None, metavar="DIR",
                         help="score the trained policy on the robustness suite's test split, into DIR")
     return parser
@@ -55,8 +61,6 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from pz_faultyrobots.contrib.benchmarl import DEFAULT_CONFIGS, FaultyRobotsTask
 
 LEG = "leg_1"  # front left
-COPIES = 4  # env copies collecting each batch
-BATCH_EPISODES = 5  # episodes of every copy per batch
 
 
 def evaluate(policy, task_name: str, faults, episodes: int, seed: int) -> float:
@@ -76,19 +80,21 @@ def main(argv=None) -> dict:
     args = build_parser().parse_args(argv)
     assert set(ANT_TASKS) == {t for t in DEFAULT_CONFIGS if "ANT" in t}, "ANT_TASKS is out of date"
     episode_steps = DEFAULT_CONFIGS[args.task]["max_cycles"]
-    batch = COPIES * BATCH_EPISODES * episode_steps
+    if args.copies < 1 or args.batch_episodes < 1:
+        build_parser().error("--copies and --batch-episodes must be at least 1")
+    batch = args.copies * args.batch_episodes * episode_steps
     batches = -(-args.frames // batch)
     if args.frames < 1:
         build_parser().error("--frames must be positive")
     # each copy resets once before collecting (its episode 0)
-    fault = f"dead({LEG}, start_episode={batches * BATCH_EPISODES // 2 + 1})"
+    fault = f"dead({LEG}, start_episode={batches * args.batch_episodes // 2 + 1})"
     task = FaultyRobotsTask[args.task].get_task({"faults": [fault]})
     torch.set_num_threads(1)  # small networks: one thread is faster, and leaves cores to the env
 
     config = ExperimentConfig.get_from_yaml()
     config.max_n_frames = batches * batch
     config.on_policy_collected_frames_per_batch = batch
-    config.on_policy_n_envs_per_worker = COPIES
+    config.on_policy_n_envs_per_worker = args.copies
     config.on_policy_minibatch_size = min(config.on_policy_minibatch_size, batch)
     config.on_policy_n_minibatch_iters = 10
     config.evaluation = False  # evaluated below, healthy and faulty
