@@ -233,7 +233,8 @@ class FaultyParallelEnv(ParallelEnv, EzPickle):
 
     # -- faults ----------------------------------------------------------------------------
     def set_faults(self, faults) -> None:
-        """Replace the fault schedule; it applies from the next step (redrawn for this episode).
+        """Replace the fault schedule; it applies from the next step (redrawn for this episode, unless
+        the faults whose window holds this episode are unchanged: then its draws stay).
 
         All or nothing: a schedule that fails validation raises and leaves the env as it was."""
         self.injector.set_schedule(faults)

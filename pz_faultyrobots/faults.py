@@ -487,7 +487,10 @@ class FaultInjector:
 
     # -- schedule ------------------------------------------------------------------------
     def set_schedule(self, faults) -> None:
-        """Validate and install a new schedule; if an episode is running, redraw it now.
+        """Validate and install a new schedule; if an episode is running, redraw it now — unless
+        the faults whose episode window holds the running episode are the same as before (a
+        schedule that only changes later episodes, as fault-aware training's does after every
+        reset), which keeps the episode's draws, frozen values and random stream as they are.
 
         All or nothing: on any error (an unparsable fault, a target this env does not have) the
         injector is exactly as before. A running episode's command history is kept (as far as the
@@ -501,7 +504,10 @@ class FaultInjector:
             history = np.zeros((depth + 1, self.n_actuators))
             kept = min(len(history), len(self._history))
             history[:kept] = self._history[:kept]
-        if self.episode >= 0:
+        episode = self.episode
+        unchanged = episode >= 0 and ([f for f in schedule if f.in_episode_window(episode)]
+                                      == [f for f in self.schedule if f.in_episode_window(episode)])
+        if episode >= 0 and not unchanged:
             rng_state = self.rng.bit_generator.state
             try:
                 drawn = self._drawn_for(schedule)

@@ -81,3 +81,19 @@ def test_a_resumed_fault_aware_run_continues_exactly(tmp_path, capsys):
         return [(r["copy"], float(r["return"])) for r in read_csv(os.path.join(run, "episodes.csv"))]
 
     np.testing.assert_array_equal([r for _, r in returns(whole)], [r for _, r in returns(first) + returns(second)])
+
+
+def test_a_schedule_changing_only_later_episodes_keeps_this_episodes_draws():
+    """What the pool's update after each reset relies on: the running episode is not redrawn."""
+    import pz_faultyrobots
+
+    env = pz_faultyrobots.make("faulty_ant-v0", faults=["sensor_stuck(leg_1)", "noisy(leg_2, probability=0.5)"])
+    env.reset(seed=0)
+    env.step({a: np.ones(2, dtype=np.float32) for a in env.agents})
+    drawn, rng = env.injector._drawn, env.injector.rng.bit_generator.state
+    frozen = [d.frozen.copy() if d.frozen is not None else None for d in drawn]
+    env.set_faults([*map(str, env.faults), "dead(leg_3, start_episode=1)"])  # only the next episode changes
+    assert env.injector._drawn is drawn and env.injector.rng.bit_generator.state == rng
+    assert [d.frozen for d in env.injector._drawn][0] is not None and np.array_equal(drawn[0].frozen, frozen[0])
+    env.set_faults(["dead(leg_3)"])  # this episode changes: redrawn
+    assert env.injector._drawn is not drawn and [str(f) for f in env.episode_faults] == ["dead(leg_3)"]
