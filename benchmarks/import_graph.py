@@ -28,7 +28,7 @@ LAYERS = {
     2: ("baselines.common.nets", "baselines.common.buffers", "baselines.common.basis", "baselines.common.mixers",
         "baselines.common.rollout", "baselines.stats", "baselines.claims", "baselines.counterfactual"),
     3: ("baselines.common.training", "baselines.common.curriculum", "baselines.common.selfplay",
-        "baselines.common.demonstrations", "baselines.common.plots"),
+        "baselines.common.demonstrations", "baselines.common.plots", "baselines.common.video"),
     4: ("baselines.common.learner", "baselines.common.offpolicy", "baselines.common.onpolicy"),
     5: ("baselines.common.loop", "baselines.common.venvs", "baselines.common.independent"),
     6: ("baselines.common.driver", "baselines.common.off_runner", "baselines.common.sb3_runner"),
