@@ -123,7 +123,9 @@ def render(result: dict, out: str) -> str:
              f"of every condition from state seed {result['seed']} + i), {result['date']}; "
              + ", ".join(f"{k} {v}" for k, v in result["versions"].items()) + ".", "",
              "The robustness score is the IQM over the held-out `test` split of return / healthy return (1: as "
-             "healthy); its interval is rliable's stratified bootstrap over a learner's policies (its training seeds).",
+             "healthy); its interval is rliable's stratified bootstrap over a learner's policies (its training seeds). "
+             "It is a share of the policy's own healthy return: a policy that barely walks loses little to a fault, so "
+             "read the score beside the healthy return.",
              "", *leaderboard(result), ""]
     by_learner = {}
     for r in result["policies"]:
