@@ -200,6 +200,18 @@ def _is_plain_sb3(path: str) -> bool:
     return {"policy.pth", "data"} <= names and not any(n.startswith("pz_faultyrobots/") for n in names)
 
 
+def _callable_policy(fn, env_cfg) -> CallablePolicy:
+    """``fn`` acting on the slots of ``env_cfg``'s env (its agents' observation and action sizes)."""
+    import pz_faultyrobots
+
+    env = pz_faultyrobots.make(env_cfg.env_id, **env_cfg.make_kwargs())
+    agents = env.possible_agents
+    policy = CallablePolicy(fn, agents, [env.observation_space(a).shape[0] for a in agents],
+                            [env.action_space(a).shape[0] for a in agents])
+    env.close()
+    return policy
+
+
 def load(spec: str, env_cfg=None, threads: int = 1, device: str = "cpu") -> Scored:
     """The policy ``spec`` names (module docstring), and the env it acts in: a checkpoint's own,
     else ``env_cfg`` (the env options). Raises :class:`PolicyError` in one line."""
@@ -209,13 +221,8 @@ def load(spec: str, env_cfg=None, threads: int = 1, device: str = "cpu") -> Scor
     if callable(spec):  # a Python callable handed to run() directly (the examples)
         if env_cfg is None:
             raise PolicyError("a policy callable names no env: give env_cfg (robustness.env_config)")
-        env = pz_faultyrobots.make(env_cfg.env_id, **env_cfg.make_kwargs())
-        agents = env.possible_agents
-        policy = CallablePolicy(spec, agents, [env.observation_space(a).shape[0] for a in agents],
-                                [env.action_space(a).shape[0] for a in agents])
-        env.close()
         name = getattr(spec, "__name__", type(spec).__name__)
-        return Scored(name, name, f"{name} (a Python callable)", env_cfg, policy)
+        return Scored(name, name, f"{name} (a Python callable)", env_cfg, _callable_policy(spec, env_cfg))
     if spec.startswith("pretrained:") or (spec.endswith(".zip") and ":" not in spec):
         from baselines.common.config import EnvConfig, from_dict
         from baselines.policies import load_policy
@@ -243,13 +250,7 @@ def load(spec: str, env_cfg=None, threads: int = 1, device: str = "cpu") -> Scor
     if ":" in spec:
         if env_cfg is None:
             raise PolicyError(f"policy {spec} is a callable, which names no env: give --partition/--preset")
-        fn = _callable(spec)
-        env = pz_faultyrobots.make(env_cfg.env_id, **env_cfg.make_kwargs())
-        agents = env.possible_agents
-        policy = CallablePolicy(fn, agents, [env.observation_space(a).shape[0] for a in agents],
-                                [env.action_space(a).shape[0] for a in agents])
-        env.close()
-        return Scored(spec, spec.rpartition(":")[2], spec, env_cfg, policy)
+        return Scored(spec, spec.rpartition(":")[2], spec, env_cfg, _callable_policy(_callable(spec), env_cfg))
     raise PolicyError(f"policy {spec!r}: give a checkpoint .zip, pretrained:<name>, an SB3 .zip, or "
                       "module:function / file.py:function")
 

@@ -89,16 +89,16 @@ class FaultPool:
         if not split:
             raise ValueError(f"a fault pool is 'SUITE[@VERSION]:SPLIT', e.g. 'standard:train'; got {text!r}")
         self.conditions = [c.faults for c in suite(name, version or None, split)]
+        self._parsed = [tuple(Fault.parse(f) for f in faults) for faults in self.conditions]  # parsed once
+
+    def _draw(self, copy: int, episode: int) -> int:
+        return int(np.random.default_rng([self.seed, 0x9F, copy, episode]).integers(len(self.conditions)))
 
     def condition(self, copy: int, episode: int) -> tuple[str, ...]:
         """The condition (fault strings) drawn for ``episode`` of ``copy``."""
-        rng = np.random.default_rng([self.seed, 0x9F, copy, episode])
-        return self.conditions[int(rng.integers(len(self.conditions)))]
+        return self.conditions[self._draw(copy, episode)]
 
     def schedule(self, copy: int, episode: int) -> list[str]:
         """The faults of ``copy``'s episodes ``episode`` and ``episode + 1``, each in its window."""
-        out = []
-        for e in (episode, episode + 1):
-            for text in self.condition(copy, e):
-                out.append(str(dataclasses.replace(Fault.parse(text), start_episode=e, end_episode=e + 1)))
-        return out
+        return [str(dataclasses.replace(f, start_episode=e, end_episode=e + 1))
+                for e in (episode, episode + 1) for f in self._parsed[self._draw(copy, e)]]
