@@ -368,11 +368,13 @@ def _main(argv) -> int:
     robustness.add_argument("--out", default="", help="output directory (default: runs/robustness__<time>)")
 
     marl_eval = commands.add_parser(
-        "marl-eval", parents=[common], help="export run directories and robustness.json files as marl-eval JSON",
+        "marl-eval", parents=[common], help="export runs, experiments and robustness.json files as marl-eval JSON",
         description="marl-eval's raw-data JSON (environment/task/algorithm/run_k/step_i), which BenchMARL's and "
-                    "Mava's tooling read: a run directory's evaluations, each condition its own task; a "
-                    "robustness.json's conditions as tasks.")
-    marl_eval.add_argument("sources", nargs="+", metavar="SOURCE", help="run directories and robustness.json files")
+                    "Mava's tooling read: a run directory's evaluations, each condition its own task; an "
+                    "experiment's trials (its root or its --archive), each arm its own task and each seed a run; "
+                    "a robustness.json's conditions as tasks.")
+    marl_eval.add_argument("sources", nargs="+", metavar="SOURCE",
+                           help="run directories, experiment roots or archives (.tar.gz), robustness.json files")
     marl_eval.add_argument("--out", required=True, help="the JSON file to write")
 
     args = parser.parse_args(argv)

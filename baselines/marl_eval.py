@@ -11,6 +11,12 @@ Protocol for Cooperative MARL"), which BenchMARL and Mava's tooling read, takes 
   task is the partition and preset, and each evaluation condition other than the faults in force
   its own task (``4x2_PAPER_R2`` and ``4x2_PAPER_R2__dead(leg_1)``); the algorithm is the run's
   learner, the run its seed;
+* an experiment (``python -m baselines experiment``): its root directory or its ``--archive``
+  (``.tar.gz``, checked and unpacked into a scratch folder as ``experiment --archive`` reads it).
+  Every finished trial is a run directory as above, its task named after the arm it belongs to:
+  the faults it trains with as given (steps included), and for a trial that continues another
+  one's checkpoint, the parent's faults and that checkpoint (``4x2_PAPER_R2__healthy``,
+  ``4x2_PAPER_R2__step=400000:dead(leg_1) from healthy step_400000``); seeds are the runs;
 * a ``robustness.json``: one task per condition of the suite (and ``healthy``), the learner
   labels as algorithms, each policy a run, its returns as ``absolute_metrics`` (and a single
   ``step_0`` at step 0, since the benchmark scores one final policy).
@@ -33,11 +39,13 @@ def _run_task(config: dict) -> tuple[str, str]:
     return ENVIRONMENT.get(env.get("env_id", ""), env.get("env_id", "env")), "_".join(p for p in parts if p) or "default"
 
 
-def from_run(run_dir: str, out: dict) -> None:
-    """Add run directory ``run_dir``'s evaluations to the marl-eval dict ``out``."""
+def from_run(run_dir: str, out: dict, arm: str = "") -> None:
+    """Add run directory ``run_dir``'s evaluations to the marl-eval dict ``out`` (``arm``, an
+    experiment trial's arm, added to its task names)."""
     with open(os.path.join(run_dir, "config.json")) as f:
         config = json.load(f)
     environment, task = _run_task(config)
+    task = f"{task}__{arm}" if arm else task
     algo = config.get("algo", "unknown")
     seed = config.get("RunConfig", {}).get("seed", 0)
     with open(os.path.join(run_dir, "evaluations.csv"), newline="") as f:
@@ -61,6 +69,45 @@ def from_run(run_dir: str, out: dict) -> None:
         runs[run_name] = run
 
 
+def trial_arm(trial: dict) -> str:
+    """The arm of an experiment trial (its ``trial.json``'s ``trial``): its faults as given, or
+    ``healthy``; a continued trial adds its parent's faults and the checkpoint it starts from; a
+    repaired one says so."""
+    arm = "+".join(trial.get("faults") or []) or "healthy"
+    if trial.get("parent"):
+        arm += f" from {'+'.join(trial.get('parent_faults') or []) or 'healthy'} {trial['parent_checkpoint']}"
+    if trial.get("repair"):
+        arm += " repaired"
+    return arm
+
+
+def from_experiment(root: str, out: dict) -> int:
+    """Add every finished trial under experiment root ``root`` to ``out``; the number of trials."""
+    trials = os.path.join(root, "trials")
+    names = sorted(n for n in os.listdir(trials) if os.path.isfile(os.path.join(trials, n, "trial.json"))) \
+        if os.path.isdir(trials) else []
+    if not names:
+        raise ValueError(f"{root} holds no finished trial (no trials/*/trial.json)")
+    for name in names:
+        with open(os.path.join(trials, name, "trial.json")) as f:
+            record = json.load(f)
+        trial = dict(record["trial"], parent_faults=record.get("parent_faults", []))
+        from_run(os.path.join(trials, name), out, arm=trial_arm(trial))
+    return len(names)
+
+
+def from_archive(path: str, out: dict) -> int:
+    """Add the trials of experiment archive ``path`` to ``out`` (the archive checked whole and
+    unpacked into a scratch folder first, as ``experiment --archive`` does); their number."""
+    import tempfile
+
+    from baselines.experiment import read_archive
+
+    with tempfile.TemporaryDirectory(prefix="marl_eval_") as root:
+        read_archive(path, root)
+        return from_experiment(root, out)
+
+
 def from_robustness(path: str, out: dict) -> None:
     """Add a ``robustness.json``'s policies to ``out``: a task per condition."""
     with open(path) as f:
@@ -77,18 +124,24 @@ def from_robustness(path: str, out: dict) -> None:
 
 
 def export(sources, out_path: str) -> dict:
-    """The marl-eval dict of ``sources`` (run directories and ``robustness.json`` files), written
-    to ``out_path``."""
+    """The marl-eval dict of ``sources`` (run directories, experiment roots and archives, and
+    ``robustness.json`` files), written to ``out_path``."""
     out: dict = {}
     for source in sources:
-        if os.path.isdir(source):
-            if not os.path.isfile(os.path.join(source, "evaluations.csv")):
-                raise ValueError(f"{source} is not a run directory (no evaluations.csv)")
+        if os.path.isdir(source) and os.path.isfile(os.path.join(source, "evaluations.csv")):
             from_run(source, out)
+        elif os.path.isdir(source) and os.path.isdir(os.path.join(source, "trials")):
+            from_experiment(source, out)
+        elif os.path.isdir(source):
+            raise ValueError(f"{source} is neither a run directory (no evaluations.csv) nor an experiment root "
+                             "(no trials/)")
+        elif source.endswith(".tar.gz") and os.path.isfile(source):
+            from_archive(source, out)
         elif source.endswith(".json") and os.path.isfile(source):
             from_robustness(source, out)
         else:
-            raise ValueError(f"{source}: give run directories or robustness.json files")
+            raise ValueError(f"{source}: give run directories, experiment roots or archives (.tar.gz), or "
+                             "robustness.json files")
     check(out)
     with open(out_path + ".tmp", "w") as f:
         json.dump(out, f, indent=1)

@@ -23,7 +23,7 @@ REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 #: layer -> the modules in it (``DESIGN.md`` §7)
 LAYERS = {
-    1: ("baselines", "baselines.common", "baselines.common.config", "baselines.common.checkpoint", "baselines.marl_eval",
+    1: ("baselines", "baselines.common", "baselines.common.config", "baselines.common.checkpoint",
         "baselines.common.run", "baselines.common.zoo", "baselines.common.faultspec"),
     2: ("baselines.common.nets", "baselines.common.buffers", "baselines.common.basis", "baselines.common.mixers",
         "baselines.common.rollout", "baselines.stats", "baselines.claims", "baselines.counterfactual"),
@@ -35,7 +35,8 @@ LAYERS = {
     7: ("baselines.maddpg", "baselines.mqf", "baselines.maac", "baselines.mappo", "baselines.happo",
         "baselines.hatrpo", "baselines.ppo", "baselines.a2c"),
     8: ("baselines.__main__", "baselines.experiment", "baselines.report", "baselines.tournament",
-        "baselines.pretrained", "baselines.policies", "baselines.robustness", "baselines.robustness_render"),
+        "baselines.pretrained", "baselines.policies", "baselines.robustness", "baselines.robustness_render",
+        "baselines.marl_eval"),
 }
 LAYER_NAMES = {1: "formats and configs", 2: "building blocks", 3: "training pieces", 4: "the learner protocol",
                5: "the loop and the SB3 glue", 6: "the run driver", 7: "algorithms", 8: "commands"}

@@ -43,7 +43,17 @@ MUTATIONS_DIR = os.path.join(HERE, "mutations")
 #: what a worker's scratch tree holds (the package, the baselines, the tests and what they read)
 TREE = ("pz_faultyrobots", "baselines", "tests", "benchmarks", "examples", "docs", "setup.cfg", "pyproject.toml",
         "README.md", "Makefile", "CHANGELOG.md")
-IGNORE = shutil.ignore_patterns("__pycache__", "*.pyc", "archives", "runs", "*.egg-info")
+_IGNORE = shutil.ignore_patterns("__pycache__", "*.pyc", "runs", "*.egg-info")
+#: the committed archives a mutant's tests read (the others are large, and no mutant's test needs them)
+TEST_ARCHIVES = ("experiments_maddpg_600k.tar.gz",)
+
+
+def IGNORE(folder: str, names: list[str]) -> set[str]:
+    """What the scratch tree leaves out: caches, runs, and the archives no test reads."""
+    ignored = set(_IGNORE(folder, names))
+    if os.path.basename(folder) == "archives":
+        ignored |= {n for n in names if n not in TEST_ARCHIVES}
+    return ignored
 
 
 @dataclasses.dataclass(frozen=True)

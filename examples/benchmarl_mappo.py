@@ -21,6 +21,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from _tiny import add_tiny, parse  # --tiny: the example's run of seconds (examples/_tiny.py)
+
 
 COPIES = 4  # env copies collecting each batch (--copies)
 BATCH_EPISODES = 5  # episodes of every copy per batch (--batch-episodes)
@@ -43,6 +45,7 @@ def build_parser() -> argparse.ArgumentParser:
                              "--copies 1 --batch-episodes 2 --frames 400 is a run of seconds)")
     parser.add_argument("--robustness", default=None, metavar="DIR",
                         help="score the trained policy on the robustness suite's test split, into DIR")
+    add_tiny(parser, frames=2000, episodes=1)
     return parser
 
 
@@ -77,7 +80,7 @@ def evaluate(policy, task_name: str, faults, episodes: int, seed: int) -> float:
 
 
 def main(argv=None) -> dict:
-    args = build_parser().parse_args(argv)
+    args = parse(build_parser(), argv)
     assert set(ANT_TASKS) == {t for t in DEFAULT_CONFIGS if "ANT" in t}, "ANT_TASKS is out of date"
     episode_steps = DEFAULT_CONFIGS[args.task]["max_cycles"]
     if args.copies < 1 or args.batch_episodes < 1:

@@ -20,6 +20,8 @@ import csv
 import os
 import time
 
+from _tiny import add_tiny, parse  # --tiny: the example's run of seconds (examples/_tiny.py)
+
 import numpy as np
 
 import pz_faultyrobots
@@ -100,12 +102,13 @@ def new_run_dir(root: str, name: str) -> str:
 def main(argv=None) -> str:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                      formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    parser.add_argument("--fault", default=None, help="fault in one-line form (default: leg_1 dies halfway)")
+    parser.add_argument("--fault", default=None, help="fault in one-line form (none: leg_1 dies halfway through --steps)")
     parser.add_argument("--steps", type=int, default=1000, help="episode length in env steps")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the networks, the envs and the faults")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the env (both runs start from its state)")
     parser.add_argument("--partition", default="4x2", help="the ant's agent partition")
     parser.add_argument("--out", default="runs", help="parent folder of the run directory")
-    args = parser.parse_args(argv)
+    add_tiny(parser, steps=60)
+    args = parse(parser, argv)
     if args.steps < 4:
         parser.error("--steps must be at least 4")
     fault = Fault.parse(args.fault) if args.fault else Fault("leg_1", "dead", start_step=args.steps // 2)

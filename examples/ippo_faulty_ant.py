@@ -19,6 +19,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from _tiny import add_tiny, parse  # --tiny: the example's run of seconds (examples/_tiny.py)
+
 
 def build_parser() -> argparse.ArgumentParser:
     """The command line (argparse only: ``--help`` answers before the heavy imports)."""
@@ -35,6 +37,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--clip", type=float, default=0.2, help="PPO's clip range")
     parser.add_argument("--seed", type=int, default=0, help="seed of the networks, the envs and the faults")
     parser.add_argument("--fault-at", type=float, default=0.5, help="fraction of training after which leg_1 dies")
+    add_tiny(parser, total_steps=2048, copies=2, rollout=128, epochs=1)
     return parser
 
 
@@ -53,7 +56,7 @@ from pz_faultyrobots.faulty_ant_v0 import PAPER_R2
 
 
 def parse_args(argv=None):
-    return build_parser().parse_args(argv)
+    return parse(build_parser(), argv)
 
 
 def layer(n_in, n_out, std=np.sqrt(2)):

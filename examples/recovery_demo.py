@@ -21,6 +21,8 @@ import os
 import sys
 import time
 
+from _tiny import add_tiny, parse  # --tiny: the example's run of seconds (examples/_tiny.py)
+
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
@@ -33,7 +35,8 @@ def main(argv=None) -> dict:
     parser.add_argument("--episodes", type=int, default=20, help="episodes per condition (at least 1)")
     parser.add_argument("--seed", type=int, default=0, help="the first episode's state seed")
     parser.add_argument("--out", default="runs", help="parent folder of the run directory")
-    args = parser.parse_args(argv)
+    add_tiny(parser, episodes=4)
+    args = parse(parser, argv)
     if args.episodes < 1:
         parser.error("--episodes must be at least 1")
     from baselines import robustness

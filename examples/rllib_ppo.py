@@ -24,6 +24,8 @@ from __future__ import annotations
 
 import argparse
 
+from _tiny import add_tiny, parse  # --tiny: the example's run of seconds (examples/_tiny.py)
+
 import pz_faultyrobots
 from pz_faultyrobots.faulty_ant_v0 import PAPER_R2
 
@@ -79,7 +81,8 @@ def main(argv=None) -> dict:
     parser.add_argument("--policies", default="shared", choices=["shared", "per-agent"], help="one policy for all agents or one per agent")
     parser.add_argument("--iterations", type=int, default=10, help="training iterations (batches)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the networks, the envs and the faults")
-    args = parser.parse_args(argv)
+    add_tiny(parser, iterations=2)
+    args = parse(parser, argv)
     if args.iterations < 1:
         parser.error("--iterations must be at least 1")
     import ray

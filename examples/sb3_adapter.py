@@ -18,6 +18,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from _tiny import add_tiny, parse  # --tiny: the example's run of seconds (examples/_tiny.py)
+
 
 def build_parser() -> argparse.ArgumentParser:
     """The command line (argparse only: ``--help`` answers before the heavy imports)."""
@@ -27,6 +29,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--copies", type=int, default=4, help="env copies stepped side by side")
     parser.add_argument("--games", type=int, default=10, help="games per pairing")
     parser.add_argument("--seed", type=int, default=0, help="seed of the networks, the envs and the faults")
+    add_tiny(parser, steps=512, copies=2, games=2)
     return parser
 
 
@@ -80,7 +83,7 @@ def play(model, games: int, seed: int) -> dict:
 
 
 def main(argv=None) -> dict:
-    args = build_parser().parse_args(argv)
+    args = parse(build_parser(), argv)
 
     # `others` as a factory: each copy's scripted players read that copy's positions.
     venv = VecMonitor(PettingZooVecEnv([make_env] * args.copies, agents=BLUE, others=scripted_purple,

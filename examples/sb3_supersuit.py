@@ -26,6 +26,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from _tiny import add_tiny, parse  # --tiny: the example's run of seconds (examples/_tiny.py)
+
 
 def build_parser() -> argparse.ArgumentParser:
     """The command line (argparse only: ``--help`` answers before the heavy imports)."""
@@ -35,6 +37,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--copies", type=int, default=4, help="env copies stepped side by side")
     parser.add_argument("--episodes", type=int, default=5, help="evaluation episodes per condition")
     parser.add_argument("--seed", type=int, default=0, help="seed of the networks, the envs and the faults")
+    add_tiny(parser, steps=1600, copies=2, episodes=1)
     return parser
 
 
@@ -107,7 +110,7 @@ def evaluate(model, faults, episodes: int, seed: int) -> float:
 
 
 def main(argv=None) -> dict:
-    args = build_parser().parse_args(argv)
+    args = parse(build_parser(), argv)
     episode_steps = PAPER_R2["max_cycles"]
     # PPO collects N_STEPS steps of every slot per rollout (two whole episodes) and trains whole
     # rollouts: round the budget up to whole rollouts so the fault lands exactly halfway

@@ -16,6 +16,8 @@ import argparse
 import os
 import time
 
+from _tiny import add_tiny, parse  # --tiny: the example's run of seconds (examples/_tiny.py)
+
 import pz_faultyrobots
 from pz_faultyrobots.soccer.scripted import GoalkeeperHeuristic, RandomPlayer, StrikerHeuristic
 
@@ -49,11 +51,12 @@ def main(argv=None) -> dict:
     parser.add_argument("--blue", choices=TEAM_KINDS, default="scripted", help="blue's team")
     parser.add_argument("--purple", choices=TEAM_KINDS, default="scripted", help="purple's team")
     parser.add_argument("--steps", type=int, default=300, help="match length in decisions of 0.1 s")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the networks, the envs and the faults")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the env and of the random players")
     parser.add_argument("--camera", choices=("broadcast", "top"), default="broadcast", help="the video's camera")
     parser.add_argument("--size", type=int, nargs=2, default=(480, 360), metavar=("WIDTH", "HEIGHT"))
     parser.add_argument("--out", default="runs", help="parent folder of the outputs")
-    args = parser.parse_args(argv)
+    add_tiny(parser, steps=12, size=(96, 72))
+    args = parse(parser, argv)
     if args.steps < 1:
         parser.error("--steps must be >= 1")
     faults = [

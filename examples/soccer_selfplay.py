@@ -22,6 +22,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from _tiny import add_tiny, parse  # --tiny: the example's run of seconds (examples/_tiny.py)
+
 
 def build_parser() -> argparse.ArgumentParser:
     """The command line (argparse only: ``--help`` answers before the heavy imports)."""
@@ -32,6 +34,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--seed", type=int, default=0, help="seed of the networks, the envs and the faults")
     parser.add_argument("--out", default="runs", help="parent folder of the outputs")
     parser.add_argument("--no-video", action="store_true", help="no match videos")
+    add_tiny(parser, steps=2048, games=1, no_video=True)
     return parser
 
 
@@ -48,7 +51,7 @@ from baselines.tournament import run_tournament
 
 
 def main(argv=None) -> dict:
-    args = build_parser().parse_args(argv)
+    args = parse(build_parser(), argv)
 
     env = EnvConfig(env_id="soccer_twos-v0", n_envs=8, agent_indicator=True, env_kwargs={
         "obs_type": "vector", "reward_mode": "team", "max_cycles": 400,

@@ -26,6 +26,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from _tiny import add_tiny, parse  # --tiny: the example's run of seconds (examples/_tiny.py)
+
 
 def build_parser() -> argparse.ArgumentParser:
     """The command line (argparse only: ``--help`` answers before the heavy imports)."""
@@ -37,6 +39,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--seed", type=int, default=0, help="seed of the networks, the envs and the faults")
     parser.add_argument("--robustness", default=None, metavar="DIR",
                         help="score the trained policy on the robustness suite's test split, into DIR")
+    add_tiny(parser, frames=2000, episodes=1)
     return parser
 
 
@@ -126,7 +129,7 @@ def _last_fifth_mean(values: list) -> float:
 
 
 def main(argv=None) -> dict:
-    args = build_parser().parse_args(argv)
+    args = parse(build_parser(), argv)
     batches = -(-args.frames // FRAMES_PER_BATCH)  # whole rollouts
     if args.frames < 1:
         build_parser().error("--frames must be positive")

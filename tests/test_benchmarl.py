@@ -73,7 +73,7 @@ def test_mappo_trains_on_two_groups_and_on_discrete_actions(name, tmp_path):
 
 def test_the_example_trains_mappo_with_a_leg_dying_halfway(tmp_path, capsys):
     # one batch of 4 copies x 5 episodes: leg_1 dies from each copy's episode 3 on
-    result = benchmarl_mappo.main(["--frames", "2000", "--out", str(tmp_path), "--episodes", "1",
+    result = benchmarl_mappo.main(["--tiny", "--out", str(tmp_path),  # 2000 frames, 1 episode
                                    "--robustness", str(tmp_path / "robustness")])
     assert result["fault"] == "dead(leg_1, start_episode=3)"
     assert result["frames"] == 2000 and result["iterations"] == 1

@@ -41,7 +41,7 @@ def test_gait_needs_own_joint_readings():
 
 
 def test_demo_writes_plot_csv_summary_and_never_overwrites(tmp_path, capsys):
-    first = faulty_ant_demo.main(["--steps", "60", "--out", str(tmp_path)])
+    first = faulty_ant_demo.main(["--tiny", "--out", str(tmp_path)])  # 60 steps
     second = faulty_ant_demo.main(["--steps", "60", "--out", str(tmp_path), "--fault", "weak(leg_2, start_step=20)"])
     assert first != second
     for png in (first, second):
@@ -59,7 +59,7 @@ def test_recovery_demo_shows_the_malfunction_and_the_recovery(tmp_path, capsys):
     """`make demo`'s second step: the pretrained policy healthy, with the leg dead, and adapted."""
     import recovery_demo
 
-    result = recovery_demo.main(["--episodes", "4", "--out", str(tmp_path)])
+    result = recovery_demo.main(["--tiny", "--out", str(tmp_path)])  # 4 episodes
     healthy, broken, adapted = (np.mean(r) for r in result["returns"].values())
     assert broken < healthy and adapted > broken  # deterministic episodes on fixed seeds
     out = capsys.readouterr().out

@@ -27,7 +27,7 @@ def test_gae_bootstraps_truncation_and_stops_at_episode_ends():
 
 
 def test_trains_through_the_fault(capsys):
-    returns = ippo_faulty_ant.main(["--total-steps", "2048", "--copies", "2", "--rollout", "128", "--epochs", "1"])
+    returns = ippo_faulty_ant.main(["--tiny"])  # 2048 steps, 2 copies
     out = capsys.readouterr().out
     assert "leg_1 dead from now on" in out and "update 8/8" in out
     assert returns and all(np.isfinite(returns))

@@ -76,3 +76,66 @@ def test_a_robustness_file_exports_a_task_per_condition(tmp_path):
 def test_the_structure_check_refuses_what_marl_eval_would(bad, match):
     with pytest.raises(ValueError, match=match):
         marl_eval.check(bad)
+
+
+ARCHIVE = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "benchmarks", "archives",
+                       "experiments_maddpg_600k.tar.gz")
+
+
+def _archived_evaluations(trial: str, condition: str) -> list[dict]:
+    import io
+    import tarfile
+
+    with tarfile.open(ARCHIVE, "r:gz") as archive:
+        data = archive.extractfile(f"trials/{trial}/evaluations.csv").read().decode()
+    return [r for r in csv.DictReader(io.StringIO(data)) if r["condition"] == condition]
+
+
+def test_an_experiment_archive_exports_an_arm_per_task_and_its_root_the_same(tmp_path, capsys):
+    """The committed MADDPG malfunction archive (seed 0: healthy, both legs dead from the start, both
+    dying at 400k from the healthy checkpoint), read back from the archive's own CSVs."""
+    out = tmp_path / "experiment.json"
+    assert cli(["marl-eval", ARCHIVE, "--out", str(out)]) == 0
+    assert "1 environment(s), 9 task(s)" in capsys.readouterr().out
+    tasks = json.loads(out.read_text())["faulty_ant"]
+    arms = {  # task -> (trial directory, evaluation condition)
+        "4x2_PAPER_R2__healthy": ("maddpg_4x2_PAPER_R2_healthy_s0_d8830dad", "current"),
+        "4x2_PAPER_R2__healthy__dead(leg_1)": ("maddpg_4x2_PAPER_R2_healthy_s0_d8830dad", "dead(leg_1)"),
+        "4x2_PAPER_R2__step=0:dead(leg_2)": ("maddpg_4x2_PAPER_R2_dead-leg_2_s0_6e646dc7", "current"),
+        "4x2_PAPER_R2__step=400000:dead(leg_1) from healthy step_400000":
+            ("maddpg_4x2_PAPER_R2_cont-dead-leg_1_s0_87aae52f", "current"),
+    }
+    for task, (trial, condition) in arms.items():
+        rows = _archived_evaluations(trial, condition)
+        run = tasks[task]["maddpg"]["run_0"]
+        assert len(rows) >= 5 and [k for k in run if k.startswith("step_")] == [f"step_{i}" for i in range(len(rows))]
+        for i, row in enumerate(rows):
+            assert run[f"step_{i}"]["step_count"] == int(row["env_step"])
+            # written before evaluations.csv had its per-episode column: each step's mean as one value
+            assert "returns" not in row and run[f"step_{i}"]["episode_return"] == [float(row["mean_return"])]
+    continued = tasks["4x2_PAPER_R2__step=400000:dead(leg_1) from healthy step_400000"]["maddpg"]["run_0"]
+    assert continued["step_0"]["step_count"] > 400_000  # evaluated on the healthy run's grid after the fault
+    marl_eval.check({"faulty_ant": tasks})
+
+    import tarfile
+
+    with tarfile.open(ARCHIVE, "r:gz") as archive:
+        archive.extractall(tmp_path / "root", filter="data")
+    assert marl_eval.export([str(tmp_path / "root")], str(tmp_path / "root.json")) == {"faulty_ant": tasks}
+
+
+def test_a_trials_arm_names_its_faults_parent_and_repair():
+    assert marl_eval.trial_arm({"faults": []}) == "healthy"
+    assert marl_eval.trial_arm({"faults": ["step=0:dead(leg_1)", "step=0:weak(leg_2)"]}) == \
+        "step=0:dead(leg_1)+step=0:weak(leg_2)"
+    assert marl_eval.trial_arm({"faults": ["step=0:dead(leg_3)"], "parent": "p", "parent_checkpoint": "final",
+                                "parent_faults": ["dead(leg_2)"], "repair": True}) == \
+        "step=0:dead(leg_3) from dead(leg_2) final repaired"
+
+
+def test_a_folder_that_is_neither_a_run_nor_an_experiment_is_refused(tmp_path):
+    with pytest.raises(ValueError, match="neither a run directory .* nor an experiment root"):
+        marl_eval.export([str(tmp_path)], str(tmp_path / "x.json"))
+    (tmp_path / "trials").mkdir()
+    with pytest.raises(ValueError, match="no finished trial"):
+        marl_eval.export([str(tmp_path)], str(tmp_path / "x.json"))

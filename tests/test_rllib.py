@@ -22,7 +22,7 @@ import rllib_ppo  # noqa: E402
     ("8x1", "shared", ["shared"]),
 ])
 def test_ppo_trains_on_faulty_ant_with_the_leg_dying_halfway(partition, policies, modules):
-    result = rllib_ppo.main(["--partition", partition, "--policies", policies, "--iterations", "2"])
+    result = rllib_ppo.main(["--tiny", "--partition", partition, "--policies", policies])  # 2 iterations
     assert result["fault"] == "dead(leg_1, start_episode=9)"
     assert sorted(result["modules"]) == sorted(modules)
     steps = [h["env_steps"] for h in result["history"]]

@@ -13,7 +13,7 @@ from pz_faultyrobots.wrappers.sb3 import PettingZooVecEnv  # noqa: E402
 
 
 def test_trains_and_plays_the_scripted_team(capsys):
-    record = sb3_adapter.main(["--steps", "512", "--copies", "2", "--games", "2"])
+    record = sb3_adapter.main(["--tiny"])  # 512 steps, 2 copies, 2 games
     assert sum(record.values()) == 2
     out = capsys.readouterr().out
     assert "4 slots (2 copies x 2 blue players), 83 observation values" in out and "global state of 37" in out

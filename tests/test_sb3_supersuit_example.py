@@ -13,7 +13,7 @@ import sb3_supersuit  # noqa: E402
 def test_trains_through_supersuit_and_the_leg_dies_halfway(capsys):
     # 2 copies x 8 episodes of 100 steps: the env's schedule kills leg_1 from each copy's 5th
     # training episode on, so exactly half of every copy's episodes are faulty
-    result = sb3_supersuit.main(["--steps", "1600", "--copies", "2", "--episodes", "1"])  # 4 rollouts
+    result = sb3_supersuit.main(["--tiny"])  # 1600 steps, 2 copies: 4 rollouts
     assert result["train_episodes"] == {"healthy": 2 * 4, "faulty": 2 * 4}
     assert result["fault"] == "dead(leg_1, start_episode=5)"
     for key in ("train_before_fault", "train_after_fault", "eval_healthy", "eval_faulty"):

@@ -8,7 +8,7 @@ import soccer_match  # noqa: E402
 
 
 def test_match_writes_video_and_score(tmp_path, capsys):
-    first = soccer_match.main(["--steps", "12", "--size", "96", "72", "--out", str(tmp_path)])
+    first = soccer_match.main(["--tiny", "--out", str(tmp_path)])  # 12 steps, 96x72
     second = soccer_match.main(["--steps", "12", "--size", "96", "72", "--out", str(tmp_path),
                                 "--blue", "random", "--purple", "scripted-dead", "--camera", "top"])
     assert first["video"] != second["video"]

@@ -8,7 +8,7 @@ import soccer_selfplay  # noqa: E402
 
 
 def test_trains_then_plays_every_pair(tmp_path, capsys):
-    summary = soccer_selfplay.main(["--steps", "2048", "--games", "1", "--out", str(tmp_path), "--no-video"])
+    summary = soccer_selfplay.main(["--tiny", "--out", str(tmp_path)])  # 2048 steps, 1 game, no video
     teams = [row["team"] for row in summary["standings"]]
     assert {"random", "scripted"} < set(teams) and len(teams) == 3
     assert all(row["games"] == 4 for row in summary["standings"])  # 1 game per side against each other team

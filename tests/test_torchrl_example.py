@@ -21,7 +21,7 @@ import torchrl_mappo  # noqa: E402
 def test_trains_with_one_group_per_kind_and_the_leg_dies_halfway(partition, groups, capsys, tmp_path):
     # two rollouts of 10 episodes: leg_1 dies from the env's episode 11 on (episode 0 is the
     # collector's first reset), so the training episodes split 10 healthy, 10 faulty
-    result = torchrl_mappo.main(["--partition", partition, "--frames", "2000", "--episodes", "1",
+    result = torchrl_mappo.main(["--tiny", "--partition", partition,  # 2000 frames, 1 episode
                                  "--robustness", str(tmp_path / "robustness")])
     assert result["groups"] == groups
     assert result["frames"] == 2000

@@ -26,6 +26,9 @@ SCORE = t("test_score_is_the_iqm_of_the_test_split_by_hand")
 D = "baselines/common/driver.py"
 FP = "baselines/common/faultspec.py"
 POOL = ("tests/test_fault_pool.py::test_every_episode_runs_under_its_drawn_condition_from_its_reset",)
+ME = "baselines/marl_eval.py"
+MARL_EVAL = ("tests/test_marl_eval.py::test_an_experiment_archive_exports_an_arm_per_task_and_its_root_the_same",
+             "tests/test_marl_eval.py::test_a_trials_arm_names_its_faults_parent_and_repair")
 
 MUTATIONS = [
     Mutant("pool-window-never-moves", "robustness", D,
@@ -89,4 +92,13 @@ MUTATIONS = [
            "return {a: out[group, action_key][:, i].numpy() for group, agents in group_map.items()",
            "return {a: out[group, action_key][:, -1 - i].numpy() for group, agents in group_map.items()",
            ("tests/test_torchrl_example.py::test_a_torchrl_policy_as_a_robustness_callable_acts_as_torchrl_does",)),
+    # the marl-eval export of experiments (tests/test_marl_eval.py, against the archive's own CSVs)
+    Mutant("marl-eval-arm-without-parent", "robustness", ME,
+           "    if trial.get(\"parent\"):\n", "    if False:\n", MARL_EVAL),
+    Mutant("marl-eval-arm-without-repair", "robustness", ME,
+           "        arm += \" repaired\"", "        arm += \"\"", MARL_EVAL),
+    Mutant("marl-eval-arm-drops-the-task", "robustness", ME,
+           "    task = f\"{task}__{arm}\" if arm else task", "    task = task", MARL_EVAL),
+    Mutant("marl-eval-last-step-only", "robustness", ME,
+           "        for i, row in enumerate(evaluations):", "        for i, row in enumerate(evaluations[-1:]):", MARL_EVAL),
 ]

@@ -41,8 +41,10 @@ def write_tutorials(examples: str, folder: str) -> None:
     import ast
 
     lines = ["# Tutorials", "", "The example scripts, each runnable as it is (`python examples/NAME.py --help`); "
-             "their docstrings say what they show and how to run them.", ""]
-    for name in sorted(f for f in os.listdir(examples) if f.endswith(".py")):
+             "their docstrings say what they show and how to run them. Each takes `--tiny`, a run of seconds "
+             "through every part of it (what the tests run; options given beside it still apply), from "
+             "`examples/_tiny.py`.", ""]
+    for name in sorted(f for f in os.listdir(examples) if f.endswith(".py") and not f.startswith("_")):
         with open(os.path.join(examples, name)) as f:
             doc = ast.get_docstring(ast.parse(f.read())) or ""
         lines += [f"## `{name}`", "", doc.split("\n\n")[0].replace("\n", " ").rstrip(".") + ".", "",
