@@ -11,6 +11,7 @@ Protocol for Cooperative MARL"), which BenchMARL and Mava's tooling read, takes 
   task is the partition and preset, and each evaluation condition other than the faults in force
   its own task (``4x2_PAPER_R2`` and ``4x2_PAPER_R2__dead(leg_1)``); the algorithm is the run's
   learner, the run its seed;
+* an archive of run directories (``.tar.gz``);
 * an experiment (``python -m baselines experiment``): its root directory or its ``--archive``
   (``.tar.gz``, checked and unpacked into a scratch folder as ``experiment --archive`` reads it).
   Every finished trial is a run directory as above, its task named after the arm it belongs to:
@@ -19,7 +20,12 @@ Protocol for Cooperative MARL"), which BenchMARL and Mava's tooling read, takes 
   ``4x2_PAPER_R2__step=400000:dead(leg_1) from healthy step_400000``); seeds are the runs;
 * a ``robustness.json``: one task per condition of the suite (and ``healthy``), the learner
   labels as algorithms, each policy a run, its returns as ``absolute_metrics`` (and a single
-  ``step_0`` at step 0, since the benchmark scores one final policy).
+  ``step_0`` at step 0, since the benchmark scores one final policy);
+* a benchmark's results file (``benchmarks/results/*.json``): the learning benchmark, the healthy
+  and anchor curves, the robustness study (:func:`from_benchmark`).
+
+``benchmarks/marl_eval_exports.py`` writes every committed result this way into
+``benchmarks/results/marl_eval/``.
 """
 
 from __future__ import annotations
@@ -97,21 +103,36 @@ def from_experiment(root: str, out: dict) -> int:
 
 
 def from_archive(path: str, out: dict) -> int:
-    """Add the trials of experiment archive ``path`` to ``out`` (the archive checked whole and
-    unpacked into a scratch folder first, as ``experiment --archive`` does); their number."""
+    """Add archive ``path`` to ``out``: an experiment's ``--archive`` (its trials; the archive
+    checked whole and unpacked into a scratch folder first, as ``experiment --archive`` does), or
+    an archive of run directories (each top-level folder with an ``evaluations.csv``, its members
+    checked first by :func:`~baselines.common.run.read_tar`). The number of trials or runs."""
     import tempfile
 
+    from baselines.common.run import read_member, read_tar, write_file_inside
     from baselines.experiment import read_archive
 
-    with tempfile.TemporaryDirectory(prefix="marl_eval_") as root:
-        read_archive(path, root)
-        return from_experiment(root, out)
+    archive, files = read_tar(path, "marl-eval")
+    with archive:
+        trials = any(parts[0] == "trials" for parts in files)
+        with tempfile.TemporaryDirectory(prefix="marl_eval_") as root:
+            if trials:
+                read_archive(path, root)
+                return from_experiment(root, out)
+            runs = sorted({parts[0] for parts in files if len(parts) == 2 and parts[1] == "evaluations.csv"})
+            if not runs:
+                raise ValueError(f"{path} holds neither an experiment's trials nor run directories")
+            for parts, member in files.items():
+                if len(parts) == 2 and parts[0] in runs and parts[1] in ("config.json", "evaluations.csv"):
+                    write_file_inside(root, list(parts), read_member(archive, member))
+            for run in runs:
+                from_run(os.path.join(root, run), out)
+            return len(runs)
 
 
-def from_robustness(path: str, out: dict) -> None:
-    """Add a ``robustness.json``'s policies to ``out``: a task per condition."""
-    with open(path) as f:
-        result = json.load(f)
+def from_robustness(result: dict, out: dict) -> None:
+    """Add a ``robustness.json``'s policies (``result``, the file's content) to ``out``: a task per
+    condition."""
     for i, record in enumerate(result["policies"]):
         environment = ENVIRONMENT.get(record["env"]["env_id"], record["env"]["env_id"])
         base = "_".join(str(p) for p in (record["env"].get("partition", ""), record["env"].get("preset", "")) if p)
@@ -123,9 +144,52 @@ def from_robustness(path: str, out: dict) -> None:
                                         "absolute_metrics": {METRIC: list(returns)}}
 
 
+def _single(value: float, steps: int) -> dict:
+    return {"step_0": {"step_count": int(steps), METRIC: [float(value)]}, "absolute_metrics": {METRIC: [float(value)]}}
+
+
+def from_benchmark(result: dict, out: dict) -> None:
+    """Add a benchmark's results file (``benchmarks/results/*.json``, the file's content) to
+    ``out``: the learning benchmark (``benchmarks/learning.py``: each seed's final evaluation, the
+    mean of its episodes, as one value at the run's last step; the random policy as an algorithm),
+    the healthy and anchor curves (``benchmarks/healthy_curves.py``: every evaluation of every
+    run, each the mean of its episodes; a learner's shorter runs as ``algo@T``), and the
+    robustness study (its ``robustness.json``)."""
+    name, data = result.get("benchmark", "?"), result["data"]
+    if "robustness" in data and "policies" in data["robustness"]:
+        return from_robustness(data["robustness"], out)
+    settings = data.get("settings", {})
+    if "algos" in data:  # the learning benchmark
+        environment = ENVIRONMENT.get(settings["env"], settings["env"])
+        task = out.setdefault(environment, {}).setdefault(f"{settings['partition']}_{settings['preset']}", {})
+        for algo, entry in data["algos"].items():
+            task[algo] = {f"run_{seed}": _single(value, settings["env_steps"])
+                          for seed, value in zip(settings["seeds"], entry["eval"])}
+        random = data.get("random")
+        if random:  # one value: the mean over its episodes
+            task["random"] = {"run_0": _single(random["mean"], 0)}
+        return
+    runs = data.get("runs")
+    if isinstance(runs, list) and runs and all(isinstance(r, dict) and "grid" in r for r in runs):  # curves
+        task = {"paper_r2": "4x2_PAPER_R2", "mamujoco": "4x2_mamujoco"}[settings.get("task", "paper_r2")]
+        longest: dict[str, int] = {}
+        for r in data["runs"]:
+            longest[r["algo"]] = max(longest.get(r["algo"], 0), r["grid"]["total_steps"])
+        algos = out.setdefault("faulty_ant", {}).setdefault(task, {})
+        for r in data["runs"]:
+            total = r["grid"]["total_steps"]
+            algo = r["algo"] if total == longest[r["algo"]] else f"{r['algo']}@{total}"
+            run = {f"step_{i}": {"step_count": int(step), METRIC: [float(value)]}
+                   for i, (step, value) in enumerate(zip(r["steps"], r["returns"]))}
+            run["absolute_metrics"] = {METRIC: [float(r["returns"][-1])]}
+            algos.setdefault(algo, {})[f"run_{r['seed']}"] = run
+        return
+    raise ValueError(f"the results file of {name!r} holds no learning result marl-eval can take")
+
+
 def export(sources, out_path: str) -> dict:
-    """The marl-eval dict of ``sources`` (run directories, experiment roots and archives, and
-    ``robustness.json`` files), written to ``out_path``."""
+    """The marl-eval dict of ``sources`` (run directories, experiment roots and archives,
+    ``robustness.json`` files and benchmarks' results files), written to ``out_path``."""
     out: dict = {}
     for source in sources:
         if os.path.isdir(source) and os.path.isfile(os.path.join(source, "evaluations.csv")):
@@ -138,10 +202,17 @@ def export(sources, out_path: str) -> dict:
         elif source.endswith(".tar.gz") and os.path.isfile(source):
             from_archive(source, out)
         elif source.endswith(".json") and os.path.isfile(source):
-            from_robustness(source, out)
+            with open(source) as f:
+                result = json.load(f)
+            if "policies" in result:
+                from_robustness(result, out)
+            elif "benchmark" in result and "data" in result:
+                from_benchmark(result, out)
+            else:
+                raise ValueError(f"{source} is neither a robustness.json nor a benchmark's results file")
         else:
-            raise ValueError(f"{source}: give run directories, experiment roots or archives (.tar.gz), or "
-                             "robustness.json files")
+            raise ValueError(f"{source}: give run directories, experiment roots or archives (.tar.gz), "
+                             "robustness.json files or benchmark results files")
     check(out)
     with open(out_path + ".tmp", "w") as f:
         json.dump(out, f, indent=1)

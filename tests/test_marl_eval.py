@@ -139,3 +139,59 @@ def test_a_folder_that_is_neither_a_run_nor_an_experiment_is_refused(tmp_path):
     (tmp_path / "trials").mkdir()
     with pytest.raises(ValueError, match="no finished trial"):
         marl_eval.export([str(tmp_path)], str(tmp_path / "x.json"))
+
+
+def test_a_learning_benchmark_file_exports_each_seeds_final_evaluation():
+    result = {"benchmark": "learning", "data": {
+        "settings": {"env": "faulty_ant-v0", "partition": "8x1", "preset": "PAPER_R2", "env_steps": 200000,
+                     "seeds": [3, 4]},
+        "algos": {"happo": {"eval": [12.5, -1.0], "eval_mean": 5.75}}, "random": {"mean": 0.25, "episodes": 100}}}
+    out = {}
+    marl_eval.from_benchmark(result, out)
+    assert out == {"faulty_ant": {"8x1_PAPER_R2": {
+        "happo": {"run_3": {"step_0": {"step_count": 200000, "episode_return": [12.5]},
+                            "absolute_metrics": {"episode_return": [12.5]}},
+                  "run_4": {"step_0": {"step_count": 200000, "episode_return": [-1.0]},
+                            "absolute_metrics": {"episode_return": [-1.0]}}},
+        "random": {"run_0": {"step_0": {"step_count": 0, "episode_return": [0.25]},
+                             "absolute_metrics": {"episode_return": [0.25]}}}}}}
+
+
+def test_a_curves_file_exports_every_evaluation_and_names_shorter_runs():
+    def run(seed, total, steps, returns):
+        return {"algo": "maddpg", "seed": seed, "grid": {"total_steps": total}, "steps": steps, "returns": returns}
+
+    result = {"benchmark": "healthy_curves", "data": {"settings": {"task": "mamujoco"}, "learners": {}, "runs": [
+        run(0, 20, [10, 20], [1.0, 2.0]), run(1, 20, [10, 20], [3.0, 4.0]), run(0, 10, [5, 10], [7.0, 8.0])]}}
+    out = {}
+    marl_eval.from_benchmark(result, out)
+    algos = out["faulty_ant"]["4x2_mamujoco"]
+    assert set(algos) == {"maddpg", "maddpg@10"} and set(algos["maddpg"]) == {"run_0", "run_1"}
+    assert algos["maddpg"]["run_1"] == {"step_0": {"step_count": 10, "episode_return": [3.0]},
+                                        "step_1": {"step_count": 20, "episode_return": [4.0]},
+                                        "absolute_metrics": {"episode_return": [4.0]}}
+    assert algos["maddpg@10"]["run_0"]["step_1"] == {"step_count": 10, "episode_return": [8.0]}
+    marl_eval.check(out)
+    with pytest.raises(ValueError, match="holds no learning result"):
+        marl_eval.from_benchmark({"benchmark": "soccer_study", "data": {"runs": {"a": 1}, "learners": {}}}, {})
+
+
+def test_the_committed_exports_are_what_the_committed_results_give(tmp_path):
+    """``benchmarks/marl_eval_exports.py`` run again gives the committed files: a result that changed
+    without its export fails here."""
+    import importlib.util
+
+    repo = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    spec = importlib.util.spec_from_file_location("marl_eval_exports",
+                                                  os.path.join(repo, "benchmarks", "marl_eval_exports.py"))
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    written = module.export_all(str(tmp_path))
+    assert set(written) == set(module.SOURCES)
+    for name, path in written.items():
+        with open(os.path.join(module.OUT_DIR, f"{name}.json")) as f:
+            committed = json.load(f)
+        with open(path) as f:
+            assert json.load(f) == committed, f"benchmarks/results/marl_eval/{name}.json is stale: " \
+                                              "run python benchmarks/marl_eval_exports.py"
+        marl_eval.check(committed)

@@ -101,4 +101,12 @@ MUTATIONS = [
            "    task = f\"{task}__{arm}\" if arm else task", "    task = task", MARL_EVAL),
     Mutant("marl-eval-last-step-only", "robustness", ME,
            "        for i, row in enumerate(evaluations):", "        for i, row in enumerate(evaluations[-1:]):", MARL_EVAL),
+    Mutant("marl-eval-learning-seeds-reversed", "robustness", ME,
+           "for seed, value in zip(settings[\"seeds\"], entry[\"eval\"])}",
+           "for seed, value in zip(settings[\"seeds\"][::-1], entry[\"eval\"])}",
+           ("tests/test_marl_eval.py::test_a_learning_benchmark_file_exports_each_seeds_final_evaluation",)),
+    Mutant("marl-eval-curves-runs-merged", "robustness", ME,
+           "algo = r[\"algo\"] if total == longest[r[\"algo\"]] else f\"{r['algo']}@{total}\"",
+           "algo = r[\"algo\"]",
+           ("tests/test_marl_eval.py::test_a_curves_file_exports_every_evaluation_and_names_shorter_runs",)),
 ]
