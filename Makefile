@@ -56,7 +56,7 @@ docs: install-test
 	$(PY) docs/linkcheck.py docs/_build/html
 
 test: install-test
-	$(PY) -m pytest -n 2 -q -m "not rllib" tests
+	$(PY) -m pytest -n 2 --dist loadgroup -q -m "not rllib" tests
 
 # RLlib pins gymnasium (1.2.2 for ray 2.6x): its example's tests run in an environment of their own.
 RLLIB_VENV ?= .venv-rllib

@@ -55,7 +55,7 @@ from gymnasium.utils import seeding
 
 from pz_faultyrobots.arguments import check_int, is_int, shown
 
-__all__ = ["BATCHED", "BatchedEnv", "MAX_COPIES", "has_batched", "make_batched"]
+__all__ = ["BACKENDS", "BATCHED", "BatchedEnv", "MAX_COPIES", "WARP", "has_batched", "make_batched"]
 
 #: Most copies of one batched env (each copy of the ant holds about 1.2 MB).
 MAX_COPIES = 65536
@@ -81,17 +81,40 @@ def has_batched(env_id: str) -> bool:
     return entry is not None and importlib.util.find_spec(entry[0]) is not None
 
 
-def make_batched(env_id: str, num_envs: int = 8, threads: int = 1, **env_kwargs):
-    """``num_envs`` copies of the env registered as ``env_id``, stepped together by ``threads`` threads.
+#: The envs with a MuJoCo Warp backend (``backend="warp"``) -> the module and class.
+WARP = {
+    "faultyrobots/faulty_ant-v0": ("pz_faultyrobots.ant.warp_batched", "WarpFaultyAnt"),
+}
+BACKENDS = ("mujoco", "warp")
+
+
+def make_batched(env_id: str, num_envs: int = 8, threads: int = 1, backend: str = "mujoco", device=None,
+                 **env_kwargs):
+    """``num_envs`` copies of the env registered as ``env_id``, stepped together.
 
     ``env_kwargs`` are the env's own keyword arguments (checked as ``pz_faultyrobots.make`` checks
-    them). ``threads`` is an int in [1, 256]; more threads than copies are not used. See
-    :mod:`pz_faultyrobots.batched` for the arrays it takes and gives."""
+    them). ``backend="mujoco"`` (default): C MuJoCo, the copies stepped by ``threads`` threads (an
+    int in [1, 256]; more threads than copies are not used), NumPy arrays in and out (see
+    :mod:`pz_faultyrobots.batched`). ``backend="warp"``: MuJoCo Warp on ``device`` (``"cuda"``,
+    ``"cuda:N"`` or ``"cpu"``; default: CUDA where torch sees it), torch tensors in and out (see
+    :mod:`pz_faultyrobots.ant.warp_batched`); the faulty ant only."""
     from pz_faultyrobots.registration import full_id
 
     import importlib
 
     name = full_id(env_id)
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {', '.join(map(repr, BACKENDS))}, got {shown(backend)}")
+    if backend == "warp":
+        if name not in WARP:
+            raise ValueError(f"{name} has no MuJoCo Warp backend; backend='warp' takes: {', '.join(WARP)}")
+        if threads != 1:
+            raise ValueError("threads is the C backend's (its thread pool); backend='warp' steps every copy on its "
+                             "device in one call: leave threads at 1")
+        module, cls = WARP[name]
+        return getattr(importlib.import_module(module), cls)(num_envs=num_envs, device=device, **env_kwargs)
+    if device is not None:
+        raise ValueError("device is the warp backend's; backend='mujoco' runs on the CPU (device=None)")
     if name not in BATCHED:
         raise ValueError(f"{name} has no batched version; batched: {', '.join(BATCHED)}")
     module, cls = BATCHED[name]
@@ -115,6 +138,22 @@ def check_seeds(seed, n: int) -> list:
         return [None if s is None else int(s) for s in seeds]
     raise TypeError(f"seed must be None, an int >= 0 (copy c gets seed + c) or a list of {n} ints (one per copy), "
                     f"got {shown(seed)}")
+
+
+def check_copies(copies, n: int) -> list[int]:
+    """``copies`` (``None``: all ``n``; an int; or ints) as a list of copy indices, checked."""
+    if copies is None:
+        return list(range(n))
+    if is_int(copies):
+        copies = [copies]
+    if not isinstance(copies, (list, tuple, range, np.ndarray)):
+        raise TypeError(f"copies must be None, an int or a list of ints in [0, {n}), got {shown(copies)}")
+    out = []
+    for c in copies:
+        if not is_int(c) or not 0 <= c < n:
+            raise ValueError(f"copies must be ints in [0, {n}) (the copies of this batched env), got {shown(c)}")
+        out.append(int(c))
+    return out
 
 
 class BatchedEnv:
@@ -207,19 +246,7 @@ class BatchedEnv:
     # -- faults --------------------------------------------------------------------------------
     def _copies(self, copies) -> list[int]:
         """``copies`` (``None``: all; an int; or ints) as a list of copy indices, checked."""
-        n = self.num_envs
-        if copies is None:
-            return list(range(n))
-        if is_int(copies):
-            copies = [copies]
-        if not isinstance(copies, (list, tuple, range, np.ndarray)):
-            raise TypeError(f"copies must be None, an int or a list of ints in [0, {n}), got {shown(copies)}")
-        out = []
-        for c in copies:
-            if not is_int(c) or not 0 <= c < n:
-                raise ValueError(f"copies must be ints in [0, {n}) (the copies of this batched env), got {shown(c)}")
-            out.append(int(c))
-        return out
+        return check_copies(copies, self.num_envs)
 
     def set_faults(self, faults, copies=None) -> None:
         """Replace the fault schedule of ``copies`` (default: every copy) from the next step

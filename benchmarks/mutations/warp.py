@@ -1,0 +1,68 @@
+"""Mutants of the faulty ant's MuJoCo Warp backend (``pz_faultyrobots/ant/warp_batched.py``). Killed
+by ``tests/test_warp_backend.py`` (the C backend from the same states, FaultInjector rule by rule,
+draws and noise by their statistics, the autoreset and set_faults by hand)."""
+
+import os
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+from mutation import Mutant  # noqa: E402
+
+W = "pz_faultyrobots/ant/warp_batched.py"
+T = "tests/test_warp_backend.py"
+
+
+def t(*names):
+    return tuple(f"{T}::{n}" for n in names)
+
+
+PHYSICS = t("test_the_first_steps_from_the_same_reset_states_agree", "test_one_step_from_mid_episode_states_agrees")
+RULES = t("test_each_fault_kind_acts_as_the_fault_injector_does")
+DRAWS = t("test_random_faults_draw_at_their_probability_and_candidates_evenly")
+RESET = t("test_copies_reset_themselves_with_their_final_observation")
+SET = t("test_set_faults_redraws_the_chosen_copies_and_keeps_the_others")
+DEFAULT = t("test_ant_v5s_own_reward_and_contact_forces_agree")
+
+MUTATIONS = [
+    Mutant("warp-velocity-from-qpos", "warp", W, "self._xy = xy = self._xpos[:, self._main, :2].clone()",
+           "self._xy = xy = self._qpos[:, :2].clone()", PHYSICS),
+    Mutant("warp-one-substep", "warp", W, "            for _ in range(self._frame_skip):",
+           "            for _ in range(1):", PHYSICS),
+    Mutant("warp-ctrl-cost-of-command", "warp", W, "ctrl_cost = ctrl_weight * applied.square().sum(dim=1)",
+           "ctrl_cost = ctrl_weight * command.square().sum(dim=1)", DEFAULT),
+    Mutant("warp-unhealthy-paid", "warp", W, "healthy_reward = healthy.float() * healthy_weight",
+           "healthy_reward = finite.float() * healthy_weight", PHYSICS),
+    Mutant("warp-actions-unclipped", "warp", W, "        return torch.clamp(command, self._ctrl_low, self._ctrl_high)",
+           "        return command", DEFAULT),
+    Mutant("warp-weak-squared", "warp", W, "                    value = applied * magnitude",
+           "                    value = applied * magnitude * magnitude", RULES),
+    Mutant("warp-stuck-at-command", "warp", W,
+           "self._frozen_ctrl[:, f] = torch.where(first[:, None], self._applied, self._frozen_ctrl[:, f])",
+           "self._frozen_ctrl[:, f] = torch.where(first[:, None], command, self._frozen_ctrl[:, f])", RULES),
+    Mutant("warp-delay-off-by-one", "warp", W, "                    value = history[:, int(magnitude)]",
+           "                    value = history[:, int(magnitude) - 1]", RULES),
+    Mutant("warp-step-window-closed-at-end", "warp", W, "return self._drawn & (self._windows[:, 2] <= t) & (t < self._windows[:, 3])",
+           "return self._drawn & (self._windows[:, 2] <= t) & (t <= self._windows[:, 3])", RULES),
+    Mutant("warp-sensor-stuck-at-seen", "warp", W,
+           "self._frozen_read[:, f] = torch.where(first[:, None], readings, self._frozen_read[:, f])",
+           "self._frozen_read[:, f] = torch.where(first[:, None], seen, self._frozen_read[:, f])", RULES),
+    Mutant("warp-health-of-weak-ignored", "warp", W,
+           "factor = torch.where(acting, self._health_factor[None, :, None], torch.ones((), device=self.device))",
+           "factor = torch.where(acting, torch.zeros((), device=self.device), torch.ones((), device=self.device))", RULES),
+    Mutant("warp-probability-ignored", "warp", W, "        drawn = self._owner & happens & window",
+           "        drawn = self._owner & window", DRAWS),
+    Mutant("warp-first-candidate-only", "warp", W, "        pick = torch.minimum(pick, self._n_candidates - 1)",
+           "        pick = torch.zeros_like(pick)", DRAWS),
+    Mutant("warp-noise-unscaled", "warp", W, "                value = seen + noise * self._magnitudes[f]",
+           "                value = seen + noise", DRAWS),
+    Mutant("warp-episode-not-counted", "warp", W, "        self._episode = self._episode + rows.long()",
+           "        self._episode = self._episode + 0 * rows.long()", RESET),
+    Mutant("warp-ended-copies-keep-their-last-observation", "warp", W,
+           "observations = torch.where(done[:, None, None], new_observations, observations)",
+           "observations = torch.where(done[:, None, None], observations, observations)", RESET),
+    Mutant("warp-contact-cost-unclipped", "warp", W,
+           "clipped = torch.clamp(self._cfrc_ext, low, high) if self._needs_forces else None",
+           "clipped = self._cfrc_ext.clone() if self._needs_forces else None", DEFAULT),
+    Mutant("warp-set-faults-forgets-the-others", "warp", W,
+           "            self._restore_episode_state(kept, previous)", "            pass", SET),
+]

@@ -1,0 +1,118 @@
+"""The faulty ant on MuJoCo Warp against the C batched env on the same machine (issue 36).
+
+Contenders, each stepping faulty ant 4x2 ``PAPER_R2`` (no early termination, episodes of 200 steps,
+so every contender does the same physics) with random actions, rates in env steps of all copies
+per second (one copy's step is ``frame_skip`` = 5 physics steps):
+
+* ``c batched, k threads``: ``make_batched("faulty_ant-v0", num_envs=C, threads=k)`` on the
+  machine's CPU cores (``k`` = its cores, and 1), NumPy actions drawn beforehand;
+* ``warp, N copies``: ``make_batched(..., backend="warp", device=D, num_envs=N)``, the actions drawn
+  on the device by torch (what a policy on the device hands it), the step's result left there;
+  each timed after warm-up steps (kernel compilation, CUDA's lazy loading), synchronised at the end.
+
+Targets on one H100 (issue 36): >= 1M env steps/s at 4,096+ copies. This machine has no GPU:
+``--device cpu`` runs the same script on Warp's CPU kernels at a few copies (what the tests check
+for correctness; no CPU figure is a target). The GPU machines lent here hold PyTorch but neither
+MuJoCo nor Warp, and take at most 64 MiB of files a call: ``warp-lang`` (150 MB as a wheel) must go
+over in pieces written to the warm machine's disk call by call before the first timing.
+
+Usage: ``python benchmarks/warp_throughput.py --device cuda [--copies 1024 4096 8192] [--steps 200]``
+(writes ``benchmarks/results/warp_throughput.json``; ``--no-write`` prints only).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+import numpy as np
+
+import pz_faultyrobots
+from results import write_result
+
+KWARGS = {"partition": "4x2", "terminate_when_unhealthy": False, "max_cycles": 200}
+
+
+def env_kwargs() -> dict:
+    from pz_faultyrobots.faulty_ant_v0 import PAPER_R2
+
+    return {**PAPER_R2, **KWARGS}
+
+
+def bench_c(copies: int, threads: int, steps: int) -> float:
+    envs = pz_faultyrobots.make_batched("faulty_ant-v0", num_envs=copies, threads=threads, **env_kwargs())
+    envs.reset(seed=0)
+    actions = np.random.default_rng(0).uniform(-1, 1, (steps, copies, 4, 2)).astype(np.float32)
+    envs.step(actions[0])
+    start = time.perf_counter()
+    for a in actions:
+        envs.step(a)
+    elapsed = time.perf_counter() - start
+    envs.close()
+    return steps * copies / elapsed
+
+
+def bench_warp(copies: int, device: str, steps: int, warmup: int) -> float:
+    import torch
+
+    envs = pz_faultyrobots.make_batched("faulty_ant-v0", num_envs=copies, backend="warp", device=device,
+                                        **env_kwargs())
+    envs.reset(seed=0)
+    generator = torch.Generator(device=envs.device).manual_seed(0)
+
+    def actions():
+        return torch.rand(copies, 4, 2, generator=generator, device=envs.device) * 2 - 1
+
+    for _ in range(warmup):
+        envs.step(actions())
+    if envs.device.type == "cuda":
+        torch.cuda.synchronize()
+    start = time.perf_counter()
+    for _ in range(steps):
+        envs.step(actions())
+    if envs.device.type == "cuda":
+        torch.cuda.synchronize()
+    elapsed = time.perf_counter() - start
+    envs.close()
+    return steps * copies / elapsed
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description="MuJoCo Warp faulty ant against the C batched env (issue 36).")
+    parser.add_argument("--device", default="cuda", help="the Warp backend's device (cuda, cuda:N or cpu)")
+    parser.add_argument("--copies", type=int, nargs="+", default=[1024, 4096, 8192], help="Warp copies to time")
+    parser.add_argument("--c-copies", type=int, default=64, help="copies of the C batched env")
+    parser.add_argument("--steps", type=int, default=200, help="timed env steps per contender")
+    parser.add_argument("--warmup", type=int, default=20, help="untimed Warp steps first")
+    parser.add_argument("--no-write", action="store_true")
+    args = parser.parse_args(argv)
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    rows = {}
+    for threads in sorted({1, cores}):
+        rows[f"c batched, {args.c_copies} copies, {threads} threads"] = bench_c(args.c_copies, threads, args.steps)
+        print(f"c batched, {threads} threads: {rows[f'c batched, {args.c_copies} copies, {threads} threads']:,.0f}",
+              flush=True)
+    for copies in args.copies:
+        rate = bench_warp(copies, args.device, args.steps, args.warmup)
+        rows[f"warp {args.device}, {copies} copies"] = rate
+        print(f"warp {args.device}, {copies} copies: {rate:,.0f} env steps/s", flush=True)
+    best_c = max(v for k, v in rows.items() if k.startswith("c batched"))
+    data = {"settings": {**KWARGS, "preset": "PAPER_R2", "steps": args.steps, "warmup": args.warmup,
+                         "device": args.device, "cores": cores},
+            "unit": "env steps/s (all copies)", "rates": rows,
+            "warp_over_best_c": {k: v / best_c for k, v in rows.items() if k.startswith("warp")},
+            "target": {"env_steps_per_s": 1_000_000, "copies_at_least": 4096, "device": "one H100"}}
+    if args.device.startswith("cuda"):
+        import torch
+
+        data["gpu"] = torch.cuda.get_device_name(0)
+    for key, ratio in data["warp_over_best_c"].items():
+        print(f"{key}: {ratio:.2f}x the best C batched rate")
+    if not args.no_write:
+        print("wrote", write_result("warp_throughput", data))
+    return data
+
+
+if __name__ == "__main__":
+    main()
