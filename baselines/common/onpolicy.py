@@ -178,6 +178,11 @@ class OnPolicyLearner(Learner):
         """Actions for ``obs`` ``(copies, agents, obs_dim)``: a sample of every policy when
         ``noise > 0``, the mean or each branch's most likely choice otherwise; continuous actions
         unclipped (``env_actions`` clips them), discrete ones as branch indices."""
+        return self.act_tensor(obs, noise).cpu().numpy()
+
+    @torch.no_grad()
+    def act_tensor(self, obs, noise: float = 0.0) -> torch.Tensor:
+        """:meth:`act`, left a tensor on the learner's device (for an env on that device)."""
         dist = self.distribution(self._tensor(obs).transpose(0, 1))
         if self.continuous:
             mean, std = dist
@@ -192,7 +197,7 @@ class OnPolicyLearner(Learner):
                     flat = block.exp().reshape(-1, block.shape[-1])
                     choices.append(torch.multinomial(flat, 1, generator=self.generator).view(block.shape[:-1]))
             actions = torch.stack(choices, dim=-1).to(torch.float32)
-        return actions.transpose(0, 1).cpu().numpy()
+        return actions.transpose(0, 1)
 
     def noise(self, step: int) -> float:
         """On-policy learners explore by sampling their policies (always 1)."""
@@ -210,12 +215,32 @@ class OnPolicyLearner(Learner):
         choices = np.asarray(actions).astype(np.int64)
         return choices[..., 0] if self.scalar_choice else choices
 
+    def env_actions_tensor(self, actions: torch.Tensor) -> torch.Tensor:
+        """:meth:`env_actions` for a tensor, on its device: clipped to [-1, 1] and rescaled to the
+        env's box, or the choices."""
+        if not self.continuous:
+            choices = actions.long()
+            return choices[..., 0] if self.scalar_choice else choices
+        low = torch.as_tensor(self.spec.action_low, dtype=actions.dtype, device=actions.device)
+        high = torch.as_tensor(self.spec.action_high, dtype=actions.dtype, device=actions.device)
+        return low + (actions.clamp(-1.0, 1.0) + 1.0) * 0.5 * (high - low)
+
+    def keep_rollout_on(self, device) -> None:
+        """Keep the rollout as tensors on ``device`` (the env's): each step stays there (an empty
+        rollout only: one being filled is refused)."""
+        if self.buffer.size:
+            raise RuntimeError("the rollout holds steps: move it between updates")
+        self.buffer = RolloutStorage(self.config.n_steps, self.n_agents, self.obs_dim, self.act_dim, self.state_dim,
+                                     device=device)
+
     # -- rollout ---------------------------------------------------------------------------
     def observe(self, obs, actions, rewards, next_obs, terminated, state=None, next_state=None, ended=None) -> None:
         """Append one step of every copy (``ended``: the copies whose episode ended)."""
         if ended is None:
             raise ValueError("on-policy learners need to know which copies' episodes ended (ended=...)")
-        self.buffer.add(obs=obs, actions=actions, rewards=self.config.reward_scale * np.asarray(rewards),
+        scale = self.config.reward_scale
+        scaled = rewards * scale if isinstance(rewards, torch.Tensor) else scale * np.asarray(rewards)
+        self.buffer.add(obs=obs, actions=actions, rewards=scaled,
                         terminated=terminated, ended=ended, state=state, next_state=next_state)
 
     def updates_due(self, step: int, n_copies: int) -> int:

@@ -61,13 +61,16 @@ class RolloutStorage:
     """``n_steps`` steps of every env copy: observations ``(T, copies, agents, obs)``, actions,
     rewards ``(T, copies, agents)``, terminations and episode ends ``(T, copies)``, global states
     and next states ``(T, copies, state)``. Arrays are made at the first step (when the number
-    of copies is known)."""
+    of copies is known): NumPy arrays, or with ``device`` set float32 torch tensors on that device
+    (what a learner training on an env of the same device keeps: each step is written there, the
+    update reads it there; :meth:`state_dict` is NumPy either way, so checkpoints do not change)."""
 
     FIELDS = ("obs", "actions", "rewards", "terminated", "ended", "state", "next_state")
 
-    def __init__(self, n_steps: int, n_agents: int, obs_dim: int, act_dim: int, state_dim: int):
+    def __init__(self, n_steps: int, n_agents: int, obs_dim: int, act_dim: int, state_dim: int, device=None):
         self.n_steps, self.n_agents, self.obs_dim, self.act_dim, self.state_dim = \
             n_steps, n_agents, obs_dim, act_dim, state_dim
+        self.device = None if device is None else torch.device(device)
         self.arrays: dict[str, np.ndarray] | None = None
         self.size = 0
 
@@ -82,7 +85,10 @@ class RolloutStorage:
         shapes = {"obs": (t, copies, n, self.obs_dim), "actions": (t, copies, n, self.act_dim),
                   "rewards": (t, copies, n), "terminated": (t, copies), "ended": (t, copies),
                   "state": (t, copies, self.state_dim), "next_state": (t, copies, self.state_dim)}
-        self.arrays = {k: np.zeros(v, dtype=np.float32) for k, v in shapes.items()}
+        if self.device is None:
+            self.arrays = {k: np.zeros(v, dtype=np.float32) for k, v in shapes.items()}
+        else:
+            self.arrays = {k: torch.zeros(v, dtype=torch.float32, device=self.device) for k, v in shapes.items()}
 
     def add(self, **step) -> None:
         if self.full():
@@ -90,8 +96,12 @@ class RolloutStorage:
         copies = len(step["obs"])
         if self.arrays is None or self.arrays["obs"].shape[1] != copies:
             self._allocate(copies)
-        for key in self.FIELDS:
-            self.arrays[key][self.size] = step[key]
+        if self.device is None:
+            for key in self.FIELDS:
+                self.arrays[key][self.size] = step[key]
+        else:
+            for key in self.FIELDS:
+                self.arrays[key][self.size] = torch.as_tensor(step[key], dtype=torch.float32, device=self.device)
         self.size += 1
 
     def clear(self) -> None:
@@ -100,12 +110,15 @@ class RolloutStorage:
     def state_dict(self) -> dict:
         if self.arrays is None:
             return {"size": 0}
-        return {"size": self.size, **{k: v[:self.size].copy() for k, v in self.arrays.items()}}
+        return {"size": self.size, **{k: (v[:self.size].cpu().numpy() if self.device is not None else v[:self.size]).copy()
+                                      for k, v in self.arrays.items()}}
 
     def load_state_dict(self, state: dict) -> None:
         self.size = 0
         if state["size"]:
             self._allocate(state["obs"].shape[1])
             for key in self.FIELDS:
-                self.arrays[key][:state["size"]] = state[key]
+                value = state[key]
+                self.arrays[key][:state["size"]] = (value if self.device is None else
+                                                    torch.as_tensor(np.asarray(value), device=self.device))
             self.size = int(state["size"])

@@ -22,6 +22,8 @@ DRAWS = t("test_random_faults_draw_at_their_probability_and_candidates_evenly")
 RESET = t("test_copies_reset_themselves_with_their_final_observation")
 SET = t("test_set_faults_redraws_the_chosen_copies_and_keeps_the_others")
 DEFAULT = t("test_ant_v5s_own_reward_and_contact_forces_agree")
+DL = "baselines/common/device_loop.py"
+LOOP = ("tests/test_device_loop.py::test_the_device_loop_stores_what_the_numpy_loop_stores",)
 
 MUTATIONS = [
     Mutant("warp-velocity-from-qpos", "warp", W, "self._xy = xy = self._xpos[:, self._main, :2].clone()",
@@ -65,4 +67,21 @@ MUTATIONS = [
            "clipped = self._cfrc_ext.clone() if self._needs_forces else None", DEFAULT),
     Mutant("warp-set-faults-forgets-the-others", "warp", W,
            "            self._restore_episode_state(kept, previous)", "            pass", SET),
+    # the on-policy loop on a device (tests/test_device_loop.py: against the NumPy loop on one env)
+    Mutant("device-loop-next-state-after-reset", "warp", DL,
+           "next_state = torch.where(done[:, None], infos[\"final_info\"][\"state\"], envs.state())",
+           "next_state = envs.state()", LOOP),
+    Mutant("device-loop-returns-run-on", "warp", DL,
+           "running = torch.where(done, torch.zeros((), device=device), running)", "running = running", LOOP),
+    Mutant("device-loop-truncation-terminates", "warp", DL,
+           "terminated = (terminations.any(dim=1) & done).float()", "terminated = done.float()", LOOP),
+    Mutant("device-rollout-unscaled", "warp", "baselines/common/onpolicy.py",
+           "scaled = rewards * scale if isinstance(rewards, torch.Tensor) else scale * np.asarray(rewards)",
+           "scaled = rewards if isinstance(rewards, torch.Tensor) else scale * np.asarray(rewards)",
+           ("tests/test_device_loop.py::test_a_rollout_kept_as_tensors_gives_the_numpy_rollouts_update",)),
+    Mutant("device-env-actions-unclipped", "warp", "baselines/common/onpolicy.py",
+           "return low + (actions.clamp(-1.0, 1.0) + 1.0) * 0.5 * (high - low)",
+           "return low + (actions + 1.0) * 0.5 * (high - low)",
+           ("tests/test_device_loop.py::test_actions_for_the_env_as_tensors_equal_the_numpy_ones",)),
 ]
+
