@@ -254,8 +254,6 @@ def test_set_faults_redraws_the_chosen_copies_and_keeps_the_others():
     leg_1, leg_2 = w._candidate_act[0, 0], w._candidate_act[w._n_faults - 1, 0]
     assert torch.allclose(applied[:2][:, leg_1], torch.tensor(0.5))  # still stuck where it was
     assert (applied[2] == 0).all() and w._drawn[2].sum() == 1 and w._act_mask[2, -1].equal(leg_2)
-    with pytest.raises(ValueError, match="physical perturbations"):
-        w.set_faults(["mass(leg_1)"], copies=[0])
     with pytest.raises(ValueError, match="valid"):
         w.set_faults(["dead(leg_9)"])
     assert w.faults(0) == parse_faults(["stuck(leg_1, start_step=1)"])  # all or nothing
@@ -299,3 +297,42 @@ def test_the_throughput_benchmark_runs_on_the_cpu(monkeypatch):
                         "--no-write"])
     assert set(data["warp_over_best_c"]) == {"warp cpu, 2 copies"} and all(v > 0 for v in data["rates"].values())
     assert sys.modules.get("warp") is not None
+
+
+def test_physical_faults_match_the_c_backend_world_by_world():
+    """``mass``, ``friction`` and ``damping`` on different copies, each from a step: every world's
+    model fields equal the C copy's model (float32), the healthy world's are untouched, and the
+    trajectories agree for the first steps as the healthy ones do."""
+    n = 4
+    kw = {"partition": "4x2", **PAPER_R2}
+    c = pz_faultyrobots.make_batched("faulty_ant-v0", num_envs=n, **kw)
+    w = pz_faultyrobots.make_batched("faulty_ant-v0", num_envs=n, backend="warp", device="cpu", **kw)
+    schedules = {0: ["mass(leg_1, magnitude=3, start_step=2)", "mass(leg_1, magnitude=0.5, start_step=4)"],
+                 1: ["friction(leg_2, magnitude=0.2)"], 2: ["damping(leg_3, magnitude=5, end_step=6)"]}
+    for copy, faults in schedules.items():
+        c.set_faults(faults, copies=[copy])
+        w.set_faults(faults, copies=[copy])
+    c.reset(seed=0)
+    w.reset(seed=0)
+    qpos, qvel, _ = c_state(c)
+    w.set_physics_state(qpos, qvel, step_counts=np.zeros(n, dtype=int))
+    rng = np.random.default_rng(7)
+    fields = ("body_mass", "body_inertia", "body_subtreemass", "geom_friction", "dof_damping")
+    for step in range(10):
+        for copy in range(n):
+            model = c.env_at(copy).physics.model
+            for name in fields:
+                np.testing.assert_allclose(w._physical[name][copy].numpy(), getattr(model, name), rtol=1e-6,
+                                           atol=1e-7, err_msg=f"{name} of copy {copy} at step {step}")
+        actions = rng.uniform(-1, 1, (n, 4, 2)).astype(np.float32)
+        co, cr, _, _, ci = c.step(actions)
+        wo, wr, _, _, wi = w.step(torch.as_tensor(actions))
+        if step < 8:
+            np.testing.assert_allclose(wo.numpy(), co, atol=ATOL)
+        np.testing.assert_array_equal(wi["fault_mask"].numpy(), ci["fault_mask"])
+    healthy = c.env_at(3).physics.model
+    assert w._physical["body_mass"][0, 3] == pytest.approx(1.5 * healthy.body_mass[3], rel=1e-6)  # 3 x 0.5
+    assert not np.allclose(w._physical["geom_friction"][1].numpy(), healthy.geom_friction)
+    np.testing.assert_allclose(w._physical["dof_damping"][2].numpy(), healthy.dof_damping, rtol=1e-6)  # window over
+    mask, health = w._mask_and_health()
+    assert (health == 1).all() and mask[1].sum() == 2  # leg_2 marked, its motors healthy

@@ -23,6 +23,7 @@ RESET = t("test_copies_reset_themselves_with_their_final_observation")
 SET = t("test_set_faults_redraws_the_chosen_copies_and_keeps_the_others")
 DEFAULT = t("test_ant_v5s_own_reward_and_contact_forces_agree")
 DL = "baselines/common/device_loop.py"
+PHYS = t("test_physical_faults_match_the_c_backend_world_by_world")
 LOOP = ("tests/test_device_loop.py::test_the_device_loop_stores_what_the_numpy_loop_stores",)
 
 MUTATIONS = [
@@ -83,5 +84,21 @@ MUTATIONS = [
            "return low + (actions.clamp(-1.0, 1.0) + 1.0) * 0.5 * (high - low)",
            "return low + (actions + 1.0) * 0.5 * (high - low)",
            ("tests/test_device_loop.py::test_actions_for_the_env_as_tensors_equal_the_numpy_ones",)),
+    # physical perturbations, world by world (against the C copies' models)
+    Mutant("warp-subtree-mass-transposed", "warp", W, 'fields["body_subtreemass"].copy_(mass @ self._subtree.T)',
+           'fields["body_subtreemass"].copy_(mass @ self._subtree)', PHYS),
+    Mutant("warp-inertia-unscaled", "warp", W, 'fields["body_inertia"].copy_(healthy["body_inertia"] * body[..., None])',
+           'fields["body_inertia"].copy_(healthy["body_inertia"].expand_as(fields["body_inertia"]))', PHYS),
+    Mutant("warp-factors-do-not-compose", "warp", W,
+           "factors[part] = torch.where(on, factors[part] * self._magnitudes[f], factors[part])",
+           "factors[part] = torch.where(on, torch.full_like(factors[part], self._magnitudes[f]), factors[part])", PHYS),
+    Mutant("warp-physics-one-step-late", "warp", W,
+           "        self._apply_physics()  # every step runs this (rows may be none): the fields of the next step\n",
+           "", PHYS),
+    Mutant("warp-priority-not-raised", "warp", W,
+           "            priority[torch.as_tensor(geoms, dtype=torch.long, device=dev)] = int(mjm.geom_priority.max()) + 1",
+           "            pass", PHYS),
+    Mutant("warp-physical-health-zero", "warp", W, "1.0 if f.kind in PHYSICAL_KINDS else 0.0 for _, f in rows]",
+           "0.0 for _, f in rows]", PHYS),
 ]
 

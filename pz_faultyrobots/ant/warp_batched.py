@@ -27,9 +27,13 @@ episode (which faults hit it, which candidate) are made for every copy that rese
 each step applies the drawn faults in schedule order as masked tensor operations — the rules of
 :class:`~pz_faultyrobots.faults.FaultInjector`, kind by kind (``dead``, ``stuck``, ``weak``,
 ``noisy``, ``delay``, ``inverted`` on the control; ``sensor_noise``, ``sensor_dropout``,
-``sensor_stuck`` on the readings; the fault masks and health values). The physical
-perturbations (``mass``, ``friction``, ``damping``) are not on this backend yet: a schedule that
-holds one is refused in one line.
+``sensor_stuck`` on the readings; the fault masks and health values) and the physical
+perturbations: ``mass``, ``friction`` and ``damping`` write each world's own ``body_mass``,
+``body_inertia``, ``body_subtreemass``, ``geom_friction`` and ``dof_damping`` (MuJoCo Warp's
+per-world model fields) from the healthy values and the active factors at every step. The
+contact priority that lets a slippery foot slip is one array for all worlds: it is raised for
+every geom a target covers, which changes no healthy contact when all geoms share their contact
+parameters (the Ant's do; another model's friction faults are refused in one line).
 
 **What differs from the C backend, and why.** MuJoCo Warp computes in float32 (the C backend in
 float64) with its own solver implementation, so one step from the same state agrees within float32
@@ -58,6 +62,10 @@ from pz_faultyrobots.faults import (
     check_targets,
     parse_faults,
 )
+
+#: The model's fields the physical perturbations change, each world's own on this backend (MuJoCo
+#: Warp has no ``dof_M0``: it builds the mass matrix from the bodies' masses at every step).
+_PHYSICAL_FIELDS = ("body_mass", "body_inertia", "body_subtreemass", "geom_friction", "dof_damping")
 
 __all__ = ["WarpFaultyAnt"]
 
@@ -158,9 +166,10 @@ class WarpFaultyAnt:
         self._targets = template.injector.targets
 
         # -- the device's physics ----------------------------------------------------------------
-        with wp.ScopedDevice(self._wp_device):
-            self._model = mjw.put_model(mjm)
+        with wp.ScopedDevice(self._wp_device):  # the physical perturbations' fields are each world's own
+            self._model = mjw.put_model(mjm, batch_sizes={name: n for name in _PHYSICAL_FIELDS})
             self._data = mjw.make_data(mjm, nworld=n, nconmax=nconmax, njmax=njmax)
+        self._bind_physics(mjm)
         d = self._data
         self._qpos, self._qvel = wp.to_torch(d.qpos), wp.to_torch(d.qvel)
         self._ctrl, self._xpos = wp.to_torch(d.ctrl), wp.to_torch(d.xpos)
@@ -176,6 +185,61 @@ class WarpFaultyAnt:
         self._applied = torch.zeros(n, nu, dtype=f32, device=dev)
         self._schedules: list[tuple] = [()] * n  # each copy's schedule (host), compiled below
         self._compile(parse_faults(faults), list(range(n)))
+
+    def _bind_physics(self, mjm) -> None:
+        """The model's per-world physical fields as tensors, their healthy values, the subtree table
+        (``body_subtreemass`` = the masses of each body's subtree, as ``mj_setConst`` sums them) and
+        the contact priority that ``friction`` faults need."""
+        wp, torch, dev = self._wp, self._torch, self.device
+        m = self._model
+        self._physical = {name: wp.to_torch(getattr(m, name)) for name in _PHYSICAL_FIELDS}
+        self._healthy = {name: value[0].clone() for name, value in self._physical.items()}
+        subtree = np.zeros((mjm.nbody, mjm.nbody), dtype=np.float32)  # [b, k]: k is in b's subtree
+        for k in range(mjm.nbody):
+            b = k
+            while True:
+                subtree[b, k] = 1.0
+                if b == 0:
+                    break
+                b = int(mjm.body_parentid[b])
+        self._subtree = torch.as_tensor(subtree, device=dev)
+        # MuJoCo gives a contact the larger of its geoms' frictions; the C backend raises a faulty
+        # foot's priority so that its own friction counts. The priority is one array for every world
+        # here: it is raised for every geom a target covers, which leaves a healthy world's contacts
+        # as they were exactly when every geom has the same contact parameters (the Ant's do).
+        uniform = all(len(np.unique(np.asarray(getattr(mjm, name)).reshape(mjm.ngeom, -1), axis=0)) == 1
+                      for name in ("geom_friction", "geom_condim", "geom_solref", "geom_solimp", "geom_priority"))
+        self._friction_faults = uniform
+        if uniform:
+            geoms = np.unique(np.concatenate([t.geoms for t in self._targets.values()] + [np.zeros(0, np.intp)]))
+            priority = wp.to_torch(m.geom_priority)
+            priority[torch.as_tensor(geoms, dtype=torch.long, device=dev)] = int(mjm.geom_priority.max()) + 1
+
+    def _apply_physics(self) -> None:
+        """Each copy's physical fields for its step count now: the healthy values times the factors
+        of its active physical faults (:meth:`FaultInjector.apply_physics`'s rule)."""
+        if not self._physical_rows:
+            return
+        torch = self._torch
+        active = self._active()
+        n = self.num_envs
+        factors = {}
+        for part, size in (("body", self._healthy["body_mass"].shape[0]), ("geom", self._healthy["geom_friction"].shape[0]),
+                           ("dof", self._healthy["dof_damping"].shape[0])):
+            factors[part] = torch.ones(n, size, device=self.device)
+        for f in self._physical_rows:
+            kind = self._fault_kinds[f]
+            part = {"mass": "body", "friction": "geom", "damping": "dof"}[kind]
+            on = active[:, f, None] & self._part_mask[part][:, f]
+            factors[part] = torch.where(on, factors[part] * self._magnitudes[f], factors[part])
+        body, geom, dof = factors["body"], factors["geom"], factors["dof"]
+        fields, healthy = self._physical, self._healthy
+        mass = healthy["body_mass"] * body
+        fields["body_mass"].copy_(mass)
+        fields["body_inertia"].copy_(healthy["body_inertia"] * body[..., None])
+        fields["body_subtreemass"].copy_(mass @ self._subtree.T)
+        fields["geom_friction"].copy_(healthy["geom_friction"] * geom[..., None])
+        fields["dof_damping"].copy_(healthy["dof_damping"] * dof)
 
     @staticmethod
     def _torch_device(device):
@@ -197,10 +261,9 @@ class WarpFaultyAnt:
     def _compile(self, schedule: tuple, copies: list[int]) -> None:
         """Give ``copies`` the schedule ``schedule`` and rebuild the fault tables: the union of the
         copies' distinct schedules, each copy owning its schedule's rows (in its order)."""
-        physical = sorted({f.kind for f in schedule if f.kind in PHYSICAL_KINDS})
-        if physical:
-            raise ValueError(f"backend='warp' does not take the physical perturbations yet ({', '.join(physical)}); "
-                             "use the C backend (backend='mujoco') for them")
+        if not self._friction_faults and any(f.kind == "friction" for f in schedule):
+            raise ValueError("backend='warp' takes friction faults only on a model whose geoms share their contact "
+                             "parameters (its contact priority is every world's); use backend='mujoco' for this one")
         check_targets(schedule, self._targets)
         previous = getattr(self, "_layout", None)
         kept = self._episode_state() if previous is not None else None
@@ -223,12 +286,21 @@ class WarpFaultyAnt:
         self._n_candidates = torch.as_tensor([len(f.candidates) for _, f in rows], dtype=torch.long, device=dev)
         act = np.zeros((count, most, nu), dtype=bool)
         read = np.zeros((count, most, r), dtype=bool)
+        sizes = {"body": self._healthy["body_mass"].shape[0], "geom": self._healthy["geom_friction"].shape[0],
+                 "dof": self._healthy["dof_damping"].shape[0]}
+        parts = {part: np.zeros((count, most, size), dtype=bool) for part, size in sizes.items()}
         for i, (_, f) in enumerate(rows):
             for k, name in enumerate(f.candidates):
-                act[i, k, self._targets[name].actuators] = True
-                read[i, k, self._targets[name].readings] = True
+                target = self._targets[name]
+                act[i, k, target.actuators] = True
+                read[i, k, target.readings] = True
+                parts["body"][i, k, target.bodies] = True
+                parts["geom"][i, k, target.geoms] = True
+                parts["dof"][i, k, target.dofs] = True
         self._candidate_act = torch.as_tensor(act, device=dev)
         self._candidate_read = torch.as_tensor(read, device=dev)
+        self._candidate_part = {part: torch.as_tensor(mask, device=dev) for part, mask in parts.items()}
+        self._physical_rows = [i for i, (_, f) in enumerate(rows) if f.kind in PHYSICAL_KINDS]
         owner = np.zeros((n, count), dtype=bool)
         start = {}
         offset = 0
@@ -249,19 +321,34 @@ class WarpFaultyAnt:
         self._frozen_ctrl = torch.zeros(n, count, nu, device=dev)
         self._frozen_read = torch.zeros(n, count, r, device=dev)
         self._weak = torch.as_tensor([f.kind == "weak" for _, f in rows], dtype=torch.bool, device=dev)
-        self._health_factor = torch.as_tensor([float(f.magnitude) if f.kind == "weak" else 0.0 for _, f in rows],
+        # health: a weak motor's magnitude, 0 for the other motor and sensor kinds, 1 for the physical ones
+        self._health_factor = torch.as_tensor([float(f.magnitude) if f.kind == "weak" else
+                                               1.0 if f.kind in PHYSICAL_KINDS else 0.0 for _, f in rows],
                                               dtype=torch.float32, device=dev)
+        self._part_mask = {part: torch.zeros(n, count, size, dtype=torch.bool, device=dev)
+                           for part, size in sizes.items()}
         if kept is not None:  # the other copies keep their episode's draws, frozen values and histories
             self._restore_episode_state(kept, previous)
         if self._started:  # the running episodes of these copies are drawn again (as env.set_faults)
             chosen = torch.zeros(n, dtype=torch.bool, device=dev)
             chosen[copies] = True
             self._draw(chosen)
+        self._apply_physics_or_heal()
+
+    def _apply_physics_or_heal(self) -> None:
+        """:meth:`_apply_physics`, or every world's healthy fields when no physical fault is left."""
+        if self._physical_rows:
+            self._apply_physics()
+        else:
+            for name, value in self._physical.items():
+                value.copy_(self._healthy[name].expand_as(value))
 
     _EPISODE_FIELDS = ("_drawn", "_act_mask", "_read_mask", "_started_fault", "_frozen_ctrl", "_frozen_read")
 
     def _episode_state(self) -> dict:
-        return {name: getattr(self, name) for name in self._EPISODE_FIELDS + ("_history",)}
+        kept = {name: getattr(self, name) for name in self._EPISODE_FIELDS + ("_history",)}
+        kept.update({f"part_{part}": mask for part, mask in self._part_mask.items()})
+        return kept
 
     def _restore_episode_state(self, kept: dict, previous: dict) -> None:
         """Move each schedule's columns of ``kept`` (the tables before a recompile, laid out as
@@ -274,6 +361,8 @@ class WarpFaultyAnt:
             new = slice(new_start, new_start + len(sched))
             for name in self._EPISODE_FIELDS:
                 getattr(self, name)[:, new] = kept[name][:, old]
+            for part, mask in self._part_mask.items():
+                mask[:, new] = kept[f"part_{part}"][:, old]
         depth = min(kept["_history"].shape[1], self._history.shape[1])
         self._history[:, :depth] = kept["_history"][:, :depth]
 
@@ -294,6 +383,8 @@ class WarpFaultyAnt:
         self._drawn = torch.where(rows2, drawn, self._drawn)
         self._act_mask = torch.where(rows2[..., None], self._candidate_act[faults, pick], self._act_mask)
         self._read_mask = torch.where(rows2[..., None], self._candidate_read[faults, pick], self._read_mask)
+        for part, candidates in self._candidate_part.items():
+            self._part_mask[part] = torch.where(rows2[..., None], candidates[faults, pick], self._part_mask[part])
         self._started_fault = self._started_fault & ~rows2
 
     def _active(self):
@@ -631,3 +722,4 @@ class WarpFaultyAnt:
         self._applied = torch.where(column, torch.zeros((), device=self.device), self._applied)
         self._history = torch.where(rows[:, None, None], torch.zeros((), device=self.device), self._history)
         self._draw(rows)
+        self._apply_physics()  # every step runs this (rows may be none): the fields of the next step
