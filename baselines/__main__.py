@@ -581,6 +581,17 @@ def _train(args, fields) -> int:
     algo_cfg = _build(config_cls, args, "algo_", given)
     env_cfg, run_cfg = _build(EnvConfig, args, given=given), _build(RunConfig, args, given=given)
     selfplay = _build(SelfPlayConfig, args, given=given)
+    if env_cfg.backend == "warp":  # every copy and the learner on --device
+        from baselines.common.device_runner import check_device_run, train_on_device
+
+        try:
+            check_device_run(args.algo, env_cfg, run_cfg, selfplay)
+        except ValueError as error:
+            raise UserError(str(error)) from None
+        _check_train(args.algo, algo_cfg, env_cfg, run_cfg, selfplay, given)
+        run_dir = train_on_device(args.algo, module, algo_cfg, env_cfg, run_cfg, given=given, selfplay=selfplay)
+        print(open(os.path.join(run_dir, "summary.txt")).read(), end="")
+        return 0
     _check_train(args.algo, algo_cfg, env_cfg, run_cfg, selfplay, given)
     if args.algo in OWN_LEARNERS:  # on the shared collection loop (the others are stable-baselines3's)
         from baselines.common.off_runner import train_off_policy

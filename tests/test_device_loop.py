@@ -119,8 +119,8 @@ class TorchFace:
         out = {"_final": torch.as_tensor(infos["_final"])}
         final = infos.get("final_obs", obs)
         out["final_obs"] = torch.as_tensor(final, dtype=torch.float32)
-        state = infos["final_info"]["state"] if "final_info" in infos else self.batched.state()
-        out["final_info"] = {"state": torch.as_tensor(state, dtype=torch.float32)}
+        final_info = infos.get("final_info", {"state": self.batched.state(), "fault_mask": infos["fault_mask"]})
+        out["final_info"] = {key: torch.as_tensor(final_info[key], dtype=torch.float32) for key in ("state", "fault_mask")}
         return (torch.as_tensor(obs, dtype=torch.float32), torch.as_tensor(rewards, dtype=torch.float32),
                 torch.as_tensor(terminations), torch.as_tensor(truncations), out)
 
@@ -151,3 +151,50 @@ def test_the_device_loop_stores_what_the_numpy_loop_stores():
         np.testing.assert_allclose(device_learner.buffer.arrays[key][:11].numpy(), array[:11], atol=1e-6, err_msg=key)
     assert numpy_learner.buffer.arrays["ended"][:11].sum() == 6  # every copy's episodes ended at steps 5 and 10
     np.testing.assert_allclose(result["returns"], numpy_returns, rtol=1e-5)
+
+
+@pytest.mark.xdist_group("warp")
+def test_train_with_the_warp_backend_writes_a_run_that_evaluates(tmp_path, capsys):
+    """``train --backend warp``: the run directory of every run (episodes, evaluations under the
+    fault conditions, a checkpoint that ``evaluate`` loads), the episodes the env counted."""
+    pytest.importorskip("mujoco_warp", reason="MuJoCo Warp is not installed (pip install -e '.[warp]')")
+    import csv
+    import os
+
+    from baselines.__main__ import main as cli
+
+    assert cli(["train", "--algo", "happo", "--backend", "warp", "--device", "cpu", "--preset", "PAPER_R2",
+                "--env-kwargs", '{"partition": "4x2", "max_cycles": 20}', "--n-envs", "3", "--total-timesteps", "300",
+                "--algo-n-steps", "25", "--algo-hidden", "16,16", "--eval-episodes", "1", "--eval-faults",
+                "dead(leg_1)", "--eval-every", "150", "--faults", "dead(leg_3, start_episode=2)",
+                "--runs-dir", str(tmp_path), "--no-progress"]) == 0
+    out = capsys.readouterr().out
+    run = out.split("run: ")[1].split("\n")[0]
+    assert "gradient updates: 4" in out and "backend: MuJoCo Warp on cpu (3 copies" in out
+    with open(os.path.join(run, "episodes.csv"), newline="") as f:
+        episodes = list(csv.DictReader(f))
+    assert len(episodes) == 15 and {e["length"] for e in episodes} == {"20"}  # 300 steps / 3 copies / 20
+    assert [int(e["env_step"]) for e in episodes][:3] == [60, 60, 60]
+    assert [int(e["episode"]) for e in episodes] == list(range(1, 16))
+    assert sum(int(e["fault_active"]) for e in episodes) == 9  # each copy's episodes 2, 3 and 4
+    with open(os.path.join(run, "evaluations.csv"), newline="") as f:
+        evaluations = list(csv.DictReader(f))
+    assert {e["condition"] for e in evaluations} == {"current", "dead(leg_1)"}
+    # every 150 env steps (rollouts of 75), and the final one (which repeats the last, as in a C run)
+    assert [int(e["env_step"]) for e in evaluations] == [150, 150, 300, 300, 300, 300]
+    assert cli(["evaluate", os.path.join(run, "checkpoints", "final.zip"), "--faults", "none", "--episodes", "1"]) == 0
+    assert "[none] mean return" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("options, refused", [
+    (["--algo", "maddpg"], "--algo maddpg"),
+    (["--algo", "happo", "--trainer-faults", "step=10:dead(leg_1)"], "--trainer-faults"),
+    (["--algo", "mappo", "--fault-pool", "standard:train"], "--fault-pool"),
+    (["--algo", "happo", "--env-id", "soccer_twos-v0"], "only the faulty ant"),
+])
+def test_what_the_warp_backend_does_not_do_yet_is_one_clear_line(options, refused, capsys):
+    from baselines.__main__ import main as cli
+
+    assert cli(["train", "--backend", "warp", "--device", "cpu", "--total-timesteps", "100", *options]) != 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and refused in err[0] and "--backend warp does not take" in err[0]

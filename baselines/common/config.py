@@ -126,11 +126,16 @@ class EnvConfig:
     env_threads: int = option(1, "threads stepping the batched copies' physics (MuJoCo releases the GIL: up to one "
                               "per core)", low=1, high=256)
     agent_indicator: bool = option(False, "append a one-hot agent id to every observation")
+    backend: str = option("mujoco", "physics of the training copies: mujoco (C MuJoCo on the CPU) or warp (MuJoCo "
+                          "Warp on --device, everything on it: the faulty ant with mappo, happo or hatrpo; "
+                          "evaluations run on C MuJoCo)")
 
     def __post_init__(self):
         from pz_faultyrobots.faults import Fault
 
         validate(self)
+        if self.backend not in ("mujoco", "warp"):
+            raise ValueError(f"Unknown backend {self.backend!r}; valid: mujoco, warp")
         if not isinstance(self.env_kwargs, dict):
             raise TypeError(f"env_kwargs must be a dict, got {self.env_kwargs!r}")
         if self.preset:

@@ -31,9 +31,16 @@ def spec_of(envs):
                        action_high=tuple(map(float, space.high)))
 
 
-def run_on_device(learner, envs, total_steps: int, seed: int | None = 0, noise: float = 1.0) -> dict:
+def run_on_device(learner, envs, total_steps: int, seed: int | None = 0, noise: float = 1.0,
+                  on_rollout=None) -> dict:
     """Collect and learn for ``total_steps`` steps of every copy of ``envs``; return the episode
-    returns (in the order the episodes ended), the number of updates and of env steps."""
+    returns (in the order the episodes ended), the number of updates and of env steps.
+
+    ``on_rollout(steps, returns, lengths, faulty, losses)``, if given, is called after every
+    update and at the end, with the loop steps since the last call and, for the episodes that
+    ended in them, NumPy arrays ``(steps, copies)`` of their returns (NaN where none ended), their
+    lengths and whether a fault acted at their last step — the one read back to the host per
+    rollout — and the update's losses (``None`` at the end)."""
     if not hasattr(learner, "act_tensor"):
         raise TypeError(f"{type(learner).__name__} has no device loop: the on-policy learners (mappo, happo, "
                         "hatrpo) train on a device env")
@@ -47,9 +54,24 @@ def run_on_device(learner, envs, total_steps: int, seed: int | None = 0, noise: 
     state = envs.state()
     n = envs.num_envs
     running = torch.zeros(n, device=device)
-    ended_returns = []  # per step: the returns of the copies that ended (NaN elsewhere)
-    updates = 0
+    length = torch.zeros(n, dtype=torch.long, device=device)
     nan = torch.full((), math.nan, device=device)
+    zero = torch.zeros((), device=device)
+    chunk = {"returns": [], "lengths": [], "faulty": []}  # per step: of the copies that ended
+    all_returns = []
+    updates = 0
+
+    def flush(losses):
+        if not chunk["returns"]:
+            return
+        returns = torch.stack(chunk["returns"]).cpu().numpy()
+        all_returns.append(returns)
+        if on_rollout is not None:
+            on_rollout(len(returns), returns, torch.stack(chunk["lengths"]).cpu().numpy(),
+                       torch.stack(chunk["faulty"]).cpu().numpy(), losses)
+        for values in chunk.values():
+            values.clear()
+
     for _ in range(total_steps):
         actions = learner.act_tensor(obs, noise)
         next_obs, rewards, terminations, _, infos = envs.step(learner.env_actions_tensor(actions))
@@ -59,12 +81,19 @@ def run_on_device(learner, envs, total_steps: int, seed: int | None = 0, noise: 
         # the on-policy rollout keeps no next observation (the critic bootstraps from next_state)
         learner.observe(obs, actions, rewards, None, terminated, state, next_state, ended=done.float())
         running = running + rewards.mean(dim=1)
-        ended_returns.append(torch.where(done, running, nan))
-        running = torch.where(done, torch.zeros((), device=device), running)
+        length = length + 1
+        chunk["returns"].append(torch.where(done, running, nan))
+        chunk["lengths"].append(torch.where(done, length, torch.zeros_like(length)))
+        chunk["faulty"].append(done & (infos["final_info"]["fault_mask"] != 0).flatten(1).any(dim=1))
+        running = torch.where(done, zero, running)
+        length = torch.where(done, torch.zeros_like(length), length)
         obs, state = next_obs, envs.state()
         for _ in range(learner.updates_due(0, n)):
-            learner.update()
+            losses = learner.update()
             updates += 1
-    returns = torch.stack(ended_returns).cpu() if ended_returns else torch.zeros(0, n)
-    flat = returns.reshape(-1)
-    return {"returns": flat[~torch.isnan(flat)].tolist(), "updates": updates, "env_steps": total_steps * n}
+            flush(losses)
+    flush(None)
+    import numpy as np
+
+    flat = np.concatenate(all_returns).reshape(-1) if all_returns else np.zeros(0)
+    return {"returns": flat[~np.isnan(flat)].tolist(), "updates": updates, "env_steps": total_steps * n}

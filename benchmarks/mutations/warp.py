@@ -24,6 +24,8 @@ SET = t("test_set_faults_redraws_the_chosen_copies_and_keeps_the_others")
 DEFAULT = t("test_ant_v5s_own_reward_and_contact_forces_agree")
 DL = "baselines/common/device_loop.py"
 PHYS = t("test_physical_faults_match_the_c_backend_world_by_world")
+DR = "baselines/common/device_runner.py"
+RUN = ("tests/test_device_loop.py::test_train_with_the_warp_backend_writes_a_run_that_evaluates",)
 LOOP = ("tests/test_device_loop.py::test_the_device_loop_stores_what_the_numpy_loop_stores",)
 
 MUTATIONS = [
@@ -73,7 +75,7 @@ MUTATIONS = [
            "next_state = torch.where(done[:, None], infos[\"final_info\"][\"state\"], envs.state())",
            "next_state = envs.state()", LOOP),
     Mutant("device-loop-returns-run-on", "warp", DL,
-           "running = torch.where(done, torch.zeros((), device=device), running)", "running = running", LOOP),
+           "running = torch.where(done, zero, running)", "running = running", LOOP),
     Mutant("device-loop-truncation-terminates", "warp", DL,
            "terminated = (terminations.any(dim=1) & done).float()", "terminated = done.float()", LOOP),
     Mutant("device-rollout-unscaled", "warp", "baselines/common/onpolicy.py",
@@ -100,5 +102,13 @@ MUTATIONS = [
            "            pass", PHYS),
     Mutant("warp-physical-health-zero", "warp", W, "1.0 if f.kind in PHYSICAL_KINDS else 0.0 for _, f in rows]",
            "0.0 for _, f in rows]", PHYS),
+    # the device run through the CLI (tests/test_device_loop.py: its episodes.csv by hand)
+    Mutant("device-run-episode-at-rollout-end", "warp", DR, "        for t in range(steps):\n            self.env_step += self.n_copies",
+           "        for t in range(steps):\n            self.env_step += 0", RUN),
+    Mutant("device-run-fault-of-the-new-episode", "warp", DL,
+           'chunk["faulty"].append(done & (infos["final_info"]["fault_mask"] != 0).flatten(1).any(dim=1))',
+           'chunk["faulty"].append(done & (infos["fault_mask"] != 0).flatten(1).any(dim=1))', RUN),
+    Mutant("device-run-lengths-run-on", "warp", DL,
+           "        length = torch.where(done, torch.zeros_like(length), length)\n", "", RUN),
 ]
 

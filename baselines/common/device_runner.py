@@ -1,0 +1,140 @@
+"""One training run on a device env: the faulty ant on MuJoCo Warp (``train --backend warp
+--device cuda``) with an on-policy learner (MAPPO, HAPPO, HATRPO), through the run driver.
+
+The copies and the learner share the device (:func:`~baselines.common.device_loop.run_on_device`:
+no host synchronisation per step); the run driver keeps what every run keeps — the run
+directory, ``config.json``, ``episodes.csv`` (written once per rollout, from the one read-back of
+that rollout's ended episodes), TensorBoard scalars, periodic and final evaluations under the
+fault conditions (on C MuJoCo copies: the policy is the same network), checkpoints and
+``summary.txt``. What this path does not do yet is refused before anything is built, in one line:
+trainer faults, fault-aware training (``--fault-pool``), self-play, resuming, worker processes,
+agent indicators, and the other learners.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from baselines.common.checkpoint import write_checkpoint
+from baselines.common.config import configure_torch, resolve_device
+from baselines.common.driver import RunDriver, global_rng_state
+from baselines.common.device_loop import run_on_device, spec_of
+
+#: the learners that train on a device env
+DEVICE_LEARNERS = ("mappo", "happo", "hatrpo")
+
+
+class _Layout:
+    def __init__(self, agents):
+        self.agents = list(agents)
+
+
+class _DeviceVenv:
+    """What the run driver reads of a VecEnv, for a batched device env."""
+
+    def __init__(self, envs):
+        self.envs = envs
+        self.layout = _Layout(envs.possible_agents)
+        self.n_copies, self.n_agents = envs.num_envs, len(envs.possible_agents)
+
+
+class DeviceRunDriver(RunDriver):
+    """The run driver of a device run: accounts whole rollouts (:meth:`on_rollout`) instead of
+    single steps; checkpoints hold no env resume state (such a run does not resume yet)."""
+
+    def start(self, checkpointer) -> None:
+        self.checkpointer = checkpointer
+        self._start_time = time.time()
+        self._next_eval = self._next_after(self.run_cfg.eval_every)
+        self._next_checkpoint = self._next_after(self.run_cfg.checkpoint_every)
+
+    def on_rollout(self, steps: int, returns, lengths, faulty, losses) -> None:
+        """Account ``steps`` loop steps of every copy and the episodes that ended in them."""
+        self.stepped = True
+        for t in range(steps):
+            self.env_step += self.n_copies
+            self.slot_step += self.n_copies * self.n_agents
+            for c in np.flatnonzero(~np.isnan(returns[t])).tolist():
+                self.episode += 1
+                row = dict(env_step=self.env_step, slot_step=self.slot_step, episode=self.episode, copy=c,
+                           length=int(lengths[t, c]), fault_active=int(faulty[t, c]), trainer_faults="",
+                           time=round(time.time() - self._start_time, 3), **{"return": float(returns[t, c])})
+                self.episodes_csv.write(**row)
+                self.writer.add_scalar("charts/episodic_return", row["return"], self.env_step)
+                self.writer.add_scalar("charts/episodic_length", row["length"], self.env_step)
+                self._recent.append(row["return"])
+        self.writer.add_scalar("charts/SPS", self.sps, self.env_step)
+        for key, value in (losses or {}).items():
+            self.writer.add_scalar(key, float(value), self.env_step)
+        if self._next_eval is not None and self.env_step >= self._next_eval:
+            self.run_evaluation()
+            self._next_eval = self._next_after(self.run_cfg.eval_every)
+        if self._next_checkpoint is not None and self.env_step >= self._next_checkpoint:
+            self.checkpoint(f"step_{self.env_step}")
+            self._next_checkpoint = self._next_after(self.run_cfg.checkpoint_every)
+
+    def checkpoint(self, name: str) -> str:
+        import os
+
+        envs = self.venv.envs
+        meta = {"algo": self.algo, "configs": self.configs, "agents": self.agents, "counters": self.counters,
+                "spaces": {"agents": list(self.agents), "obs_shape": [int(envs.obs_size)],
+                           "action_shape": [int(envs.act_size)]}}
+        resume = {"global": global_rng_state(), "learner": {}, "envs": []}
+        path = write_checkpoint(os.path.join(self.run_dir, "checkpoints", f"{name}.zip"), self.checkpointer.save,
+                                meta, resume)
+        self.checkpointed = True
+        return path
+
+
+def check_device_run(algo_name: str, env_cfg, run_cfg, selfplay=None) -> None:
+    """Refuse, in one line, what a device run does not do (module docstring)."""
+    reasons = []
+    if algo_name not in DEVICE_LEARNERS:
+        reasons.append(f"--algo {algo_name} (the device path trains {', '.join(DEVICE_LEARNERS)})")
+    if "faulty_ant" not in env_cfg.env_id:
+        reasons.append(f"{env_cfg.env_id} (only the faulty ant has a MuJoCo Warp backend)")
+    for given, what in ((run_cfg.trainer_faults, "--trainer-faults"), (run_cfg.fault_pool, "--fault-pool"),
+                        (run_cfg.resume, "--resume"), (env_cfg.processes, "--processes"),
+                        (env_cfg.agent_indicator, "--agent-indicator"),
+                        (selfplay is not None and selfplay.self_play, "--self-play"),
+                        (env_cfg.env_threads != 1, "--env-threads")):
+        if given:
+            reasons.append(what)
+    if reasons:
+        raise ValueError(f"--backend warp does not take {'; '.join(reasons)} yet; leave them out or use "
+                         "--backend mujoco")
+
+
+def train_on_device(algo_name: str, module, algo_cfg, env_cfg, run_cfg, given=None, selfplay=None) -> str:
+    """Train ``module``'s on-policy learner on the faulty ant's MuJoCo Warp copies on
+    ``run_cfg.device``; return the run directory."""
+    import pz_faultyrobots
+    from baselines.common.off_runner import LearnerCheckpointer
+
+    check_device_run(algo_name, env_cfg, run_cfg, selfplay)
+    configure_torch(run_cfg.torch_threads)
+    device = resolve_device(run_cfg.device)
+    envs = pz_faultyrobots.make_batched(env_cfg.env_id, num_envs=env_cfg.n_envs, backend="warp", device=str(device),
+                                        **env_cfg.make_kwargs())
+    try:
+        cls = {"mappo": "MAPPO", "happo": "HAPPO", "hatrpo": "HATRPO"}[algo_name]
+        learner = getattr(module, cls)(algo_cfg, spec_of(envs), seed=run_cfg.seed, device=str(device))
+        loop_steps = -(-run_cfg.total_timesteps // envs.num_envs)
+        driver = DeviceRunDriver(algo_name, [algo_cfg, env_cfg, run_cfg], env_cfg, run_cfg, _DeviceVenv(envs),
+                                 loop_steps * envs.num_envs)
+        driver.notes.append(f"backend: MuJoCo Warp on {device} ({envs.num_envs} copies; evaluations on C MuJoCo)")
+    except BaseException:
+        envs.close()
+        raise
+    try:
+        driver.start(LearnerCheckpointer(learner, run_cfg.save_buffer))
+        run_on_device(learner, envs, loop_steps, seed=run_cfg.seed, on_rollout=driver.on_rollout)
+        return driver.finish(updates=learner.updates)
+    except BaseException as error:
+        driver.fail(error)
+        raise
+    finally:
+        envs.close()
