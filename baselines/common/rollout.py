@@ -110,8 +110,10 @@ class RolloutStorage:
     def state_dict(self) -> dict:
         if self.arrays is None:
             return {"size": 0}
-        return {"size": self.size, **{k: (v[:self.size].cpu().numpy() if self.device is not None else v[:self.size]).copy()
-                                      for k, v in self.arrays.items()}}
+        def host(value):  # NumPy either way (a CPU tensor's .numpy() shares its memory: copied below)
+            return value[:self.size].cpu().numpy() if self.device is not None else value[:self.size]
+
+        return {"size": self.size, **{k: host(v).copy() for k, v in self.arrays.items()}}
 
     def load_state_dict(self, state: dict) -> None:
         self.size = 0
