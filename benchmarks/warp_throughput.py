@@ -10,7 +10,11 @@ per second (one copy's step is ``frame_skip`` = 5 physics steps):
   on the device by torch (what a policy on the device hands it), the step's result left there;
   each timed after warm-up steps (kernel compilation, CUDA's lazy loading), synchronised at the end.
 
-Targets on one H100 (issue 36): >= 1M env steps/s at 4,096+ copies. This machine has no GPU:
+* ``happo on warp``: HAPPO training on the Warp copies (``run_on_device``), env steps/s over whole
+  rollouts, updates included.
+
+Targets on one H100 (issue 36): >= 1M env steps/s at 4,096+ copies; HAPPO training >= 100k env
+steps/s. This machine has no GPU:
 ``--device cpu`` runs the same script on Warp's CPU kernels at a few copies (what the tests check
 for correctness; no CPU figure is a target). The GPU machines lent here hold PyTorch but neither
 MuJoCo nor Warp, and take at most 64 MiB of files a call: ``warp-lang`` (150 MB as a wheel) must go
@@ -78,6 +82,31 @@ def bench_warp(copies: int, device: str, steps: int, warmup: int) -> float:
     return steps * copies / elapsed
 
 
+def bench_train(copies: int, device: str, rollouts: int, n_steps: int) -> float:
+    """HAPPO training on the Warp copies (``run_on_device``: acting, storing, GAE and updates on the
+    device), env steps of all copies per second over ``rollouts`` rollouts of ``n_steps``, after one
+    untimed rollout."""
+    import torch
+
+    from baselines.common.config import HAPPOConfig
+    from baselines.common.device_loop import run_on_device, spec_of
+    from baselines.happo import HAPPO
+
+    envs = pz_faultyrobots.make_batched("faulty_ant-v0", num_envs=copies, backend="warp", device=device,
+                                        **env_kwargs())
+    learner = HAPPO(HAPPOConfig(n_steps=n_steps), spec_of(envs), seed=0, device=str(envs.device))
+    run_on_device(learner, envs, n_steps, seed=0)  # warm-up: kernels, allocations
+    if envs.device.type == "cuda":
+        torch.cuda.synchronize()
+    start = time.perf_counter()
+    run_on_device(learner, envs, rollouts * n_steps, seed=1)
+    if envs.device.type == "cuda":
+        torch.cuda.synchronize()
+    elapsed = time.perf_counter() - start
+    envs.close()
+    return rollouts * n_steps * copies / elapsed
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description="MuJoCo Warp faulty ant against the C batched env (issue 36).")
     parser.add_argument("--device", default="cuda", help="the Warp backend's device (cuda, cuda:N or cpu)")
@@ -85,6 +114,10 @@ def main(argv=None):
     parser.add_argument("--c-copies", type=int, default=64, help="copies of the C batched env")
     parser.add_argument("--steps", type=int, default=200, help="timed env steps per contender")
     parser.add_argument("--warmup", type=int, default=20, help="untimed Warp steps first")
+    parser.add_argument("--train-copies", type=int, nargs="*", default=[4096],
+                        help="copies of the HAPPO training runs to time (none: no training timed)")
+    parser.add_argument("--train-rollouts", type=int, default=2, help="timed HAPPO rollouts")
+    parser.add_argument("--n-steps", type=int, default=200, help="HAPPO's rollout length (HARL's episode_length)")
     parser.add_argument("--no-write", action="store_true")
     args = parser.parse_args(argv)
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
@@ -97,12 +130,19 @@ def main(argv=None):
         rate = bench_warp(copies, args.device, args.steps, args.warmup)
         rows[f"warp {args.device}, {copies} copies"] = rate
         print(f"warp {args.device}, {copies} copies: {rate:,.0f} env steps/s", flush=True)
+    training = {}
+    for copies in args.train_copies:
+        rate = bench_train(copies, args.device, args.train_rollouts, args.n_steps)
+        training[f"happo on warp {args.device}, {copies} copies"] = rate
+        print(f"happo training, warp {args.device}, {copies} copies: {rate:,.0f} env steps/s", flush=True)
     best_c = max(v for k, v in rows.items() if k.startswith("c batched"))
     data = {"settings": {**KWARGS, "preset": "PAPER_R2", "steps": args.steps, "warmup": args.warmup,
                          "device": args.device, "cores": cores},
-            "unit": "env steps/s (all copies)", "rates": rows,
+            "unit": "env steps/s (all copies)", "rates": rows, "training": training,
+            "training_settings": {"algo": "happo", "n_steps": args.n_steps, "rollouts": args.train_rollouts},
             "warp_over_best_c": {k: v / best_c for k, v in rows.items() if k.startswith("warp")},
-            "target": {"env_steps_per_s": 1_000_000, "copies_at_least": 4096, "device": "one H100"}}
+            "target": {"env_steps_per_s": 1_000_000, "copies_at_least": 4096, "happo_training_env_steps_per_s": 100_000,
+                       "device": "one H100"}}
     if args.device.startswith("cuda"):
         import torch
 

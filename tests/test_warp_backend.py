@@ -294,8 +294,9 @@ def test_the_throughput_benchmark_runs_on_the_cpu(monkeypatch):
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     data = module.main(["--device", "cpu", "--copies", "2", "--c-copies", "2", "--steps", "2", "--warmup", "1",
-                        "--no-write"])
+                        "--train-copies", "2", "--train-rollouts", "1", "--n-steps", "3", "--no-write"])
     assert set(data["warp_over_best_c"]) == {"warp cpu, 2 copies"} and all(v > 0 for v in data["rates"].values())
+    assert list(data["training"]) == ["happo on warp cpu, 2 copies"] and data["training"]["happo on warp cpu, 2 copies"] > 0
     assert sys.modules.get("warp") is not None
 
 
