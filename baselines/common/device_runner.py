@@ -68,12 +68,7 @@ class DeviceRunDriver(RunDriver):
         self.writer.add_scalar("charts/SPS", self.sps, self.env_step)
         for key, value in (losses or {}).items():
             self.writer.add_scalar(key, float(value), self.env_step)
-        if self._next_eval is not None and self.env_step >= self._next_eval:
-            self.run_evaluation()
-            self._next_eval = self._next_after(self.run_cfg.eval_every)
-        if self._next_checkpoint is not None and self.env_step >= self._next_checkpoint:
-            self.checkpoint(f"step_{self.env_step}")
-            self._next_checkpoint = self._next_after(self.run_cfg.checkpoint_every)
+        self._evaluate_and_checkpoint_due()
 
     def checkpoint(self, name: str) -> str:
         import os

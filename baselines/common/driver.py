@@ -271,18 +271,22 @@ class RunDriver:
         self._fire_due()
         for hook in self.step_hooks:
             hook()
-        if self._next_eval is not None and self.env_step >= self._next_eval:
-            self.run_evaluation()
-            self._next_eval = self._next_after(self.run_cfg.eval_every)
-        if self._next_checkpoint is not None and self.env_step >= self._next_checkpoint:
-            self.checkpoint(f"step_{self.env_step}")
-            self._next_checkpoint = self._next_after(self.run_cfg.checkpoint_every)
+        self._evaluate_and_checkpoint_due()
         if self._bar is not None:
             self._bar.n = min(self.env_step - self.start_env_step, self.planned)
             recent = np.mean(self._recent) if self._recent else float("nan")
             self._bar.set_postfix_str(f"env steps/s {self.sps:,.0f}  return {recent:.3f}  ep {self.episode}",
                                       refresh=False)
             self._bar.update(0)
+
+    def _evaluate_and_checkpoint_due(self) -> None:
+        """The periodic evaluation and checkpoint, when this env step reached them."""
+        if self._next_eval is not None and self.env_step >= self._next_eval:
+            self.run_evaluation()
+            self._next_eval = self._next_after(self.run_cfg.eval_every)
+        if self._next_checkpoint is not None and self.env_step >= self._next_checkpoint:
+            self.checkpoint(f"step_{self.env_step}")
+            self._next_checkpoint = self._next_after(self.run_cfg.checkpoint_every)
 
     @property
     def sps(self) -> float:
