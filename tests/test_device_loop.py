@@ -167,6 +167,7 @@ def test_train_with_the_warp_backend_writes_a_run_that_evaluates(tmp_path, capsy
                 "--env-kwargs", '{"partition": "4x2", "max_cycles": 20}', "--n-envs", "3", "--total-timesteps", "300",
                 "--algo-n-steps", "25", "--algo-hidden", "16,16", "--eval-episodes", "1", "--eval-faults",
                 "dead(leg_1)", "--eval-every", "150", "--faults", "dead(leg_3, start_episode=2)",
+                "--trainer-faults", "step=150:weak(leg_2)", "--trainer-faults", "episode=9:dead(leg_4)",
                 "--runs-dir", str(tmp_path), "--no-progress"]) == 0
     out = capsys.readouterr().out
     run = out.split("run: ")[1].split("\n")[0]
@@ -177,6 +178,15 @@ def test_train_with_the_warp_backend_writes_a_run_that_evaluates(tmp_path, capsy
     assert [int(e["env_step"]) for e in episodes][:3] == [60, 60, 60]
     assert [int(e["episode"]) for e in episodes] == list(range(1, 16))
     assert sum(int(e["fault_active"]) for e in episodes) == 9  # each copy's episodes 2, 3 and 4
+    # step=150 fires at its env step (loop step 50); episode=9 at the read-back of the rollout in
+    # which the 9th episode ended (loop steps 51-75: the episodes ending at loop step 60)
+    with open(os.path.join(run, "trainer_faults.csv"), newline="") as f:
+        fired = [(int(r["env_step"]), r["fault"]) for r in csv.DictReader(f)]
+    assert fired == [(150, "step=150:weak(leg_2, magnitude=0.5)"), (225, "episode=9:dead(leg_4)")]
+    tagged = {int(e["env_step"]): e["trainer_faults"] for e in episodes}
+    assert tagged[120] == "" and tagged[180] == "step=150:weak(leg_2, magnitude=0.5)"
+    assert tagged[240] == "step=150:weak(leg_2, magnitude=0.5)|episode=9:dead(leg_4)"
+    assert "trainer faults fired: step=150:weak(leg_2, magnitude=0.5) (env step 150, episode 3)" in out  # episodes counted per rollout
     with open(os.path.join(run, "evaluations.csv"), newline="") as f:
         evaluations = list(csv.DictReader(f))
     assert {e["condition"] for e in evaluations} == {"current", "dead(leg_1)"}
@@ -188,7 +198,7 @@ def test_train_with_the_warp_backend_writes_a_run_that_evaluates(tmp_path, capsy
 
 @pytest.mark.parametrize("options, refused", [
     (["--algo", "maddpg"], "--algo maddpg"),
-    (["--algo", "happo", "--trainer-faults", "step=10:dead(leg_1)"], "--trainer-faults"),
+    (["--algo", "happo", "--agent-indicator"], "--agent-indicator"),
     (["--algo", "mappo", "--fault-pool", "standard:train"], "--fault-pool"),
     (["--algo", "happo", "--env-id", "soccer_twos-v0"], "only the faulty ant"),
 ])

@@ -32,7 +32,7 @@ def spec_of(envs):
 
 
 def run_on_device(learner, envs, total_steps: int, seed: int | None = 0, noise: float = 1.0,
-                  on_rollout=None) -> dict:
+                  on_rollout=None, on_step=None) -> dict:
     """Collect and learn for ``total_steps`` steps of every copy of ``envs``; return the episode
     returns (in the order the episodes ended), the number of updates and of env steps.
 
@@ -40,7 +40,8 @@ def run_on_device(learner, envs, total_steps: int, seed: int | None = 0, noise: 
     update and at the end, with the loop steps since the last call and, for the episodes that
     ended in them, NumPy arrays ``(steps, copies)`` of their returns (NaN where none ended), their
     lengths and whether a fault acted at their last step — the one read back to the host per
-    rollout — and the update's losses (``None`` at the end)."""
+    rollout — and the update's losses (``None`` at the end). ``on_step()``, if given, is called
+    after every step (host work only: the run driver's step counters and trainer faults)."""
     if not hasattr(learner, "act_tensor"):
         raise TypeError(f"{type(learner).__name__} has no device loop: the on-policy learners (mappo, happo, "
                         "hatrpo) train on a device env")
@@ -88,6 +89,8 @@ def run_on_device(learner, envs, total_steps: int, seed: int | None = 0, noise: 
         running = torch.where(done, zero, running)
         length = torch.where(done, torch.zeros_like(length), length)
         obs, state = next_obs, envs.state()
+        if on_step is not None:
+            on_step()
         for _ in range(learner.updates_due(0, n)):
             losses = learner.update()
             updates += 1

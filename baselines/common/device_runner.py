@@ -6,9 +6,11 @@ no host synchronisation per step); the run driver keeps what every run keeps —
 directory, ``config.json``, ``episodes.csv`` (written once per rollout, from the one read-back of
 that rollout's ended episodes), TensorBoard scalars, periodic and final evaluations under the
 fault conditions (on C MuJoCo copies: the policy is the same network), checkpoints and
-``summary.txt``. What this path does not do yet is refused before anything is built, in one line:
-trainer faults, fault-aware training (``--fault-pool``), self-play, resuming, worker processes,
-agent indicators, and the other learners.
+``summary.txt``. Trainer faults fire as in a C run: a ``step=`` trigger at its env step, an
+``episode=`` trigger at the end of the rollout in which its episode came (episodes are counted on
+the host once per rollout). What this path does not do yet is refused before anything is built,
+in one line: fault-aware training (``--fault-pool``), self-play, resuming, worker processes, agent
+indicators, and the other learners.
 """
 
 from __future__ import annotations
@@ -32,12 +34,18 @@ class _Layout:
 
 
 class _DeviceVenv:
-    """What the run driver reads of a VecEnv, for a batched device env."""
+    """What the run driver reads of a VecEnv, for a batched device env (its faults set on every
+    copy at once)."""
 
     def __init__(self, envs):
         self.envs = envs
         self.layout = _Layout(envs.possible_agents)
         self.n_copies, self.n_agents = envs.num_envs, len(envs.possible_agents)
+
+    def env_method(self, name: str, *args, indices=None):
+        if name != "set_faults" or indices is not None:
+            raise NotImplementedError(f"a device run calls set_faults on every copy, not {name}")
+        self.envs.set_faults(*args)
 
 
 class DeviceRunDriver(RunDriver):
@@ -46,25 +54,38 @@ class DeviceRunDriver(RunDriver):
 
     def start(self, checkpointer) -> None:
         self.checkpointer = checkpointer
+        self._fire_due()
         self._start_time = time.time()
         self._next_eval = self._next_after(self.run_cfg.eval_every)
         self._next_checkpoint = self._next_after(self.run_cfg.checkpoint_every)
+        self._accounted = self.env_step  # the env steps whose episodes are in episodes.csv
+
+    def on_device_step(self) -> None:
+        """One loop step of every copy: the counters, and the trainer faults due at this env step
+        (an ``episode=`` trigger counts the episodes read back so far: it fires at the end of
+        the rollout in which its episode came)."""
+        self.stepped = True
+        self.env_step += self.n_copies
+        self.slot_step += self.n_copies * self.n_agents
+        self._fire_due()
 
     def on_rollout(self, steps: int, returns, lengths, faulty, losses) -> None:
-        """Account ``steps`` loop steps of every copy and the episodes that ended in them."""
-        self.stepped = True
+        """Write the episodes that ended in the last ``steps`` loop steps; log, evaluate and
+        checkpoint what is due."""
         for t in range(steps):
-            self.env_step += self.n_copies
-            self.slot_step += self.n_copies * self.n_agents
+            env_step = self._accounted + (t + 1) * self.n_copies
+            trainer_faults = "|".join(str(f) for f, at, _ in self.fired if at <= env_step)
             for c in np.flatnonzero(~np.isnan(returns[t])).tolist():
                 self.episode += 1
-                row = dict(env_step=self.env_step, slot_step=self.slot_step, episode=self.episode, copy=c,
-                           length=int(lengths[t, c]), fault_active=int(faulty[t, c]), trainer_faults="",
+                row = dict(env_step=env_step, slot_step=env_step * self.n_agents, episode=self.episode, copy=c,
+                           length=int(lengths[t, c]), fault_active=int(faulty[t, c]), trainer_faults=trainer_faults,
                            time=round(time.time() - self._start_time, 3), **{"return": float(returns[t, c])})
                 self.episodes_csv.write(**row)
-                self.writer.add_scalar("charts/episodic_return", row["return"], self.env_step)
-                self.writer.add_scalar("charts/episodic_length", row["length"], self.env_step)
+                self.writer.add_scalar("charts/episodic_return", row["return"], env_step)
+                self.writer.add_scalar("charts/episodic_length", row["length"], env_step)
                 self._recent.append(row["return"])
+        self._accounted += steps * self.n_copies
+        self._fire_due()  # episode triggers
         self.writer.add_scalar("charts/SPS", self.sps, self.env_step)
         for key, value in (losses or {}).items():
             self.writer.add_scalar(key, float(value), self.env_step)
@@ -91,7 +112,7 @@ def check_device_run(algo_name: str, env_cfg, run_cfg, selfplay=None) -> None:
         reasons.append(f"--algo {algo_name} (the device path trains {', '.join(DEVICE_LEARNERS)})")
     if "faulty_ant" not in env_cfg.env_id:
         reasons.append(f"{env_cfg.env_id} (only the faulty ant has a MuJoCo Warp backend)")
-    for given, what in ((run_cfg.trainer_faults, "--trainer-faults"), (run_cfg.fault_pool, "--fault-pool"),
+    for given, what in ((run_cfg.fault_pool, "--fault-pool"),
                         (run_cfg.resume, "--resume"), (env_cfg.processes, "--processes"),
                         (env_cfg.agent_indicator, "--agent-indicator"),
                         (selfplay is not None and selfplay.self_play, "--self-play"),
@@ -126,7 +147,8 @@ def train_on_device(algo_name: str, module, algo_cfg, env_cfg, run_cfg, given=No
         raise
     try:
         driver.start(LearnerCheckpointer(learner, run_cfg.save_buffer))
-        run_on_device(learner, envs, loop_steps, seed=run_cfg.seed, on_rollout=driver.on_rollout)
+        run_on_device(learner, envs, loop_steps, seed=run_cfg.seed, on_rollout=driver.on_rollout,
+                      on_step=driver.on_device_step)
         return driver.finish(updates=learner.updates)
     except BaseException as error:
         driver.fail(error)
