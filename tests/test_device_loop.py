@@ -60,8 +60,10 @@ def test_a_rollout_on_a_device_saves_and_loads_as_numpy():
     other.keep_rollout_on("cpu")
     other.buffer.load_state_dict(state)
     assert torch.equal(other.buffer.arrays["obs"][:3], learner.buffer.arrays["obs"][:3])
-    with pytest.raises(RuntimeError, match="holds steps"):
-        learner.keep_rollout_on("cpu")
+    plain = happo.HAPPO(HAPPOConfig(n_steps=5, hidden="8"), SPEC, seed=0)  # a resumed run's NumPy rollout moves
+    plain.buffer.load_state_dict(state)
+    plain.keep_rollout_on("cpu")
+    assert plain.buffer.size == 3 and torch.equal(plain.buffer.arrays["obs"][:3], learner.buffer.arrays["obs"][:3])
 
 
 @pytest.mark.parametrize("cls, config", CASES[:1], ids=["mappo"])
@@ -208,3 +210,36 @@ def test_what_the_warp_backend_does_not_do_yet_is_one_clear_line(options, refuse
     assert cli(["train", "--backend", "warp", "--device", "cpu", "--total-timesteps", "100", *options]) != 0
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and refused in err[0] and "--backend warp does not take" in err[0]
+
+
+@pytest.mark.xdist_group("warp")
+def test_a_device_run_resumes_its_learner_counters_and_streams(tmp_path, capsys):
+    """``--resume`` of a device run: the learner as saved, the counters going on, the copies'
+    episode counts and the device generator restored, so two resumptions of one checkpoint are the
+    same run."""
+    pytest.importorskip("mujoco_warp", reason="MuJoCo Warp is not installed (pip install -e '.[warp]')")
+    import csv
+    import os
+
+    from baselines.__main__ import main as cli
+
+    common = ["--backend", "warp", "--device", "cpu", "--no-progress", "--eval-episodes", "1",
+              "--runs-dir", str(tmp_path)]
+    assert cli(["train", "--algo", "mappo", "--preset", "PAPER_R2", "--env-kwargs", '{"partition": "4x2", "max_cycles": 10}',
+                "--n-envs", "2", "--total-timesteps", "60", "--algo-n-steps", "10", "--algo-hidden", "8", *common]) == 0
+    first = capsys.readouterr().out.split("run: ")[1].split("\n")[0]
+    checkpoint = os.path.join(first, "checkpoints", "final.zip")
+    runs = []
+    for name in ("again_a", "again_b"):
+        assert cli(["train", "--algo", "mappo", "--resume", checkpoint, "--total-timesteps", "40",
+                    "--run-name", name, *common]) == 0
+        out = capsys.readouterr().out
+        assert "env steps: 100 (this run: 40" in out and "random streams start" not in out
+        with open(os.path.join(tmp_path, name, "episodes.csv"), newline="") as f:
+            runs.append([(r["env_step"], r["episode"], r["copy"], r["return"]) for r in csv.DictReader(f)])
+    assert runs[0] == runs[1] and runs[0][0][:2] == ("80", "7")  # episodes 7 and 8 (6 before), at env step 80
+    from baselines import mappo as module
+
+    saved = module.load_learner(checkpoint)
+    resumed = module.load_learner(os.path.join(tmp_path, "again_a", "checkpoints", "final.zip"))
+    assert saved.updates == 3 and resumed.updates == 5

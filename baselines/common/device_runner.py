@@ -8,9 +8,11 @@ that rollout's ended episodes), TensorBoard scalars, periodic and final evaluati
 fault conditions (on C MuJoCo copies: the policy is the same network), checkpoints and
 ``summary.txt``. Trainer faults fire as in a C run: a ``step=`` trigger at its env step, an
 ``episode=`` trigger at the end of the rollout in which its episode came (episodes are counted on
-the host once per rollout). What this path does not do yet is refused before anything is built,
-in one line: fault-aware training (``--fault-pool``), self-play, resuming, worker processes, agent
-indicators, and the other learners.
+the host once per rollout). ``--resume`` continues a checkpoint of a device run (the learner, its
+rollout, the device generator and the copies' episode counts: the episodes running at the
+checkpoint start over, as in a C run) or of a C run (its copies' streams then start anew). What
+this path does not do yet is refused before anything is built, in one line: fault-aware training
+(``--fault-pool``), self-play, worker processes, agent indicators, and the other learners.
 """
 
 from __future__ import annotations
@@ -53,7 +55,23 @@ class DeviceRunDriver(RunDriver):
     single steps; checkpoints hold no env resume state (such a run does not resume yet)."""
 
     def start(self, checkpointer) -> None:
+        from baselines.common.checkpoint import read_resume
+        from baselines.common.driver import set_global_rng_state
+
         self.checkpointer = checkpointer
+        #: the seed of the copies' first reset: the run's, or none where a device run's streams are restored
+        self.reset_seed = self.run_cfg.seed
+        resume = read_resume(self.resumed) if self.resumed else {}
+        if resume:
+            set_global_rng_state(resume["global"])
+            checkpointer.set_rng_state(resume.get("learner", {}))
+            states = resume.get("envs") or []
+            if states and isinstance(states[0], dict) and states[0].get("backend") == "warp":
+                self.venv.envs.set_resume_state(states[0])
+                self.reset_seed = None
+            else:  # a C run continued on the device: the copies' streams start from the run's seed
+                self.notes.append("resumed from a C MuJoCo run: the device copies' random streams start from the "
+                                  "run's seed")
         self._fire_due()
         self._start_time = time.time()
         self._next_eval = self._next_after(self.run_cfg.eval_every)
@@ -98,7 +116,8 @@ class DeviceRunDriver(RunDriver):
         meta = {"algo": self.algo, "configs": self.configs, "agents": self.agents, "counters": self.counters,
                 "spaces": {"agents": list(self.agents), "obs_shape": [int(envs.obs_size)],
                            "action_shape": [int(envs.act_size)]}}
-        resume = {"global": global_rng_state(), "learner": {}, "envs": []}
+        resume = {"global": global_rng_state(), "learner": self.checkpointer.rng_state(),
+                  "envs": [envs.get_resume_state()]}
         path = write_checkpoint(os.path.join(self.run_dir, "checkpoints", f"{name}.zip"), self.checkpointer.save,
                                 meta, resume)
         self.checkpointed = True
@@ -112,8 +131,7 @@ def check_device_run(algo_name: str, env_cfg, run_cfg, selfplay=None) -> None:
         reasons.append(f"--algo {algo_name} (the device path trains {', '.join(DEVICE_LEARNERS)})")
     if "faulty_ant" not in env_cfg.env_id:
         reasons.append(f"{env_cfg.env_id} (only the faulty ant has a MuJoCo Warp backend)")
-    for given, what in ((run_cfg.fault_pool, "--fault-pool"),
-                        (run_cfg.resume, "--resume"), (env_cfg.processes, "--processes"),
+    for given, what in ((run_cfg.fault_pool, "--fault-pool"), (env_cfg.processes, "--processes"),
                         (env_cfg.agent_indicator, "--agent-indicator"),
                         (selfplay is not None and selfplay.self_play, "--self-play"),
                         (env_cfg.env_threads != 1, "--env-threads")):
@@ -130,24 +148,41 @@ def train_on_device(algo_name: str, module, algo_cfg, env_cfg, run_cfg, given=No
     import pz_faultyrobots
     from baselines.common.off_runner import LearnerCheckpointer
 
+    from baselines.common.checkpoint import CheckpointError, resume
+
     check_device_run(algo_name, env_cfg, run_cfg, selfplay)
+    meta = None
+    if run_cfg.resume:
+        (algo_cfg, env_cfg, run_cfg), meta = resume(algo_name, [algo_cfg, env_cfg, run_cfg], given)
+        check_device_run(algo_name, env_cfg, run_cfg, selfplay)
     configure_torch(run_cfg.torch_threads)
     device = resolve_device(run_cfg.device)
     envs = pz_faultyrobots.make_batched(env_cfg.env_id, num_envs=env_cfg.n_envs, backend="warp", device=str(device),
                                         **env_cfg.make_kwargs())
     try:
-        cls = {"mappo": "MAPPO", "happo": "HAPPO", "hatrpo": "HATRPO"}[algo_name]
-        learner = getattr(module, cls)(algo_cfg, spec_of(envs), seed=run_cfg.seed, device=str(device))
+        if meta is not None:
+            saved = meta.get("spaces") or {}
+            mine = {"agents": list(envs.possible_agents), "obs_shape": [int(envs.obs_size)],
+                    "action_shape": [int(envs.act_size)]}
+            differ = [k for k in mine if saved.get(k) is not None and list(saved[k]) != mine[k]]
+            if differ:
+                raise CheckpointError(f"checkpoint {run_cfg.resume} does not fit this env: " + "; ".join(
+                    f"{k} {saved[k]} in the checkpoint, {mine[k]} here" for k in differ))
+            learner = module.load_learner(run_cfg.resume, device=str(device))
+            learner.apply_config(algo_cfg)
+        else:
+            cls = {"mappo": "MAPPO", "happo": "HAPPO", "hatrpo": "HATRPO"}[algo_name]
+            learner = getattr(module, cls)(algo_cfg, spec_of(envs), seed=run_cfg.seed, device=str(device))
         loop_steps = -(-run_cfg.total_timesteps // envs.num_envs)
         driver = DeviceRunDriver(algo_name, [algo_cfg, env_cfg, run_cfg], env_cfg, run_cfg, _DeviceVenv(envs),
-                                 loop_steps * envs.num_envs)
+                                 loop_steps * envs.num_envs, resumed=run_cfg.resume)
         driver.notes.append(f"backend: MuJoCo Warp on {device} ({envs.num_envs} copies; evaluations on C MuJoCo)")
     except BaseException:
         envs.close()
         raise
     try:
         driver.start(LearnerCheckpointer(learner, run_cfg.save_buffer))
-        run_on_device(learner, envs, loop_steps, seed=run_cfg.seed, on_rollout=driver.on_rollout,
+        run_on_device(learner, envs, loop_steps, seed=driver.reset_seed, on_rollout=driver.on_rollout,
                       on_step=driver.on_device_step)
         return driver.finish(updates=learner.updates)
     except BaseException as error:

@@ -226,12 +226,12 @@ class OnPolicyLearner(Learner):
         return low + (actions.clamp(-1.0, 1.0) + 1.0) * 0.5 * (high - low)
 
     def keep_rollout_on(self, device) -> None:
-        """Keep the rollout as tensors on ``device`` (the env's): each step stays there (an empty
-        rollout only: one being filled is refused)."""
-        if self.buffer.size:
-            raise RuntimeError("the rollout holds steps: move it between updates")
+        """Keep the rollout as tensors on ``device`` (the env's): each step stays there; the steps
+        it holds (a resumed run's) move with it."""
+        held = self.buffer.state_dict()
         self.buffer = RolloutStorage(self.config.n_steps, self.n_agents, self.obs_dim, self.act_dim, self.state_dim,
                                      device=device)
+        self.buffer.load_state_dict(held)
 
     # -- rollout ---------------------------------------------------------------------------
     def observe(self, obs, actions, rewards, next_obs, terminated, state=None, next_state=None, ended=None) -> None:

@@ -598,6 +598,25 @@ class WarpFaultyAnt:
                 raise ValueError(f"step_counts must be {n} ints >= 0, got {tuple(counts.shape)}")
             self._t = counts.clone()
 
+    def get_resume_state(self) -> dict:
+        """The device generator's state and every copy's episode count (what a resumed run needs
+        for its next reset to go on as this one would have)."""
+        return {"backend": "warp", "generator": self._generator.get_state(), "episodes": self._episode.cpu().clone()}
+
+    def set_resume_state(self, state: dict) -> None:
+        """Restore :meth:`get_resume_state`'s streams and counts for the next ``reset()`` (then
+        needed before a step); a state of another backend (a C run's copies) is refused."""
+        torch = self._torch
+        if not isinstance(state, dict) or state.get("backend") != "warp":
+            raise ValueError("not a resume state of the warp backend (the C backend's copies keep other streams)")
+        episodes = torch.as_tensor(state["episodes"], dtype=torch.long)
+        if tuple(episodes.shape) != (self.num_envs,):
+            raise ValueError(f"the resume state holds {tuple(episodes.shape)} episode counts; this env has "
+                             f"{self.num_envs} copies")
+        self._generator.set_state(torch.as_tensor(state["generator"], dtype=torch.uint8).cpu())
+        self._episode = episodes.to(self.device)
+        self._started = False
+
     def set_faults(self, faults, copies=None) -> None:
         """Replace the fault schedule of ``copies`` (default: every copy); the running episodes of
         those copies are drawn again. All or nothing: checked before any copy changes."""
