@@ -17,8 +17,8 @@ Targets on one H100 (issue 36): >= 1M env steps/s at 4,096+ copies; HAPPO traini
 steps/s. This machine has no GPU:
 ``--device cpu`` runs the same script on Warp's CPU kernels at a few copies (what the tests check
 for correctness; no CPU figure is a target). The GPU machines lent here hold PyTorch but neither
-MuJoCo nor Warp, and take at most 64 MiB of files a call: ``warp-lang`` (150 MB as a wheel) must go
-over in pieces written to the warm machine's disk call by call before the first timing.
+MuJoCo nor Warp, and take at most 64 MiB of files a call: ``benchmarks/device_wheels.py`` carries the
+wheels over in parts, one a call, and its last call installs them and runs this script.
 
 Usage: ``python benchmarks/warp_throughput.py --device cuda [--copies 1024 4096 8192] [--steps 200]``
 (writes ``benchmarks/results/warp_throughput.json``; ``--no-write`` prints only).
