@@ -64,3 +64,8 @@ def test_a_warp_batched_env_is_a_torchrl_env_on_its_device():
     rollout = env.rollout(4, break_when_any_done=False)
     assert rollout.batch_size == torch.Size([2, 4]) and rollout["next", "done"].sum().item() == 2
     assert env.device == torch.device("cpu") and torch.isfinite(rollout["next", "hip_ankle", "reward"]).all()
+
+
+def test_discrete_actions_are_refused_in_one_line():
+    with pytest.raises(TypeError, match="continuous \\(Box\\) actions"):
+        BatchedTorchRLEnv(pz_faultyrobots.make_batched("soccer_twos-v0", num_envs=2))

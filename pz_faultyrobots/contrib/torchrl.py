@@ -49,9 +49,14 @@ class BatchedTorchRLEnv(EnvBase):
         self._index = {group: [agents.index(a) for a in members] for group, members in self.group_map.items()}
         self._obs_size, self._act_size = {}, {}
         observation, action, reward, done = {}, {}, {}, {}
+        import gymnasium
+
         for group, members in self.group_map.items():
             k = len(members)
             act_space = batched.action_space(members[0])
+            if not isinstance(act_space, gymnasium.spaces.Box):
+                raise TypeError(f"BatchedTorchRLEnv takes continuous (Box) actions, as the faulty ant's; {group!r} "
+                                f"acts in {act_space} (soccer twos: TorchRL's PettingZooWrapper, one env each)")
             # each agent's own observation size (the batched rows are padded to the widest agent's)
             sizes = {int(batched.obs_sizes[agents.index(a)]) for a in members}
             if len(sizes) != 1:
