@@ -51,8 +51,9 @@ class _DeviceVenv:
 
 
 class DeviceRunDriver(RunDriver):
-    """The run driver of a device run: accounts whole rollouts (:meth:`on_rollout`) instead of
-    single steps; checkpoints hold no env resume state (such a run does not resume yet)."""
+    """The run driver of a device run: counts steps and fires trainer faults per step
+    (:meth:`on_device_step`), writes episodes per rollout (:meth:`on_rollout`); a checkpoint's env
+    resume state is the device env's (its generator and the copies' episode counts)."""
 
     def start(self, checkpointer) -> None:
         from baselines.common.checkpoint import read_resume
