@@ -23,7 +23,7 @@ import numpy as np
 
 from baselines.common.checkpoint import write_checkpoint
 from baselines.common.config import configure_torch, resolve_device
-from baselines.common.driver import RunDriver, global_rng_state
+from baselines.common.driver import RunDriver, global_rng_state, space_shapes
 from baselines.common.device_loop import run_on_device, spec_of
 
 #: the learners that train on a device env
@@ -40,9 +40,14 @@ class _DeviceVenv:
     copy at once)."""
 
     def __init__(self, envs):
+        import types
+
         self.envs = envs
         self.layout = _Layout(envs.possible_agents)
         self.n_copies, self.n_agents = envs.num_envs, len(envs.possible_agents)
+        # a slot's padded row and widest action: what checkpoints record and check (space_shapes)
+        self.observation_space = types.SimpleNamespace(shape=(int(envs.obs_size),))
+        self.action_space = types.SimpleNamespace(shape=(int(envs.act_size),))
 
     def env_method(self, name: str, *args, indices=None):
         if name != "set_faults" or indices is not None:
@@ -115,8 +120,7 @@ class DeviceRunDriver(RunDriver):
 
         envs = self.venv.envs
         meta = {"algo": self.algo, "configs": self.configs, "agents": self.agents, "counters": self.counters,
-                "spaces": {"agents": list(self.agents), "obs_shape": [int(envs.obs_size)],
-                           "action_shape": [int(envs.act_size)]}}
+                "spaces": space_shapes(self.venv)}
         resume = {"global": global_rng_state(), "learner": self.checkpointer.rng_state(),
                   "envs": [envs.get_resume_state()]}
         path = write_checkpoint(os.path.join(self.run_dir, "checkpoints", f"{name}.zip"), self.checkpointer.save,
@@ -149,7 +153,7 @@ def train_on_device(algo_name: str, module, algo_cfg, env_cfg, run_cfg, given=No
     import pz_faultyrobots
     from baselines.common.off_runner import LearnerCheckpointer
 
-    from baselines.common.checkpoint import CheckpointError, resume
+    from baselines.common.checkpoint import check_spaces, resume
 
     check_device_run(algo_name, env_cfg, run_cfg, selfplay)
     meta = None
@@ -160,22 +164,17 @@ def train_on_device(algo_name: str, module, algo_cfg, env_cfg, run_cfg, given=No
     device = resolve_device(run_cfg.device)
     envs = pz_faultyrobots.make_batched(env_cfg.env_id, num_envs=env_cfg.n_envs, backend="warp", device=str(device),
                                         **env_cfg.make_kwargs())
+    venv = _DeviceVenv(envs)
     try:
         if meta is not None:
-            saved = meta.get("spaces") or {}
-            mine = {"agents": list(envs.possible_agents), "obs_shape": [int(envs.obs_size)],
-                    "action_shape": [int(envs.act_size)]}
-            differ = [k for k in mine if saved.get(k) is not None and list(saved[k]) != mine[k]]
-            if differ:
-                raise CheckpointError(f"checkpoint {run_cfg.resume} does not fit this env: " + "; ".join(
-                    f"{k} {saved[k]} in the checkpoint, {mine[k]} here" for k in differ))
+            check_spaces(meta, venv)
             learner = module.load_learner(run_cfg.resume, device=str(device))
             learner.apply_config(algo_cfg)
         else:
             cls = {"mappo": "MAPPO", "happo": "HAPPO", "hatrpo": "HATRPO"}[algo_name]
             learner = getattr(module, cls)(algo_cfg, spec_of(envs), seed=run_cfg.seed, device=str(device))
         loop_steps = -(-run_cfg.total_timesteps // envs.num_envs)
-        driver = DeviceRunDriver(algo_name, [algo_cfg, env_cfg, run_cfg], env_cfg, run_cfg, _DeviceVenv(envs),
+        driver = DeviceRunDriver(algo_name, [algo_cfg, env_cfg, run_cfg], env_cfg, run_cfg, venv,
                                  loop_steps * envs.num_envs, resumed=run_cfg.resume)
         driver.notes.append(f"backend: MuJoCo Warp on {device} ({envs.num_envs} copies; evaluations on C MuJoCo)")
     except BaseException:
