@@ -295,8 +295,21 @@ def _main(argv) -> int:
     experiment.add_argument("--transfer-steps", type=_parse_value(int, "--transfer-steps"), default=None,
                             help="the transfer runs' length instead of T/3 (with --steps)")
     experiment.add_argument("--eval-every", type=_parse_value(int, "--eval-every"), default=None,
-                            help="env steps between the trials' matched evaluations (a multiple of 400; 0: none; "
-                                 "default: the budget's)")
+                            help="env steps between the trials' matched evaluations (a multiple of 400, or of one "
+                                 "rollout of the copies with --backend warp; 0: none; default: the budget's)")
+    experiment.add_argument("--backend", default="mujoco", choices=("mujoco", "warp"),
+                            help="what the trials train on: mujoco (default: 4 C MuJoCo copies, one CPU each) or warp "
+                                 "(--copies MuJoCo Warp copies and the learner on --device; mappo, happo, hatrpo; "
+                                 "every step count a multiple of one rollout of the copies)")
+    experiment.add_argument("--copies", type=_parse_value(int, "--copies"), default=None,
+                            help="MuJoCo Warp copies per trial (--backend warp; default 4096)")
+    experiment.add_argument("--rollout-steps", type=_parse_value(int, "--rollout-steps"), default=0,
+                            help="steps of the copies between updates of a warp trial (default 0: the learner's "
+                                 "n_steps, 200); part of the trial's identity")
+    experiment.add_argument("--device", default="cuda",
+                            help="where warp trials train: cuda (default), cuda:N, auto or cpu (Warp's CPU kernels)")
+    experiment.add_argument("--gpus-per-trial", type=_parse_value(float, "--gpus-per-trial"), default=1.0,
+                            help="Ray GPUs a warp trial on cuda reserves (default 1; 0.25: four trials share a GPU)")
     experiment.add_argument("--root", default="experiments", help="where trials and reports go (default: experiments)")
     experiment.add_argument("--address", default="", help="a Ray cluster to run on (default: a local Ray)")
     experiment.add_argument("--jobs", type=_parse_value(int, "--jobs"), default=0,
@@ -424,6 +437,25 @@ def _experiments_installed() -> None:
                         "pip install 'pz_faultyrobots[experiments]'")
 
 
+def experiment_setup(args) -> dict:
+    """The :class:`~baselines.experiment.Budget` fields of ``--backend``, ``--copies`` and
+    ``--rollout-steps`` (none for C MuJoCo: its trials as before); a value out of range, or a
+    device option without ``--backend warp``, is a one-line :class:`UserError`."""
+    from baselines.experiment import check_setup
+
+    if args.backend == "mujoco":
+        if args.copies is not None or args.rollout_steps:
+            raise UserError("--copies and --rollout-steps are --backend warp's (C MuJoCo trials train 4 copies)")
+        return {}
+    setup = {"backend": args.backend, "copies": 4096 if args.copies is None else args.copies,
+             "rollout_steps": args.rollout_steps}
+    try:
+        check_setup(**setup)
+    except ValueError as error:
+        raise UserError(f"--backend warp: {error}") from None
+    return setup
+
+
 def experiment_budget(args):
     """The :class:`~baselines.experiment.Budget` the experiment command's options name: the named
     budget, ``--steps T`` (its shape scaled, or with ``--fault-steps``/``--transfer-steps`` as
@@ -433,10 +465,17 @@ def experiment_budget(args):
     budget = BUDGETS[args.budget]
     if (args.fault_steps is not None or args.transfer_steps is not None) and args.steps is None:
         raise UserError("--fault-steps and --transfer-steps need --steps T")
+    setup = experiment_setup(args)
+    if setup:
+        try:
+            budget = dataclasses.replace(budget, **setup) if args.steps is None else budget
+        except ValueError as error:
+            raise UserError(f"budget {args.budget} on --backend warp: {error}; give --steps T (and --fault-steps, "
+                            "--transfer-steps) in whole rollouts") from None
     if args.steps is not None:
         try:
             budget = Budget.scaled(args.steps, budget.eval_episodes, name=f"{args.budget}, --steps {args.steps}",
-                                   eval_every=budget.eval_every)
+                                   eval_every=budget.eval_every, **setup)
             if args.fault_steps is not None or args.transfer_steps is not None:
                 faults = tuple(args.fault_steps) if args.fault_steps is not None else budget.fault_steps
                 budget = dataclasses.replace(
@@ -454,6 +493,28 @@ def experiment_budget(args):
     return budget
 
 
+def _warp_device(args, algos) -> str:
+    """The device of an experiment's warp trials (``auto`` resolved), checked with its learners,
+    ``--gpus-per-trial`` and MuJoCo Warp's install before any work: one-line :class:`UserError`."""
+    from baselines.common.config import check_device, resolve_device
+    from baselines.experiment import DEVICE_ALGOS
+
+    others = [a for a in algos if a not in DEVICE_ALGOS]
+    if others:
+        raise UserError(f"--backend warp trains {', '.join(DEVICE_ALGOS)}; leave out {', '.join(others)} (or use "
+                        "--backend mujoco)")
+    if not args.gpus_per_trial > 0:
+        raise UserError(f"--gpus-per-trial must be above 0, got {args.gpus_per_trial}")
+    if importlib.util.find_spec("mujoco_warp") is None:
+        raise UserError("mujoco_warp is not installed; --backend warp needs its extra: pip install "
+                        "'pz_faultyrobots[warp]'")
+    try:
+        check_device(args.device, "--device")
+        return str(resolve_device(args.device))
+    except ValueError as error:
+        raise UserError(str(error)) from None
+
+
 def _experiment(args) -> int:
     from baselines.experiment import EXPERIMENTS, run_experiments
 
@@ -464,9 +525,14 @@ def _experiment(args) -> int:
     if any(s < 0 for s in seeds):
         raise UserError("--seeds must be non-negative")
     budget = experiment_budget(args)
+    algos = list(dict.fromkeys(args.algos))
+    device = "cpu"
+    if budget.backend == "warp":
+        device = _warp_device(args, algos)
     names = list(EXPERIMENTS) if args.name == "all" else [args.name]
-    result = run_experiments(names, budget, list(dict.fromkeys(args.algos)), seeds, args.root, args.address,
-                             args.jobs, archive=args.archive, wait=args.wait)
+    result = run_experiments(names, budget, algos, seeds, args.root, args.address,
+                             args.jobs, archive=args.archive, wait=args.wait, device=device,
+                             gpus_per_trial=args.gpus_per_trial)
     code = 0
     if result["failed"] or result["skipped"]:
         print(f"{len(result['failed'])} trials failed, {len(result['skipped'])} skipped (their parent failed); run "

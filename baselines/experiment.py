@@ -92,6 +92,12 @@ N_ENVS = 4
 EPISODE_STEPS = 100  # PAPER_R1/R2's max_cycles
 #: fault times and lengths are whole episodes of all copies: multiples of this many env steps
 STEP_UNIT = N_ENVS * EPISODE_STEPS
+#: the physics a trial trains on: C MuJoCo (4 copies, one CPU) or MuJoCo Warp (``copies`` copies on
+#: a device, ``--device``); the learners that train on the device (baselines.common.device_runner)
+BACKENDS = ("mujoco", "warp")
+DEVICE_ALGOS = ("mappo", "happo", "hatrpo")
+#: the device learners' rollout (HARL's MaMuJoCo ``episode_length``; their configs' ``n_steps``)
+DEVICE_ROLLOUT = 200
 #: estimated seconds per 1,000 env steps on one core, faulty ant 4x2 (the learning benchmark's
 #: runs, two at once on 2 cores); only for the ETA, which corrects itself from finished trials
 COST = {"ppo": 1.0, "a2c": 0.9, "maddpg": 3.8, "mqf": 3.3, "mqf_qmix": 3.6, "maac": 5.7, "mappo": 1.0,
@@ -105,6 +111,35 @@ def _nonnegative_int(value, what: str, low: int = 0) -> int:
     return value
 
 
+def check_setup(backend, copies, rollout_steps) -> None:
+    """What trains a trial: a backend of :data:`BACKENDS`; on C MuJoCo the experiments' 4 copies
+    and the learner's own rollout; on a device 1 to 65,536 copies (``MAX_DEVICE_COPIES``) and a rollout
+    of ``rollout_steps`` >= 0 (0: the learner's). A one-line ``ValueError`` otherwise."""
+    if backend not in BACKENDS:
+        raise ValueError(f"Unknown backend {backend!r}; valid: {', '.join(BACKENDS)}")
+    _nonnegative_int(copies, "copies", 1)
+    _nonnegative_int(rollout_steps, "rollout_steps")
+    if backend == "mujoco" and (copies != N_ENVS or rollout_steps):
+        raise ValueError(f"C MuJoCo trials train {N_ENVS} copies at the learner's own rollout: copies and "
+                         "rollout_steps are the warp backend's")
+    from baselines.common.config import MAX_DEVICE_COPIES
+
+    if copies > MAX_DEVICE_COPIES:
+        raise ValueError(f"copies must be at most {MAX_DEVICE_COPIES}, got {copies}")
+
+
+def setup_unit(backend: str, copies: int, rollout_steps: int) -> int:
+    """The env steps a budget's step counts are multiples of (:class:`Budget`)."""
+    return STEP_UNIT if backend == "mujoco" else copies * (rollout_steps or DEVICE_ROLLOUT)
+
+
+def unit_text(backend: str, copies: int, rollout_steps: int) -> str:
+    """What :func:`setup_unit` is, in words."""
+    if backend == "mujoco":
+        return f"whole episodes of the {N_ENVS} copies"
+    return f"one rollout: {rollout_steps or DEVICE_ROLLOUT} steps of the {copies} copies"
+
+
 @dataclasses.dataclass(frozen=True)
 class Budget:
     """How long the trials train. ``steps`` (``T``): env steps of a run from the start, and the
@@ -114,7 +149,15 @@ class Budget:
     evaluations (0: none, only the end's rollouts). With ``eval_every`` every trial evaluates its
     policy at the same global env steps (multiples of it), under the faults in force, and the
     healthy runs also under each of :data:`HEALTHY_EVAL_FAULTS`: a fault run and its healthy
-    continuation from the same checkpoint are compared at equal env steps (issue 33)."""
+    continuation from the same checkpoint are compared at equal env steps (issue 33).
+
+    ``backend``, ``copies`` and ``rollout_steps`` say what spends the budget: ``"mujoco"`` (the
+    default), the trials' 4 C MuJoCo copies on one CPU each; ``"warp"``, ``copies`` MuJoCo Warp
+    copies and the on-policy learner on a device (:data:`DEVICE_ALGOS`), updating every
+    ``rollout_steps`` steps of the copies (0: the learner's own ``n_steps``,
+    :data:`DEVICE_ROLLOUT`). A device run checkpoints and evaluates at the end of a rollout, so
+    there every step count of the budget is a multiple of one rollout of all copies
+    (:attr:`unit`); on C MuJoCo it is whole episodes of the 4 copies (:data:`STEP_UNIT`)."""
 
     name: str
     steps: int
@@ -122,6 +165,9 @@ class Budget:
     transfer_steps: int
     eval_episodes: int = 10
     eval_every: int = 0
+    backend: str = "mujoco"
+    copies: int = N_ENVS
+    rollout_steps: int = 0
 
     def __post_init__(self):
         if not isinstance(self.name, str):
@@ -131,27 +177,47 @@ class Budget:
         object.__setattr__(self, "fault_steps", tuple(self.fault_steps))
         _nonnegative_int(self.eval_episodes, "eval_episodes", 1)
         _nonnegative_int(self.eval_every, "eval_every")
-        if self.eval_every and self.eval_every % STEP_UNIT:
-            raise ValueError(f"eval_every must be a multiple of {STEP_UNIT} env steps (whole episodes of the "
-                             f"{N_ENVS} copies), got {self.eval_every}")
+        check_setup(self.backend, self.copies, self.rollout_steps)
+        unit, what = self.unit, self.unit_text
+        if self.eval_every and self.eval_every % unit:
+            raise ValueError(f"eval_every must be a multiple of {unit} env steps ({what}), got {self.eval_every}")
         for name, value in (("steps", self.steps), ("transfer_steps", self.transfer_steps),
                             *(("fault_steps", n) for n in self.fault_steps)):
             _nonnegative_int(value, name)
-            if value < STEP_UNIT or value % STEP_UNIT:
-                raise ValueError(f"{name} must be a positive multiple of {STEP_UNIT} env steps (whole episodes "
-                                 f"of the {N_ENVS} copies), got {value}")
+            if value < unit or value % unit:
+                raise ValueError(f"{name} must be a positive multiple of {unit} env steps ({what}), got {value}")
         if not self.fault_steps or max(self.fault_steps) >= self.steps:
             raise ValueError(f"fault_steps must be non-empty and below steps ({self.steps}), got {self.fault_steps}")
 
+    @property
+    def unit(self) -> int:
+        """The env steps every step count of the budget is a multiple of (the class docstring)."""
+        return setup_unit(self.backend, self.copies, self.rollout_steps)
+
+    @property
+    def unit_text(self) -> str:
+        return unit_text(self.backend, self.copies, self.rollout_steps)
+
+    @property
+    def setup(self) -> dict:
+        """The trial fields of this budget's backend (none at the C defaults: their ids as before)."""
+        if self.backend == "mujoco":
+            return {}
+        return {"backend": self.backend, "copies": self.copies, "rollout_steps": self.rollout_steps}
+
     @classmethod
-    def scaled(cls, steps: int, eval_episodes: int = 10, name: str = "custom", eval_every: int = 0) -> "Budget":
-        """``T = steps`` with faults at T/3 and 2T/3 and transfer runs of T/3 (rounded to whole
-        episodes of the copies), the shape of the ``cpu`` budget; ``eval_every`` as given."""
-        if steps < 3 * STEP_UNIT:
-            raise ValueError(f"steps must be at least {3 * STEP_UNIT} (three parts of whole episodes of the "
-                             f"{N_ENVS} copies), got {steps}")
-        third = round(steps / 3 / STEP_UNIT) * STEP_UNIT
-        return cls(name, 3 * third, (third, 2 * third), third, eval_episodes, eval_every)
+    def scaled(cls, steps: int, eval_episodes: int = 10, name: str = "custom", eval_every: int = 0,
+               backend: str = "mujoco", copies: int = N_ENVS, rollout_steps: int = 0) -> "Budget":
+        """``T = steps`` with faults at T/3 and 2T/3 and transfer runs of T/3 (rounded to the
+        :attr:`unit`: whole episodes of the copies, or rollouts of a device's copies), the shape of
+        the ``cpu`` budget; ``eval_every`` and the backend as given."""
+        check_setup(backend, copies, rollout_steps)
+        unit = setup_unit(backend, copies, rollout_steps)
+        if steps < 3 * unit:
+            raise ValueError(f"steps must be at least {3 * unit} (three parts of {unit} env steps: "
+                             f"{unit_text(backend, copies, rollout_steps)}), got {steps}")
+        third = round(steps / 3 / unit) * unit
+        return cls(name, 3 * third, (third, 2 * third), third, eval_episodes, eval_every, backend, copies, rollout_steps)
 
     @property
     def checkpoint_every(self) -> int:
@@ -200,8 +266,11 @@ class Trial:
     they stay). ``checkpoint_every``: env steps between checkpoints. ``eval_every``: env steps
     between the run driver's evaluations (``evaluations.csv``: ``eval_episodes`` deterministic
     episodes at every multiple of it, under the faults in force and under each of
-    ``eval_faults``); 0: none. The two are left out of the id at their defaults, so that trials
-    planned before they existed keep their ids.
+    ``eval_faults``); 0: none. ``backend``, ``copies``, ``rollout_steps``: what trains it
+    (:class:`Budget`): C MuJoCo's 4 copies, or ``copies`` MuJoCo Warp copies on a device whose
+    learner updates every ``rollout_steps`` steps of the copies (0: its own ``n_steps``). These
+    fields are left out of the id at their defaults, so that trials planned before they existed
+    keep their ids.
     """
 
     algo: str
@@ -217,6 +286,9 @@ class Trial:
     eval_episodes: int = 10
     eval_every: int = 0
     eval_faults: tuple = ()
+    backend: str = "mujoco"
+    copies: int = N_ENVS
+    rollout_steps: int = 0
 
     def __post_init__(self):
         from baselines.common.run import check_name
@@ -234,6 +306,9 @@ class Trial:
             raise ValueError("a trial's eval_faults need eval_every > 0 (they are conditions of its evaluations)")
         if self.algo not in ALGOS:
             raise ValueError(f"Unknown algo {self.algo!r}; valid: {', '.join(ALGOS)}")
+        check_setup(self.backend, self.copies, self.rollout_steps)
+        if self.backend != "mujoco" and self.algo not in DEVICE_ALGOS:
+            raise ValueError(f"--backend {self.backend} trains {', '.join(DEVICE_ALGOS)}, not {self.algo}")
         _nonnegative_int(self.seed, "seed")
         _nonnegative_int(self.steps, "steps", 1)
         _nonnegative_int(self.checkpoint_every, "checkpoint_every")
@@ -260,17 +335,25 @@ class Trial:
     def id(self) -> str:
         """A readable name plus a hash of everything that makes the run what it is."""
         data = dataclasses.asdict(self)
-        for name in ("eval_every", "eval_faults"):  # new fields: at their defaults, the ids they had before
-            if not data[name]:
+        defaults = {f.name: f.default for f in dataclasses.fields(self)}
+        for name in ("eval_every", "eval_faults", "backend", "copies", "rollout_steps"):
+            if data[name] == defaults[name]:  # new fields: at their defaults, the ids they had before
                 del data[name]
-        data["learner"] = dataclasses.asdict(learner_config(self.algo))
+        data["learner"] = dataclasses.asdict(self.learner_config())
         digest = hashlib.sha1(json.dumps(data, sort_keys=True, default=str).encode()).hexdigest()[:8]
         what = "+".join(f.split(":", 1)[1] for f in self.faults) or "healthy"
         what = what.replace("(", "-").replace(")", "").replace(", ", "-").replace("=", "")
         cont = "cont-" if self.parent else ""
         from baselines.common.run import check_name
 
-        return check_name(f"{self.algo}_{self.partition}_{self.preset}_{cont}{what}_s{self.seed}_{digest}", "a trial id")
+        where = "" if self.backend == "mujoco" else f"_{self.backend}"
+        return check_name(f"{self.algo}_{self.partition}_{self.preset}_{cont}{what}_s{self.seed}{where}_{digest}",
+                          "a trial id")
+
+    def learner_config(self):
+        """The learner config it trains with: :func:`learner_config`, at ``rollout_steps``."""
+        config = learner_config(self.algo)
+        return dataclasses.replace(config, n_steps=self.rollout_steps) if self.rollout_steps else config
 
     @property
     def label(self) -> str:
@@ -279,7 +362,8 @@ class Trial:
         start = self.parent_checkpoint
         start = f"env step {start[5:]}" if start.startswith("step_") else f"its parent's {start} checkpoint"
         cont = f" (continued from {start})" if self.parent else ""
-        return f"{self.algo} {self.partition} {self.preset} {what}{cont} seed {self.seed}"
+        where = f" on {self.backend} ({self.copies} copies)" if self.backend != "mujoco" else ""
+        return f"{self.algo} {self.partition} {self.preset} {what}{cont} seed {self.seed}{where}"
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
@@ -469,11 +553,11 @@ HEALTHY_EVAL_FAULTS = tuple(f"dead({leg})" for leg in MALFUNCTION_LEGS) + tuple(
 
 
 def _evaluated(b: Budget, healthy: bool = False) -> dict:
-    """The evaluation fields of a trial of budget ``b``."""
+    """The evaluation and backend fields of a trial of budget ``b``."""
     if not b.eval_every:
-        return {"eval_episodes": b.eval_episodes}
+        return {"eval_episodes": b.eval_episodes, **b.setup}
     return {"eval_episodes": b.eval_episodes, "eval_every": b.eval_every,
-            "eval_faults": HEALTHY_EVAL_FAULTS if healthy else ()}
+            "eval_faults": HEALTHY_EVAL_FAULTS if healthy else (), **b.setup}
 
 
 def _healthy(algo, seed, b: Budget, partition="4x2", preset="PAPER_R2") -> Trial:
@@ -627,10 +711,12 @@ def trial_lock(root: str, trial_id: str, wait: bool = True):
 
 
 def train_trial(trial: Trial, root: str, parent_faults: list[str] | None = None, progress: bool = False,
-                wait: bool = True) -> dict:
+                wait: bool = True, device: str = "cpu") -> dict:
     """Train ``trial`` into ``<root>/trials/<id>`` (continuing a killed attempt from its newest
     checkpoint), then evaluate it; write and return ``trial.json``. ``parent_faults``: the faults
-    in force at the parent's end (its evaluation "before" condition).
+    in force at the parent's end (its evaluation "before" condition). ``device``: where a
+    ``warp`` trial's copies and learner train (``cpu``: Warp's CPU kernels; ``cuda``, ``cuda:1``);
+    the evaluations run on C MuJoCo, as every trial's.
 
     The process holds the trial's lock (:func:`trial_lock`) throughout, so a directory left by an
     attempt is taken for a killed one (kept aside as ``.part<k>``) only when no live process
@@ -645,10 +731,10 @@ def train_trial(trial: Trial, root: str, parent_faults: list[str] | None = None,
         if is_done(root, trial.id):  # trained by the process waited for
             with open(os.path.join(run_dir, "trial.json")) as f:
                 return json.load(f)
-        return _train_trial(trial, root, parent_faults, progress)
+        return _train_trial(trial, root, parent_faults, progress, device)
 
 
-def _train_trial(trial: Trial, root: str, parent_faults, progress: bool) -> dict:
+def _train_trial(trial: Trial, root: str, parent_faults, progress: bool, device: str = "cpu") -> dict:
     from baselines.common.checkpoint import newest_checkpoint
     from baselines.common.config import EnvConfig, RunConfig
     from baselines.common.off_runner import train_off_policy
@@ -678,16 +764,20 @@ def _train_trial(trial: Trial, root: str, parent_faults, progress: bool) -> dict
             attempts.append(os.path.dirname(os.path.dirname(resume)))
     continuing_own = bool(attempts)
     env = EnvConfig(env_id="faulty_ant-v0", preset=trial.preset, env_kwargs={"partition": trial.partition},
-                    n_envs=N_ENVS)
+                    n_envs=trial.copies, backend=trial.backend)
     run = RunConfig(total_timesteps=max(1, steps), seed=trial.seed, runs_dir=os.path.join(root, "trials"),
                     run_name=trial.id, progress=progress, trainer_faults=list(trial.faults),
                     keep_fired_faults=continuing_own or not trial.repair, checkpoint_every=trial.checkpoint_every,
                     resume=resume, eval_episodes=trial.eval_episodes, eval_every=trial.eval_every,
-                    eval_faults=list(trial.eval_faults))
-    config = learner_config(trial.algo)
+                    eval_faults=list(trial.eval_faults), device=device if trial.backend == "warp" else "cpu")
+    config = trial.learner_config()
     trained_into = run_dir
     if trained:
         pass  # killed during its evaluation: the training is whole, evaluate it again
+    elif trial.backend == "warp":  # the copies and the learner on the device (their checkpoints load on the CPU)
+        from baselines.common.device_runner import train_on_device
+
+        trained_into = train_on_device(trial.algo, importlib.import_module(f"baselines.{trial.algo}"), config, env, run)
     elif trial.algo in ("ppo", "a2c"):
         trained_into = importlib.import_module(f"baselines.{trial.algo}").train(config, env, run)
     else:
@@ -934,7 +1024,7 @@ def _tune_trial(config: dict) -> None:
     from ray import tune
 
     trial = Trial.from_dict(config["trial"])
-    result = train_trial(trial, config["root"], _parent_faults(config["root"], trial))
+    result = train_trial(trial, config["root"], _parent_faults(config["root"], trial), device=config.get("device", "cpu"))
     end = result["evaluation"]["end"]
     tune.report({"eval_return": float(sum(end["returns"]) / len(end["returns"])), "wall_s": result["wall_s"],
                  "train_wall_s": result["train_wall_s"] or 0.0})
@@ -1059,13 +1149,16 @@ def _read_plan(path: str, name: str) -> dict:
 
 
 def run_experiments(names, budget: Budget, algos=DEFAULT_ALGOS, seeds=DEFAULT_SEEDS, root: str = "experiments",
-                    address: str = "", jobs: int = 0, out=sys.stdout, archive: str = "", wait: bool = False) -> dict:
+                    address: str = "", jobs: int = 0, out=sys.stdout, archive: str = "", wait: bool = False,
+                    device: str = "cpu", gpus_per_trial: float = 1.0) -> dict:
     """Run the named experiments' trials that are not done yet on Ray Tune; write each
     experiment's ``plan.json`` (with the learners and seeds of earlier runs of the same budget, so
     its report covers them all). Returns ``{"done": [...], "failed": [...], "skipped": [...]}``
     (skipped: trials whose parent failed). ``jobs``: trials at once on the local machine (0: its
     CPU count); with ``address``, the cluster's CPUs decide (the root must be a path every node
-    sees).
+    sees). ``device``: where the trials of a ``warp`` budget train (:func:`train_trial`); on a
+    GPU (``cuda``) each such trial also takes ``gpus_per_trial`` of Ray's GPUs (0.25: four share
+    one).
 
     The root is locked (:func:`lock_root`) while this runs: another command on it is refused in
     one line (:class:`~baselines.common.run.InUse`), or with ``wait`` waits for it. A root or
@@ -1075,10 +1168,12 @@ def run_experiments(names, budget: Budget, algos=DEFAULT_ALGOS, seeds=DEFAULT_SE
     _check_root_and_archive(root, archive)
     os.makedirs(root, exist_ok=True)
     with lock_root(root, wait, out):
-        return _run_experiments(names, budget, algos, seeds, root, address, jobs, out, archive)
+        return _run_experiments(names, budget, algos, seeds, root, address, jobs, out, archive, device,
+                                gpus_per_trial)
 
 
-def _run_experiments(names, budget, algos, seeds, root, address, jobs, out, archive) -> dict:
+def _run_experiments(names, budget, algos, seeds, root, address, jobs, out, archive, device="cpu",
+                     gpus_per_trial=1.0) -> dict:
     from baselines.common.run import write_json
 
     if archive and os.path.exists(archive):  # earlier sittings' plans and trials, before this one's plans
@@ -1091,7 +1186,7 @@ def _run_experiments(names, budget, algos, seeds, root, address, jobs, out, arch
         path, known_algos, known_seeds = os.path.join(root, name, "plan.json"), list(algos), list(seeds)
         if name in earlier:
             old = earlier[name]
-            if old.get("budget") == json.loads(json.dumps(dataclasses.asdict(budget))):
+            if Budget(**old["budget"]) == budget:  # (a plan written before a field existed: its default)
                 known_algos = list(dict.fromkeys(old["algos"] + known_algos))
                 known_seeds = list(dict.fromkeys(old["seeds"] + known_seeds))
             else:
@@ -1104,11 +1199,11 @@ def _run_experiments(names, budget, algos, seeds, root, address, jobs, out, arch
             "trials": {tid: t.to_dict() for tid, t in p["trials"].items()}, "parts": p["parts"]})
     print(f"{len(trials)} trials ({', '.join(names)}; budget {budget.name}: T={budget.steps}, "
           f"N={list(budget.fault_steps)}, L={budget.transfer_steps}): ", end="", file=out)
-    return run_trials(trials, root, address, jobs, out, archive)
+    return run_trials(trials, root, address, jobs, out, archive, device=device, gpus_per_trial=gpus_per_trial)
 
 
 def run_trials(trials: dict, root: str, address: str = "", jobs: int = 0, out=sys.stdout, archive: str = "",
-               wait: bool = False) -> dict:
+               wait: bool = False, device: str = "cpu", gpus_per_trial: float = 1.0) -> dict:
     """Run the ``trials`` (``{id: Trial}``) not done yet under ``root`` on Ray Tune, in
     dependency waves, with the root locked; see :func:`run_experiments` (and the module for
     ``archive``)."""
@@ -1116,10 +1211,18 @@ def run_trials(trials: dict, root: str, address: str = "", jobs: int = 0, out=sy
     _check_root_and_archive(root, archive)
     os.makedirs(root, exist_ok=True)
     with lock_root(root, wait, out):
-        return _run_trials(trials, root, address, jobs, out, archive)
+        return _run_trials(trials, root, address, jobs, out, archive, device, gpus_per_trial)
 
 
-def _run_trials(trials: dict, root: str, address: str, jobs: int, out, archive: str) -> dict:
+def trial_resources(trial: Trial, device: str, gpus_per_trial: float) -> dict:
+    """What Ray reserves for ``trial``: one CPU; a ``warp`` trial on a GPU also ``gpus_per_trial``."""
+    if trial.backend == "warp" and device.startswith("cuda"):
+        return {"cpu": 1, "gpu": gpus_per_trial}
+    return {"cpu": 1}
+
+
+def _run_trials(trials: dict, root: str, address: str, jobs: int, out, archive: str, device: str = "cpu",
+                gpus_per_trial: float = 1.0) -> dict:
     import ray
     from ray import tune
 
@@ -1154,17 +1257,19 @@ def _run_trials(trials: dict, root: str, address: str, jobs: int, out, archive: 
                 print(progress.line(f"skipped {t.label}: the trial it continues did not finish"), file=out, flush=True)
             else:
                 runnable.append(t)
-        if not runnable:
-            continue
-        tuner = tune.Tuner(
-            tune.with_resources(_tune_trial, {"cpu": 1}),
-            param_space={"trial": tune.grid_search([t.to_dict() for t in runnable]), "root": root},
-            tune_config=tune.TuneConfig(max_concurrent_trials=jobs if not address else None, reuse_actors=True),
-            run_config=tune.RunConfig(name=f"wave{number}_{time.strftime('%Y%m%d-%H%M%S')}",
-                                      storage_path=os.path.join(root, ".ray"), verbose=0,
-                                      callbacks=[_callback(progress)],
-                                      failure_config=tune.FailureConfig(max_failures=0)),
-        )
-        tuner.fit()
+        groups: dict[str, list[Trial]] = {}  # one Tuner per set of resources (a GPU or not)
+        for t in runnable:
+            groups.setdefault(json.dumps(trial_resources(t, device, gpus_per_trial), sort_keys=True), []).append(t)
+        for resources, group in groups.items():
+            tuner = tune.Tuner(
+                tune.with_resources(_tune_trial, json.loads(resources)),
+                param_space={"trial": tune.grid_search([t.to_dict() for t in group]), "root": root, "device": device},
+                tune_config=tune.TuneConfig(max_concurrent_trials=jobs if not address else None, reuse_actors=True),
+                run_config=tune.RunConfig(name=f"wave{number}_{time.strftime('%Y%m%d-%H%M%S')}",
+                                          storage_path=os.path.join(root, ".ray"), verbose=0,
+                                          callbacks=[_callback(progress)],
+                                          failure_config=tune.FailureConfig(max_failures=0)),
+            )
+            tuner.fit()
     failed = sorted(progress.failed - set(skipped))
     return {"done": sorted(progress.done), "failed": failed, "skipped": skipped}

@@ -1037,6 +1037,17 @@ SECTIONS = {"malfunction": malfunction_section, "rewards": rewards_section, "tra
             "scaling": scaling_section, "sensors": sensors_section}
 
 
+def _backend_line(budget: dict) -> str:
+    """What trained the trials, where it is not the C default (a ``warp`` budget)."""
+    if budget.get("backend", "mujoco") == "mujoco":
+        return ""
+    from baselines.experiment import DEVICE_ROLLOUT
+
+    rollout = budget.get("rollout_steps") or DEVICE_ROLLOUT
+    return (f" Trained on MuJoCo Warp: {budget['copies']} copies per trial, the learner updating every {rollout} "
+            f"steps of the copies ({budget['copies'] * rollout} env steps); evaluations on C MuJoCo.")
+
+
 def write_report(path: str, window: int = WINDOW, out: str | None = None) -> str:
     """Write ``report.md`` (and its figures) for the experiment(s) at ``path`` (metrics over windows
     of ``window`` episodes); return its path (the root's, for several). With ``out``, the reports
@@ -1063,7 +1074,8 @@ def write_report(path: str, window: int = WINDOW, out: str | None = None) -> str
                 f"{', '.join(map(str, budget['fault_steps']))}, transfer runs of {budget['transfer_steps']}; "
                 f"learners {', '.join(exp.algos)}; seeds {', '.join(map(str, exp.seeds))}. "
                 f"{len(exp.results)} of {len(exp.plan['trials'])} trials done"
-                + (f" (missing: {len(exp.missing)}; their parts are left out)" if exp.missing else "") + ".\n")
+                + (f" (missing: {len(exp.missing)}; their parts are left out)" if exp.missing else "") + "."
+                + _backend_line(budget) + "\n")
         text, decided = SECTIONS[exp.name](exp, window)
         section = text.replace("\n", "\n" + head, 1) if text.startswith("## ") else head + text
         parts.append(section)

@@ -102,6 +102,8 @@ def parse_sizes(name: str, text: str) -> tuple[int, ...]:
 PRESETS = ("PAPER_R1", "PAPER_R2")
 #: The most env copies one run steps (each copy is a MuJoCo model and data, built one after another).
 MAX_COPIES = 1024
+#: The most MuJoCo Warp copies one run steps on a device (``pz_faultyrobots.batched.MAX_COPIES``).
+MAX_DEVICE_COPIES = 65536
 #: The largest seed: numpy's legacy seeding (which SB3 uses) takes 32-bit seeds, and runs add
 #: offsets to theirs (evaluation, per-agent models).
 MAX_SEED = 2**31 - 1
@@ -119,7 +121,8 @@ class EnvConfig:
     env_kwargs: dict = option({}, "keyword arguments of the env, as JSON (e.g. '{\"partition\": \"4x2\"}')")
     preset: str = option("", "faulty ant reward preset applied before env_kwargs: '', 'PAPER_R1' or 'PAPER_R2'")
     faults: list = option([], "faults of the env from the start, one-line form, e.g. 'dead(leg_1)'")
-    n_envs: int = option(4, "env copies (each contributes one slot per agent)", low=1, high=MAX_COPIES)
+    n_envs: int = option(4, f"env copies (each contributes one slot per agent; at most {MAX_COPIES} on C MuJoCo, "
+                         f"{MAX_DEVICE_COPIES} with --backend warp)", low=1, high=MAX_DEVICE_COPIES)
     processes: bool = option(False, "run each env copy in its own worker process")
     batched: bool = option(True, "step the copies in one batched env (pz_faultyrobots.make_batched: the same numbers, "
                            "one call) when the env has one and every agent is a slot; --no-batched: one env per copy")
@@ -136,6 +139,9 @@ class EnvConfig:
         validate(self)
         if self.backend not in ("mujoco", "warp"):
             raise ValueError(f"Unknown backend {self.backend!r}; valid: mujoco, warp")
+        if self.backend == "mujoco" and self.n_envs > MAX_COPIES:
+            raise ValueError(f"n_envs must be at most {MAX_COPIES} on C MuJoCo (its copies are built one after "
+                             f"another), got {self.n_envs}; --backend warp steps up to {MAX_DEVICE_COPIES}")
         if not isinstance(self.env_kwargs, dict):
             raise TypeError(f"env_kwargs must be a dict, got {self.env_kwargs!r}")
         if self.preset:

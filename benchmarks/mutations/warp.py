@@ -27,6 +27,9 @@ PHYS = t("test_physical_faults_match_the_c_backend_world_by_world")
 DR = "baselines/common/device_runner.py"
 RUN = ("tests/test_device_loop.py::test_train_with_the_warp_backend_writes_a_run_that_evaluates",)
 LOOP = ("tests/test_device_loop.py::test_the_device_loop_stores_what_the_numpy_loop_stores",)
+EX = "baselines/experiment.py"
+TE = "tests/test_experiment_device.py"
+EXP = (TE,)  # report 001's experiments on the device: budgets, ids, plumbing, one run end to end
 
 MUTATIONS = [
     Mutant("warp-velocity-from-qpos", "warp", W, "self._xy = xy = self._xpos[:, self._main, :2].clone()",
@@ -116,5 +119,49 @@ MUTATIONS = [
            'chunk["faulty"].append(done & (infos["fault_mask"] != 0).flatten(1).any(dim=1))', RUN),
     Mutant("device-run-lengths-run-on", "warp", DL,
            "        length = torch.where(done, torch.zeros_like(length), length)\n", "", RUN),
+    # -- the experiments on the device (baselines/experiment.py, baselines/__main__.py) --
+    Mutant("exp-unit-ignores-rollout", "warp", EX,
+           'copies * (rollout_steps or DEVICE_ROLLOUT)', 'copies * DEVICE_ROLLOUT', EXP),
+    Mutant("exp-id-keeps-backend-defaults", "warp", EX,
+           'for name in ("eval_every", "eval_faults", "backend", "copies", "rollout_steps"):',
+           'for name in ("eval_every", "eval_faults"):', EXP),
+    Mutant("exp-id-drops-truthy-defaults", "warp", EX,
+           "            if data[name] == defaults[name]:", "            if not data[name]:", EXP),
+    Mutant("exp-rollout-not-in-learner", "warp", EX,
+           "dataclasses.replace(config, n_steps=self.rollout_steps) if self.rollout_steps else config", "config", EXP),
+    Mutant("exp-plan-forgets-setup", "warp", EX,
+           '"eval_faults": HEALTHY_EVAL_FAULTS if healthy else (), **b.setup}',
+           '"eval_faults": HEALTHY_EVAL_FAULTS if healthy else ()}', EXP),
+    Mutant("exp-device-copies-fixed", "warp", EX, "n_envs=trial.copies, backend=trial.backend)",
+           "n_envs=N_ENVS, backend=trial.backend)", EXP),
+    Mutant("exp-device-not-passed", "warp", EX, 'device=device if trial.backend == "warp" else "cpu")',
+           'device="cpu")', EXP),
+    Mutant("exp-c-trial-on-device", "warp", EX, 'device=device if trial.backend == "warp" else "cpu")',
+           "device=device)", EXP),
+    Mutant("exp-gpu-on-cpu", "warp", EX, '    if trial.backend == "warp" and device.startswith("cuda"):',
+           '    if trial.backend == "warp":', EXP),
+    Mutant("exp-ray-trial-device-dropped", "warp", EX,
+           'device=config.get("device", "cpu"))', ")", EXP),
+    Mutant("exp-tuner-device-dropped", "warp", EX,
+           '"root": root, "device": device},', '"root": root},', EXP),
+    Mutant("exp-one-tuner-per-wave", "warp", EX,
+           "            groups.setdefault(json.dumps(trial_resources(t, device, gpus_per_trial), sort_keys=True), []).append(t)",
+           '            groups.setdefault(json.dumps(trial_resources(runnable[0], device, gpus_per_trial), '
+           'sort_keys=True), []).append(t)', EXP),
+    Mutant("exp-old-plan-as-json", "warp", EX, 'if Budget(**old["budget"]) == budget:',
+           'if old.get("budget") == json.loads(json.dumps(dataclasses.asdict(budget))):', EXP),
+    Mutant("exp-c-limits-device-copies", "warp", EX,
+           '    if backend == "mujoco" and (copies != N_ENVS or rollout_steps):',
+           '    if copies != N_ENVS or rollout_steps:', EXP),
+    Mutant("exp-cli-budget-not-on-device", "warp", "baselines/__main__.py",
+           "budget = dataclasses.replace(budget, **setup) if args.steps is None else budget", "budget = budget", EXP),
+    Mutant("exp-cli-scaled-not-on-device", "warp", "baselines/__main__.py",
+           "eval_every=budget.eval_every, **setup)", "eval_every=budget.eval_every)", EXP),
+    Mutant("exp-cli-default-copies", "warp", "baselines/__main__.py",
+           '"copies": 4096 if args.copies is None else args.copies', '"copies": 4 if args.copies is None else args.copies',
+           EXP),
+    Mutant("exp-cli-any-learner", "warp", "baselines/__main__.py",
+           "    others = [a for a in algos if a not in DEVICE_ALGOS]", "    others = []", EXP),
+    Mutant("exp-report-backend-unsaid", "warp", "baselines/report.py",
+           '    if budget.get("backend", "mujoco") == "mujoco":', "    if True:", EXP),
 ]
-
