@@ -14,7 +14,9 @@ per second (one copy's step is ``frame_skip`` = 5 physics steps):
   rollouts, updates included.
 
 Targets on one H100 (issue 36): >= 1M env steps/s at 4,096+ copies; HAPPO training >= 100k env
-steps/s. This machine has no GPU:
+steps/s; report 001's malfunction experiment at the paper budget for HAPPO, 10 seeds, in <= 2 hours
+(:func:`experiment_estimate`: the plan's env steps over the measured training rate, an estimate
+until a GPU session long enough to run it). This machine has no GPU:
 ``--device cpu`` runs the same script on Warp's CPU kernels at a few copies (what the tests check
 for correctness; no CPU figure is a target). The GPU machines lent here hold PyTorch but neither
 MuJoCo nor Warp, and take at most 64 MiB of files a call: ``benchmarks/device_wheels.py`` carries the
@@ -107,6 +109,23 @@ def bench_train(copies: int, device: str, rollouts: int, n_steps: int) -> float:
     return rollouts * n_steps * copies / elapsed
 
 
+def experiment_estimate(rate: float, seeds: int = 10, copies: int = 2500) -> dict:
+    """Hours that report 001's malfunction experiment at the paper budget would train for HAPPO on
+    ``seeds`` seeds, on ``copies`` Warp copies a trial (2,500 × 200 steps: the budget in whole
+    rollouts), at the measured training ``rate``, one trial at a time: the plan's env steps over
+    the rate. An estimate from a measured rate (the trials' C MuJoCo evaluations and start-up are
+    left out), not a timing of the experiment."""
+    import dataclasses
+
+    from baselines import experiment as E
+
+    budget = dataclasses.replace(E.BUDGETS["paper"], backend="warp", copies=copies)
+    trials = E.plan("malfunction", budget, ["happo"], list(range(seeds)))["trials"]
+    steps = sum(t.steps for t in trials.values())
+    return {"trials": len(trials), "env_steps": steps, "copies": copies, "seeds": seeds,
+            "hours_at_measured_rate": steps / rate / 3600, "target_hours": 2.0}
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description="MuJoCo Warp faulty ant against the C batched env (issue 36).")
     parser.add_argument("--device", default="cuda", help="the Warp backend's device (cuda, cuda:N or cpu)")
@@ -143,6 +162,12 @@ def main(argv=None):
             "warp_over_best_c": {k: v / best_c for k, v in rows.items() if k.startswith("warp")},
             "target": {"env_steps_per_s": 1_000_000, "copies_at_least": 4096, "happo_training_env_steps_per_s": 100_000,
                        "device": "one H100"}}
+    if training:
+        best = max(training.values())
+        data["malfunction_paper_happo_10_seeds"] = estimate = experiment_estimate(best)
+        print(f"report 001's malfunction experiment, paper budget, HAPPO, 10 seeds ({estimate['env_steps']:,} env "
+              f"steps): {estimate['hours_at_measured_rate']:.2f} h at {best:,.0f} env steps/s (estimated; target "
+              "<= 2 h)", flush=True)
     if args.device.startswith("cuda"):
         import torch
 

@@ -298,6 +298,12 @@ def test_the_throughput_benchmark_runs_on_the_cpu(monkeypatch):
     assert set(data["warp_over_best_c"]) == {"warp cpu, 2 copies"} and all(v > 0 for v in data["rates"].values())
     assert list(data["training"]) == ["happo on warp cpu, 2 copies"] and data["training"]["happo on warp cpu, 2 copies"] > 0
     assert sys.modules.get("warp") is not None
+    # the experiment's estimate: the plan's env steps (healthy 4.5M; 2 legs x (3M + 1.5M) continued;
+    # 2 legs x 4.5M from the start: 22.5M a seed) over the best measured training rate
+    estimate = data["malfunction_paper_happo_10_seeds"]
+    assert (estimate["trials"], estimate["env_steps"]) == (10 * 7, 10 * 22_500_000)
+    rate = data["training"]["happo on warp cpu, 2 copies"]
+    assert estimate["hours_at_measured_rate"] == pytest.approx(225_000_000 / rate / 3600)
 
 
 def test_physical_faults_match_the_c_backend_world_by_world():
