@@ -306,9 +306,9 @@ def _main(argv) -> int:
     experiment.add_argument("--rollout-steps", type=_parse_value(int, "--rollout-steps"), default=0,
                             help="steps of the copies between updates of a warp trial (default 0: the learner's "
                                  "n_steps, 200); part of the trial's identity")
-    experiment.add_argument("--device", default="cuda",
+    experiment.add_argument("--device", default=None,
                             help="where warp trials train: cuda (default), cuda:N, auto or cpu (Warp's CPU kernels)")
-    experiment.add_argument("--gpus-per-trial", type=_parse_value(float, "--gpus-per-trial"), default=1.0,
+    experiment.add_argument("--gpus-per-trial", type=_parse_value(float, "--gpus-per-trial"), default=None,
                             help="Ray GPUs a warp trial on cuda reserves (default 1; 0.25: four trials share a GPU)")
     experiment.add_argument("--root", default="experiments", help="where trials and reports go (default: experiments)")
     experiment.add_argument("--address", default="", help="a Ray cluster to run on (default: a local Ray)")
@@ -444,8 +444,12 @@ def experiment_setup(args) -> dict:
     from baselines.experiment import check_setup
 
     if args.backend == "mujoco":
-        if args.copies is not None or args.rollout_steps:
-            raise UserError("--copies and --rollout-steps are --backend warp's (C MuJoCo trials train 4 copies)")
+        given = [name for name, value in (("--copies", args.copies), ("--rollout-steps", args.rollout_steps or None),
+                                          ("--device", args.device), ("--gpus-per-trial", args.gpus_per_trial))
+                 if value is not None]
+        if given:
+            raise UserError(f"{', '.join(given)}: --backend warp's options (C MuJoCo trials train 4 copies on one CPU "
+                            "each); add --backend warp or leave them out")
         return {}
     setup = {"backend": args.backend, "copies": 4096 if args.copies is None else args.copies,
              "rollout_steps": args.rollout_steps}
@@ -503,14 +507,17 @@ def _warp_device(args, algos) -> str:
     if others:
         raise UserError(f"--backend warp trains {', '.join(DEVICE_ALGOS)}; leave out {', '.join(others)} (or use "
                         "--backend mujoco)")
+    if args.gpus_per_trial is None:
+        args.gpus_per_trial = 1.0
     if not args.gpus_per_trial > 0:
         raise UserError(f"--gpus-per-trial must be above 0, got {args.gpus_per_trial}")
     if importlib.util.find_spec("mujoco_warp") is None:
         raise UserError("mujoco_warp is not installed; --backend warp needs its extra: pip install "
                         "'pz_faultyrobots[warp]'")
+    device = "cuda" if args.device is None else args.device
     try:
-        check_device(args.device, "--device")
-        return str(resolve_device(args.device))
+        check_device(device, "--device")
+        return str(resolve_device(device))
     except ValueError as error:
         raise UserError(str(error)) from None
 
@@ -532,7 +539,7 @@ def _experiment(args) -> int:
     names = list(EXPERIMENTS) if args.name == "all" else [args.name]
     result = run_experiments(names, budget, algos, seeds, args.root, args.address,
                              args.jobs, archive=args.archive, wait=args.wait, device=device,
-                             gpus_per_trial=args.gpus_per_trial)
+                             gpus_per_trial=args.gpus_per_trial or 1.0)
     code = 0
     if result["failed"] or result["skipped"]:
         print(f"{len(result['failed'])} trials failed, {len(result['skipped'])} skipped (their parent failed); run "

@@ -211,7 +211,10 @@ def test_device_options_without_the_warp_backend_are_refused(tmp_path, capsys):
     from baselines.__main__ import main
 
     assert main(["experiment", "malfunction", "--copies", "8", "--root", str(tmp_path)]) == 2
-    assert "--copies and --rollout-steps are --backend warp's" in capsys.readouterr().err
+    assert "--copies: --backend warp's options" in capsys.readouterr().err
+    assert main(["experiment", "malfunction", "--device", "cuda", "--gpus-per-trial", "0.5", "--root", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--device, --gpus-per-trial: --backend warp's options" in err[0]
 
 
 # -- end to end: the command line, Ray, Warp's CPU kernels ------------------------------------------------
