@@ -13,6 +13,10 @@ per second (one copy's step is ``frame_skip`` = 5 physics steps):
 * ``happo on warp``: HAPPO training on the Warp copies (``run_on_device``), env steps/s over whole
   rollouts, updates included.
 
+Before the timings, :func:`check_against_c` checks the backend on the benchmark's own device: 15
+steps from the C backend's reset states against C MuJoCo, within the tests' tolerance (the
+result file records the errors and the verdict: a GPU's kernels are not the CPU kernels CI runs).
+
 Targets on one H100 (issue 36): >= 1M env steps/s at 4,096+ copies; HAPPO training >= 100k env
 steps/s; report 001's malfunction experiment at the paper budget for HAPPO, 10 seeds, in <= 2 hours
 (:func:`experiment_estimate`: the plan's env steps over the measured training rate, an estimate
@@ -109,6 +113,41 @@ def bench_train(copies: int, device: str, rollouts: int, n_steps: int) -> float:
     return rollouts * n_steps * copies / elapsed
 
 
+#: the C and the Warp step agree to this from the same state (tests/test_warp_backend.py's ATOL)
+CHECK_ATOL = 2e-3
+
+
+def check_against_c(device: str, copies: int = 16, steps: int = 15, seed: int = 0) -> dict:
+    """The check that runs where the timings do (a GPU's kernels are not the CPU's the tests run
+    on): from the C backend's reset states, ``steps`` steps of the same random actions on both
+    backends; the largest absolute differences of the observations and rewards, whether every
+    termination and truncation agrees, and whether all is within :data:`CHECK_ATOL`."""
+    import torch
+
+    c = pz_faultyrobots.make_batched("faulty_ant-v0", num_envs=copies, **env_kwargs())
+    w = pz_faultyrobots.make_batched("faulty_ant-v0", num_envs=copies, backend="warp", device=device, **env_kwargs())
+    c.reset(seed=seed)
+    w.reset(seed=seed)
+    datas = [c.env_at(i).physics.data for i in range(copies)]
+    w.set_physics_state(np.stack([d.qpos for d in datas]), np.stack([d.qvel for d in datas]),
+                        step_counts=np.zeros(copies, dtype=int))
+    rng = np.random.default_rng(seed + 1)
+    obs_err = reward_err = 0.0
+    ends_agree = True
+    for _ in range(steps):
+        actions = rng.uniform(-1, 1, (copies, 4, 2)).astype(np.float32)
+        co, cr, cte, ctr, _ = c.step(actions)
+        wo, wr, wte, wtr, _ = w.step(torch.as_tensor(actions, device=w.device))
+        obs_err = max(obs_err, float(np.abs(wo.cpu().numpy() - co).max()))
+        reward_err = max(reward_err, float(np.abs(wr.cpu().numpy() - cr).max()))
+        ends_agree &= bool((wte.cpu().numpy() == cte).all() and (wtr.cpu().numpy() == ctr).all())
+    c.close()
+    w.close()
+    return {"copies": copies, "steps": steps, "max_abs_obs": obs_err, "max_abs_reward": reward_err,
+            "ends_agree": ends_agree, "atol": CHECK_ATOL,
+            "passed": ends_agree and max(obs_err, reward_err) <= CHECK_ATOL}
+
+
 def experiment_estimate(rate: float, seeds: int = 10, copies: int = 2500) -> dict:
     """Hours that report 001's malfunction experiment at the paper budget would train for HAPPO on
     ``seeds`` seeds, on ``copies`` Warp copies a trial (2,500 × 200 steps: the budget in whole
@@ -140,6 +179,11 @@ def main(argv=None):
     parser.add_argument("--no-write", action="store_true")
     args = parser.parse_args(argv)
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    check = check_against_c(args.device)
+    print(f"check on {args.device} against C MuJoCo ({check['copies']} copies, {check['steps']} steps): "
+          f"observations within {check['max_abs_obs']:.1e}, rewards within {check['max_abs_reward']:.1e}, ends "
+          f"{'agree' if check['ends_agree'] else 'DISAGREE'}: {'passed' if check['passed'] else 'FAILED'} "
+          f"(tolerance {CHECK_ATOL})", flush=True)
     rows = {}
     for threads in sorted({1, cores}):
         rows[f"c batched, {args.c_copies} copies, {threads} threads"] = bench_c(args.c_copies, threads, args.steps)
@@ -157,7 +201,7 @@ def main(argv=None):
     best_c = max(v for k, v in rows.items() if k.startswith("c batched"))
     data = {"settings": {**KWARGS, "preset": "PAPER_R2", "steps": args.steps, "warmup": args.warmup,
                          "device": args.device, "cores": cores},
-            "unit": "env steps/s (all copies)", "rates": rows, "training": training,
+            "unit": "env steps/s (all copies)", "check": check, "rates": rows, "training": training,
             "training_settings": {"algo": "happo", "n_steps": args.n_steps, "rollouts": args.train_rollouts},
             "warp_over_best_c": {k: v / best_c for k, v in rows.items() if k.startswith("warp")},
             "target": {"env_steps_per_s": 1_000_000, "copies_at_least": 4096, "happo_training_env_steps_per_s": 100_000,

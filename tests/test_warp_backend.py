@@ -300,6 +300,10 @@ def test_the_throughput_benchmark_runs_on_the_cpu(monkeypatch):
     assert sys.modules.get("warp") is not None
     # the experiment's estimate: the plan's env steps (healthy 4.5M; 2 legs x (3M + 1.5M) continued;
     # 2 legs x 4.5M from the start: 22.5M a seed) over the best measured training rate
+    check = data["check"]  # the device's own check against C MuJoCo (Warp's CPU kernels here)
+    assert check["passed"] and check["ends_agree"] and 0 < max(check["max_abs_obs"], check["max_abs_reward"]) <= 2e-3
+    monkeypatch.setattr(module, "CHECK_ATOL", 1e-9)  # float32 against float64: the check can fail
+    assert not module.check_against_c("cpu", copies=2, steps=3)["passed"]
     estimate = data["malfunction_paper_happo_10_seeds"]
     assert (estimate["trials"], estimate["env_steps"]) == (10 * 7, 10 * 22_500_000)
     rate = data["training"]["happo on warp cpu, 2 copies"]

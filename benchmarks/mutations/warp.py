@@ -164,4 +164,7 @@ MUTATIONS = [
            "    others = [a for a in algos if a not in DEVICE_ALGOS]", "    others = []", EXP),
     Mutant("exp-report-backend-unsaid", "warp", "baselines/report.py",
            '    if budget.get("backend", "mujoco") == "mujoco":', "    if True:", EXP),
+    Mutant("warp-bench-check-always-passes", "warp", "benchmarks/warp_throughput.py",
+           '"passed": ends_agree and max(obs_err, reward_err) <= CHECK_ATOL}', '"passed": True}',
+           ("tests/test_warp_backend.py::test_the_throughput_benchmark_runs_on_the_cpu",)),
 ]
