@@ -1204,14 +1204,61 @@ def _run_experiments(names, budget, algos, seeds, root, address, jobs, out, arch
 
 def run_trials(trials: dict, root: str, address: str = "", jobs: int = 0, out=sys.stdout, archive: str = "",
                wait: bool = False, device: str = "cpu", gpus_per_trial: float = 1.0) -> dict:
-    """Run the ``trials`` (``{id: Trial}``) not done yet under ``root`` on Ray Tune, in
-    dependency waves, with the root locked; see :func:`run_experiments` (and the module for
-    ``archive``)."""
+    """Run the ``trials`` (``{id: Trial}``) not done yet under ``root`` on Ray Tune, each as soon
+    as the trial it continues is done (:func:`_ready_searcher`), with the root locked; see
+    :func:`run_experiments` (and the module for ``archive``)."""
     root = os.path.abspath(root)
     _check_root_and_archive(root, archive)
     os.makedirs(root, exist_ok=True)
     with lock_root(root, wait, out):
         return _run_trials(trials, root, address, jobs, out, archive, device, gpus_per_trial)
+
+
+def _placement(config: dict, device: str, gpus_per_trial: float):
+    """Tune's resource request for the trial of ``config`` (:func:`trial_resources`)."""
+    from ray import tune
+
+    resources = trial_resources(Trial.from_dict(config["trial"]), device, gpus_per_trial)
+    return tune.PlacementGroupFactory([{key.upper(): value for key, value in resources.items()}])
+
+
+def _ready_searcher(todo: dict, root: str, device: str, skipped: list, progress, out):
+    """The Tune search algorithm that hands out ``todo``'s trials in dependency order, each as
+    soon as the trial it continues is done, not a wave at a time: a continuation starts while
+    unrelated trials still run, so no core waits for a wave's slowest trial. A trial whose parent
+    failed (or was skipped) is skipped, with a line, and appended to ``skipped``."""
+    from ray.tune.search import Searcher
+
+    order = [t for wave in waves(todo) for t in wave]
+
+    class Ready(Searcher):
+        def __init__(self):
+            super().__init__()
+            self.pending = list(order)
+            self.failed: set[str] = set()
+            self.given: dict[str, str] = {}  # Tune's trial id -> the trial's
+
+        def suggest(self, trial_id):
+            for t in list(self.pending):  # topological: a skipped parent is seen before its children
+                if t.parent in self.failed or t.parent in skipped:
+                    self.pending.remove(t)
+                    skipped.append(t.id)
+                    progress.failed.add(t.id)
+                    print(progress.line(f"skipped {t.label}: the trial it continues did not finish"), file=out,
+                          flush=True)
+            for t in self.pending:
+                if not t.parent or t.parent not in todo or is_done(root, t.parent):
+                    self.pending.remove(t)
+                    self.given[trial_id] = t.id
+                    return {"trial": t.to_dict(), "root": root, "device": device}
+            return Searcher.FINISHED if not self.pending else None
+
+        def on_trial_complete(self, trial_id, result=None, error=False):
+            tid = self.given.get(trial_id)
+            if tid is not None and (error or not is_done(root, tid)):
+                self.failed.add(tid)
+
+    return Ready()
 
 
 def trial_resources(trial: Trial, device: str, gpus_per_trial: float) -> dict:
@@ -1247,29 +1294,17 @@ def _run_trials(trials: dict, root: str, address: str, jobs: int, out, archive: 
             ray.init(address=address, log_to_driver=False, configure_logging=False)
         else:
             ray.init(num_cpus=jobs, include_dashboard=False, log_to_driver=False, configure_logging=False)
-    skipped = []
-    for number, wave in enumerate(waves(todo)):
-        runnable = []
-        for t in wave:
-            if t.parent and not is_done(root, t.parent):
-                skipped.append(t.id)
-                progress.failed.add(t.id)
-                print(progress.line(f"skipped {t.label}: the trial it continues did not finish"), file=out, flush=True)
-            else:
-                runnable.append(t)
-        groups: dict[str, list[Trial]] = {}  # one Tuner per set of resources (a GPU or not)
-        for t in runnable:
-            groups.setdefault(json.dumps(trial_resources(t, device, gpus_per_trial), sort_keys=True), []).append(t)
-        for resources, group in groups.items():
-            tuner = tune.Tuner(
-                tune.with_resources(_tune_trial, json.loads(resources)),
-                param_space={"trial": tune.grid_search([t.to_dict() for t in group]), "root": root, "device": device},
-                tune_config=tune.TuneConfig(max_concurrent_trials=jobs if not address else None, reuse_actors=True),
-                run_config=tune.RunConfig(name=f"wave{number}_{time.strftime('%Y%m%d-%H%M%S')}",
-                                          storage_path=os.path.join(root, ".ray"), verbose=0,
-                                          callbacks=[_callback(progress)],
-                                          failure_config=tune.FailureConfig(max_failures=0)),
-            )
-            tuner.fit()
+    skipped: list[str] = []
+    ready = _ready_searcher(todo, root, device, skipped, progress, out)
+    tuner = tune.Tuner(
+        tune.with_resources(_tune_trial, lambda config: _placement(config, device, gpus_per_trial)),
+        tune_config=tune.TuneConfig(search_alg=ready, num_samples=len(todo), reuse_actors=True,
+                                    max_concurrent_trials=jobs if not address else None),
+        run_config=tune.RunConfig(name=f"trials_{time.strftime('%Y%m%d-%H%M%S')}",
+                                  storage_path=os.path.join(root, ".ray"), verbose=0,
+                                  callbacks=[_callback(progress)],
+                                  failure_config=tune.FailureConfig(max_failures=0)),
+    )
+    tuner.fit()
     failed = sorted(progress.failed - set(skipped))
     return {"done": sorted(progress.done), "failed": failed, "skipped": skipped}

@@ -491,6 +491,21 @@ def render_experiment_throughput(record: dict) -> str:
                                                 "inside a trial (s)"], rows, "lrrr"), paragraph(verdict)])
 
 
+def render_experiment_scheduling(record: dict) -> str:
+    """One seed's malfunction experiment at ``--jobs 2``, handed out a wave at a time (the base)
+    and ready-first (``experiment_scheduling.py``)."""
+    data, settings = record["data"], record["data"]["settings"]
+    how = (f"{measured(record)}: `experiment malfunction`, {settings['algo'].upper()}, one seed, T = "
+           f"{settings['steps']:,} env steps with the fault at {settings['fault_step']:,} (the healthy run, two from "
+           f"the start, two continuations), `--jobs {settings['jobs']}`, the whole command from each tree in turn.")
+    rows = [[k + 1, f"{r['base']:.1f}", f"{r['now']:.1f}"] for k, r in enumerate(data["rounds"])]
+    s = data["speedup"]
+    verdict = (f"Handing out each continuation as soon as its parent is done takes the experiment "
+               f"**{s['median']:.2f}×** faster than a wave at a time (rounds {s['min']:.2f}–{s['max']:.2f}×).")
+    return "\n\n".join([paragraph(how), table(["round", "a wave at a time (s)", "ready-first (s)"], rows, "rrr"),
+                         paragraph(verdict)])
+
+
 def render_healthy_curves(record: dict) -> str:
     """The learners' healthy curves (``healthy_curves.py``): the IQM over seeds at a few steps and
     whether the curve is flat by its end (the script's plateau rule); for the anchor task beside
@@ -623,6 +638,7 @@ def render_robustness_speed(record: dict) -> str:
 
 
 RENDERERS: dict[str, Callable[[dict], str]] = {
+    "experiment_scheduling": render_experiment_scheduling,
     "install_footprint": render_install_footprint,
     "robustness_speed": render_robustness_speed,
     "batched_throughput": render_batched_throughput,

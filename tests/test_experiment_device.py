@@ -149,26 +149,60 @@ def test_a_device_trial_trains_its_copies_and_rollout_on_the_device_it_is_given(
 
 
 def test_ray_reserves_gpus_for_device_trials_and_hands_them_the_device(tmp_path, monkeypatch):
-    """``run_trials`` on ``cuda``: each Tuner's resources and its trials' device (Tuner stubbed)."""
+    """``run_trials`` on ``cuda``: one Tuner whose trials each reserve their resources (a GPU share
+    for a device trial, one CPU for a C trial) and get the command's device (Tuner stubbed)."""
     import ray
     from ray import tune
 
     tuners = []
 
     class Tuner:
-        def __init__(self, trainable, param_space, **kwargs):
-            tuners.append((trainable, param_space))
+        def __init__(self, trainable, tune_config=None, **kwargs):
+            tuners.append((trainable, tune_config))
 
         def fit(self):
             pass
 
     monkeypatch.setattr(tune, "Tuner", Tuner)
-    monkeypatch.setattr(tune, "with_resources", lambda f, resources: resources)
     monkeypatch.setattr(ray, "is_initialized", lambda: True)
     on, c = E.Trial("happo", 0, 1200, backend="warp", copies=2), E.Trial("mqf", 0, 1200)
     E.run_trials({on.id: on, c.id: c}, str(tmp_path), jobs=1, device="cuda", gpus_per_trial=0.5)
-    assert sorted((json.dumps(r, sort_keys=True), p["device"], [t["algo"] for t in p["trial"]["grid_search"]])
-                  for r, p in tuners) == [('{"cpu": 1, "gpu": 0.5}', "cuda", ["happo"]), ('{"cpu": 1}', "cuda", ["mqf"])]
+    (trainable, config), = tuners
+    assert config.num_samples == 2 and config.max_concurrent_trials == 1
+    given = [config.search_alg.suggest(k) for k in "ab"]
+    assert [g["device"] for g in given] == ["cuda", "cuda"] and {g["trial"]["algo"] for g in given} == {"happo", "mqf"}
+    bundles = {g["trial"]["algo"]: trainable._resources(g).bundles for g in given}
+    assert bundles == {"happo": [{"CPU": 1, "GPU": 0.5}], "mqf": [{"CPU": 1}]}
+    assert config.search_alg.suggest("c") == "FINISHED"
+
+
+def test_a_continuation_starts_as_soon_as_its_parent_is_done_and_not_after_a_failed_one(tmp_path):
+    """The search algorithm Tune asks for the next trial: the trials in dependency order, a
+    continuation only once the trial it continues is done (not when a whole wave is), and a trial
+    whose parent failed skipped with its own continuations."""
+    import io
+
+    b = E.Budget("t", 1200, (400, 800), 400)
+    healthy = E._healthy("happo", 0, b)
+    at_400 = E._fault_at(healthy, "dead(leg_1)", 400, b)
+    from_start = E._from_start("happo", 0, "dead(leg_1)", b.steps, b)
+    transfer = E.Trial("happo", 0, 400, faults=("step=0:dead(leg_4)",), parent=at_400.id, parent_checkpoint="final",
+                       repair=True)
+    todo = {t.id: t for t in (transfer, at_400, from_start, healthy)}
+    out, skipped = io.StringIO(), []
+    progress = E.Progress(todo, set(), 2, out)
+    ready = E._ready_searcher(todo, str(tmp_path), "cpu", skipped, progress, out)
+    first, second = ready.suggest("t1")["trial"], ready.suggest("t2")["trial"]
+    assert {E.Trial.from_dict(first).id, E.Trial.from_dict(second).id} == {healthy.id, from_start.id}
+    assert ready.suggest("t3") is None  # the continuation waits for the healthy run, not for the from-start one
+    os.makedirs(E.trial_dir(str(tmp_path), healthy.id))
+    open(os.path.join(E.trial_dir(str(tmp_path), healthy.id), "trial.json"), "w").write("{}")
+    ready.on_trial_complete("t1" if E.Trial.from_dict(first).id == healthy.id else "t2")
+    assert E.Trial.from_dict(ready.suggest("t3")["trial"]).id == at_400.id  # the from-start one still runs
+    ready.on_trial_complete("t3", error=True)
+    assert ready.suggest("t4") == "FINISHED" and skipped == [transfer.id]
+    assert f"skipped {transfer.label}: the trial it continues did not finish" in out.getvalue()
+    assert transfer.id in progress.failed
 
 
 def test_a_plan_written_before_the_backend_fields_keeps_its_seeds(tmp_path, monkeypatch):
