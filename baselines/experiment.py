@@ -1253,6 +1253,12 @@ def _ready_searcher(todo: dict, root: str, device: str, skipped: list, progress,
                     return {"trial": t.to_dict(), "root": root, "device": device}
             return Searcher.FINISHED if not self.pending else None
 
+        def save(self, checkpoint_path):  # what is done is on disk (trial.json): nothing else to keep
+            pass
+
+        def restore(self, checkpoint_path):
+            pass
+
         def on_trial_complete(self, trial_id, result=None, error=False):
             tid = self.given.get(trial_id)
             if tid is not None and (error or not is_done(root, tid)):

@@ -397,6 +397,44 @@ def test_plans_keep_the_learners_and_seeds_of_earlier_runs(tmp_path, monkeypatch
     assert json.loads((tmp_path / "rewards" / "plan.json").read_text())["algos"] == ["ppo"]
 
 
+def test_a_continuation_starts_as_soon_as_its_parent_is_done_and_not_after_a_failed_one(tmp_path):
+    """The search algorithm Tune asks for the next trial: the trials in dependency order, a
+    continuation only once the trial it continues is done (not when a whole wave is), and a trial
+    whose parent failed skipped with its own continuations."""
+    import io
+
+    b = E.Budget("t", 1200, (400, 800), 400)
+    healthy = E._healthy("happo", 0, b)
+    at_400 = E._fault_at(healthy, "dead(leg_1)", 400, b)
+    from_start = E._from_start("happo", 0, "dead(leg_1)", b.steps, b)
+    transfer = E.Trial("happo", 0, 400, faults=("step=0:dead(leg_4)",), parent=at_400.id, parent_checkpoint="final",
+                       repair=True)
+    after = E.Trial("happo", 0, 400, faults=("step=0:dead(leg_3)",), parent=transfer.id, parent_checkpoint="final")
+    todo = {t.id: t for t in (after, transfer, at_400, from_start, healthy)}
+    out, skipped = io.StringIO(), []
+    progress = E.Progress(todo, set(), 2, out)
+    ready = E._ready_searcher(todo, str(tmp_path), "cpu", skipped, progress, out)
+    first, second = ready.suggest("t1")["trial"], ready.suggest("t2")["trial"]
+    assert {E.Trial.from_dict(first).id, E.Trial.from_dict(second).id} == {healthy.id, from_start.id}
+    assert ready.suggest("t3") is None  # the continuation waits for the healthy run, not for the from-start one
+    os.makedirs(E.trial_dir(str(tmp_path), healthy.id))
+    open(os.path.join(E.trial_dir(str(tmp_path), healthy.id), "trial.json"), "w").write("{}")
+    ready.on_trial_complete("t1" if E.Trial.from_dict(first).id == healthy.id else "t2")
+    assert E.Trial.from_dict(ready.suggest("t3")["trial"]).id == at_400.id  # the from-start one still runs
+    ready.on_trial_complete("t3", error=True)
+    assert ready.suggest("t4") == "FINISHED" and skipped == [transfer.id, after.id]  # and what continues it
+    assert f"skipped {transfer.label}: the trial it continues did not finish" in out.getvalue()
+    assert {transfer.id, after.id} <= progress.failed
+    # a trial that ends without its record (no error raised) counts as failed: its continuations do
+    # not wait for it forever
+    other = E._healthy("happo", 1, b)
+    child = E._fault_at(other, "dead(leg_2)", 800, b)
+    ready = E._ready_searcher({child.id: child, other.id: other}, str(tmp_path), "cpu", [], progress, out)
+    assert E.Trial.from_dict(ready.suggest("u1")["trial"]).id == other.id and ready.suggest("u2") is None
+    ready.on_trial_complete("u1")
+    assert ready.suggest("u2") == "FINISHED"
+
+
 def test_rewards_scaling_and_sensor_grids():
     rewards = E.plan("rewards", CPU, ["maddpg"], [0, 1, 2])
     arms = sorted((p["arm"], rewards["trials"][p["trial"]].preset) for p in rewards["parts"])

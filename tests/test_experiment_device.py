@@ -176,35 +176,6 @@ def test_ray_reserves_gpus_for_device_trials_and_hands_them_the_device(tmp_path,
     assert config.search_alg.suggest("c") == "FINISHED"
 
 
-def test_a_continuation_starts_as_soon_as_its_parent_is_done_and_not_after_a_failed_one(tmp_path):
-    """The search algorithm Tune asks for the next trial: the trials in dependency order, a
-    continuation only once the trial it continues is done (not when a whole wave is), and a trial
-    whose parent failed skipped with its own continuations."""
-    import io
-
-    b = E.Budget("t", 1200, (400, 800), 400)
-    healthy = E._healthy("happo", 0, b)
-    at_400 = E._fault_at(healthy, "dead(leg_1)", 400, b)
-    from_start = E._from_start("happo", 0, "dead(leg_1)", b.steps, b)
-    transfer = E.Trial("happo", 0, 400, faults=("step=0:dead(leg_4)",), parent=at_400.id, parent_checkpoint="final",
-                       repair=True)
-    todo = {t.id: t for t in (transfer, at_400, from_start, healthy)}
-    out, skipped = io.StringIO(), []
-    progress = E.Progress(todo, set(), 2, out)
-    ready = E._ready_searcher(todo, str(tmp_path), "cpu", skipped, progress, out)
-    first, second = ready.suggest("t1")["trial"], ready.suggest("t2")["trial"]
-    assert {E.Trial.from_dict(first).id, E.Trial.from_dict(second).id} == {healthy.id, from_start.id}
-    assert ready.suggest("t3") is None  # the continuation waits for the healthy run, not for the from-start one
-    os.makedirs(E.trial_dir(str(tmp_path), healthy.id))
-    open(os.path.join(E.trial_dir(str(tmp_path), healthy.id), "trial.json"), "w").write("{}")
-    ready.on_trial_complete("t1" if E.Trial.from_dict(first).id == healthy.id else "t2")
-    assert E.Trial.from_dict(ready.suggest("t3")["trial"]).id == at_400.id  # the from-start one still runs
-    ready.on_trial_complete("t3", error=True)
-    assert ready.suggest("t4") == "FINISHED" and skipped == [transfer.id]
-    assert f"skipped {transfer.label}: the trial it continues did not finish" in out.getvalue()
-    assert transfer.id in progress.failed
-
-
 def test_a_plan_written_before_the_backend_fields_keeps_its_seeds(tmp_path, monkeypatch):
     """An earlier ``plan.json`` without ``backend``, ``copies``, ``rollout_steps`` is the same
     budget: its learners and seeds stay in the plan."""

@@ -1,6 +1,8 @@
 """Mutants of the faulty ant's MuJoCo Warp backend (``pz_faultyrobots/ant/warp_batched.py``). Killed
 by ``tests/test_warp_backend.py`` (the C backend from the same states, FaultInjector rule by rule,
-draws and noise by their statistics, the autoreset and set_faults by hand)."""
+draws and noise by their statistics, the autoreset and set_faults by hand); of the device runner
+and loop (``tests/test_device_loop.py``); of the experiments on the device and their ready-first
+scheduling (``tests/test_experiment_device.py``, ``tests/test_experiment.py``)."""
 
 import os
 import sys
@@ -30,6 +32,8 @@ LOOP = ("tests/test_device_loop.py::test_the_device_loop_stores_what_the_numpy_l
 EX = "baselines/experiment.py"
 TE = "tests/test_experiment_device.py"
 EXP = (TE,)  # report 001's experiments on the device: budgets, ids, plumbing, one run end to end
+READY = ("tests/test_experiment.py::test_a_continuation_starts_as_soon_as_its_parent_is_done_and_not_after_a_failed_one",
+         "tests/test_experiment_device.py::test_ray_reserves_gpus_for_device_trials_and_hands_them_the_device")
 
 MUTATIONS = [
     Mutant("warp-velocity-from-qpos", "warp", W, "self._xy = xy = self._xpos[:, self._main, :2].clone()",
@@ -142,12 +146,6 @@ MUTATIONS = [
            '    if trial.backend == "warp":', EXP),
     Mutant("exp-ray-trial-device-dropped", "warp", EX,
            'device=config.get("device", "cpu"))', ")", EXP),
-    Mutant("exp-tuner-device-dropped", "warp", EX,
-           '"root": root, "device": device},', '"root": root},', EXP),
-    Mutant("exp-one-tuner-per-wave", "warp", EX,
-           "            groups.setdefault(json.dumps(trial_resources(t, device, gpus_per_trial), sort_keys=True), []).append(t)",
-           '            groups.setdefault(json.dumps(trial_resources(runnable[0], device, gpus_per_trial), '
-           'sort_keys=True), []).append(t)', EXP),
     Mutant("exp-old-plan-as-json", "warp", EX, 'if Budget(**old["budget"]) == budget:',
            'if old.get("budget") == json.loads(json.dumps(dataclasses.asdict(budget))):', EXP),
     Mutant("exp-c-limits-device-copies", "warp", EX,
@@ -167,4 +165,19 @@ MUTATIONS = [
     Mutant("warp-bench-check-always-passes", "warp", "benchmarks/warp_throughput.py",
            '"passed": ends_agree and max(obs_err, reward_err) <= CHECK_ATOL}', '"passed": True}',
            ("tests/test_warp_backend.py::test_the_throughput_benchmark_runs_on_the_cpu",)),
+    # -- the experiments' ready-first scheduling (killed by tests/test_experiment.py) --
+    Mutant("exp-ready-ignores-parents", "experiment", EX,
+           "                if not t.parent or t.parent not in todo or is_done(root, t.parent):", "                if True:",
+           READY),
+    Mutant("exp-ready-skips-one-level", "experiment", EX,
+           "                if t.parent in self.failed or t.parent in skipped:",
+           "                if t.parent in self.failed:", READY),
+    Mutant("exp-ready-trusts-no-error", "experiment", EX,
+           "            if tid is not None and (error or not is_done(root, tid)):",
+           "            if tid is not None and error:", READY),
+    Mutant("exp-ready-never-finishes", "experiment", EX,
+           "            return Searcher.FINISHED if not self.pending else None", "            return None", READY),
+    Mutant("exp-ready-no-device", "warp", EX,
+           '                    return {"trial": t.to_dict(), "root": root, "device": device}',
+           '                    return {"trial": t.to_dict(), "root": root}', EXP),
 ]
