@@ -2,8 +2,10 @@
 
 Each experiment is a grid of *trials* — one (algorithm, condition, seed) each, an ordinary run
 directory of the run driver — run on **Ray Tune** (local by default, one CPU and one torch thread
-per trial; a cluster with ``--address``). The experiments (faulty ant ``PAPER_R2``, 4x2 unless
-named; a budget gives ``T`` env steps, fault times ``N`` and a transfer length ``L``):
+per trial; a cluster with ``--address``; each trial handed out as soon as the trial it continues
+is done), or with ``--backend warp`` on a GPU (each trial's MuJoCo Warp copies and learner on
+``--device``). The experiments (faulty ant ``PAPER_R2``, 4x2 unless named; a budget gives ``T``
+env steps, fault times ``N`` and a transfer length ``L``):
 
 * ``malfunction`` — trained healthy, then ``dead(leg)`` from env step ``N`` on, to ``T``, for the
   front-left leg (``leg_1``) and the back-left leg (``leg_2``) and every ``N`` of the budget; beside
