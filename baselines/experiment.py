@@ -657,6 +657,22 @@ def is_done(root: str, trial_id: str) -> bool:
     return os.path.exists(os.path.join(trial_dir(root, trial_id), "trial.json"))
 
 
+def checkpoint_of(root: str, trial_id: str, name: str) -> str | None:
+    """The path of checkpoint ``name`` (``step_N``, ``final``) of trial ``trial_id``: in its
+    directory, or else in the killed attempt of it that holds it (``<id>.part<k>``, the newest
+    first: a trial killed after its checkpoint at a fault time continues from that checkpoint in
+    a new directory, which then lacks it); ``None`` where neither has it."""
+    where = trial_dir(root, trial_id)
+    k = 1
+    while os.path.isdir(f"{where}.part{k}"):
+        k += 1
+    for folder in [where] + [f"{where}.part{j}" for j in range(k - 1, 0, -1)]:
+        path = os.path.join(folder, "checkpoints", f"{name}.zip")
+        if os.path.exists(path):
+            return path
+    return None
+
+
 def trial_start(root: str, run_dir: str, trial_id: str) -> int:
     """The env step trial ``trial_id`` began at, read from one of its run directories: 0 from
     scratch, else the step of the checkpoint its first attempt continued (an attempt that continues
@@ -746,9 +762,10 @@ def _train_trial(trial: Trial, root: str, parent_faults, progress: bool, device:
     start = time.time()
     resume, attempts = "", []
     if trial.parent:
-        resume = os.path.join(trial_dir(root, trial.parent), "checkpoints", f"{trial.parent_checkpoint}.zip")
-        if not os.path.exists(resume):
-            raise FileNotFoundError(f"trial {trial.id} continues {trial.parent}, whose checkpoint {resume} is missing")
+        resume = checkpoint_of(root, trial.parent, trial.parent_checkpoint)
+        if resume is None:
+            missing = os.path.join(trial_dir(root, trial.parent), "checkpoints", f"{trial.parent_checkpoint}.zip")
+            raise FileNotFoundError(f"trial {trial.id} continues {trial.parent}, whose checkpoint {missing} is missing")
     steps = trial.steps
     trained = _trained(run_dir)
     if os.path.isdir(run_dir) and not trained:  # a killed attempt: continue the newest checkpoint of any attempt
@@ -793,7 +810,7 @@ def _train_trial(trial: Trial, root: str, parent_faults, progress: bool, device:
     end = _end_faults_list(trial, parent_faults)
     evaluation = {"end": rollouts(final, trial.preset, trial.partition, end, trial.eval_episodes, seed=10_000 + trial.seed)}
     if trial.parent:
-        parent_ckpt = os.path.join(trial_dir(root, trial.parent), "checkpoints", f"{trial.parent_checkpoint}.zip")
+        parent_ckpt = checkpoint_of(root, trial.parent, trial.parent_checkpoint)
         evaluation["before"] = rollouts(parent_ckpt, trial.preset, trial.partition, parent_faults or [],
                                         trial.eval_episodes, seed=10_000 + trial.seed)
         evaluation["after"] = rollouts(parent_ckpt, trial.preset, trial.partition, end, trial.eval_episodes,
@@ -917,8 +934,7 @@ def _reopen_archived_parents(root: str, trials: dict) -> list[str]:
         for trial in trials.values():
             if not trial.parent or is_done(root, trial.id) or not is_done(root, trial.parent):
                 continue
-            checkpoint = os.path.join(trial_dir(root, trial.parent), "checkpoints", f"{trial.parent_checkpoint}.zip")
-            if not os.path.exists(checkpoint):
+            if checkpoint_of(root, trial.parent, trial.parent_checkpoint) is None:
                 with trial_lock(root, trial.parent, wait=False):  # never a directory a live process uses
                     shutil.rmtree(trial_dir(root, trial.parent))
                 reopened.append(trial.parent)

@@ -342,6 +342,20 @@ def test_a_killed_trial_continues_from_its_newest_checkpoint(sensors_run, tmp_pa
     np.testing.assert_array_equal(steps, full_steps)
     np.testing.assert_allclose(returns, full_returns, rtol=1e-9)
 
+    # its checkpoints at the fault times are in the attempts that wrote them, not in its directory:
+    # a continuation from 800 still starts there (and its "before" and "after" rollouts read it)
+    parts = tmp_path / "trials"
+    assert not (killed / "checkpoints" / "step_800.zip").exists()
+    assert E.checkpoint_of(str(tmp_path), trial.id, "step_800") == str(parts / f"{healthy}.part2" / "checkpoints" / "step_800.zip")
+    assert E.checkpoint_of(str(tmp_path), trial.id, "step_400") == str(parts / f"{healthy}.part1" / "checkpoints" / "step_400.zip")
+    assert E.checkpoint_of(str(tmp_path), trial.id, "final") == str(killed / "checkpoints" / "final.zip")
+    assert E.checkpoint_of(str(tmp_path), trial.id, "step_4000") is None
+    plan = json.loads((root / "sensors" / "plan.json").read_text())
+    child = next(E.Trial.from_dict(t) for t in plan["trials"].values() if t["parent"] == healthy)
+    record = E.train_trial(child, str(tmp_path), parent_faults=[])
+    config = json.loads((parts / child.id / "config.json").read_text())
+    assert config["resumed_from"].endswith(f"{healthy}.part2/checkpoints/step_800.zip") and record["evaluation"]["after"]
+
     # killed during its evaluation rollouts: the training is whole and is not repeated
     os.remove(killed / "trial.json")
     stamp = os.stat(killed / "checkpoints" / "final.zip").st_mtime_ns

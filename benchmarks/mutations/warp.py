@@ -180,4 +180,11 @@ MUTATIONS = [
     Mutant("exp-ready-no-device", "warp", EX,
            '                    return {"trial": t.to_dict(), "root": root, "device": device}',
            '                    return {"trial": t.to_dict(), "root": root}', EXP),
+    Mutant("exp-parent-checkpoint-in-its-dir-only", "experiment", EX,
+           "    for folder in [where] + [f\"{where}.part{j}\" for j in range(k - 1, 0, -1)]:", "    for folder in [where]:",
+           ("tests/test_experiment.py::test_a_killed_trial_continues_from_its_newest_checkpoint",)),
+    Mutant("exp-parent-checkpoint-first-part-only", "experiment", EX,
+           "    for folder in [where] + [f\"{where}.part{j}\" for j in range(k - 1, 0, -1)]:",
+           "    for folder in [where] + [f\"{where}.part1\"]:",
+           ("tests/test_experiment.py::test_a_killed_trial_continues_from_its_newest_checkpoint",)),
 ]
