@@ -1258,14 +1258,15 @@ def _ready_searcher(todo: dict, root: str, device: str, skipped: list, progress,
 
         def suggest(self, trial_id):
             for t in list(self.pending):  # topological: a skipped parent is seen before its children
-                if t.parent in self.failed or t.parent in skipped:
+                if t.parent in self.failed or t.parent in skipped or (
+                        t.parent and t.parent not in todo and not is_done(root, t.parent)):  # nothing will train it
                     self.pending.remove(t)
                     skipped.append(t.id)
                     progress.failed.add(t.id)
                     print(progress.line(f"skipped {t.label}: the trial it continues did not finish"), file=out,
                           flush=True)
             for t in self.pending:
-                if not t.parent or t.parent not in todo or is_done(root, t.parent):
+                if not t.parent or is_done(root, t.parent):
                     self.pending.remove(t)
                     self.given[trial_id] = t.id
                     return {"trial": t.to_dict(), "root": root, "device": device}

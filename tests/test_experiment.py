@@ -447,6 +447,10 @@ def test_a_continuation_starts_as_soon_as_its_parent_is_done_and_not_after_a_fai
     assert E.Trial.from_dict(ready.suggest("u1")["trial"]).id == other.id and ready.suggest("u2") is None
     ready.on_trial_complete("u1")
     assert ready.suggest("u2") == "FINISHED"
+    # a continuation of a trial that is neither done nor to run is skipped, not trained
+    lone = []
+    ready = E._ready_searcher({child.id: child}, str(tmp_path), "cpu", lone, progress, out)
+    assert ready.suggest("v1") == "FINISHED" and lone == [child.id]
 
 
 def test_rewards_scaling_and_sensor_grids():
