@@ -117,6 +117,8 @@ def check_setup(backend, copies, rollout_steps) -> None:
     """What trains a trial: a backend of :data:`BACKENDS`; on C MuJoCo the experiments' 4 copies
     and the learner's own rollout; on a device 1 to 65,536 copies (``MAX_DEVICE_COPIES``) and a rollout
     of ``rollout_steps`` >= 0 (0: the learner's). A one-line ``ValueError`` otherwise."""
+    from baselines.common.config import MAX_DEVICE_COPIES
+
     if backend not in BACKENDS:
         raise ValueError(f"Unknown backend {backend!r}; valid: {', '.join(BACKENDS)}")
     _nonnegative_int(copies, "copies", 1)
@@ -124,8 +126,6 @@ def check_setup(backend, copies, rollout_steps) -> None:
     if backend == "mujoco" and (copies != N_ENVS or rollout_steps):
         raise ValueError(f"C MuJoCo trials train {N_ENVS} copies at the learner's own rollout: copies and "
                          "rollout_steps are the warp backend's")
-    from baselines.common.config import MAX_DEVICE_COPIES
-
     if copies > MAX_DEVICE_COPIES:
         raise ValueError(f"copies must be at most {MAX_DEVICE_COPIES}, got {copies}")
 
