@@ -1243,8 +1243,9 @@ def _placement(config: dict, device: str, gpus_per_trial: float):
 def _ready_searcher(todo: dict, root: str, device: str, skipped: list, progress, out):
     """The Tune search algorithm that hands out ``todo``'s trials in dependency order, each as
     soon as the trial it continues is done, not a wave at a time: a continuation starts while
-    unrelated trials still run, so no core waits for a wave's slowest trial. A trial whose parent
-    failed (or was skipped) is skipped, with a line, and appended to ``skipped``."""
+    unrelated trials still run, so no core waits for a wave's slowest trial; a ready continuation
+    goes before a trial from scratch. A trial whose parent failed (or was skipped) is skipped,
+    with a line, and appended to ``skipped``."""
     from ray.tune.search import Searcher
 
     order = [t for wave in waves(todo) for t in wave]
@@ -1265,11 +1266,15 @@ def _ready_searcher(todo: dict, root: str, device: str, skipped: list, progress,
                     progress.failed.add(t.id)
                     print(progress.line(f"skipped {t.label}: the trial it continues did not finish"), file=out,
                           flush=True)
-            for t in self.pending:
-                if not t.parent or is_done(root, t.parent):
-                    self.pending.remove(t)
-                    self.given[trial_id] = t.id
-                    return {"trial": t.to_dict(), "root": root, "device": device}
+            # continuations of done trials first: a chain finishes before new ones start, so a
+            # sitting cut short leaves fewer parents whose checkpoints are still needed
+            ready = [t for t in self.pending if t.parent and is_done(root, t.parent)] or \
+                [t for t in self.pending if not t.parent]
+            if ready:
+                t = ready[0]
+                self.pending.remove(t)
+                self.given[trial_id] = t.id
+                return {"trial": t.to_dict(), "root": root, "device": device}
             return Searcher.FINISHED if not self.pending else None
 
         def save(self, checkpoint_path):  # what is done is on disk (trial.json): nothing else to keep

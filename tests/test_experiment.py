@@ -447,6 +447,9 @@ def test_a_continuation_starts_as_soon_as_its_parent_is_done_and_not_after_a_fai
     assert E.Trial.from_dict(ready.suggest("u1")["trial"]).id == other.id and ready.suggest("u2") is None
     ready.on_trial_complete("u1")
     assert ready.suggest("u2") == "FINISHED"
+    # a ready continuation goes before a trial from scratch listed before it
+    ready = E._ready_searcher({from_start.id: from_start, at_400.id: at_400}, str(tmp_path), "cpu", [], progress, out)
+    assert [E.Trial.from_dict(ready.suggest(k)["trial"]).id for k in ("w1", "w2")] == [at_400.id, from_start.id]
     # a continuation of a trial that is neither done nor to run is skipped, not trained
     lone = []
     ready = E._ready_searcher({child.id: child}, str(tmp_path), "cpu", lone, progress, out)

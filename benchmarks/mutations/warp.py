@@ -167,7 +167,8 @@ MUTATIONS = [
            ("tests/test_warp_backend.py::test_the_throughput_benchmark_runs_on_the_cpu",)),
     # -- the experiments' ready-first scheduling (killed by tests/test_experiment.py) --
     Mutant("exp-ready-ignores-parents", "experiment", EX,
-           "                if not t.parent or is_done(root, t.parent):", "                if True:",
+           "            ready = [t for t in self.pending if t.parent and is_done(root, t.parent)] or \\",
+           "            ready = [t for t in self.pending] or \\",
            READY),
     Mutant("exp-ready-skips-one-level", "experiment", EX,
            "                if t.parent in self.failed or t.parent in skipped or (",
@@ -181,8 +182,8 @@ MUTATIONS = [
     Mutant("exp-ready-never-finishes", "experiment", EX,
            "            return Searcher.FINISHED if not self.pending else None", "            return None", READY),
     Mutant("exp-ready-no-device", "warp", EX,
-           '                    return {"trial": t.to_dict(), "root": root, "device": device}',
-           '                    return {"trial": t.to_dict(), "root": root}', EXP),
+           '                return {"trial": t.to_dict(), "root": root, "device": device}',
+           '                return {"trial": t.to_dict(), "root": root}', EXP),
     Mutant("exp-parent-checkpoint-in-its-dir-only", "experiment", EX,
            "    for folder in [where] + [f\"{where}.part{j}\" for j in range(k - 1, 0, -1)]:", "    for folder in [where]:",
            ("tests/test_experiment.py::test_a_killed_trial_continues_from_its_newest_checkpoint",)),
@@ -190,4 +191,9 @@ MUTATIONS = [
            "    for folder in [where] + [f\"{where}.part{j}\" for j in range(k - 1, 0, -1)]:",
            "    for folder in [where] + [f\"{where}.part1\"]:",
            ("tests/test_experiment.py::test_a_killed_trial_continues_from_its_newest_checkpoint",)),
+    Mutant("exp-ready-roots-first", "experiment", EX,
+           "            ready = [t for t in self.pending if t.parent and is_done(root, t.parent)] or \\\n"
+           "                [t for t in self.pending if not t.parent]",
+           "            ready = [t for t in self.pending if not t.parent] or \\\n"
+           "                [t for t in self.pending if t.parent and is_done(root, t.parent)]", READY),
 ]
