@@ -162,6 +162,32 @@ def history(root: str, run_dir: str) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(steps, dtype=float), np.asarray(returns, dtype=float)
 
 
+def trial_evaluations(root: str, run_dir: str, trial_id: str) -> dict:
+    """The matched evaluations of trial ``trial_id`` (:func:`baselines.counterfactual.read_evaluations`),
+    ``run_dir`` being its directory: its own ``evaluations.csv`` and, where it continues a killed
+    attempt of itself (``<id>.part<k>``), that attempt's evaluations up to the step it continued
+    from (the evaluation at a checkpoint's step comes before the checkpoint). A continuation of
+    another trial has only its own."""
+    from baselines.experiment import trial_of_dir
+
+    own = read_evaluations(os.path.join(run_dir, "evaluations.csv"))
+    with open(os.path.join(run_dir, "config.json")) as f:
+        config = json.load(f)
+    if not config.get("resumed_from"):
+        return own
+    before = _locate(root, config["resumed_from"])
+    name = os.path.basename(before)
+    if name == trial_id or trial_of_dir(name) != trial_id:
+        return own  # it continues another trial
+    start = int(config.get("resumed_counters", {}).get("env_step", 0))
+    merged = {}
+    for condition, curve in trial_evaluations(root, before, trial_id).items():
+        merged[condition] = {step: value for step, value in curve.items() if step <= start}
+    for condition, curve in own.items():
+        merged.setdefault(condition, {}).update(curve)
+    return {condition: dict(sorted(curve.items())) for condition, curve in merged.items()}
+
+
 def fault_step(run_dir: str) -> int | None:
     """The env step at which the trial's own (last) trainer fault fired, ``run_dir`` being one of
     its run directories (``<root>/trials/<id>``): the faults its ``trainer_faults.csv`` lists from the
@@ -231,11 +257,11 @@ class Experiment:
         return self.own_curve(tid)[1]
 
     def evaluations(self, tid: str) -> dict:
-        """The trial's matched evaluations (a budget with ``eval_every``):
-        :func:`baselines.counterfactual.read_evaluations` of its ``evaluations.csv``."""
+        """The trial's matched evaluations (a budget with ``eval_every``): :func:`trial_evaluations`
+        (its ``evaluations.csv``, with those of a killed attempt it continues)."""
         cache = self.__dict__.setdefault("_evaluations", {})
         if tid not in cache:
-            cache[tid] = read_evaluations(os.path.join(self.run_dir(tid), "evaluations.csv"))
+            cache[tid] = trial_evaluations(self.root, self.run_dir(tid), tid)
         return cache[tid]
 
     @property

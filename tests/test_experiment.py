@@ -514,9 +514,12 @@ def test_a_fault_run_and_its_healthy_continuation_are_evaluated_at_the_same_step
     E.train_trial(healthy, str(tmp_path))
     record = E.train_trial(broken, str(tmp_path), parent_faults=[])
 
-    def evaluations(trial):
-        with open(os.path.join(E.trial_dir(str(tmp_path), trial.id), "evaluations.csv")) as f:
+    def evaluations_in(run_dir):
+        with open(os.path.join(run_dir, "evaluations.csv")) as f:
             return {(int(r["env_step"]), r["condition"]): float(r["mean_return"]) for r in csv.DictReader(f)}
+
+    def evaluations(trial):
+        return evaluations_in(E.trial_dir(str(tmp_path), trial.id))
 
     h, f = evaluations(healthy), evaluations(broken)
     assert {s for s, _ in h} == {400, 800, 1200}
@@ -527,6 +530,32 @@ def test_a_fault_run_and_its_healthy_continuation_are_evaluated_at_the_same_step
     assert h[(800, "dead(leg_1)")] == pytest.approx(np.mean(after["returns"]), rel=1e-6)  # float sums apart
     assert h[(800, "current")] == pytest.approx(np.mean(record["evaluation"]["before"]["returns"]), rel=1e-6)
     assert h[(800, "dead(leg_1)")] != h[(800, "current")]
+
+    # the healthy run killed after its checkpoint at 800 and continued from it: its evaluations at
+    # 400 and 800 are in the killed attempt, and the report reads them from there
+    import shutil
+
+    from baselines.counterfactual import read_evaluations
+
+    other = tmp_path / "again"
+    shutil.copytree(E.trial_dir(str(tmp_path), healthy.id), E.trial_dir(str(other), healthy.id))
+    killed = E.trial_dir(str(other), healthy.id)
+    for name in ("trial.json", "summary.txt", "checkpoints/final.zip"):
+        os.remove(os.path.join(killed, name))
+    E.train_trial(healthy, str(other))
+    assert {s for s, _ in evaluations_in(killed)} == {1200}  # its own: from 800 on
+    whole = read_evaluations(os.path.join(E.trial_dir(str(tmp_path), healthy.id), "evaluations.csv"))
+    merged = R.trial_evaluations(str(other), killed, healthy.id)
+    import types
+
+    report_view = types.SimpleNamespace(root=str(other), run_dir=lambda tid: killed)  # what Experiment reads
+    assert R.Experiment.evaluations(report_view, healthy.id) == merged
+    assert set(merged) == set(whole)
+    for condition, curve in whole.items():
+        assert list(merged[condition]) == list(curve) == [400, 800, 1200]
+        np.testing.assert_allclose(list(merged[condition].values()), list(curve.values()), rtol=1e-9)
+    assert R.trial_evaluations(str(tmp_path), E.trial_dir(str(tmp_path), broken.id), broken.id) == \
+        read_evaluations(os.path.join(E.trial_dir(str(tmp_path), broken.id), "evaluations.csv"))  # not its parent's
 
 
 def test_the_command_line_names_a_budget_of_any_shape(tmp_path, monkeypatch):

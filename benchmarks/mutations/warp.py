@@ -196,4 +196,15 @@ MUTATIONS = [
            "                [t for t in self.pending if not t.parent]",
            "            ready = [t for t in self.pending if not t.parent] or \\\n"
            "                [t for t in self.pending if t.parent and is_done(root, t.parent)]", READY),
+    Mutant("exp-evaluations-of-own-dir-only", "experiment", "baselines/report.py",
+           "            cache[tid] = trial_evaluations(self.root, self.run_dir(tid), tid)",
+           "            cache[tid] = read_evaluations(os.path.join(self.run_dir(tid), \"evaluations.csv\"))",
+           ("tests/test_experiment.py::test_a_fault_run_and_its_healthy_continuation_are_evaluated_at_the_same_steps",)),
+    Mutant("exp-evaluations-drop-the-checkpoint-step", "experiment", "baselines/report.py",
+           "{step: value for step, value in curve.items() if step <= start}",
+           "{step: value for step, value in curve.items() if step < start}",
+           ("tests/test_experiment.py::test_a_fault_run_and_its_healthy_continuation_are_evaluated_at_the_same_steps",)),
+    Mutant("exp-evaluations-of-the-parent", "experiment", "baselines/report.py",
+           "    if name == trial_id or trial_of_dir(name) != trial_id:", "    if name == trial_id:",
+           ("tests/test_experiment.py::test_a_fault_run_and_its_healthy_continuation_are_evaluated_at_the_same_steps",)),
 ]
