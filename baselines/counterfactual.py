@@ -33,13 +33,18 @@ RECOVERY_FRACTION = 0.9
 def read_evaluations(path: str) -> dict[str, dict[int, float]]:
     """``evaluations.csv`` of a run (the run driver's): ``{condition: {env step: mean return}}``.
     The driver's last periodic evaluation and its final one can fall on one step: one is kept."""
-    out: dict[str, dict[int, float]] = {}
     with open(path, newline="") as f:
-        for row in csv.DictReader(f):
-            value = float(row["mean_return"])
-            if not math.isfinite(value):
-                raise ValueError(f"{path}: a non-finite evaluation return at env step {row['env_step']}")
-            out.setdefault(row["condition"], {})[int(row["env_step"])] = value
+        return evaluations_of_rows(csv.DictReader(f), path)
+
+
+def evaluations_of_rows(rows, where: str) -> dict[str, dict[int, float]]:
+    """:func:`read_evaluations` of rows of ``evaluations.csv`` (``where`` names them in an error)."""
+    out: dict[str, dict[int, float]] = {}
+    for row in rows:
+        value = float(row["mean_return"])
+        if not math.isfinite(value):
+            raise ValueError(f"{where}: a non-finite evaluation return at env step {row['env_step']}")
+        out.setdefault(row["condition"], {})[int(row["env_step"])] = value
     return out
 
 

@@ -45,17 +45,19 @@ def _run_task(config: dict) -> tuple[str, str]:
     return ENVIRONMENT.get(env.get("env_id", ""), env.get("env_id", "env")), "_".join(p for p in parts if p) or "default"
 
 
-def from_run(run_dir: str, out: dict, arm: str = "") -> None:
+def from_run(run_dir: str, out: dict, arm: str = "", rows: list | None = None) -> None:
     """Add run directory ``run_dir``'s evaluations to the marl-eval dict ``out`` (``arm``, an
-    experiment trial's arm, added to its task names)."""
+    experiment trial's arm, added to its task names; ``rows``, its evaluations' rows where they
+    are not its ``evaluations.csv`` alone: a trial that continues a killed attempt of itself)."""
     with open(os.path.join(run_dir, "config.json")) as f:
         config = json.load(f)
     environment, task = _run_task(config)
     task = f"{task}__{arm}" if arm else task
     algo = config.get("algo", "unknown")
     seed = config.get("RunConfig", {}).get("seed", 0)
-    with open(os.path.join(run_dir, "evaluations.csv"), newline="") as f:
-        rows = list(csv.DictReader(f))
+    if rows is None:
+        with open(os.path.join(run_dir, "evaluations.csv"), newline="") as f:
+            rows = list(csv.DictReader(f))
     if not rows:
         raise ValueError(f"{run_dir} has no evaluation (evaluations.csv is empty)")
     by_condition: dict[str, list[dict]] = {}
@@ -88,7 +90,11 @@ def trial_arm(trial: dict) -> str:
 
 
 def from_experiment(root: str, out: dict) -> int:
-    """Add every finished trial under experiment root ``root`` to ``out``; the number of trials."""
+    """Add every finished trial under experiment root ``root`` to ``out`` (its evaluations across
+    the killed attempts it continues: :func:`baselines.report.trial_evaluation_rows`); the number
+    of trials."""
+    from baselines.report import trial_evaluation_rows
+
     trials = os.path.join(root, "trials")
     names = sorted(n for n in os.listdir(trials) if os.path.isfile(os.path.join(trials, n, "trial.json"))) \
         if os.path.isdir(trials) else []
@@ -98,7 +104,8 @@ def from_experiment(root: str, out: dict) -> int:
         with open(os.path.join(trials, name, "trial.json")) as f:
             record = json.load(f)
         trial = dict(record["trial"], parent_faults=record.get("parent_faults", []))
-        from_run(os.path.join(trials, name), out, arm=trial_arm(trial))
+        from_run(os.path.join(trials, name), out, arm=trial_arm(trial),
+                 rows=trial_evaluation_rows(root, os.path.join(trials, name), name))
     return len(names)
 
 

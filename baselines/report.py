@@ -71,7 +71,7 @@ import numpy as np
 from baselines import claims as registry
 from baselines import stats
 from baselines.counterfactual import RECOVERY_FRACTION as MATCHED_RECOVERY
-from baselines.counterfactual import at_step, fault_effects, read_evaluations
+from baselines.counterfactual import at_step, evaluations_of_rows, fault_effects
 
 WINDOW = 40  # episodes: 10 per env copy
 RECOVERY_FRACTION = 0.9
@@ -162,15 +162,15 @@ def history(root: str, run_dir: str) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(steps, dtype=float), np.asarray(returns, dtype=float)
 
 
-def trial_evaluations(root: str, run_dir: str, trial_id: str) -> dict:
-    """The matched evaluations of trial ``trial_id`` (:func:`baselines.counterfactual.read_evaluations`),
-    ``run_dir`` being its directory: its own ``evaluations.csv`` and, where it continues a killed
-    attempt of itself (``<id>.part<k>``), that attempt's evaluations up to the step it continued
-    from (the evaluation at a checkpoint's step comes before the checkpoint). A continuation of
-    another trial has only its own."""
+def trial_evaluation_rows(root: str, run_dir: str, trial_id: str) -> list[dict]:
+    """The rows of trial ``trial_id``'s matched evaluations, ``run_dir`` being its directory: where
+    it continues a killed attempt of itself (``<id>.part<k>``), that attempt's rows up to the step it
+    continued from (the evaluation at a checkpoint's step comes before the checkpoint), then its
+    own ``evaluations.csv``'s, as they are. A continuation of another trial has only its own."""
     from baselines.experiment import trial_of_dir
 
-    own = read_evaluations(os.path.join(run_dir, "evaluations.csv"))
+    with open(os.path.join(run_dir, "evaluations.csv"), newline="") as f:
+        own = list(csv.DictReader(f))
     with open(os.path.join(run_dir, "config.json")) as f:
         config = json.load(f)
     if not config.get("resumed_from"):
@@ -180,11 +180,14 @@ def trial_evaluations(root: str, run_dir: str, trial_id: str) -> dict:
     if name == trial_id or trial_of_dir(name) != trial_id:
         return own  # it continues another trial
     start = int(config.get("resumed_counters", {}).get("env_step", 0))
-    merged = {}
-    for condition, curve in trial_evaluations(root, before, trial_id).items():
-        merged[condition] = {step: value for step, value in curve.items() if step <= start}
-    for condition, curve in own.items():
-        merged.setdefault(condition, {}).update(curve)
+    return [row for row in trial_evaluation_rows(root, before, trial_id) if int(row["env_step"]) <= start] + own
+
+
+def trial_evaluations(root: str, run_dir: str, trial_id: str) -> dict:
+    """The matched evaluations of trial ``trial_id`` (as :func:`baselines.counterfactual.read_evaluations`)
+    across its killed attempts: :func:`trial_evaluation_rows`."""
+    rows = trial_evaluation_rows(root, run_dir, trial_id)
+    merged = evaluations_of_rows(rows, os.path.join(run_dir, "evaluations.csv"))
     return {condition: dict(sorted(curve.items())) for condition, curve in merged.items()}
 
 

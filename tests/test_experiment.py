@@ -554,6 +554,15 @@ def test_a_fault_run_and_its_healthy_continuation_are_evaluated_at_the_same_step
     for condition, curve in whole.items():
         assert list(merged[condition]) == list(curve) == [400, 800, 1200]
         np.testing.assert_allclose(list(merged[condition].values()), list(curve.values()), rtol=1e-9)
+    from baselines import marl_eval
+
+    exported, uninterrupted = {}, {}
+    marl_eval.from_experiment(str(other), exported)  # the marl-eval export reads the same rows
+    marl_eval.from_experiment(str(tmp_path), uninterrupted)
+    for task, algos in exported["faulty_ant"].items():
+        assert algos == uninterrupted["faulty_ant"][task], task
+    assert len(exported["faulty_ant"]) == len(whole) and all(
+        len(run) == 1 + 4 for algos in exported["faulty_ant"].values() for run in algos["mappo"].values())
     assert R.trial_evaluations(str(tmp_path), E.trial_dir(str(tmp_path), broken.id), broken.id) == \
         read_evaluations(os.path.join(E.trial_dir(str(tmp_path), broken.id), "evaluations.csv"))  # not its parent's
 

@@ -201,10 +201,15 @@ MUTATIONS = [
            "            cache[tid] = read_evaluations(os.path.join(self.run_dir(tid), \"evaluations.csv\"))",
            ("tests/test_experiment.py::test_a_fault_run_and_its_healthy_continuation_are_evaluated_at_the_same_steps",)),
     Mutant("exp-evaluations-drop-the-checkpoint-step", "experiment", "baselines/report.py",
-           "{step: value for step, value in curve.items() if step <= start}",
-           "{step: value for step, value in curve.items() if step < start}",
+           'if int(row["env_step"]) <= start] + own',
+           'if int(row["env_step"]) < start] + own',
            ("tests/test_experiment.py::test_a_fault_run_and_its_healthy_continuation_are_evaluated_at_the_same_steps",)),
     Mutant("exp-evaluations-of-the-parent", "experiment", "baselines/report.py",
            "    if name == trial_id or trial_of_dir(name) != trial_id:", "    if name == trial_id:",
+           ("tests/test_experiment.py::test_a_fault_run_and_its_healthy_continuation_are_evaluated_at_the_same_steps",)),
+    Mutant("exp-marl-eval-own-rows-only", "experiment", "baselines/marl_eval.py",
+           "        from_run(os.path.join(trials, name), out, arm=trial_arm(trial),\n"
+           "                 rows=trial_evaluation_rows(root, os.path.join(trials, name), name))",
+           "        from_run(os.path.join(trials, name), out, arm=trial_arm(trial))",
            ("tests/test_experiment.py::test_a_fault_run_and_its_healthy_continuation_are_evaluated_at_the_same_steps",)),
 ]
