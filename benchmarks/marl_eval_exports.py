@@ -30,6 +30,7 @@ SOURCES = {
     "robustness_study": "benchmarks/results/robustness_study.json",
     "experiments_cpu": "benchmarks/archives/experiments_cpu.tar.gz",
     "experiments_maddpg_600k": "benchmarks/archives/experiments_maddpg_600k.tar.gz",
+    "experiments_plateau_happo": "benchmarks/archives/experiments_plateau_happo.tar.gz",
 }
 
 
