@@ -507,9 +507,7 @@ def _warp_device(args, algos) -> str:
     if others:
         raise UserError(f"--backend warp trains {', '.join(DEVICE_ALGOS)}; leave out {', '.join(others)} (or use "
                         "--backend mujoco)")
-    if args.gpus_per_trial is None:
-        args.gpus_per_trial = 1.0
-    if not args.gpus_per_trial > 0:
+    if args.gpus_per_trial is not None and not args.gpus_per_trial > 0:
         raise UserError(f"--gpus-per-trial must be above 0, got {args.gpus_per_trial}")
     if importlib.util.find_spec("mujoco_warp") is None:
         raise UserError("mujoco_warp is not installed; --backend warp needs its extra: pip install "
