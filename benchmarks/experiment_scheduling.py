@@ -25,6 +25,7 @@ import tempfile
 import time
 
 from results import REPO, paired_ratio, write_result
+from training_throughput import commit_of
 
 
 def run_once(tree: str, steps: int, fault: int) -> float:
@@ -61,7 +62,8 @@ def main(argv=None):
     ratio = paired_ratio(rates, "now", "base")
     print(f"the experiment's wall time, base over now: {ratio['median']:.2f}x [{ratio['min']:.2f}, {ratio['max']:.2f}]")
     data = {"settings": {"experiment": "malfunction", "algo": "mappo", "seeds": [0], "steps": args.steps,
-                         "fault_step": args.fault_step, "jobs": 2, "rounds": args.rounds, "base": args.base},
+                         "fault_step": args.fault_step, "jobs": 2, "rounds": args.rounds, "base": args.base,
+                         "base_commit": commit_of(os.path.abspath(args.base)), "commit": commit_of(REPO)},
             "unit": "wall seconds of the whole command", "rounds": rounds, "speedup": ratio}
     if not args.no_write:
         print("wrote", write_result("experiment_scheduling", data))
