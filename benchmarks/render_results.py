@@ -637,7 +637,66 @@ def render_robustness_speed(record: dict) -> str:
         f"{data['load_average']:.1f}).")
 
 
+def render_training_profile(record: dict) -> str:
+    """Where a run's time goes, and its floor (``training_profile.py``)."""
+    data, settings = record["data"], record["data"]["settings"]
+    base = settings.get("base_commit") or os.path.basename(settings.get("base", "").rstrip("/"))
+    how = (f"{measured(record)}: one training run per learner and round through the CLI (faulty ant 4x2 `PAPER_R2`, "
+           f"4 copies, one core, {settings['steps']} env steps; off-policy learners {settings['off_policy_steps']} "
+           "from their 100th step) with wall-clock timers around the parts of its loop, and a short run of the same "
+           "command whose updates `torch.profiler` splits; the round with the median rate is shown.")
+    parts = list(data["rows"][0]["seconds"])
+    header = ["part"] + [r["algo"].upper() for r in data["rows"]]
+    rows = [[part] + [f"{r['seconds'][part]:.2f} s ({r['shares'][part]:.0%})" for r in data["rows"]] for part in parts]
+    rows.append(["**the run** (env steps/s)"] + [f"{r['wall']:.2f} s ({r['rate']:.0f})" for r in data["rows"]])
+    rows.append(["**floor**: physics + matrix products + layer norms (env steps/s)"]
+                + [f"{r['floor_seconds']:.2f} s ({r['floor_rate']:.0f})" for r in data["rows"]])
+    text = [paragraph(how), table(header, rows, "l" + "r" * len(data["rows"]))]
+    sentences = []
+    for r in data["rows"]:
+        line = (f"{r['algo'].upper()} runs at {r['rate'] / r['floor_rate']:.0%} of its floor: were everything but the "
+                f"physics and the update's matrix products and layer norms free, it would train "
+                f"{r['floor_rate'] / r['rate']:.2f}× faster")
+        if "floor_over_base" in r:
+            line += (f"; against the code before the work (`{base}`, measured in the same rounds) it trains "
+                     f"**{r['now_over_base']:.2f}×**, and its floor is **{r['floor_over_base']:.2f}×**")
+            if r.get("target") and "base_rate" in r:
+                need = r["steps"] / (r["target"] * r["base_rate"])  # the run's seconds at the target
+                if need <= r["floor_seconds"]:
+                    line += (f". Its target, ≥ {r['target']:g}× the code before, is beyond that floor: no rewrite "
+                             "of the same algorithm at the same config reaches it on one core")
+                else:
+                    cut = 1 - (need - r["floor_seconds"]) / (r["wall"] - r["floor_seconds"])
+                    line += (f". Its target, ≥ {r['target']:g}× the code before, would take removing "
+                             f"{cut:.0%} of the time the run spends outside its floor")
+        sentences.append(line + ".")
+    text.append(paragraph(" ".join(sentences)))
+    return "\n\n".join(text)
+
+
+def render_learning_identity(record: dict) -> str:
+    """Each learner's run against the code before the work, bit for bit (``learning_identity.py``)."""
+    data, settings = record["data"], record["data"]["settings"]
+    base = settings.get("base_commit") or os.path.basename(settings["base"].rstrip("/"))
+    rows = [[r["algo"].upper(), f"{r['steps']}", f"{r['episodes']}", r["eval_now"], r["eval_base"],
+             "**identical**" if r["identical"] else f"differs from episode {r['first_difference']}"]
+            for r in data["rows"]]
+    same = [r["algo"].upper() for r in data["rows"] if r["identical"]]
+    verdict = (f"All {len(same)} learners learn exactly as before: their learning benchmarks stand unchanged."
+               if len(same) == len(data["rows"]) else
+               f"Identical: {', '.join(same) or 'none'}; the others need their learning benchmark re-run.")
+    return "\n\n".join([
+        paragraph(f"{measured(record)}: the same training command (faulty ant 4x2 `PAPER_R2`, 4 copies, seed 0, one "
+                  f"thread) in this tree and in the code before the throughput work (`{base}`), each in a fresh "
+                  "process; every episode return (17 digits) and the final deterministic evaluation compared "
+                  "exactly."),
+        table(["learner", "env steps", "episodes", "evaluation now", "before", "episode returns"], rows, "lrrrrl"),
+        paragraph(verdict)])
+
+
 RENDERERS: dict[str, Callable[[dict], str]] = {
+    "training_profile": render_training_profile,
+    "learning_identity": render_learning_identity,
     "experiment_scheduling": render_experiment_scheduling,
     "install_footprint": render_install_footprint,
     "robustness_speed": render_robustness_speed,

@@ -1,0 +1,136 @@
+"""The training profile and the bit-for-bit learning check (issue 32): their arithmetic on made-up
+child results, and their renderings."""
+
+import importlib.util
+import os
+import sys
+
+import pytest
+
+BENCHMARKS = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "benchmarks")
+
+
+def load(module_name):
+    if BENCHMARKS not in sys.path:  # the benchmarks import one another (results, training_throughput)
+        sys.path.insert(0, BENCHMARKS)
+    spec = importlib.util.spec_from_file_location(module_name, os.path.join(BENCHMARKS, f"{module_name}.py"))
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+profile = load("training_profile")
+identity = load("learning_identity")
+render_results = load("render_results")
+
+TIMED = {"rate": 2000.0, "wall": 8.0, "updates": 20,
+         "seconds": {"physics": 2.5, "env arithmetic": 0.5, "act": 1.0, "observe": 0.1, "update": 3.5,
+                     "driver": 0.1, "loop": 0.3}}
+#: per update: 60 ms of matrix products and 15 ms of layer norms under the profiler (its wall: 250 ms)
+KERNELS = {"matrix": 0.06, "norms": 0.015, "wall": 0.25}
+
+
+@pytest.fixture
+def stubbed(monkeypatch):
+    calls = []
+
+    def run_child(tree, mode, algo, *numbers):
+        calls.append((mode, algo, numbers))
+        return dict(TIMED) if mode == "timed" else dict(KERNELS)
+
+    monkeypatch.setattr(profile, "run_child", run_child)
+    return calls
+
+
+def test_the_update_is_split_by_the_kernels_seconds_and_the_floor_is_physics_plus_kernels(stubbed):
+    row = profile.profile("happo", 16_000)
+    seconds = row["seconds"]
+    # 20 updates x 60 ms and x 15 ms: 1.2 s and 0.3 s of the run's 3.5 s of updates (not the profiled shares)
+    assert seconds["update: matrix products"] == pytest.approx(1.2)
+    assert seconds["update: layer norms"] == pytest.approx(0.3)
+    assert seconds["update: the rest"] == pytest.approx(2.0)
+    assert "update" not in seconds and sum(seconds.values()) == pytest.approx(8.0)
+    assert row["floor_seconds"] == pytest.approx(2.5 + 1.2 + 0.3)
+    assert row["floor_rate"] == pytest.approx(16_000 / 4.0)
+    assert row["shares"]["physics"] == pytest.approx(2.5 / 8.0)
+    assert row["seconds_per_update"] == pytest.approx(3.5 / 20)
+    # the short run profiles on-policy updates 2 and 3 of its 3 (2,400 env steps of 4 copies)
+    assert stubbed == [("timed", "happo", (16_000,)), ("kernels", "happo", (2_400, 2, 2))]
+
+
+def test_kernel_seconds_never_exceed_the_update(stubbed, monkeypatch):
+    monkeypatch.setitem(KERNELS, "matrix", 1.0)  # a profiler that over-counts: capped at the update's time
+    row = profile.profile("maddpg", 4_000)
+    assert row["seconds"]["update: matrix products"] == pytest.approx(3.5)
+    assert row["seconds"]["update: layer norms"] == 0.0 and row["seconds"]["update: the rest"] == 0.0
+    assert stubbed[1] == ("kernels", "maddpg", (2_000, 100, 20))
+
+
+def test_main_pairs_the_base_rate_within_rounds(stubbed, monkeypatch):
+    rates = iter([1000.0, 2500.0])
+    monkeypatch.setattr(profile, "run_once", lambda *args: next(rates))
+    (row,) = profile.main(["--algos", "happo", "--rounds", "2", "--base", "/tmp/nowhere", "--no-write"])
+    assert row["target"] == 2.0
+    # rounds: now 2000 over base 1000 and 2500 -> 2.0 and 0.8, median 1.4; the floor 4000 -> 4.0 and 1.6
+    assert row["now_over_base"] == pytest.approx(1.4)
+    assert row["floor_over_base"] == pytest.approx(2.8)
+    assert [r["base_rate"] for r in row["rounds"]] == [1000.0, 2500.0]
+
+
+def test_identity_finds_the_first_differing_episode_and_a_differing_evaluation():
+    same = {"returns": ["1.5", "2.25", "3.0"], "eval": "10.802"}
+    assert identity.compare(same, dict(same)) == {"identical": True, "episodes": 3, "first_difference": None,
+                                                   "eval_now": "10.802", "eval_base": "10.802"}
+    later = identity.compare(same, {"returns": ["1.5", "2.2500000000000004", "3.0"], "eval": "10.802"})
+    assert not later["identical"] and later["first_difference"] == 1
+    assert not identity.compare(same, {**same, "eval": "10.803"})["identical"]
+    shorter = identity.compare(same, {"returns": ["1.5", "2.25"], "eval": "10.802"})
+    assert not shorter["identical"] and shorter["first_difference"] == 2
+
+
+def record(name, data):
+    return {"benchmark": name, "date": "2026-12-25T10:00:00+00:00", "command": f"python benchmarks/{name}.py",
+            "machine": {"platform": "Linux-x86_64", "cpu": "Test CPU", "cpu_count": 2, "python": "3.11.9",
+                        "mujoco": "4.2.0", "numpy": "2.4.6"}, "data": data}
+
+
+def test_the_profile_renders_every_part_the_floor_and_the_ratios(stubbed, monkeypatch):
+    monkeypatch.setattr(profile, "run_once", lambda *args: 1000.0)
+    rows = profile.main(["--algos", "happo", "--rounds", "1", "--base", "/tmp/base", "--no-write"])
+    text = render_results.render("training_profile", record("training_profile", {
+        "settings": {"steps": 16000, "off_policy_steps": 4000, "rounds": 1, "base": "/tmp/base",
+                     "base_commit": "4ebf83d", "commit": "abc1234", "copies": 4, "cores": 1}, "rows": rows}))
+    assert "| physics | 2.50 s (31%) |" in text and "| update: the rest | 2.00 s (25%) |" in text
+    assert "| **the run** (env steps/s) | 8.00 s (2000) |" in text
+    assert "(env steps/s) | 4.00 s (4000) |" in text
+    prose = " ".join(text.split())
+    assert "HAPPO runs at 50% of its floor" in prose and "2.00× faster" in prose
+    assert "(`4ebf83d`, measured in the same rounds) it trains **2.00×**, and its floor is **4.00×**" in prose
+    # HAPPO's target 2x of 1000 env steps/s is 8 s of run: 4 s of the floor's and 4 s of the 4 s outside it
+    assert "Its target, ≥ 2× the code before, would take removing 0% of the time" in prose
+    rows[0]["base_rate"] = 2500.0  # at 2x of 2500 the run would take 3.2 s, under the floor's 4 s
+    text = render_results.render("training_profile", record("training_profile", {
+        "settings": {"steps": 16000, "off_policy_steps": 4000, "rounds": 1, "base": "/tmp/base",
+                     "base_commit": "4ebf83d", "commit": "abc1234", "copies": 4, "cores": 1}, "rows": rows}))
+    assert "is beyond that floor: no rewrite of the same algorithm" in " ".join(text.split())
+    rows[0]["base_rate"] = 1600.0  # 2x: 5 s of run, 1 s outside the floor of the 4 s there now: 75% to remove
+    text = render_results.render("training_profile", record("training_profile", {
+        "settings": {"steps": 16000, "off_policy_steps": 4000, "rounds": 1, "base": "/tmp/base",
+                     "base_commit": "4ebf83d", "commit": "abc1234", "copies": 4, "cores": 1}, "rows": rows}))
+    assert "would take removing 75% of the time the run spends outside its floor" in " ".join(text.split())
+
+
+def test_identity_renders_each_learner_and_the_verdict():
+    rows = [{"algo": "happo", "steps": 4000, "episodes": 40, "first_difference": None, "identical": True,
+             "eval_now": "10.802", "eval_base": "10.802"},
+            {"algo": "maddpg", "steps": 2000, "episodes": 20, "first_difference": 7, "identical": False,
+             "eval_now": "17.3", "eval_base": "17.1"}]
+    data = {"settings": {"steps": 4000, "off_policy_steps": 2000, "base": "/tmp/base", "base_commit": "4ebf83d"},
+            "rows": rows}
+    text = render_results.render("learning_identity", record("learning_identity", data))
+    assert "| HAPPO | 4000 | 40 | 10.802 | 10.802 | **identical** |" in text
+    assert "| MADDPG | 2000 | 20 | 17.3 | 17.1 | differs from episode 7 |" in text
+    assert "Identical: HAPPO; the others need their learning benchmark re-run." in " ".join(text.split())
+    data["rows"] = rows[:1]
+    text = render_results.render("learning_identity", record("learning_identity", data))
+    assert "All 1 learners learn exactly as before" in text
