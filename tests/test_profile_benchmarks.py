@@ -134,3 +134,18 @@ def test_identity_renders_each_learner_and_the_verdict():
     data["rows"] = rows[:1]
     text = render_results.render("learning_identity", record("learning_identity", data))
     assert "All 1 learners learn exactly as before" in text
+
+
+def test_a_real_short_run_is_timed_part_by_part_and_its_updates_profiled():
+    """The child modes on a real run (HAPPO, 2 updates of 4 copies x 200 steps), in fresh processes:
+    the parts add up to the run's wall time, and the profiled updates hold matrix products and layer
+    norms that take part of their time."""
+    run = profile.run_child(profile.REPO, "timed", "happo", 1_600)
+    seconds = run["seconds"]
+    assert run["updates"] == 2 and run["rate"] > 0
+    assert sum(seconds.values()) == pytest.approx(run["wall"], rel=1e-6)
+    assert all(seconds[k] > 0 for k in ("physics", "env arithmetic", "act", "observe", "update", "driver"))
+    assert seconds["loop"] > -0.05 * run["wall"]  # the loop's own time: what the timers left (rounding aside)
+    kernels = profile.run_child(profile.REPO, "kernels", "happo", 2_400, 2, 2)
+    assert 0 < kernels["norms"] < kernels["matrix"] < kernels["wall"]
+    assert kernels["matrix"] + kernels["norms"] < kernels["wall"]
