@@ -669,6 +669,10 @@ def render_training_profile(record: dict) -> str:
                     cut = 1 - (need - r["floor_seconds"]) / (r["wall"] - r["floor_seconds"])
                     line += (f". Its target, ≥ {r['target']:g}× the code before, would take removing "
                              f"{cut:.0%} of the time the run spends outside its floor")
+        if "two_cores_bound" in r:
+            line += (f". On two cores, were the physics and those kernels halved and the rest not, it would train "
+                     f"at most **{r['two_cores_bound']:.2f}×** its one-core rate (target for one run on two cores: "
+                     f"≥ 1.6×: {'within reach' if r['two_cores_bound'] >= 1.6 else '**beyond the bound**'})")
         sentences.append(line + ".")
     text.append(paragraph(" ".join(sentences)))
     return "\n\n".join(text)
@@ -694,7 +698,27 @@ def render_learning_identity(record: dict) -> str:
         paragraph(verdict)])
 
 
+def render_selfplay_cli(record: dict) -> str:
+    """Soccer self-play through the CLI against every agent a slot (``selfplay_cli.py``)."""
+    data, settings = record["data"], record["data"]["settings"]
+    names = list(data["contenders"])
+    rows = [[f"{k + 1}"] + [f"{row[n]['rate']:.0f} ({row[n]['wall']:.1f} s)" for n in names]
+            for k, row in enumerate(data["rounds"])]
+    ratio = data["ratio"]
+    return "\n\n".join([
+        paragraph(f"{measured(record)}: SB3 PPO on soccer twos (`{settings['obs_type']}` observations, n_steps "
+                  f"{settings['ppo']['n_steps']}, batch {settings['ppo']['batch_size']}) through the CLI, 16 learner "
+                  f"slots either way and {settings['slot_steps']} learner slot steps a run, each run in a fresh "
+                  "process on one core, alternating: "
+                  + "; ".join(f"{n} `{data['contenders'][n]}`" for n in names) + "."),
+        table(["round"] + [f"{n} (learner slot steps/s)" for n in names], rows, "l" + "r" * len(names)),
+        paragraph(f"Self-play trains at **{ratio['median']:.2f}×** the rate of every agent a slot ({spread(ratio)}; "
+                  f"target ≥ {data['target']:g}×: {met(ratio['median'], data['target'])}). It simulates twice the "
+                  "copies for the same learner samples and plays the opponents besides.")])
+
+
 RENDERERS: dict[str, Callable[[dict], str]] = {
+    "selfplay_cli": render_selfplay_cli,
     "training_profile": render_training_profile,
     "learning_identity": render_learning_identity,
     "experiment_scheduling": render_experiment_scheduling,

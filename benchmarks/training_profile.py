@@ -21,7 +21,9 @@ update time into those two and **the rest** (the optimiser, the elementwise ops,
 no rewrite of the same algorithm at the same config removes (the same networks on the same
 batches; the physics at the raw ``mj_step`` rate). The run's rate if everything else cost nothing,
 ``steps / (physics + matrix products + layer norms)``, bounds what any speed-up of the code can
-reach on one core. With ``--base DIR`` (a worktree of the code before the work) the base's rate
+reach on one core. The same split bounds a run on **two cores**: were the physics and those
+kernels halved by two threads and the rest (Python, dispatch, small ops: serial under the GIL) not,
+the run would take ``rest + floor / 2`` (Amdahl's law). With ``--base DIR`` (a worktree of the code before the work) the base's rate
 is measured in the same invocation, round by round, so that the floor and this tree's rate are
 ratios against "today" measured, not remembered.
 
@@ -189,10 +191,14 @@ def profile(algo: str, steps: int) -> dict:
     seconds.update({"update: matrix products": matrix, "update: layer norms": norms,
                     "update: the rest": update - matrix - norms})
     floor = run["seconds"]["physics"] + matrix + norms
+    # two cores: the physics (two threads) and the kernels (two torch threads) split in half at best;
+    # the rest holds the GIL (Python, dispatch, small ops) and stays serial (Amdahl's law)
+    two_cores = run["wall"] / (run["wall"] - floor + floor / 2)
     return {"algo": algo, "steps": steps, "rate": run["rate"], "wall": run["wall"], "updates": run["updates"],
             "seconds_per_update": per_update, "seconds": seconds,
             "shares": {k: v / run["wall"] for k, v in seconds.items()},
-            "profiled_update": kernels, "floor_seconds": floor, "floor_rate": steps / floor}
+            "profiled_update": kernels, "floor_seconds": floor, "floor_rate": steps / floor,
+            "two_cores_bound": two_cores}
 
 
 def main(argv=None):

@@ -54,6 +54,8 @@ def test_the_update_is_split_by_the_kernels_seconds_and_the_floor_is_physics_plu
     assert row["floor_rate"] == pytest.approx(16_000 / 4.0)
     assert row["shares"]["physics"] == pytest.approx(2.5 / 8.0)
     assert row["seconds_per_update"] == pytest.approx(3.5 / 20)
+    # two cores: 4 s outside the floor stay, the floor's 4 s halve: 8 / (4 + 2)
+    assert row["two_cores_bound"] == pytest.approx(8.0 / 6.0)
     # the short run profiles on-policy updates 2 and 3 of its 3 (2,400 env steps of 4 copies)
     assert stubbed == [("timed", "happo", (16_000,)), ("kernels", "happo", (2_400, 2, 2))]
 
@@ -108,6 +110,7 @@ def test_the_profile_renders_every_part_the_floor_and_the_ratios(stubbed, monkey
     assert "(`4ebf83d`, measured in the same rounds) it trains **2.00×**, and its floor is **4.00×**" in prose
     # HAPPO's target 2x of 1000 env steps/s is 8 s of run: 4 s of the floor's and 4 s of the 4 s outside it
     assert "Its target, ≥ 2× the code before, would take removing 0% of the time" in prose
+    assert "at most **1.33×** its one-core rate (target for one run on two cores: ≥ 1.6×: **beyond the bound**)" in prose
     rows[0]["base_rate"] = 2500.0  # at 2x of 2500 the run would take 3.2 s, under the floor's 4 s
     text = render_results.render("training_profile", record("training_profile", {
         "settings": {"steps": 16000, "off_policy_steps": 4000, "rounds": 1, "base": "/tmp/base",
@@ -149,3 +152,24 @@ def test_a_real_short_run_is_timed_part_by_part_and_its_updates_profiled():
     kernels = profile.run_child(profile.REPO, "kernels", "happo", 2_400, 2, 2)
     assert 0 < kernels["norms"] < kernels["matrix"] < kernels["wall"]
     assert kernels["matrix"] + kernels["norms"] < kernels["wall"]
+
+
+def test_selfplay_cli_trains_equal_learner_slot_steps_and_renders_the_paired_ratio(monkeypatch):
+    selfplay = load("selfplay_cli")
+    calls = []
+
+    def run_once(options, env_steps, obs_type, python):
+        calls.append((options, env_steps))
+        copies = int(options[1])
+        slots = env_steps * (2 if "--self-play" in options else 4)  # learner slot steps of the run
+        wall = {4: 10.0, 8: 12.5}[copies]
+        return {"slot_steps": slots, "wall": wall, "rate": slots / wall}
+
+    monkeypatch.setattr(selfplay, "run_once", run_once)
+    data = selfplay.main(["--rounds", "1", "--slot-steps", "65536", "--no-write"])
+    # the same learner slot steps either way: 16,384 steps of 4 copies x 4 slots, 32,768 of 8 x 2
+    assert calls == [(("--n-envs", "4"), 16_384), (("--n-envs", "8", "--self-play"), 32_768)]
+    assert data["ratio"]["median"] == pytest.approx(0.8)
+    text = render_results.render("selfplay_cli", record("selfplay_cli", data))
+    assert "| 1 | 6554 (10.0 s) | 5243 (12.5 s) |" in text
+    assert "**0.80×**" in text and "target ≥ 0.9×: **not met**" in " ".join(text.split())

@@ -42,4 +42,9 @@ MUTATIONS = [
            'cut = (need - r["floor_seconds"]) / (r["wall"] - r["floor_seconds"])', T),
     Mutant("render-identity-any-for-all", "profile", R,
            'if len(same) == len(data["rows"]) else', "if same else", T),
+    Mutant("profile-two-cores-halves-everything", "profile", P,
+           'two_cores = run["wall"] / (run["wall"] - floor + floor / 2)', 'two_cores = 2.0', T),
+    Mutant("selfplay-cli-equal-env-steps", "profile", "benchmarks/selfplay_cli.py",
+           "found = run_once(options, args.slot_steps // SLOTS_PER_COPY[name], args.obs_type, args.python)",
+           "found = run_once(options, args.slot_steps // 4, args.obs_type, args.python)", T),
 ]
