@@ -145,6 +145,14 @@ def test_coefficient_scaling_and_precomputed_table():
     rows = [int(np.flatnonzero((learner._table_actions == s).all(dim=1))[0]) for s in samples]
     torch.testing.assert_close(table, learner._table[rows])
     torch.testing.assert_close(table, basis(samples))
+    # several sets of draws: set s holds the table's rows at the s-th row of the drawn index, as
+    # advanced indexing gathers them (the generator replayed for the reference)
+    state = learner.generator.get_state()
+    samples, table = learner._samples(3)
+    learner.generator.set_state(state)
+    index = torch.randint(500, (3, 50), generator=learner.generator)
+    assert samples.shape == (3, 50, 2) and table.shape == (3, 50, 6)
+    assert torch.equal(samples, learner._table_actions[index]) and torch.equal(table, learner._table[index])
     with pytest.raises(ValueError, match="precomputed"):
         mqf.MQFConfig(n_samples=1000, precomputed=10)
 

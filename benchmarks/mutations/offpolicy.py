@@ -121,6 +121,12 @@ MUTATIONS = [
 
     # -- MQF (VDN, independent) and its action basis ------------------------------------------
     # (before double Q the target's line read ``self.greedy(self.target, self._tensor(batch.next_obs), ...)``)
+    Mutant("mqf-table-rows-set-major", "mqf_vdn", MQF,
+           "self._table.index_select(0, rows).view(sets, n, -1))",
+           "self._table.index_select(0, rows).view(n, sets, -1).transpose(0, 1))", (MQF_SCALING,)),
+    Mutant("mqf-sample-actions-other-rows", "mqf_vdn", MQF,
+           "return (self._table_actions.index_select(0, rows).view(sets, n, -1),",
+           "return (self._table_actions.index_select(0, rows.flip(0)).view(sets, n, -1),", (MQF_SCALING,)),
     Mutant("mqf-target-online-net", "mqf_vdn", MQF,
            "_, next_values = self.greedy(self.target, next_obs, sets=c.target_sample_sets)",
            "_, next_values = self.greedy(self.net, next_obs, sets=c.target_sample_sets)",
