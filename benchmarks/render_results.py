@@ -765,9 +765,15 @@ def render(name: str, record: dict) -> str:
 
 
 def rounds_table(data: dict) -> str:
+    """Every contender's rate round by round (a round's entry a number, or a run's record with its
+    ``rate``)."""
     rounds, digits = data["rounds"], data.get("round_digits", 0)
     header = ["contender", *(f"round {i + 1}" for i in range(len(rounds)))]
-    return table(header, [[label(name), *(f"{r[name]:.{digits}f}" for r in rounds)] for name in rounds[0]],
+
+    def rate(value):
+        return value["rate"] if isinstance(value, dict) else value
+
+    return table(header, [[label(name), *(f"{rate(r[name]):.{digits}f}" for r in rounds)] for name in rounds[0]],
                  "l" + "r" * len(rounds))
 
 
