@@ -173,3 +173,6 @@ def test_selfplay_cli_trains_equal_learner_slot_steps_and_renders_the_paired_rat
     text = render_results.render("selfplay_cli", record("selfplay_cli", data))
     assert "| 1 | 6554 (10.0 s) | 5243 (12.5 s) |" in text
     assert "**0.80×**" in text and "target ≥ 0.9×: **not met**" in " ".join(text.split())
+    # the results page's per-round table reads each run's rate from its record
+    page = render_results.render_docs({"selfplay_cli": record("selfplay_cli", data)})
+    assert "| every agent a slot | 6554 |" in page and "| self-play | 5243 |" in page
