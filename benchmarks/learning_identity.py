@@ -21,36 +21,23 @@ import argparse
 import csv
 import os
 import re
-import shutil
-import subprocess
 import sys
-import tempfile
 
 from results import REPO, write_result
-from training_throughput import ALGOS, OFF_POLICY, OFF_POLICY_OPTIONS, commit_of
+from training_throughput import ALGOS, OFF_POLICY, commit_of, run_cli, summary_of, train_args
 
 EVAL = re.compile(r"eval \[current\]: (\S+) ")
 
 
 def run(tree: str, algo: str, steps: int, python: str) -> dict:
     """One run in ``tree``: its episode returns (as written) and its final evaluation."""
-    runs = tempfile.mkdtemp(prefix="identity_")
-    command = [python, "-m", "baselines", "train", "--algo", algo, "--env-id", "faulty_ant-v0", "--preset", "PAPER_R2",
-               "--env-kwargs", '{"partition": "4x2"}', "--n-envs", "4", "--total-timesteps", str(steps),
-               "--eval-episodes", "3", "--runs-dir", runs, "--run-name", "run", "--seed", "0", "--no-progress",
-               "--torch-threads", "1", *(OFF_POLICY_OPTIONS if algo in OFF_POLICY else ())]
-    env = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "PYTHONPATH": tree}
-    try:
-        done = subprocess.run(command, cwd=tree, env=env, capture_output=True, text=True, timeout=3600)
-        if done.returncode != 0:
-            raise RuntimeError(f"{algo} in {tree} failed: {done.stderr.strip().splitlines()[-1:]}")
-        with open(os.path.join(runs, "run", "episodes.csv")) as f:
+    def read(run_dir: str) -> dict:
+        with open(os.path.join(run_dir, "episodes.csv")) as f:
             returns = [row["return"] for row in csv.DictReader(f)]
-        with open(os.path.join(runs, "run", "summary.txt")) as f:
-            found = EVAL.search(f.read())
+        found = EVAL.search(summary_of(run_dir))
         return {"returns": returns, "eval": found.group(1) if found else None}
-    finally:
-        shutil.rmtree(runs, ignore_errors=True)
+
+    return run_cli(tree, lambda runs: train_args(algo, steps, runs, eval_episodes=3), read, 1, python, algo)
 
 
 def compare(now: dict, base: dict) -> dict:

@@ -21,15 +21,11 @@ Usage: ``python benchmarks/selfplay_cli.py [--obs-type rays] [--slot-steps 65536
 from __future__ import annotations
 
 import argparse
-import os
 import re
-import shutil
-import subprocess
 import sys
-import tempfile
 
 from results import REPO, paired_ratio, write_result
-from training_throughput import commit_of
+from training_throughput import commit_of, run_cli, summary_of
 
 SUMMARY = re.compile(r"slot steps: (\d+);.*wall time: ([0-9.]+) s")
 CONTENDERS = {"every agent a slot": ("--n-envs", "4"), "self-play": ("--n-envs", "8", "--self-play")}
@@ -40,24 +36,18 @@ TARGET = 0.9
 
 def run_once(options: tuple[str, ...], env_steps: int, obs_type: str, python: str) -> dict:
     """One CLI run: its learner slot steps, wall time and their rate."""
-    runs = tempfile.mkdtemp(prefix="selfplay_cli_")
-    command = [python, "-m", "baselines", "train", "--algo", "ppo", "--env-id", "soccer_twos-v0", "--env-kwargs",
-               f'{{"obs_type": "{obs_type}"}}', *options, "--total-timesteps", str(env_steps), "--algo-n-steps",
-               "256", "--algo-batch-size", "256", "--eval-episodes", "1", "--runs-dir", runs, "--run-name", "run",
-               "--seed", "0", "--no-progress", "--torch-threads", "1"]
-    if sys.platform.startswith("linux") and shutil.which("taskset"):
-        command = ["taskset", "-c", "0", *command]
-    env = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "PYTHONPATH": REPO}
-    try:
-        done = subprocess.run(command, cwd=REPO, env=env, capture_output=True, text=True, timeout=3600)
-        if done.returncode != 0:
-            raise RuntimeError(f"{options} failed: {done.stderr.strip().splitlines()[-1:]}")
-        with open(os.path.join(runs, "run", "summary.txt")) as f:
-            found = SUMMARY.search(f.read())
+    def arguments(runs: str) -> list[str]:
+        return ["train", "--algo", "ppo", "--env-id", "soccer_twos-v0", "--env-kwargs", f'{{"obs_type": "{obs_type}"}}',
+                *options, "--total-timesteps", str(env_steps), "--algo-n-steps", "256", "--algo-batch-size", "256",
+                "--eval-episodes", "1", "--runs-dir", runs, "--run-name", "run", "--seed", "0", "--no-progress",
+                "--torch-threads", "1"]
+
+    def read(run_dir: str) -> dict:
+        found = SUMMARY.search(summary_of(run_dir))
         slots, wall = int(found.group(1)), float(found.group(2))
         return {"slot_steps": slots, "wall": wall, "rate": slots / wall}
-    finally:
-        shutil.rmtree(runs, ignore_errors=True)
+
+    return run_cli(REPO, arguments, read, 1, python, " ".join(options))
 
 
 def main(argv=None):

@@ -45,21 +45,13 @@ import tempfile
 import time
 
 from results import REPO, write_result
-from training_throughput import OFF_POLICY, OFF_POLICY_OPTIONS, RATE, TARGETS, commit_of, run_once
+from training_throughput import OFF_POLICY, RATE, TARGETS, commit_of, run_once, train_args
 
 ALGOS = ("happo", "mappo", "hatrpo", "maddpg", "mqf", "maac")
 PHASES = ("physics", "env arithmetic", "act", "observe", "update", "driver", "loop")
 #: torch.profiler event names of the update's matrix products and layer norms
 MATRIX = ("aten::mm", "aten::addmm", "aten::bmm", "aten::baddbmm")
 NORMS = ("aten::native_layer_norm", "aten::native_layer_norm_backward")
-
-
-def train_args(algo: str, steps: int, runs: str) -> list[str]:
-    """The CLI arguments of one run (those of ``training_throughput.run_once``)."""
-    return ["train", "--algo", algo, "--env-id", "faulty_ant-v0", "--preset", "PAPER_R2", "--env-kwargs",
-            '{"partition": "4x2"}', "--n-envs", "4", "--total-timesteps", str(steps), "--eval-episodes", "1",
-            "--runs-dir", runs, "--run-name", "run", "--seed", "0", "--no-progress", "--torch-threads", "1",
-            *(OFF_POLICY_OPTIONS if algo in OFF_POLICY else ())]
 
 
 def learner_class(algo: str):

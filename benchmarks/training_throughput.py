@@ -40,24 +40,43 @@ OFF_POLICY_OPTIONS = ("--algo-learning-starts", "100")
 RATE = re.compile(r"env steps/s: ([0-9.]+)")
 
 
-def run_once(tree: str, algo: str, steps: int, cores: int, extra: list[str], python: str) -> float:
-    """One training run in ``tree``; its env steps/s from ``summary.txt``."""
-    runs = tempfile.mkdtemp(prefix="throughput_")
-    command = [python, "-m", "baselines", "train", "--algo", algo, "--env-id", "faulty_ant-v0", "--preset", "PAPER_R2",
-               "--env-kwargs", '{"partition": "4x2"}', "--n-envs", "4", "--total-timesteps", str(steps),
-               "--eval-episodes", "1", "--runs-dir", runs, "--run-name", "run", "--seed", "0", "--no-progress",
-               "--torch-threads", str(cores), *(OFF_POLICY_OPTIONS if algo in OFF_POLICY else ()), *extra]
+def train_args(algo: str, steps: int, runs: str, eval_episodes: int = 1, threads: int = 1) -> list[str]:
+    """The CLI arguments of one run of the training benchmarks: ``train --algo A`` on faulty ant
+    4x2 ``PAPER_R2``, 4 copies, seed 0, into ``runs``/``run`` (off-policy learners learning from
+    their 100th step)."""
+    return ["train", "--algo", algo, "--env-id", "faulty_ant-v0", "--preset", "PAPER_R2", "--env-kwargs",
+            '{"partition": "4x2"}', "--n-envs", "4", "--total-timesteps", str(steps), "--eval-episodes",
+            str(eval_episodes), "--runs-dir", runs, "--run-name", "run", "--seed", "0", "--no-progress",
+            "--torch-threads", str(threads), *(OFF_POLICY_OPTIONS if algo in OFF_POLICY else ())]
+
+
+def run_cli(tree: str, arguments, read, cores: int = 1, python: str = sys.executable, what: str = ""):
+    """``python -m baselines`` with ``arguments(runs)`` (the arguments, given a fresh runs
+    directory) in ``tree``, in a fresh process with ``cores`` torch and OpenMP threads (one core:
+    pinned to core 0, as one experiment trial); returns ``read(run_dir)``."""
+    runs = tempfile.mkdtemp(prefix="benchmark_run_")
+    command = [python, "-m", "baselines", *arguments(runs)]
     if cores == 1 and shutil.which("taskset"):
         command = ["taskset", "-c", "0", *command]
     env = {**os.environ, "OMP_NUM_THREADS": str(cores), "PYTHONPATH": tree, "MKL_NUM_THREADS": str(cores)}
     try:
         done = subprocess.run(command, cwd=tree, env=env, capture_output=True, text=True, timeout=3600)
         if done.returncode != 0:
-            raise RuntimeError(f"{algo} in {tree} failed: {done.stderr.strip().splitlines()[-1:]}")
-        with open(os.path.join(runs, "run", "summary.txt")) as f:
-            return float(RATE.search(f.read()).group(1))
+            raise RuntimeError(f"{what or arguments(runs)[:3]} in {tree} failed: {done.stderr.strip().splitlines()[-1:]}")
+        return read(os.path.join(runs, "run"))
     finally:
         shutil.rmtree(runs, ignore_errors=True)
+
+
+def summary_of(run_dir: str) -> str:
+    with open(os.path.join(run_dir, "summary.txt")) as f:
+        return f.read()
+
+
+def run_once(tree: str, algo: str, steps: int, cores: int, extra: list[str], python: str) -> float:
+    """One training run in ``tree``; its env steps/s from ``summary.txt``."""
+    return run_cli(tree, lambda runs: [*train_args(algo, steps, runs, threads=cores), *extra],
+                   lambda run: float(RATE.search(summary_of(run)).group(1)), cores, python, algo)
 
 
 def commit_of(tree: str) -> str:

@@ -148,7 +148,9 @@ def test_a_real_short_run_is_timed_part_by_part_and_its_updates_profiled():
     assert run["updates"] == 2 and run["rate"] > 0
     assert sum(seconds.values()) == pytest.approx(run["wall"], rel=1e-6)
     assert all(seconds[k] > 0 for k in ("physics", "env arithmetic", "act", "observe", "update", "driver"))
-    assert seconds["loop"] > -0.05 * run["wall"]  # the loop's own time: what the timers left (rounding aside)
+    # the loop's own time, what the timers left: about zero on a run this short (the timers also see
+    # the first reset and steps, before the driver's clock starts)
+    assert seconds["loop"] > -0.25 * run["wall"]
     kernels = profile.run_child(profile.REPO, "kernels", "happo", 2_400, 2, 2)
     assert 0 < kernels["norms"] < kernels["matrix"] < kernels["wall"]
     assert kernels["matrix"] + kernels["norms"] < kernels["wall"]
