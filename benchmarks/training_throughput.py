@@ -69,6 +69,7 @@ def run_cli(tree: str, arguments, read, cores: int = 1, python: str = sys.execut
 
 
 def summary_of(run_dir: str) -> str:
+    """The text of a run's ``summary.txt``."""
     with open(os.path.join(run_dir, "summary.txt")) as f:
         return f.read()
 
