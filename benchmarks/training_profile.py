@@ -45,7 +45,7 @@ import tempfile
 import time
 
 from results import REPO, write_result
-from training_throughput import OFF_POLICY, RATE, TARGETS, commit_of, run_once, train_args
+from training_throughput import OFF_POLICY, RATE, TARGETS, commit_of, run_once, summary_of, train_args
 
 ALGOS = ("happo", "mappo", "hatrpo", "maddpg", "mqf", "maac")
 PHASES = ("physics", "env arithmetic", "act", "observe", "update", "driver", "loop")
@@ -103,8 +103,7 @@ def child_timed(algo: str, steps: int) -> dict:
     cls.update = counted
     with tempfile.TemporaryDirectory(prefix="profile_") as runs:
         main(train_args(algo, steps, runs))
-        with open(os.path.join(runs, "run", "summary.txt")) as f:
-            summary = f.read()
+        summary = summary_of(os.path.join(runs, "run"))
     rate = float(RATE.search(summary).group(1))
     wall = steps / rate
     parts = {"physics": totals["physics"], "env arithmetic": totals["env"] - totals["physics"],
