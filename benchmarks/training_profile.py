@@ -38,6 +38,7 @@ import argparse
 import functools
 import json
 import os
+import shutil
 import statistics
 import subprocess
 import sys
@@ -149,7 +150,7 @@ def run_child(tree: str, *args) -> dict:
     """This script's child mode in a fresh process pinned to core 0 with one thread."""
     with tempfile.NamedTemporaryFile(suffix=".json") as out:
         command = [sys.executable, os.path.abspath(__file__), "--child", out.name, *map(str, args)]
-        if sys.platform.startswith("linux"):
+        if shutil.which("taskset"):
             command = ["taskset", "-c", "0", *command]
         env = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "PYTHONPATH": tree}
         done = subprocess.run(command, cwd=tree, env=env, capture_output=True, text=True, timeout=3600)
