@@ -68,8 +68,9 @@ def learner_class(algo: str):
     return classes[0]
 
 
-def timed(totals: dict, name: str, fn):
-    """``fn`` with its wall time added to ``totals[name]`` at every call."""
+def timed(totals: dict, calls: dict, name: str, fn):
+    """``fn`` with its wall time added to ``totals[name]``, and its calls counted in
+    ``calls[name]``, at every call."""
     @functools.wraps(fn)
     def wrapper(*args, **kwargs):
         start = time.perf_counter()
@@ -77,6 +78,7 @@ def timed(totals: dict, name: str, fn):
             return fn(*args, **kwargs)
         finally:
             totals[name] += time.perf_counter() - start
+            calls[name] = calls.get(name, 0) + 1
     return wrapper
 
 
@@ -87,21 +89,13 @@ def child_timed(algo: str, steps: int) -> dict:
     from pz_faultyrobots.batched import BatchedEnv
     from pz_faultyrobots.wrappers.sb3 import BatchedVecEnv
 
-    totals = dict.fromkeys(("physics", "env", "act", "observe", "update", "driver"), 0.0)
+    totals, calls = dict.fromkeys(("physics", "env", "act", "observe", "update", "driver"), 0.0), {"update": 0}
     cls = learner_class(algo)
-    BatchedEnv._step_physics = timed(totals, "physics", BatchedEnv._step_physics)
-    BatchedVecEnv.step_wait = timed(totals, "env", BatchedVecEnv.step_wait)
+    BatchedEnv._step_physics = timed(totals, calls, "physics", BatchedEnv._step_physics)
+    BatchedVecEnv.step_wait = timed(totals, calls, "env", BatchedVecEnv.step_wait)
     for name in ("act", "observe", "update"):
-        setattr(cls, name, timed(totals, name, getattr(cls, name)))
-    RunDriver.on_step = timed(totals, "driver", RunDriver.on_step)
-    calls = {"update": 0}
-    update = cls.update
-
-    def counted(self, *args, **kwargs):
-        calls["update"] += 1
-        return update(self, *args, **kwargs)
-
-    cls.update = counted
+        setattr(cls, name, timed(totals, calls, name, getattr(cls, name)))
+    RunDriver.on_step = timed(totals, calls, "driver", RunDriver.on_step)
     with tempfile.TemporaryDirectory(prefix="profile_") as runs:
         main(train_args(algo, steps, runs))
         summary = summary_of(os.path.join(runs, "run"))
