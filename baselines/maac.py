@@ -82,7 +82,7 @@ from torch.nn import functional as F
 
 # MAACConfig is defined with the other configs, where the command line reads it without torch
 from baselines.common.config import MAACConfig
-from baselines.common.nets import (BatchedInputNorm, BatchedLinear, BatchedMLP, clip_grad_norm_per_member,
+from baselines.common.nets import (BatchedInputNorm, BatchedLinear, BatchedMLP, adam, clip_grad_norm_per_member,
                                    polyak_update)
 from baselines.common.learner import LearnerSpec
 from baselines.common.loop import train_learner
@@ -230,8 +230,8 @@ class MAAC(OffPolicyLearner):
         # their weights: see _soft_update.
         self.actor_target = copy.deepcopy(self.actor).eval()
         self.critic_target = copy.deepcopy(self.critic).eval()
-        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=config.actor_lr)
-        self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=config.critic_lr,
+        self.actor_opt = adam(self.actor.parameters(), lr=config.actor_lr)
+        self.critic_opt = adam(self.critic.parameters(), lr=config.critic_lr,
                                            weight_decay=config.critic_weight_decay)
         self._make_buffer(self.act_dim)
 

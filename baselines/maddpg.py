@@ -35,7 +35,7 @@ import torch
 
 # MADDPGConfig is defined with the other configs, where the command line reads it without torch
 from baselines.common.config import CRITIC_INPUTS, MADDPGConfig  # noqa: F401 (CRITIC_INPUTS: as before)
-from baselines.common.nets import BatchedMLP, gumbel_softmax_st, polyak_update
+from baselines.common.nets import BatchedMLP, adam, gumbel_softmax_st, polyak_update
 from baselines.common.learner import LearnerSpec
 from baselines.common.loop import train_learner
 from baselines.common.offpolicy import OffPolicyLearner
@@ -66,8 +66,8 @@ class MADDPG(OffPolicyLearner):
         self.critic = BatchedMLP(n_agents, critic_in, 1, self.hidden, "relu").to(self.device)
         self.actor_target = copy.deepcopy(self.actor)
         self.critic_target = copy.deepcopy(self.critic)
-        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=config.actor_lr)
-        self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=config.critic_lr)
+        self.actor_opt = adam(self.actor.parameters(), lr=config.actor_lr)
+        self.critic_opt = adam(self.critic.parameters(), lr=config.critic_lr)
         self._make_buffer(act_dim)
 
     def _set_learning_rates(self) -> None:

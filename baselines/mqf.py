@@ -46,7 +46,7 @@ from baselines.common.basis import ActionBasis, greedy_from_samples
 # MQFConfig is defined with the other configs, where the command line reads it without torch
 from baselines.common.config import MIXERS, MQFConfig  # noqa: F401 (MIXERS: as before)
 from baselines.common.mixers import QMixer
-from baselines.common.nets import BatchedMLP, polyak_update
+from baselines.common.nets import BatchedMLP, adam, polyak_update
 from baselines.common.learner import LearnerSpec
 from baselines.common.loop import train_learner
 from baselines.common.offpolicy import OffPolicyLearner
@@ -74,7 +74,7 @@ class MQF(OffPolicyLearner):
         else:
             self.mixer = torch.nn.Module()  # nothing to mix with (kept so checkpoints have one layout)
         self.mixer_target = copy.deepcopy(self.mixer)
-        self.optimizer = torch.optim.Adam([*self.net.parameters(), *self.mixer.parameters()], lr=config.lr)
+        self.optimizer = adam([*self.net.parameters(), *self.mixer.parameters()], lr=config.lr)
         self._make_buffer(self.act_dim)
         # Coefficient scaling (the official code's coefficient_scaling_exponent): term alpha's
         # coefficient is divided by |alpha|^p, so high-order terms start small; |0| counts as 1.

@@ -9,7 +9,7 @@ import pytest
 
 torch = pytest.importorskip("torch")
 
-from baselines.common.basis import ActionBasis, greedy_from_samples, multi_indices  # noqa: E402
+from baselines.common.basis import ActionBasis, greedy_from_samples, multi_indices, row_max  # noqa: E402
 from baselines.common.buffers import JointReplayBuffer  # noqa: E402
 from baselines.common.nets import BatchedMLP, gumbel_softmax_st, polyak_update  # noqa: E402
 
@@ -127,6 +127,43 @@ def test_greedy_action_from_samples_is_the_brute_force_argmax():
         assert float(values[row]) == pytest.approx(max(q))
 
 
+@pytest.mark.parametrize("n", [1000, 1024, 997, 64])
+def test_row_max_is_numpys_max_and_first_argmax(n):
+    """``row_max`` against numpy's ``max`` and ``argmax`` (the first index of the maximum), on
+    rows long enough for the blocked path (1000, 1024), one with no block (a prime length) and a
+    short one; with ties: duplicated values in other blocks and in the same block, rows of one
+    value, and the maximum in the first and in the last place."""
+    rng = np.random.default_rng(n)
+    rows = 160_000 // n + 1
+    scores = rng.normal(size=(2, rows, n)).astype(np.float32)
+    scores[0, 0, [3, n - 1]] = 9.0            # a tie between the first block and the last
+    scores[0, 1, [n - 2, n - 1]] = 9.0        # a tie inside the last block
+    scores[0, 2] = 0.0                        # every score equal: index 0
+    scores[0, 3, n - 1] = 9.0                 # the last place
+    scores[0, 4, 0] = 9.0                     # the first place
+    scores[1, :, 7] = scores[1, :, n // 2] = scores[1].max(axis=1) + 1  # one tie in every row
+    values, index = row_max(torch.as_tensor(scores))
+    assert values.shape == index.shape == (2, rows)
+    np.testing.assert_array_equal(values.numpy(), scores.max(axis=-1))
+    np.testing.assert_array_equal(index.numpy(), scores.argmax(axis=-1))
+    assert index[1].eq(7).all() and index[0, 0] == 3 and index[0, 1] == n - 2 and index[0, 2] == 0
+
+
+def test_greedy_action_of_a_large_batch_is_numpys_argmax():
+    """A batch as large as an MQF update's (sets of rows, each set its own samples): the greedy
+    actions and values against numpy's argmax over the scores computed in float64."""
+    torch.manual_seed(1)
+    basis = ActionBasis("legendre", action_dim=2, rank=3)
+    samples = torch.rand(4, 1000, 2) * 2 - 1
+    table = basis(samples)
+    coefficients = torch.randn(4, 64, basis.n_features)
+    actions, values = greedy_from_samples(coefficients, table, samples)
+    scores = np.einsum("sbk,snk->sbn", coefficients.double().numpy(), table.double().numpy())
+    best = scores.argmax(axis=-1)
+    np.testing.assert_array_equal(actions.numpy(), np.take_along_axis(samples.numpy(), best[..., None], axis=1))
+    np.testing.assert_allclose(values.numpy(), scores.max(axis=-1), rtol=1e-5, atol=1e-5)
+
+
 def test_reward_scale_scales_stored_rewards_not_returns():
     from toy_envs import JointTarget
 
@@ -213,3 +250,62 @@ def test_a_critics_only_update_leaves_the_actors_and_their_targets(name):
     assert changed(before["critic"], after["critic"]) and changed(before["critic_target"], after["critic_target"])
     learner.update()
     assert changed(after["actor"], snapshot()["actor"])
+
+
+def test_adam_steps_as_torchs_loop_adam():
+    """``nets.adam`` (the multi-tensor step every learner uses) against torch's own Adam with its
+    per-parameter loop, over batched agent-network shapes, weight decay and eps included: the
+    same parameters bit for bit after 50 steps of the same gradients."""
+    from baselines.common.nets import adam
+
+    def make():
+        torch.manual_seed(0)
+        net = BatchedMLP(3, 7, 2, (16, 16), "tanh")
+        return net, list(net.parameters())
+
+    net, fast = make()
+    _, slow = make()
+    a = adam(fast, lr=3e-3, eps=1e-5, weight_decay=1e-3)
+    b = torch.optim.Adam(slow, lr=3e-3, eps=1e-5, weight_decay=1e-3, foreach=False)
+    assert all(g["foreach"] for g in a.param_groups)
+    generator = torch.Generator().manual_seed(1)
+    for _ in range(50):
+        for p, q in zip(fast, slow):
+            p.grad = torch.randn(p.shape, generator=generator)
+            q.grad = p.grad.clone()
+        a.step()
+        b.step()
+    for p, q in zip(fast, slow):
+        assert torch.equal(p, q)
+
+
+@pytest.mark.parametrize("algo", ["maddpg", "mqf", "maac", "happo"])
+def test_a_loaded_learner_steps_with_foreach_adam_whatever_its_checkpoint_says(tmp_path, algo):
+    """Checkpoints saved before ``nets.adam`` record ``foreach: None``: loading one keeps this
+    code's multi-tensor step, and loading changes nothing else of the optimiser's groups."""
+    import importlib
+
+    from baselines.common.learner import LearnerSpec
+
+    module = importlib.import_module(f"baselines.{algo}")
+    cls = {"maddpg": "MADDPG", "mqf": "MQF", "maac": "MAAC", "happo": "HAPPO"}[algo]
+    cls = getattr(module, cls)
+    spec = LearnerSpec(2, 5, 2, state_dim=4, action_low=(-1.0, -1.0), action_high=(1.0, 1.0))
+    learner = cls(cls.CONFIG(hidden="8,8"), spec, seed=0)
+
+    def optimisers(of):
+        return [getattr(of, k) for k in type(of).STATE if isinstance(getattr(of, k), torch.optim.Optimizer)]
+
+    def groups(of):
+        return [[{k: v for k, v in g.items() if k not in ("params", "foreach")} for g in opt.param_groups]
+                for opt in optimisers(of)]
+
+    assert optimisers(learner) and all(g["foreach"] is True for opt in optimisers(learner) for g in opt.param_groups)
+    before = groups(learner)
+    for opt in optimisers(learner):
+        for g in opt.param_groups:
+            g["foreach"] = None  # as a checkpoint of the loop's step records it
+    learner.save(str(tmp_path / "learner.zip"))
+    loaded = cls.load(str(tmp_path / "learner.zip"))
+    assert all(g["foreach"] is True for opt in optimisers(loaded) for g in opt.param_groups)
+    assert groups(loaded) == before

@@ -67,6 +67,43 @@ class ActionBasis:
         return picked.prod(dim=-1)
 
 
+#: below this many scores, ``row_max`` is ``max(dim=-1)`` itself (its own cost is then the dispatch)
+_BLOCKED_FROM = 1 << 16
+
+
+def _block(n: int) -> int:
+    """The block length of ``row_max`` over rows of ``n`` scores: the multiple of 4 (a length
+    ``amax`` vectorises well; odd ones run 2-5x slower here) dividing ``n`` nearest ``n / 10``,
+    among those in ``[16, n / 4]``; 0 where there is none (then ``max(dim)`` itself)."""
+    divisors = [b for b in range(16, n // 4 + 1, 4) if n % b == 0]
+    return min(divisors, key=lambda b: (abs(b - n / 10), b)) if divisors else 0
+
+
+def row_max(scores: torch.Tensor):
+    """``scores.max(dim=-1)``: the largest score of each row and its first index, the same
+    numbers faster on CPU.
+
+    On CPU, ``max(dim)`` with indices runs an element at a time (about 0.8 ns an element here:
+    0.8 ms for the 1,024 × 1,000 scores of an MQF batch), while ``amax`` without indices is
+    vectorised. So each row is cut into blocks: ``amax`` gives every block's largest score,
+    ``max(dim)`` over those few picks the first block holding the row's largest, and ``max(dim)``
+    over that block alone gives the index within it (2.6x faster at that size: 0.30 against
+    0.78 ms). The value is the same float; the index is the first of the row's largest, as
+    ``max(dim)``'s is on CPU (ties: the first block holding the maximum, then the first index
+    inside it).
+    """
+    n = scores.shape[-1]
+    block = _block(n) if scores.device.type == "cpu" and scores.numel() >= _BLOCKED_FROM else 0
+    if not block:
+        return scores.max(dim=-1)
+    lead, per_row = scores.shape[:-1], n // block
+    blocks = scores.reshape(-1, per_row, block)
+    first_block = blocks.amax(dim=-1).max(dim=-1).indices  # (rows,)
+    rows = torch.arange(blocks.shape[0], device=scores.device) * per_row + first_block
+    values, offset = blocks.reshape(-1, block).index_select(0, rows).max(dim=-1)
+    return values.view(lead), (first_block * block + offset).view(lead)
+
+
 def greedy_from_samples(coefficients: torch.Tensor, table: torch.Tensor, samples: torch.Tensor):
     """Best sampled action per row: ``coefficients (batch, k)``, ``table (n, k)``, ``samples (n, d)``.
 
@@ -75,7 +112,7 @@ def greedy_from_samples(coefficients: torch.Tensor, table: torch.Tensor, samples
     ``(sets, n, d)``), each set of rows is scored against its own samples.
     """
     scores = coefficients @ table.transpose(-1, -2)  # (..., batch, n)
-    values, best = scores.max(dim=-1)
+    values, best = row_max(scores)
     if samples.dim() == 2:
         return samples[best], values
     return torch.gather(samples, 1, best.unsqueeze(-1).expand(-1, -1, samples.shape[-1])), values

@@ -215,7 +215,12 @@ class Learner:
         for key, value in data["state"].items():
             if key not in cls.STATE:
                 raise KeyError(f"unknown part {key!r} (parts: {', '.join(cls.STATE)})")
-            getattr(learner, key).load_state_dict(value)
+            part = getattr(learner, key)
+            # an optimiser's step kind (foreach) is this code's choice, not the checkpoint's
+            speed = [group.get("foreach") for group in getattr(part, "param_groups", ())]
+            part.load_state_dict(value)
+            for group, foreach in zip(getattr(part, "param_groups", ()), speed):
+                group["foreach"] = foreach
         if "learner_state" in data:
             learner.set_state(data["learner_state"])
         else:

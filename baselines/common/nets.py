@@ -206,6 +206,20 @@ def clip_grad_norm_per_member(parameters, max_norm: float, n_members: int) -> to
     return norms
 
 
+def adam(params, **kwargs) -> torch.optim.Adam:
+    """torch's Adam, with its multi-tensor step (``foreach=True``) on every device.
+
+    torch takes the multi-tensor step by default on CUDA only; on CPU its default is a Python loop
+    over the parameters, about ten ops each. The multi-tensor step does the same arithmetic in a
+    few list ops (``_foreach_lerp_``, ``_foreach_addcdiv_``...), its numbers bit for bit the
+    loop's (``tests/test_offpolicy_common.py``; every learner's runs, ``benchmarks/
+    learning_identity.py``), 1.4-1.7x faster for an agent network's six parameters on one core.
+    ``foreach`` is a speed setting, not state: :meth:`Learner.load <baselines.common.learner.Learner.load>`
+    keeps the one chosen here over a checkpoint's.
+    """
+    return torch.optim.Adam(params, foreach=True, **kwargs)
+
+
 @torch.no_grad()
 def polyak_update(target: nn.Module, source: nn.Module, tau: float) -> None:
     """``target <- (1 - tau) * target + tau * source``, parameter by parameter, in place."""

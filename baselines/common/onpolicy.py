@@ -70,7 +70,7 @@ from torch.nn import functional as F
 
 from baselines.common.config import OnPolicyBase  # noqa: F401 (defined with the other configs)
 from baselines.common.learner import Learner, LearnerSpec
-from baselines.common.nets import AgentMLP
+from baselines.common.nets import AgentMLP, adam
 from baselines.common.rollout import RolloutStorage, ValueNorm, gae
 
 
@@ -108,8 +108,8 @@ class OnPolicyLearner(Learner):
         self.actor.to(self.device)
         self.critic = AgentMLP(1, self.state_dim, n, self.hidden, input_norm=config.feature_norm).to(self.device)
         self.value_normalizer = ValueNorm(n).to(self.device)
-        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=config.lr, eps=config.opti_eps)
-        self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=config.critic_lr, eps=config.opti_eps)
+        self.actor_opt = adam(self.actor.parameters(), lr=config.lr, eps=config.opti_eps)
+        self.critic_opt = adam(self.critic.parameters(), lr=config.critic_lr, eps=config.opti_eps)
         self.buffer = RolloutStorage(config.n_steps, n, self.obs_dim, self.act_dim, self.state_dim)
 
     def _set_learning_rates(self) -> None:

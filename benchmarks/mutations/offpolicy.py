@@ -190,10 +190,33 @@ MUTATIONS = [
            "if sum(a) <= rank])", "if sum(a) < rank])",
            t((), before(f"{COMMON}::test_multi_indices_total_degree"))),
 
+    # row_max: max(dim=-1) in blocks (the greedy choice of an MQF batch)
+    Mutant("row-max-index-counts-blocks-by-their-number", "mqf_vdn", BASIS,
+           "return values.view(lead), (first_block * block + offset).view(lead)",
+           "return values.view(lead), (first_block * per_row + offset).view(lead)",
+           t((), before(f"{COMMON}::test_row_max_is_numpys_max_and_first_argmax",
+                        f"{COMMON}::test_greedy_action_of_a_large_batch_is_numpys_argmax"))),
+    Mutant("row-max-block-of-another-row", "mqf_vdn", BASIS,
+           "rows = torch.arange(blocks.shape[0], device=scores.device) * per_row + first_block",
+           "rows = torch.arange(blocks.shape[0], device=scores.device) * block + first_block",
+           t((), before(f"{COMMON}::test_row_max_is_numpys_max_and_first_argmax"))),
+    Mutant("row-max-block-by-its-sum", "mqf_vdn", BASIS,
+           "first_block = blocks.amax(dim=-1).max(dim=-1).indices",
+           "first_block = blocks.sum(dim=-1).max(dim=-1).indices",
+           t((), before(f"{COMMON}::test_row_max_is_numpys_max_and_first_argmax"))),
+    Mutant("row-max-last-block-of-a-tie", "mqf_vdn", BASIS,
+           "first_block = blocks.amax(dim=-1).max(dim=-1).indices",
+           "first_block = (blocks.amax(dim=-1).flip(-1).max(dim=-1).indices.neg() + per_row - 1)",
+           t((), before(f"{COMMON}::test_row_max_is_numpys_max_and_first_argmax"))),
+    Mutant("row-max-blocks-of-odd-length", "mqf_vdn", BASIS,
+           "divisors = [b for b in range(16, n // 4 + 1, 4) if n % b == 0]",
+           "divisors = [b for b in range(16, n // 4 + 1) if n % b != 0]",
+           t((), before(f"{COMMON}::test_row_max_is_numpys_max_and_first_argmax"))),
+
     # -- QMIX on MQF --------------------------------------------------------------------------
     Mutant("qmix-mixer-not-in-the-optimiser", "qmix", MQF,
-           "self.optimizer = torch.optim.Adam([*self.net.parameters(), *self.mixer.parameters()], lr=config.lr)",
-           "self.optimizer = torch.optim.Adam(self.net.parameters(), lr=config.lr)",
+           "self.optimizer = adam([*self.net.parameters(), *self.mixer.parameters()], lr=config.lr)",
+           "self.optimizer = adam(self.net.parameters(), lr=config.lr)",
            t(("test_every_parameter_of_the_qmix_mixer_is_in_the_optimiser", "test_mqf_update_by_hand"),
              before(QMIX_LEARN))),
     Mutant("qmix-mixer-target-not-updated", "qmix", MQF,
@@ -269,6 +292,25 @@ MUTATIONS = [
     Mutant("clip-per-member-scales-up", "replay", NETS,
            "scale = (max_norm / (norms + 1e-6)).clamp(max=1.0)", "scale = (max_norm / (norms + 1e-6)).clamp(min=1.0)",
            t(("test_clip_grad_norm_per_member_by_hand",), before(MAAC_LEARN))),
+
+    # nets.adam, the multi-tensor Adam of every learner, and its step kind kept over a checkpoint's
+    Mutant("adam-drops-weight-decay", "replay", NETS,
+           "return torch.optim.Adam(params, foreach=True, **kwargs)",
+           "return torch.optim.Adam(params, foreach=True, **{k: v for k, v in kwargs.items() if k != 'weight_decay'})",
+           t((), before(f"{COMMON}::test_adam_steps_as_torchs_loop_adam"))),
+    Mutant("adam-loop-step", "replay", NETS,
+           "return torch.optim.Adam(params, foreach=True, **kwargs)",
+           "return torch.optim.Adam(params, foreach=False, **kwargs)",
+           t((), before(f"{COMMON}::test_adam_steps_as_torchs_loop_adam"))),
+    Mutant("load-takes-the-checkpoints-step-kind", "replay", "baselines/common/learner.py",
+           '                group["foreach"] = foreach\n', '                pass\n',
+           t((), before(f"{COMMON}::test_a_loaded_learner_steps_with_foreach_adam_whatever_its_checkpoint_says"))),
+    Mutant("load-reads-the-step-kind-after-the-checkpoint", "replay", "baselines/common/learner.py",
+           '            speed = [group.get("foreach") for group in getattr(part, "param_groups", ())]\n'
+           '            part.load_state_dict(value)\n',
+           '            part.load_state_dict(value)\n'
+           '            speed = [group.get("foreach") for group in getattr(part, "param_groups", ())]\n',
+           t((), before(f"{COMMON}::test_a_loaded_learner_steps_with_foreach_adam_whatever_its_checkpoint_says"))),
 
     # -- MAAC ---------------------------------------------------------------------------------
     Mutant("maac-target-online-critic", "maac", MAAC,
