@@ -9,8 +9,8 @@ The agents are updated one after another in a fresh random permutation, as HAPPO
 region ``KL(π_old ‖ π_θ) ≤ δ`` (TRPO, Schulman et al. 2015):
 
 1. ``g = ∇L``; the step direction ``x ≈ (F + λI)⁻¹ g`` by ``cg_iterations`` conjugate-gradient
-   iterations, ``F`` the Fisher matrix applied as the Hessian of the mean KL at the current
-   parameters (Fisher-vector products by double back-propagation), damping ``λ`` = 0.1 as HARL;
+   iterations, ``F`` the Fisher matrix, the Hessian of the mean KL at the current parameters
+   (its products as ``Jᵀ M J v``: :meth:`HATRPO.fisher_operator`), damping ``λ`` = 0.1 as HARL;
 2. the full step ``x · sqrt(2δ / xᵀ(F + λI)x)`` (the KL's quadratic model reaches δ);
 3. a backtracking line search: fractions ``1, β, β², …`` (``ls_steps`` tries, β =
    ``backtrack_coeff``) until the step keeps the sampled mean KL below δ, improves the
@@ -83,18 +83,55 @@ class HATRPO(OnPolicyLearner):
 
     def fisher_operator(self, agent: int, obs: torch.Tensor):
         """``v -> (F + λI) v`` for agent ``agent``'s policy on ``obs`` at its current parameters
-        ``θ⁰``: ``F`` the Hessian of the mean ``KL(π_θ⁰ ‖ π_θ)`` at ``θ = θ⁰``. The forward pass and
-        the KL's gradient graph are built once, so each product of the conjugate-gradient solve is
-        one backward pass through that graph (the parameters must not change while it is used)."""
+        ``θ⁰``: ``F`` the Hessian of the mean ``KL(π_θ⁰ ‖ π_θ)`` at ``θ = θ⁰``.
+
+        At ``θ⁰`` that Hessian is the Fisher matrix ``F = (1/B) Σ_b J_bᵀ M_b J_b`` (TRPO, Schulman
+        et al. 2015, Appendix C): ``J_b`` the Jacobian of sample ``b``'s distribution parameters
+        with respect to ``θ`` and ``M_b`` the KL's Hessian in those parameters — for a Gaussian,
+        ``1/σ²`` on the mean and ``2/σ²`` on the standard deviation (no cross terms at ``θ⁰``); for
+        each categorical branch over log-probabilities ``ℓ`` (``p = exp ℓ``), ``diag(p)``, since
+        ``Jᵀ diag(p) J`` over ``ℓ`` equals ``Jᵀ (diag(p) − p pᵀ) J`` over the logits. Each product
+        is then ``J v`` by the network's tangent pass (:meth:`~baselines.common.nets.AgentMLP.linearize_member`),
+        ``M`` elementwise, and ``Jᵀ`` by one backward pass through the graph of one forward pass,
+        built once for the whole conjugate-gradient solve: the same products as the double
+        back-propagation of the KL's gradient that HARL does (``trpo_util.py``'s
+        ``fisher_vector_product``), to float rounding, at about half its cost here, as it never
+        differentiates the ``LayerNorm``'s backward. The parameters must not change while the
+        operator is used."""
         params = self.member_parameters(agent)
-        dist = self.distribution(obs, agent=agent)
-        kl = self.kl(self._detached(dist), dist).mean()
-        grads = parameters_to_vector(torch.autograd.grad(kl, params, create_graph=True))
-        damping = self.config.cg_damping
+        member = self._member(agent)
+        out, jvp = self.actor.net.linearize_member(member, obs)
+        net_params = params[:-1] if self.continuous else params
+        damping, batch = self.config.cg_damping, obs.shape[0]
+        if self.continuous:
+            c = self.config
+            with torch.no_grad():
+                sig = torch.sigmoid(self.actor.log_std[member] / c.std_x_coef)
+                std = sig * c.std_y_coef
+                metric_mean = 1.0 / (std * std * batch)  # 1/σ², averaged over the batch
+                # σ = sigmoid(w / x) y is one parameter vector for every sample: (dσ/dw)² · 2/σ²
+                std_diagonal = (c.std_y_coef * sig * (1 - sig) / c.std_x_coef) ** 2 * 2.0 / (std * std)
+        else:
+            with torch.no_grad():
+                probs = torch.cat([torch.softmax(block, dim=-1) for block in out.detach().split(self.branches, dim=-1)],
+                                  dim=-1)
+        sizes = [p.numel() for p in params]
 
         def product(vector: torch.Tensor) -> torch.Tensor:
-            hvp = torch.autograd.grad(grads @ vector, params, retain_graph=True)
-            return parameters_to_vector(hvp).detach() + damping * vector
+            tangents = [chunk.view_as(p) for chunk, p in zip(vector.split(sizes), params)]
+            with torch.no_grad():
+                d_out = jvp(tangents[:len(net_params)])
+                if self.continuous:
+                    weighted = d_out * metric_mean
+                else:  # the log-probabilities' tangents, block by block, weighted by p
+                    d_log = torch.cat([block - (p * block).sum(-1, keepdim=True) for block, p in
+                                       zip(d_out.split(self.branches, dim=-1), probs.split(self.branches, dim=-1))],
+                                      dim=-1)
+                    weighted = probs * d_log / batch
+            grads = torch.autograd.grad(out, net_params, grad_outputs=weighted, retain_graph=True)
+            if self.continuous:
+                grads = (*grads, std_diagonal * tangents[-1])
+            return parameters_to_vector(grads).detach() + damping * vector
 
         return product
 

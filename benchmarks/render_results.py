@@ -664,7 +664,7 @@ def render_training_profile(record: dict) -> str:
                 need = r["steps"] / (r["target"] * r["base_rate"])  # the run's seconds at the target
                 if need <= r["floor_seconds"]:
                     line += (f". Its target, ≥ {r['target']:g}× the code before, is beyond that floor: no rewrite "
-                             "of the same algorithm at the same config reaches it on one core")
+                             "keeping this arithmetic reaches it on one core")
                 else:
                     cut = 1 - (need - r["floor_seconds"]) / (r["wall"] - r["floor_seconds"])
                     line += (f". Its target, ≥ {r['target']:g}× the code before, would take removing "
@@ -686,16 +686,35 @@ def render_learning_identity(record: dict) -> str:
              "**identical**" if r["identical"] else f"differs from episode {r['first_difference']}"]
             for r in data["rows"]]
     same = [r["algo"].upper() for r in data["rows"] if r["identical"]]
+    again = data.get("relearned", {})
+    differing = [r["algo"] for r in data["rows"] if not r["identical"]]
     verdict = (f"All {len(same)} learners learn exactly as before: their learning benchmarks stand unchanged."
                if len(same) == len(data["rows"]) else
-               f"Identical: {', '.join(same) or 'none'}; the others need their learning benchmark re-run.")
-    return "\n\n".join([
+               f"Identical: {', '.join(same) or 'none'}: their learning benchmarks stand unchanged. "
+               + ("".join(f"{a.upper()} differs (its arithmetic changed) and its learning benchmark was re-run "
+                          f"below. " for a in differing if a in again)
+                  + "".join(f"{a.upper()} differs and its learning benchmark is still to re-run. "
+                            for a in differing if a not in again)))
+    parts = [
         paragraph(f"{measured(record)}: the same training command (faulty ant 4x2 `PAPER_R2`, 4 copies, seed 0, one "
                   f"thread) in this tree and in the code before the throughput work (`{base}`), each in a fresh "
                   "process; every episode return (17 digits) and the final deterministic evaluation compared "
                   "exactly."),
         table(["learner", "env steps", "episodes", "evaluation now", "before", "episode returns"], rows, "lrrrrl"),
-        paragraph(verdict)])
+        paragraph(verdict.strip())]
+    if again:
+        names = {"last10": "last 10% of training returns", "eval": "final evaluation"}
+        relearned_rows = [[algo.upper(), f"`{found['file']}.json`, {found['seeds']} seeds", names[key],
+                           f"{v['mean']:.2f}", f"{v['earlier_mean']:.2f} [{v['earlier_interval'][0]:.2f}, "
+                           f"{v['earlier_interval'][1]:.2f}] ({found['earlier_seeds']} seeds)",
+                           "**inside**" if v["inside"] else "outside"]
+                          for algo, found in again.items() for key, v in ((k, found[k]) for k in ("last10", "eval"))]
+        parts += [paragraph("The learners that differ, their learning benchmark re-run (`benchmarks/learning.py`, "
+                            "200k env steps, the same seeds) against the earlier one (`learning.json`): the new "
+                            "mean over seeds against the earlier seeds' mean and its 95% t-interval."),
+                  table(["learner", "re-run", "measure", "mean now", "earlier mean [95% interval]", "verdict"],
+                        relearned_rows, "lllrrl")]
+    return "\n\n".join(parts)
 
 
 def render_selfplay_cli(record: dict) -> str:
@@ -733,6 +752,7 @@ RENDERERS: dict[str, Callable[[dict], str]] = {
     "learning": render_learning,
     "learning_maddpg_obs": render_learning,
     "learning_maac": render_learning,
+    "learning_hatrpo": render_learning,
     "learning_8x1": render_learning,
     "soccer_offpolicy_rays": render_soccer_offpolicy,
     "soccer_offpolicy": render_soccer_offpolicy,

@@ -18,10 +18,11 @@ the profiler's cost per op is small beside them. Times the first run's updates, 
 update time into those two and **the rest** (the optimiser, the elementwise ops, Python).
 
 **The floor**: the physics and the update's matrix products and layer norms are arithmetic that
-no rewrite of the same algorithm at the same config removes (the same networks on the same
-batches; the physics at the raw ``mj_step`` rate). The run's rate if everything else cost nothing,
-``steps / (physics + matrix products + layer norms)``, bounds what any speed-up of the code can
-reach on one core. The same split bounds a run on **two cores**: were the physics and those
+no rewrite keeping the same arithmetic removes (the same networks on the same batches, the same
+products; the physics at the raw ``mj_step`` rate). The run's rate if everything else cost nothing,
+``steps / (physics + matrix products + layer norms)``, bounds what any speed-up of the code that
+keeps it can reach on one core; computing the same quantities with fewer products lowers the floor
+itself (HATRPO's Fisher products as ``Jᵀ M J v`` in place of a second back-propagation). The same split bounds a run on **two cores**: were the physics and those
 kernels halved by two threads and the rest (Python, dispatch, small ops: serial under the GIL) not,
 the run would take ``rest + floor / 2`` (Amdahl's law). With ``--base DIR`` (a worktree of the code before the work) the base's rate
 is measured in the same invocation, round by round, so that the floor and this tree's rate are

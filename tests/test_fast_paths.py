@@ -37,6 +37,44 @@ def test_kept_stacks_follow_every_change_of_the_parameters():
     assert net(x).requires_grad
 
 
+@pytest.mark.parametrize("activation, layer_norm, input_norm", [
+    ("relu", True, True), ("tanh", True, False), ("leaky_relu", False, True), ("relu", False, False)])
+def test_linearize_member_is_torchs_forward_mode_jvp(activation, layer_norm, input_norm):
+    """``AgentMLP.linearize_member``: its output is ``forward_member``'s (with a graph), and its
+    ``jvp`` is ``torch.func.jvp`` of the member's output in its parameters (forward-mode
+    autodiff, an independent reference), in float64, for each activation, with and without
+    the layer and input norms, with every parameter's tangent random (the norms' included)."""
+    torch.manual_seed(0)
+    net = AgentMLP(2, 6, 3, hidden=(9, 7), activation=activation, layer_norm=layer_norm,
+                   input_norm=input_norm).double()
+    with torch.no_grad():  # norms away from their (1, 0) start, so that γ and β matter
+        for p in net.parameters():
+            p.add_(0.3 * torch.randn_like(p))
+    x = torch.randn(11, 6, dtype=torch.float64)
+    params = net.member_parameters(1)
+    out, jvp = net.linearize_member(1, x)
+    assert out.requires_grad
+    torch.testing.assert_close(out, net.forward_member(1, x), rtol=0, atol=0)
+    names = [name for name, _ in net.members[1].named_parameters()]
+
+    class Member(torch.nn.Module):  # member 1 as a module of its own, for torch.func.functional_call
+        def __init__(self):
+            super().__init__()
+            self.net = net
+
+        def forward(self, inputs):
+            return self.net.forward_member(1, inputs)
+
+    def forward(*values):
+        return torch.func.functional_call(Member(), {f"net.members.1.{n}": v for n, v in zip(names, values)}, (x,))
+
+    for seed in (1, 2):
+        generator = torch.Generator().manual_seed(seed)
+        tangents = [torch.randn(p.shape, generator=generator, dtype=torch.float64) for p in params]
+        _, reference = torch.func.jvp(forward, tuple(p.detach() for p in params), tuple(tangents))
+        torch.testing.assert_close(jvp(tangents), reference, rtol=1e-10, atol=1e-10)
+
+
 LEARNERS = {
     "happo": dict(n_steps=20, hidden="16,16"),
     "mappo": dict(n_steps=20, hidden="16,16"),

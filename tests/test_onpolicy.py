@@ -250,6 +250,40 @@ def test_conjugate_gradient_solves_the_damped_fisher_system():
         np.testing.assert_allclose(fisher(v.float()).double(), damped @ v, rtol=1e-3, atol=1e-4)
 
 
+def test_fisher_operator_of_discrete_actions_is_the_kl_hessian():
+    """Discrete actions (two branches, 3 and 2 choices, each its own softmax): every product of
+    the operator is the autograd Hessian of the mean categorical ``KL(π_θ⁰ ‖ π_θ)``, summed over
+    the branches, at ``θ⁰`` (damped), in float64 (the operator builds ``Jᵀ diag(p) J`` over the
+    log-probabilities instead)."""
+    branches = (3, 2)
+    spec = LearnerSpec(N_AGENTS, OBS_DIM, 0, branches=branches, state_dim=STATE_DIM)
+    learner = hatrpo.HATRPO(hatrpo.HATRPOConfig(hidden="4"), spec, seed=3)
+    with torch.no_grad():  # logits far from uniform, so that p matters
+        for p in learner.member_parameters(1):
+            p.add_(0.5 * torch.randn(p.shape, generator=torch.Generator().manual_seed(p.numel())))
+    obs = torch.randn(40, OBS_DIM, generator=torch.Generator().manual_seed(4))
+    member = learner.actor.net.members[1]
+    names = [name for name, _ in member.named_parameters()]
+    tensors = [p.detach().double() for p in learner.member_parameters(1)]
+    shapes = [t.shape for t in tensors]
+    theta0 = torch.cat([t.flatten() for t in tensors])
+
+    def log_probs(theta):
+        parts = dict(zip(names, [chunk.view(shape) for chunk, shape in
+                                 zip(theta.split([math.prod(s) for s in shapes]), shapes)]))
+        logits = member_forward(parts, obs.double())
+        return torch.cat([torch.log_softmax(b, -1) for b in logits.split(branches, -1)], -1)
+
+    old = log_probs(theta0).detach()
+    fisher = torch.autograd.functional.hessian(lambda t: (old.exp() * (old - log_probs(t))).sum(-1).mean(), theta0)
+    damped = fisher + learner.config.cg_damping * torch.eye(len(theta0), dtype=torch.float64)
+    operator = learner.fisher_operator(1, obs)
+    for seed in (6, 7):
+        v = torch.as_tensor(np.random.default_rng(seed).normal(size=len(theta0)))
+        np.testing.assert_allclose(operator(v.float()).double(), damped @ v, rtol=1e-3, atol=1e-4)
+    assert (damped - learner.config.cg_damping * torch.eye(len(theta0), dtype=torch.float64)).abs().max() > 1e-2
+
+
 def test_the_line_search_rejects_a_step_that_lowers_the_surrogate(monkeypatch):
     real = hatrpo.conjugate_gradient
     learner = filled("hatrpo")

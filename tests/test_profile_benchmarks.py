@@ -115,7 +115,7 @@ def test_the_profile_renders_every_part_the_floor_and_the_ratios(stubbed, monkey
     text = render_results.render("training_profile", record("training_profile", {
         "settings": {"steps": 16000, "off_policy_steps": 4000, "rounds": 1, "base": "/tmp/base",
                      "base_commit": "4ebf83d", "commit": "abc1234", "copies": 4, "cores": 1}, "rows": rows}))
-    assert "is beyond that floor: no rewrite of the same algorithm" in " ".join(text.split())
+    assert "is beyond that floor: no rewrite keeping this arithmetic reaches it" in " ".join(text.split())
     rows[0]["base_rate"] = 1600.0  # 2x: 5 s of run, 1 s outside the floor of the 4 s there now: 75% to remove
     text = render_results.render("training_profile", record("training_profile", {
         "settings": {"steps": 16000, "off_policy_steps": 4000, "rounds": 1, "base": "/tmp/base",
@@ -133,10 +133,47 @@ def test_identity_renders_each_learner_and_the_verdict():
     text = render_results.render("learning_identity", record("learning_identity", data))
     assert "| HAPPO | 4000 | 40 | 10.802 | 10.802 | **identical** |" in text
     assert "| MADDPG | 2000 | 20 | 17.3 | 17.1 | differs from episode 7 |" in text
-    assert "Identical: HAPPO; the others need their learning benchmark re-run." in " ".join(text.split())
-    data["rows"] = rows[:1]
+    assert ("Identical: HAPPO: their learning benchmarks stand unchanged. MADDPG differs and its learning "
+            "benchmark is still to re-run.") in " ".join(text.split())
+    data["relearned"] = {"maddpg": {
+        "file": "learning_maddpg", "seeds": 3, "earlier_seeds": 5, "earlier_file": "learning",
+        "last10": {"mean": 5.0, "earlier_mean": 3.0, "earlier_interval": [1.0368, 4.9632], "inside": False},
+        "eval": {"mean": 3.0, "earlier_mean": 3.0, "earlier_interval": [1.0368, 4.9632], "inside": True}}}
+    text = render_results.render("learning_identity", record("learning_identity", data))
+    assert "MADDPG differs (its arithmetic changed) and its learning benchmark was re-run below." in " ".join(
+        text.split())
+    assert ("| MADDPG | `learning_maddpg.json`, 3 seeds | last 10% of training returns | 5.00 | 3.00 [1.04, 4.96] "
+            "(5 seeds) | outside |") in text
+    assert "| MADDPG | `learning_maddpg.json`, 3 seeds | final evaluation | 3.00 | 3.00 [1.04, 4.96] (5 seeds) | " \
+           "**inside** |" in text
+    data["rows"], data["relearned"] = rows[:1], {}
     text = render_results.render("learning_identity", record("learning_identity", data))
     assert "All 1 learners learn exactly as before" in text
+
+
+def test_relearned_learners_are_held_to_the_earlier_seeds_t_interval(tmp_path, monkeypatch):
+    """A differing learner's re-run against the earlier benchmark's 95% t-interval of the mean,
+    by hand: seeds 1..5 give mean 3 and half-width t(0.975, 4) · sd / √5 = 2.7764 · 1.5811 / 2.2361
+    = 1.9632; a re-run of mean 5 is outside it, one of mean 3 inside. An identical learner's file
+    is not compared."""
+    import json
+
+    def write(name, algos):
+        (tmp_path / f"{name}.json").write_text(json.dumps({"data": {"algos": algos}}))
+
+    write("learning", {"hatrpo": {"last10": [1, 2, 3, 4, 5], "eval": [1, 2, 3, 4, 5]},
+                       "happo": {"last10": [1, 2, 3, 4, 5], "eval": [1, 2, 3, 4, 5]}})
+    write("learning_hatrpo", {"hatrpo": {"last10": [4, 5, 6], "eval": [2, 3, 4]},
+                              "happo": {"last10": [9, 9, 9], "eval": [9, 9, 9]}})
+    monkeypatch.setattr(identity, "RESULTS_DIR", str(tmp_path))
+    rows = [{"algo": "hatrpo", "identical": False}, {"algo": "happo", "identical": True}]
+    found = identity.relearned(rows, ["learning_hatrpo"])
+    assert set(found) == {"hatrpo"}
+    assert found["hatrpo"]["seeds"] == 3 and found["hatrpo"]["earlier_seeds"] == 5
+    lo, hi = found["hatrpo"]["last10"]["earlier_interval"]
+    assert lo == pytest.approx(3 - 1.9632, abs=1e-4) and hi == pytest.approx(3 + 1.9632, abs=1e-4)
+    assert found["hatrpo"]["last10"]["mean"] == 5 and not found["hatrpo"]["last10"]["inside"]
+    assert found["hatrpo"]["eval"]["mean"] == 3 and found["hatrpo"]["eval"]["inside"]
 
 
 def test_a_real_short_run_is_timed_part_by_part_and_its_updates_profiled():

@@ -58,6 +58,17 @@ class BatchedMLP(nn.Module):
         return self.output_activation(self.layers[-1](x))
 
 
+def _slope(activation: str, before: torch.Tensor, after: torch.Tensor) -> torch.Tensor:
+    """The derivative of ``activation`` at ``before`` (``after`` its value there)."""
+    if activation == "relu":
+        return (before > 0).to(before.dtype)
+    if activation == "tanh":
+        return 1.0 - after * after
+    if activation == "leaky_relu":
+        return torch.ones_like(before).masked_fill_(before <= 0, 0.01)  # torch's default negative slope
+    raise ValueError(f"no derivative for activation {activation!r}")
+
+
 class AgentMLP(nn.Module):
     """One MLP per member with **its own parameters** (so that one agent can be stepped alone, as
     HAPPO's and HATRPO's sequential updates need), evaluated for all members at once by stacking
@@ -78,6 +89,7 @@ class AgentMLP(nn.Module):
         if activation not in ACTIVATIONS or activation == "identity":
             raise ValueError(f"Unknown activation {activation!r}; valid: relu, tanh, leaky_relu")
         self.n_members, self.activation = n_members, ACTIVATIONS[activation]
+        self.activation_name = activation
         self.layer_norm, self.input_norm = layer_norm, input_norm
         sizes = [in_features, *hidden, out_features]
         gain = nn.init.calculate_gain(activation)
@@ -160,6 +172,68 @@ class AgentMLP(nn.Module):
 
     def member_parameters(self, i: int) -> list[nn.Parameter]:
         return list(self.members[i].parameters())
+
+    def linearize_member(self, i: int, x: torch.Tensor):
+        """Member ``i`` at ``x`` and at its current parameters ``θ⁰``: its output (``forward_member``'s,
+        with its autograd graph) and ``jvp``, the output's Jacobian with respect to the member's
+        parameters applied to tangents (a list in :meth:`member_parameters` order): ``J v``.
+
+        The forward pass's intermediates (every layer's input, activation slope and normalised
+        values) are kept, so each ``jvp`` is the tangent pass alone: two matrix products a
+        hidden layer (``dx Wᵀ + x dWᵀ + db``), the activation's slope, and the ``LayerNorm``'s
+        tangent ``γ ⊙ (dx − mean(dx) − x̂ mean(dx ⊙ x̂)) / s + x̂ ⊙ dγ + dβ`` (``x̂`` the normalised
+        input, ``s`` its standard deviation). With one backward pass through the output's graph
+        for ``Jᵀ u``, that gives HATRPO's Fisher-vector products ``Jᵀ M J v`` without a second
+        derivative (:meth:`baselines.hatrpo.HATRPO.fisher_operator`). The parameters must not
+        change while ``jvp`` is used.
+        """
+        member = self.members[i]
+        position = {id(p): k for k, p in enumerate(member.parameters())}
+
+        def normalised(norm, value):
+            with torch.no_grad():
+                var, mean = torch.var_mean(value, dim=-1, unbiased=False, keepdim=True)
+                inverse = torch.rsqrt(var + norm.eps)
+                return (value - mean) * inverse, inverse
+
+        inputs, slopes, norms = [], [], []
+        first = None
+        if self.input_norm:
+            first = normalised(member.input, x)[0]
+        x = member.input(x)
+        last = len(member.linears) - 1
+        for k, linear in enumerate(member.linears):
+            inputs.append(x.detach())
+            x = linear(x)
+            if k < last:
+                h = x.detach()
+                x = self.activation(x)
+                slopes.append(_slope(self.activation_name, h, x.detach()))
+                if self.layer_norm:
+                    norms.append(normalised(member.norms[k], x))
+                    x = member.norms[k](x)
+
+        def jvp(tangents) -> torch.Tensor:
+            def of(p):
+                return tangents[position[id(p)]]
+
+            dx = None  # the observations do not move
+            if self.input_norm:
+                dx = first * of(member.input.weight) + of(member.input.bias)
+            for k, linear in enumerate(member.linears):
+                dh = torch.addmm(of(linear.bias), inputs[k], of(linear.weight).T)
+                if dx is not None:
+                    dh = torch.addmm(dh, dx, linear.weight.detach().T)
+                if k < last:
+                    dh = dh * slopes[k]
+                    if self.layer_norm:
+                        norm, (xhat, inverse) = member.norms[k], norms[k]
+                        centred = dh - dh.mean(-1, keepdim=True) - xhat * (dh * xhat).mean(-1, keepdim=True)
+                        dh = norm.weight.detach() * centred * inverse + xhat * of(norm.weight) + of(norm.bias)
+                dx = dh
+            return dx
+
+        return x, jvp
 
 
 class BatchedInputNorm(nn.Module):

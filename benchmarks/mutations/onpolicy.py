@@ -12,6 +12,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 from mutation import Mutant  # noqa: E402
 
 OLD = "tests/test_onpolicy.py"
+FAST = "tests/test_fast_paths.py"
 U = "tests/test_onpolicy_updates.py"
 MAPPO, HAPPO, HATRPO, CORE = "baselines/mappo.py", "baselines/happo.py", "baselines/hatrpo.py", \
     "baselines/common/onpolicy.py"
@@ -131,9 +132,49 @@ MUTATIONS = [
            "grad = parameters_to_vector(torch.autograd.grad(loss, params)).detach()",
            "grad = -parameters_to_vector(torch.autograd.grad(loss, params)).detach()",
            t("test_hatrpo_step_length_and_line_search_by_hand")),
-    Mutant("hatrpo-fisher-of-kl-to-itself", "hatrpo", HATRPO,
-           "kl = self.kl(self._detached(dist), dist).mean()", "kl = self.kl(dist, dist).mean()",
+    # the Fisher products J^T M J v (before them: the KL's gradient differentiated again, whose
+    # mutant "hatrpo-fisher-of-kl-to-itself" took the KL of the new policy to itself)
+    Mutant("hatrpo-fisher-mean-metric-summed-over-the-batch", "hatrpo", HATRPO,
+           "metric_mean = 1.0 / (std * std * batch)", "metric_mean = 1.0 / (std * std)",
            (f"{OLD}::test_conjugate_gradient_solves_the_damped_fisher_system",)),
+    Mutant("hatrpo-fisher-std-metric-of-the-mean", "hatrpo", HATRPO,
+           "** 2 * 2.0 / (std * std)", "** 2 * 1.0 / (std * std)",
+           (f"{OLD}::test_conjugate_gradient_solves_the_damped_fisher_system",)),
+    Mutant("hatrpo-fisher-std-chain-rule-once", "hatrpo", HATRPO,
+           "(c.std_y_coef * sig * (1 - sig) / c.std_x_coef) ** 2", "(c.std_y_coef * sig * (1 - sig) / c.std_x_coef)",
+           (f"{OLD}::test_conjugate_gradient_solves_the_damped_fisher_system",)),
+    Mutant("hatrpo-fisher-categorical-unweighted", "hatrpo", HATRPO,
+           "weighted = probs * d_log / batch", "weighted = d_log / batch",
+           (f"{OLD}::test_fisher_operator_of_discrete_actions_is_the_kl_hessian",)),
+    Mutant("hatrpo-fisher-categorical-logits-as-log-probabilities", "hatrpo", HATRPO,
+           "d_log = torch.cat([block - (p * block).sum(-1, keepdim=True) for block, p in",
+           "d_log = torch.cat([block for block, p in",
+           (f"{OLD}::test_fisher_operator_of_discrete_actions_is_the_kl_hessian",)),
+    Mutant("hatrpo-fisher-categorical-one-softmax", "hatrpo", HATRPO,
+           "probs = torch.cat([torch.softmax(block, dim=-1) for block in out.detach().split(self.branches, dim=-1)],",
+           "probs = torch.cat([block for block in torch.softmax(out.detach(), dim=-1).split(self.branches, dim=-1)],",
+           (f"{OLD}::test_fisher_operator_of_discrete_actions_is_the_kl_hessian",)),
+    # -- the members' tangent pass (AgentMLP.linearize_member) ------------------------------------
+    Mutant("linearize-layer-norm-tangent-uncentred", "hatrpo", "baselines/common/nets.py",
+           "centred = dh - dh.mean(-1, keepdim=True) - xhat * (dh * xhat).mean(-1, keepdim=True)",
+           "centred = dh - dh.mean(-1, keepdim=True)", (f"{FAST}::test_linearize_member_is_torchs_forward_mode_jvp",)),
+    Mutant("linearize-layer-norm-tangent-without-gain", "hatrpo", "baselines/common/nets.py",
+           "dh = norm.weight.detach() * centred * inverse + xhat * of(norm.weight) + of(norm.bias)",
+           "dh = centred * inverse + xhat * of(norm.weight) + of(norm.bias)",
+           (f"{FAST}::test_linearize_member_is_torchs_forward_mode_jvp",)),
+    Mutant("linearize-input-norm-gain-tangent-dropped", "hatrpo", "baselines/common/nets.py",
+           "dx = first * of(member.input.weight) + of(member.input.bias)", "dx = of(member.input.bias).expand_as(first)",
+           (f"{FAST}::test_linearize_member_is_torchs_forward_mode_jvp",)),
+    Mutant("linearize-earlier-layers-tangent-dropped", "hatrpo", "baselines/common/nets.py",
+           "                if dx is not None:\n                    dh = torch.addmm(dh, dx, linear.weight.detach().T)",
+           "                if dx is not None and k == 0:\n                    dh = torch.addmm(dh, dx, linear.weight.detach().T)",
+           (f"{FAST}::test_linearize_member_is_torchs_forward_mode_jvp",)),
+    Mutant("linearize-tanh-slope", "hatrpo", "baselines/common/nets.py",
+           "return 1.0 - after * after", "return 1.0 - after",
+           (f"{FAST}::test_linearize_member_is_torchs_forward_mode_jvp",)),
+    Mutant("linearize-leaky-relu-slope-zero", "hatrpo", "baselines/common/nets.py",
+           "masked_fill_(before <= 0, 0.01)", "masked_fill_(before <= 0, 0.0)",
+           (f"{FAST}::test_linearize_member_is_torchs_forward_mode_jvp",)),
     # -- GAE --------------------------------------------------------------------------------
     Mutant("gae-truncation-not-bootstrapped", "gae", ROLLOUT,
            "deltas = rewards + gamma * not_terminated * next_values - values",
