@@ -95,8 +95,8 @@ class HATRPO(OnPolicyLearner):
         ``M`` elementwise, and ``Jᵀ`` by one backward pass through the graph of one forward pass,
         built once for the whole conjugate-gradient solve: the same products as the double
         back-propagation of the KL's gradient that HARL does (``trpo_util.py``'s
-        ``fisher_vector_product``), to float rounding, at about half its cost here, as it never
-        differentiates the ``LayerNorm``'s backward. The parameters must not change while the
+        ``fisher_vector_product``), to float rounding, at about a third of its cost here (it never
+        differentiates the ``LayerNorm``'s backward). The parameters must not change while the
         operator is used."""
         params = self.member_parameters(agent)
         member = self._member(agent)

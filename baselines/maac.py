@@ -232,7 +232,7 @@ class MAAC(OffPolicyLearner):
         self.critic_target = copy.deepcopy(self.critic).eval()
         self.actor_opt = adam(self.actor.parameters(), lr=config.actor_lr)
         self.critic_opt = adam(self.critic.parameters(), lr=config.critic_lr,
-                                           weight_decay=config.critic_weight_decay)
+                               weight_decay=config.critic_weight_decay)
         self._make_buffer(self.act_dim)
 
     def _set_learning_rates(self) -> None:
