@@ -119,7 +119,7 @@ def main(argv=None):
     for algo, found in again.items():
         print(f"{algo:<8} re-run ({found['file']}, {found['seeds']} seeds): " + "; ".join(
             f"{key} {v['mean']:.2f} in [{v['earlier_interval'][0]:.2f}, {v['earlier_interval'][1]:.2f}]: "
-            f"{'inside' if v['inside'] else 'OUTSIDE'}" for key, v in ((k, found[k]) for k in ("last10", "eval"))))
+            f"{'inside' if v['inside'] else 'OUTSIDE'}" for key in ("last10", "eval") for v in [found[key]]))
     if not args.no_write:
         print("wrote", write_result("learning_identity", {
             "settings": {"steps": args.steps, "off_policy_steps": args.off_policy_steps, "base": base,

@@ -708,7 +708,7 @@ def render_learning_identity(record: dict) -> str:
                            f"{v['mean']:.2f}", f"{v['earlier_mean']:.2f} [{v['earlier_interval'][0]:.2f}, "
                            f"{v['earlier_interval'][1]:.2f}] ({found['earlier_seeds']} seeds)",
                            "**inside**" if v["inside"] else "outside"]
-                          for algo, found in again.items() for key, v in ((k, found[k]) for k in ("last10", "eval"))]
+                          for algo, found in again.items() for key in ("last10", "eval") for v in [found[key]]]
         parts += [paragraph("The learners that differ, their learning benchmark re-run (`benchmarks/learning.py`, "
                             "200k env steps, the same seeds) against the earlier one (`learning.json`): the new "
                             "mean over seeds against the earlier seeds' mean and its 95% t-interval."),
